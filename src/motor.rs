@@ -1,0 +1,397 @@
+//! The permanent-magnet DC motor (paper sections 2.1–2.4, Table 1) as a discretised
+//! state-space model.
+//!
+//! ```text
+//! V = R i + L di/dt + Kv ω                  (electrical, eq. 5)
+//! Kt i = T_load + J dω/dt + B ω             (mechanical, eq. 7)
+//!
+//! state x = [i, ω] (A, rad/s),  input u = [V, T_load] (V, N·m)
+//! A = [[−R/L, −Kv/L], [Kt/J, −B/J]],  B = [[1/L, 0], [0, −1/J]],  C = I,  D = 0
+//! ```
+//!
+//! Sign convention: positive `T_load` opposes positive rotation (it is subtracted from the
+//! motor torque `Kt i`). Coulomb friction `C·sgn(ω)` is not part of the linear model; a
+//! simulation adds it to the load through [`MotorParams::friction_torque`].
+
+use nalgebra::{Matrix2, Vector2};
+
+use crate::Error;
+use crate::discretise::{ContinuousStateSpace, DiscreteStateSpace, Discretisation};
+use crate::real::{Real, both_finite, c, finite, non_negative, positive, smooth_sign};
+
+/// Physical parameters of a permanent-magnet DC motor, SI units.
+///
+/// | field | symbol | unit |
+/// |---|---|---|
+/// | `resistance` | R | Ω |
+/// | `inductance` | L | H |
+/// | `back_emf_constant` | Kv (= Ke) | V/(rad/s) |
+/// | `torque_constant` | Kt | N·m/A |
+/// | `viscous_friction` | B | N·m/(rad/s) |
+/// | `coulomb_friction` | C | N·m |
+/// | `inertia` | J (rotor + load) | kg·m² |
+///
+/// ```
+/// use terrain_observer::MotorParams;
+/// let p = MotorParams::<f64>::paper_motor_1();
+/// assert_eq!(p.inductance, 51.13e-3);
+/// assert!(p.validate().is_ok());
+/// // the platform reading of the same motor: B in mN·m·s/rad
+/// assert_eq!(MotorParams::<f64>::platform_motor_1().viscous_friction, 0.3711e-3);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct MotorParams<T> {
+    /// Armature resistance R, Ω.
+    pub resistance: T,
+    /// Armature inductance L, H.
+    pub inductance: T,
+    /// Back-EMF constant Kv, V/(rad/s).
+    pub back_emf_constant: T,
+    /// Torque constant Kt, N·m/A.
+    pub torque_constant: T,
+    /// Viscous friction coefficient B, N·m/(rad/s).
+    pub viscous_friction: T,
+    /// Coulomb friction torque C, N·m.
+    pub coulomb_friction: T,
+    /// Inertia J of rotor and load, kg·m².
+    pub inertia: T,
+}
+
+impl<T: Real> MotorParams<T> {
+    fn from_f64(r: f64, l: f64, kv: f64, kt: f64, b: f64, cf: f64, j: f64) -> Self {
+        Self {
+            resistance: c(r),
+            inductance: c(l),
+            back_emf_constant: c(kv),
+            torque_constant: c(kt),
+            viscous_friction: c(b),
+            coulomb_friction: c(cf),
+            inertia: c(j),
+        }
+    }
+
+    /// Motor 1 of the paper's Table 1, exactly as printed (B = 0.3711 N·m·s/rad).
+    ///
+    /// The printed B is almost certainly in mN·m·s/rad: with it the motor reaches only
+    /// 0.43 rad/s at 12 V and its mechanical time constant J/B = 1.6 ms is shorter than the
+    /// electrical one L/R = 6.3 ms. Use [`platform_motor_1`](Self::platform_motor_1) for a
+    /// simulated robot. This preset is what the golden data of `tests/data/` are computed for.
+    pub fn paper_motor_1() -> Self {
+        Self::from_f64(8.062, 51.13e-3, 0.1196, 0.1196, 0.3711, 0.01901, 6.1016e-4)
+    }
+
+    /// Motor 2 of the paper's Table 1, exactly as printed (B = 0.5943 N·m·s/rad); see
+    /// [`paper_motor_1`](Self::paper_motor_1) for the unit problem.
+    pub fn paper_motor_2() -> Self {
+        Self::from_f64(8.099, 45.6e-3, 0.1192, 0.1192, 0.5943, 0.01573, 6.0825e-4)
+    }
+
+    /// Motor 1 with B read as mN·m·s/rad (B = 0.3711e-3): the documented reading used by the
+    /// simulated platform (about 83 rad/s free-running at 12 V without Coulomb friction).
+    pub fn platform_motor_1() -> Self {
+        Self {
+            viscous_friction: c(0.3711e-3),
+            ..Self::paper_motor_1()
+        }
+    }
+
+    /// Motor 2 with B read as mN·m·s/rad (B = 0.5943e-3).
+    pub fn platform_motor_2() -> Self {
+        Self {
+            viscous_friction: c(0.5943e-3),
+            ..Self::paper_motor_2()
+        }
+    }
+
+    /// Applies `f` to every field, e.g. to convert an `f64` preset to `f32`.
+    ///
+    /// ```
+    /// use terrain_observer::MotorParams;
+    /// let p: MotorParams<f32> = MotorParams::<f64>::paper_motor_1().map(|x| x as f32);
+    /// assert_eq!(p.resistance, 8.062_f32);
+    /// ```
+    pub fn map<U>(self, f: impl Fn(T) -> U) -> MotorParams<U> {
+        MotorParams {
+            resistance: f(self.resistance),
+            inductance: f(self.inductance),
+            back_emf_constant: f(self.back_emf_constant),
+            torque_constant: f(self.torque_constant),
+            viscous_friction: f(self.viscous_friction),
+            coulomb_friction: f(self.coulomb_friction),
+            inertia: f(self.inertia),
+        }
+    }
+
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] for NaN or infinite values; [`Error::NonPositive`] for a
+    /// resistance, inductance, back-EMF constant, torque constant or inertia that is not
+    /// positive; [`Error::Negative`] for negative friction. Each names its field.
+    pub fn validate(&self) -> Result<(), Error> {
+        positive(self.resistance, "resistance")?;
+        positive(self.inductance, "inductance")?;
+        positive(self.back_emf_constant, "back_emf_constant")?;
+        positive(self.torque_constant, "torque_constant")?;
+        non_negative(self.viscous_friction, "viscous_friction")?;
+        non_negative(self.coulomb_friction, "coulomb_friction")?;
+        positive(self.inertia, "inertia")?;
+        Ok(())
+    }
+
+    /// The continuous model (A, B, C = I, D = 0) of the [module docs](self).
+    pub fn continuous(&self) -> ContinuousStateSpace<T, 2, 2, 2> {
+        let (r, l, kv, kt, b, j) = (
+            self.resistance,
+            self.inductance,
+            self.back_emf_constant,
+            self.torque_constant,
+            self.viscous_friction,
+            self.inertia,
+        );
+        ContinuousStateSpace::new(
+            Matrix2::new(-r / l, -kv / l, kt / j, -b / j),
+            Matrix2::new(T::one() / l, T::zero(), T::zero(), -T::one() / j),
+            Matrix2::identity(),
+            Matrix2::zeros(),
+        )
+    }
+
+    /// The closed-form steady state for constant voltage `voltage` (V) and load
+    /// `load_torque` (N·m), Coulomb friction excluded:
+    ///
+    /// ```text
+    /// i_ss = (B V + Kv T_load) / (R B + Kt Kv)
+    /// ω_ss = (Kt V − R T_load) / (R B + Kt Kv)
+    /// ```
+    ///
+    /// ```
+    /// use terrain_observer::MotorParams;
+    /// let s = MotorParams::<f64>::paper_motor_1().steady_state(12.0, 0.05);
+    /// approx::assert_relative_eq!(s.current, 1.4833710340753865, max_relative = 1e-15);
+    /// approx::assert_relative_eq!(s.speed, 0.3433338067243768, max_relative = 1e-15);
+    /// ```
+    pub fn steady_state(&self, voltage: T, load_torque: T) -> MotorState<T> {
+        let den =
+            self.resistance * self.viscous_friction + self.torque_constant * self.back_emf_constant;
+        MotorState {
+            current: (self.viscous_friction * voltage + self.back_emf_constant * load_torque) / den,
+            speed: (self.torque_constant * voltage - self.resistance * load_torque) / den,
+        }
+    }
+
+    /// Friction torque at the shaft for a caller that simulates friction as part of the load:
+    ///
+    /// ```text
+    /// T_f(ω) = B ω + C sgn_ε(ω),   sgn_ε(ω) = ω / (|ω| + ε)      (N·m; ε in rad/s)
+    /// ```
+    ///
+    /// It has the sign of ω (friction opposes motion); `epsilon = 0` gives the hard sign.
+    /// When the linear model already contains B (it does), pass only the Coulomb part to the
+    /// load with [`coulomb_torque`](Self::coulomb_torque) to avoid counting B twice.
+    ///
+    /// ```
+    /// use terrain_observer::MotorParams;
+    /// let p = MotorParams::<f64>::paper_motor_1();
+    /// approx::assert_relative_eq!(p.friction_torque(10.0, 0.0), 0.3711 * 10.0 + 0.01901);
+    /// ```
+    pub fn friction_torque(&self, speed: T, epsilon: T) -> T {
+        self.viscous_friction * speed + self.coulomb_torque(speed, epsilon)
+    }
+
+    /// The Coulomb part alone, `C sgn_ε(ω)` (N·m).
+    pub fn coulomb_torque(&self, speed: T, epsilon: T) -> T {
+        self.coulomb_friction * smooth_sign(speed, epsilon)
+    }
+}
+
+/// The motor's state: armature current (A) and shaft speed (rad/s).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct MotorState<T> {
+    /// Armature current i, A.
+    pub current: T,
+    /// Shaft speed ω, rad/s (positive forward).
+    pub speed: T,
+}
+
+/// A PMDC motor discretised at a fixed sample time: the plant of a simulation.
+///
+/// ```text
+/// [i, ω][k+1] = Ad [i, ω][k] + Bd [V, T_load][k]      (inputs held over the sample)
+/// ```
+///
+/// ```
+/// use terrain_observer::{Discretisation, Motor, MotorParams};
+/// let mut m = Motor::new(MotorParams::<f64>::paper_motor_1(), 1e-4, Discretisation::ZeroOrderHold)?;
+/// for _ in 0..2000 {
+///     m.step(12.0, 0.05)?;
+/// }
+/// // 0.2 s: at its steady state (scipy: i = 1.48337 A, ω = 0.343334 rad/s)
+/// approx::assert_relative_eq!(m.state().current, 1.4833710340753619, max_relative = 1e-9);
+/// # Ok::<(), terrain_observer::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Motor<T: Real> {
+    params: MotorParams<T>,
+    model: DiscreteStateSpace<T, 2, 2, 2>,
+    state: Vector2<T>,
+}
+
+impl<T: Real> Motor<T> {
+    /// Validates `params`, discretises the model and starts at rest.
+    ///
+    /// # Errors
+    /// Any error of [`MotorParams::validate`] or [`ContinuousStateSpace::discretise`]
+    /// (a bad `sample_time`, or forward Euler with `Ts` too long for the motor's fastest pole).
+    pub fn new(
+        params: MotorParams<T>,
+        sample_time: T,
+        method: Discretisation,
+    ) -> Result<Self, Error> {
+        params.validate()?;
+        let model = params.continuous().discretise(sample_time, method)?;
+        Ok(Self {
+            params,
+            model,
+            state: Vector2::zeros(),
+        })
+    }
+
+    /// Advances one sample with voltage `voltage` (V) and load torque `load_torque` (N·m)
+    /// held over it, and returns the new state.
+    ///
+    /// # Errors
+    /// A non-finite input, or an input so large that the state would overflow, is refused
+    /// with [`Error::NonFinite`] naming `"voltage"`, `"load_torque"` or `"state"`; the state
+    /// is then unchanged.
+    #[inline]
+    pub fn step(&mut self, voltage: T, load_torque: T) -> Result<MotorState<T>, Error> {
+        let (ad, bd, x) = (&self.model.a, &self.model.b, &self.state);
+        let i = (ad.m11 * x.x + ad.m12 * x.y) + (bd.m11 * voltage + bd.m12 * load_torque);
+        let w = (ad.m21 * x.x + ad.m22 * x.y) + (bd.m21 * voltage + bd.m22 * load_torque);
+        if both_finite(i, w) {
+            self.state = Vector2::new(i, w);
+            Ok(MotorState {
+                current: i,
+                speed: w,
+            })
+        } else {
+            finite(voltage, "voltage")?;
+            finite(load_torque, "load_torque")?;
+            Err(Error::NonFinite { name: "state" })
+        }
+    }
+
+    /// The current state.
+    pub fn state(&self) -> MotorState<T> {
+        MotorState {
+            current: self.state.x,
+            speed: self.state.y,
+        }
+    }
+
+    /// Sets the state (e.g. to start at a known speed).
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] naming `"current"` or `"speed"`; the state is then unchanged.
+    pub fn set_state(&mut self, state: MotorState<T>) -> Result<(), Error> {
+        finite(state.current, "current")?;
+        finite(state.speed, "speed")?;
+        self.state = Vector2::new(state.current, state.speed);
+        Ok(())
+    }
+
+    /// Back to rest (zero current and speed).
+    pub fn reset(&mut self) {
+        self.state = Vector2::zeros();
+    }
+
+    /// The parameters it was built from.
+    pub fn params(&self) -> &MotorParams<T> {
+        &self.params
+    }
+
+    /// The discrete model (Ad, Bd, Cd, Dd, Ts, method).
+    pub fn model(&self) -> &DiscreteStateSpace<T, 2, 2, 2> {
+        &self.model
+    }
+
+    /// The closed-form continuous steady state (see [`MotorParams::steady_state`]); the
+    /// discrete model's steady state equals it for ZOH and Tustin.
+    pub fn steady_state(&self, voltage: T, load_torque: T) -> MotorState<T> {
+        self.params.steady_state(voltage, load_torque)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn platform_motor_runs_at_a_useful_speed_at_twelve_volts() {
+        let s = MotorParams::<f64>::platform_motor_1().steady_state(12.0, 0.0);
+        assert!(s.speed > 82.0 && s.speed < 84.0, "{}", s.speed);
+        let s = MotorParams::<f64>::paper_motor_1().steady_state(12.0, 0.0);
+        assert!(s.speed < 0.5, "{}", s.speed);
+    }
+
+    #[test]
+    fn a_refused_step_leaves_the_state_unchanged() {
+        let mut m = Motor::new(
+            MotorParams::<f64>::paper_motor_2(),
+            1e-3,
+            Discretisation::Tustin,
+        )
+        .unwrap();
+        m.step(5.0, 0.0).unwrap();
+        let before = m.state();
+        assert_eq!(
+            m.step(f64::NAN, 0.0),
+            Err(Error::NonFinite { name: "voltage" })
+        );
+        assert_eq!(
+            m.step(1.0, f64::NEG_INFINITY),
+            Err(Error::NonFinite {
+                name: "load_torque"
+            })
+        );
+        assert_eq!(m.state(), before);
+    }
+
+    #[test]
+    fn friction_opposes_motion_on_both_sides() {
+        let p = MotorParams::<f64>::paper_motor_1();
+        assert!(p.friction_torque(2.0, 0.01) > 0.0);
+        assert!(p.friction_torque(-2.0, 0.01) < 0.0);
+        assert_eq!(p.friction_torque(0.0, 0.01), 0.0);
+        assert_relative_eq!(p.coulomb_torque(0.01, 0.01), 0.5 * 0.01901);
+    }
+
+    #[test]
+    fn reset_and_set_state_round_trip() {
+        let mut m = Motor::new(
+            MotorParams::<f32>::paper_motor_1(),
+            1e-3,
+            Discretisation::ZeroOrderHold,
+        )
+        .unwrap();
+        let s = MotorState {
+            current: 1.0,
+            speed: 2.0,
+        };
+        m.set_state(s).unwrap();
+        assert_eq!(m.state(), s);
+        assert_eq!(
+            m.set_state(MotorState {
+                current: f32::NAN,
+                speed: 0.0
+            }),
+            Err(Error::NonFinite { name: "current" })
+        );
+        m.reset();
+        assert_eq!(m.state(), MotorState::default());
+    }
+}

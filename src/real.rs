@@ -1,0 +1,90 @@
+//! The scalar bound shared by every type of the crate, and small scalar helpers.
+
+use nalgebra::RealField;
+
+/// The scalar every type of the crate is generic over: `f32` or `f64` (any
+/// [`nalgebra::RealField`] that is `Copy`).
+///
+/// It is a bound alias with a blanket implementation, so a user never implements it:
+///
+/// ```
+/// use terrain_observer::Real;
+/// fn twice<T: Real>(x: T) -> T { x + x }
+/// assert_eq!(twice(1.5_f32), 3.0);
+/// assert_eq!(twice(1.5_f64), 3.0);
+/// ```
+pub trait Real: RealField + Copy {}
+
+impl<T: RealField + Copy> Real for T {}
+
+/// Converts an `f64` constant into `T` (exact for `f64`, rounded to nearest for `f32`).
+#[inline(always)]
+pub(crate) fn c<T: Real>(x: f64) -> T {
+    nalgebra::convert(x)
+}
+
+/// Smooth sign with a linear zone of width `epsilon` around zero.
+///
+/// ```text
+/// sgn_ε(x) = x / (|x| + ε)      ε ≥ 0;  ε = 0 gives the hard sign (and 0 at x = 0)
+/// ```
+///
+/// It is odd, monotone, bounded by ±1, continuous for ε > 0, and reaches ±0.5 at x = ±ε,
+/// ±0.99 at x = ±99ε. Coulomb friction written as `C·sgn_ε(ω)` therefore has no jump at
+/// standstill, which keeps observers and integrators from chattering.
+///
+/// ```
+/// use terrain_observer::smooth_sign;
+/// assert_eq!(smooth_sign(1.0_f64, 1.0), 0.5);
+/// assert_eq!(smooth_sign(-3.0_f64, 0.0), -1.0);
+/// assert_eq!(smooth_sign(0.0_f64, 0.0), 0.0);
+/// ```
+#[inline]
+pub fn smooth_sign<T: Real>(x: T, epsilon: T) -> T {
+    let d = x.abs() + epsilon;
+    if d > T::zero() { x / d } else { T::zero() }
+}
+
+/// Checks that `x` is finite.
+pub(crate) fn finite<T: Real>(x: T, name: &'static str) -> Result<T, crate::Error> {
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        Err(crate::Error::NonFinite { name })
+    }
+}
+
+/// Checks that `x` is finite and strictly positive.
+pub(crate) fn positive<T: Real>(x: T, name: &'static str) -> Result<T, crate::Error> {
+    let x = finite(x, name)?;
+    if x > T::zero() {
+        Ok(x)
+    } else {
+        Err(crate::Error::NonPositive { name })
+    }
+}
+
+/// Checks that `x` is finite and not negative.
+pub(crate) fn non_negative<T: Real>(x: T, name: &'static str) -> Result<T, crate::Error> {
+    let x = finite(x, name)?;
+    if x >= T::zero() {
+        Ok(x)
+    } else {
+        Err(crate::Error::Negative { name })
+    }
+}
+
+/// `a` and `b` are both finite, in one compare: `x − x` is 0 for every finite `x` and NaN
+/// for NaN and ±∞. Cheaper on a hot path than two `is_finite` tests.
+#[inline(always)]
+#[allow(clippy::eq_op)]
+pub(crate) fn both_finite<T: Real>(a: T, b: T) -> bool {
+    (a - a) + (b - b) == T::zero()
+}
+
+/// `x` is NaN.
+#[inline(always)]
+#[allow(clippy::eq_op)]
+pub(crate) fn is_nan<T: Real>(x: T) -> bool {
+    x != x
+}
