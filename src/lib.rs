@@ -8,11 +8,21 @@
 extern crate std;
 
 pub mod discretise;
+pub mod dob;
 mod error;
+pub mod lowpass;
 pub mod motor;
 mod real;
+pub mod rtob;
+pub mod terrain;
 
 pub use discretise::{ContinuousStateSpace, DiscreteStateSpace, Discretisation};
+pub use dob::{DisturbanceObserver, DisturbanceObserverBank, ObserverOutput, ObserverParams};
 pub use error::Error;
+pub use lowpass::LowPass;
 pub use motor::{Motor, MotorParams, MotorState};
 pub use real::{Real, smooth_sign};
+pub use rtob::{Friction, RollingTorqueObserver};
+pub use terrain::{
+    PairOutput, Side, Surface, TerrainEstimator, TerrainOutput, TerrainParams, WheelPair,
+};

@@ -17,7 +17,7 @@ use nalgebra::{Matrix2, Vector2};
 
 use crate::Error;
 use crate::discretise::{ContinuousStateSpace, DiscreteStateSpace, Discretisation};
-use crate::real::{Real, both_finite, c, finite, non_negative, positive, smooth_sign};
+use crate::real::{Real, c, finite, finite_fast, non_negative, positive, smooth_sign};
 
 /// Physical parameters of a permanent-magnet DC motor, SI units.
 ///
@@ -271,7 +271,9 @@ impl<T: Real> Motor<T> {
         let (ad, bd, x) = (&self.model.a, &self.model.b, &self.state);
         let i = (ad.m11 * x.x + ad.m12 * x.y) + (bd.m11 * voltage + bd.m12 * load_torque);
         let w = (ad.m21 * x.x + ad.m22 * x.y) + (bd.m21 * voltage + bd.m22 * load_torque);
-        if both_finite(i, w) {
+        // i + w is finite exactly when both are (short of an overflow of the sum itself,
+        // which is refused too): one test on the hot path
+        if finite_fast(i + w) {
             self.state = Vector2::new(i, w);
             Ok(MotorState {
                 current: i,

@@ -82,6 +82,13 @@ pub(crate) fn both_finite<T: Real>(a: T, b: T) -> bool {
     (a - a) + (b - b) == T::zero()
 }
 
+/// `x` is finite, in one subtraction and one compare.
+#[inline(always)]
+#[allow(clippy::eq_op)]
+pub(crate) fn finite_fast<T: Real>(x: T) -> bool {
+    x - x == T::zero()
+}
+
 /// `x` is NaN.
 #[inline(always)]
 #[allow(clippy::eq_op)]

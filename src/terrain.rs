@@ -1,0 +1,419 @@
+//! Terrain estimation from a wheel's rolling torque, and the wheel-pair comparison that sees
+//! slip (paper section 2 and 2.6).
+//!
+//! ```text
+//! rolling-resistance force at the contact:  F_r = n · T̂_roll / r         (N)
+//! rolling-resistance coefficient:           f̂  = F_r / N = n · T̂_roll / (r · N)
+//!     n: gear ratio (motor turns per wheel turn), r: wheel radius (m), N: normal load (N),
+//!     T̂_roll: rolling torque at the motor shaft (N·m), gearbox efficiency taken as 1
+//! class:  f̂ < firm_below → Firm (cement-like);  f̂ > loose_above → Loose (sand-like);
+//!         in between → the class stays (hysteresis). A new class is taken only after it has
+//!         been the candidate for min_dwell seconds without interruption, and only while the
+//!         wheel turns faster than min_speed (no verdict near standstill).
+//! ```
+//!
+//! Typical values (DESIGN.md, engineering tables): f ≈ 0.015 on cement, 0.2–0.3 on dry sand.
+
+use crate::Error;
+use crate::real::{Real, both_finite, finite, non_negative, positive};
+
+/// What a wheel is rolling on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum Surface {
+    /// No verdict yet.
+    #[default]
+    Unknown,
+    /// Low rolling resistance: cement-like.
+    Firm,
+    /// High rolling resistance: sand-like.
+    Loose,
+}
+
+/// Left or right wheel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum Side {
+    /// The left wheel.
+    Left,
+    /// The right wheel.
+    Right,
+}
+
+/// Settings of a [`TerrainEstimator`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct TerrainParams<T> {
+    /// Gear ratio n, motor turns per wheel turn (> 0).
+    pub gear_ratio: T,
+    /// Wheel radius r, m.
+    pub wheel_radius: T,
+    /// Normal load N on the wheel, N.
+    pub normal_load: T,
+    /// Below this coefficient the surface is firm.
+    pub firm_below: T,
+    /// Above this coefficient the surface is loose (≥ `firm_below`).
+    pub loose_above: T,
+    /// How long a new class must persist before it is taken, s.
+    pub min_dwell: T,
+    /// Motor speed below which no verdict is made, rad/s.
+    pub min_speed: T,
+    /// Sample time, s.
+    pub sample_time: T,
+}
+
+impl<T: Real> TerrainParams<T> {
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`], [`Error::NonPositive`] or [`Error::Negative`] naming the field;
+    /// [`Error::OutOfRange`] naming `"loose_above"` if it is below `firm_below`.
+    pub fn validate(&self) -> Result<(), Error> {
+        positive(self.gear_ratio, "gear_ratio")?;
+        positive(self.wheel_radius, "wheel_radius")?;
+        positive(self.normal_load, "normal_load")?;
+        non_negative(self.firm_below, "firm_below")?;
+        finite(self.loose_above, "loose_above")?;
+        if self.loose_above < self.firm_below {
+            return Err(Error::OutOfRange {
+                name: "loose_above",
+                expected: "at least firm_below",
+            });
+        }
+        non_negative(self.min_dwell, "min_dwell")?;
+        non_negative(self.min_speed, "min_speed")?;
+        positive(self.sample_time, "sample_time")?;
+        Ok(())
+    }
+}
+
+/// Everything one [`TerrainEstimator::step`] computed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TerrainOutput<T> {
+    /// Estimated rolling-resistance coefficient f̂ (dimensionless).
+    pub coefficient: T,
+    /// Rolling-resistance force n·T̂/r, N.
+    pub force: T,
+    /// The class this sample alone suggests (hysteresis applied, dwell not).
+    pub candidate: Surface,
+    /// The class after hysteresis and dwell.
+    pub surface: Surface,
+    /// Whether the wheel turned fast enough for a verdict.
+    pub moving: bool,
+    /// Whether `surface` changed at this sample.
+    pub changed: bool,
+}
+
+/// Per-wheel terrain classification from the rolling torque (see the [module docs](self)).
+///
+/// ```
+/// use terrain_observer::{Surface, TerrainEstimator, TerrainParams};
+/// let p = TerrainParams { gear_ratio: 10.0_f64, wheel_radius: 0.05, normal_load: 14.7,
+///     firm_below: 0.06, loose_above: 0.12, min_dwell: 0.1, min_speed: 5.0, sample_time: 1e-3 };
+/// let mut est = TerrainEstimator::new(p)?;
+/// // sand: f = 0.25 → T_roll = f·N·r/n = 0.018375 N·m at the motor
+/// let mut out = est.step(0.018375, 60.0)?;
+/// approx::assert_relative_eq!(out.coefficient, 0.25, max_relative = 1e-12);
+/// for _ in 0..100 { out = est.step(0.018375, 60.0)?; }
+/// assert_eq!(out.surface, Surface::Loose);
+/// # Ok::<(), terrain_observer::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TerrainEstimator<T> {
+    params: TerrainParams<T>,
+    to_coefficient: T,
+    dwell_samples: u32,
+    surface: Surface,
+    pending: Surface,
+    pending_samples: u32,
+}
+
+impl<T: Real> TerrainEstimator<T> {
+    /// Validates `params` and starts with no verdict.
+    ///
+    /// # Errors
+    /// See [`TerrainParams::validate`].
+    pub fn new(params: TerrainParams<T>) -> Result<Self, Error> {
+        params.validate()?;
+        let samples = (params.min_dwell / params.sample_time).ceil();
+        let dwell_samples = num_traits::ToPrimitive::to_u32(
+            &nalgebra::try_convert::<T, f64>(samples).unwrap_or(0.0),
+        )
+        .unwrap_or(u32::MAX);
+        Ok(Self {
+            params,
+            to_coefficient: params.gear_ratio / (params.wheel_radius * params.normal_load),
+            dwell_samples,
+            surface: Surface::Unknown,
+            pending: Surface::Unknown,
+            pending_samples: 0,
+        })
+    }
+
+    /// Classifies one sample of rolling torque at the motor shaft `rolling_torque` (N·m)
+    /// while the motor turns at `speed` (rad/s).
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] naming `"rolling_torque"` or `"speed"`; the state is then unchanged.
+    pub fn step(&mut self, rolling_torque: T, speed: T) -> Result<TerrainOutput<T>, Error> {
+        if !both_finite(rolling_torque, speed) {
+            finite(rolling_torque, "rolling_torque")?;
+            return Err(Error::NonFinite { name: "speed" });
+        }
+        let coefficient = rolling_torque * self.to_coefficient;
+        let p = &self.params;
+        let candidate = if coefficient > p.loose_above {
+            Surface::Loose
+        } else if coefficient < p.firm_below {
+            Surface::Firm
+        } else {
+            self.surface
+        };
+        let moving = speed.abs() >= p.min_speed;
+        let before = self.surface;
+        if !moving || candidate == self.surface {
+            self.pending = self.surface;
+            self.pending_samples = 0;
+        } else {
+            if candidate != self.pending {
+                self.pending = candidate;
+                self.pending_samples = 0;
+            }
+            self.pending_samples = self.pending_samples.saturating_add(1);
+            if self.pending_samples >= self.dwell_samples {
+                self.surface = candidate;
+                self.pending_samples = 0;
+            }
+        }
+        Ok(TerrainOutput {
+            coefficient,
+            force: coefficient * p.normal_load,
+            candidate,
+            surface: self.surface,
+            moving,
+            changed: self.surface != before,
+        })
+    }
+
+    /// The current class.
+    pub fn surface(&self) -> Surface {
+        self.surface
+    }
+
+    /// The settings.
+    pub fn params(&self) -> &TerrainParams<T> {
+        &self.params
+    }
+
+    /// How many samples a new class must persist (⌈min_dwell / Ts⌉).
+    pub fn dwell_samples(&self) -> u32 {
+        self.dwell_samples
+    }
+
+    /// Back to no verdict.
+    pub fn reset(&mut self) {
+        self.surface = Surface::Unknown;
+        self.pending = Surface::Unknown;
+        self.pending_samples = 0;
+    }
+}
+
+/// The two wheels' rolling torques compared (what the torque-difference controller consumes).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PairOutput<T> {
+    /// ΔT = T_left − T_right, N·m.
+    pub difference: T,
+    /// |ΔT|, N·m.
+    pub magnitude: T,
+    /// The wheel with more reaction torque (`None` when they are equal).
+    pub heavier: Option<Side>,
+    /// |ΔT| is outside the dead band: one wheel meets more resistance and slips.
+    pub slip_suspected: bool,
+}
+
+/// Compares the two wheels' rolling torques with a dead band δ:
+///
+/// ```text
+/// ΔT = T_left − T_right;   slip suspected ⇔ |ΔT| > δ;   heavier = sign of ΔT
+/// ```
+///
+/// ```
+/// use terrain_observer::{Side, WheelPair};
+/// let pair = WheelPair::new(0.005_f64)?;
+/// let out = pair.compare(0.02, 0.004);
+/// assert_eq!(out.heavier, Some(Side::Left));
+/// assert!(out.slip_suspected);
+/// assert!(!pair.compare(0.004, 0.006).slip_suspected);
+/// # Ok::<(), terrain_observer::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WheelPair<T> {
+    dead_band: T,
+}
+
+impl<T: Real> WheelPair<T> {
+    /// A comparison with dead band `dead_band` (N·m, ≥ 0).
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] or [`Error::Negative`] naming `"dead_band"`.
+    pub fn new(dead_band: T) -> Result<Self, Error> {
+        Ok(Self {
+            dead_band: non_negative(dead_band, "dead_band")?,
+        })
+    }
+
+    /// Compares one sample; a non-finite torque gives a non-finite difference and no slip
+    /// verdict (`slip_suspected` is false, `heavier` is `None`).
+    #[inline]
+    pub fn compare(&self, left: T, right: T) -> PairOutput<T> {
+        let difference = left - right;
+        let magnitude = difference.abs();
+        let heavier = if difference > T::zero() {
+            Some(Side::Left)
+        } else if difference < T::zero() {
+            Some(Side::Right)
+        } else {
+            None
+        };
+        PairOutput {
+            difference,
+            magnitude,
+            heavier,
+            slip_suspected: magnitude > self.dead_band,
+        }
+    }
+
+    /// The dead band δ, N·m.
+    pub fn dead_band(&self) -> T {
+        self.dead_band
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn params() -> TerrainParams<f64> {
+        TerrainParams {
+            gear_ratio: 10.0,
+            wheel_radius: 0.05,
+            normal_load: 14.7,
+            firm_below: 0.06,
+            loose_above: 0.12,
+            min_dwell: 0.05,
+            min_speed: 5.0,
+            sample_time: 1e-3,
+        }
+    }
+
+    fn torque_for(f: f64) -> f64 {
+        f * 14.7 * 0.05 / 10.0
+    }
+
+    #[test]
+    fn the_first_verdict_waits_for_the_dwell_time() {
+        let mut e = TerrainEstimator::new(params()).unwrap();
+        assert_eq!(e.dwell_samples(), 50);
+        for _ in 0..49 {
+            assert_eq!(
+                e.step(torque_for(0.015), 50.0).unwrap().surface,
+                Surface::Unknown
+            );
+        }
+        let out = e.step(torque_for(0.015), 50.0).unwrap();
+        assert_eq!(out.surface, Surface::Firm);
+        assert!(out.changed);
+    }
+
+    #[test]
+    fn inside_the_hysteresis_band_the_class_stays() {
+        let mut e = TerrainEstimator::new(params()).unwrap();
+        for _ in 0..60 {
+            e.step(torque_for(0.3), 50.0).unwrap();
+        }
+        assert_eq!(e.surface(), Surface::Loose);
+        for _ in 0..500 {
+            assert_eq!(
+                e.step(torque_for(0.07), 50.0).unwrap().surface,
+                Surface::Loose
+            );
+        }
+    }
+
+    #[test]
+    fn a_short_excursion_does_not_flip_the_class() {
+        let mut e = TerrainEstimator::new(params()).unwrap();
+        for _ in 0..60 {
+            e.step(torque_for(0.015), 50.0).unwrap();
+        }
+        for k in 0..1000 {
+            let f = if k % 40 < 30 { 0.3 } else { 0.015 };
+            e.step(torque_for(f), 50.0).unwrap();
+        }
+        assert_eq!(e.surface(), Surface::Firm);
+    }
+
+    #[test]
+    fn no_verdict_is_made_near_standstill() {
+        let mut e = TerrainEstimator::new(params()).unwrap();
+        for _ in 0..200 {
+            let out = e.step(torque_for(0.3), 1.0).unwrap();
+            assert!(!out.moving);
+        }
+        assert_eq!(e.surface(), Surface::Unknown);
+    }
+
+    #[test]
+    fn bad_samples_and_parameters_are_named() {
+        let mut e = TerrainEstimator::new(params()).unwrap();
+        assert_eq!(
+            e.step(f64::NAN, 1.0),
+            Err(Error::NonFinite {
+                name: "rolling_torque"
+            })
+        );
+        assert_eq!(
+            e.step(0.0, f64::INFINITY),
+            Err(Error::NonFinite { name: "speed" })
+        );
+        let mut p = params();
+        p.loose_above = 0.01;
+        assert_eq!(
+            TerrainEstimator::new(p),
+            Err(Error::OutOfRange {
+                name: "loose_above",
+                expected: "at least firm_below"
+            })
+        );
+        p = params();
+        p.normal_load = 0.0;
+        assert_eq!(
+            TerrainEstimator::new(p),
+            Err(Error::NonPositive {
+                name: "normal_load"
+            })
+        );
+    }
+
+    #[test]
+    fn the_pair_names_the_heavier_wheel_on_both_sides() {
+        let pair = WheelPair::new(0.01).unwrap();
+        let l = pair.compare(0.05, 0.01);
+        assert_eq!(
+            (l.heavier, l.slip_suspected, l.difference),
+            (Some(Side::Left), true, 0.05 - 0.01)
+        );
+        let r = pair.compare(0.01, 0.05);
+        assert_eq!((r.heavier, r.slip_suspected), (Some(Side::Right), true));
+        assert!(
+            !pair.compare(0.02, 0.01).slip_suspected,
+            "exactly at the band edge is inside"
+        );
+        assert_eq!(pair.compare(0.02, 0.02).heavier, None);
+        assert_eq!(
+            WheelPair::new(-1.0),
+            Err(Error::Negative { name: "dead_band" })
+        );
+        assert!(!pair.compare(f64::NAN, 0.0).slip_suspected);
+    }
+}
