@@ -184,7 +184,7 @@ impl<T: Real> MotorParams<T> {
     /// Friction torque at the shaft for a caller that simulates friction as part of the load:
     ///
     /// ```text
-    /// T_f(ω) = B ω + C sgn_ε(ω),   sgn_ε(ω) = ω / (|ω| + ε)      (N·m; ε in rad/s)
+    /// T_f(ω) = B ω + C sgn_ε(ω),   sgn_ε(ω) = clamp(ω/ε, −1, 1)      (N·m; ε in rad/s)
     /// ```
     ///
     /// It has the sign of ω (friction opposes motion); `epsilon = 0` gives the hard sign.
@@ -369,7 +369,8 @@ mod tests {
         assert!(p.friction_torque(2.0, 0.01) > 0.0);
         assert!(p.friction_torque(-2.0, 0.01) < 0.0);
         assert_eq!(p.friction_torque(0.0, 0.01), 0.0);
-        assert_relative_eq!(p.coulomb_torque(0.01, 0.01), 0.5 * 0.01901);
+        assert_relative_eq!(p.coulomb_torque(0.005, 0.01), 0.5 * 0.01901);
+        assert_eq!(p.coulomb_torque(0.02, 0.01), 0.01901);
     }
 
     #[test]

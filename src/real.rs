@@ -23,26 +23,58 @@ pub(crate) fn c<T: Real>(x: f64) -> T {
     nalgebra::convert(x)
 }
 
-/// Smooth sign with a linear zone of width `epsilon` around zero.
+/// Smooth sign: the sign function with a linear zone of half-width `epsilon` around zero.
 ///
 /// ```text
-/// sgn_ε(x) = x / (|x| + ε)      ε ≥ 0;  ε = 0 gives the hard sign (and 0 at x = 0)
+/// sgn_ε(x) = clamp(x / ε, −1, 1)      ε > 0
+/// sgn_0(x) = sign(x), and 0 at x = 0
 /// ```
 ///
-/// It is odd, monotone, bounded by ±1, continuous for ε > 0, and reaches ±0.5 at x = ±ε,
-/// ±0.99 at x = ±99ε. Coulomb friction written as `C·sgn_ε(ω)` therefore has no jump at
-/// standstill, which keeps observers and integrators from chattering.
+/// It is odd, monotone, continuous for ε > 0, and exactly ±1 for |x| ≥ ε, so Coulomb
+/// friction written as `C·sgn_ε(ω)` has its full magnitude once the shaft turns and no jump
+/// at standstill (which keeps observers and integrators from chattering). A rational form
+/// x/(|x| + ε) would still be 1.2 % short of ±1 at x = 80ε.
 ///
 /// ```
 /// use terrain_observer::smooth_sign;
-/// assert_eq!(smooth_sign(1.0_f64, 1.0), 0.5);
+/// assert_eq!(smooth_sign(0.25_f64, 0.5), 0.5);
+/// assert_eq!(smooth_sign(3.0_f64, 0.5), 1.0);
 /// assert_eq!(smooth_sign(-3.0_f64, 0.0), -1.0);
 /// assert_eq!(smooth_sign(0.0_f64, 0.0), 0.0);
 /// ```
 #[inline]
 pub fn smooth_sign<T: Real>(x: T, epsilon: T) -> T {
-    let d = x.abs() + epsilon;
-    if d > T::zero() { x / d } else { T::zero() }
+    clamp_unit(x * reciprocal_width(epsilon))
+}
+
+/// `1/ε`, or a huge finite gain for ε = 0 (hard sign, 0 at 0): the factor of
+/// [`smooth_sign`] that can be computed once.
+#[inline]
+pub(crate) fn reciprocal_width<T: Real>(epsilon: T) -> T {
+    if epsilon > T::zero() {
+        T::one() / epsilon
+    } else {
+        c(1e30)
+    }
+}
+
+/// `clamp(x, lo, hi)` by comparisons (one `max` and one `min` instruction on x86; the
+/// NaN-aware `f64::max`/`min` cost several); NaN stays NaN. Requires `lo ≤ hi`.
+#[inline(always)]
+pub(crate) fn clamp<T: Real>(x: T, lo: T, hi: T) -> T {
+    if x > hi {
+        hi
+    } else if x < lo {
+        lo
+    } else {
+        x
+    }
+}
+
+/// `clamp(x, −1, 1)`; NaN stays NaN.
+#[inline(always)]
+pub(crate) fn clamp_unit<T: Real>(x: T) -> T {
+    clamp(x, -T::one(), T::one())
 }
 
 /// Checks that `x` is finite.

@@ -21,12 +21,14 @@ use crate::Error;
 use crate::dob::{ObserverOutput, ObserverParams, refusal};
 use crate::lowpass::LowPass;
 use crate::motor::MotorParams;
-use crate::real::{Real, finite, finite_fast, non_negative, smooth_sign};
+use crate::real::{
+    Real, clamp_unit, finite, finite_fast, non_negative, reciprocal_width, smooth_sign,
+};
 
 /// The friction model removed by the rolling torque observer.
 ///
 /// ```text
-/// T_f(ω) = B_n ω + C_n sgn_ε(ω)       B_n: N·m·s/rad, C_n: N·m, ε: rad/s
+/// T_f(ω) = B_n ω + C_n sgn_ε(ω),  sgn_ε(ω) = clamp(ω/ε, −1, 1)   B_n: N·m·s/rad, C_n: N·m, ε: rad/s
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -55,7 +57,8 @@ impl<T: Real> Friction<T> {
     /// use terrain_observer::{Friction, MotorParams};
     /// let f = Friction::from_motor(&MotorParams::<f64>::platform_motor_1(), 0.5);
     /// assert_eq!(f.coulomb, 0.01901);
-    /// approx::assert_relative_eq!(f.torque(0.5), 0.3711e-3 * 0.5 + 0.5 * 0.01901);
+    /// approx::assert_relative_eq!(f.torque(0.25), 0.3711e-3 * 0.25 + 0.5 * 0.01901);
+    /// approx::assert_relative_eq!(f.torque(2.0), 0.3711e-3 * 2.0 + 0.01901);
     /// ```
     pub fn from_motor(motor: &MotorParams<T>, epsilon: T) -> Self {
         Self {
@@ -111,6 +114,9 @@ pub struct RollingTorqueObserver<T> {
     filter: LowPass<T>,
     kt: T,
     jg: T,
+    viscous: T,
+    coulomb: T,
+    inv_epsilon: T,
     friction: Friction<T>,
 }
 
@@ -126,6 +132,9 @@ impl<T: Real> RollingTorqueObserver<T> {
             filter,
             kt: params.torque_constant,
             jg: params.inertia * params.cutoff,
+            viscous: friction.viscous,
+            coulomb: friction.coulomb,
+            inv_epsilon: reciprocal_width(friction.epsilon),
             friction,
         })
     }
@@ -138,25 +147,50 @@ impl<T: Real> RollingTorqueObserver<T> {
     /// unchanged.
     #[inline]
     pub fn step(&mut self, current: T, speed: T) -> Result<ObserverOutput<T>, Error> {
-        let inertia_term = self.jg * speed;
-        let friction = self.friction.torque(speed);
-        let u = self.kt * current + (inertia_term - friction);
-        let y = self.filter.peek(u);
-        let torque = y - inertia_term;
+        let out = self.evaluate(current, speed)?;
+        self.commit(&out);
+        Ok(out)
+    }
+
+    /// What [`step`](Self::step) would return, without changing the state; pair it with
+    /// [`commit`](Self::commit) to update several parts of a controller all or nothing.
+    ///
+    /// # Errors
+    /// As for [`step`](Self::step).
+    #[inline]
+    pub(crate) fn evaluate(&self, current: T, speed: T) -> Result<ObserverOutput<T>, Error> {
+        let out = self.compute(current, speed);
         // One test covers all: a non-finite current or speed, or an overflow in u or y, makes
         // the torque non-finite (b0 > 0 is guaranteed by the filter's validation).
-        if finite_fast(torque) {
-            self.filter.commit(u, y);
-            Ok(ObserverOutput {
-                torque,
-                filter_input: u,
-                filtered: y,
-                inertia_term,
-                friction,
-            })
+        if finite_fast(out.torque) {
+            Ok(out)
         } else {
             Err(refusal(current, speed))
         }
+    }
+
+    /// The step's arithmetic without the check; the output is valid to commit only if its
+    /// `torque` is finite.
+    #[inline(always)]
+    pub(crate) fn compute(&self, current: T, speed: T) -> ObserverOutput<T> {
+        let inertia_term = self.jg * speed;
+        // Friction::torque with 1/ε precomputed (no division on the hot path)
+        let friction = self.viscous * speed + self.coulomb * clamp_unit(speed * self.inv_epsilon);
+        let u = self.kt * current + (inertia_term - friction);
+        let y = self.filter.peek(u);
+        ObserverOutput {
+            torque: y - inertia_term,
+            filter_input: u,
+            filtered: y,
+            inertia_term,
+            friction,
+        }
+    }
+
+    /// Takes in a sample that [`evaluate`](Self::evaluate) accepted.
+    #[inline]
+    pub(crate) fn commit(&mut self, out: &ObserverOutput<T>) {
+        self.filter.commit(out.filter_input, out.filtered);
     }
 
     /// The last estimate at `speed`, N·m.

@@ -160,6 +160,12 @@ impl<T: Real> TerrainEstimator<T> {
             finite(rolling_torque, "rolling_torque")?;
             return Err(Error::NonFinite { name: "speed" });
         }
+        Ok(self.update(rolling_torque, speed))
+    }
+
+    /// [`step`](Self::step) for inputs known to be finite.
+    #[inline(always)]
+    pub(crate) fn update(&mut self, rolling_torque: T, speed: T) -> TerrainOutput<T> {
         let coefficient = rolling_torque * self.to_coefficient;
         let p = &self.params;
         let candidate = if coefficient > p.loose_above {
@@ -185,14 +191,14 @@ impl<T: Real> TerrainEstimator<T> {
                 self.pending_samples = 0;
             }
         }
-        Ok(TerrainOutput {
+        TerrainOutput {
             coefficient,
             force: coefficient * p.normal_load,
             candidate,
             surface: self.surface,
             moving,
             changed: self.surface != before,
-        })
+        }
     }
 
     /// The current class.

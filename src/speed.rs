@@ -1,0 +1,327 @@
+//! The PI speed loop of each wheel (paper section 2.7, Fig. 6), with anti-windup, voltage
+//! limits and an optional feedforward of the observed load torque.
+//!
+//! ```text
+//! e = ω_ref − ω                                   (motor rad/s)
+//! P = Kp·e                                        (V)
+//! I[k] = I[k−1] + Ki·Ts·e[k]                      (V; conditional integration, below)
+//! F = K_ff·T̂                                      (V; K_ff = R_n/Kt_n turns torque into the
+//!                                                  stall voltage that produces it; 0 = off)
+//! v = P + I + F,   V = clamp(v, V_min, V_max)
+//! ```
+//!
+//! Anti-windup by conditional integration (clamping): the integral is not advanced when the
+//! output is saturated and the error would drive it further into saturation, and it is kept
+//! within [V_min, V_max] itself. Under arbitrarily long saturation the integral therefore
+//! stays bounded, and when the error changes sign the loop leaves saturation at once, without
+//! having to unwind a wound-up integral.
+
+use crate::Error;
+use crate::real::{Real, clamp, finite, finite_fast, non_negative};
+
+/// Settings of a [`SpeedController`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct SpeedParams<T> {
+    /// Proportional gain Kp, V/(rad/s).
+    pub kp: T,
+    /// Integral gain Ki, V/rad.
+    pub ki: T,
+    /// Load-torque feedforward gain K_ff, V/(N·m) (R_n/Kt_n, or 0 for none).
+    pub feedforward: T,
+    /// Lowest voltage, V.
+    pub voltage_min: T,
+    /// Highest voltage, V (> `voltage_min`).
+    pub voltage_max: T,
+    /// Sample time Ts, s.
+    pub sample_time: T,
+}
+
+impl<T: Real> SpeedParams<T> {
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] or [`Error::Negative`] naming the field; [`Error::OutOfRange`]
+    /// naming `"voltage_max"` if it is not above `voltage_min`; [`Error::NonPositive`] for
+    /// `sample_time`.
+    pub fn validate(&self) -> Result<(), Error> {
+        non_negative(self.kp, "kp")?;
+        non_negative(self.ki, "ki")?;
+        non_negative(self.feedforward, "feedforward")?;
+        finite(self.voltage_min, "voltage_min")?;
+        finite(self.voltage_max, "voltage_max")?;
+        if self.voltage_max <= self.voltage_min {
+            return Err(Error::OutOfRange {
+                name: "voltage_max",
+                expected: "above voltage_min",
+            });
+        }
+        crate::real::positive(self.sample_time, "sample_time")?;
+        Ok(())
+    }
+}
+
+/// Everything one [`SpeedController::step`] computed.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SpeedOutput<T> {
+    /// e = ω_ref − ω, rad/s.
+    pub error: T,
+    /// Kp·e, V.
+    pub proportional: T,
+    /// The integral after this step, V.
+    pub integral: T,
+    /// K_ff·T̂, V.
+    pub feedforward: T,
+    /// P + I + F before the limits, V.
+    pub unsaturated: T,
+    /// The voltage to apply, V.
+    pub voltage: T,
+    /// Whether the limits were hit.
+    pub saturated: bool,
+}
+
+/// A PI speed controller with conditional-integration anti-windup (see the
+/// [module docs](self)).
+///
+/// ```
+/// use terrain_observer::{SpeedController, SpeedParams};
+/// let p = SpeedParams { kp: 0.5_f64, ki: 20.0, feedforward: 0.0, voltage_min: -12.0, voltage_max: 12.0, sample_time: 1e-3 };
+/// let mut pi = SpeedController::new(p)?;
+/// let out = pi.step(10.0, 4.0, 0.0)?; // 6 rad/s short
+/// approx::assert_relative_eq!(out.voltage, 0.5 * 6.0 + 20.0 * 1e-3 * 6.0);
+/// // far off: saturates, and the integral does not wind up
+/// for _ in 0..10_000 { pi.step(1000.0, 0.0, 0.0)?; }
+/// assert!(pi.integral() <= 12.0);
+/// # Ok::<(), terrain_observer::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpeedController<T> {
+    params: SpeedParams<T>,
+    ki_ts: T,
+    integral: T,
+}
+
+impl<T: Real> SpeedController<T> {
+    /// Validates `params`; the integral starts at zero.
+    ///
+    /// # Errors
+    /// See [`SpeedParams::validate`].
+    pub fn new(params: SpeedParams<T>) -> Result<Self, Error> {
+        params.validate()?;
+        Ok(Self {
+            params,
+            ki_ts: params.ki * params.sample_time,
+            integral: T::zero(),
+        })
+    }
+
+    /// One control period: reference and measured speed (rad/s), observed load torque (N·m,
+    /// for the feedforward).
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] naming `"reference"`, `"speed"` or `"load_torque"` (or `"error"`
+    /// if their difference overflows); the state is then unchanged.
+    #[inline]
+    pub fn step(
+        &mut self,
+        reference: T,
+        speed: T,
+        load_torque: T,
+    ) -> Result<SpeedOutput<T>, Error> {
+        let out = self.evaluate(reference, speed, load_torque)?;
+        self.commit(&out);
+        Ok(out)
+    }
+
+    #[inline]
+    pub(crate) fn evaluate(
+        &self,
+        reference: T,
+        speed: T,
+        load_torque: T,
+    ) -> Result<SpeedOutput<T>, Error> {
+        let out = self.compute(reference, speed, load_torque);
+        if !finite_fast(out.error + out.feedforward) {
+            finite(reference, "reference")?;
+            finite(speed, "speed")?;
+            finite(load_torque, "load_torque")?;
+            return Err(Error::NonFinite { name: "error" });
+        }
+        Ok(out)
+    }
+
+    /// The step's arithmetic without the check; valid to commit only if `error + feedforward`
+    /// (and with it the integral and the voltage) is finite.
+    #[inline(always)]
+    pub(crate) fn compute(&self, reference: T, speed: T, load_torque: T) -> SpeedOutput<T> {
+        let p = &self.params;
+        let error = reference - speed;
+        let feedforward = p.feedforward * load_torque;
+        let proportional = p.kp * error;
+        let advanced = clamp(
+            self.integral + self.ki_ts * error,
+            p.voltage_min,
+            p.voltage_max,
+        );
+        let trial = proportional + advanced + feedforward;
+        // conditional integration: hold the integral if it would push further into saturation
+        let winding = (trial > p.voltage_max && error > T::zero())
+            || (trial < p.voltage_min && error < T::zero());
+        let integral = if winding { self.integral } else { advanced };
+        let unsaturated = proportional + integral + feedforward;
+        // P + F can only overflow to ±∞ here (both finite, of opposite sign at worst ∞ − ∞
+        // cannot occur since error + feedforward is finite); the clamp maps ±∞ to a limit
+        let voltage = clamp(unsaturated, p.voltage_min, p.voltage_max);
+        SpeedOutput {
+            error,
+            proportional,
+            integral,
+            feedforward,
+            unsaturated,
+            voltage,
+            saturated: unsaturated > p.voltage_max || unsaturated < p.voltage_min,
+        }
+    }
+
+    #[inline]
+    pub(crate) fn commit(&mut self, out: &SpeedOutput<T>) {
+        self.integral = out.integral;
+    }
+
+    /// The integral term, V.
+    pub fn integral(&self) -> T {
+        self.integral
+    }
+
+    /// Sets the integral (e.g. to the voltage that holds the current speed, for a bumpless
+    /// start), clamped to the voltage limits.
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] naming `"integral"`.
+    pub fn set_integral(&mut self, integral: T) -> Result<(), Error> {
+        self.integral = clamp(
+            finite(integral, "integral")?,
+            self.params.voltage_min,
+            self.params.voltage_max,
+        );
+        Ok(())
+    }
+
+    /// Integral back to zero.
+    pub fn reset(&mut self) {
+        self.integral = T::zero();
+    }
+
+    /// The settings.
+    pub fn params(&self) -> &SpeedParams<T> {
+        &self.params
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Discretisation, Motor, MotorParams};
+
+    fn params() -> SpeedParams<f64> {
+        SpeedParams {
+            kp: 0.3,
+            ki: 6.0,
+            feedforward: 0.0,
+            voltage_min: -12.0,
+            voltage_max: 12.0,
+            sample_time: 1e-3,
+        }
+    }
+
+    #[test]
+    fn voltage_limits_must_be_ordered() {
+        let p = SpeedParams {
+            voltage_min: 5.0,
+            voltage_max: 5.0,
+            ..params()
+        };
+        assert_eq!(
+            SpeedController::new(p),
+            Err(Error::OutOfRange {
+                name: "voltage_max",
+                expected: "above voltage_min"
+            })
+        );
+        let p = SpeedParams {
+            ki: -1.0,
+            ..params()
+        };
+        assert_eq!(SpeedController::new(p), Err(Error::Negative { name: "ki" }));
+    }
+
+    /// A platform motor asked for an impossible 500 rad/s for 10 s saturates; the integral
+    /// stays within the limits, and when the reference drops to 40 rad/s the loop is back
+    /// within 1 rad/s of it in under 0.25 s (the motor's own time constant is 0.34 s).
+    #[test]
+    fn under_long_saturation_the_integral_stays_bounded_and_recovers_quickly() {
+        let mut pi = SpeedController::new(params()).unwrap();
+        let mut m = Motor::new(
+            MotorParams::<f64>::platform_motor_1(),
+            1e-3,
+            Discretisation::ZeroOrderHold,
+        )
+        .unwrap();
+        let mut w = 0.0;
+        for _ in 0..10_000 {
+            let out = pi.step(500.0, w, 0.0).unwrap();
+            assert!(out.saturated);
+            assert!(pi.integral().abs() <= 12.0);
+            w = m.step(out.voltage, 0.0).unwrap().speed;
+        }
+        let mut recovered_at = None;
+        for k in 0..2000 {
+            let out = pi.step(40.0, w, 0.0).unwrap();
+            w = m.step(out.voltage, 0.0).unwrap().speed;
+            if recovered_at.is_none() && (w - 40.0).abs() < 1.0 {
+                recovered_at = Some(k);
+            }
+        }
+        let k = recovered_at.expect("never recovered");
+        assert!(k < 250, "recovered after {k} ms");
+        assert!((w - 40.0).abs() < 0.1, "{w}");
+    }
+
+    #[test]
+    fn feedforward_adds_r_over_kt_times_the_torque() {
+        let p = SpeedParams {
+            feedforward: 8.062 / 0.1196,
+            ki: 0.0,
+            ..params()
+        };
+        let mut pi = SpeedController::new(p).unwrap();
+        let out = pi.step(10.0, 10.0, 0.01).unwrap();
+        approx::assert_relative_eq!(out.voltage, 0.01 * 8.062 / 0.1196);
+    }
+
+    #[test]
+    fn a_refused_sample_keeps_the_integral() {
+        let mut pi = SpeedController::new(params()).unwrap();
+        pi.step(10.0, 0.0, 0.0).unwrap();
+        let before = pi;
+        assert_eq!(
+            pi.step(f64::NAN, 0.0, 0.0),
+            Err(Error::NonFinite { name: "reference" })
+        );
+        assert_eq!(
+            pi.step(1.0, f64::INFINITY, 0.0),
+            Err(Error::NonFinite { name: "speed" })
+        );
+        assert_eq!(
+            pi.step(1.0, 0.0, f64::NAN),
+            Err(Error::NonFinite {
+                name: "load_torque"
+            })
+        );
+        assert_eq!(
+            pi.step(f64::MAX, -f64::MAX, 0.0),
+            Err(Error::NonFinite { name: "error" })
+        );
+        assert_eq!(pi, before);
+    }
+}
