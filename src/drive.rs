@@ -303,9 +303,16 @@ fn reduce<T: Real>(base: T, reduction: T) -> T {
 impl<T: Real> DriveParams<T> {
     /// Settings for the simulated platform of the `sim` module and the examples: two
     /// Table 1 motors in the documented B reading, gear ratio 10, wheels of 0.05 m radius,
-    /// half track 0.1 m, 1 kHz control, RTOB cut-off 60 rad/s with Coulomb removal, PI
-    /// Kp = 0.15 V·s/rad, Ki = 3 V/rad, ±12 V, torque controller δ = 2 mN·m, Kp = 1500,
-    /// Kd = 5, τ_d = 20 ms, u_max = 40 rad/s, k_high = 0.85, k_low = 0.15.
+    /// half track 0.1 m, 1 kHz control, RTOB cut-off G = 10 rad/s (Tustin) with Coulomb
+    /// removal, PI Kp = 0.15 V·s/rad, Ki = 3 V/rad with R/Kt load feedforward, ±12 V, torque
+    /// controller δ = 2 mN·m, Kp = 800 (rad/s)/(N·m), Kd = 5, τ_d = 20 ms, u_max = 40 rad/s,
+    /// k_high = 0.85, k_low = 0.15.
+    ///
+    /// Tuning: the speed difference that makes the wheels' contacts move together is the sand
+    /// wheel's slip times its speed, s·ω ≈ 0.148 × 60 = 8.9 rad/s at 0.3 m/s, for a torque
+    /// difference r·N·(f_sand − f_cement)/n ≈ 15 mN·m, so Kp·(k_high − k_low) ≈ 580, Kp ≈ 830.
+    /// G = 10 rad/s keeps the encoder's quantisation (J·G·Δω ≈ 2 mN·m at 16384 counts/rev)
+    /// near the dead band; the estimate then settles in 5/G = 0.5 s.
     pub fn platform_default() -> Self {
         let c = |x: f64| -> T { nalgebra::convert(x) };
         let ts = c(1e-3);
@@ -314,7 +321,7 @@ impl<T: Real> DriveParams<T> {
             WheelParams {
                 observer: ObserverParams::from_motor(
                     &m,
-                    c(60.0),
+                    c(10.0),
                     ts,
                     crate::Discretisation::Tustin,
                 ),
@@ -345,7 +352,7 @@ impl<T: Real> DriveParams<T> {
             },
             torque: TorqueDiffParams {
                 dead_band: c(0.002),
-                kp: c(1500.0),
+                kp: c(800.0),
                 kd: c(5.0),
                 derivative_time_constant: c(0.02),
                 output_limit: c(40.0),

@@ -15,6 +15,8 @@ pub mod lowpass;
 pub mod motor;
 mod real;
 pub mod rtob;
+#[cfg(feature = "sim")]
+pub mod sim;
 pub mod speed;
 pub mod terrain;
 pub mod torque_diff;

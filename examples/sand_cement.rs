@@ -1,0 +1,374 @@
+//! The paper's experiment in simulation (section 3, Figs. 9 to 13): a two-wheel robot drives
+//! 3 m along a straight line at 0.3 m/s; from x = 0.5 m to 2.5 m the left wheel runs on sand
+//! while the right stays on cement.
+//!
+//! ```sh
+//! cargo run --release --example sand_cement              # writes into target/sand_cement/
+//! cargo run --release --example sand_cement -- --out DIR
+//! ```
+//!
+//! Runs: (1) both wheels on cement, (2) left wheel on sand without the algorithm, (3) with it,
+//! (4) the mirror case, right wheel on sand, with it, and (5) the mirror without it, for
+//! comparison. It prints a table of the metrics and writes into the output folder:
+//!
+//! - `cement.csv`, `sand_without.csv`, `sand_with.csv`, `sand_right_with.csv`,
+//!   `sand_right_without.csv`: one row per control period (1 ms). Columns: `t_s` time;
+//!   `x_m`, `y_m` position (the line is the x axis, left is +y); `heading_rad`;
+//!   `left_speed_rad_s`, `right_speed_rad_s` motor speeds; `left_ref_rad_s`,
+//!   `right_ref_rad_s` the speed loops' references after the torque-difference reduction;
+//!   `left_torque_est_nm`, `right_torque_est_nm` the rolling torque observers' estimates and
+//!   `left_torque_true_nm`, `right_torque_true_nm` the simulator's load torques r·F/n, all at
+//!   the motor shaft; `left_slip`, `right_slip` slip ratios; `left_voltage_v`,
+//!   `right_voltage_v`; `torque_output_rad_s` the torque controller's output u;
+//!   `left_surface`, `right_surface` the terrain estimators' verdicts; `left_ground`,
+//!   `right_ground` the true surfaces.
+//! - `<run>.png`: reaction torques (estimated and true) and reference and actual speed of
+//!   each wheel against time, like the paper's Figs. 9 to 11;
+//! - `paths.png`: the XY paths of runs 2 and 3 (and the mirror pair), like Figs. 12 and 13.
+//!
+//! Figures need a TrueType font: DejaVu Sans from Debian's `fonts-dejavu-core` (which
+//! `.ci/run` installs). Without it the CSV files and the table are still written.
+
+use std::fs;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use plotters::prelude::*;
+use terrain_observer::sim::{Ground, Metrics, Patch, Scenario, TerrainMap, TraceRow, Uniform};
+
+const STRIP: (f64, f64) = (0.5, 2.5);
+
+struct Run {
+    name: &'static str,
+    title: &'static str,
+    map: Box<dyn TerrainMap>,
+    correction: bool,
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let out = parse_out()?;
+    fs::create_dir_all(&out)?;
+    let left = || {
+        Box::new(Patch::left_strip(
+            Ground::CEMENT,
+            Ground::SAND,
+            STRIP.0,
+            STRIP.1,
+        ))
+    };
+    let right = || {
+        Box::new(Patch::right_strip(
+            Ground::CEMENT,
+            Ground::SAND,
+            STRIP.0,
+            STRIP.1,
+        ))
+    };
+    let runs = [
+        Run {
+            name: "cement",
+            title: "Both wheels on cement",
+            map: Box::new(Uniform(Ground::CEMENT)),
+            correction: true,
+        },
+        Run {
+            name: "sand_without",
+            title: "Left wheel on sand, without algorithm",
+            map: left(),
+            correction: false,
+        },
+        Run {
+            name: "sand_with",
+            title: "Left wheel on sand, with algorithm",
+            map: left(),
+            correction: true,
+        },
+        Run {
+            name: "sand_right_with",
+            title: "Right wheel on sand, with algorithm",
+            map: right(),
+            correction: true,
+        },
+        Run {
+            name: "sand_right_without",
+            title: "Right wheel on sand, without algorithm",
+            map: right(),
+            correction: false,
+        },
+    ];
+    let fonts = register_font();
+    println!(
+        "terrain-observer: sand/cement experiment, 0.3 m/s for 3 m, sand from x = {} m to {} m",
+        STRIP.0, STRIP.1
+    );
+    println!(
+        "{:<20} {:>10} {:>10} {:>10} {:>8} {:>8} {:>9} {:>8} {:>14}",
+        "run",
+        "y_final_m",
+        "y_max_m",
+        "heading",
+        "time_s",
+        "path_m",
+        "energy_J",
+        "active",
+        "T_err_rms_mNm"
+    );
+    let mut traces = Vec::new();
+    for run in &runs {
+        let scenario = Scenario {
+            correction: run.correction,
+            ..Scenario::platform()
+        };
+        let result = scenario.run(run.map.as_ref(), true)?;
+        print_row(run.name, &result.metrics);
+        write_csv(&out.join(format!("{}.csv", run.name)), &result.trace)?;
+        if fonts {
+            plot_run(
+                &out.join(format!("{}.png", run.name)),
+                run.title,
+                &result.trace,
+            )?;
+        }
+        traces.push((run.name, result));
+    }
+    let get = |n: &str| {
+        traces
+            .iter()
+            .find(|(name, _)| *name == n)
+            .map(|(_, r)| r)
+            .unwrap()
+    };
+    let (without, with) = (get("sand_without"), get("sand_with"));
+    let (rw, rwo) = (get("sand_right_with"), get("sand_right_without"));
+    println!();
+    println!(
+        "left sand: |y_final| {:.3} m without, {:.3} m with the algorithm: {:.1}x smaller; time {:+.2} s against cement",
+        without.metrics.final_lateral_m.abs(),
+        with.metrics.final_lateral_m.abs(),
+        without.metrics.final_lateral_m.abs() / with.metrics.final_lateral_m.abs(),
+        with.metrics.time_s - get("cement").metrics.time_s
+    );
+    println!(
+        "right sand (mirror): |y_final| {:.3} m without, {:.3} m with: {:.1}x smaller",
+        rwo.metrics.final_lateral_m.abs(),
+        rw.metrics.final_lateral_m.abs(),
+        rwo.metrics.final_lateral_m.abs() / rw.metrics.final_lateral_m.abs()
+    );
+    if fonts {
+        plot_paths(
+            &out.join("paths.png"),
+            &[
+                ("without algorithm", &without.trace, RED),
+                ("with algorithm", &with.trace, BLUE),
+                ("mirror, without", &rwo.trace, RGBColor(230, 140, 140)),
+                ("mirror, with", &rw.trace, RGBColor(120, 150, 230)),
+            ],
+        )?;
+        println!("figures and CSV traces written to {}", out.display());
+    } else {
+        println!(
+            "CSV traces written to {} (no TrueType font found: figures skipped; install fonts-dejavu-core)",
+            out.display()
+        );
+    }
+    Ok(())
+}
+
+fn parse_out() -> Result<PathBuf, String> {
+    let mut args = std::env::args().skip(1);
+    let mut out = PathBuf::from("target/sand_cement");
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--out" => out = args.next().ok_or("--out needs a folder")?.into(),
+            "-h" | "--help" => {
+                println!("usage: sand_cement [--out DIR]   (default target/sand_cement)");
+                std::process::exit(0);
+            }
+            other => {
+                return Err(format!(
+                    "unknown argument {other:?}; usage: sand_cement [--out DIR]"
+                ));
+            }
+        }
+    }
+    Ok(out)
+}
+
+fn print_row(name: &str, m: &Metrics) {
+    println!(
+        "{:<20} {:>+10.4} {:>10.4} {:>+10.4} {:>8.2} {:>8.3} {:>9.1} {:>7.1}% {:>6.2} / {:<5.2}",
+        name,
+        m.final_lateral_m,
+        m.max_lateral_m,
+        m.final_heading_rad,
+        m.time_s,
+        m.path_m,
+        m.energy_j,
+        100.0 * m.active_fraction,
+        1e3 * m.torque_rms_error_nm[0],
+        1e3 * m.torque_rms_error_nm[1]
+    );
+}
+
+fn write_csv(path: &Path, rows: &[TraceRow]) -> std::io::Result<()> {
+    let mut f = BufWriter::new(fs::File::create(path)?);
+    writeln!(f, "{}", TraceRow::CSV_HEADER)?;
+    for r in rows {
+        writeln!(f, "{}", r.csv_line())?;
+    }
+    f.flush()
+}
+
+fn register_font() -> bool {
+    const PATHS: [&str; 3] = [
+        "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+        "/usr/share/fonts/TTF/DejaVuSans.ttf",
+        "/usr/share/fonts/dejavu/DejaVuSans.ttf",
+    ];
+    PATHS
+        .iter()
+        .find_map(|p| fs::read(p).ok())
+        .is_some_and(|bytes| {
+            let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+            plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).is_ok()
+        })
+}
+
+fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = values.fold((f64::MAX, f64::MIN), |(lo, hi), v| (lo.min(v), hi.max(v)));
+    let pad = 0.05 * (hi - lo).max(1e-9);
+    (lo - pad, hi + pad)
+}
+
+type Plot = Result<(), Box<dyn std::error::Error>>;
+
+/// One line of a time plot: label, the value taken from a row, colour.
+type Series = (&'static str, fn(&TraceRow) -> f64, RGBColor);
+
+fn plot_run(path: &Path, title: &str, rows: &[TraceRow]) -> Plot {
+    let root = BitMapBackend::new(path, (1100, 800)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (top, bottom) = root.split_vertically(400);
+    let (red, pink, blue, pale) = (
+        RGBColor(200, 30, 30),
+        RGBColor(240, 160, 160),
+        RGBColor(30, 60, 200),
+        RGBColor(150, 170, 240),
+    );
+    let torques: [Series; 4] = [
+        ("left, observed", |r| 1e3 * r.left_torque_est_nm, red),
+        ("left, true", |r| 1e3 * r.left_torque_true_nm, pink),
+        ("right, observed", |r| 1e3 * r.right_torque_est_nm, blue),
+        ("right, true", |r| 1e3 * r.right_torque_true_nm, pale),
+    ];
+    let speeds: [Series; 4] = [
+        ("left, actual", |r| r.left_speed_rad_s, red),
+        ("left, reference", |r| r.left_ref_rad_s, pink),
+        ("right, actual", |r| r.right_speed_rad_s, blue),
+        ("right, reference", |r| r.right_ref_rad_s, pale),
+    ];
+    let caption = format!("{title}: reaction torques");
+    time_panel(
+        &top,
+        &caption,
+        "torque at motor [mN·m]",
+        rows,
+        &torques,
+        SeriesLabelPosition::UpperRight,
+    )?;
+    time_panel(
+        &bottom,
+        "reference and actual speed of each wheel",
+        "motor speed [rad/s]",
+        rows,
+        &speeds,
+        SeriesLabelPosition::LowerRight,
+    )?;
+    root.present()?;
+    Ok(())
+}
+
+fn time_panel(
+    area: &DrawingArea<BitMapBackend, plotters::coord::Shift>,
+    caption: &str,
+    y_desc: &str,
+    rows: &[TraceRow],
+    series: &[Series],
+    legend: SeriesLabelPosition,
+) -> Plot {
+    let t_max = rows.last().map_or(1.0, |r| r.t_s);
+    let (lo, hi) = range(
+        rows.iter()
+            .flat_map(|r| series.iter().map(move |s| (s.1)(r))),
+    );
+    let mut c = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(64)
+        .build_cartesian_2d(0.0..t_max, lo..hi)?;
+    c.configure_mesh().x_desc("t [s]").y_desc(y_desc).draw()?;
+    for &(label, f, color) in series {
+        c.draw_series(LineSeries::new(
+            rows.iter().map(|r| (r.t_s, f(r))),
+            color.stroke_width(2),
+        ))?
+        .label(label)
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+    }
+    c.configure_series_labels()
+        .position(legend)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()?;
+    Ok(())
+}
+
+fn plot_paths(path: &Path, runs: &[(&str, &Vec<TraceRow>, RGBColor)]) -> Plot {
+    let root = BitMapBackend::new(path, (1100, 600)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (lo, hi) = range(
+        runs.iter()
+            .flat_map(|(_, rows, _)| rows.iter().map(|r| r.y_m)),
+    );
+    let (lo, hi) = (lo.min(-0.2), hi.max(0.2));
+    let mut c = ChartBuilder::on(&root)
+        .caption(
+            "Paths: sand under one wheel from x = 0.5 m to 2.5 m (shaded: left strip)",
+            ("sans-serif", 22),
+        )
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(64)
+        .build_cartesian_2d(-0.1..3.1, lo..hi)?;
+    c.configure_mesh()
+        .x_desc("x [m]")
+        .y_desc("y [m] (left +)")
+        .draw()?;
+    c.draw_series(std::iter::once(Rectangle::new(
+        [(STRIP.0, 0.0), (STRIP.1, hi)],
+        RGBColor(235, 215, 160).mix(0.6).filled(),
+    )))?;
+    c.draw_series(LineSeries::new(
+        [(0.0, 0.0), (3.0, 0.0)],
+        BLACK.stroke_width(1),
+    ))?
+    .label("desired line")
+    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
+    for (label, rows, color) in runs {
+        let color = *color;
+        c.draw_series(LineSeries::new(
+            rows.iter().map(|r| (r.x_m, r.y_m)),
+            color.stroke_width(3),
+        ))?
+        .label(*label)
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(3)));
+    }
+    c.configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()?;
+    root.present()?;
+    Ok(())
+}

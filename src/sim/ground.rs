@@ -1,0 +1,158 @@
+//! Surfaces: the wheel–ground contact's traction curve and rolling resistance.
+//!
+//! ```text
+//! slip ratio     s = (r ω_w − v_c) / max(|r ω_w|, |v_c|, v_ε)        (−1 … 1; > 0 driving)
+//! traction       μ(s) = sgn(s)·[c1 (1 − e^(−c2 |s|)) − c3 |s|]        (Burckhardt)
+//!                F = μ(s)·N                                           (N, at the contact)
+//! resistance     R = f·N·sgn_ε(v_c)                                   (N, opposes motion)
+//! ```
+//!
+//! Where the resistance acts decides whether the robot turns: on deformable ground the
+//! compaction resistance acts at the contact, on the body, so the wheel has to *produce* a
+//! traction F = R to keep rolling, and producing traction on loose ground takes slip. The
+//! slipping wheel's contact moves slower than its rim, and the robot turns toward the sand.
+//! The motor feels the traction as its load, `T_load = r·F / n` at the shaft.
+//!
+//! Presets (sources, and what they rest on):
+//! - cement: Burckhardt's dry-concrete coefficients (c1 = 1.1973, c2 = 25.168, c3 = 0.5373;
+//!   Burckhardt, *Fahrwerktechnik: Radschlupf-Regelsysteme*, 1993, as tabulated by Kiencke &
+//!   Nielsen, *Automotive Control Systems*) scaled by 0.7 for a small rubber wheel
+//!   (c1 = 0.84, c3 = 0.376); rolling resistance f = 0.015 (engineering tables for rubber on
+//!   concrete give 0.01–0.02).
+//! - sand: c1 = 0.56 is the Mohr–Coulomb limit tan φ + A·c/N of dry sand (φ = 28°,
+//!   c = 1.04 kPa; Wong, *Theory of Ground Vehicles*) for a small wheel's contact patch;
+//!   c2 = 4.0 and c3 = 0 are the project's design values, with which pulling f = 0.25 takes
+//!   14.8 % slip. f = 0.25 is the engineering-table value for loose sand (0.15–0.30). It is
+//!   not Bekker's compaction resistance: with Wong's dry-sand constants (n = 1.1,
+//!   k_c = 0.99 kN/m^(n+1), k_φ = 1528.43 kN/m^(n+2)) a 0.1 m wheel, 20–40 mm wide, under
+//!   13 N sinks only 1.8 mm and meets f ≈ 0.002–0.004; the preset stands for looser sand with
+//!   bulldozing. A Janosi–Hanamoto shear curve with K ≈ 7.5 mm over the short contact would be
+//!   softer than c2 = 4 (more slip for the same pull). Both numbers move the drift, not the
+//!   method; the sweep of the `sand_cement` example varies the conditions.
+
+use crate::real::smooth_sign;
+
+/// One surface's contact parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct Ground {
+    /// A short name for reports.
+    pub name: &'static str,
+    /// Burckhardt c1 (peak level).
+    pub c1: f64,
+    /// Burckhardt c2 (initial stiffness), 1.
+    pub c2: f64,
+    /// Burckhardt c3 (decline after the peak).
+    pub c3: f64,
+    /// Rolling-resistance coefficient f.
+    pub rolling_resistance: f64,
+}
+
+impl Ground {
+    /// Cement (see the [module docs](self) for the source).
+    pub const CEMENT: Ground = Ground {
+        name: "cement",
+        c1: 0.84,
+        c2: 25.168,
+        c3: 0.376,
+        rolling_resistance: 0.015,
+    };
+
+    /// Dry sand (see the [module docs](self) for the source).
+    pub const SAND: Ground = Ground {
+        name: "sand",
+        c1: 0.56,
+        c2: 4.0,
+        c3: 0.0,
+        rolling_resistance: 0.25,
+    };
+
+    /// The traction coefficient μ(s).
+    ///
+    /// ```
+    /// use terrain_observer::sim::Ground;
+    /// assert_eq!(Ground::SAND.traction(0.0), 0.0);
+    /// // on sand the wheel needs 14.8 % slip to pull its own rolling resistance (μ = f = 0.25)
+    /// let s = Ground::SAND.slip_for(0.25).unwrap();
+    /// approx::assert_relative_eq!(s, -(1.0 - 0.25_f64 / 0.56).ln() / 4.0, max_relative = 1e-9);
+    /// approx::assert_relative_eq!(Ground::SAND.traction(s), 0.25, max_relative = 1e-9);
+    /// ```
+    #[inline]
+    pub fn traction(&self, slip: f64) -> f64 {
+        let a = slip.abs();
+        let mu = self.c1 * (1.0 - (-self.c2 * a).exp()) - self.c3 * a;
+        if slip >= 0.0 { mu } else { -mu }
+    }
+
+    /// The smallest slip in [0, 1] with μ(s) = `mu`, or `None` if the surface cannot give it
+    /// (bisection; for reports and tuning).
+    pub fn slip_for(&self, mu: f64) -> Option<f64> {
+        let (mut lo, mut hi) = (0.0, 1.0);
+        // the peak of μ: s* = ln(c1 c2 / c3) / c2 when c3 > 0, else 1
+        if self.c3 > 0.0 && self.c1 * self.c2 > self.c3 {
+            hi = ((self.c1 * self.c2 / self.c3).ln() / self.c2).min(1.0);
+        }
+        if self.traction(hi) < mu {
+            return None;
+        }
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if self.traction(mid) < mu {
+                lo = mid
+            } else {
+                hi = mid
+            }
+        }
+        Some(0.5 * (lo + hi))
+    }
+
+    /// The rolling resistance for normal load `normal` (N) at contact speed `v_contact` (m/s),
+    /// with a smooth sign of width `v_eps` (m/s).
+    #[inline]
+    pub fn resistance(&self, normal: f64, v_contact: f64, v_eps: f64) -> f64 {
+        self.rolling_resistance * normal * smooth_sign(v_contact, v_eps)
+    }
+}
+
+/// The slip ratio `s = (u − v)/max(|u|, |v|, v_ε)` of a rim speed `u` over a contact speed `v`
+/// (both m/s).
+///
+/// ```
+/// use terrain_observer::sim::slip_ratio;
+/// assert_eq!(slip_ratio(1.0, 0.9, 0.02), 0.1 / 1.0);
+/// assert_eq!(slip_ratio(0.0, 0.0, 0.02), 0.0);
+/// assert_eq!(slip_ratio(0.9, 1.0, 0.02), -0.1 / 1.0);
+/// ```
+#[inline]
+pub fn slip_ratio(rim: f64, contact: f64, v_eps: f64) -> f64 {
+    (rim - contact) / rim.abs().max(contact.abs()).max(v_eps)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn traction_is_odd_and_saturates_at_c1() {
+        for g in [Ground::CEMENT, Ground::SAND] {
+            assert_eq!(g.traction(0.2), -g.traction(-0.2));
+            assert!(g.traction(1.0) <= g.c1);
+        }
+        // cement peaks near s = 0.13 with μ ≈ 0.78
+        let s_peak = (0.84_f64 * 25.168 / 0.376).ln() / 25.168;
+        assert!((Ground::CEMENT.traction(s_peak) - 0.78).abs() < 0.01);
+    }
+
+    #[test]
+    fn cement_needs_far_less_slip_than_sand_for_its_own_resistance() {
+        let sc = Ground::CEMENT
+            .slip_for(Ground::CEMENT.rolling_resistance)
+            .unwrap();
+        let ss = Ground::SAND
+            .slip_for(Ground::SAND.rolling_resistance)
+            .unwrap();
+        assert!(sc < 1e-3, "{sc}");
+        assert!(ss > 0.14 && ss < 0.16, "{ss}");
+        assert_eq!(Ground::SAND.slip_for(0.6), None);
+    }
+}

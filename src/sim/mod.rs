@@ -1,0 +1,31 @@
+//! A simulated two-wheel robot on sand and cement (feature `sim`, needs `std`): the paper's
+//! experiment (section 3, Figs. 9 to 13) with a physically grounded plant.
+//!
+//! - [`ground`]: surfaces (Burckhardt traction, rolling resistance) with their sources;
+//! - [`map`]: which surface is where ([`Patch`] strips and splits, or your own [`TerrainMap`]);
+//! - [`robot`]: the plant, two geared motors and a planar body with longitudinal slip;
+//! - [`sensors`]: encoder quantisation and current noise from a seeded RNG;
+//! - [`scenario`]: the closed loop at the control period, metrics and traces.
+//!
+//! ```
+//! use terrain_observer::sim::{Ground, Patch, Scenario};
+//! let map = Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.5, 2.5);
+//! let without = Scenario { correction: false, ..Scenario::platform() }.run(&map, false)?;
+//! let with = Scenario::platform().run(&map, false)?;
+//! // without the algorithm the robot turns toward the sand (left, +y)
+//! assert!(without.metrics.final_lateral_m > 0.1);
+//! assert!(with.metrics.final_lateral_m.abs() < without.metrics.final_lateral_m / 5.0);
+//! # Ok::<(), terrain_observer::Error>(())
+//! ```
+
+pub mod ground;
+pub mod map;
+pub mod robot;
+pub mod scenario;
+pub mod sensors;
+
+pub use ground::{Ground, slip_ratio};
+pub use map::{Patch, TerrainMap, Uniform};
+pub use robot::{Contact, Robot, RobotParams, RobotState};
+pub use scenario::{Metrics, RunResult, Scenario, TraceRow};
+pub use sensors::{Measurement, SensorParams, Sensors};

@@ -1,0 +1,258 @@
+//! The scenario runner: the drive controller at its control period, the plant in sub-steps,
+//! sensors in between, a trace of every signal and the run's metrics.
+
+use super::map::TerrainMap;
+use super::robot::{Robot, RobotParams};
+use super::sensors::{SensorParams, Sensors};
+use crate::real::positive;
+use crate::{DriveController, DriveInput, DriveParams, Error, Surface};
+
+/// A run's settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Scenario {
+    /// The plant.
+    pub robot: RobotParams,
+    /// The sensors.
+    pub sensors: SensorParams,
+    /// The controller (its sample time is the control period).
+    pub controller: DriveParams<f64>,
+    /// Whether the torque-difference correction is on ("with algorithm").
+    pub correction: bool,
+    /// Forward speed reference, m/s (reached by a linear ramp).
+    pub speed: f64,
+    /// Duration of the start-up ramp of the speed reference, s.
+    pub ramp_time: f64,
+    /// The run ends when x reaches this, m ...
+    pub distance: f64,
+    /// ... or after this long, s.
+    pub max_time: f64,
+    /// Plant sub-steps per control period.
+    pub sub_steps: u32,
+}
+
+impl Scenario {
+    /// The paper's experiment on the simulated platform: 0.3 m/s along the x axis for 3 m,
+    /// 1 kHz control with [`DriveParams::platform_default`], 4 plant sub-steps, default
+    /// sensors, correction on.
+    pub fn platform() -> Self {
+        Self {
+            robot: RobotParams::platform(),
+            sensors: SensorParams::default(),
+            controller: DriveParams::platform_default(),
+            correction: true,
+            speed: 0.3,
+            ramp_time: 0.5,
+            distance: 3.0,
+            max_time: 30.0,
+            sub_steps: 4,
+        }
+    }
+
+    /// Runs the scenario over `map`; with `trace`, one [`TraceRow`] per control period.
+    ///
+    /// # Errors
+    /// A refused setting (robot, controller, a zero `sub_steps`), or a controller refusal
+    /// during the run (which a finite plant does not cause).
+    pub fn run(&self, map: &dyn TerrainMap, trace: bool) -> Result<RunResult, Error> {
+        let ts = self.controller.torque.sample_time;
+        if self.sub_steps == 0 {
+            return Err(Error::NonPositive { name: "sub_steps" });
+        }
+        positive(self.speed, "speed")?;
+        let h = ts / f64::from(self.sub_steps);
+        let mut robot = Robot::new(self.robot, h)?;
+        let mut drive = DriveController::new(self.controller)?;
+        drive.set_correction(self.correction);
+        let mut sensors = Sensors::new(self.sensors);
+        let mut rows = Vec::new();
+        if trace {
+            rows.reserve((self.max_time / ts).min(1e6) as usize);
+        }
+        let mut m = Metrics::default();
+        let (mut err2, mut err_n) = ([0.0; 2], 0usize);
+        let steps = (self.max_time / ts).ceil() as u64;
+        let mut k = 0u64;
+        while k < steps && robot.state().x < self.distance {
+            let t = k as f64 * ts;
+            let meas = sensors.read(robot.state(), ts);
+            let v_ref = self.speed * (t / self.ramp_time).min(1.0);
+            let out = drive.step(&DriveInput {
+                speed_reference: v_ref,
+                yaw_rate_reference: 0.0,
+                left_current: meas.left_current,
+                right_current: meas.right_current,
+                left_speed: meas.left_speed,
+                right_speed: meas.right_speed,
+            })?;
+            let (vl, vr) = out.voltages();
+            let before = *robot.state();
+            let mut contacts = robot.contacts(map);
+            for _ in 0..self.sub_steps {
+                let s = robot.state();
+                m.energy_j += h * (vl * s.left.current + vr * s.right.current);
+                contacts = robot.step(vl, vr, map);
+            }
+            let s = *robot.state();
+            m.path_m += ((s.x - before.x).powi(2) + (s.y - before.y).powi(2)).sqrt();
+            m.max_lateral_m = m.max_lateral_m.max(s.y.abs());
+            if t > 1.0 {
+                for (w, (est, c)) in [
+                    (out.left.observer.torque, contacts[0]),
+                    (out.right.observer.torque, contacts[1]),
+                ]
+                .into_iter()
+                .enumerate()
+                {
+                    err2[w] += (est - c.load_torque).powi(2);
+                }
+                err_n += 1;
+            }
+            if out.torque.active {
+                m.active_fraction += 1.0;
+            }
+            if trace {
+                rows.push(TraceRow {
+                    t_s: t,
+                    x_m: s.x,
+                    y_m: s.y,
+                    heading_rad: s.heading,
+                    left_speed_rad_s: s.left.speed,
+                    right_speed_rad_s: s.right.speed,
+                    left_ref_rad_s: out.left.reference,
+                    right_ref_rad_s: out.right.reference,
+                    left_torque_est_nm: out.left.observer.torque,
+                    right_torque_est_nm: out.right.observer.torque,
+                    left_torque_true_nm: contacts[0].load_torque,
+                    right_torque_true_nm: contacts[1].load_torque,
+                    left_slip: contacts[0].slip,
+                    right_slip: contacts[1].slip,
+                    left_voltage_v: vl,
+                    right_voltage_v: vr,
+                    torque_output_rad_s: out.torque.output,
+                    left_surface: out.left.terrain.surface,
+                    right_surface: out.right.terrain.surface,
+                    left_ground: contacts[0].ground,
+                    right_ground: contacts[1].ground,
+                });
+            }
+            k += 1;
+        }
+        let s = robot.state();
+        m.time_s = k as f64 * ts;
+        m.final_lateral_m = s.y;
+        m.final_heading_rad = s.heading;
+        m.x_m = s.x;
+        m.active_fraction /= k.max(1) as f64;
+        m.reached = s.x >= self.distance;
+        if err_n > 0 {
+            m.torque_rms_error_nm = [
+                (err2[0] / err_n as f64).sqrt(),
+                (err2[1] / err_n as f64).sqrt(),
+            ];
+        }
+        Ok(RunResult {
+            metrics: m,
+            trace: rows,
+        })
+    }
+}
+
+/// A run's summary.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Metrics {
+    /// Largest |y|, m.
+    pub max_lateral_m: f64,
+    /// y at the end (left positive), m.
+    pub final_lateral_m: f64,
+    /// Heading at the end, rad.
+    pub final_heading_rad: f64,
+    /// Path length travelled, m.
+    pub path_m: f64,
+    /// x at the end, m.
+    pub x_m: f64,
+    /// Time taken, s.
+    pub time_s: f64,
+    /// Electrical energy drawn by both motors, J.
+    pub energy_j: f64,
+    /// Share of control periods with the torque controller outside its dead band.
+    pub active_fraction: f64,
+    /// RMS of (estimated − true) load torque after the first second, per wheel, N·m.
+    pub torque_rms_error_nm: [f64; 2],
+    /// Whether the distance was reached before `max_time`.
+    pub reached: bool,
+}
+
+/// A run's result.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct RunResult {
+    /// The summary.
+    pub metrics: Metrics,
+    /// One row per control period (empty unless traced).
+    pub trace: Vec<TraceRow>,
+}
+
+/// One control period of a traced run. Speeds are motor-shaft speeds; torques are at the
+/// motor shaft; slips are ratios.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[allow(missing_docs)]
+pub struct TraceRow {
+    pub t_s: f64,
+    pub x_m: f64,
+    pub y_m: f64,
+    pub heading_rad: f64,
+    pub left_speed_rad_s: f64,
+    pub right_speed_rad_s: f64,
+    pub left_ref_rad_s: f64,
+    pub right_ref_rad_s: f64,
+    pub left_torque_est_nm: f64,
+    pub right_torque_est_nm: f64,
+    pub left_torque_true_nm: f64,
+    pub right_torque_true_nm: f64,
+    pub left_slip: f64,
+    pub right_slip: f64,
+    pub left_voltage_v: f64,
+    pub right_voltage_v: f64,
+    pub torque_output_rad_s: f64,
+    pub left_surface: Surface,
+    pub right_surface: Surface,
+    pub left_ground: &'static str,
+    pub right_ground: &'static str,
+}
+
+impl TraceRow {
+    /// The CSV header, in the order of [`csv_line`](Self::csv_line).
+    pub const CSV_HEADER: &'static str = "t_s,x_m,y_m,heading_rad,left_speed_rad_s,right_speed_rad_s,left_ref_rad_s,right_ref_rad_s,left_torque_est_nm,right_torque_est_nm,left_torque_true_nm,right_torque_true_nm,left_slip,right_slip,left_voltage_v,right_voltage_v,torque_output_rad_s,left_surface,right_surface,left_ground,right_ground";
+
+    /// The row as CSV (no newline).
+    pub fn csv_line(&self) -> String {
+        let surface = |s: Surface| match s {
+            Surface::Unknown => "unknown",
+            Surface::Firm => "firm",
+            Surface::Loose => "loose",
+        };
+        format!(
+            "{:.4},{:.6},{:.6},{:.6},{:.4},{:.4},{:.4},{:.4},{:.6e},{:.6e},{:.6e},{:.6e},{:.5},{:.5},{:.4},{:.4},{:.4},{},{},{},{}",
+            self.t_s,
+            self.x_m,
+            self.y_m,
+            self.heading_rad,
+            self.left_speed_rad_s,
+            self.right_speed_rad_s,
+            self.left_ref_rad_s,
+            self.right_ref_rad_s,
+            self.left_torque_est_nm,
+            self.right_torque_est_nm,
+            self.left_torque_true_nm,
+            self.right_torque_true_nm,
+            self.left_slip,
+            self.right_slip,
+            self.left_voltage_v,
+            self.right_voltage_v,
+            self.torque_output_rad_s,
+            surface(self.left_surface),
+            surface(self.right_surface),
+            self.left_ground,
+            self.right_ground
+        )
+    }
+}
