@@ -119,9 +119,10 @@ impl Ground {
 ///
 /// ```
 /// use terrain_observer::sim::slip_ratio;
-/// assert_eq!(slip_ratio(1.0, 0.9, 0.02), 0.1 / 1.0);
+/// approx::assert_relative_eq!(slip_ratio(1.0, 0.9, 0.02), 0.1, max_relative = 1e-12);
+/// approx::assert_relative_eq!(slip_ratio(0.9, 1.0, 0.02), -0.1, max_relative = 1e-12);
 /// assert_eq!(slip_ratio(0.0, 0.0, 0.02), 0.0);
-/// assert_eq!(slip_ratio(0.9, 1.0, 0.02), -0.1 / 1.0);
+/// assert_eq!(slip_ratio(0.01, 0.0, 0.02), 0.5); // v_ε keeps it finite near standstill
 /// ```
 #[inline]
 pub fn slip_ratio(rim: f64, contact: f64, v_eps: f64) -> f64 {
