@@ -8,7 +8,8 @@
 //!     L: half track (m), r: wheel radius (m), n: gear ratio
 //! T̂_L, T̂_R = RTOB(i_L, ω_L), RTOB(i_R, ω_R)
 //! (u, Δω_L, Δω_R) = TorqueDiffController(T̂_L, T̂_R)
-//! ω_L,ref = ω_L* − sgn(ω_L*)·min(Δω_L, |ω_L*|)       (a reduction slows, never reverses)
+//! k = |v*|·n/r / ω₀  (speed scheduling, optional; k = 1 without)
+//! ω_L,ref = ω_L* − sgn(ω_L*)·min(k·Δω_L, |ω_L*|)     (a reduction slows, never reverses)
 //! V_L = PI_L(ω_L,ref, ω_L, T̂_L),  likewise for the right wheel
 //! ```
 //!
@@ -22,7 +23,7 @@
 
 use crate::Error;
 use crate::dob::{ObserverOutput, ObserverParams};
-use crate::real::{Real, finite_fast, positive};
+use crate::real::{Real, finite_fast, non_negative, positive};
 use crate::rtob::{Friction, RollingTorqueObserver};
 use crate::speed::{SpeedController, SpeedOutput, SpeedParams};
 use crate::terrain::{TerrainEstimator, TerrainOutput, TerrainParams};
@@ -56,6 +57,11 @@ pub struct DriveParams<T> {
     pub terrain: TerrainParams<T>,
     /// The torque-difference controller.
     pub torque: TorqueDiffParams<T>,
+    /// Speed scheduling of the correction: the motor speed ω₀ (rad/s) at which the torque
+    /// controller's gains were tuned, or 0 for none (the paper). The reductions are scaled
+    /// by |v*|·n/r / ω₀, because the speed difference that cancels a slip s is s·ω: a fixed
+    /// gain tuned at one speed over-corrects below it and under-corrects above it.
+    pub correction_reference_speed: T,
 }
 
 /// One control period's measurements and path reference.
@@ -136,6 +142,7 @@ pub struct DriveController<T> {
     speed: [SpeedController<T>; 2],
     torque: TorqueDiffController<T>,
     correction: bool,
+    inv_reference_speed: T,
 }
 
 impl<T: Real> DriveController<T> {
@@ -175,6 +182,15 @@ impl<T: Real> DriveController<T> {
             ],
             torque: TorqueDiffController::new(params.torque)?,
             correction: true,
+            inv_reference_speed: if non_negative(
+                params.correction_reference_speed,
+                "correction_reference_speed",
+            )? > T::zero()
+            {
+                T::one() / params.correction_reference_speed
+            } else {
+                T::zero()
+            },
         })
     }
 
@@ -194,9 +210,14 @@ impl<T: Real> DriveController<T> {
         let turn = input.yaw_rate_reference * self.params.half_track * self.wheel_speed_gain;
         let (base_l, base_r) = (v - turn, v + turn);
         let (ref_l, ref_r) = if self.correction {
+            let k = if self.inv_reference_speed > T::zero() {
+                v.abs() * self.inv_reference_speed
+            } else {
+                T::one()
+            };
             (
-                reduce(base_l, torque.left_reduction),
-                reduce(base_r, torque.right_reduction),
+                reduce(base_l, k * torque.left_reduction),
+                reduce(base_r, k * torque.right_reduction),
             )
         } else {
             (base_l, base_r)
@@ -305,14 +326,15 @@ impl<T: Real> DriveParams<T> {
     /// Table 1 motors in the documented B reading, gear ratio 10, wheels of 0.05 m radius,
     /// half track 0.1 m, 1 kHz control, RTOB cut-off G = 10 rad/s (Tustin) with Coulomb
     /// removal, PI Kp = 0.15 V·s/rad, Ki = 3 V/rad with R/Kt load feedforward, ±12 V, torque
-    /// controller δ = 2 mN·m, Kp = 800 (rad/s)/(N·m), Kd = 5, τ_d = 20 ms, u_max = 40 rad/s,
-    /// k_high = 0.85, k_low = 0.15.
+    /// controller δ = 3 mN·m, Kp = 800 (rad/s)/(N·m), Kd = 5, τ_d = 20 ms, u_max = 40 rad/s,
+    /// k_high = 0.85, k_low = 0.15, correction scheduled with speed around ω₀ = 60 rad/s.
     ///
     /// Tuning: the speed difference that makes the wheels' contacts move together is the sand
     /// wheel's slip times its speed, s·ω ≈ 0.148 × 60 = 8.9 rad/s at 0.3 m/s, for a torque
     /// difference r·N·(f_sand − f_cement)/n ≈ 15 mN·m, so Kp·(k_high − k_low) ≈ 580, Kp ≈ 830.
-    /// G = 10 rad/s keeps the encoder's quantisation (J·G·Δω ≈ 2 mN·m at 16384 counts/rev)
-    /// near the dead band; the estimate then settles in 5/G = 0.5 s.
+    /// G = 10 rad/s keeps the encoder's quantisation (J·G·Δω ≈ 2 mN·m at 16384 counts/rev,
+    /// a torque-difference noise of 0.85 mN·m RMS in the simulation) inside the 3 mN·m dead
+    /// band; the estimate then settles in 5/G = 0.5 s.
     pub fn platform_default() -> Self {
         let c = |x: f64| -> T { nalgebra::convert(x) };
         let ts = c(1e-3);
@@ -351,7 +373,7 @@ impl<T: Real> DriveParams<T> {
                 sample_time: ts,
             },
             torque: TorqueDiffParams {
-                dead_band: c(0.002),
+                dead_band: c(0.003),
                 kp: c(800.0),
                 kd: c(5.0),
                 derivative_time_constant: c(0.02),
@@ -361,6 +383,7 @@ impl<T: Real> DriveParams<T> {
                 mode: crate::ErrorMode::Paper,
                 sample_time: ts,
             },
+            correction_reference_speed: c(60.0),
         }
     }
 }
@@ -395,9 +418,9 @@ mod tests {
     #[test]
     fn equal_torques_pass_the_reference_through() {
         let mut d = DriveController::new(DriveParams::platform_default()).unwrap();
-        for k in 0..2000 {
+        for k in 0..4000 {
             let out = d.step(&equal_torque_input(0.01)).unwrap();
-            if k >= 1000 {
+            if k >= 2500 {
                 // the observers' start-up transient from a zero estimate is over
                 approx::assert_relative_eq!(out.left.observer.torque, 0.01, max_relative = 1e-9);
                 assert!(!out.torque.active);

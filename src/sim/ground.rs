@@ -139,9 +139,11 @@ mod tests {
             assert_eq!(g.traction(0.2), -g.traction(-0.2));
             assert!(g.traction(1.0) <= g.c1);
         }
-        // cement peaks near s = 0.13 with μ ≈ 0.78
+        // cement peaks at s* = ln(c1 c2 / c3)/c2 = 0.160 with μ = 0.765
         let s_peak = (0.84_f64 * 25.168 / 0.376).ln() / 25.168;
-        assert!((Ground::CEMENT.traction(s_peak) - 0.78).abs() < 0.01);
+        assert!((s_peak - 0.160).abs() < 1e-3);
+        assert!((Ground::CEMENT.traction(s_peak) - 0.765).abs() < 1e-3);
+        assert!(Ground::CEMENT.traction(s_peak + 0.05) < Ground::CEMENT.traction(s_peak));
     }
 
     #[test]

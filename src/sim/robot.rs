@@ -17,12 +17,14 @@
 //! zero-order-hold model over h with voltage and load (`r F/n + C sgn_ε ω`) held; the body by
 //! semi-implicit Euler (speeds first, then the pose with the new speeds). The slip's
 //! stiffest mode (λ ≈ dF/ds·(1/m)/v_ε ≈ 5000 1/s at walking pace from standstill) needs
-//! h·λ < 2: h = 0.25 ms (4 sub-steps at 1 kHz) gives 1.2. The `sim` tests show that halving
-//! h changes the lateral deviation of the sand run by less than 1 mm.
+//! h·λ < 2: h = 0.25 ms (4 sub-steps at 1 kHz) gives 1.2. Halving h changes the final
+//! lateral deviation of the sand run by less than 1 mm without the algorithm and less than
+//! 5 mm with it (`tests/sim.rs`; in closed loop the quantised encoder turns a finer plant
+//! into another noise draw: 2 to 32 sub-steps span 0.5 mm and 7 mm respectively).
 
 use super::ground::{Ground, slip_ratio};
 use super::map::TerrainMap;
-use crate::real::{positive, smooth_sign};
+use crate::real::{clamp_unit, positive};
 use crate::{Discretisation, Error, Motor, MotorParams, MotorState};
 
 /// Standard gravity, m/s².
@@ -150,6 +152,11 @@ pub struct Robot {
     state: RobotState,
     sub_step: f64,
     normal: f64,
+    /// sin and cos of `state.heading`, kept with it (one `sin_cos` per sub-step)
+    sin_cos: (f64, f64),
+    /// 1/v_ε and 1/ε of the smooth signs (no division for them on the hot path)
+    inv_slip_eps: f64,
+    inv_coulomb_eps: f64,
 }
 
 impl Robot {
@@ -169,6 +176,9 @@ impl Robot {
             state: RobotState::default(),
             sub_step: h,
             normal: params.normal_load(),
+            sin_cos: (0.0, 1.0),
+            inv_slip_eps: 1.0 / params.slip_epsilon,
+            inv_coulomb_eps: 1.0 / params.coulomb_epsilon,
         })
     }
 
@@ -176,7 +186,7 @@ impl Robot {
     pub fn contacts(&self, map: &dyn TerrainMap) -> [Contact; 2] {
         let p = &self.params;
         let s = &self.state;
-        let (sin, cos) = s.heading.sin_cos();
+        let (sin, cos) = self.sin_cos;
         let l = p.half_track;
         let wheel = |motor_speed: f64, v_contact: f64, pos: (f64, f64)| {
             let g: &Ground = map.ground_at(pos.0, pos.1);
@@ -187,7 +197,10 @@ impl Robot {
                 ground: g.name,
                 slip,
                 traction,
-                resistance: g.resistance(self.normal, v_contact, p.slip_epsilon),
+                // Ground::resistance with 1/v_ε precomputed
+                resistance: g.rolling_resistance
+                    * self.normal
+                    * clamp_unit(v_contact * self.inv_slip_eps),
                 load_torque: p.wheel_radius * traction / p.gear_ratio,
             }
         };
@@ -216,8 +229,8 @@ impl Robot {
         let c = self.contacts(map);
         let p = self.params;
         let h = self.sub_step;
-        let eps = p.coulomb_epsilon;
-        let coulomb = |m: &MotorParams<f64>, w: f64| m.coulomb_friction * smooth_sign(w, eps);
+        let inv_eps = self.inv_coulomb_eps;
+        let coulomb = |m: &MotorParams<f64>, w: f64| m.coulomb_friction * clamp_unit(w * inv_eps);
         let s = &mut self.state;
         let load_l = c[0].load_torque + coulomb(&p.left_motor, s.left.speed);
         let load_r = c[1].load_torque + coulomb(&p.right_motor, s.right.speed);
@@ -238,7 +251,8 @@ impl Robot {
         s.speed += h * (net_l + net_r) / p.mass;
         s.yaw_rate += h * p.half_track * (net_r - net_l) / p.yaw_inertia;
         s.heading += h * s.yaw_rate;
-        let (sin, cos) = s.heading.sin_cos();
+        self.sin_cos = s.heading.sin_cos();
+        let (sin, cos) = self.sin_cos;
         s.x += h * s.speed * cos;
         s.y += h * s.speed * sin;
         c

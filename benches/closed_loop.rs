@@ -1,0 +1,64 @@
+//! The whole closed loop, f64: one control period = sensors (encoder counts, seeded current
+//! noise), `DriveController::step`, and the plant's sub-steps (two geared motors, Burckhardt
+//! contacts, planar body). Also a whole scenario run: 3 m at 0.3 m/s with sand under the
+//! left wheel (about 11.8 s simulated), no trace.
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use std::hint::black_box;
+use terrain_observer::sim::{Ground, Patch, Robot, Scenario, Sensors};
+use terrain_observer::{DriveController, DriveInput};
+
+const PERIODS: u64 = 1000;
+
+fn benches(c: &mut Criterion) {
+    let sc = Scenario::platform();
+    let map = Patch::split(Ground::SAND, Ground::CEMENT);
+    let ts = sc.controller.torque.sample_time;
+    let h = ts / f64::from(sc.sub_steps);
+    let mut robot = Robot::new(sc.robot, h).unwrap();
+    let mut drive = DriveController::new(sc.controller).unwrap();
+    let mut sensors = Sensors::new(sc.sensors);
+    let period = |robot: &mut Robot, drive: &mut DriveController<f64>, sensors: &mut Sensors| {
+        let m = sensors.read(robot.state(), ts);
+        let input = DriveInput {
+            speed_reference: 0.3,
+            yaw_rate_reference: 0.0,
+            left_current: m.left_current,
+            right_current: m.right_current,
+            left_speed: m.left_speed,
+            right_speed: m.right_speed,
+        };
+        if let Ok(out) = drive.step(&input) {
+            let (vl, vr) = out.voltages();
+            for _ in 0..sc.sub_steps {
+                robot.step(vl, vr, &map);
+            }
+        }
+    };
+    // warm up into steady driving on the split
+    for _ in 0..2000 {
+        period(&mut robot, &mut drive, &mut sensors);
+    }
+    let mut g = c.benchmark_group("closed_loop_f64");
+    g.throughput(Throughput::Elements(PERIODS));
+    g.bench_function("control_period", |b| {
+        b.iter(|| {
+            for _ in 0..PERIODS {
+                period(&mut robot, &mut drive, &mut sensors);
+            }
+            black_box(robot.state().x)
+        })
+    });
+    g.finish();
+
+    let strip = Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.5, 2.5);
+    let mut g = c.benchmark_group("scenario");
+    g.sample_size(20);
+    g.bench_function("sand_with_3m", |b| {
+        b.iter(|| black_box(sc.run(black_box(&strip), false).unwrap().metrics))
+    });
+    g.finish();
+}
+
+criterion_group!(benches_group, benches);
+criterion_main!(benches_group);

@@ -1,0 +1,131 @@
+//! Sweep of the sand experiment: how much the algorithm reduces the final lateral deviation
+//! over sand-strip lengths, speeds, a ±20 % error of the controller's nominal motor model
+//! against the plant, and sensor noise levels. Each case runs with and without the
+//! algorithm (same seed); the reduction is max|y| without / max|y| with over the run (the
+//! largest lateral deviation: on a whole-run split the robot without the algorithm turns in
+//! circles, so its final y says little).
+//!
+//! ```sh
+//! cargo run --release --example sweep
+//! ```
+
+use terrain_observer::sim::{Ground, Patch, Scenario, SensorParams};
+
+fn main() -> Result<(), terrain_observer::Error> {
+    let strips: [(&str, Patch); 4] = [
+        (
+            "strip 0.5 m",
+            Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.5, 1.0),
+        ),
+        (
+            "strip 1 m",
+            Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.5, 1.5),
+        ),
+        (
+            "strip 2 m",
+            Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.5, 2.5),
+        ),
+        ("whole run", Patch::split(Ground::SAND, Ground::CEMENT)),
+    ];
+    let speeds = [0.15, 0.25, 0.35];
+    let mismatches = [0.8, 1.0, 1.2];
+    let noises: [(&str, SensorParams); 3] = [
+        (
+            "low noise",
+            SensorParams {
+                counts_per_rev: 65536,
+                current_noise: 1e-3,
+                ..SensorParams::default()
+            },
+        ),
+        ("default noise", SensorParams::default()),
+        (
+            "high noise",
+            SensorParams {
+                counts_per_rev: 4096,
+                current_noise: 20e-3,
+                ..SensorParams::default()
+            },
+        ),
+    ];
+    let mut cases = Vec::new();
+    for (si, (_, map)) in strips.iter().enumerate() {
+        for (vi, &speed) in speeds.iter().enumerate() {
+            for (mi, &k) in mismatches.iter().enumerate() {
+                for (ni, (_, sensors)) in noises.iter().enumerate() {
+                    let mut sc = Scenario {
+                        speed,
+                        sensors: *sensors,
+                        ..Scenario::platform()
+                    };
+                    for w in [&mut sc.controller.left, &mut sc.controller.right] {
+                        w.observer.torque_constant *= k;
+                        w.observer.inertia *= k;
+                        w.friction.viscous *= k;
+                        w.friction.coulomb *= k;
+                    }
+                    let without = Scenario {
+                        correction: false,
+                        ..sc
+                    }
+                    .run(map, false)?
+                    .metrics;
+                    let with = sc.run(map, false)?.metrics;
+                    let ratio = without.max_lateral_m / with.max_lateral_m.max(1e-6);
+                    cases.push((
+                        [si, vi, mi, ni],
+                        ratio,
+                        without.max_lateral_m,
+                        with.max_lateral_m,
+                        with.time_s / without.time_s,
+                    ));
+                }
+            }
+        }
+    }
+    let mut ratios: Vec<f64> = cases.iter().map(|c| c.1).collect();
+    ratios.sort_by(f64::total_cmp);
+    let q = |p: f64| ratios[((ratios.len() - 1) as f64 * p).round() as usize];
+    println!(
+        "{} cases (each with and without the algorithm, 3 m, seed 1)",
+        cases.len()
+    );
+    println!(
+        "reduction of the largest lateral deviation: min {:.1}x, 10 % {:.1}x, median {:.1}x, 90 % {:.1}x, max {:.1}x; at least 5x in {:.0} % of cases",
+        q(0.0),
+        q(0.1),
+        q(0.5),
+        q(0.9),
+        q(1.0),
+        100.0 * ratios.iter().filter(|&&r| r >= 5.0).count() as f64 / ratios.len() as f64
+    );
+    let dims: [(&str, Vec<&str>); 4] = [
+        ("sand", strips.iter().map(|s| s.0).collect()),
+        ("speed", vec!["0.15 m/s", "0.25 m/s", "0.35 m/s"]),
+        ("nominal model", vec!["x0.8", "x1.0", "x1.2"]),
+        ("sensors", noises.iter().map(|n| n.0).collect()),
+    ];
+    for (d, (title, labels)) in dims.iter().enumerate() {
+        let parts: Vec<String> = labels
+            .iter()
+            .enumerate()
+            .map(|(i, label)| {
+                let mut r: Vec<f64> = cases.iter().filter(|c| c.0[d] == i).map(|c| c.1).collect();
+                r.sort_by(f64::total_cmp);
+                format!("{label}: median {:.1}x (min {:.1}x)", r[r.len() / 2], r[0])
+            })
+            .collect();
+        println!("  by {title:<14} {}", parts.join(", "));
+    }
+    let mut worst = cases.clone();
+    worst.sort_by(|a, b| a.1.total_cmp(&b.1));
+    println!("worst cases:");
+    for c in worst.iter().take(5) {
+        let [si, vi, mi, ni] = c.0;
+        println!(
+            "  {:<12} {:.2} m/s  model x{:.1}  {:<13}  max|y| without {:.3} m, with {:.3} m ({:.1}x), time with/without {:.2}",
+            strips[si].0, speeds[vi], mismatches[mi], noises[ni].0, c.2, c.3, c.1, c.4
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,141 @@
+//! The paper's experiment in simulation, checked against its claims (fixed seeds).
+#![cfg(feature = "sim")]
+
+use terrain_observer::sim::{Ground, Metrics, Patch, Scenario, Uniform};
+
+fn run(map: &Patch, correction: bool) -> Metrics {
+    Scenario {
+        correction,
+        ..Scenario::platform()
+    }
+    .run(map, false)
+    .unwrap()
+    .metrics
+}
+
+fn left() -> Patch {
+    Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.5, 2.5)
+}
+
+fn right() -> Patch {
+    Patch::right_strip(Ground::CEMENT, Ground::SAND, 0.5, 2.5)
+}
+
+#[test]
+fn on_uniform_cement_the_estimates_agree_and_the_controller_rests() {
+    let r = Scenario::platform()
+        .run(&Uniform(Ground::CEMENT), true)
+        .unwrap();
+    let m = r.metrics;
+    assert!(m.reached);
+    // inside the dead band (3 mN·m) for more than 95 % of the run
+    assert!(m.active_fraction < 0.05, "active {:.3}", m.active_fraction);
+    // after the start-up, the two estimates agree to within the encoder noise (J·G·Δω ≈ 2 mN·m)
+    let tail = &r.trace[2000..];
+    let mean_diff = tail
+        .iter()
+        .map(|t| t.left_torque_est_nm - t.right_torque_est_nm)
+        .sum::<f64>()
+        / tail.len() as f64;
+    assert!(mean_diff.abs() < 5e-4, "mean difference {mean_diff:e} N·m");
+    // the two motors differ, so the start-up leaves a small heading error: under 0.1 m after 3 m
+    assert!(m.final_lateral_m.abs() < 0.1, "{}", m.final_lateral_m);
+}
+
+#[test]
+fn without_the_algorithm_the_robot_turns_toward_the_sand() {
+    let l = run(&left(), false);
+    assert!(l.reached);
+    assert!(
+        l.final_lateral_m > 0.2,
+        "left sand: y = {}",
+        l.final_lateral_m
+    );
+    let r = run(&right(), false);
+    assert!(
+        r.final_lateral_m < -0.2,
+        "right sand: y = {}",
+        r.final_lateral_m
+    );
+}
+
+#[test]
+fn with_the_algorithm_the_deviation_is_at_least_five_times_smaller_on_both_sides() {
+    let cement = run(
+        &Patch::left_strip(Ground::CEMENT, Ground::CEMENT, 0.0, 0.0),
+        true,
+    );
+    for map in [left(), right()] {
+        let without = run(&map, false);
+        let with = run(&map, true);
+        assert!(with.reached);
+        let ratio = without.final_lateral_m.abs() / with.final_lateral_m.abs();
+        assert!(
+            ratio >= 5.0,
+            "reduction {ratio:.2} (without {:.3}, with {:.3})",
+            without.final_lateral_m,
+            with.final_lateral_m
+        );
+        assert!(with.max_lateral_m < 0.1, "{}", with.max_lateral_m);
+        // the time penalty of slowing down on the sand: under 20 % against all-cement
+        assert!(
+            with.time_s < 1.2 * cement.time_s,
+            "{} s against {} s",
+            with.time_s,
+            cement.time_s
+        );
+    }
+}
+
+#[test]
+fn the_observed_rolling_torque_tracks_the_true_load_torque() {
+    let m = run(&left(), true);
+    // the sand wheel's load is about 16 mN·m; the estimate's RMS error stays under 2.5 mN·m
+    for e in m.torque_rms_error_nm {
+        assert!(e < 2.5e-3, "RMS error {e:e} N·m");
+    }
+}
+
+/// Halving the sub-step (4 → 8 per control period) moves the final lateral deviation by less
+/// than 1 mm without the algorithm and less than 5 mm with it: in closed loop the quantised
+/// encoder makes the controller sensitive to the exact sample values, so a finer plant acts
+/// like another noise draw (2 to 32 sub-steps span 7 mm of a 53 mm result).
+#[test]
+fn halving_the_plant_sub_step_changes_the_result_by_less_than_the_stated_bound() {
+    let map = left();
+    for (correction, bound) in [(false, 1e-3), (true, 5e-3)] {
+        let a = Scenario {
+            correction,
+            ..Scenario::platform()
+        }
+        .run(&map, false)
+        .unwrap()
+        .metrics;
+        let b = Scenario {
+            correction,
+            sub_steps: 8,
+            ..Scenario::platform()
+        }
+        .run(&map, false)
+        .unwrap()
+        .metrics;
+        let d = (a.final_lateral_m - b.final_lateral_m).abs();
+        assert!(
+            d < bound,
+            "correction {correction}: {} vs {} m",
+            a.final_lateral_m,
+            b.final_lateral_m
+        );
+    }
+}
+
+#[test]
+fn runs_are_reproducible_from_their_seed() {
+    let a = run(&left(), true);
+    let b = run(&left(), true);
+    assert_eq!(a, b);
+    let mut other = Scenario::platform();
+    other.sensors.seed = 99;
+    let c = other.run(&left(), false).unwrap().metrics;
+    assert_ne!(c, run(&left(), false));
+}
