@@ -69,9 +69,10 @@ struct Raw<T> {
     kl: T,
     d: T,
     m_prev: T,
-    // references
+    // references and the speed scheduling of the correction (1/ω₀)
     gain: T,
     half_track: T,
+    inv_w0: T,
     // PI
     pkp: [T; 2],
     kits: [T; 2],
@@ -139,6 +140,7 @@ impl<T: Real> Raw<T> {
             m_prev: T::zero(),
             gain: tp.gear_ratio / tp.wheel_radius,
             half_track: p.half_track,
+            inv_w0: T::one() / p.correction_reference_speed,
             pkp: [p.left.speed.kp, p.right.speed.kp],
             kits: [
                 p.left.speed.ki * p.left.speed.sample_time,
@@ -191,9 +193,10 @@ impl<T: Real> Raw<T> {
         } else {
             T::zero()
         };
-        let (hi, lo) = (self.kh * out, self.kl * out);
-        let red = if diff > T::zero() { [lo, hi] } else { [hi, lo] };
         let v = inp.speed_reference * self.gain;
+        let k = v.abs() * self.inv_w0;
+        let (hi, lo) = (k * (self.kh * out), k * (self.kl * out));
+        let red = if diff > T::zero() { [lo, hi] } else { [hi, lo] };
         let turn = inp.yaw_rate_reference * self.half_track * self.gain;
         let base = [v - turn, v + turn];
         let mut volt = [T::zero(); 2];

@@ -175,7 +175,12 @@ impl<T: Real> RollingTorqueObserver<T> {
     pub(crate) fn compute(&self, current: T, speed: T) -> ObserverOutput<T> {
         let inertia_term = self.jg * speed;
         // Friction::torque with 1/ε precomputed (no division on the hot path)
-        let friction = self.viscous * speed + self.coulomb * clamp_unit(speed * self.inv_epsilon);
+        let coulomb = if self.coulomb > T::zero() {
+            self.coulomb * clamp_unit(speed * self.inv_epsilon)
+        } else {
+            T::zero()
+        };
+        let friction = self.viscous * speed + coulomb;
         let u = self.kt * current + (inertia_term - friction);
         let y = self.filter.peek(u);
         ObserverOutput {

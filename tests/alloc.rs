@@ -1,0 +1,97 @@
+//! Zero heap allocation in every `step` of the crate, proven with a counting global
+//! allocator (`allocation-counter`, thread-local counts). Run with
+//! `cargo test --features count-allocations --test alloc` (the README's test command does).
+#![cfg(feature = "count-allocations")]
+
+use allocation_counter::measure;
+use terrain_observer::{
+    Discretisation, DisturbanceObserver, DisturbanceObserverBank, DriveController, DriveInput,
+    DriveParams, Friction, LowPass, Motor, MotorParams, ObserverParams, RollingTorqueObserver,
+    SpeedController, TerrainEstimator, TorqueDiffController, WheelPair,
+};
+
+/// Samples that visit every path: ordinary, large, zero, NaN and infinite.
+fn sample(k: u32) -> f64 {
+    match k % 11 {
+        0 => f64::NAN,
+        1 => f64::INFINITY,
+        2 => -1e300,
+        3 => 0.0,
+        _ => (f64::from(k) * 0.37).sin() * 50.0,
+    }
+}
+
+fn assert_no_allocation(name: &str, f: impl FnOnce()) {
+    let info = measure(f);
+    assert_eq!(
+        info.count_total, 0,
+        "{name} allocated {} times ({} bytes)",
+        info.count_total, info.bytes_total
+    );
+}
+
+#[test]
+fn no_step_of_the_crate_allocates() {
+    // the counter itself works
+    assert_eq!(
+        measure(|| drop(std::hint::black_box(vec![1u8; 16]))).count_total,
+        1
+    );
+
+    let mp = MotorParams::<f64>::platform_motor_1();
+    let op = ObserverParams::from_motor(&mp, 50.0, 1e-3, Discretisation::Tustin);
+    let mut motor = Motor::new(mp, 1e-4, Discretisation::ZeroOrderHold).unwrap();
+    let mut lp = LowPass::new(50.0, 1e-3, Discretisation::Tustin).unwrap();
+    let mut dob = DisturbanceObserver::new(op).unwrap();
+    let mut rtob = RollingTorqueObserver::new(op, Friction::from_motor(&mp, 0.5)).unwrap();
+    let mut bank = DisturbanceObserverBank::<f64, 64>::new(op).unwrap();
+    let dp = DriveParams::<f64>::platform_default();
+    let mut terrain = TerrainEstimator::new(dp.terrain).unwrap();
+    let pair = WheelPair::new(0.003).unwrap();
+    let mut torque = TorqueDiffController::new(dp.torque).unwrap();
+    let mut speed = SpeedController::new(dp.left.speed).unwrap();
+    let mut drive = DriveController::new(dp).unwrap();
+    let (i, w) = ([0.3; 64], [20.0; 64]);
+    let mut out = [0.0; 64];
+
+    assert_no_allocation("steps", || {
+        for k in 0..20_000u32 {
+            let (a, b, c) = (sample(k), sample(k + 3), sample(k + 7));
+            let _ = motor.step(a, b * 1e-3);
+            let _ = lp.step(a);
+            let _ = dob.step(a, b);
+            let _ = rtob.step(a, b);
+            let _ = bank.step(&i, &w, &mut out);
+            let _ = terrain.step(a * 1e-3, b);
+            let _ = pair.compare(a, b);
+            let _ = torque.step(a * 1e-3, c * 1e-3);
+            let _ = speed.step(a, b, c);
+            let _ = drive.step(&DriveInput {
+                speed_reference: 0.3,
+                yaw_rate_reference: 0.0,
+                left_current: a * 0.01,
+                right_current: b * 0.01,
+                left_speed: c,
+                right_speed: a,
+            });
+        }
+    });
+}
+
+#[cfg(feature = "sim")]
+#[test]
+fn the_simulated_plant_and_sensors_do_not_allocate_per_step() {
+    use terrain_observer::sim::{Ground, Patch, Robot, RobotParams, SensorParams, Sensors};
+    let map = Patch::split(Ground::SAND, Ground::CEMENT);
+    let mut robot = Robot::new(RobotParams::platform(), 2.5e-4).unwrap();
+    let mut sensors = Sensors::new(SensorParams::default());
+    assert_no_allocation("plant", || {
+        for _ in 0..10_000 {
+            let m = sensors.read(robot.state(), 1e-3);
+            let v = 6.0 + m.left_current;
+            for _ in 0..4 {
+                robot.step(v, v, &map);
+            }
+        }
+    });
+}
