@@ -27,6 +27,7 @@ fn benches(c: &mut Criterion) {
             right_current: m.right_current,
             left_speed: m.left_speed,
             right_speed: m.right_speed,
+            supply_voltage: 12.0,
         };
         if let Ok(out) = drive.step(&input) {
             let (vl, vr) = out.voltages();

@@ -26,6 +26,7 @@ fn inputs<T: Real>() -> Vec<DriveInput<T>> {
                 right_current: c(0.3 + 0.005 * nr[k]),
                 left_speed: c(40.0 - 3.0 * phase.sin().max(0.0) + 0.5 * sl[k]),
                 right_speed: c(40.0 + 0.5 * sr[k]),
+                supply_voltage: T::zero(),
             }
         })
         .collect()
@@ -80,6 +81,17 @@ struct Raw<T> {
     vmin: T,
     vmax: T,
     integ: [T; 2],
+    // fault detection: R, 1/Kv, residual filter (−a, b0) and state, limits, hold
+    fr: [T; 2],
+    fkv_inv: [T; 2],
+    rna: T,
+    rb0: T,
+    res: [T; 2],
+    last_v: [T; 2],
+    rlim: T,
+    tlim: T,
+    hold_n: u32,
+    hold: u32,
     // terrain
     to_f: T,
     firm: T,
@@ -150,6 +162,33 @@ impl<T: Real> Raw<T> {
             vmin: p.left.speed.voltage_min,
             vmax: p.left.speed.voltage_max,
             integ: [T::zero(); 2],
+            fr: p.fault.resistance,
+            fkv_inv: [
+                T::one() / p.fault.back_emf_constant[0],
+                T::one() / p.fault.back_emf_constant[1],
+            ],
+            rna: -terrain_observer::LowPass::new(
+                p.fault.residual_cutoff,
+                t.sample_time,
+                terrain_observer::Discretisation::ZeroOrderHold,
+            )
+            .unwrap()
+            .coefficients()
+            .0,
+            rb0: terrain_observer::LowPass::new(
+                p.fault.residual_cutoff,
+                t.sample_time,
+                terrain_observer::Discretisation::ZeroOrderHold,
+            )
+            .unwrap()
+            .coefficients()
+            .1,
+            res: [T::zero(); 2],
+            last_v: [T::zero(); 2],
+            rlim: p.fault.speed_residual_limit,
+            tlim: p.fault.torque_limit,
+            hold_n: 500,
+            hold: 0,
             to_f: tp.gear_ratio / (tp.wheel_radius * tp.normal_load),
             firm: tp.firm_below,
             loose: tp.loose_above,
@@ -193,8 +232,24 @@ impl<T: Real> Raw<T> {
         } else {
             T::zero()
         };
+        let mut fault = false;
+        for s in 0..2 {
+            let emf = (self.last_v[s] - self.fr[s] * cur[s]) * self.fkv_inv[s];
+            self.res[s] = self.rb0 * (emf - spd[s]) - self.rna * self.res[s];
+            fault |= self.res[s].abs() > self.rlim || tq[s].abs() > self.tlim;
+        }
+        let fallback = fault || self.hold > 0;
+        self.hold = if fault {
+            self.hold_n
+        } else {
+            self.hold.saturating_sub(1)
+        };
         let v = inp.speed_reference * self.gain;
-        let k = v.abs() * self.inv_w0;
+        let k = if fallback {
+            T::zero()
+        } else {
+            v.abs() * self.inv_w0
+        };
         let (hi, lo) = (k * (self.kh * out), k * (self.kl * out));
         let red = if diff > T::zero() { [lo, hi] } else { [hi, lo] };
         let turn = inp.yaw_rate_reference * self.half_track * self.gain;
@@ -218,6 +273,7 @@ impl<T: Real> Raw<T> {
                 self.integ[s] = adv;
             }
             volt[s] = clamp(p + self.integ[s] + ff, self.vmin, self.vmax);
+            self.last_v[s] = volt[s];
             // terrain
             let f = tq[s] * self.to_f;
             let cand = if f > self.loose {

@@ -23,7 +23,8 @@
 
 use crate::Error;
 use crate::dob::{ObserverOutput, ObserverParams};
-use crate::real::{Real, finite_fast, non_negative, positive};
+use crate::lowpass::LowPass;
+use crate::real::{Real, clamp, finite_fast, non_negative, positive};
 use crate::rtob::{Friction, RollingTorqueObserver};
 use crate::speed::{SpeedController, SpeedOutput, SpeedParams};
 use crate::terrain::{TerrainEstimator, TerrainOutput, TerrainParams};
@@ -62,6 +63,52 @@ pub struct DriveParams<T> {
     /// by |v*|·n/r / ω₀, because the speed difference that cancels a slip s is s·ω: a fixed
     /// gain tuned at one speed over-corrects below it and under-corrects above it.
     pub correction_reference_speed: T,
+    /// Sensor-fault detection and the fall-back to plain speed control.
+    pub fault: FaultParams<T>,
+}
+
+/// Sensor-fault detection from the signals the controller already has.
+///
+/// ```text
+/// electrical consistency:  ω_emf = (V[k−1] − R_n i) / Kv_n        (the motor's own equation, L di/dt
+///                          r = LPF(ω_emf − ω_encoder)              neglected; LPF cut-off G_r)
+///                          inconsistent ⇔ |r| > r_max               (a stuck or count-dropping encoder,
+///                                                                   a current offset or gain error, a
+///                                                                   supply that sags below the command)
+/// plausibility:            implausible ⇔ |T̂_roll| > T_max           (no ground can push that hard)
+/// fall-back:               while any wheel is inconsistent or implausible, and for `hold_time` after,
+///                          the references pass through unchanged: plain speed control
+/// ```
+///
+/// A limit of 0 switches that check off.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct FaultParams<T> {
+    /// Nominal armature resistance R_n of the (left, right) motor, Ω.
+    pub resistance: [T; 2],
+    /// Nominal back-EMF constant Kv_n of the (left, right) motor, V/(rad/s).
+    pub back_emf_constant: [T; 2],
+    /// Largest filtered speed residual r_max, rad/s (0: no consistency check).
+    pub speed_residual_limit: T,
+    /// Cut-off G_r of the residual's low-pass, rad/s.
+    pub residual_cutoff: T,
+    /// Largest plausible rolling torque T_max, N·m (0: no plausibility check).
+    pub torque_limit: T,
+    /// How long the fall-back lasts after the last faulty sample, s.
+    pub hold_time: T,
+}
+
+/// What the fault detection saw in one control period.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FaultStatus<T> {
+    /// The filtered speed residuals r (left, right), rad/s.
+    pub residual: [T; 2],
+    /// |r| > r_max (left, right).
+    pub inconsistent: [bool; 2],
+    /// |T̂| > T_max (left, right).
+    pub implausible: [bool; 2],
+    /// The correction was withheld this period (a fault now or within `hold_time`).
+    pub fallback: bool,
 }
 
 /// One control period's measurements and path reference.
@@ -79,6 +126,10 @@ pub struct DriveInput<T> {
     pub left_speed: T,
     /// Right motor speed (encoder), rad/s.
     pub right_speed: T,
+    /// The measured supply (battery) voltage, V, or 0 if unknown. When given, the voltages
+    /// are limited to ±it as well as to the speed loops' limits, so a sagging supply is
+    /// neither wound up by the integrators nor taken for a sensor fault.
+    pub supply_voltage: T,
 }
 
 /// One wheel's signals in a [`DriveOutput`].
@@ -105,8 +156,10 @@ pub struct DriveOutput<T> {
     pub right: WheelOutput<T>,
     /// The torque-difference controller's terms (computed even when the correction is off).
     pub torque: TorqueDiffOutput<T>,
-    /// Whether the reductions were applied.
+    /// Whether the reductions were applied (the correction is on and no fault holds it back).
     pub correction_enabled: bool,
+    /// The fault detection's signals.
+    pub faults: FaultStatus<T>,
 }
 
 impl<T> DriveOutput<T> {
@@ -143,6 +196,10 @@ pub struct DriveController<T> {
     torque: TorqueDiffController<T>,
     correction: bool,
     inv_reference_speed: T,
+    residual_filters: [LowPass<T>; 2],
+    last_voltage: [T; 2],
+    hold_samples: u32,
+    hold: u32,
 }
 
 impl<T: Real> DriveController<T> {
@@ -168,6 +225,15 @@ impl<T: Real> DriveController<T> {
             });
         }
         let terrain = TerrainEstimator::new(params.terrain)?;
+        let f = &params.fault;
+        for k in 0..2 {
+            positive(f.resistance[k], "fault.resistance")?;
+            positive(f.back_emf_constant[k], "fault.back_emf_constant")?;
+        }
+        non_negative(f.speed_residual_limit, "fault.speed_residual_limit")?;
+        non_negative(f.torque_limit, "fault.torque_limit")?;
+        let hold = non_negative(f.hold_time, "fault.hold_time")? / ts;
+        let residual = LowPass::new(f.residual_cutoff, ts, crate::Discretisation::ZeroOrderHold)?;
         Ok(Self {
             params,
             wheel_speed_gain: params.terrain.gear_ratio / params.terrain.wheel_radius,
@@ -191,6 +257,13 @@ impl<T: Real> DriveController<T> {
             } else {
                 T::zero()
             },
+            residual_filters: [residual, residual],
+            last_voltage: [T::zero(); 2],
+            hold_samples: num_traits::ToPrimitive::to_u32(
+                &nalgebra::try_convert::<T, f64>(hold.ceil()).unwrap_or(0.0),
+            )
+            .unwrap_or(u32::MAX),
+            hold: 0,
         })
     }
 
@@ -209,7 +282,39 @@ impl<T: Real> DriveController<T> {
         let v = input.speed_reference * self.wheel_speed_gain;
         let turn = input.yaw_rate_reference * self.params.half_track * self.wheel_speed_gain;
         let (base_l, base_r) = (v - turn, v + turn);
-        let (ref_l, ref_r) = if self.correction {
+        // fault detection: the motors' electrical equation against the encoders, and the
+        // plausibility of the estimates
+        let f = &self.params.fault;
+        let mut faults = FaultStatus {
+            residual: [T::zero(); 2],
+            inconsistent: [false; 2],
+            implausible: [false; 2],
+            fallback: false,
+        };
+        let mut residual_u = [T::zero(); 2];
+        for (k, (current, speed, estimate)) in [
+            (input.left_current, input.left_speed, ol.torque),
+            (input.right_current, input.right_speed, or.torque),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let emf_speed =
+                (self.last_voltage[k] - f.resistance[k] * current) / f.back_emf_constant[k];
+            residual_u[k] = emf_speed - speed;
+            faults.residual[k] = self.residual_filters[k].peek(residual_u[k]);
+            faults.inconsistent[k] = f.speed_residual_limit > T::zero()
+                && faults.residual[k].abs() > f.speed_residual_limit;
+            faults.implausible[k] = f.torque_limit > T::zero() && estimate.abs() > f.torque_limit;
+        }
+        let fault_now = faults.inconsistent[0]
+            || faults.inconsistent[1]
+            || faults.implausible[0]
+            || faults.implausible[1];
+        faults.fallback = fault_now || self.hold > 0;
+        let apply = self.correction && !faults.fallback;
+
+        let (ref_l, ref_r) = if apply {
             let k = if self.inv_reference_speed > T::zero() {
                 v.abs() * self.inv_reference_speed
             } else {
@@ -223,15 +328,35 @@ impl<T: Real> DriveController<T> {
             (base_l, base_r)
         };
         let [pi_l, pi_r] = &self.speed;
-        let sl = pi_l.compute(ref_l, input.left_speed, ol.torque);
-        let sr = pi_r.compute(ref_r, input.right_speed, or.torque);
+        let (sl, sr) = if input.supply_voltage > T::zero() {
+            let vs = input.supply_voltage;
+            let within = |pi: &SpeedController<T>, r: T, w: T, t: T| {
+                let sp = pi.params();
+                let (lo, hi) = (
+                    clamp(-vs, sp.voltage_min, sp.voltage_max),
+                    clamp(vs, sp.voltage_min, sp.voltage_max),
+                );
+                pi.compute_within(r, w, t, lo, hi)
+            };
+            (
+                within(pi_l, ref_l, input.left_speed, ol.torque),
+                within(pi_r, ref_r, input.right_speed, or.torque),
+            )
+        } else {
+            (
+                pi_l.compute(ref_l, input.left_speed, ol.torque),
+                pi_r.compute(ref_r, input.right_speed, or.torque),
+            )
+        };
 
         // One test for the whole period: every input reaches one of these terms (currents and
         // speeds through the torques, the references through the base speeds), and every
         // state to commit is finite when they are. A sum that overflows refuses too.
         let check = (ol.torque + or.torque)
             + (torque.derivative + (base_l + base_r))
-            + ((sl.error + sl.feedforward) + (sr.error + sr.feedforward));
+            + ((sl.error + sl.feedforward) + (sr.error + sr.feedforward))
+            + (faults.residual[0] + faults.residual[1])
+            + input.supply_voltage;
         if !finite_fast(check) {
             return Err(self.refusal(input));
         }
@@ -240,6 +365,20 @@ impl<T: Real> DriveController<T> {
         self.torque.commit(&torque);
         self.speed[0].commit(&sl);
         self.speed[1].commit(&sr);
+        for ((filter, u), y) in self
+            .residual_filters
+            .iter_mut()
+            .zip(residual_u)
+            .zip(faults.residual)
+        {
+            filter.commit(u, y);
+        }
+        self.last_voltage = [sl.voltage, sr.voltage];
+        self.hold = if fault_now {
+            self.hold_samples
+        } else {
+            self.hold.saturating_sub(1)
+        };
         let tl = self.terrain[0].update(ol.torque, input.left_speed);
         let tr = self.terrain[1].update(or.torque, input.right_speed);
 
@@ -259,7 +398,8 @@ impl<T: Real> DriveController<T> {
                 speed: sr,
             },
             torque,
-            correction_enabled: self.correction,
+            correction_enabled: apply,
+            faults,
         })
     }
 
@@ -273,6 +413,7 @@ impl<T: Real> DriveController<T> {
             (input.right_speed, "right_speed"),
             (input.speed_reference, "speed_reference"),
             (input.yaw_rate_reference, "yaw_rate_reference"),
+            (input.supply_voltage, "supply_voltage"),
         ];
         named
             .iter()
@@ -301,6 +442,9 @@ impl<T: Real> DriveController<T> {
         self.terrain.iter_mut().for_each(TerrainEstimator::reset);
         self.speed.iter_mut().for_each(SpeedController::reset);
         self.torque.reset();
+        self.residual_filters.iter_mut().for_each(LowPass::reset);
+        self.last_voltage = [T::zero(); 2];
+        self.hold = 0;
     }
 
     /// The settings.
@@ -327,7 +471,9 @@ impl<T: Real> DriveParams<T> {
     /// half track 0.1 m, 1 kHz control, RTOB cut-off G = 10 rad/s (Tustin) with Coulomb
     /// removal, PI Kp = 0.15 V·s/rad, Ki = 3 V/rad with R/Kt load feedforward, ±12 V, torque
     /// controller δ = 3 mN·m, Kp = 800 (rad/s)/(N·m), Kd = 5, τ_d = 20 ms, u_max = 40 rad/s,
-    /// k_high = 0.85, k_low = 0.15, correction scheduled with speed around ω₀ = 60 rad/s.
+    /// k_high = 0.85, k_low = 0.15, correction scheduled with speed around ω₀ = 60 rad/s;
+    /// fault detection with r_max = 6 rad/s (G_r = 5 rad/s), T_max = 0.1 N·m (the contact can
+    /// give at most c1·N·r/n ≈ 55 mN·m on cement), hold 0.5 s.
     ///
     /// Tuning: the speed difference that makes the wheels' contacts move together is the sand
     /// wheel's slip times its speed, s·ω ≈ 0.148 × 60 = 8.9 rad/s at 0.3 m/s, for a torque
@@ -384,6 +530,14 @@ impl<T: Real> DriveParams<T> {
                 sample_time: ts,
             },
             correction_reference_speed: c(60.0),
+            fault: FaultParams {
+                resistance: [c(8.062), c(8.099)],
+                back_emf_constant: [c(0.1196), c(0.1192)],
+                speed_residual_limit: c(6.0),
+                residual_cutoff: c(5.0),
+                torque_limit: c(0.1),
+                hold_time: c(0.5),
+            },
         }
     }
 }
@@ -400,6 +554,7 @@ mod tests {
             right_current: ir,
             left_speed: 40.0,
             right_speed: 40.0,
+            supply_voltage: 0.0,
         }
     }
 
@@ -446,7 +601,11 @@ mod tests {
 
     #[test]
     fn a_heavier_left_wheel_slows_the_right_wheel_more() {
-        let mut d = DriveController::new(DriveParams::platform_default()).unwrap();
+        // synthetic samples do not obey the motor's electrical equation: no fault checks
+        let mut p = DriveParams::platform_default();
+        p.fault.speed_residual_limit = 0.0;
+        p.fault.torque_limit = 0.0;
+        let mut d = DriveController::new(p).unwrap();
         let mut out = d.step(&input(0.2, 0.2)).unwrap();
         for _ in 0..500 {
             out = d.step(&input(0.6, 0.2)).unwrap();
@@ -454,6 +613,87 @@ mod tests {
         assert!(out.torque.active);
         assert!(out.right.reference < out.left.reference);
         assert!(out.left.reference < out.left.base_reference);
+    }
+
+    /// Two motors in closed loop (the plant: `Motor` with a small load), then the left
+    /// encoder sticks at 0 rad/s: the residual grows past r_max, the correction is withheld,
+    /// and it stays withheld for the hold time after the encoder recovers.
+    #[test]
+    fn a_stuck_encoder_is_detected_and_falls_back_to_speed_control() {
+        use crate::{Discretisation, Motor, MotorParams};
+        let p = DriveParams::<f64>::platform_default();
+        let mut d = DriveController::new(p).unwrap();
+        let mut motors = [
+            Motor::new(
+                MotorParams::platform_motor_1(),
+                1e-3,
+                Discretisation::ZeroOrderHold,
+            )
+            .unwrap(),
+            Motor::new(
+                MotorParams::platform_motor_2(),
+                1e-3,
+                Discretisation::ZeroOrderHold,
+            )
+            .unwrap(),
+        ];
+        let mut run = |d: &mut DriveController<f64>, stuck: bool| {
+            let (l, r) = (motors[0].state(), motors[1].state());
+            let input = DriveInput {
+                speed_reference: 0.2,
+                yaw_rate_reference: 0.0,
+                left_current: l.current,
+                right_current: r.current,
+                left_speed: if stuck { 0.0 } else { l.speed },
+                right_speed: r.speed,
+                supply_voltage: 12.0,
+            };
+            let out = d.step(&input).unwrap();
+            let (vl, vr) = out.voltages();
+            motors[0].step(vl, 0.03).unwrap();
+            motors[1].step(vr, 0.03).unwrap();
+            out
+        };
+        for k in 0..3000 {
+            let out = run(&mut d, false);
+            if k >= 1500 {
+                assert!(!out.faults.fallback, "{k}: {:?}", out.faults);
+            }
+        }
+        let mut detected = None;
+        for k in 0..300 {
+            let out = run(&mut d, true);
+            if out.faults.inconsistent[0] && detected.is_none() {
+                detected = Some(k);
+            }
+        }
+        let k = detected.expect("stuck encoder not detected");
+        assert!(k < 100, "detected after {k} ms");
+        let mut released = None;
+        for k in 0..3000 {
+            let out = run(&mut d, false);
+            if !out.faults.fallback && released.is_none() {
+                released = Some(k);
+            }
+        }
+        // the residual decays (τ = 0.2 s) and then the 0.5 s hold runs out
+        let k = released.expect("never released");
+        assert!((500..2500).contains(&k), "released after {k} ms");
+    }
+
+    #[test]
+    fn an_implausible_torque_withholds_the_correction() {
+        let mut p = DriveParams::<f64>::platform_default();
+        p.fault.speed_residual_limit = 0.0;
+        let mut d = DriveController::new(p).unwrap();
+        let mut out = d.step(&input(0.2, 0.2)).unwrap();
+        for _ in 0..2000 {
+            // 3 A at standstill-free 40 rad/s: 0.36 N·m, beyond what any ground can push
+            out = d.step(&input(3.0, 0.2)).unwrap();
+        }
+        assert!(out.faults.implausible[0]);
+        assert!(out.faults.fallback && !out.correction_enabled);
+        assert_eq!(out.left.reference, out.left.base_reference);
     }
 
     #[test]

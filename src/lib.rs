@@ -23,7 +23,10 @@ pub mod torque_diff;
 
 pub use discretise::{ContinuousStateSpace, DiscreteStateSpace, Discretisation};
 pub use dob::{DisturbanceObserver, DisturbanceObserverBank, ObserverOutput, ObserverParams};
-pub use drive::{DriveController, DriveInput, DriveOutput, DriveParams, WheelOutput, WheelParams};
+pub use drive::{
+    DriveController, DriveInput, DriveOutput, DriveParams, FaultParams, FaultStatus, WheelOutput,
+    WheelParams,
+};
 pub use error::Error;
 pub use lowpass::LowPass;
 pub use motor::{Motor, MotorParams, MotorState};

@@ -154,24 +154,43 @@ impl<T: Real> SpeedController<T> {
     /// (and with it the integral and the voltage) is finite.
     #[inline(always)]
     pub(crate) fn compute(&self, reference: T, speed: T, load_torque: T) -> SpeedOutput<T> {
+        self.compute_within(
+            reference,
+            speed,
+            load_torque,
+            self.params.voltage_min,
+            self.params.voltage_max,
+        )
+    }
+
+    /// [`compute`](Self::compute) with the voltage limits narrowed to `[lo, hi]` (a supply
+    /// below the nominal limits); anti-windup and the integral's bounds use them too.
+    #[inline(always)]
+    pub(crate) fn compute_within(
+        &self,
+        reference: T,
+        speed: T,
+        load_torque: T,
+        lo: T,
+        hi: T,
+    ) -> SpeedOutput<T> {
         let p = &self.params;
         let error = reference - speed;
         let feedforward = p.feedforward * load_torque;
         let proportional = p.kp * error;
-        let advanced = clamp(
-            self.integral + self.ki_ts * error,
-            p.voltage_min,
-            p.voltage_max,
-        );
+        let advanced = clamp(self.integral + self.ki_ts * error, lo, hi);
         let trial = proportional + advanced + feedforward;
         // conditional integration: hold the integral if it would push further into saturation
-        let winding = (trial > p.voltage_max && error > T::zero())
-            || (trial < p.voltage_min && error < T::zero());
-        let integral = if winding { self.integral } else { advanced };
+        let winding = (trial > hi && error > T::zero()) || (trial < lo && error < T::zero());
+        let integral = if winding {
+            clamp(self.integral, lo, hi)
+        } else {
+            advanced
+        };
         let unsaturated = proportional + integral + feedforward;
         // P + F can only overflow to ±∞ here (both finite, of opposite sign at worst ∞ − ∞
         // cannot occur since error + feedforward is finite); the clamp maps ±∞ to a limit
-        let voltage = clamp(unsaturated, p.voltage_min, p.voltage_max);
+        let voltage = clamp(unsaturated, lo, hi);
         SpeedOutput {
             error,
             proportional,
@@ -179,7 +198,7 @@ impl<T: Real> SpeedController<T> {
             feedforward,
             unsaturated,
             voltage,
-            saturated: unsaturated > p.voltage_max || unsaturated < p.voltage_min,
+            saturated: unsaturated > hi || unsaturated < lo,
         }
     }
 

@@ -73,6 +73,7 @@ fn no_step_of_the_crate_allocates() {
                 right_current: b * 0.01,
                 left_speed: c,
                 right_speed: a,
+                supply_voltage: b,
             });
         }
     });

@@ -33,6 +33,7 @@ fn drive_input() -> impl Strategy<Value = DriveInput<f64>> {
             right_current: ir,
             left_speed: sl,
             right_speed: sr,
+            supply_voltage: 0.0,
         },
     )
 }

@@ -84,6 +84,7 @@ fn drive(n: u64) {
             right_current: rng.next(),
             left_speed: wl,
             right_speed: wr,
+            supply_voltage: 12.0,
         };
         let input32 = DriveInput {
             speed_reference: 0.3_f32,
@@ -92,6 +93,7 @@ fn drive(n: u64) {
             right_current: input.right_current as f32,
             left_speed: wl as f32,
             right_speed: wr as f32,
+            supply_voltage: 12.0,
         };
         let a = d64.step(&input).unwrap();
         let b = d32.step(&input32).unwrap();

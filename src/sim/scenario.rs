@@ -28,6 +28,45 @@ pub struct Scenario {
     pub max_time: f64,
     /// Plant sub-steps per control period.
     pub sub_steps: u32,
+    /// The supply: the motors get the commanded voltage clamped to ±its voltage.
+    pub supply: Supply,
+}
+
+/// The battery: its voltage, and an optional sag.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Supply {
+    /// Nominal voltage, V.
+    pub voltage: f64,
+    /// A sag to `sag_voltage` from `sag_from_s` to `sag_to_s` (s); none if `sag_to_s` ≤ `sag_from_s`.
+    pub sag_from_s: f64,
+    /// End of the sag, s.
+    pub sag_to_s: f64,
+    /// The voltage during the sag, V.
+    pub sag_voltage: f64,
+    /// Whether the controller measures the supply (passes it as `supply_voltage`).
+    pub measured: bool,
+}
+
+impl Supply {
+    /// A steady supply of `voltage` volts, measured by the controller.
+    pub fn steady(voltage: f64) -> Self {
+        Self {
+            voltage,
+            sag_from_s: 0.0,
+            sag_to_s: 0.0,
+            sag_voltage: voltage,
+            measured: true,
+        }
+    }
+
+    /// The voltage available at time `t` (s).
+    pub fn at(&self, t: f64) -> f64 {
+        if t >= self.sag_from_s && t < self.sag_to_s {
+            self.sag_voltage
+        } else {
+            self.voltage
+        }
+    }
 }
 
 impl Scenario {
@@ -45,6 +84,7 @@ impl Scenario {
             distance: 3.0,
             max_time: 30.0,
             sub_steps: 4,
+            supply: Supply::steady(12.0),
         }
     }
 
@@ -83,8 +123,15 @@ impl Scenario {
                 right_current: meas.right_current,
                 left_speed: meas.left_speed,
                 right_speed: meas.right_speed,
+                supply_voltage: if self.supply.measured {
+                    self.supply.at(t)
+                } else {
+                    0.0
+                },
             })?;
             let (vl, vr) = out.voltages();
+            let vs = self.supply.at(t);
+            let (vl, vr) = (vl.clamp(-vs, vs), vr.clamp(-vs, vs));
             let before = *robot.state();
             let mut contacts = robot.contacts(map);
             for _ in 0..self.sub_steps {
@@ -109,6 +156,9 @@ impl Scenario {
             }
             if out.torque.active {
                 m.active_fraction += 1.0;
+            }
+            if out.faults.fallback {
+                m.fallback_fraction += 1.0;
             }
             if trace {
                 rows.push(TraceRow {
@@ -143,6 +193,7 @@ impl Scenario {
         m.final_heading_rad = s.heading;
         m.x_m = s.x;
         m.active_fraction /= k.max(1) as f64;
+        m.fallback_fraction /= k.max(1) as f64;
         m.reached = s.x >= self.distance;
         if err_n > 0 {
             m.torque_rms_error_nm = [
@@ -176,6 +227,8 @@ pub struct Metrics {
     pub energy_j: f64,
     /// Share of control periods with the torque controller outside its dead band.
     pub active_fraction: f64,
+    /// Share of control periods in which a detected fault withheld the correction.
+    pub fallback_fraction: f64,
     /// RMS of (estimated − true) load torque after the first second, per wheel, N·m.
     pub torque_rms_error_nm: [f64; 2],
     /// Whether the distance was reached before `max_time`.

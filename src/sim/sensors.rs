@@ -3,14 +3,44 @@
 //!
 //! ```text
 //! encoder:  count = ⌊θ · CPR / 2π⌋,   ω̂[k] = (count[k] − count[k−1]) · 2π / (CPR · Ts)
-//! current:  î = gain · i + offset + n,   n ~ N(0, σ²)   (ChaCha8 from `seed`)
+//! current:  î = clamp(gain · i + offset + n, ±limit),   n ~ N(0, σ²)   (ChaCha8 from `seed`)
 //! ```
+//!
+//! Faults for the reliability studies: an encoder that sticks (its count freezes) or drops a
+//! share of its counts from a given time, and per-wheel current offset, gain error and
+//! saturation.
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
 use super::robot::RobotState;
+use crate::Side;
+
+/// An encoder fault on one wheel from time `from_s` on.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum EncoderFault {
+    /// No fault.
+    #[default]
+    None,
+    /// The count freezes: the speed reads 0.
+    Stuck {
+        /// The wheel.
+        side: Side,
+        /// From this time, s.
+        from_s: f64,
+    },
+    /// Only the share `keep` of the counts arrives (the speed reads `keep`·ω).
+    DropCounts {
+        /// The wheel.
+        side: Side,
+        /// From this time, s.
+        from_s: f64,
+        /// Share of counts kept, in [0, 1].
+        keep: f64,
+    },
+}
 
 /// Sensor settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -20,23 +50,29 @@ pub struct SensorParams {
     pub counts_per_rev: u32,
     /// Standard deviation of the current noise σ, A.
     pub current_noise: f64,
-    /// Current offset, A.
-    pub current_offset: f64,
-    /// Current gain (1 = exact).
-    pub current_gain: f64,
+    /// Current offset of the (left, right) sensor, A.
+    pub current_offset: [f64; 2],
+    /// Current gain of the (left, right) sensor (1 = exact).
+    pub current_gain: [f64; 2],
+    /// Saturation of the current sensors, A (∞ = none).
+    pub current_limit: f64,
+    /// An encoder fault.
+    pub encoder_fault: EncoderFault,
     /// Seed of the noise.
     pub seed: u64,
 }
 
 impl Default for SensorParams {
     /// A 4096-line optical encoder (16384 counts per revolution), 5 mA of current noise, no
-    /// offset or gain error, seed 1.
+    /// offset, gain error, saturation or encoder fault, seed 1.
     fn default() -> Self {
         Self {
             counts_per_rev: 16384,
             current_noise: 5e-3,
-            current_offset: 0.0,
-            current_gain: 1.0,
+            current_offset: [0.0; 2],
+            current_gain: [1.0; 2],
+            current_limit: f64::INFINITY,
+            encoder_fault: EncoderFault::None,
             seed: 1,
         }
     }
@@ -62,7 +98,10 @@ pub struct Sensors {
     rng: ChaCha8Rng,
     noise: Option<Normal<f64>>,
     counts: [i64; 2],
+    /// The counts as the faulty encoder reports them.
+    reported: [f64; 2],
     per_count: f64,
+    time: f64,
 }
 
 impl Sensors {
@@ -75,6 +114,8 @@ impl Sensors {
                 .then(|| Normal::new(0.0, params.current_noise).ok())
                 .flatten(),
             counts: [0; 2],
+            reported: [0.0; 2],
+            time: 0.0,
             per_count: 2.0 * core::f64::consts::PI / f64::from(params.counts_per_rev.max(1)),
         }
     }
@@ -83,21 +124,43 @@ impl Sensors {
     pub fn read(&mut self, state: &RobotState, period: f64) -> Measurement {
         let count = |angle: f64| (angle / self.per_count).floor() as i64;
         let now = [count(state.left_angle), count(state.right_angle)];
-        let speed = |k: usize| (now[k] - self.counts[k]) as f64 * self.per_count / period;
-        let (wl, wr) = (speed(0), speed(1));
-        self.counts = now;
         let p = self.params;
-        let mut current = |i: f64| {
+        let mut speed = [0.0; 2];
+        for (k, side) in [Side::Left, Side::Right].into_iter().enumerate() {
+            let delta = (now[k] - self.counts[k]) as f64;
+            let keep = match p.encoder_fault {
+                EncoderFault::Stuck { side: s, from_s } if s == side && self.time >= from_s => 0.0,
+                EncoderFault::DropCounts {
+                    side: s,
+                    from_s,
+                    keep,
+                } if s == side && self.time >= from_s => keep,
+                _ => 1.0,
+            };
+            // whole counts only: a dropping encoder loses counts, it does not report fractions
+            let reported = (self.reported[k] + keep * delta).floor();
+            let reported = if keep == 1.0 {
+                self.reported[k] + delta
+            } else {
+                reported
+            };
+            speed[k] = (reported - self.reported[k]) * self.per_count / period;
+            self.reported[k] = reported;
+        }
+        self.counts = now;
+        self.time += period;
+        let mut current = |i: f64, k: usize| {
             let n = self.noise.map_or(0.0, |d| d.sample(&mut self.rng));
-            p.current_gain * i + p.current_offset + n
+            (p.current_gain[k] * i + p.current_offset[k] + n)
+                .clamp(-p.current_limit, p.current_limit)
         };
-        let il = current(state.left.current);
-        let ir = current(state.right.current);
+        let il = current(state.left.current, 0);
+        let ir = current(state.right.current, 1);
         Measurement {
             left_current: il,
             right_current: ir,
-            left_speed: wl,
-            right_speed: wr,
+            left_speed: speed[0],
+            right_speed: speed[1],
         }
     }
 }

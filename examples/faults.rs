@@ -1,0 +1,150 @@
+//! Sensor and actuator faults in the sand experiment (left wheel on sand from x = 0.5 m to
+//! 2.5 m, 0.3 m/s, 3 m): for each fault, the largest lateral deviation without the
+//! algorithm, with it (fault detection on: the default), and with it but detection off,
+//! beside the fault-free run, and how long the detection held the correction back.
+//!
+//! ```sh
+//! cargo run --release --example faults
+//! ```
+
+use terrain_observer::Side;
+use terrain_observer::sim::{EncoderFault, Ground, Metrics, Patch, Scenario, SensorParams, Supply};
+
+/// The fault cases of the README's reliability table: name and scenario.
+pub fn cases() -> Vec<(&'static str, Scenario)> {
+    let base = Scenario::platform();
+    let sensors = |f: fn(&mut SensorParams)| {
+        let mut s = base;
+        f(&mut s.sensors);
+        s
+    };
+    let model = |k: f64| {
+        let mut s = base;
+        for w in [&mut s.controller.left, &mut s.controller.right] {
+            w.observer.torque_constant *= k;
+            w.observer.inertia *= k;
+            w.friction.viscous *= k;
+            w.friction.coulomb *= k;
+        }
+        s
+    };
+    let sag = |measured| Supply {
+        voltage: 12.0,
+        sag_from_s: 4.0,
+        sag_to_s: 6.0,
+        sag_voltage: 9.0,
+        measured,
+    };
+    vec![
+        ("fault-free", base),
+        (
+            "left encoder sticks at 3 s",
+            sensors(|s| {
+                s.encoder_fault = EncoderFault::Stuck {
+                    side: Side::Left,
+                    from_s: 3.0,
+                }
+            }),
+        ),
+        (
+            "right encoder sticks at 3 s",
+            sensors(|s| {
+                s.encoder_fault = EncoderFault::Stuck {
+                    side: Side::Right,
+                    from_s: 3.0,
+                }
+            }),
+        ),
+        (
+            "left encoder drops 30 % from 3 s",
+            sensors(|s| {
+                s.encoder_fault = EncoderFault::DropCounts {
+                    side: Side::Left,
+                    from_s: 3.0,
+                    keep: 0.7,
+                }
+            }),
+        ),
+        (
+            "left current offset +0.1 A",
+            sensors(|s| s.current_offset = [0.1, 0.0]),
+        ),
+        (
+            "left current gain x1.3",
+            sensors(|s| s.current_gain = [1.3, 1.0]),
+        ),
+        (
+            "currents saturate at 0.3 A",
+            sensors(|s| s.current_limit = 0.3),
+        ),
+        (
+            "supply sags to 9 V, 4-6 s",
+            Scenario {
+                supply: sag(true),
+                ..base
+            },
+        ),
+        (
+            "same sag, supply not measured",
+            Scenario {
+                supply: sag(false),
+                ..base
+            },
+        ),
+        (
+            "supply 10.5 V (saturation)",
+            Scenario {
+                supply: Supply::steady(10.5),
+                ..base
+            },
+        ),
+        (
+            "10.5 V, not measured",
+            Scenario {
+                supply: Supply {
+                    measured: false,
+                    ..Supply::steady(10.5)
+                },
+                ..base
+            },
+        ),
+        ("nominal model x0.7", model(0.7)),
+        ("nominal model x1.3", model(1.3)),
+    ]
+}
+
+fn main() -> Result<(), terrain_observer::Error> {
+    let map = Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.5, 2.5);
+    let free = Scenario::platform().run(&map, false)?.metrics;
+    println!(
+        "largest lateral deviation max|y| [m] (final y in brackets); fault-free with the algorithm: {:.3}",
+        free.max_lateral_m
+    );
+    println!(
+        "{:<34} {:>18} {:>18} {:>18} {:>9}",
+        "fault", "without", "with (detection)", "with, no detection", "fallback"
+    );
+    let show = |m: &Metrics| format!("{:.3} ({:+.3})", m.max_lateral_m, m.final_lateral_m);
+    for (name, sc) in cases() {
+        let without = Scenario {
+            correction: false,
+            ..sc
+        }
+        .run(&map, false)?
+        .metrics;
+        let with = sc.run(&map, false)?.metrics;
+        let mut blind = sc;
+        blind.controller.fault.speed_residual_limit = 0.0;
+        blind.controller.fault.torque_limit = 0.0;
+        let blind = blind.run(&map, false)?.metrics;
+        println!(
+            "{:<34} {:>18} {:>18} {:>18} {:>8.1}%",
+            name,
+            show(&without),
+            show(&with),
+            show(&blind),
+            100.0 * with.fallback_fraction
+        );
+    }
+    Ok(())
+}
