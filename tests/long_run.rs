@@ -29,8 +29,8 @@ impl Rng {
 }
 
 /// Currents within ±2 A and speeds within ±100 rad/s (a random walk, like a real shaft):
-/// the observers' estimates stay within the bound that the inputs allow, and f32 within
-/// 2e-3 N·m of f64 (the worst seen over 10^9 steps is printed).
+/// the observers' estimates stay within the bound that the inputs allow (0.5 N·m; 0.458
+/// seen over 10^9 steps), and f32 within 1e-4 N·m of f64 (1.5e-6 seen).
 fn observers(n: u64) {
     let m = MotorParams::<f64>::platform_motor_1();
     let m32 = m.map(|x| x as f32);
@@ -62,11 +62,12 @@ fn observers(n: u64) {
     );
     // |T̂| ≤ Kt·2 A + 2·J·G·ω_max + friction: 0.24 + 0.12 + 0.06 N·m
     assert!(worst_abs < 0.5, "{worst_abs}");
-    assert!(worst_drift < 2e-3, "{worst_drift:e}");
+    assert!(worst_drift < 1e-4, "{worst_drift:e}");
 }
 
 /// The drive controller with random currents and speeds around a run: voltages stay within
-/// ±12 V, integrals within the limits, the observers' estimates bounded.
+/// ±12 V, integrals within the limits, the observers' estimates bounded (0.5 N·m; 0.184 seen
+/// over 10^9 steps) and f32 within 1e-4 N·m of f64 (6e-7 seen).
 fn drive(n: u64) {
     let mut d64 = DriveController::new(DriveParams::<f64>::platform_default()).unwrap();
     let mut d32 = DriveController::new(DriveParams::<f32>::platform_default()).unwrap();
@@ -108,7 +109,7 @@ fn drive(n: u64) {
         "drive controller, {n} steps: largest |T̂| {worst_torque:.4} N·m, largest f32 − f64 of T̂ {worst_drift:.3e} N·m"
     );
     assert!(worst_torque < 0.5);
-    assert!(worst_drift < 2e-3, "{worst_drift:e}");
+    assert!(worst_drift < 1e-4, "{worst_drift:e}");
 }
 
 #[test]
