@@ -200,6 +200,8 @@ pub struct DriveController<T> {
     last_voltage: [T; 2],
     hold_samples: u32,
     hold: u32,
+    difference_offset: T,
+    calibration: Option<(T, u32)>,
 }
 
 impl<T: Real> DriveController<T> {
@@ -264,6 +266,8 @@ impl<T: Real> DriveController<T> {
             )
             .unwrap_or(u32::MAX),
             hold: 0,
+            difference_offset: T::zero(),
+            calibration: None,
         })
     }
 
@@ -277,7 +281,9 @@ impl<T: Real> DriveController<T> {
         let [obs_l, obs_r] = &self.observers;
         let ol = obs_l.compute(input.left_current, input.left_speed);
         let or = obs_r.compute(input.right_current, input.right_speed);
-        let torque = self.torque.compute(ol.torque, or.torque);
+        // the torque difference measured on uniform ground (calibration) is not terrain
+        let half = self.difference_offset * nalgebra::convert::<f64, T>(0.5);
+        let torque = self.torque.compute(ol.torque - half, or.torque + half);
 
         let v = input.speed_reference * self.wheel_speed_gain;
         let turn = input.yaw_rate_reference * self.params.half_track * self.wheel_speed_gain;
@@ -312,7 +318,7 @@ impl<T: Real> DriveController<T> {
             || faults.implausible[0]
             || faults.implausible[1];
         faults.fallback = fault_now || self.hold > 0;
-        let apply = self.correction && !faults.fallback;
+        let apply = self.correction && !faults.fallback && self.calibration.is_none();
 
         let (ref_l, ref_r) = if apply {
             let k = if self.inv_reference_speed > T::zero() {
@@ -374,6 +380,10 @@ impl<T: Real> DriveController<T> {
             filter.commit(u, y);
         }
         self.last_voltage = [sl.voltage, sr.voltage];
+        if let Some((sum, n)) = &mut self.calibration {
+            *sum += ol.torque - or.torque;
+            *n = n.saturating_add(1);
+        }
         self.hold = if fault_now {
             self.hold_samples
         } else {
@@ -421,6 +431,56 @@ impl<T: Real> DriveController<T> {
             .map_or(Error::NonFinite { name: "state" }, |&(_, name)| {
                 Error::NonFinite { name }
             })
+    }
+
+    /// Starts measuring the torque difference on uniform ground: until
+    /// [`finish_calibration`](Self::finish_calibration) the correction is withheld (plain
+    /// speed control) and ΔT = T̂_L − T̂_R is averaged. Drive straight at the speed you will
+    /// use, on one surface, after the observers have settled (5/G).
+    ///
+    /// Why: a nominal torque constant off by ε on one wheel scales everything that wheel's
+    /// observer sees, friction included, so its estimate carries a bias ε·(T_load + Bω + C),
+    /// which on small motors can exceed the terrain's own torque difference.
+    pub fn start_calibration(&mut self) {
+        self.calibration = Some((T::zero(), 0));
+    }
+
+    /// Ends a calibration: from now on the averaged ΔT is removed (half from each wheel's
+    /// estimate) before the torque-difference controller. Returns that offset, N·m.
+    ///
+    /// # Errors
+    /// [`Error::OutOfRange`] naming `"calibration"` if it was not started or saw no sample;
+    /// the offset is then unchanged.
+    pub fn finish_calibration(&mut self) -> Result<T, Error> {
+        match self.calibration.take() {
+            Some((sum, n)) if n > 0 => {
+                self.difference_offset = sum / nalgebra::convert::<f64, T>(f64::from(n));
+                Ok(self.difference_offset)
+            }
+            _ => Err(Error::OutOfRange {
+                name: "calibration",
+                expected: "started and fed at least one sample",
+            }),
+        }
+    }
+
+    /// The torque-difference offset removed before the controller, N·m.
+    pub fn difference_offset(&self) -> T {
+        self.difference_offset
+    }
+
+    /// Sets the torque-difference offset (e.g. a stored calibration), N·m.
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] naming `"difference_offset"`.
+    pub fn set_difference_offset(&mut self, offset: T) -> Result<(), Error> {
+        if !offset.is_finite() {
+            return Err(Error::NonFinite {
+                name: "difference_offset",
+            });
+        }
+        self.difference_offset = offset;
+        Ok(())
     }
 
     /// Switches the torque-difference correction on or off (bumpless: every part keeps
@@ -694,6 +754,34 @@ mod tests {
         assert!(out.faults.implausible[0]);
         assert!(out.faults.fallback && !out.correction_enabled);
         assert_eq!(out.left.reference, out.left.base_reference);
+    }
+
+    #[test]
+    fn calibration_removes_a_constant_torque_difference() {
+        let mut p = DriveParams::<f64>::platform_default();
+        p.fault.speed_residual_limit = 0.0;
+        p.fault.torque_limit = 0.0;
+        let mut d = DriveController::new(p).unwrap();
+        assert!(d.finish_calibration().is_err());
+        // a left wheel that reads 10 mN·m high on uniform ground
+        let biased = equal_torque_input(0.01);
+        let biased = DriveInput {
+            left_current: biased.left_current + 0.01 / 0.1196,
+            ..biased
+        };
+        for _ in 0..3000 {
+            d.step(&biased).unwrap();
+        }
+        d.start_calibration();
+        for _ in 0..500 {
+            let out = d.step(&biased).unwrap();
+            assert!(!out.correction_enabled);
+        }
+        let offset = d.finish_calibration().unwrap();
+        approx::assert_relative_eq!(offset, 0.01, max_relative = 1e-6);
+        let out = d.step(&biased).unwrap();
+        assert!(out.correction_enabled && !out.torque.active);
+        assert_eq!(out.right.reference, out.right.base_reference);
     }
 
     #[test]

@@ -139,3 +139,48 @@ fn runs_are_reproducible_from_their_seed() {
     let c = other.run(&left(), false).unwrap().metrics;
     assert_ne!(c, run(&left(), false));
 }
+
+/// A left observer whose nominal torque constant is 20 % high (and the right one 20 % low)
+/// makes the algorithm steer the robot further off than no algorithm; measuring the
+/// torque-difference offset on the cement before the strip turns that into a gain again.
+#[test]
+fn a_calibration_on_uniform_ground_removes_per_wheel_model_bias() {
+    let mut sc = Scenario::platform();
+    sc.controller.left.observer.torque_constant *= 1.2;
+    sc.controller.right.observer.torque_constant *= 0.8;
+    let map = Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.6, 2.5);
+    let without = Scenario {
+        correction: false,
+        ..sc
+    }
+    .run(&map, false)
+    .unwrap()
+    .metrics;
+    let biased = sc.run(&map, false).unwrap().metrics;
+    let calibrated = Scenario {
+        calibration: Some((1.0, 1.6)),
+        ..sc
+    }
+    .run(&map, false)
+    .unwrap()
+    .metrics;
+    // seen: without 0.995 m, biased 2.167 m, calibrated 0.507 m (offset 21 mN·m); the
+    // calibration removes the bias, not the ±20 % scale error of the sand signal itself
+    assert!(
+        biased.max_lateral_m > 1.5 * without.max_lateral_m,
+        "{} vs {}",
+        biased.max_lateral_m,
+        without.max_lateral_m
+    );
+    assert!(
+        calibrated.max_lateral_m < 0.6 * without.max_lateral_m,
+        "{} vs {}",
+        calibrated.max_lateral_m,
+        without.max_lateral_m
+    );
+    assert!(
+        calibrated.difference_offset_nm > 0.01,
+        "{}",
+        calibrated.difference_offset_nm
+    );
+}

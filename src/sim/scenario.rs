@@ -30,6 +30,9 @@ pub struct Scenario {
     pub sub_steps: u32,
     /// The supply: the motors get the commanded voltage clamped to ±its voltage.
     pub supply: Supply,
+    /// A calibration window (start, end) in s, on uniform ground: the controller measures its
+    /// torque-difference offset there ([`DriveController::start_calibration`]). `None`: none.
+    pub calibration: Option<(f64, f64)>,
 }
 
 /// The battery: its voltage, and an optional sag.
@@ -85,6 +88,7 @@ impl Scenario {
             max_time: 30.0,
             sub_steps: 4,
             supply: Supply::steady(12.0),
+            calibration: None,
         }
     }
 
@@ -114,6 +118,14 @@ impl Scenario {
         let mut k = 0u64;
         while k < steps && robot.state().x < self.distance {
             let t = k as f64 * ts;
+            if let Some((from, to)) = self.calibration {
+                if k == (from / ts).round() as u64 {
+                    drive.start_calibration();
+                }
+                if k == (to / ts).round() as u64 {
+                    m.difference_offset_nm = drive.finish_calibration()?;
+                }
+            }
             let meas = sensors.read(robot.state(), ts);
             let v_ref = self.speed * (t / self.ramp_time).min(1.0);
             let out = drive.step(&DriveInput {
@@ -233,6 +245,8 @@ pub struct Metrics {
     pub torque_rms_error_nm: [f64; 2],
     /// Whether the distance was reached before `max_time`.
     pub reached: bool,
+    /// The torque-difference offset found by the calibration, N·m (0 without one).
+    pub difference_offset_nm: f64,
 }
 
 /// A run's result.
