@@ -137,9 +137,85 @@ pub struct ObserverOutput<T> {
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DisturbanceObserver<T> {
+    core: ObserverCore<T>,
+}
+
+/// The part both observers share: the Q-filter, Kt_n and J_n·G, and the derivative-free
+/// recurrence with a friction term removed inside the filter (0 for the plain observer).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct ObserverCore<T> {
     filter: LowPass<T>,
     kt: T,
     jg: T,
+}
+
+impl<T: Real> ObserverCore<T> {
+    pub(crate) fn new(params: &ObserverParams<T>) -> Result<Self, Error> {
+        Ok(Self {
+            filter: params.filter()?,
+            kt: params.torque_constant,
+            jg: params.inertia * params.cutoff,
+        })
+    }
+
+    /// The step's arithmetic without the check; the output may be committed only if its
+    /// `torque` is finite.
+    #[inline(always)]
+    pub(crate) fn compute(&self, current: T, speed: T, friction: T) -> ObserverOutput<T> {
+        let inertia_term = self.jg * speed;
+        let u = self.kt * current + (inertia_term - friction);
+        let y = self.filter.peek(u);
+        ObserverOutput {
+            torque: y - inertia_term,
+            filter_input: u,
+            filtered: y,
+            inertia_term,
+            friction,
+        }
+    }
+
+    /// [`compute`](Self::compute), refused unless the torque is finite. One test covers all: a
+    /// non-finite current or speed, or an overflow in u or y, makes the torque non-finite
+    /// (b0 > 0 is guaranteed by the filter's validation).
+    #[inline(always)]
+    pub(crate) fn evaluate(
+        &self,
+        current: T,
+        speed: T,
+        friction: T,
+    ) -> Result<ObserverOutput<T>, Error> {
+        let out = self.compute(current, speed, friction);
+        if finite_fast(out.torque) {
+            Ok(out)
+        } else {
+            Err(refusal(current, speed))
+        }
+    }
+
+    #[inline(always)]
+    pub(crate) fn commit(&mut self, out: &ObserverOutput<T>) {
+        self.filter.commit(out.filter_input, out.filtered);
+    }
+
+    pub(crate) fn estimate(&self, speed: T) -> T {
+        self.filter.output() - self.jg * speed
+    }
+
+    pub(crate) fn set_estimate(&mut self, torque: T, speed: T) -> Result<(), Error> {
+        finite(torque, "torque")?;
+        finite(speed, "speed")?;
+        self.filter
+            .set_output(torque + self.jg * speed)
+            .map_err(|_| Error::NonFinite { name: "torque" })
+    }
+
+    pub(crate) fn reset(&mut self) {
+        self.filter.reset();
+    }
+
+    pub(crate) fn filter(&self) -> &LowPass<T> {
+        &self.filter
+    }
 }
 
 impl<T: Real> DisturbanceObserver<T> {
@@ -148,11 +224,8 @@ impl<T: Real> DisturbanceObserver<T> {
     /// # Errors
     /// See [`ObserverParams::validate`].
     pub fn new(params: ObserverParams<T>) -> Result<Self, Error> {
-        let filter = params.filter()?;
         Ok(Self {
-            filter,
-            kt: params.torque_constant,
-            jg: params.inertia * params.cutoff,
+            core: ObserverCore::new(&params)?,
         })
     }
 
@@ -164,29 +237,14 @@ impl<T: Real> DisturbanceObserver<T> {
     /// last good value and the next good sample continues from there.
     #[inline]
     pub fn step(&mut self, current: T, speed: T) -> Result<ObserverOutput<T>, Error> {
-        let inertia_term = self.jg * speed;
-        let u = self.kt * current + inertia_term;
-        let y = self.filter.peek(u);
-        let torque = y - inertia_term;
-        // One test covers all: a non-finite current or speed, or an overflow in u or y, makes
-        // the torque non-finite (b0 > 0 is guaranteed by the filter's validation).
-        if finite_fast(torque) {
-            self.filter.commit(u, y);
-            Ok(ObserverOutput {
-                torque,
-                filter_input: u,
-                filtered: y,
-                inertia_term,
-                friction: T::zero(),
-            })
-        } else {
-            Err(refusal(current, speed))
-        }
+        let out = self.core.evaluate(current, speed, T::zero())?;
+        self.core.commit(&out);
+        Ok(out)
     }
 
     /// The last estimate, N·m (the output of the last accepted step).
     pub fn estimate(&self, speed: T) -> T {
-        self.filter.output() - self.jg * speed
+        self.core.estimate(speed)
     }
 
     /// Starts bumplessly at a known disturbance `torque` (N·m) while turning at `speed`
@@ -195,21 +253,17 @@ impl<T: Real> DisturbanceObserver<T> {
     /// # Errors
     /// [`Error::NonFinite`] naming `"torque"` or `"speed"`.
     pub fn set_estimate(&mut self, torque: T, speed: T) -> Result<(), Error> {
-        finite(torque, "torque")?;
-        finite(speed, "speed")?;
-        self.filter
-            .set_output(torque + self.jg * speed)
-            .map_err(|_| Error::NonFinite { name: "torque" })
+        self.core.set_estimate(torque, speed)
     }
 
     /// Back to a zero estimate at standstill.
     pub fn reset(&mut self) {
-        self.filter.reset();
+        self.core.reset();
     }
 
     /// The discretised Q-filter.
     pub fn filter(&self) -> &LowPass<T> {
-        &self.filter
+        self.core.filter()
     }
 }
 

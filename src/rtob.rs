@@ -18,12 +18,10 @@
 //! `T_dis` replaced by the load torque (and `B − B_n` leaking `(B − B_n)·ω`).
 
 use crate::Error;
-use crate::dob::{ObserverOutput, ObserverParams, refusal};
+use crate::dob::{ObserverCore, ObserverOutput, ObserverParams};
 use crate::lowpass::LowPass;
 use crate::motor::MotorParams;
-use crate::real::{
-    Real, clamp_unit, finite, finite_fast, non_negative, reciprocal_width, smooth_sign,
-};
+use crate::real::{Real, clamp_unit, non_negative, reciprocal_width, smooth_sign};
 
 /// The friction model removed by the rolling torque observer.
 ///
@@ -111,9 +109,7 @@ impl<T: Real> Friction<T> {
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RollingTorqueObserver<T> {
-    filter: LowPass<T>,
-    kt: T,
-    jg: T,
+    core: ObserverCore<T>,
     viscous: T,
     coulomb: T,
     inv_epsilon: T,
@@ -126,12 +122,10 @@ impl<T: Real> RollingTorqueObserver<T> {
     /// # Errors
     /// See [`ObserverParams::validate`] and [`Friction::validate`].
     pub fn new(params: ObserverParams<T>, friction: Friction<T>) -> Result<Self, Error> {
-        let filter = params.filter()?;
+        let core = ObserverCore::new(&params)?;
         friction.validate()?;
         Ok(Self {
-            filter,
-            kt: params.torque_constant,
-            jg: params.inertia * params.cutoff,
+            core,
             viscous: friction.viscous,
             coulomb: friction.coulomb,
             inv_epsilon: reciprocal_width(friction.epsilon),
@@ -147,60 +141,40 @@ impl<T: Real> RollingTorqueObserver<T> {
     /// unchanged.
     #[inline]
     pub fn step(&mut self, current: T, speed: T) -> Result<ObserverOutput<T>, Error> {
-        let out = self.evaluate(current, speed)?;
-        self.commit(&out);
+        let out = self
+            .core
+            .evaluate(current, speed, self.friction_at(speed))?;
+        self.core.commit(&out);
         Ok(out)
     }
 
-    /// What [`step`](Self::step) would return, without changing the state; pair it with
-    /// [`commit`](Self::commit) to update several parts of a controller all or nothing.
-    ///
-    /// # Errors
-    /// As for [`step`](Self::step).
-    #[inline]
-    pub(crate) fn evaluate(&self, current: T, speed: T) -> Result<ObserverOutput<T>, Error> {
-        let out = self.compute(current, speed);
-        // One test covers all: a non-finite current or speed, or an overflow in u or y, makes
-        // the torque non-finite (b0 > 0 is guaranteed by the filter's validation).
-        if finite_fast(out.torque) {
-            Ok(out)
-        } else {
-            Err(refusal(current, speed))
-        }
-    }
-
-    /// The step's arithmetic without the check; the output is valid to commit only if its
-    /// `torque` is finite.
+    /// [`Friction::torque`] with 1/ε precomputed (no division on the hot path), and the
+    /// Coulomb term skipped when it is zero.
     #[inline(always)]
-    pub(crate) fn compute(&self, current: T, speed: T) -> ObserverOutput<T> {
-        let inertia_term = self.jg * speed;
-        // Friction::torque with 1/ε precomputed (no division on the hot path)
+    fn friction_at(&self, speed: T) -> T {
         let coulomb = if self.coulomb > T::zero() {
             self.coulomb * clamp_unit(speed * self.inv_epsilon)
         } else {
             T::zero()
         };
-        let friction = self.viscous * speed + coulomb;
-        let u = self.kt * current + (inertia_term - friction);
-        let y = self.filter.peek(u);
-        ObserverOutput {
-            torque: y - inertia_term,
-            filter_input: u,
-            filtered: y,
-            inertia_term,
-            friction,
-        }
+        self.viscous * speed + coulomb
     }
 
-    /// Takes in a sample that [`evaluate`](Self::evaluate) accepted.
+    /// The step's arithmetic without the check (see [`ObserverCore::compute`]).
+    #[inline(always)]
+    pub(crate) fn compute(&self, current: T, speed: T) -> ObserverOutput<T> {
+        self.core.compute(current, speed, self.friction_at(speed))
+    }
+
+    /// Takes in a sample whose output came from [`compute`](Self::compute) and was checked.
     #[inline]
     pub(crate) fn commit(&mut self, out: &ObserverOutput<T>) {
-        self.filter.commit(out.filter_input, out.filtered);
+        self.core.commit(out);
     }
 
     /// The last estimate at `speed`, N·m.
     pub fn estimate(&self, speed: T) -> T {
-        self.filter.output() - self.jg * speed
+        self.core.estimate(speed)
     }
 
     /// Starts bumplessly at a known rolling `torque` (N·m) while turning at `speed` (rad/s).
@@ -208,16 +182,12 @@ impl<T: Real> RollingTorqueObserver<T> {
     /// # Errors
     /// [`Error::NonFinite`] naming `"torque"` or `"speed"`.
     pub fn set_estimate(&mut self, torque: T, speed: T) -> Result<(), Error> {
-        finite(torque, "torque")?;
-        finite(speed, "speed")?;
-        self.filter
-            .set_output(torque + self.jg * speed)
-            .map_err(|_| Error::NonFinite { name: "torque" })
+        self.core.set_estimate(torque, speed)
     }
 
     /// Back to a zero estimate at standstill.
     pub fn reset(&mut self) {
-        self.filter.reset();
+        self.core.reset();
     }
 
     /// The friction model it removes.
@@ -227,7 +197,7 @@ impl<T: Real> RollingTorqueObserver<T> {
 
     /// The discretised Q-filter.
     pub fn filter(&self) -> &LowPass<T> {
-        &self.filter
+        self.core.filter()
     }
 }
 
