@@ -539,8 +539,8 @@ impl<T: Real> DriveParams<T> {
     /// wheel's slip times its speed, s·ω ≈ 0.148 × 60 = 8.9 rad/s at 0.3 m/s, for a torque
     /// difference r·N·(f_sand − f_cement)/n ≈ 15 mN·m, so Kp·(k_high − k_low) ≈ 580, Kp ≈ 830.
     /// G = 10 rad/s keeps the encoder's quantisation (J·G·Δω ≈ 2 mN·m at 16384 counts/rev,
-    /// a torque-difference noise of 0.85 mN·m RMS in the simulation) inside the 3 mN·m dead
-    /// band; the estimate then settles in 5/G = 0.5 s.
+    /// a torque-difference noise of 1.7 mN·m RMS on cement in the simulation, `tests/sim.rs`)
+    /// mostly inside the 3 mN·m dead band; the estimate then settles in 5/G = 0.5 s.
     pub fn platform_default() -> Self {
         let c = |x: f64| -> T { nalgebra::convert(x) };
         let ts = c(1e-3);

@@ -32,11 +32,16 @@ fn on_uniform_cement_the_estimates_agree_and_the_controller_rests() {
     assert!(m.active_fraction < 0.05, "active {:.3}", m.active_fraction);
     // after the start-up, the two estimates agree to within the encoder noise (J·G·Δω ≈ 2 mN·m)
     let tail = &r.trace[2000..];
-    let mean_diff = tail
+    let diff: Vec<f64> = tail
         .iter()
         .map(|t| t.left_torque_est_nm - t.right_torque_est_nm)
-        .sum::<f64>()
-        / tail.len() as f64;
+        .collect();
+    let mean_diff = diff.iter().sum::<f64>() / diff.len() as f64;
+    let sd = (diff.iter().map(|d| (d - mean_diff).powi(2)).sum::<f64>() / diff.len() as f64).sqrt();
+    println!("cement: torque difference mean {mean_diff:.2e} N·m, RMS about it {sd:.2e} N·m");
+    // the encoder's quantisation (J·G·Δω) dominates: 1.7 mN·m RMS seen, spiky rather than
+    // Gaussian, so the controller still rests inside its 3 mN·m band (asserted above)
+    assert!(sd < 2.5e-3, "RMS {sd:e} N·m");
     assert!(mean_diff.abs() < 5e-4, "mean difference {mean_diff:e} N·m");
     // the two motors differ, so the start-up leaves a small heading error: under 0.1 m after 3 m
     assert!(m.final_lateral_m.abs() < 0.1, "{}", m.final_lateral_m);
@@ -97,35 +102,34 @@ fn the_observed_rolling_torque_tracks_the_true_load_torque() {
 }
 
 /// Halving the sub-step (4 → 8 per control period) moves the final lateral deviation by less
-/// than 1 mm without the algorithm and less than 5 mm with it: in closed loop the quantised
-/// encoder makes the controller sensitive to the exact sample values, so a finer plant acts
-/// like another noise draw (2 to 32 sub-steps span 7 mm of a 53 mm result).
+/// than 1 mm without the algorithm and less than 5 mm with it, and 2 to 32 sub-steps stay
+/// within 1 mm and 10 mm: in closed loop the quantised encoder makes the controller sensitive
+/// to the exact sample values, so a finer plant acts like another noise draw.
 #[test]
-fn halving_the_plant_sub_step_changes_the_result_by_less_than_the_stated_bound() {
+fn refining_the_plant_sub_step_changes_the_result_by_less_than_the_stated_bounds() {
     let map = left();
-    for (correction, bound) in [(false, 1e-3), (true, 5e-3)] {
-        let a = Scenario {
-            correction,
-            ..Scenario::platform()
-        }
-        .run(&map, false)
-        .unwrap()
-        .metrics;
-        let b = Scenario {
-            correction,
-            sub_steps: 8,
-            ..Scenario::platform()
-        }
-        .run(&map, false)
-        .unwrap()
-        .metrics;
-        let d = (a.final_lateral_m - b.final_lateral_m).abs();
+    for (correction, halving, span) in [(false, 1e-3, 1e-3), (true, 5e-3, 1e-2)] {
+        let y = |n: u32| {
+            let sc = Scenario {
+                correction,
+                sub_steps: n,
+                ..Scenario::platform()
+            };
+            sc.run(&map, false).unwrap().metrics.final_lateral_m
+        };
+        let ys: Vec<f64> = [2, 4, 8, 16, 32].into_iter().map(y).collect();
         assert!(
-            d < bound,
-            "correction {correction}: {} vs {} m",
-            a.final_lateral_m,
-            b.final_lateral_m
+            (ys[1] - ys[2]).abs() < halving,
+            "correction {correction}: {ys:?}"
         );
+        let (lo, hi) = ys
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+        println!(
+            "correction {correction}: final y over 2..32 sub-steps {ys:?}, span {:.4} m",
+            hi - lo
+        );
+        assert!(hi - lo < span, "correction {correction}: {ys:?}");
     }
 }
 

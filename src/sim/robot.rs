@@ -19,8 +19,9 @@
 //! stiffest mode (λ ≈ dF/ds·(1/m)/v_ε ≈ 5000 1/s at walking pace from standstill) needs
 //! h·λ < 2: h = 0.25 ms (4 sub-steps at 1 kHz) gives 1.2. Halving h changes the final
 //! lateral deviation of the sand run by less than 1 mm without the algorithm and less than
-//! 5 mm with it (`tests/sim.rs`; in closed loop the quantised encoder turns a finer plant
-//! into another noise draw: 2 to 32 sub-steps span 0.5 mm and 7 mm respectively).
+//! 5 mm with it, and 2 to 32 sub-steps stay within 1 mm and 10 mm of each other
+//! (`tests/sim.rs`; in closed loop the quantised encoder turns a finer plant into another
+//! noise draw).
 
 use super::ground::{Ground, slip_ratio};
 use super::map::TerrainMap;
