@@ -13,7 +13,7 @@
 //! motor torque `Kt i`). Coulomb friction `C·sgn(ω)` is not part of the linear model; a
 //! simulation adds it to the load through [`MotorParams::friction_torque`].
 
-use nalgebra::{Matrix2, Vector2};
+use nalgebra::Matrix2;
 
 use crate::Error;
 use crate::discretise::{ContinuousStateSpace, DiscreteStateSpace, Discretisation};
@@ -236,7 +236,7 @@ pub struct MotorState<T> {
 pub struct Motor<T: Real> {
     params: MotorParams<T>,
     model: DiscreteStateSpace<T, 2, 2, 2>,
-    state: Vector2<T>,
+    state: MotorState<T>,
 }
 
 impl<T: Real> Motor<T> {
@@ -255,7 +255,10 @@ impl<T: Real> Motor<T> {
         Ok(Self {
             params,
             model,
-            state: Vector2::zeros(),
+            state: MotorState {
+                current: T::zero(),
+                speed: T::zero(),
+            },
         })
     }
 
@@ -268,13 +271,17 @@ impl<T: Real> Motor<T> {
     /// is then unchanged.
     #[inline]
     pub fn step(&mut self, voltage: T, load_torque: T) -> Result<MotorState<T>, Error> {
-        let (ad, bd, x) = (&self.model.a, &self.model.b, &self.state);
-        let i = (ad.m11 * x.x + ad.m12 * x.y) + (bd.m11 * voltage + bd.m12 * load_torque);
-        let w = (ad.m21 * x.x + ad.m22 * x.y) + (bd.m21 * voltage + bd.m22 * load_torque);
+        let (ad, bd) = (&self.model.a, &self.model.b);
+        let (x0, x1) = (self.state.current, self.state.speed);
+        let i = (ad.m11 * x0 + ad.m12 * x1) + (bd.m11 * voltage + bd.m12 * load_torque);
+        let w = (ad.m21 * x0 + ad.m22 * x1) + (bd.m21 * voltage + bd.m22 * load_torque);
         // i + w is finite exactly when both are (short of an overflow of the sum itself,
         // which is refused too): one test on the hot path
         if finite_fast(i + w) {
-            self.state = Vector2::new(i, w);
+            self.state = MotorState {
+                current: i,
+                speed: w,
+            };
             Ok(MotorState {
                 current: i,
                 speed: w,
@@ -288,10 +295,7 @@ impl<T: Real> Motor<T> {
 
     /// The current state.
     pub fn state(&self) -> MotorState<T> {
-        MotorState {
-            current: self.state.x,
-            speed: self.state.y,
-        }
+        self.state
     }
 
     /// Sets the state (e.g. to start at a known speed).
@@ -301,13 +305,16 @@ impl<T: Real> Motor<T> {
     pub fn set_state(&mut self, state: MotorState<T>) -> Result<(), Error> {
         finite(state.current, "current")?;
         finite(state.speed, "speed")?;
-        self.state = Vector2::new(state.current, state.speed);
+        self.state = state;
         Ok(())
     }
 
     /// Back to rest (zero current and speed).
     pub fn reset(&mut self) {
-        self.state = Vector2::zeros();
+        self.state = MotorState {
+            current: T::zero(),
+            speed: T::zero(),
+        };
     }
 
     /// The parameters it was built from.
