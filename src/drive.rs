@@ -24,7 +24,7 @@
 use crate::Error;
 use crate::dob::{ObserverOutput, ObserverParams};
 use crate::lowpass::LowPass;
-use crate::real::{Real, clamp, finite_fast, non_negative, positive};
+use crate::real::{Real, clamp, finite_fast, non_negative, positive, samples};
 use crate::rtob::{Friction, RollingTorqueObserver};
 use crate::speed::{SpeedController, SpeedOutput, SpeedParams};
 use crate::terrain::{TerrainEstimator, TerrainOutput, TerrainParams};
@@ -234,7 +234,7 @@ impl<T: Real> DriveController<T> {
         }
         non_negative(f.speed_residual_limit, "fault.speed_residual_limit")?;
         non_negative(f.torque_limit, "fault.torque_limit")?;
-        let hold = non_negative(f.hold_time, "fault.hold_time")? / ts;
+        let hold_time = non_negative(f.hold_time, "fault.hold_time")?;
         let residual = LowPass::new(f.residual_cutoff, ts, crate::Discretisation::ZeroOrderHold)?;
         Ok(Self {
             params,
@@ -261,10 +261,7 @@ impl<T: Real> DriveController<T> {
             },
             residual_filters: [residual, residual],
             last_voltage: [T::zero(); 2],
-            hold_samples: num_traits::ToPrimitive::to_u32(
-                &nalgebra::try_convert::<T, f64>(hold.ceil()).unwrap_or(0.0),
-            )
-            .unwrap_or(u32::MAX),
+            hold_samples: samples(hold_time, ts),
             hold: 0,
             difference_offset: T::zero(),
             calibration: None,

@@ -77,6 +77,14 @@ pub(crate) fn clamp_unit<T: Real>(x: T) -> T {
     clamp(x, -T::one(), T::one())
 }
 
+/// The whole number of samples of length `sample_time` that covers `duration` (both s,
+/// non-negative and finite): ⌈duration / sample_time⌉, saturating at `u32::MAX`.
+pub(crate) fn samples<T: Real>(duration: T, sample_time: T) -> u32 {
+    let n = (duration / sample_time).ceil();
+    num_traits::ToPrimitive::to_u32(&nalgebra::try_convert::<T, f64>(n).unwrap_or(0.0))
+        .unwrap_or(u32::MAX)
+}
+
 /// Checks that `x` is finite.
 pub(crate) fn finite<T: Real>(x: T, name: &'static str) -> Result<T, crate::Error> {
     if x.is_finite() {

@@ -15,7 +15,7 @@
 //! Typical values (DESIGN.md, engineering tables): f ≈ 0.015 on cement, 0.2–0.3 on dry sand.
 
 use crate::Error;
-use crate::real::{Real, both_finite, finite, non_negative, positive};
+use crate::real::{Real, both_finite, finite, non_negative, positive, samples};
 
 /// What a wheel is rolling on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
@@ -135,11 +135,7 @@ impl<T: Real> TerrainEstimator<T> {
     /// See [`TerrainParams::validate`].
     pub fn new(params: TerrainParams<T>) -> Result<Self, Error> {
         params.validate()?;
-        let samples = (params.min_dwell / params.sample_time).ceil();
-        let dwell_samples = num_traits::ToPrimitive::to_u32(
-            &nalgebra::try_convert::<T, f64>(samples).unwrap_or(0.0),
-        )
-        .unwrap_or(u32::MAX);
+        let dwell_samples = samples(params.min_dwell, params.sample_time);
         Ok(Self {
             params,
             to_coefficient: params.gear_ratio / (params.wheel_radius * params.normal_load),
