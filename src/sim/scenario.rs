@@ -261,28 +261,48 @@ pub struct RunResult {
 /// One control period of a traced run. Speeds are motor-shaft speeds; torques are at the
 /// motor shaft; slips are ratios.
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[allow(missing_docs)]
 pub struct TraceRow {
+    /// Time, s.
     pub t_s: f64,
+    /// Position along the desired line, m.
     pub x_m: f64,
+    /// Lateral position (left positive), m.
     pub y_m: f64,
+    /// Heading, rad.
     pub heading_rad: f64,
+    /// Left motor speed (true), rad/s.
     pub left_speed_rad_s: f64,
+    /// Right motor speed (true), rad/s.
     pub right_speed_rad_s: f64,
+    /// Left speed loop's reference after the reduction, rad/s.
     pub left_ref_rad_s: f64,
+    /// Right speed loop's reference after the reduction, rad/s.
     pub right_ref_rad_s: f64,
+    /// Left rolling torque observer's estimate, N·m at the motor shaft.
     pub left_torque_est_nm: f64,
+    /// Right rolling torque observer's estimate, N·m at the motor shaft.
     pub right_torque_est_nm: f64,
+    /// Left load torque r·F/n of the simulator, N·m at the motor shaft.
     pub left_torque_true_nm: f64,
+    /// Right load torque r·F/n of the simulator, N·m at the motor shaft.
     pub right_torque_true_nm: f64,
+    /// Left slip ratio.
     pub left_slip: f64,
+    /// Right slip ratio.
     pub right_slip: f64,
+    /// Left motor voltage applied, V.
     pub left_voltage_v: f64,
+    /// Right motor voltage applied, V.
     pub right_voltage_v: f64,
+    /// The torque-difference controller's output u, rad/s.
     pub torque_output_rad_s: f64,
+    /// The left terrain estimator's verdict.
     pub left_surface: Surface,
+    /// The right terrain estimator's verdict.
     pub right_surface: Surface,
+    /// The true surface under the left wheel.
     pub left_ground: &'static str,
+    /// The true surface under the right wheel.
     pub right_ground: &'static str,
 }
 
