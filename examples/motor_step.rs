@@ -30,6 +30,11 @@ fn main() -> Result<(), terrain_observer::Error> {
         "steady state (closed form): i = {:.6} A, w = {:.6} rad/s",
         ss.current, ss.speed
     );
+    let free = params.steady_state(v, 0.0);
+    println!(
+        "Table 1 as printed, free-running at {v} V: w = {:.3} rad/s (B as printed leaves the motor nearly still)",
+        free.speed
+    );
     let p = MotorParams::<f64>::platform_motor_1();
     let sp = p.steady_state(v, 0.0);
     println!(

@@ -74,7 +74,7 @@ impl<T: Real> MotorParams<T> {
     /// Motor 1 of the paper's Table 1, exactly as printed (B = 0.3711 N·m·s/rad).
     ///
     /// The printed B is almost certainly in mN·m·s/rad: with it the motor reaches only
-    /// 0.43 rad/s at 12 V and its mechanical time constant J/B = 1.6 ms is shorter than the
+    /// 0.48 rad/s free-running at 12 V and its mechanical time constant J/B = 1.6 ms is shorter than the
     /// electrical one L/R = 6.3 ms. Use [`platform_motor_1`](Self::platform_motor_1) for a
     /// simulated robot. This preset is what the golden data of `tests/data/` are computed for.
     pub fn paper_motor_1() -> Self {
