@@ -197,6 +197,8 @@ pub struct DriveController<T> {
     correction: bool,
     inv_reference_speed: T,
     residual_filters: [LowPass<T>; 2],
+    /// 1/Kv_n of each motor, for the consistency check (no division on the hot path)
+    inv_back_emf: [T; 2],
     last_voltage: [T; 2],
     hold_samples: u32,
     hold: u32,
@@ -260,6 +262,10 @@ impl<T: Real> DriveController<T> {
                 T::zero()
             },
             residual_filters: [residual, residual],
+            inv_back_emf: [
+                T::one() / f.back_emf_constant[0],
+                T::one() / f.back_emf_constant[1],
+            ],
             last_voltage: [T::zero(); 2],
             hold_samples: samples(hold_time, ts),
             hold: 0,
@@ -303,7 +309,7 @@ impl<T: Real> DriveController<T> {
         .enumerate()
         {
             let emf_speed =
-                (self.last_voltage[k] - f.resistance[k] * current) / f.back_emf_constant[k];
+                (self.last_voltage[k] - f.resistance[k] * current) * self.inv_back_emf[k];
             residual_u[k] = emf_speed - speed;
             faults.residual[k] = self.residual_filters[k].peek(residual_u[k]);
             faults.inconsistent[k] = f.speed_residual_limit > T::zero()
