@@ -158,6 +158,10 @@ pub struct Robot {
     /// 1/v_ε and 1/ε of the smooth signs (no division for them on the hot path)
     inv_slip_eps: f64,
     inv_coulomb_eps: f64,
+    /// r/n, h/m and h·L/I (no division for them on the hot path)
+    r_over_n: f64,
+    h_over_m: f64,
+    h_l_over_i: f64,
 }
 
 impl Robot {
@@ -180,6 +184,9 @@ impl Robot {
             sin_cos: (0.0, 1.0),
             inv_slip_eps: 1.0 / params.slip_epsilon,
             inv_coulomb_eps: 1.0 / params.coulomb_epsilon,
+            r_over_n: params.wheel_radius / params.gear_ratio,
+            h_over_m: h / params.mass,
+            h_l_over_i: h * params.half_track / params.yaw_inertia,
         })
     }
 
@@ -191,7 +198,7 @@ impl Robot {
         let l = p.half_track;
         let wheel = |motor_speed: f64, v_contact: f64, pos: (f64, f64)| {
             let g: &Ground = map.ground_at(pos.0, pos.1);
-            let rim = p.wheel_radius * motor_speed / p.gear_ratio;
+            let rim = self.r_over_n * motor_speed;
             let slip = slip_ratio(rim, v_contact, p.slip_epsilon);
             let traction = g.traction(slip) * self.normal;
             Contact {
@@ -202,7 +209,7 @@ impl Robot {
                 resistance: g.rolling_resistance
                     * self.normal
                     * clamp_unit(v_contact * self.inv_slip_eps),
-                load_torque: p.wheel_radius * traction / p.gear_ratio,
+                load_torque: self.r_over_n * traction,
             }
         };
         [
@@ -249,8 +256,8 @@ impl Robot {
             c[0].traction - c[0].resistance,
             c[1].traction - c[1].resistance,
         );
-        s.speed += h * (net_l + net_r) / p.mass;
-        s.yaw_rate += h * p.half_track * (net_r - net_l) / p.yaw_inertia;
+        s.speed += self.h_over_m * (net_l + net_r);
+        s.yaw_rate += self.h_l_over_i * (net_r - net_l);
         s.heading += h * s.yaw_rate;
         self.sin_cos = s.heading.sin_cos();
         let (sin, cos) = self.sin_cos;
