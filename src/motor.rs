@@ -17,7 +17,9 @@ use nalgebra::Matrix2;
 
 use crate::Error;
 use crate::discretise::{ContinuousStateSpace, DiscreteStateSpace, Discretisation};
-use crate::real::{Real, c, finite, finite_fast, non_negative, positive, smooth_sign};
+use crate::real::{
+    Real, c, clamp_unit, finite, finite_fast, non_negative, positive, reciprocal_width,
+};
 
 /// Physical parameters of a permanent-magnet DC motor, SI units.
 ///
@@ -202,7 +204,13 @@ impl<T: Real> MotorParams<T> {
 
     /// The Coulomb part alone, `C sgn_ε(ω)` (N·m).
     pub fn coulomb_torque(&self, speed: T, epsilon: T) -> T {
-        self.coulomb_friction * smooth_sign(speed, epsilon)
+        self.coulomb_torque_with(speed, reciprocal_width(epsilon))
+    }
+
+    /// [`coulomb_torque`](Self::coulomb_torque) with 1/ε given (precomputed by a plant).
+    #[inline]
+    pub(crate) fn coulomb_torque_with(&self, speed: T, inv_epsilon: T) -> T {
+        self.coulomb_friction * clamp_unit(speed * inv_epsilon)
     }
 }
 

@@ -13,7 +13,7 @@
 //! exact on a speed ramp: `B_n ω` does not lag behind ω (subtracting `B_n ω` after the filter,
 //! as some implementations do, leaves an error `B_n·(Q(s) − 1)·ω = −B_n ω̇/G` on a ramp).
 //! Without the Coulomb term the estimate shows a step of `±C` whenever ω changes sign; with
-//! it (smooth sign of width ε, see [`smooth_sign`]) the step disappears.
+//! it (smooth sign of width ε, see [`smooth_sign`](crate::smooth_sign)) the step disappears.
 //! The nominal-mismatch formulas of the [`dob`](crate::dob) module hold with
 //! `T_dis` replaced by the load torque (and `B − B_n` leaking `(B − B_n)·ω`).
 
@@ -21,7 +21,7 @@ use crate::Error;
 use crate::dob::{ObserverCore, ObserverOutput, ObserverParams};
 use crate::lowpass::LowPass;
 use crate::motor::MotorParams;
-use crate::real::{Real, clamp_unit, non_negative, reciprocal_width, smooth_sign};
+use crate::real::{Real, clamp_unit, non_negative, reciprocal_width};
 
 /// The friction model removed by the rolling torque observer.
 ///
@@ -69,16 +69,19 @@ impl<T: Real> Friction<T> {
     /// `B_n ω + C_n sgn_ε(ω)`, N·m.
     #[inline]
     pub fn torque(&self, speed: T) -> T {
-        self.viscous * speed + self.coulomb_torque(speed)
+        self.torque_with(speed, reciprocal_width(self.epsilon))
     }
 
+    /// [`torque`](Self::torque) with 1/ε given (precomputed by the observer); the Coulomb
+    /// term is skipped when it is zero.
     #[inline(always)]
-    fn coulomb_torque(&self, speed: T) -> T {
-        if self.coulomb > T::zero() {
-            self.coulomb * smooth_sign(speed, self.epsilon)
+    pub(crate) fn torque_with(&self, speed: T, inv_epsilon: T) -> T {
+        let coulomb = if self.coulomb > T::zero() {
+            self.coulomb * clamp_unit(speed * inv_epsilon)
         } else {
             T::zero()
-        }
+        };
+        self.viscous * speed + coulomb
     }
 
     /// Checks every field.
@@ -110,10 +113,9 @@ impl<T: Real> Friction<T> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RollingTorqueObserver<T> {
     core: ObserverCore<T>,
-    viscous: T,
-    coulomb: T,
-    inv_epsilon: T,
     friction: Friction<T>,
+    /// 1/ε of the friction's smooth sign (no division on the hot path)
+    inv_epsilon: T,
 }
 
 impl<T: Real> RollingTorqueObserver<T> {
@@ -126,10 +128,8 @@ impl<T: Real> RollingTorqueObserver<T> {
         friction.validate()?;
         Ok(Self {
             core,
-            viscous: friction.viscous,
-            coulomb: friction.coulomb,
-            inv_epsilon: reciprocal_width(friction.epsilon),
             friction,
+            inv_epsilon: reciprocal_width(friction.epsilon),
         })
     }
 
@@ -148,16 +148,9 @@ impl<T: Real> RollingTorqueObserver<T> {
         Ok(out)
     }
 
-    /// [`Friction::torque`] with 1/ε precomputed (no division on the hot path), and the
-    /// Coulomb term skipped when it is zero.
     #[inline(always)]
     fn friction_at(&self, speed: T) -> T {
-        let coulomb = if self.coulomb > T::zero() {
-            self.coulomb * clamp_unit(speed * self.inv_epsilon)
-        } else {
-            T::zero()
-        };
-        self.viscous * speed + coulomb
+        self.friction.torque_with(speed, self.inv_epsilon)
     }
 
     /// The step's arithmetic without the check (see [`ObserverCore::compute`]).

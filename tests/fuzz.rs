@@ -9,9 +9,9 @@
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
 use terrain_observer::{
-    Discretisation, DisturbanceObserver, Error, ErrorMode, Friction, LowPass, Motor, MotorParams,
-    ObserverParams, Real, RollingTorqueObserver, SpeedController, SpeedParams, TerrainEstimator,
-    TerrainParams, TorqueDiffController, TorqueDiffParams,
+    Discretisation, DisturbanceObserver, DriveParams, Error, ErrorMode, Friction, LowPass, Motor,
+    MotorParams, ObserverParams, Real, RollingTorqueObserver, SpeedController, SpeedParams,
+    TerrainEstimator, TerrainParams, TorqueDiffController, TorqueDiffParams,
 };
 
 fn config() -> Config {
@@ -189,27 +189,11 @@ fn steps<T: Real>(samples: &[[T; 3]], m: u8) -> Result<(), TestCaseError> {
     let mut motor = Motor::new(mp, c(1e-3), method(m)).unwrap();
     let mut dob = DisturbanceObserver::new(op).unwrap();
     let mut rtob = RollingTorqueObserver::new(op, Friction::from_motor(&mp, c(0.5))).unwrap();
-    let dp = TorqueDiffParams {
-        dead_band: c(3e-3),
-        kp: c(800.0),
-        kd: c(5.0),
-        derivative_time_constant: c(0.02),
-        output_limit: c(40.0),
-        k_high: c(0.85),
-        k_low: c(0.15),
-        mode: ErrorMode::Paper,
-        sample_time: c(1e-3),
-    };
-    let mut torque = TorqueDiffController::new(dp).unwrap();
-    let mut speed = SpeedController::new(SpeedParams {
-        kp: c(0.15),
-        ki: c(3.0),
-        feedforward: c(67.0),
-        voltage_min: c(-12.0),
-        voltage_max: c(12.0),
-        sample_time: c(1e-3),
-    })
-    .unwrap();
+    // the platform's controller settings, in T
+    let dp = DriveParams::<T>::platform_default();
+    let (u_max, sp) = (dp.torque.output_limit, dp.left.speed);
+    let mut torque = TorqueDiffController::new(dp.torque).unwrap();
+    let mut speed = SpeedController::new(sp).unwrap();
     for &[a, b, d] in samples {
         macro_rules! check {
             ($x:ident, $call:expr, $ok:expr) => {{
@@ -241,12 +225,13 @@ fn steps<T: Real>(samples: &[[T; 3]], m: u8) -> Result<(), TestCaseError> {
         check!(
             torque,
             torque.step(a, b),
-            |o: terrain_observer::TorqueDiffOutput<T>| o.output >= T::zero() && o.output <= c(40.0)
+            |o: terrain_observer::TorqueDiffOutput<T>| o.output >= T::zero() && o.output <= u_max
         );
         check!(
             speed,
             speed.step(a, b, d),
-            |o: terrain_observer::SpeedOutput<T>| o.voltage >= c(-12.0) && o.voltage <= c(12.0)
+            |o: terrain_observer::SpeedOutput<T>| o.voltage >= sp.voltage_min
+                && o.voltage <= sp.voltage_max
         );
     }
     Ok(())

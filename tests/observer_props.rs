@@ -95,7 +95,14 @@ proptest! {
                 Err(_) => prop_assert_eq!(est, before),
             }
             let c = pair.compare(t, t2);
-            prop_assert!(!(c.slip_suspected && c.magnitude.is_nan()));
+            if t.is_finite() && t2.is_finite() && (t - t2).is_finite() {
+                prop_assert_eq!(c.difference, t - t2);
+                prop_assert_eq!(c.slip_suspected, (t - t2).abs() > 0.005);
+                prop_assert_eq!(c.heavier.is_none(), t == t2);
+            } else if t.is_nan() || t2.is_nan() {
+                // no verdict from a non-number
+                prop_assert!(!c.slip_suspected && c.heavier.is_none());
+            }
         }
     }
 

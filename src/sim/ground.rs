@@ -30,7 +30,7 @@
 //!   softer than c2 = 4 (more slip for the same pull). Both numbers move the drift, not the
 //!   method; the sweep of the `sand_cement` example varies the conditions.
 
-use crate::real::smooth_sign;
+use crate::real::{clamp_unit, reciprocal_width};
 
 /// One surface's contact parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -110,7 +110,13 @@ impl Ground {
     /// with a smooth sign of width `v_eps` (m/s).
     #[inline]
     pub fn resistance(&self, normal: f64, v_contact: f64, v_eps: f64) -> f64 {
-        self.rolling_resistance * normal * smooth_sign(v_contact, v_eps)
+        self.resistance_with(normal, v_contact, reciprocal_width(v_eps))
+    }
+
+    /// [`resistance`](Self::resistance) with 1/v_ε given (precomputed by the plant).
+    #[inline]
+    pub(crate) fn resistance_with(&self, normal: f64, v_contact: f64, inv_v_eps: f64) -> f64 {
+        self.rolling_resistance * normal * clamp_unit(v_contact * inv_v_eps)
     }
 }
 

@@ -25,7 +25,7 @@
 
 use super::ground::{Ground, slip_ratio};
 use super::map::TerrainMap;
-use crate::real::{clamp_unit, positive};
+use crate::real::positive;
 use crate::{Discretisation, Error, Motor, MotorParams, MotorState};
 
 /// Standard gravity, m/s².
@@ -205,10 +205,7 @@ impl Robot {
                 ground: g.name,
                 slip,
                 traction,
-                // Ground::resistance with 1/v_ε precomputed
-                resistance: g.rolling_resistance
-                    * self.normal
-                    * clamp_unit(v_contact * self.inv_slip_eps),
+                resistance: g.resistance_with(self.normal, v_contact, self.inv_slip_eps),
                 load_torque: self.r_over_n * traction,
             }
         };
@@ -238,10 +235,9 @@ impl Robot {
         let p = self.params;
         let h = self.sub_step;
         let inv_eps = self.inv_coulomb_eps;
-        let coulomb = |m: &MotorParams<f64>, w: f64| m.coulomb_friction * clamp_unit(w * inv_eps);
         let s = &mut self.state;
-        let load_l = c[0].load_torque + coulomb(&p.left_motor, s.left.speed);
-        let load_r = c[1].load_torque + coulomb(&p.right_motor, s.right.speed);
+        let load_l = c[0].load_torque + p.left_motor.coulomb_torque_with(s.left.speed, inv_eps);
+        let load_r = c[1].load_torque + p.right_motor.coulomb_torque_with(s.right.speed, inv_eps);
         // the motors' inputs are bounded (clamped voltages, forces ≤ c1·N): steps never refuse
         if let (Ok(l), Ok(r)) = (
             self.motors[0].step(left_voltage, load_l),

@@ -145,11 +145,15 @@ impl Scenario {
             let vs = self.supply.at(t);
             let (vl, vr) = (vl.clamp(-vs, vs), vr.clamp(-vs, vs));
             let before = *robot.state();
-            let mut contacts = robot.contacts(map);
-            for _ in 0..self.sub_steps {
+            let mut sub_step = |robot: &mut Robot| {
                 let s = robot.state();
                 m.energy_j += h * (vl * s.left.current + vr * s.right.current);
-                contacts = robot.step(vl, vr, map);
+                robot.step(vl, vr, map)
+            };
+            // the contacts of the last sub-step go into the trace (sub_steps ≥ 1, checked above)
+            let mut contacts = sub_step(&mut robot);
+            for _ in 1..self.sub_steps {
+                contacts = sub_step(&mut robot);
             }
             let s = *robot.state();
             m.path_m += ((s.x - before.x).powi(2) + (s.y - before.y).powi(2)).sqrt();
