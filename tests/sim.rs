@@ -1,7 +1,9 @@
 //! The paper's experiment in simulation, checked against its claims (fixed seeds).
 #![cfg(feature = "sim")]
 
-use terrain_observer::sim::{Ground, Metrics, Patch, Scenario, Uniform};
+use terrain_observer::sim::{
+    Ground, Metrics, Patch, Robot, RobotParams, RobotState, Scenario, TerrainMap, Uniform,
+};
 
 fn run(map: &Patch, correction: bool) -> Metrics {
     Scenario {
@@ -101,8 +103,8 @@ fn the_observed_rolling_torque_tracks_the_true_load_torque() {
     }
 }
 
-/// Halving the sub-step (4 → 8 per control period) moves the final lateral deviation by less
-/// than 1 mm without the algorithm and less than 5 mm with it, and 2 to 32 sub-steps stay
+/// Halving the sub-step (1 → 2 per control period) moves the final lateral deviation by less
+/// than 1 mm without the algorithm and less than 5 mm with it, and 1 to 32 sub-steps stay
 /// within 1 mm and 10 mm: in closed loop the quantised encoder makes the controller sensitive
 /// to the exact sample values, so a finer plant acts like another noise draw.
 #[test]
@@ -117,16 +119,16 @@ fn refining_the_plant_sub_step_changes_the_result_by_less_than_the_stated_bounds
             };
             sc.run(&map, false).unwrap().metrics.final_lateral_m
         };
-        let ys: Vec<f64> = [2, 4, 8, 16, 32].into_iter().map(y).collect();
+        let ys: Vec<f64> = [1, 2, 4, 8, 32].into_iter().map(y).collect();
         assert!(
-            (ys[1] - ys[2]).abs() < halving,
+            (ys[0] - ys[1]).abs() < halving,
             "correction {correction}: {ys:?}"
         );
         let (lo, hi) = ys
             .iter()
             .fold((f64::MAX, f64::MIN), |(lo, hi), &v| (lo.min(v), hi.max(v)));
         println!(
-            "correction {correction}: final y over 2..32 sub-steps {ys:?}, span {:.4} m",
+            "correction {correction}: final y over 1..32 sub-steps {ys:?}, span {:.4} m",
             hi - lo
         );
         assert!(hi - lo < span, "correction {correction}: {ys:?}");
@@ -187,4 +189,57 @@ fn a_calibration_on_uniform_ground_removes_per_wheel_model_bias() {
         "{}",
         calibrated.difference_offset_nm
     );
+}
+
+/// Open loop (voltages held), so the integrator alone is compared: one linearly implicit
+/// sub-step of 1 ms against 32 sub-steps. The start from standstill on cement is the slip's
+/// stiffest case (h·a·k ≈ 8.6): an explicit step rings there (slip 0.26 instead of 0.001) and
+/// a diagonal-only implicit step lets the common mode drift (slip −0.005). On the sand strip
+/// the heading the slip builds up must agree too.
+#[test]
+fn one_implicit_sub_step_follows_a_fine_integration_of_the_slip() {
+    fn run(
+        n: u32,
+        map: &dyn TerrainMap,
+        volts: (f64, f64),
+        periods: usize,
+    ) -> (Vec<[f64; 2]>, RobotState) {
+        let mut robot = Robot::new(RobotParams::platform(), 1e-3 / f64::from(n)).unwrap();
+        let mut slips = Vec::with_capacity(periods);
+        for _ in 0..periods {
+            let mut c = robot.step(volts.0, volts.1, map);
+            for _ in 1..n {
+                c = robot.step(volts.0, volts.1, map);
+            }
+            slips.push([c[0].slip, c[1].slip]);
+        }
+        (slips, *robot.state())
+    }
+    let cement = Uniform(Ground::CEMENT);
+    let (coarse, _) = run(1, &cement, (3.0, 3.0), 400);
+    let (fine, _) = run(32, &cement, (3.0, 3.0), 400);
+    // the fine run's last sub-step starts 31/32 ms later than the coarse sub-step: compare the
+    // slip itself (about 1e-3 here), not its timing, from the 20th period on
+    let worst = coarse[20..]
+        .iter()
+        .zip(&fine[20..])
+        .map(|(a, b)| (a[0] - b[0]).abs().max((a[1] - b[1]).abs()))
+        .fold(0.0, f64::max);
+    println!("start-up slip on cement, 1 vs 32 sub-steps: largest difference {worst:.2e}");
+    assert!(worst < 5e-5, "{worst:e}");
+    assert!(
+        coarse.iter().all(|s| s[0] > -1e-4 && s[0] < 2e-3),
+        "slip left its band"
+    );
+
+    let sand = Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.3, 2.0);
+    let (_, a) = run(1, &sand, (6.0, 6.0), 6000);
+    let (_, b) = run(32, &sand, (6.0, 6.0), 6000);
+    println!(
+        "open loop over the strip: y {:.5} m vs {:.5} m, heading {:.5} vs {:.5} rad",
+        a.y, b.y, a.heading, b.heading
+    );
+    assert!(a.y > 0.1, "the robot turns toward the sand: y = {}", a.y);
+    assert!((a.y - b.y).abs() < 1e-3, "{} vs {}", a.y, b.y);
+    assert!((a.heading - b.heading).abs() < 1e-3);
 }

@@ -79,9 +79,25 @@ impl Ground {
     /// ```
     #[inline]
     pub fn traction(&self, slip: f64) -> f64 {
+        self.traction_and_stiffness(slip).0
+    }
+
+    /// μ(s) and its slope dμ/ds = c1 c2 e^(−c2 |s|) − c3 (even in s; negative past the peak),
+    /// from one exponential.
+    ///
+    /// ```
+    /// use terrain_observer::sim::Ground;
+    /// let (mu, slope) = Ground::CEMENT.traction_and_stiffness(0.0);
+    /// assert_eq!(mu, 0.0);
+    /// approx::assert_relative_eq!(slope, 0.84 * 25.168 - 0.376, max_relative = 1e-12);
+    /// ```
+    #[inline]
+    pub fn traction_and_stiffness(&self, slip: f64) -> (f64, f64) {
         let a = slip.abs();
-        let mu = self.c1 * (1.0 - (-self.c2 * a).exp()) - self.c3 * a;
-        if slip >= 0.0 { mu } else { -mu }
+        let e = (-self.c2 * a).exp();
+        let mu = self.c1 * (1.0 - e) - self.c3 * a;
+        let slope = self.c1 * self.c2 * e - self.c3;
+        (if slip >= 0.0 { mu } else { -mu }, slope)
     }
 
     /// The smallest slip in [0, 1] with μ(s) = `mu`, or `None` if the surface cannot give it

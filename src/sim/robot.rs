@@ -12,16 +12,36 @@
 //! pose               dx/dt = v cos ψ,  dy/dt = v sin ψ,  dψ/dt = ψ̇
 //! ```
 //!
-//! Integrator, per sub-step h (the control period split in `sub_steps`): the contact forces
-//! are evaluated at the start of the sub-step; each motor is advanced by its exact
-//! zero-order-hold model over h with voltage and load (`r F/n + C sgn_ε ω`) held; the body by
-//! semi-implicit Euler (speeds first, then the pose with the new speeds). The slip's
-//! stiffest mode (λ ≈ dF/ds·(1/m)/v_ε ≈ 5000 1/s at walking pace from standstill) needs
-//! h·λ < 2: h = 0.25 ms (4 sub-steps at 1 kHz) gives 1.2. Halving h changes the final
-//! lateral deviation of the sand run by less than 1 mm without the algorithm and less than
-//! 5 mm with it, and 2 to 32 sub-steps stay within 1 mm and 10 mm of each other
-//! (`tests/sim.rs`; in closed loop the quantised encoder turns a finer plant into another
-//! noise draw).
+//! Integrator, per sub-step h (the control period split in `sub_steps`; one by default):
+//!
+//! ```text
+//! 1. start-of-step traction F = μ(s) N, resistance R, motor friction C sgn_ε(ω), and the
+//!    traction's stiffness in the relative speed z = u − v_c (m/s):
+//!        k = max(dμ/ds, 0) · N / max(|u|, |v_c|, v_ε)                     (N·s/m)
+//! 2. with the motors advanced by their exact ZOH model (voltage and load held) and the body
+//!    by Euler, the change of z over the sub-step is linear in the two tractions:
+//!        Δz = c0 − H F,   H = h [[a_L, b], [b, a_R]]
+//!        a_i = (r/n)² (−Bd₂₂,ᵢ / h) + 1/m + L²/I,   b = 1/m − L²/I          (1/kg)
+//!    (c0: the change without traction; Bd₂₂ ≈ −h/J is the ZOH model's load-to-speed entry)
+//! 3. one linearly implicit (Rosenbrock–Euler) step in the tractions, F⁺ = F + K Δz(F⁺):
+//!        F⁺ = (1 + K H)⁻¹ (F + K c0),   K = diag(k_L, k_R)
+//!    with K of the previous sub-step (a lagged Jacobian, as in W-methods: it keeps the 2×2
+//!    solve's division off this sub-step's critical path; the first sub-step is explicit)
+//! 4. motors by their ZOH model with load r F⁺/n + C sgn_ε(ω) held; body by semi-implicit
+//!    Euler with F⁺ − R (speeds first, then the pose with the new speeds); the heading's
+//!    sin/cos are rotated by the turn's series and recomputed every 1024 sub-steps.
+//! ```
+//!
+//! Why implicit: near standstill on cement k ≈ c1 c2 N / v_ε ≈ 1.4·10⁴ N·s/m and a ≈ 0.62
+//! 1/kg, so h·a·k ≈ 8.6 at h = 1 ms, far past explicit Euler's limit of 2 (the explicit
+//! scheme this replaced needed 4 sub-steps and still rang at the start). The step is stable
+//! for any h, and a state with Δz = 0 is a fixed point whatever K is, so the slip the model
+//! settles to is not changed by the integrator. The cross term b matters: with the diagonal
+//! alone the wheels' common mode drifts when h·b·k > 1 (≈ 1.15 here). With 1 sub-step the
+//! start-up slip is within 5·10⁻⁵ of a 32-sub-step run, and the sand runs' final lateral
+//! deviation moves by less than 1 mm without the algorithm and 5 mm with it over 1 to 32
+//! sub-steps (`tests/sim.rs`; in closed loop the quantised encoder turns a finer plant into
+//! another noise draw).
 
 use super::ground::{Ground, slip_ratio};
 use super::map::TerrainMap;
@@ -134,9 +154,9 @@ pub struct RobotState {
 pub struct Contact {
     /// The surface name.
     pub ground: &'static str,
-    /// Slip ratio s.
+    /// Slip ratio s at the start of the sub-step.
     pub slip: f64,
-    /// Traction F, N.
+    /// Traction F applied over the sub-step (after the implicit correction), N.
     pub traction: f64,
     /// Rolling resistance R, N.
     pub resistance: f64,
@@ -144,6 +164,11 @@ pub struct Contact {
     /// estimates).
     pub load_torque: f64,
 }
+
+/// Heading steps smaller than this (rad) rotate the kept sin/cos by a series; larger ones,
+/// and every [`RESYNC`]-th step, recompute them.
+const SMALL_TURN: f64 = 1e-2;
+const RESYNC: u32 = 1024;
 
 /// The simulated robot (see the [module docs](self)).
 #[derive(Debug, Clone)]
@@ -153,8 +178,10 @@ pub struct Robot {
     state: RobotState,
     sub_step: f64,
     normal: f64,
-    /// sin and cos of `state.heading`, kept with it (one `sin_cos` per sub-step)
+    /// sin and cos of `state.heading`, kept with it
     sin_cos: (f64, f64),
+    /// sub-steps since `sin_cos` was last recomputed from the heading
+    since_sync: u32,
     /// 1/v_ε and 1/ε of the smooth signs (no division for them on the hot path)
     inv_slip_eps: f64,
     inv_coulomb_eps: f64,
@@ -162,6 +189,12 @@ pub struct Robot {
     r_over_n: f64,
     h_over_m: f64,
     h_l_over_i: f64,
+    /// h·a per wheel: minus the change of that wheel's relative speed z over one sub-step per
+    /// newton of its own traction, a = (r/n)²·(−Bd₂₂/h) + 1/m + L²/I
+    h_a: [f64; 2],
+    /// h·b: the same for the other wheel's traction, b = 1/m − L²/I
+    h_b: f64,
+    stiffness: [f64; 2],
 }
 
 impl Robot {
@@ -172,93 +205,168 @@ impl Robot {
     pub fn new(params: RobotParams, sub_step: f64) -> Result<Self, Error> {
         params.validate()?;
         let h = positive(sub_step, "sub_step")?;
+        let motors = [
+            Motor::new(params.left_motor, h, Discretisation::ZeroOrderHold)?,
+            Motor::new(params.right_motor, h, Discretisation::ZeroOrderHold)?,
+        ];
+        let rn = params.wheel_radius / params.gear_ratio;
+        let body = h * (1.0 / params.mass + params.half_track.powi(2) / params.yaw_inertia);
+        let h_a = motors.each_ref().map(|m| -rn * rn * m.model().b.m22 + body);
         Ok(Self {
             params,
-            motors: [
-                Motor::new(params.left_motor, h, Discretisation::ZeroOrderHold)?,
-                Motor::new(params.right_motor, h, Discretisation::ZeroOrderHold)?,
-            ],
+            motors,
             state: RobotState::default(),
             sub_step: h,
             normal: params.normal_load(),
             sin_cos: (0.0, 1.0),
+            since_sync: 0,
             inv_slip_eps: 1.0 / params.slip_epsilon,
             inv_coulomb_eps: 1.0 / params.coulomb_epsilon,
-            r_over_n: params.wheel_radius / params.gear_ratio,
+            r_over_n: rn,
             h_over_m: h / params.mass,
             h_l_over_i: h * params.half_track / params.yaw_inertia,
+            h_a,
+            h_b: h * (1.0 / params.mass - params.half_track.powi(2) / params.yaw_inertia),
+            stiffness: [0.0; 2],
         })
     }
 
-    /// The contact of both wheels in the present state (left, right).
-    pub fn contacts(&self, map: &dyn TerrainMap) -> [Contact; 2] {
-        let p = &self.params;
+    /// The contact speeds (v − Lψ̇, v + Lψ̇) and contact points of both wheels.
+    #[inline]
+    fn wheels(&self) -> ([f64; 2], [(f64, f64); 2]) {
         let s = &self.state;
         let (sin, cos) = self.sin_cos;
-        let l = p.half_track;
-        let wheel = |motor_speed: f64, v_contact: f64, pos: (f64, f64)| {
-            let g: &Ground = map.ground_at(pos.0, pos.1);
-            let rim = self.r_over_n * motor_speed;
-            let slip = slip_ratio(rim, v_contact, p.slip_epsilon);
+        let l = self.params.half_track;
+        (
+            [s.speed - l * s.yaw_rate, s.speed + l * s.yaw_rate],
+            [
+                (s.x - l * sin, s.y + l * cos),
+                (s.x + l * sin, s.y - l * cos),
+            ],
+        )
+    }
+
+    /// The contact of both wheels in the present state (left, right), before the sub-step's
+    /// implicit correction.
+    pub fn contacts<M: TerrainMap + ?Sized>(&self, map: &M) -> [Contact; 2] {
+        let (v, pos) = self.wheels();
+        let speeds = [self.state.left.speed, self.state.right.speed];
+        core::array::from_fn(|w| {
+            let g: &Ground = map.ground_at(pos[w].0, pos[w].1);
+            let slip = slip_ratio(self.r_over_n * speeds[w], v[w], self.params.slip_epsilon);
             let traction = g.traction(slip) * self.normal;
             Contact {
                 ground: g.name,
                 slip,
                 traction,
-                resistance: g.resistance_with(self.normal, v_contact, self.inv_slip_eps),
+                resistance: g.resistance_with(self.normal, v[w], self.inv_slip_eps),
                 load_torque: self.r_over_n * traction,
             }
-        };
-        [
-            wheel(
-                s.left.speed,
-                s.speed - l * s.yaw_rate,
-                (s.x - l * sin, s.y + l * cos),
-            ),
-            wheel(
-                s.right.speed,
-                s.speed + l * s.yaw_rate,
-                (s.x + l * sin, s.y - l * cos),
-            ),
-        ]
+        })
     }
 
     /// Advances one sub-step with the motor voltages (V) held, and returns the contacts it
     /// used.
-    pub fn step(
+    pub fn step<M: TerrainMap + ?Sized>(
         &mut self,
         left_voltage: f64,
         right_voltage: f64,
-        map: &dyn TerrainMap,
+        map: &M,
     ) -> [Contact; 2] {
-        let c = self.contacts(map);
-        let p = self.params;
+        let p = &self.params;
         let h = self.sub_step;
-        let inv_eps = self.inv_coulomb_eps;
-        let s = &mut self.state;
-        let load_l = c[0].load_torque + p.left_motor.coulomb_torque_with(s.left.speed, inv_eps);
-        let load_r = c[1].load_torque + p.right_motor.coulomb_torque_with(s.right.speed, inv_eps);
+        let rn = self.r_over_n;
+        let normal = self.normal;
+        let (v, pos) = self.wheels();
+        let s = self.state;
+        let motor = [(&p.left_motor, s.left), (&p.right_motor, s.right)];
+        // start-of-step forces, the traction's stiffness k = dF/dz and the motors' friction
+        let mut c = [Contact {
+            ground: "",
+            slip: 0.0,
+            traction: 0.0,
+            resistance: 0.0,
+            load_torque: 0.0,
+        }; 2];
+        let k = self.stiffness;
+        let mut coulomb = [0.0; 2];
+        for w in 0..2 {
+            let g: &Ground = map.ground_at(pos[w].0, pos[w].1);
+            let rim = rn * motor[w].1.speed;
+            let inv_den = 1.0 / rim.abs().max(v[w].abs()).max(p.slip_epsilon);
+            let slip = (rim - v[w]) * inv_den;
+            let (mu, slope) = g.traction_and_stiffness(slip);
+            self.stiffness[w] = slope.max(0.0) * normal * inv_den;
+            c[w].ground = g.name;
+            c[w].slip = slip;
+            c[w].traction = mu * normal;
+            c[w].resistance = g.resistance_with(normal, v[w], self.inv_slip_eps);
+            coulomb[w] = motor[w]
+                .0
+                .coulomb_torque_with(motor[w].1.speed, self.inv_coulomb_eps);
+        }
+        // Δz = c0 − H F: the change of the relative speeds z = r ω/n − v_c over the sub-step
+        // (motors by their ZOH model, body by Euler) is linear in the tractions F; c0 is the
+        // change without traction. One linearly implicit step F⁺ = F + K Δz⁺ with
+        // Δz⁺ = c0 − H F⁺ gives F⁺ = (1 + K H)⁻¹ (F + K c0) (see the module docs).
+        let (dv, dyaw) = (
+            -self.h_over_m * (c[0].resistance + c[1].resistance),
+            self.h_l_over_i * (c[0].resistance - c[1].resistance),
+        );
+        let l = p.half_track;
+        let dvc = [dv - l * dyaw, dv + l * dyaw];
+        let voltage = [left_voltage, right_voltage];
+        let g: [f64; 2] = core::array::from_fn(|w| {
+            let (a, b) = (&self.motors[w].model().a, &self.motors[w].model().b);
+            let x = motor[w].1;
+            let speed =
+                (a.m21 * x.current + a.m22 * x.speed) + (b.m21 * voltage[w] + b.m22 * coulomb[w]);
+            c[w].traction + k[w] * (rn * (speed - x.speed) - dvc[w])
+        });
+        let (m11, m22) = (1.0 + k[0] * self.h_a[0], 1.0 + k[1] * self.h_a[1]);
+        let (m12, m21) = (k[0] * self.h_b, k[1] * self.h_b);
+        // det ≥ 1: the diagonal is ≥ 1 and a_L a_R > b²
+        let inv_det = 1.0 / (m11 * m22 - m12 * m21);
+        c[0].traction = (m22 * g[0] - m12 * g[1]) * inv_det;
+        c[1].traction = (m11 * g[1] - m21 * g[0]) * inv_det;
+        for contact in &mut c {
+            contact.load_torque = rn * contact.traction;
+        }
+        let st = &mut self.state;
         // the motors' inputs are bounded (clamped voltages, forces ≤ c1·N): steps never refuse
-        if let (Ok(l), Ok(r)) = (
-            self.motors[0].step(left_voltage, load_l),
-            self.motors[1].step(right_voltage, load_r),
+        if let (Ok(ml), Ok(mr)) = (
+            self.motors[0].step(left_voltage, c[0].load_torque + coulomb[0]),
+            self.motors[1].step(right_voltage, c[1].load_torque + coulomb[1]),
         ) {
-            s.left_angle += 0.5 * h * (s.left.speed + l.speed);
-            s.right_angle += 0.5 * h * (s.right.speed + r.speed);
-            s.left = l;
-            s.right = r;
+            st.left_angle += 0.5 * h * (st.left.speed + ml.speed);
+            st.right_angle += 0.5 * h * (st.right.speed + mr.speed);
+            st.left = ml;
+            st.right = mr;
         }
         let (net_l, net_r) = (
             c[0].traction - c[0].resistance,
             c[1].traction - c[1].resistance,
         );
-        s.speed += self.h_over_m * (net_l + net_r);
-        s.yaw_rate += self.h_l_over_i * (net_r - net_l);
-        s.heading += h * s.yaw_rate;
-        self.sin_cos = s.heading.sin_cos();
+        st.speed += self.h_over_m * (net_l + net_r);
+        st.yaw_rate += self.h_l_over_i * (net_r - net_l);
+        let turn = h * st.yaw_rate;
+        st.heading += turn;
+        if turn.abs() < SMALL_TURN && self.since_sync < RESYNC {
+            // rotate (sin, cos) by `turn`: the series are exact to rounding for |turn| < 1e-2
+            let t2 = turn * turn;
+            let sin_t = turn
+                * (1.0 - t2 * (1.0 / 6.0) * (1.0 - t2 * (1.0 / 20.0) * (1.0 - t2 * (1.0 / 42.0))));
+            let cos_t = 1.0 - 0.5 * t2 * (1.0 - t2 * (1.0 / 12.0) * (1.0 - t2 * (1.0 / 30.0)));
+            let (sn, cs) = self.sin_cos;
+            self.sin_cos = (sn * cos_t + cs * sin_t, cs * cos_t - sn * sin_t);
+            self.since_sync += 1;
+        } else {
+            self.sin_cos = st.heading.sin_cos();
+            self.since_sync = 0;
+        }
         let (sin, cos) = self.sin_cos;
-        s.x += h * s.speed * cos;
-        s.y += h * s.speed * sin;
+        st.x += h * st.speed * cos;
+        st.y += h * st.speed * sin;
         c
     }
 
@@ -275,5 +383,43 @@ impl Robot {
     /// The sub-step h, s.
     pub fn sub_step(&self) -> f64 {
         self.sub_step
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::{Ground, Patch};
+
+    #[test]
+    fn the_rotated_sin_cos_stay_those_of_the_heading_while_the_robot_turns() {
+        // unequal voltages over a split: the robot turns for 5000 sub-steps (several resyncs)
+        let mut robot = Robot::new(RobotParams::platform(), 1e-3).unwrap();
+        let map = Patch::split(Ground::SAND, Ground::CEMENT);
+        let mut worst: f64 = 0.0;
+        for _ in 0..5000 {
+            robot.step(8.0, 4.0, &map);
+            let (sin, cos) = robot.state.heading.sin_cos();
+            worst = worst
+                .max((robot.sin_cos.0 - sin).abs())
+                .max((robot.sin_cos.1 - cos).abs());
+        }
+        assert!(robot.state.heading.abs() > 1.0, "{}", robot.state.heading);
+        assert!(worst < 1e-13, "{worst:e}");
+    }
+
+    #[test]
+    fn the_implicit_coupling_matrix_has_the_body_terms() {
+        let p = RobotParams::platform();
+        let robot = Robot::new(p, 1e-3).unwrap();
+        let body = 1.0 / p.mass + p.half_track.powi(2) / p.yaw_inertia;
+        // the motor's share (r/n)²/J, from the ZOH model's −Bd₂₂ ≈ h/J
+        let motor = (0.005_f64).powi(2) / p.left_motor.inertia;
+        approx::assert_relative_eq!(robot.h_a[0], 1e-3 * (body + motor), max_relative = 1e-2);
+        approx::assert_relative_eq!(
+            robot.h_b,
+            1e-3 * (1.0 / p.mass - p.half_track.powi(2) / p.yaw_inertia),
+            max_relative = 1e-12
+        );
     }
 }

@@ -74,7 +74,8 @@ impl Supply {
 
 impl Scenario {
     /// The paper's experiment on the simulated platform: 0.3 m/s along the x axis for 3 m,
-    /// 1 kHz control with [`DriveParams::platform_default`], 4 plant sub-steps, default
+    /// 1 kHz control with [`DriveParams::platform_default`], 1 plant sub-step (the implicit
+    /// contact step of [`Robot`] needs no more; see its module docs), default
     /// sensors, correction on.
     pub fn platform() -> Self {
         Self {
@@ -86,7 +87,7 @@ impl Scenario {
             ramp_time: 0.5,
             distance: 3.0,
             max_time: 30.0,
-            sub_steps: 4,
+            sub_steps: 1,
             supply: Supply::steady(12.0),
             calibration: None,
         }
@@ -97,7 +98,7 @@ impl Scenario {
     /// # Errors
     /// A refused setting (robot, controller, a zero `sub_steps`), or a controller refusal
     /// during the run (which a finite plant does not cause).
-    pub fn run(&self, map: &dyn TerrainMap, trace: bool) -> Result<RunResult, Error> {
+    pub fn run<M: TerrainMap + ?Sized>(&self, map: &M, trace: bool) -> Result<RunResult, Error> {
         let ts = self.controller.torque.sample_time;
         if self.sub_steps == 0 {
             return Err(Error::NonPositive { name: "sub_steps" });

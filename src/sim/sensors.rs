@@ -101,6 +101,7 @@ pub struct Sensors {
     /// The counts as the faulty encoder reports them.
     reported: [f64; 2],
     per_count: f64,
+    counts_per_rad: f64,
     time: f64,
 }
 
@@ -117,14 +118,22 @@ impl Sensors {
             reported: [0.0; 2],
             time: 0.0,
             per_count: 2.0 * core::f64::consts::PI / f64::from(params.counts_per_rev.max(1)),
+            counts_per_rad: f64::from(params.counts_per_rev.max(1)) / (2.0 * core::f64::consts::PI),
         }
     }
 
     /// Samples both motors; `period` is the time since the last sample (s).
     pub fn read(&mut self, state: &RobotState, period: f64) -> Measurement {
-        let count = |angle: f64| (angle / self.per_count).floor() as i64;
+        // floor(angle / per_count), inline (the baseline x86-64 target has no rounding
+        // instruction, and `f64::floor` would be a libm call)
+        let count = |angle: f64| {
+            let x = angle * self.counts_per_rad;
+            let c = x as i64;
+            if (c as f64) > x { c - 1 } else { c }
+        };
         let now = [count(state.left_angle), count(state.right_angle)];
         let p = self.params;
+        let per_count_per_s = self.per_count / period;
         let mut speed = [0.0; 2];
         for (k, side) in [Side::Left, Side::Right].into_iter().enumerate() {
             let delta = (now[k] - self.counts[k]) as f64;
@@ -138,13 +147,12 @@ impl Sensors {
                 _ => 1.0,
             };
             // whole counts only: a dropping encoder loses counts, it does not report fractions
-            let reported = (self.reported[k] + keep * delta).floor();
             let reported = if keep == 1.0 {
                 self.reported[k] + delta
             } else {
-                reported
+                (self.reported[k] + keep * delta).floor()
             };
-            speed[k] = (reported - self.reported[k]) * self.per_count / period;
+            speed[k] = (reported - self.reported[k]) * per_count_per_s;
             self.reported[k] = reported;
         }
         self.counts = now;
