@@ -106,7 +106,15 @@ impl<T: Real> LowPass<T> {
         // Written as v − (−a)·y (bit-identical to a·y + v): a sum of three products would be
         // turned by LLVM's SLP vectoriser into a packed multiply plus shuffles, which adds
         // two cycles to the loop-carried y chain; the subtraction keeps it at mul + add.
-        (self.b1 * self.u_prev + self.b0 * u) - self.neg_a * self.y
+        // The b1 test is hoisted out of loops by the compiler; without the b1·u[k−1] product
+        // SLP finds no pair of products to pack.
+        let v = if self.b1 == T::zero() {
+            // zero-order hold and the Euler methods: no u[k−1] term (b1·u[k−1] is +0)
+            self.b0 * u
+        } else {
+            self.b1 * self.u_prev + self.b0 * u
+        };
+        v - self.neg_a * self.y
     }
 
     /// Takes in a sample whose output `y` was computed by [`peek`](Self::peek).
