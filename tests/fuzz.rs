@@ -9,9 +9,10 @@
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
 use terrain_observer::{
-    Discretisation, DisturbanceObserver, DriveParams, Error, ErrorMode, Friction, LowPass, Motor,
-    MotorParams, ObserverParams, Real, RollingTorqueObserver, SpeedController, SpeedParams,
-    TerrainEstimator, TerrainParams, TorqueDiffController, TorqueDiffParams,
+    Discretisation, DisturbanceObserver, DisturbanceObserverBank, DriveParams, Error, ErrorMode,
+    Friction, LowPass, Motor, MotorParams, ObserverParams, Real, RollingTorqueObserver,
+    SpeedController, SpeedParams, TerrainEstimator, TerrainParams, TorqueDiffController,
+    TorqueDiffParams,
 };
 
 fn config() -> Config {
@@ -194,7 +195,29 @@ fn steps<T: Real>(samples: &[[T; 3]], m: u8) -> Result<(), TestCaseError> {
     let (u_max, sp) = (dp.torque.output_limit, dp.left.speed);
     let mut torque = TorqueDiffController::new(dp.torque).unwrap();
     let mut speed = SpeedController::new(sp).unwrap();
+    // a bank of 11 lanes (one block of 8 and a rest) beside one observer per lane
+    const LANES: usize = 11;
+    let mut bank = DisturbanceObserverBank::<T, LANES>::new(op).unwrap();
+    let mut twins = [DisturbanceObserver::new(op).unwrap(); LANES];
     for &[a, b, d] in samples {
+        let abd = [a, b, d];
+        let i: [T; LANES] = core::array::from_fn(|m| abd[m % 3]);
+        let w: [T; LANES] = core::array::from_fn(|m| abd[(m / 3 + m + 1) % 3]);
+        let before = *bank.states();
+        let mut out = [T::zero(); LANES];
+        let all_ok = bank.step(&i, &w, &mut out);
+        let mut twins_ok = true;
+        for m in 0..LANES {
+            match twins[m].step(i[m], w[m]) {
+                Ok(o) => prop_assert_eq!(out[m], o.torque),
+                Err(_) => {
+                    twins_ok = false;
+                    prop_assert!(!out[m].is_finite());
+                    prop_assert_eq!(bank.states()[m], before[m]);
+                }
+            }
+        }
+        prop_assert_eq!(all_ok, twins_ok);
         macro_rules! check {
             ($x:ident, $call:expr, $ok:expr) => {{
                 let before = $x;
