@@ -93,11 +93,27 @@ impl Ground {
     /// ```
     #[inline]
     pub fn traction_and_stiffness(&self, slip: f64) -> (f64, f64) {
+        self.force_and_stiffness(slip, 1.0)
+    }
+
+    /// The traction force F = μ(s)·N (N) under normal load `normal` (N) and its slope
+    /// dF/ds = N·dμ/ds (N), with N folded into the constants (N·c1, N·c3) so that the
+    /// exponential is followed by one multiply and two subtractions.
+    ///
+    /// ```
+    /// use terrain_observer::sim::Ground;
+    /// let (f, slope) = Ground::SAND.force_and_stiffness(0.1, 13.0);
+    /// approx::assert_relative_eq!(f, 13.0 * Ground::SAND.traction(0.1), max_relative = 1e-15);
+    /// approx::assert_relative_eq!(slope, 13.0 * 0.56 * 4.0 * (-0.4_f64).exp(), max_relative = 1e-15);
+    /// ```
+    #[inline]
+    pub fn force_and_stiffness(&self, slip: f64, normal: f64) -> (f64, f64) {
         let a = slip.abs();
         let e = (-self.c2 * a).exp();
-        let mu = self.c1 * (1.0 - e) - self.c3 * a;
-        let slope = self.c1 * self.c2 * e - self.c3;
-        (if slip >= 0.0 { mu } else { -mu }, slope)
+        let (c1n, c3n) = (self.c1 * normal, self.c3 * normal);
+        let f = (1.0 - e) * c1n - c3n * a;
+        let slope = (c1n * self.c2) * e - c3n;
+        (if slip >= 0.0 { f } else { -f }, slope)
     }
 
     /// The smallest slip in [0, 1] with μ(s) = `mu`, or `None` if the surface cannot give it

@@ -295,11 +295,11 @@ impl Robot {
             let rim = rn * motor[w].1.speed;
             let inv_den = 1.0 / rim.abs().max(v[w].abs()).max(p.slip_epsilon);
             let slip = (rim - v[w]) * inv_den;
-            let (mu, slope) = g.traction_and_stiffness(slip);
-            self.stiffness[w] = slope.max(0.0) * normal * inv_den;
+            let (force, slope) = g.force_and_stiffness(slip, normal);
+            self.stiffness[w] = slope.max(0.0) * inv_den;
             c[w].ground = g.name;
             c[w].slip = slip;
-            c[w].traction = mu * normal;
+            c[w].traction = force;
             c[w].resistance = g.resistance_with(normal, v[w], self.inv_slip_eps);
             coulomb[w] = motor[w]
                 .0
@@ -327,8 +327,10 @@ impl Robot {
         let (m12, m21) = (k[0] * self.h_b, k[1] * self.h_b);
         // det ≥ 1: the diagonal is ≥ 1 and a_L a_R > b²
         let inv_det = 1.0 / (m11 * m22 - m12 * m21);
-        c[0].traction = (m22 * g[0] - m12 * g[1]) * inv_det;
-        c[1].traction = (m11 * g[1] - m21 * g[0]) * inv_det;
+        // the inverse's entries first: they do not wait for this sub-step's forces
+        let (i11, i12, i21, i22) = (m22 * inv_det, m12 * inv_det, m21 * inv_det, m11 * inv_det);
+        c[0].traction = i11 * g[0] - i12 * g[1];
+        c[1].traction = i22 * g[1] - i21 * g[0];
         for contact in &mut c {
             contact.load_torque = rn * contact.traction;
         }

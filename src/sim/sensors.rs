@@ -146,14 +146,16 @@ impl Sensors {
                 } if s == side && self.time >= from_s => keep,
                 _ => 1.0,
             };
-            // whole counts only: a dropping encoder loses counts, it does not report fractions
-            let reported = if keep == 1.0 {
-                self.reported[k] + delta
+            if keep == 1.0 {
+                self.reported[k] += delta;
+                speed[k] = delta * per_count_per_s;
             } else {
-                (self.reported[k] + keep * delta).floor()
-            };
-            speed[k] = (reported - self.reported[k]) * per_count_per_s;
-            self.reported[k] = reported;
+                // whole counts only: a dropping encoder loses counts, it does not report
+                // fractions
+                let reported = (self.reported[k] + keep * delta).floor();
+                speed[k] = (reported - self.reported[k]) * per_count_per_s;
+                self.reported[k] = reported;
+            }
         }
         self.counts = now;
         self.time += period;
