@@ -121,7 +121,10 @@ impl<T: Real> LowPass<T> {
     #[inline(always)]
     pub(crate) fn commit(&mut self, u: T, y: T) {
         self.y = y;
-        self.u_prev = u;
+        // u[k−1] is kept only where it is used (Tustin): one store less per step elsewhere
+        if self.b1 != T::zero() {
+            self.u_prev = u;
+        }
     }
 
     /// Filters one sample and returns the output.
