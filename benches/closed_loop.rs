@@ -1,9 +1,10 @@
 //! The whole closed loop, f64: one control period = sensors (encoder counts, seeded current
-//! noise), `DriveController::step`, and the plant's sub-steps (two geared motors, Burckhardt
-//! contacts, planar body). Also a whole scenario run: 3 m at 0.3 m/s with sand under the
+//! noise), `DriveController::step`, and the plant's sub-step (two geared motors, Burckhardt
+//! contacts, planar body), with the left wheel on sand and the right on cement, the
+//! correction active. Also a whole scenario run: 3 m at 0.3 m/s with sand under the
 //! left wheel (about 11.8 s simulated), no trace.
 
-use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
 use terrain_observer::sim::{Ground, Patch, Robot, Scenario, Sensors};
 use terrain_observer::{DriveController, DriveInput};
@@ -32,23 +33,31 @@ fn benches(c: &mut Criterion) {
         if let Ok(out) = drive.step(&input) {
             let (vl, vr) = out.voltages();
             for _ in 0..sc.sub_steps {
-                robot.step(vl, vr, &map);
+                let _ = robot.step(vl, vr, &map);
             }
         }
     };
-    // warm up into steady driving on the split
+    // warm up into steady driving on the split (2 s: at speed, correction active), then every
+    // iteration runs the next second from that snapshot: left to run on, the robot would
+    // leave the split within minutes of simulated time (the method holds the torque balance,
+    // not the heading) and the bench would measure both wheels on sand
     for _ in 0..2000 {
         period(&mut robot, &mut drive, &mut sensors);
     }
+    let snapshot = (robot, drive, sensors);
     let mut g = c.benchmark_group("closed_loop_f64");
     g.throughput(Throughput::Elements(PERIODS));
     g.bench_function("control_period", |b| {
-        b.iter(|| {
-            for _ in 0..PERIODS {
-                period(&mut robot, &mut drive, &mut sensors);
-            }
-            black_box(robot.state().x)
-        })
+        b.iter_batched_ref(
+            || snapshot.clone(),
+            |(robot, drive, sensors)| {
+                for _ in 0..PERIODS {
+                    period(robot, drive, sensors);
+                }
+                black_box(robot.state().x)
+            },
+            BatchSize::SmallInput,
+        )
     });
     g.finish();
 

@@ -91,7 +91,7 @@ fn the_simulated_plant_and_sensors_do_not_allocate_per_step() {
             let m = sensors.read(robot.state(), 1e-3);
             let v = 6.0 + m.left_current;
             for _ in 0..4 {
-                robot.step(v, v, &map);
+                robot.step(v, v, &map).unwrap();
             }
         }
     });

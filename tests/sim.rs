@@ -207,9 +207,9 @@ fn one_implicit_sub_step_follows_a_fine_integration_of_the_slip() {
         let mut robot = Robot::new(RobotParams::platform(), 1e-3 / f64::from(n)).unwrap();
         let mut slips = Vec::with_capacity(periods);
         for _ in 0..periods {
-            let mut c = robot.step(volts.0, volts.1, map);
+            let mut c = robot.step(volts.0, volts.1, map).unwrap();
             for _ in 1..n {
-                c = robot.step(volts.0, volts.1, map);
+                c = robot.step(volts.0, volts.1, map).unwrap();
             }
             slips.push([c[0].slip, c[1].slip]);
         }
@@ -242,4 +242,26 @@ fn one_implicit_sub_step_follows_a_fine_integration_of_the_slip() {
     assert!(a.y > 0.1, "the robot turns toward the sand: y = {}", a.y);
     assert!((a.y - b.y).abs() < 1e-3, "{} vs {}", a.y, b.y);
     assert!((a.heading - b.heading).abs() < 1e-3);
+}
+
+/// Settings outside the physical range must not panic the runner (`f64::clamp` would, for a
+/// negative or NaN supply): a NaN supply reaches the controller and is refused by name, a
+/// negative one limits the motors to its magnitude, a zero one stops them.
+#[test]
+fn odd_supply_voltages_are_refused_or_run_without_panicking() {
+    let run = |v: f64| {
+        let mut sc = Scenario::platform();
+        sc.supply.voltage = v;
+        sc.supply.sag_voltage = v;
+        sc.max_time = 2.0;
+        sc.run(&left(), false)
+    };
+    assert_eq!(
+        run(f64::NAN).unwrap_err(),
+        terrain_observer::Error::NonFinite {
+            name: "supply_voltage"
+        }
+    );
+    assert!(run(-12.0).unwrap().metrics.x_m > 0.3);
+    assert_eq!(run(0.0).unwrap().metrics.x_m, 0.0);
 }

@@ -45,7 +45,7 @@
 
 use super::ground::{Ground, slip_ratio};
 use super::map::TerrainMap;
-use crate::real::positive;
+use crate::real::{finite, positive};
 use crate::{Discretisation, Error, Motor, MotorParams, MotorState};
 
 /// Standard gravity, m/s².
@@ -267,12 +267,18 @@ impl Robot {
 
     /// Advances one sub-step with the motor voltages (V) held, and returns the contacts it
     /// used.
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] naming `"left_voltage"` or `"right_voltage"`; the state is then
+    /// unchanged.
     pub fn step<M: TerrainMap + ?Sized>(
         &mut self,
         left_voltage: f64,
         right_voltage: f64,
         map: &M,
-    ) -> [Contact; 2] {
+    ) -> Result<[Contact; 2], Error> {
+        finite(left_voltage, "left_voltage")?;
+        finite(right_voltage, "right_voltage")?;
         let p = &self.params;
         let h = self.sub_step;
         let rn = self.r_over_n;
@@ -335,7 +341,7 @@ impl Robot {
             contact.load_torque = rn * contact.traction;
         }
         let st = &mut self.state;
-        // the motors' inputs are bounded (clamped voltages, forces ≤ c1·N): steps never refuse
+        // the motors' inputs are finite and bounded (forces ≤ c1·N): steps never refuse
         if let (Ok(ml), Ok(mr)) = (
             self.motors[0].step(left_voltage, c[0].load_torque + coulomb[0]),
             self.motors[1].step(right_voltage, c[1].load_torque + coulomb[1]),
@@ -369,7 +375,7 @@ impl Robot {
         let (sin, cos) = self.sin_cos;
         st.x += h * st.speed * cos;
         st.y += h * st.speed * sin;
-        c
+        Ok(c)
     }
 
     /// The state.
@@ -400,7 +406,7 @@ mod tests {
         let map = Patch::split(Ground::SAND, Ground::CEMENT);
         let mut worst: f64 = 0.0;
         for _ in 0..5000 {
-            robot.step(8.0, 4.0, &map);
+            robot.step(8.0, 4.0, &map).unwrap();
             let (sin, cos) = robot.state.heading.sin_cos();
             worst = worst
                 .max((robot.sin_cos.0 - sin).abs())
@@ -423,5 +429,28 @@ mod tests {
             1e-3 * (1.0 / p.mass - p.half_track.powi(2) / p.yaw_inertia),
             max_relative = 1e-12
         );
+    }
+
+    #[test]
+    fn a_non_finite_voltage_is_refused_by_name_and_changes_nothing() {
+        let mut robot = Robot::new(RobotParams::platform(), 1e-3).unwrap();
+        let map = Patch::split(Ground::SAND, Ground::CEMENT);
+        for _ in 0..100 {
+            robot.step(6.0, 6.0, &map).unwrap();
+        }
+        let before = *robot.state();
+        assert_eq!(
+            robot.step(f64::NAN, 6.0, &map).unwrap_err(),
+            Error::NonFinite {
+                name: "left_voltage"
+            }
+        );
+        assert_eq!(
+            robot.step(6.0, f64::INFINITY, &map).unwrap_err(),
+            Error::NonFinite {
+                name: "right_voltage"
+            }
+        );
+        assert_eq!(*robot.state(), before);
     }
 }

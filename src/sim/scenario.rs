@@ -4,7 +4,7 @@
 use super::map::TerrainMap;
 use super::robot::{Robot, RobotParams};
 use super::sensors::{SensorParams, Sensors};
-use crate::real::positive;
+use crate::real::{clamp, positive};
 use crate::{DriveController, DriveInput, DriveParams, Error, Surface};
 
 /// A run's settings.
@@ -96,8 +96,8 @@ impl Scenario {
     /// Runs the scenario over `map`; with `trace`, one [`TraceRow`] per control period.
     ///
     /// # Errors
-    /// A refused setting (robot, controller, a zero `sub_steps`), or a controller refusal
-    /// during the run (which a finite plant does not cause).
+    /// A refused setting (robot, controller, a zero `sub_steps`), or a refusal of the
+    /// controller or the plant during the run (which a finite plant does not cause).
     pub fn run<M: TerrainMap + ?Sized>(&self, map: &M, trace: bool) -> Result<RunResult, Error> {
         let ts = self.controller.torque.sample_time;
         if self.sub_steps == 0 {
@@ -144,7 +144,8 @@ impl Scenario {
             })?;
             let (vl, vr) = out.voltages();
             let vs = self.supply.at(t);
-            let (vl, vr) = (vl.clamp(-vs, vs), vr.clamp(-vs, vs));
+            let vs = vs.abs();
+            let (vl, vr) = (clamp(vl, -vs, vs), clamp(vr, -vs, vs));
             let before = *robot.state();
             let mut sub_step = |robot: &mut Robot| {
                 let s = robot.state();
@@ -152,9 +153,9 @@ impl Scenario {
                 robot.step(vl, vr, map)
             };
             // the contacts of the last sub-step go into the trace (sub_steps ≥ 1, checked above)
-            let mut contacts = sub_step(&mut robot);
+            let mut contacts = sub_step(&mut robot)?;
             for _ in 1..self.sub_steps {
-                contacts = sub_step(&mut robot);
+                contacts = sub_step(&mut robot)?;
             }
             let s = *robot.state();
             m.path_m += ((s.x - before.x).powi(2) + (s.y - before.y).powi(2)).sqrt();

@@ -16,6 +16,7 @@ use rand_distr::{Distribution, Normal};
 
 use super::robot::RobotState;
 use crate::Side;
+use crate::real::clamp;
 
 /// An encoder fault on one wheel from time `from_s` on.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -132,7 +133,7 @@ impl Sensors {
             if (c as f64) > x { c - 1 } else { c }
         };
         let now = [count(state.left_angle), count(state.right_angle)];
-        let p = self.params;
+        let p = &self.params;
         let per_count_per_s = self.per_count / period;
         let mut speed = [0.0; 2];
         for (k, side) in [Side::Left, Side::Right].into_iter().enumerate() {
@@ -161,8 +162,13 @@ impl Sensors {
         self.time += period;
         let mut current = |i: f64, k: usize| {
             let n = self.noise.map_or(0.0, |d| d.sample(&mut self.rng));
-            (p.current_gain[k] * i + p.current_offset[k] + n)
-                .clamp(-p.current_limit, p.current_limit)
+            let limit = p.current_limit.abs();
+            // never panics (unlike `f64::clamp`): a NaN limit is no limit
+            clamp(
+                p.current_gain[k] * i + p.current_offset[k] + n,
+                -limit,
+                limit,
+            )
         };
         let il = current(state.left.current, 0);
         let ir = current(state.right.current, 1);
@@ -171,6 +177,31 @@ impl Sensors {
             right_current: ir,
             left_speed: speed[0],
             right_speed: speed[1],
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn odd_current_limits_never_panic() {
+        let state = RobotState {
+            left: crate::MotorState {
+                current: 0.5,
+                speed: 1.0,
+            },
+            ..RobotState::default()
+        };
+        for (limit, expect) in [(-0.2, 0.2), (f64::NAN, 0.5), (0.3, 0.3)] {
+            let mut sensors = Sensors::new(SensorParams {
+                current_noise: 0.0,
+                current_limit: limit,
+                ..SensorParams::default()
+            });
+            let m = sensors.read(&state, 1e-3);
+            assert_eq!(m.left_current, expect, "limit {limit}");
         }
     }
 }
