@@ -162,9 +162,24 @@ impl<T: Real> ObserverCore<T> {
     /// `torque` is finite.
     #[inline(always)]
     pub(crate) fn compute(&self, current: T, speed: T, friction: T) -> ObserverOutput<T> {
+        self.compute_with::<true>(current, speed, friction)
+    }
+
+    /// [`compute`](Self::compute); `PREV = false` is only for a filter without a u[k−1] term.
+    #[inline(always)]
+    fn compute_with<const PREV: bool>(
+        &self,
+        current: T,
+        speed: T,
+        friction: T,
+    ) -> ObserverOutput<T> {
         let inertia_term = self.jg * speed;
         let u = self.kt * current + (inertia_term - friction);
-        let y = self.filter.peek(u);
+        let y = if PREV {
+            self.filter.peek(u)
+        } else {
+            self.filter.peek_without_prev(u)
+        };
         ObserverOutput {
             torque: y - inertia_term,
             filter_input: u,
@@ -184,7 +199,12 @@ impl<T: Real> ObserverCore<T> {
         speed: T,
         friction: T,
     ) -> Result<ObserverOutput<T>, Error> {
-        let out = self.compute(current, speed, friction);
+        // the public single steps: in a loop the compiler hoists this choice out of it
+        let out = if self.filter.has_prev() {
+            self.compute_with::<true>(current, speed, friction)
+        } else {
+            self.compute_with::<false>(current, speed, friction)
+        };
         if finite_fast(out.torque) {
             Ok(out)
         } else {

@@ -106,25 +106,30 @@ impl<T: Real> LowPass<T> {
         // Written as v − (−a)·y (bit-identical to a·y + v): a sum of three products would be
         // turned by LLVM's SLP vectoriser into a packed multiply plus shuffles, which adds
         // two cycles to the loop-carried y chain; the subtraction keeps it at mul + add.
-        // The b1 test is hoisted out of loops by the compiler; without the b1·u[k−1] product
-        // SLP finds no pair of products to pack.
-        let v = if self.b1 == T::zero() {
-            // zero-order hold and the Euler methods: no u[k−1] term (b1·u[k−1] is +0)
-            self.b0 * u
-        } else {
-            self.b1 * self.u_prev + self.b0 * u
-        };
-        v - self.neg_a * self.y
+        (self.b1 * self.u_prev + self.b0 * u) - self.neg_a * self.y
+    }
+
+    /// [`peek`](Self::peek) for a filter without a u[k−1] term (b1 = 0: zero-order hold and
+    /// the Euler methods), equal to it there. One product less, and no pair of products for
+    /// the SLP vectoriser to pack: a loop of single-observer steps that picks this once (the
+    /// compiler hoists the choice out of the loop) keeps its y chain at one multiply and one
+    /// add.
+    #[inline(always)]
+    pub(crate) fn peek_without_prev(&self, u: T) -> T {
+        self.b0 * u - self.neg_a * self.y
+    }
+
+    /// Whether the filter has a u[k−1] term (b1 ≠ 0: Tustin).
+    #[inline(always)]
+    pub(crate) fn has_prev(&self) -> bool {
+        self.b1 != T::zero()
     }
 
     /// Takes in a sample whose output `y` was computed by [`peek`](Self::peek).
     #[inline(always)]
     pub(crate) fn commit(&mut self, u: T, y: T) {
         self.y = y;
-        // u[k−1] is kept only where it is used (Tustin): one store less per step elsewhere
-        if self.b1 != T::zero() {
-            self.u_prev = u;
-        }
+        self.u_prev = u;
     }
 
     /// Filters one sample and returns the output.

@@ -271,6 +271,7 @@ impl Robot {
     /// # Errors
     /// [`Error::NonFinite`] naming `"left_voltage"` or `"right_voltage"`; the state is then
     /// unchanged.
+    #[inline]
     pub fn step<M: TerrainMap + ?Sized>(
         &mut self,
         left_voltage: f64,

@@ -124,6 +124,7 @@ impl Sensors {
     }
 
     /// Samples both motors; `period` is the time since the last sample (s).
+    #[inline]
     pub fn read(&mut self, state: &RobotState, period: f64) -> Measurement {
         // floor(angle / per_count), inline (the baseline x86-64 target has no rounding
         // instruction, and `f64::floor` would be a libm call)
