@@ -373,11 +373,7 @@ impl<T: Real, const N: usize> DisturbanceObserverBank<T, N> {
             jg: self.jg,
         };
         let prev = c.b1 != T::zero();
-        let (y_old, y_new, u_old, u_new) = if self.flip {
-            (&self.y1, &mut self.y0, &self.u1, &mut self.u0)
-        } else {
-            (&self.y0, &mut self.y1, &self.u0, &mut self.u1)
-        };
+        let (y_old, y_new, u_old, u_new) = self.buffers(self.flip);
         let all_ok = if prev {
             lanes::<T, N, true>(&c, current, speed, y_old, y_new, u_old, u_new, torque)
         } else {
@@ -393,11 +389,8 @@ impl<T: Real, const N: usize> DisturbanceObserverBank<T, N> {
     #[cold]
     #[inline(never)]
     fn restore_refused(&mut self, torque: &[T; N], prev: bool) -> bool {
-        let (y_old, y_new, u_old, u_new) = if self.flip {
-            (&self.y0, &mut self.y1, &self.u0, &mut self.u1)
-        } else {
-            (&self.y1, &mut self.y0, &self.u1, &mut self.u0)
-        };
+        // the step has flipped: the old state is in the buffers it read
+        let (y_old, y_new, u_old, u_new) = self.buffers(!self.flip);
         let mut all_ok = true;
         for m in 0..N {
             if !finite_fast(torque[m]) {
@@ -414,6 +407,18 @@ impl<T: Real, const N: usize> DisturbanceObserverBank<T, N> {
     /// The filter state y (N·m) of every lane: a lane's estimate at speed ω is y − J_n·G·ω.
     pub fn states(&self) -> &[T; N] {
         self.current().0
+    }
+
+    /// (y read, y written, u read, u written) of a step taken with `flip`: the buffers marked
+    /// by `flip` are read.
+    #[inline(always)]
+    #[allow(clippy::type_complexity)]
+    fn buffers(&mut self, flip: bool) -> (&[T; N], &mut [T; N], &[T; N], &mut [T; N]) {
+        if flip {
+            (&self.y1, &mut self.y0, &self.u1, &mut self.u0)
+        } else {
+            (&self.y0, &mut self.y1, &self.u0, &mut self.u1)
+        }
     }
 
     /// The buffers that hold the present state (y, u[k−1]).

@@ -43,7 +43,7 @@
 //! sub-steps (`tests/sim.rs`; in closed loop the quantised encoder turns a finer plant into
 //! another noise draw).
 
-use super::ground::{Ground, slip_ratio};
+use super::ground::Ground;
 use super::map::TerrainMap;
 use crate::real::{finite, positive};
 use crate::{Discretisation, Error, Motor, MotorParams, MotorState};
@@ -250,19 +250,37 @@ impl Robot {
     /// implicit correction.
     pub fn contacts<M: TerrainMap + ?Sized>(&self, map: &M) -> [Contact; 2] {
         let (v, pos) = self.wheels();
-        let speeds = [self.state.left.speed, self.state.right.speed];
-        core::array::from_fn(|w| {
-            let g: &Ground = map.ground_at(pos[w].0, pos[w].1);
-            let slip = slip_ratio(self.r_over_n * speeds[w], v[w], self.params.slip_epsilon);
-            let traction = g.traction(slip) * self.normal;
+        core::array::from_fn(|w| self.contact(w, v[w], pos[w], map).0)
+    }
+
+    /// Wheel `w`'s contact at contact speed `v_contact` (m/s) and point `pos` (m), and the
+    /// traction's stiffness k = max(dμ/ds, 0)·N / max(|u|, |v_c|, v_ε) (N·s/m).
+    #[inline(always)]
+    fn contact<M: TerrainMap + ?Sized>(
+        &self,
+        w: usize,
+        v_contact: f64,
+        pos: (f64, f64),
+        map: &M,
+    ) -> (Contact, f64) {
+        let g: &Ground = map.ground_at(pos.0, pos.1);
+        let speed = [self.state.left.speed, self.state.right.speed][w];
+        let rim = self.r_over_n * speed;
+        // the slip ratio of [`slip_ratio`](super::slip_ratio), with the reciprocal kept for the
+        // stiffness
+        let inv_den = 1.0 / rim.abs().max(v_contact.abs()).max(self.params.slip_epsilon);
+        let slip = (rim - v_contact) * inv_den;
+        let (force, slope) = g.force_and_stiffness(slip, self.normal);
+        (
             Contact {
                 ground: g.name,
                 slip,
-                traction,
-                resistance: g.resistance_with(self.normal, v[w], self.inv_slip_eps),
-                load_torque: self.r_over_n * traction,
-            }
-        })
+                traction: force,
+                resistance: g.resistance_with(self.normal, v_contact, self.inv_slip_eps),
+                load_torque: self.r_over_n * force,
+            },
+            slope.max(0.0) * inv_den,
+        )
     }
 
     /// Advances one sub-step with the motor voltages (V) held, and returns the contacts it
@@ -283,35 +301,22 @@ impl Robot {
         let p = &self.params;
         let h = self.sub_step;
         let rn = self.r_over_n;
-        let normal = self.normal;
         let (v, pos) = self.wheels();
         let s = self.state;
         let motor = [(&p.left_motor, s.left), (&p.right_motor, s.right)];
         // start-of-step forces, the traction's stiffness k = dF/dz and the motors' friction
-        let mut c = [Contact {
-            ground: "",
-            slip: 0.0,
-            traction: 0.0,
-            resistance: 0.0,
-            load_torque: 0.0,
-        }; 2];
+        // the implicit step uses the stiffness of the previous sub-step's start (a lagged
+        // Jacobian: its division is then off the critical path of this sub-step)
         let k = self.stiffness;
-        let mut coulomb = [0.0; 2];
-        for w in 0..2 {
-            let g: &Ground = map.ground_at(pos[w].0, pos[w].1);
-            let rim = rn * motor[w].1.speed;
-            let inv_den = 1.0 / rim.abs().max(v[w].abs()).max(p.slip_epsilon);
-            let slip = (rim - v[w]) * inv_den;
-            let (force, slope) = g.force_and_stiffness(slip, normal);
-            self.stiffness[w] = slope.max(0.0) * inv_den;
-            c[w].ground = g.name;
-            c[w].slip = slip;
-            c[w].traction = force;
-            c[w].resistance = g.resistance_with(normal, v[w], self.inv_slip_eps);
-            coulomb[w] = motor[w]
+        let (c0, k0) = self.contact(0, v[0], pos[0], map);
+        let (c1, k1) = self.contact(1, v[1], pos[1], map);
+        let mut c = [c0, c1];
+        self.stiffness = [k0, k1];
+        let coulomb = [0, 1].map(|w| {
+            motor[w]
                 .0
-                .coulomb_torque_with(motor[w].1.speed, self.inv_coulomb_eps);
-        }
+                .coulomb_torque_with(motor[w].1.speed, self.inv_coulomb_eps)
+        });
         // Δz = c0 − H F: the change of the relative speeds z = r ω/n − v_c over the sub-step
         // (motors by their ZOH model, body by Euler) is linear in the tractions F; c0 is the
         // change without traction. One linearly implicit step F⁺ = F + K Δz⁺ with
