@@ -14,11 +14,11 @@ const PERIODS: u64 = 1000;
 fn benches(c: &mut Criterion) {
     let sc = Scenario::platform();
     let map = Patch::split(Ground::SAND, Ground::CEMENT);
-    let ts = sc.controller.torque.sample_time;
+    let ts = sc.controller.sample_time;
     let h = ts / f64::from(sc.sub_steps);
     let mut robot = Robot::new(sc.robot, h).unwrap();
     let mut drive = DriveController::new(sc.controller).unwrap();
-    let mut sensors = Sensors::new(sc.sensors);
+    let mut sensors = Sensors::new(sc.sensors).unwrap();
     let period = |robot: &mut Robot, drive: &mut DriveController<f64>, sensors: &mut Sensors| {
         let m = sensors.read(robot.state(), ts);
         let input = DriveInput {

@@ -107,38 +107,29 @@ impl<T: Real> Raw<T> {
     fn new(p: &DriveParams<T>) -> Self {
         let d = DriveController::new(*p).unwrap();
         let _ = d;
-        let lp = |w: &terrain_observer::WheelParams<T>| {
-            terrain_observer::LowPass::new(
-                w.observer.cutoff,
-                w.observer.sample_time,
-                w.observer.method,
-            )
+        let ts = p.sample_time;
+        let (a, b0, b1) = terrain_observer::LowPass::new(p.observer.cutoff, ts, p.observer.method)
             .unwrap()
-            .coefficients()
-        };
-        let (a0, b00, b10) = lp(&p.left);
-        let (a1, b01, b11) = lp(&p.right);
+            .coefficients();
+        let ((a0, b00, b10), (a1, b01, b11)) = ((a, b0, b1), (a, b0, b1));
         let t = &p.torque;
-        let den = t.derivative_time_constant + t.sample_time;
+        let den = t.derivative_time_constant + ts;
         let tp = &p.terrain;
+        let wheel = &p.geometry.wheel;
+        let [ml, mr] = &p.motors;
+        let eps = T::one() / p.observer.friction_epsilon;
         Raw {
             na: [-a0, -a1],
             b0: [b00, b01],
             b1: [b10, b11],
-            kt: [
-                p.left.observer.torque_constant,
-                p.right.observer.torque_constant,
-            ],
+            kt: [ml.torque_constant, mr.torque_constant],
             jg: [
-                p.left.observer.inertia * p.left.observer.cutoff,
-                p.right.observer.inertia * p.right.observer.cutoff,
+                ml.inertia * p.observer.cutoff,
+                mr.inertia * p.observer.cutoff,
             ],
-            bv: [p.left.friction.viscous, p.right.friction.viscous],
-            cc: [p.left.friction.coulomb, p.right.friction.coulomb],
-            eps: [
-                T::one() / p.left.friction.epsilon,
-                T::one() / p.right.friction.epsilon,
-            ],
+            bv: [ml.viscous_friction, mr.viscous_friction],
+            cc: [ml.coulomb_friction, mr.coulomb_friction],
+            eps: [eps, eps],
             y: [T::zero(); 2],
             up: [T::zero(); 2],
             delta: t.dead_band,
@@ -150,26 +141,26 @@ impl<T: Real> Raw<T> {
             kl: t.k_low,
             d: T::zero(),
             m_prev: T::zero(),
-            gain: tp.gear_ratio / tp.wheel_radius,
-            half_track: p.half_track,
+            gain: wheel.gear_ratio / wheel.radius,
+            half_track: p.geometry.half_track,
             inv_w0: T::one() / p.correction_reference_speed,
-            pkp: [p.left.speed.kp, p.right.speed.kp],
-            kits: [
-                p.left.speed.ki * p.left.speed.sample_time,
-                p.right.speed.ki * p.right.speed.sample_time,
+            pkp: [p.speed.kp, p.speed.kp],
+            kits: [p.speed.ki * ts, p.speed.ki * ts],
+            ff: [
+                ml.resistance / ml.torque_constant,
+                mr.resistance / mr.torque_constant,
             ],
-            ff: [p.left.speed.feedforward, p.right.speed.feedforward],
-            vmin: p.left.speed.voltage_min,
-            vmax: p.left.speed.voltage_max,
+            vmin: p.speed.voltage_min,
+            vmax: p.speed.voltage_max,
             integ: [T::zero(); 2],
-            fr: p.fault.resistance,
+            fr: [ml.resistance, mr.resistance],
             fkv_inv: [
-                T::one() / p.fault.back_emf_constant[0],
-                T::one() / p.fault.back_emf_constant[1],
+                T::one() / ml.back_emf_constant,
+                T::one() / mr.back_emf_constant,
             ],
             rna: -terrain_observer::LowPass::new(
                 p.fault.residual_cutoff,
-                t.sample_time,
+                ts,
                 terrain_observer::Discretisation::ZeroOrderHold,
             )
             .unwrap()
@@ -177,7 +168,7 @@ impl<T: Real> Raw<T> {
             .0,
             rb0: terrain_observer::LowPass::new(
                 p.fault.residual_cutoff,
-                t.sample_time,
+                ts,
                 terrain_observer::Discretisation::ZeroOrderHold,
             )
             .unwrap()
@@ -189,7 +180,7 @@ impl<T: Real> Raw<T> {
             tlim: p.fault.torque_limit,
             hold_n: 500,
             hold: 0,
-            to_f: tp.gear_ratio / (tp.wheel_radius * tp.normal_load),
+            to_f: wheel.gear_ratio / (wheel.radius * wheel.normal_load),
             firm: tp.firm_below,
             loose: tp.loose_above,
             min_speed: tp.min_speed,

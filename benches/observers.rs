@@ -24,12 +24,7 @@ fn conv<T: Real>(v: Vec<f64>) -> Vec<T> {
 fn params<T: Real>() -> (ObserverParams<T>, MotorParams<T>) {
     let m: MotorParams<T> = MotorParams::<f64>::paper_motor_1().map(nalgebra::convert);
     (
-        ObserverParams::from_motor(
-            &m,
-            nalgebra::convert(500.0),
-            nalgebra::convert(1e-4),
-            Discretisation::ZeroOrderHold,
-        ),
+        ObserverParams::from_motor(&m, nalgebra::convert(500.0), Discretisation::ZeroOrderHold),
         m,
     )
 }
@@ -127,8 +122,10 @@ fn bench_type<T: Real>(c: &mut Criterion, name: &str) {
     let i: Vec<T> = conv(uniform(BUF, -2.0, 2.0, 0x9E3779B97F4A7C15));
     let w: Vec<T> = conv(uniform(BUF, -50.0, 50.0, 0x2545F4914F6CDD1D));
     let (p, m) = params::<T>();
-    let mut dob = DisturbanceObserver::new(p).unwrap();
-    let mut rtob = RollingTorqueObserver::new(p, Friction::viscous(m.viscous_friction)).unwrap();
+    let ts: T = nalgebra::convert(1e-4);
+    let mut dob = DisturbanceObserver::new(p, ts).unwrap();
+    let mut rtob =
+        RollingTorqueObserver::new(p, Friction::viscous(m.viscous_friction), ts).unwrap();
     let (a, b, _) = dob.filter().coefficients();
     let jg = p.inertia * p.cutoff;
     let coeffs = [a, b, p.torque_constant, jg];
@@ -168,7 +165,7 @@ fn bench_type<T: Real>(c: &mut Criterion, name: &str) {
     let rows_w: Vec<[T; LANES]> = (0..ROWS)
         .map(|r| core::array::from_fn(|m| w[r * LANES + m]))
         .collect();
-    let mut bank = Box::new(DisturbanceObserverBank::<T, LANES>::new(p).unwrap());
+    let mut bank = Box::new(DisturbanceObserverBank::<T, LANES>::new(p, ts).unwrap());
     let mut lanes = Box::new(RawLanes {
         y: [T::zero(); LANES],
     });

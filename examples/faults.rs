@@ -20,11 +20,9 @@ pub fn cases() -> Vec<(&'static str, Scenario)> {
     };
     let model = |k: f64| {
         let mut s = base;
-        for w in [&mut s.controller.left, &mut s.controller.right] {
-            w.observer.torque_constant *= k;
-            w.observer.inertia *= k;
-            w.friction.viscous *= k;
-            w.friction.coulomb *= k;
+        // every constant of both nominal motors scaled by k (a wrong datasheet)
+        for m in &mut s.controller.motors {
+            *m = m.map(|x| x * k);
         }
         s
     };

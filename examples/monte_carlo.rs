@@ -27,11 +27,9 @@ fn case(k: u64) -> (Scenario, Patch) {
         seed: k,
         ..SensorParams::default()
     };
-    for w in [&mut sc.controller.left, &mut sc.controller.right] {
-        w.observer.torque_constant *= rng.random_range(0.8..1.2);
-        w.observer.inertia *= rng.random_range(0.8..1.2);
-        w.friction.viscous *= rng.random_range(0.8..1.2);
-        w.friction.coulomb *= rng.random_range(0.8..1.2);
+    // the controller's nominal motors: every constant of each off by up to ±20 %
+    for m in &mut sc.controller.motors {
+        *m = m.map(|x| x * rng.random_range(0.8..1.2));
     }
     // the strip starts after 0.6 m, so 1.0–1.6 s (0.3–0.4 m at 0.3 m/s) is on cement
     let from = rng.random_range(0.6..1.2);

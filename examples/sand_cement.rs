@@ -26,8 +26,8 @@
 //!   each wheel against time, like the paper's Figs. 9 to 11;
 //! - `paths.png`: the XY paths of runs 2 and 3 (and the mirror pair), like Figs. 12 and 13.
 //!
-//! Figures need a TrueType font: DejaVu Sans from Debian's `fonts-dejavu-core` (which
-//! `.ci/run` installs). Without it the CSV files and the table are still written.
+//! The figures' text is set in DejaVu Sans, embedded in the binary by the `dejavu` crate, so
+//! they are written with their text on any machine, with or without system fonts.
 
 use std::fs;
 use std::io::{BufWriter, Write};
@@ -96,7 +96,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             correction: false,
         },
     ];
-    let fonts = register_font();
+    register_font()?;
     println!(
         "terrain-observer: sand/cement experiment, 0.3 m/s for 3 m, sand from x = {} m to {} m",
         STRIP.0, STRIP.1
@@ -122,13 +122,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let result = scenario.run(run.map.as_ref(), true)?;
         print_row(run.name, &result.metrics);
         write_csv(&out.join(format!("{}.csv", run.name)), &result.trace)?;
-        if fonts {
-            plot_run(
-                &out.join(format!("{}.png", run.name)),
-                run.title,
-                &result.trace,
-            )?;
-        }
+        plot_run(
+            &out.join(format!("{}.png", run.name)),
+            run.title,
+            &result.trace,
+        )?;
         traces.push((run.name, result));
     }
     let get = |n: &str| {
@@ -154,23 +152,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         rw.metrics.final_lateral_m.abs(),
         rwo.metrics.final_lateral_m.abs() / rw.metrics.final_lateral_m.abs()
     );
-    if fonts {
-        plot_paths(
-            &out.join("paths.png"),
-            &[
-                ("without algorithm", &without.trace, RED),
-                ("with algorithm", &with.trace, BLUE),
-                ("mirror, without", &rwo.trace, RGBColor(230, 140, 140)),
-                ("mirror, with", &rw.trace, RGBColor(120, 150, 230)),
-            ],
-        )?;
-        println!("figures and CSV traces written to {}", out.display());
-    } else {
-        println!(
-            "CSV traces written to {} (no TrueType font found: figures skipped; install fonts-dejavu-core)",
-            out.display()
-        );
-    }
+    plot_paths(
+        &out.join("paths.png"),
+        &[
+            ("without algorithm", &without.trace, RED),
+            ("with algorithm", &with.trace, BLUE),
+            ("mirror, without", &rwo.trace, RGBColor(230, 140, 140)),
+            ("mirror, with", &rw.trace, RGBColor(120, 150, 230)),
+        ],
+    )?;
+    println!("figures and CSV traces written to {}", out.display());
     Ok(())
 }
 
@@ -219,19 +210,11 @@ fn write_csv(path: &Path, rows: &[TraceRow]) -> std::io::Result<()> {
     f.flush()
 }
 
-fn register_font() -> bool {
-    const PATHS: [&str; 3] = [
-        "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-        "/usr/share/fonts/TTF/DejaVuSans.ttf",
-        "/usr/share/fonts/dejavu/DejaVuSans.ttf",
-    ];
-    PATHS
-        .iter()
-        .find_map(|p| fs::read(p).ok())
-        .is_some_and(|bytes| {
-            let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-            plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).is_ok()
-        })
+/// Registers DejaVu Sans, embedded by the `dejavu` crate, as plotters' "sans-serif", so the
+/// figures do not depend on the machine's fonts.
+fn register_font() -> Result<(), &'static str> {
+    plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular())
+        .map_err(|_| "the embedded DejaVu Sans font could not be parsed")
 }
 
 fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {

@@ -1,6 +1,7 @@
 //! Sweep of the sand experiment: how much the algorithm reduces the final lateral deviation
 //! over sand-strip lengths, speeds, a ±20 % error of the controller's nominal motor model
-//! against the plant, and sensor noise levels. Each case runs with and without the
+//! against the plant (every constant of both nominal motors scaled together: a wrong
+//! datasheet), and sensor noise levels. Each case runs with and without the
 //! algorithm (same seed); the reduction is max|y| without / max|y| with over the run (the
 //! largest lateral deviation: on a whole-run split the robot without the algorithm turns in
 //! circles, so its final y says little).
@@ -58,11 +59,9 @@ fn main() -> Result<(), terrain_observer::Error> {
                         sensors: *sensors,
                         ..Scenario::platform()
                     };
-                    for w in [&mut sc.controller.left, &mut sc.controller.right] {
-                        w.observer.torque_constant *= k;
-                        w.observer.inertia *= k;
-                        w.friction.viscous *= k;
-                        w.friction.coulomb *= k;
+                    // every constant of both nominal motors scaled by k
+                    for m in &mut sc.controller.motors {
+                        *m = m.map(|x| x * k);
                     }
                     let without = Scenario {
                         correction: false,
@@ -78,6 +77,7 @@ fn main() -> Result<(), terrain_observer::Error> {
                         without.max_lateral_m,
                         with.max_lateral_m,
                         with.time_s / without.time_s,
+                        with.fallback_fraction,
                     ));
                 }
             }
@@ -117,6 +117,23 @@ fn main() -> Result<(), terrain_observer::Error> {
             .collect();
         println!("  by {title:<14} {}", parts.join(", "));
     }
+    // a wrong R or Kv makes the motor's electrical equation disagree with the encoder: the
+    // fault detection takes it for a sensor fault and withholds the correction
+    let withheld: Vec<String> = (0..mismatches.len())
+        .map(|i| {
+            let mut f: Vec<f64> = cases.iter().filter(|c| c.0[2] == i).map(|c| c.5).collect();
+            f.sort_by(f64::total_cmp);
+            format!(
+                "x{:.1}: median {:.0} %",
+                mismatches[i],
+                100.0 * f[f.len() / 2]
+            )
+        })
+        .collect();
+    println!(
+        "  correction withheld by the fault detection, share of the run: {}",
+        withheld.join(", ")
+    );
     let mut worst = cases.clone();
     worst.sort_by(|a, b| a.1.total_cmp(&b.1));
     println!("worst cases:");

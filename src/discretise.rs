@@ -24,8 +24,8 @@
 
 use nalgebra::{SMatrix, SVector};
 
-use crate::Error;
-use crate::real::{Real, c, is_nan, positive};
+use crate::error::{Error, positive};
+use crate::real::{Real, c, is_nan};
 
 /// How a continuous model is turned into a discrete one (the `method` of
 /// `scipy.signal.cont2discrete`).
@@ -58,6 +58,21 @@ impl Discretisation {
         Discretisation::ForwardEuler,
         Discretisation::BackwardEuler,
     ];
+
+    /// The method's name in words, as errors report it.
+    ///
+    /// ```
+    /// use terrain_observer::Discretisation;
+    /// assert_eq!(Discretisation::ForwardEuler.name(), "forward Euler");
+    /// ```
+    pub fn name(self) -> &'static str {
+        match self {
+            Discretisation::ZeroOrderHold => "zero-order hold",
+            Discretisation::Tustin => "Tustin",
+            Discretisation::ForwardEuler => "forward Euler",
+            Discretisation::BackwardEuler => "backward Euler",
+        }
+    }
 
     /// The gbt weight α, or `None` for the zero-order hold.
     ///
@@ -182,7 +197,9 @@ impl<T: Real, const N: usize, const M: usize, const P: usize> ContinuousStateSpa
                     method,
                 };
                 if !is_schur_stable(&out.a) && is_schur_stable(&ad) {
-                    return Err(Error::Unstable { method });
+                    return Err(Error::Unstable {
+                        method: method.name(),
+                    });
                 }
                 out
             }
@@ -359,7 +376,7 @@ mod tests {
         assert_eq!(
             sys.discretise(2.1e-3, Discretisation::ForwardEuler),
             Err(Error::Unstable {
-                method: Discretisation::ForwardEuler
+                method: "forward Euler"
             })
         );
         for m in [

@@ -1,8 +1,12 @@
-//! The crate's error type.
+//! The crate's error type, and the checks that produce it.
+//!
+//! Every refusal names the parameter or input it is about, so a caller can report it without
+//! allocating. The checks [`finite`], [`positive`] and [`non_negative`] are what every
+//! `validate()` of the crate is written with.
 
 use core::fmt;
 
-use crate::Discretisation;
+use crate::real::Real;
 
 /// Why a parameter or a sample was refused. Small, `Copy`, and usable without `std`.
 ///
@@ -46,8 +50,9 @@ pub enum Error {
     /// The discretisation would make a stable continuous model unstable (an explicit method
     /// with a sample time too long for the fastest pole).
     Unstable {
-        /// The method that failed.
-        method: Discretisation,
+        /// The method that failed, in words (e.g. `"forward Euler"`, as
+        /// `Discretisation::name` gives it).
+        method: &'static str,
     },
     /// A matrix that must be inverted is singular (for example `I − α·Ts·A`).
     Singular {
@@ -65,7 +70,7 @@ impl fmt::Display for Error {
             Error::OutOfRange { name, expected } => write!(f, "`{name}` must be {expected}"),
             Error::Unstable { method } => write!(
                 f,
-                "{method:?} discretisation is unstable at this sample time although the continuous model is stable"
+                "{method} discretisation is unstable at this sample time although the continuous model is stable"
             ),
             Error::Singular { name } => write!(f, "`{name}` is singular"),
         }
@@ -73,6 +78,70 @@ impl fmt::Display for Error {
 }
 
 impl core::error::Error for Error {}
+
+impl Error {
+    /// The same error with the parameter `from` renamed `to` (for a part whose own name for a
+    /// value differs from its owner's field).
+    pub(crate) fn renamed(self, from: &'static str, to: &'static str) -> Self {
+        let swap = |name: &'static str| if name == from { to } else { name };
+        match self {
+            Error::NonFinite { name } => Error::NonFinite { name: swap(name) },
+            Error::NonPositive { name } => Error::NonPositive { name: swap(name) },
+            Error::Negative { name } => Error::Negative { name: swap(name) },
+            Error::OutOfRange { name, expected } => Error::OutOfRange {
+                name: swap(name),
+                expected,
+            },
+            Error::Singular { name } => Error::Singular { name: swap(name) },
+            e @ Error::Unstable { .. } => e,
+        }
+    }
+}
+
+/// Checks that `x` is finite; the error names `name`.
+pub(crate) fn finite<T: Real>(x: T, name: &'static str) -> Result<T, Error> {
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        Err(Error::NonFinite { name })
+    }
+}
+
+/// Checks that `x` is finite and strictly positive.
+pub(crate) fn positive<T: Real>(x: T, name: &'static str) -> Result<T, Error> {
+    let x = finite(x, name)?;
+    if x > T::zero() {
+        Ok(x)
+    } else {
+        Err(Error::NonPositive { name })
+    }
+}
+
+/// Checks that `x` is finite and not negative.
+pub(crate) fn non_negative<T: Real>(x: T, name: &'static str) -> Result<T, Error> {
+    let x = finite(x, name)?;
+    if x >= T::zero() {
+        Ok(x)
+    } else {
+        Err(Error::Negative { name })
+    }
+}
+
+/// Checks that `x` lies in `[lo, hi]` (finite first); the error names `name` and `expected`.
+pub(crate) fn within<T: Real>(
+    x: T,
+    lo: T,
+    hi: T,
+    name: &'static str,
+    expected: &'static str,
+) -> Result<T, Error> {
+    let x = finite(x, name)?;
+    if x >= lo && x <= hi {
+        Ok(x)
+    } else {
+        Err(Error::OutOfRange { name, expected })
+    }
+}
 
 #[cfg(test)]
 mod tests {
@@ -101,10 +170,54 @@ mod tests {
             assert_eq!(e.to_string(), s);
         }
         let u = Error::Unstable {
-            method: Discretisation::ForwardEuler,
+            method: "forward Euler",
         }
         .to_string();
-        assert!(u.starts_with("ForwardEuler"), "{u}");
+        assert!(u.starts_with("forward Euler discretisation"), "{u}");
+    }
+
+    #[test]
+    fn the_checks_name_the_value_they_refuse() {
+        assert_eq!(finite(f64::NAN, "x"), Err(Error::NonFinite { name: "x" }));
+        assert_eq!(
+            positive(0.0_f64, "x"),
+            Err(Error::NonPositive { name: "x" })
+        );
+        assert_eq!(
+            non_negative(-1e-300_f64, "x"),
+            Err(Error::Negative { name: "x" })
+        );
+        assert_eq!(non_negative(0.0_f32, "x"), Ok(0.0));
+        assert_eq!(
+            within(1.5_f64, 0.0, 1.0, "k", "in [0, 1]"),
+            Err(Error::OutOfRange {
+                name: "k",
+                expected: "in [0, 1]"
+            })
+        );
+        assert_eq!(
+            within(f64::INFINITY, 0.0, 1.0, "k", "in [0, 1]"),
+            Err(Error::NonFinite { name: "k" })
+        );
+    }
+
+    #[test]
+    fn renaming_touches_only_the_named_parameter() {
+        let e = Error::OutOfRange {
+            name: "cutoff",
+            expected: "x",
+        };
+        assert_eq!(
+            e.renamed("cutoff", "residual_cutoff"),
+            Error::OutOfRange {
+                name: "residual_cutoff",
+                expected: "x"
+            }
+        );
+        let other = Error::NonFinite {
+            name: "sample_time",
+        };
+        assert_eq!(other.renamed("cutoff", "residual_cutoff"), other);
     }
 
     #[test]

@@ -7,33 +7,48 @@
 #[cfg(all(test, not(feature = "std")))]
 extern crate std;
 
-pub mod discretise;
-pub mod dob;
-pub mod drive;
-mod error;
-pub mod lowpass;
-pub mod motor;
+// The floors, from the ground up (a module uses only the ones above it in this list):
+// real, error, friction · discretise, geometry · motor · observer · torque_diff, speed,
+// terrain · drive · sim
 mod real;
-pub mod rtob;
-#[cfg(feature = "sim")]
-pub mod sim;
+
+mod error;
+
+pub mod friction;
+
+pub mod discretise;
+pub mod geometry;
+
+pub mod motor;
+
+pub mod observer;
+
 pub mod speed;
 pub mod terrain;
 pub mod torque_diff;
 
+pub mod drive;
+
+#[cfg(feature = "sim")]
+pub mod sim;
+
 pub use discretise::{ContinuousStateSpace, DiscreteStateSpace, Discretisation};
-pub use dob::{DisturbanceObserver, DisturbanceObserverBank, ObserverOutput, ObserverParams};
-pub use drive::{
-    DriveController, DriveInput, DriveOutput, DriveParams, FaultParams, FaultStatus, WheelOutput,
-    WheelParams,
-};
+pub use drive::calibration::{CalibrationState, OffsetCalibration};
+pub use drive::fault::{FaultDetector, FaultParams, FaultSample, FaultState, FaultStatus};
+pub use drive::params::{DriveParams, ObserverTuning, SpeedTuning};
+pub use drive::{DriveController, DriveInput, DriveOutput, DriveState, WheelOutput};
 pub use error::Error;
-pub use lowpass::LowPass;
+pub use friction::{Friction, FrictionCurve, SmoothSign, smooth_sign};
+pub use geometry::{Geometry, Wheel};
 pub use motor::{Motor, MotorParams, MotorState};
-pub use real::{Real, smooth_sign};
-pub use rtob::{Friction, RollingTorqueObserver};
-pub use speed::{SpeedController, SpeedOutput, SpeedParams};
-pub use terrain::{
-    PairOutput, Side, Surface, TerrainEstimator, TerrainOutput, TerrainParams, WheelPair,
+pub use observer::{
+    DisturbanceObserver, DisturbanceObserverBank, FrictionModel, LowPass, LowPassState, NoFriction,
+    ObserverOutput, ObserverParams, RollingTorqueObserver, TorqueObserver,
 };
-pub use torque_diff::{ErrorMode, TorqueDiffController, TorqueDiffOutput, TorqueDiffParams};
+pub use real::Real;
+pub use speed::{SpeedController, SpeedOutput, SpeedParams, SpeedState};
+pub use terrain::{Surface, TerrainEstimator, TerrainOutput, TerrainParams, TerrainState};
+pub use torque_diff::{
+    ErrorMode, PairOutput, Side, TorqueDiffController, TorqueDiffOutput, TorqueDiffParams,
+    TorqueDiffState, WheelPair,
+};

@@ -11,15 +11,15 @@
 //!
 //! Sign convention: positive `T_load` opposes positive rotation (it is subtracted from the
 //! motor torque `Kt i`). Coulomb friction `C·sgn(ω)` is not part of the linear model; a
-//! simulation adds it to the load through [`MotorParams::friction_torque`].
+//! simulation adds it to the load through [`MotorParams::friction`] (with B set to 0 there,
+//! since the linear model already holds it).
 
 use nalgebra::Matrix2;
 
-use crate::Error;
 use crate::discretise::{ContinuousStateSpace, DiscreteStateSpace, Discretisation};
-use crate::real::{
-    Real, c, clamp_unit, finite, finite_fast, non_negative, positive, reciprocal_width,
-};
+use crate::error::{Error, finite, non_negative, positive};
+use crate::friction::Friction;
+use crate::real::{Real, c, finite_fast};
 
 /// Physical parameters of a permanent-magnet DC motor, SI units.
 ///
@@ -113,7 +113,7 @@ impl<T: Real> MotorParams<T> {
     /// let p: MotorParams<f32> = MotorParams::<f64>::paper_motor_1().map(|x| x as f32);
     /// assert_eq!(p.resistance, 8.062_f32);
     /// ```
-    pub fn map<U>(self, f: impl Fn(T) -> U) -> MotorParams<U> {
+    pub fn map<U>(self, mut f: impl FnMut(T) -> U) -> MotorParams<U> {
         MotorParams {
             resistance: f(self.resistance),
             inductance: f(self.inductance),
@@ -183,34 +183,21 @@ impl<T: Real> MotorParams<T> {
         }
     }
 
-    /// Friction torque at the shaft for a caller that simulates friction as part of the load:
-    ///
-    /// ```text
-    /// T_f(ω) = B ω + C sgn_ε(ω),   sgn_ε(ω) = clamp(ω/ε, −1, 1)      (N·m; ε in rad/s)
-    /// ```
-    ///
-    /// It has the sign of ω (friction opposes motion); `epsilon = 0` gives the hard sign.
-    /// When the linear model already contains B (it does), pass only the Coulomb part to the
-    /// load with [`coulomb_torque`](Self::coulomb_torque) to avoid counting B twice.
+    /// The motor's friction `B ω + C sgn_ε(ω)` with a smooth sign of half-width `epsilon`
+    /// (rad/s; 0 for the hard sign): the model a rolling torque observer removes.
     ///
     /// ```
     /// use terrain_observer::MotorParams;
-    /// let p = MotorParams::<f64>::paper_motor_1();
-    /// approx::assert_relative_eq!(p.friction_torque(10.0, 0.0), 0.3711 * 10.0 + 0.01901);
+    /// let f = MotorParams::<f64>::platform_motor_1().friction(0.5);
+    /// assert_eq!((f.viscous, f.coulomb, f.epsilon), (0.3711e-3, 0.01901, 0.5));
+    /// approx::assert_relative_eq!(f.torque(2.0), 0.3711e-3 * 2.0 + 0.01901);
     /// ```
-    pub fn friction_torque(&self, speed: T, epsilon: T) -> T {
-        self.viscous_friction * speed + self.coulomb_torque(speed, epsilon)
-    }
-
-    /// The Coulomb part alone, `C sgn_ε(ω)` (N·m).
-    pub fn coulomb_torque(&self, speed: T, epsilon: T) -> T {
-        self.coulomb_torque_with(speed, reciprocal_width(epsilon))
-    }
-
-    /// [`coulomb_torque`](Self::coulomb_torque) with 1/ε given (precomputed by a plant).
-    #[inline]
-    pub(crate) fn coulomb_torque_with(&self, speed: T, inv_epsilon: T) -> T {
-        self.coulomb_friction * clamp_unit(speed * inv_epsilon)
+    pub fn friction(&self, epsilon: T) -> Friction<T> {
+        Friction {
+            viscous: self.viscous_friction,
+            coulomb: self.coulomb_friction,
+            epsilon,
+        }
     }
 }
 
@@ -381,11 +368,13 @@ mod tests {
     #[test]
     fn friction_opposes_motion_on_both_sides() {
         let p = MotorParams::<f64>::paper_motor_1();
-        assert!(p.friction_torque(2.0, 0.01) > 0.0);
-        assert!(p.friction_torque(-2.0, 0.01) < 0.0);
-        assert_eq!(p.friction_torque(0.0, 0.01), 0.0);
-        assert_relative_eq!(p.coulomb_torque(0.005, 0.01), 0.5 * 0.01901);
-        assert_eq!(p.coulomb_torque(0.02, 0.01), 0.01901);
+        let f = p.friction(0.01);
+        assert!(f.torque(2.0) > 0.0);
+        assert!(f.torque(-2.0) < 0.0);
+        assert_eq!(f.torque(0.0), 0.0);
+        let coulomb = Friction { viscous: 0.0, ..f };
+        assert_relative_eq!(coulomb.torque(0.005), 0.5 * 0.01901);
+        assert_eq!(coulomb.torque(0.02), 0.01901);
     }
 
     #[test]

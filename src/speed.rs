@@ -16,8 +16,8 @@
 //! stays bounded, and when the error changes sign the loop leaves saturation at once, without
 //! having to unwind a wound-up integral.
 
-use crate::Error;
-use crate::real::{Real, clamp, finite, finite_fast, non_negative};
+use crate::error::{Error, finite, non_negative, positive};
+use crate::real::{Real, clamp, finite_fast};
 
 /// Settings of a [`SpeedController`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -33,8 +33,6 @@ pub struct SpeedParams<T> {
     pub voltage_min: T,
     /// Highest voltage, V (> `voltage_min`).
     pub voltage_max: T,
-    /// Sample time Ts, s.
-    pub sample_time: T,
 }
 
 impl<T: Real> SpeedParams<T> {
@@ -42,8 +40,7 @@ impl<T: Real> SpeedParams<T> {
     ///
     /// # Errors
     /// [`Error::NonFinite`] or [`Error::Negative`] naming the field; [`Error::OutOfRange`]
-    /// naming `"voltage_max"` if it is not above `voltage_min`; [`Error::NonPositive`] for
-    /// `sample_time`.
+    /// naming `"voltage_max"` if it is not above `voltage_min`.
     pub fn validate(&self) -> Result<(), Error> {
         non_negative(self.kp, "kp")?;
         non_negative(self.ki, "ki")?;
@@ -56,7 +53,6 @@ impl<T: Real> SpeedParams<T> {
                 expected: "above voltage_min",
             });
         }
-        crate::real::positive(self.sample_time, "sample_time")?;
         Ok(())
     }
 }
@@ -80,13 +76,21 @@ pub struct SpeedOutput<T> {
     pub saturated: bool,
 }
 
+/// The running state of a [`SpeedController`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct SpeedState<T> {
+    /// The integral term, V.
+    pub integral: T,
+}
+
 /// A PI speed controller with conditional-integration anti-windup (see the
 /// [module docs](self)).
 ///
 /// ```
 /// use terrain_observer::{SpeedController, SpeedParams};
-/// let p = SpeedParams { kp: 0.5_f64, ki: 20.0, feedforward: 0.0, voltage_min: -12.0, voltage_max: 12.0, sample_time: 1e-3 };
-/// let mut pi = SpeedController::new(p)?;
+/// let p = SpeedParams { kp: 0.5_f64, ki: 20.0, feedforward: 0.0, voltage_min: -12.0, voltage_max: 12.0 };
+/// let mut pi = SpeedController::new(p, 1e-3)?;
 /// let out = pi.step(10.0, 4.0, 0.0)?; // 6 rad/s short
 /// approx::assert_relative_eq!(out.voltage, 0.5 * 6.0 + 20.0 * 1e-3 * 6.0);
 /// // far off: saturates, and the integral does not wind up
@@ -102,15 +106,17 @@ pub struct SpeedController<T> {
 }
 
 impl<T: Real> SpeedController<T> {
-    /// Validates `params`; the integral starts at zero.
+    /// Validates `params` at `sample_time` Ts (s); the integral starts at zero.
     ///
     /// # Errors
-    /// See [`SpeedParams::validate`].
-    pub fn new(params: SpeedParams<T>) -> Result<Self, Error> {
+    /// See [`SpeedParams::validate`]; [`Error::NonPositive`] or [`Error::NonFinite`] naming
+    /// `"sample_time"`, or `"ki"` if Ki·Ts overflows.
+    pub fn new(params: SpeedParams<T>, sample_time: T) -> Result<Self, Error> {
         params.validate()?;
+        let ts = positive(sample_time, "sample_time")?;
         Ok(Self {
             params,
-            ki_ts: params.ki * params.sample_time,
+            ki_ts: finite(params.ki * ts, "ki")?,
             integral: T::zero(),
         })
     }
@@ -231,6 +237,13 @@ impl<T: Real> SpeedController<T> {
         self.integral = T::zero();
     }
 
+    /// The running state.
+    pub fn state(&self) -> SpeedState<T> {
+        SpeedState {
+            integral: self.integral,
+        }
+    }
+
     /// The settings.
     pub fn params(&self) -> &SpeedParams<T> {
         &self.params
@@ -240,7 +253,10 @@ impl<T: Real> SpeedController<T> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{Discretisation, Motor, MotorParams};
+    use crate::discretise::Discretisation;
+    use crate::motor::{Motor, MotorParams};
+
+    const TS: f64 = 1e-3;
 
     fn params() -> SpeedParams<f64> {
         SpeedParams {
@@ -249,7 +265,6 @@ mod tests {
             feedforward: 0.0,
             voltage_min: -12.0,
             voltage_max: 12.0,
-            sample_time: 1e-3,
         }
     }
 
@@ -261,7 +276,7 @@ mod tests {
             ..params()
         };
         assert_eq!(
-            SpeedController::new(p),
+            SpeedController::new(p, TS),
             Err(Error::OutOfRange {
                 name: "voltage_max",
                 expected: "above voltage_min"
@@ -271,7 +286,16 @@ mod tests {
             ki: -1.0,
             ..params()
         };
-        assert_eq!(SpeedController::new(p), Err(Error::Negative { name: "ki" }));
+        assert_eq!(
+            SpeedController::new(p, TS),
+            Err(Error::Negative { name: "ki" })
+        );
+        assert_eq!(
+            SpeedController::new(params(), f64::NAN),
+            Err(Error::NonFinite {
+                name: "sample_time"
+            })
+        );
     }
 
     /// A platform motor asked for an impossible 500 rad/s for 10 s saturates; the integral
@@ -279,7 +303,7 @@ mod tests {
     /// within 1 rad/s of it in under 0.25 s (the motor's own time constant is 0.34 s).
     #[test]
     fn under_long_saturation_the_integral_stays_bounded_and_recovers_quickly() {
-        let mut pi = SpeedController::new(params()).unwrap();
+        let mut pi = SpeedController::new(params(), TS).unwrap();
         let mut m = Motor::new(
             MotorParams::<f64>::platform_motor_1(),
             1e-3,
@@ -313,14 +337,14 @@ mod tests {
             ki: 0.0,
             ..params()
         };
-        let mut pi = SpeedController::new(p).unwrap();
+        let mut pi = SpeedController::new(p, TS).unwrap();
         let out = pi.step(10.0, 10.0, 0.01).unwrap();
         approx::assert_relative_eq!(out.voltage, 0.01 * 8.062 / 0.1196);
     }
 
     #[test]
     fn a_refused_sample_keeps_the_integral() {
-        let mut pi = SpeedController::new(params()).unwrap();
+        let mut pi = SpeedController::new(params(), TS).unwrap();
         pi.step(10.0, 0.0, 0.0).unwrap();
         let before = pi;
         assert_eq!(

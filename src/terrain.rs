@@ -1,5 +1,4 @@
-//! Terrain estimation from a wheel's rolling torque, and the wheel-pair comparison that sees
-//! slip (paper section 2 and 2.6).
+//! Terrain estimation from a wheel's rolling torque (paper section 2).
 //!
 //! ```text
 //! rolling-resistance force at the contact:  F_r = n · T̂_roll / r         (N)
@@ -12,10 +11,15 @@
 //!         wheel turns faster than min_speed (no verdict near standstill).
 //! ```
 //!
-//! Typical values (DESIGN.md, engineering tables): f ≈ 0.015 on cement, 0.2–0.3 on dry sand.
+//! Typical values (engineering tables): f ≈ 0.01–0.02 for rubber on cement, 0.15–0.3 on
+//! loose dry sand.
+//!
+//! The wheel's radius, gear ratio and load come from a [`Wheel`]; the thresholds from
+//! [`TerrainParams`]; the sample time is given to [`TerrainEstimator::new`].
 
-use crate::Error;
-use crate::real::{Real, both_finite, finite, non_negative, positive, samples};
+use crate::error::{Error, finite, non_negative, positive};
+use crate::geometry::Wheel;
+use crate::real::{Real, both_finite, samples};
 
 /// What a wheel is rolling on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
@@ -30,26 +34,10 @@ pub enum Surface {
     Loose,
 }
 
-/// Left or right wheel.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-pub enum Side {
-    /// The left wheel.
-    Left,
-    /// The right wheel.
-    Right,
-}
-
 /// Settings of a [`TerrainEstimator`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct TerrainParams<T> {
-    /// Gear ratio n, motor turns per wheel turn (> 0).
-    pub gear_ratio: T,
-    /// Wheel radius r, m.
-    pub wheel_radius: T,
-    /// Normal load N on the wheel, N.
-    pub normal_load: T,
     /// Below this coefficient the surface is firm.
     pub firm_below: T,
     /// Above this coefficient the surface is loose (≥ `firm_below`).
@@ -58,8 +46,6 @@ pub struct TerrainParams<T> {
     pub min_dwell: T,
     /// Motor speed below which no verdict is made, rad/s.
     pub min_speed: T,
-    /// Sample time, s.
-    pub sample_time: T,
 }
 
 impl<T: Real> TerrainParams<T> {
@@ -69,9 +55,6 @@ impl<T: Real> TerrainParams<T> {
     /// [`Error::NonFinite`], [`Error::NonPositive`] or [`Error::Negative`] naming the field;
     /// [`Error::OutOfRange`] naming `"loose_above"` if it is below `firm_below`.
     pub fn validate(&self) -> Result<(), Error> {
-        positive(self.gear_ratio, "gear_ratio")?;
-        positive(self.wheel_radius, "wheel_radius")?;
-        positive(self.normal_load, "normal_load")?;
         non_negative(self.firm_below, "firm_below")?;
         finite(self.loose_above, "loose_above")?;
         if self.loose_above < self.firm_below {
@@ -82,7 +65,6 @@ impl<T: Real> TerrainParams<T> {
         }
         non_negative(self.min_dwell, "min_dwell")?;
         non_negative(self.min_speed, "min_speed")?;
-        positive(self.sample_time, "sample_time")?;
         Ok(())
     }
 }
@@ -104,13 +86,25 @@ pub struct TerrainOutput<T> {
     pub changed: bool,
 }
 
+/// The running state of a [`TerrainEstimator`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct TerrainState {
+    /// The class taken.
+    pub surface: Surface,
+    /// The candidate class waiting for its dwell time.
+    pub pending: Surface,
+    /// How many samples the candidate has persisted.
+    pub pending_samples: u32,
+}
+
 /// Per-wheel terrain classification from the rolling torque (see the [module docs](self)).
 ///
 /// ```
-/// use terrain_observer::{Surface, TerrainEstimator, TerrainParams};
-/// let p = TerrainParams { gear_ratio: 10.0_f64, wheel_radius: 0.05, normal_load: 14.7,
-///     firm_below: 0.06, loose_above: 0.12, min_dwell: 0.1, min_speed: 5.0, sample_time: 1e-3 };
-/// let mut est = TerrainEstimator::new(p)?;
+/// use terrain_observer::{Surface, TerrainEstimator, TerrainParams, Wheel};
+/// let wheel = Wheel { radius: 0.05_f64, gear_ratio: 10.0, normal_load: 14.7 };
+/// let p = TerrainParams { firm_below: 0.06, loose_above: 0.12, min_dwell: 0.1, min_speed: 5.0 };
+/// let mut est = TerrainEstimator::new(p, &wheel, 1e-3)?;
 /// // sand: f = 0.25 → T_roll = f·N·r/n = 0.018375 N·m at the motor
 /// let mut out = est.step(0.018375, 60.0)?;
 /// approx::assert_relative_eq!(out.coefficient, 0.25, max_relative = 1e-12);
@@ -121,6 +115,7 @@ pub struct TerrainOutput<T> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TerrainEstimator<T> {
     params: TerrainParams<T>,
+    normal_load: T,
     to_coefficient: T,
     dwell_samples: u32,
     surface: Surface,
@@ -129,16 +124,20 @@ pub struct TerrainEstimator<T> {
 }
 
 impl<T: Real> TerrainEstimator<T> {
-    /// Validates `params` and starts with no verdict.
+    /// Validates `params` and `wheel` at `sample_time` (s) and starts with no verdict.
     ///
     /// # Errors
-    /// See [`TerrainParams::validate`].
-    pub fn new(params: TerrainParams<T>) -> Result<Self, Error> {
+    /// See [`TerrainParams::validate`] and [`Wheel::validate`]; [`Error::NonPositive`] or
+    /// [`Error::NonFinite`] naming `"sample_time"`.
+    pub fn new(params: TerrainParams<T>, wheel: &Wheel<T>, sample_time: T) -> Result<Self, Error> {
         params.validate()?;
-        let dwell_samples = samples(params.min_dwell, params.sample_time);
+        wheel.validate()?;
+        let ts = positive(sample_time, "sample_time")?;
+        let dwell_samples = samples(params.min_dwell, ts);
         Ok(Self {
             params,
-            to_coefficient: params.gear_ratio / (params.wheel_radius * params.normal_load),
+            normal_load: wheel.normal_load,
+            to_coefficient: wheel.gear_ratio / (wheel.radius * wheel.normal_load),
             dwell_samples,
             surface: Surface::Unknown,
             pending: Surface::Unknown,
@@ -189,7 +188,7 @@ impl<T: Real> TerrainEstimator<T> {
         }
         TerrainOutput {
             coefficient,
-            force: coefficient * p.normal_load,
+            force: coefficient * self.normal_load,
             candidate,
             surface: self.surface,
             moving,
@@ -218,76 +217,14 @@ impl<T: Real> TerrainEstimator<T> {
         self.pending = Surface::Unknown;
         self.pending_samples = 0;
     }
-}
 
-/// The two wheels' rolling torques compared (what the torque-difference controller consumes).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PairOutput<T> {
-    /// ΔT = T_left − T_right, N·m.
-    pub difference: T,
-    /// |ΔT|, N·m.
-    pub magnitude: T,
-    /// The wheel with more reaction torque (`None` when they are equal).
-    pub heavier: Option<Side>,
-    /// |ΔT| is outside the dead band: one wheel meets more resistance and slips.
-    pub slip_suspected: bool,
-}
-
-/// Compares the two wheels' rolling torques with a dead band δ:
-///
-/// ```text
-/// ΔT = T_left − T_right;   slip suspected ⇔ |ΔT| > δ;   heavier = sign of ΔT
-/// ```
-///
-/// ```
-/// use terrain_observer::{Side, WheelPair};
-/// let pair = WheelPair::new(0.005_f64)?;
-/// let out = pair.compare(0.02, 0.004);
-/// assert_eq!(out.heavier, Some(Side::Left));
-/// assert!(out.slip_suspected);
-/// assert!(!pair.compare(0.004, 0.006).slip_suspected);
-/// # Ok::<(), terrain_observer::Error>(())
-/// ```
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct WheelPair<T> {
-    dead_band: T,
-}
-
-impl<T: Real> WheelPair<T> {
-    /// A comparison with dead band `dead_band` (N·m, ≥ 0).
-    ///
-    /// # Errors
-    /// [`Error::NonFinite`] or [`Error::Negative`] naming `"dead_band"`.
-    pub fn new(dead_band: T) -> Result<Self, Error> {
-        Ok(Self {
-            dead_band: non_negative(dead_band, "dead_band")?,
-        })
-    }
-
-    /// Compares one sample; a non-finite torque gives a non-finite difference and no slip
-    /// verdict (`slip_suspected` is false, `heavier` is `None`).
-    #[inline]
-    pub fn compare(&self, left: T, right: T) -> PairOutput<T> {
-        let difference = left - right;
-        let magnitude = difference.abs();
-        let heavier = if difference > T::zero() {
-            Some(Side::Left)
-        } else if difference < T::zero() {
-            Some(Side::Right)
-        } else {
-            None
-        };
-        PairOutput {
-            difference,
-            magnitude,
-            heavier,
-            slip_suspected: magnitude > self.dead_band,
+    /// The running state.
+    pub fn state(&self) -> TerrainState {
+        TerrainState {
+            surface: self.surface,
+            pending: self.pending,
+            pending_samples: self.pending_samples,
         }
-    }
-
-    /// The dead band δ, N·m.
-    pub fn dead_band(&self) -> T {
-        self.dead_band
     }
 }
 
@@ -297,15 +234,21 @@ mod tests {
 
     fn params() -> TerrainParams<f64> {
         TerrainParams {
-            gear_ratio: 10.0,
-            wheel_radius: 0.05,
-            normal_load: 14.7,
             firm_below: 0.06,
             loose_above: 0.12,
             min_dwell: 0.05,
             min_speed: 5.0,
-            sample_time: 1e-3,
         }
+    }
+
+    const WHEEL: Wheel<f64> = Wheel {
+        radius: 0.05,
+        gear_ratio: 10.0,
+        normal_load: 14.7,
+    };
+
+    fn estimator(p: TerrainParams<f64>) -> Result<TerrainEstimator<f64>, Error> {
+        TerrainEstimator::new(p, &WHEEL, 1e-3)
     }
 
     fn torque_for(f: f64) -> f64 {
@@ -314,7 +257,7 @@ mod tests {
 
     #[test]
     fn the_first_verdict_waits_for_the_dwell_time() {
-        let mut e = TerrainEstimator::new(params()).unwrap();
+        let mut e = estimator(params()).unwrap();
         assert_eq!(e.dwell_samples(), 50);
         for _ in 0..49 {
             assert_eq!(
@@ -329,7 +272,7 @@ mod tests {
 
     #[test]
     fn inside_the_hysteresis_band_the_class_stays() {
-        let mut e = TerrainEstimator::new(params()).unwrap();
+        let mut e = estimator(params()).unwrap();
         for _ in 0..60 {
             e.step(torque_for(0.3), 50.0).unwrap();
         }
@@ -344,7 +287,7 @@ mod tests {
 
     #[test]
     fn a_short_excursion_does_not_flip_the_class() {
-        let mut e = TerrainEstimator::new(params()).unwrap();
+        let mut e = estimator(params()).unwrap();
         for _ in 0..60 {
             e.step(torque_for(0.015), 50.0).unwrap();
         }
@@ -357,7 +300,7 @@ mod tests {
 
     #[test]
     fn no_verdict_is_made_near_standstill() {
-        let mut e = TerrainEstimator::new(params()).unwrap();
+        let mut e = estimator(params()).unwrap();
         for _ in 0..200 {
             let out = e.step(torque_for(0.3), 1.0).unwrap();
             assert!(!out.moving);
@@ -367,7 +310,7 @@ mod tests {
 
     #[test]
     fn bad_samples_and_parameters_are_named() {
-        let mut e = TerrainEstimator::new(params()).unwrap();
+        let mut e = estimator(params()).unwrap();
         assert_eq!(
             e.step(f64::NAN, 1.0),
             Err(Error::NonFinite {
@@ -381,41 +324,27 @@ mod tests {
         let mut p = params();
         p.loose_above = 0.01;
         assert_eq!(
-            TerrainEstimator::new(p),
+            estimator(p),
             Err(Error::OutOfRange {
                 name: "loose_above",
                 expected: "at least firm_below"
             })
         );
-        p = params();
-        p.normal_load = 0.0;
+        let light = Wheel {
+            normal_load: 0.0,
+            ..WHEEL
+        };
         assert_eq!(
-            TerrainEstimator::new(p),
+            TerrainEstimator::new(params(), &light, 1e-3),
             Err(Error::NonPositive {
                 name: "normal_load"
             })
         );
-    }
-
-    #[test]
-    fn the_pair_names_the_heavier_wheel_on_both_sides() {
-        let pair = WheelPair::new(0.01).unwrap();
-        let l = pair.compare(0.05, 0.01);
         assert_eq!(
-            (l.heavier, l.slip_suspected, l.difference),
-            (Some(Side::Left), true, 0.05 - 0.01)
+            TerrainEstimator::new(params(), &WHEEL, -1e-3),
+            Err(Error::NonPositive {
+                name: "sample_time"
+            })
         );
-        let r = pair.compare(0.01, 0.05);
-        assert_eq!((r.heavier, r.slip_suspected), (Some(Side::Right), true));
-        assert!(
-            !pair.compare(0.02, 0.01).slip_suspected,
-            "exactly at the band edge is inside"
-        );
-        assert_eq!(pair.compare(0.02, 0.02).heavier, None);
-        assert_eq!(
-            WheelPair::new(-1.0),
-            Err(Error::Negative { name: "dead_band" })
-        );
-        assert!(!pair.compare(f64::NAN, 0.0).slip_suspected);
     }
 }

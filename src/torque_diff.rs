@@ -24,9 +24,89 @@
 //! is the better choice when the dead band is wide or Kp is large (no limit cycle around the
 //! edge), at the price of a weaker response just outside it.
 
-use crate::Error;
-use crate::real::{Real, clamp, finite, finite_fast, non_negative, positive};
-use crate::terrain::{Side, WheelPair};
+use crate::error::{Error, finite, non_negative, positive, within};
+use crate::real::{Real, clamp, finite_fast};
+
+/// Left or right wheel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum Side {
+    /// The left wheel.
+    Left,
+    /// The right wheel.
+    Right,
+}
+
+/// The two wheels' rolling torques compared (what the torque-difference controller consumes).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PairOutput<T> {
+    /// ΔT = T_left − T_right, N·m.
+    pub difference: T,
+    /// |ΔT|, N·m.
+    pub magnitude: T,
+    /// The wheel with more reaction torque (`None` when they are equal).
+    pub heavier: Option<Side>,
+    /// |ΔT| is outside the dead band: one wheel meets more resistance and slips.
+    pub slip_suspected: bool,
+}
+
+/// Compares the two wheels' rolling torques with a dead band δ:
+///
+/// ```text
+/// ΔT = T_left − T_right;   slip suspected ⇔ |ΔT| > δ;   heavier = sign of ΔT
+/// ```
+///
+/// ```
+/// use terrain_observer::{Side, WheelPair};
+/// let pair = WheelPair::new(0.005_f64)?;
+/// let out = pair.compare(0.02, 0.004);
+/// assert_eq!(out.heavier, Some(Side::Left));
+/// assert!(out.slip_suspected);
+/// assert!(!pair.compare(0.004, 0.006).slip_suspected);
+/// # Ok::<(), terrain_observer::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WheelPair<T> {
+    dead_band: T,
+}
+
+impl<T: Real> WheelPair<T> {
+    /// A comparison with dead band `dead_band` (N·m, ≥ 0).
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] or [`Error::Negative`] naming `"dead_band"`.
+    pub fn new(dead_band: T) -> Result<Self, Error> {
+        Ok(Self {
+            dead_band: non_negative(dead_band, "dead_band")?,
+        })
+    }
+
+    /// Compares one sample; a non-finite torque gives a non-finite difference and no slip
+    /// verdict (`slip_suspected` is false, `heavier` is `None`).
+    #[inline]
+    pub fn compare(&self, left: T, right: T) -> PairOutput<T> {
+        let difference = left - right;
+        let magnitude = difference.abs();
+        let heavier = if difference > T::zero() {
+            Some(Side::Left)
+        } else if difference < T::zero() {
+            Some(Side::Right)
+        } else {
+            None
+        };
+        PairOutput {
+            difference,
+            magnitude,
+            heavier,
+            slip_suspected: magnitude > self.dead_band,
+        }
+    }
+
+    /// The dead band δ, N·m.
+    pub fn dead_band(&self) -> T {
+        self.dead_band
+    }
+}
 
 /// How the error is formed outside the dead band.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
@@ -59,8 +139,6 @@ pub struct TorqueDiffParams<T> {
     pub k_low: T,
     /// Error mode outside the band.
     pub mode: ErrorMode,
-    /// Sample time Ts, s.
-    pub sample_time: T,
 }
 
 impl<T: Real> TorqueDiffParams<T> {
@@ -76,21 +154,14 @@ impl<T: Real> TorqueDiffParams<T> {
         non_negative(self.kd, "kd")?;
         positive(self.derivative_time_constant, "derivative_time_constant")?;
         non_negative(self.output_limit, "output_limit")?;
-        finite(self.k_high, "k_high")?;
-        finite(self.k_low, "k_low")?;
-        if !(self.k_high >= T::zero() && self.k_high <= T::one()) {
-            return Err(Error::OutOfRange {
-                name: "k_high",
-                expected: "in [0, 1]",
-            });
-        }
-        if !(self.k_low >= T::zero() && self.k_low <= self.k_high) {
-            return Err(Error::OutOfRange {
-                name: "k_low",
-                expected: "in [0, k_high]",
-            });
-        }
-        positive(self.sample_time, "sample_time")?;
+        within(self.k_high, T::zero(), T::one(), "k_high", "in [0, 1]")?;
+        within(
+            self.k_low,
+            T::zero(),
+            self.k_high,
+            "k_low",
+            "in [0, k_high]",
+        )?;
         Ok(())
     }
 }
@@ -118,13 +189,23 @@ pub struct TorqueDiffOutput<T> {
     pub right_reduction: T,
 }
 
+/// The running state of a [`TorqueDiffController`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct TorqueDiffState<T> {
+    /// The derivative term D[k−1], rad/s.
+    pub derivative: T,
+    /// |ΔT| of the last sample, N·m.
+    pub previous_magnitude: T,
+}
+
 /// The torque-difference controller (see the [module docs](self)).
 ///
 /// ```
 /// use terrain_observer::{ErrorMode, TorqueDiffController, TorqueDiffParams};
 /// let p = TorqueDiffParams { dead_band: 0.002_f64, kp: 2000.0, kd: 0.0, derivative_time_constant: 0.01,
-///     output_limit: 50.0, k_high: 0.8, k_low: 0.2, mode: ErrorMode::Paper, sample_time: 1e-3 };
-/// let mut c = TorqueDiffController::new(p)?;
+///     output_limit: 50.0, k_high: 0.8, k_low: 0.2, mode: ErrorMode::Paper };
+/// let mut c = TorqueDiffController::new(p, 1e-3)?;
 /// // the left wheel (on sand) sees 0.01 N·m more: the right wheel is slowed more
 /// let out = c.step(0.012, 0.002)?;
 /// approx::assert_relative_eq!(out.output, 20.0, max_relative = 1e-12);
@@ -143,13 +224,14 @@ pub struct TorqueDiffController<T> {
 }
 
 impl<T: Real> TorqueDiffController<T> {
-    /// Validates `params` and starts at rest (no derivative history).
+    /// Validates `params` at `sample_time` Ts (s) and starts at rest (no derivative history).
     ///
     /// # Errors
-    /// See [`TorqueDiffParams::validate`].
-    pub fn new(params: TorqueDiffParams<T>) -> Result<Self, Error> {
+    /// See [`TorqueDiffParams::validate`]; [`Error::NonPositive`] or [`Error::NonFinite`]
+    /// naming `"sample_time"`.
+    pub fn new(params: TorqueDiffParams<T>, sample_time: T) -> Result<Self, Error> {
         params.validate()?;
-        let den = params.derivative_time_constant + params.sample_time;
+        let den = params.derivative_time_constant + positive(sample_time, "sample_time")?;
         Ok(Self {
             params,
             pair: WheelPair::new(params.dead_band)?,
@@ -237,6 +319,14 @@ impl<T: Real> TorqueDiffController<T> {
         self.magnitude_prev = T::zero();
     }
 
+    /// The running state.
+    pub fn state(&self) -> TorqueDiffState<T> {
+        TorqueDiffState {
+            derivative: self.derivative,
+            previous_magnitude: self.magnitude_prev,
+        }
+    }
+
     /// Starts bumplessly at a known torque difference (no derivative from zero to it).
     ///
     /// # Errors
@@ -268,16 +358,20 @@ mod tests {
             k_high: 0.7,
             k_low: 0.3,
             mode: ErrorMode::Paper,
-            sample_time: 1e-3,
         }
     }
 
+    const TS: f64 = 1e-3;
+
     #[test]
     fn the_dead_band_is_exact_at_its_edge() {
-        let mut c = TorqueDiffController::new(TorqueDiffParams {
-            kd: 0.0,
-            ..params()
-        })
+        let mut c = TorqueDiffController::new(
+            TorqueDiffParams {
+                kd: 0.0,
+                ..params()
+            },
+            TS,
+        )
         .unwrap();
         let inside = c.step(0.002, 0.0).unwrap();
         assert!(!inside.active);
@@ -289,10 +383,13 @@ mod tests {
 
     #[test]
     fn the_lighter_wheel_is_slowed_more_on_both_sides() {
-        let mut c = TorqueDiffController::new(TorqueDiffParams {
-            kd: 0.0,
-            ..params()
-        })
+        let mut c = TorqueDiffController::new(
+            TorqueDiffParams {
+                kd: 0.0,
+                ..params()
+            },
+            TS,
+        )
         .unwrap();
         let l = c.step(0.02, 0.0).unwrap();
         assert_eq!(l.heavier, Some(Side::Left));
@@ -307,9 +404,9 @@ mod tests {
     #[test]
     fn a_step_gives_the_hand_computed_p_and_filtered_d() {
         let p = params();
-        let mut c = TorqueDiffController::new(p).unwrap();
+        let mut c = TorqueDiffController::new(p, TS).unwrap();
         let dt = 0.01;
-        let den = p.derivative_time_constant + p.sample_time;
+        let den = p.derivative_time_constant + TS;
         let mut d = 0.0;
         let mut prev = 0.0;
         for k in 0..5 {
@@ -332,14 +429,14 @@ mod tests {
     #[test]
     fn entering_the_band_does_not_kick_the_derivative() {
         let p = params();
-        let mut c = TorqueDiffController::new(p).unwrap();
+        let mut c = TorqueDiffController::new(p, TS).unwrap();
         // |ΔT| ramps at 0.01 N·m/s through the band edge at 0.002 N·m
         let slope = 0.01;
         let steady_d = p.kd * slope; // derivative of the ramp, after the filter settles
         let mut max_d: f64 = 0.0;
         let mut entered = false;
         for k in 0..1000 {
-            let m = slope * k as f64 * p.sample_time;
+            let m = slope * k as f64 * TS;
             let out = c.step(m, 0.0).unwrap();
             max_d = max_d.max(out.derivative);
             entered |= out.active;
@@ -356,7 +453,7 @@ mod tests {
             mode: ErrorMode::Continuous,
             ..params()
         };
-        let mut c = TorqueDiffController::new(p).unwrap();
+        let mut c = TorqueDiffController::new(p, TS).unwrap();
         let out = c.step(0.002 + 1e-9, 0.0).unwrap();
         assert!(out.active);
         assert!(out.output < 1e-5);
@@ -364,7 +461,7 @@ mod tests {
 
     #[test]
     fn output_is_limited_and_non_negative() {
-        let mut c = TorqueDiffController::new(params()).unwrap();
+        let mut c = TorqueDiffController::new(params(), TS).unwrap();
         assert_eq!(c.step(1.0, 0.0).unwrap().output, 40.0);
         // a falling |ΔT| gives a negative derivative: the output never goes below zero
         let out = c.step(0.0025, 0.0).unwrap();
@@ -377,7 +474,7 @@ mod tests {
         let bad = |f: fn(&mut TorqueDiffParams<f64>)| {
             let mut p = params();
             f(&mut p);
-            TorqueDiffController::new(p).unwrap_err()
+            TorqueDiffController::new(p, TS).unwrap_err()
         };
         assert_eq!(
             bad(|p| p.k_high = 1.5),
@@ -408,7 +505,7 @@ mod tests {
 
     #[test]
     fn a_refused_sample_keeps_the_state() {
-        let mut c = TorqueDiffController::new(params()).unwrap();
+        let mut c = TorqueDiffController::new(params(), TS).unwrap();
         c.step(0.01, 0.0).unwrap();
         let before = c;
         assert_eq!(
@@ -428,5 +525,27 @@ mod tests {
             Err(Error::NonFinite { name: "difference" })
         );
         assert_eq!(c, before);
+    }
+
+    #[test]
+    fn the_pair_names_the_heavier_wheel_on_both_sides() {
+        let pair = WheelPair::new(0.01).unwrap();
+        let l = pair.compare(0.05, 0.01);
+        assert_eq!(
+            (l.heavier, l.slip_suspected, l.difference),
+            (Some(Side::Left), true, 0.05 - 0.01)
+        );
+        let r = pair.compare(0.01, 0.05);
+        assert_eq!((r.heavier, r.slip_suspected), (Some(Side::Right), true));
+        assert!(
+            !pair.compare(0.02, 0.01).slip_suspected,
+            "exactly at the band edge is inside"
+        );
+        assert_eq!(pair.compare(0.02, 0.02).heavier, None);
+        assert_eq!(
+            WheelPair::new(-1.0),
+            Err(Error::Negative { name: "dead_band" })
+        );
+        assert!(!pair.compare(f64::NAN, 0.0).slip_suspected);
     }
 }

@@ -6,8 +6,9 @@
 use allocation_counter::measure;
 use terrain_observer::{
     Discretisation, DisturbanceObserver, DisturbanceObserverBank, DriveController, DriveInput,
-    DriveParams, Friction, LowPass, Motor, MotorParams, ObserverParams, RollingTorqueObserver,
-    SpeedController, TerrainEstimator, TorqueDiffController, WheelPair,
+    DriveParams, FaultDetector, FaultSample, LowPass, Motor, MotorParams, ObserverParams,
+    OffsetCalibration, RollingTorqueObserver, Side, SpeedController, TerrainEstimator,
+    TorqueDiffController, WheelPair,
 };
 
 /// Samples that visit every path: ordinary, large, zero, NaN and infinite.
@@ -39,17 +40,22 @@ fn no_step_of_the_crate_allocates() {
     );
 
     let mp = MotorParams::<f64>::platform_motor_1();
-    let op = ObserverParams::from_motor(&mp, 50.0, 1e-3, Discretisation::Tustin);
+    let op = ObserverParams::from_motor(&mp, 50.0, Discretisation::Tustin);
     let mut motor = Motor::new(mp, 1e-4, Discretisation::ZeroOrderHold).unwrap();
     let mut lp = LowPass::new(50.0, 1e-3, Discretisation::Tustin).unwrap();
-    let mut dob = DisturbanceObserver::new(op).unwrap();
-    let mut rtob = RollingTorqueObserver::new(op, Friction::from_motor(&mp, 0.5)).unwrap();
-    let mut bank = DisturbanceObserverBank::<f64, 64>::new(op).unwrap();
+    let mut dob = DisturbanceObserver::new(op, 1e-3).unwrap();
+    let mut rtob = RollingTorqueObserver::new(op, mp.friction(0.5), 1e-3).unwrap();
+    let mut bank = DisturbanceObserverBank::<f64, 64>::new(op, 1e-3).unwrap();
     let dp = DriveParams::<f64>::platform_default();
-    let mut terrain = TerrainEstimator::new(dp.terrain).unwrap();
+    let ts = dp.sample_time;
+    let mut terrain = TerrainEstimator::new(dp.terrain, &dp.geometry.wheel, ts).unwrap();
     let pair = WheelPair::new(0.003).unwrap();
-    let mut torque = TorqueDiffController::new(dp.torque).unwrap();
-    let mut speed = SpeedController::new(dp.left.speed).unwrap();
+    let mut torque = TorqueDiffController::new(dp.torque, ts).unwrap();
+    let mut speed = SpeedController::new(dp.speed_params(Side::Left), ts).unwrap();
+    // the parts the drive controller gained: fault detection and offset calibration
+    let mut faults = FaultDetector::new(dp.fault, &dp.motors, ts).unwrap();
+    let mut calibration = OffsetCalibration::<f64>::new();
+    calibration.start();
     let mut drive = DriveController::new(dp).unwrap();
     let (i, w) = ([0.3; 64], [20.0; 64]);
     let mut out = [0.0; 64];
@@ -66,6 +72,13 @@ fn no_step_of_the_crate_allocates() {
             let _ = pair.compare(a, b);
             let _ = torque.step(a * 1e-3, c * 1e-3);
             let _ = speed.step(a, b, c);
+            let _ = faults.step(&FaultSample {
+                current: [a * 0.01, b * 0.01],
+                speed: [c, a],
+                torque: [a * 1e-3, c * 1e-3],
+                voltage: [b, c],
+            });
+            calibration.step(a * 1e-3);
             let _ = drive.step(&DriveInput {
                 speed_reference: 0.3,
                 yaw_rate_reference: 0.0,
@@ -85,7 +98,7 @@ fn the_simulated_plant_and_sensors_do_not_allocate_per_step() {
     use terrain_observer::sim::{Ground, Patch, Robot, RobotParams, SensorParams, Sensors};
     let map = Patch::split(Ground::SAND, Ground::CEMENT);
     let mut robot = Robot::new(RobotParams::platform(), 2.5e-4).unwrap();
-    let mut sensors = Sensors::new(SensorParams::default());
+    let mut sensors = Sensors::new(SensorParams::default()).unwrap();
     assert_no_allocation("plant", || {
         for _ in 0..10_000 {
             let m = sensors.read(robot.state(), 1e-3);

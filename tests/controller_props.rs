@@ -4,7 +4,8 @@
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
 use terrain_observer::{
-    DriveController, DriveInput, DriveParams, SpeedController, SpeedParams, TorqueDiffController,
+    DriveController, DriveInput, DriveParams, Side, SpeedController, SpeedParams,
+    TorqueDiffController,
 };
 
 fn config() -> Config {
@@ -50,7 +51,7 @@ proptest! {
             let before = d;
             match d.step(&input) {
                 Ok(out) => {
-                    for (w, sp) in [(&out.left, &p.left.speed), (&out.right, &p.right.speed)] {
+                    for (w, sp) in [(&out.left, p.speed_params(Side::Left)), (&out.right, p.speed_params(Side::Right))] {
                         prop_assert!(w.speed.voltage.is_finite());
                         prop_assert!(w.speed.voltage >= sp.voltage_min && w.speed.voltage <= sp.voltage_max);
                         prop_assert!(w.reference.abs() <= w.base_reference.abs());
@@ -72,8 +73,9 @@ proptest! {
 
     #[test]
     fn the_torque_controller_never_panics_and_stays_in_its_limits(samples in prop::collection::vec((sample(), sample()), 1..100)) {
-        let p = DriveParams::<f64>::platform_default().torque;
-        let mut c = TorqueDiffController::new(p).unwrap();
+        let dp = DriveParams::<f64>::platform_default();
+        let p = dp.torque;
+        let mut c = TorqueDiffController::new(p, dp.sample_time).unwrap();
         for (l, r) in samples {
             let before = c;
             match c.step(l, r) {
@@ -90,8 +92,8 @@ proptest! {
 
     #[test]
     fn the_speed_loop_never_panics_and_stays_in_its_limits(samples in prop::collection::vec((sample(), sample(), sample()), 1..100)) {
-        let p = SpeedParams { kp: 0.2, ki: 5.0, feedforward: 67.0, voltage_min: -12.0, voltage_max: 12.0, sample_time: 1e-3 };
-        let mut pi = SpeedController::new(p).unwrap();
+        let p = SpeedParams { kp: 0.2, ki: 5.0, feedforward: 67.0, voltage_min: -12.0, voltage_max: 12.0 };
+        let mut pi = SpeedController::new(p, 1e-3).unwrap();
         for (r, w, t) in samples {
             let before = pi;
             match pi.step(r, w, t) {

@@ -33,13 +33,18 @@ fn with_detection_no_fault_makes_the_algorithm_worse_than_speed_control() {
     }
 }
 
+/// Sensor faults are detected, and a measured sag or a low supply is not. A wrong datasheet
+/// (every nominal constant scaled) is detected too: its R and Kv break the electrical
+/// equation, which the detection cannot tell from a sensor fault.
 #[test]
 fn sensor_faults_are_detected_and_a_measured_sag_is_not_taken_for_one() {
     let map = Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.5, 2.5);
     for (name, sc) in faults::cases() {
         let m = sc.run(&map, false).unwrap().metrics;
-        let sensor_fault =
-            name.contains("encoder") || name.contains("current") || name.contains("not measured");
+        let sensor_fault = name.contains("encoder")
+            || name.contains("current")
+            || name.contains("not measured")
+            || name.contains("nominal model");
         if sensor_fault {
             assert!(
                 m.fallback_fraction > 0.2,

@@ -10,9 +10,9 @@ use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
 use terrain_observer::{
     Discretisation, DisturbanceObserver, DisturbanceObserverBank, DriveParams, Error, ErrorMode,
-    Friction, LowPass, Motor, MotorParams, ObserverParams, Real, RollingTorqueObserver,
-    SpeedController, SpeedParams, TerrainEstimator, TerrainParams, TorqueDiffController,
-    TorqueDiffParams,
+    FaultDetector, FaultParams, FaultSample, Friction, LowPass, Motor, MotorParams, ObserverParams,
+    Real, RollingTorqueObserver, Side, SpeedController, SpeedParams, TerrainEstimator,
+    TerrainParams, TorqueDiffController, TorqueDiffParams, Wheel,
 };
 
 fn config() -> Config {
@@ -71,7 +71,6 @@ fn constructors<T: Real>(v: [T; 10], m: u8) -> Result<(), TestCaseError> {
         torque_constant: v[0],
         inertia: v[1],
         cutoff: v[2],
-        sample_time: v[3],
         method: method(m),
     };
     let obs_names = [
@@ -83,7 +82,7 @@ fn constructors<T: Real>(v: [T; 10], m: u8) -> Result<(), TestCaseError> {
         "coulomb",
         "epsilon",
     ];
-    if let Err(e) = DisturbanceObserver::new(op) {
+    if let Err(e) = DisturbanceObserver::new(op, v[3]) {
         prop_assert!(obs_names.contains(&name_of(e)), "{:?}", e);
     }
     let f = Friction {
@@ -91,27 +90,28 @@ fn constructors<T: Real>(v: [T; 10], m: u8) -> Result<(), TestCaseError> {
         coulomb: v[5],
         epsilon: v[6],
     };
-    if let Err(e) = RollingTorqueObserver::new(op, f) {
+    if let Err(e) = RollingTorqueObserver::new(op, f, v[3]) {
         prop_assert!(obs_names.contains(&name_of(e)), "{:?}", e);
     }
     if let Err(e) = LowPass::new(v[2], v[3], method(m)) {
         prop_assert!(["cutoff", "sample_time"].contains(&name_of(e)), "{:?}", e);
     }
-    let tp = TerrainParams {
+    let wheel = Wheel {
+        radius: v[1],
         gear_ratio: v[0],
-        wheel_radius: v[1],
         normal_load: v[2],
+    };
+    let tp = TerrainParams {
         firm_below: v[3],
         loose_above: v[4],
         min_dwell: v[5],
         min_speed: v[6],
-        sample_time: v[7],
     };
-    if let Err(e) = TerrainEstimator::new(tp) {
+    if let Err(e) = TerrainEstimator::new(tp, &wheel, v[7]) {
         prop_assert!(
             [
                 "gear_ratio",
-                "wheel_radius",
+                "radius",
                 "normal_load",
                 "firm_below",
                 "loose_above",
@@ -137,9 +137,8 @@ fn constructors<T: Real>(v: [T; 10], m: u8) -> Result<(), TestCaseError> {
         } else {
             ErrorMode::Continuous
         },
-        sample_time: v[7],
     };
-    if let Err(e) = TorqueDiffController::new(dp) {
+    if let Err(e) = TorqueDiffController::new(dp, v[7]) {
         prop_assert!(
             [
                 "dead_band",
@@ -162,9 +161,8 @@ fn constructors<T: Real>(v: [T; 10], m: u8) -> Result<(), TestCaseError> {
         feedforward: v[2],
         voltage_min: v[3],
         voltage_max: v[4],
-        sample_time: v[5],
     };
-    if let Err(e) = SpeedController::new(sp) {
+    if let Err(e) = SpeedController::new(sp, v[5]) {
         prop_assert!(
             [
                 "kp",
@@ -179,6 +177,28 @@ fn constructors<T: Real>(v: [T; 10], m: u8) -> Result<(), TestCaseError> {
             e
         );
     }
+    let fp = FaultParams {
+        speed_residual_limit: v[0],
+        residual_cutoff: v[1],
+        torque_limit: v[2],
+        hold_time: v[3],
+    };
+    if let Err(e) = FaultDetector::new(fp, &[motor, motor], v[7]) {
+        let name = name_of(e);
+        prop_assert!(
+            [
+                "speed_residual_limit",
+                "residual_cutoff",
+                "torque_limit",
+                "hold_time",
+                "sample_time"
+            ]
+            .contains(&name)
+                || motor_names.contains(&name),
+            "{:?}",
+            e
+        );
+    }
     Ok(())
 }
 
@@ -186,19 +206,21 @@ fn constructors<T: Real>(v: [T; 10], m: u8) -> Result<(), TestCaseError> {
 fn steps<T: Real>(samples: &[[T; 3]], m: u8) -> Result<(), TestCaseError> {
     let c = |x: f64| -> T { nalgebra::convert(x) };
     let mp: MotorParams<T> = MotorParams::<f64>::platform_motor_1().map(c);
-    let op = ObserverParams::from_motor(&mp, c(40.0), c(1e-3), method(m));
-    let mut motor = Motor::new(mp, c(1e-3), method(m)).unwrap();
-    let mut dob = DisturbanceObserver::new(op).unwrap();
-    let mut rtob = RollingTorqueObserver::new(op, Friction::from_motor(&mp, c(0.5))).unwrap();
+    let ts = c(1e-3);
+    let op = ObserverParams::from_motor(&mp, c(40.0), method(m));
+    let mut motor = Motor::new(mp, ts, method(m)).unwrap();
+    let mut dob = DisturbanceObserver::new(op, ts).unwrap();
+    let mut rtob = RollingTorqueObserver::new(op, mp.friction(c(0.5)), ts).unwrap();
     // the platform's controller settings, in T
     let dp = DriveParams::<T>::platform_default();
-    let (u_max, sp) = (dp.torque.output_limit, dp.left.speed);
-    let mut torque = TorqueDiffController::new(dp.torque).unwrap();
-    let mut speed = SpeedController::new(sp).unwrap();
+    let (u_max, sp) = (dp.torque.output_limit, dp.speed_params(Side::Left));
+    let mut torque = TorqueDiffController::new(dp.torque, dp.sample_time).unwrap();
+    let mut speed = SpeedController::new(sp, dp.sample_time).unwrap();
+    let mut faults = FaultDetector::new(dp.fault, &dp.motors, dp.sample_time).unwrap();
     // a bank of 11 lanes (one block of 8 and a rest) beside one observer per lane
     const LANES: usize = 11;
-    let mut bank = DisturbanceObserverBank::<T, LANES>::new(op).unwrap();
-    let mut twins = [DisturbanceObserver::new(op).unwrap(); LANES];
+    let mut bank = DisturbanceObserverBank::<T, LANES>::new(op, ts).unwrap();
+    let mut twins = [DisturbanceObserver::new(op, ts).unwrap(); LANES];
     for &[a, b, d] in samples {
         let abd = [a, b, d];
         let i: [T; LANES] = core::array::from_fn(|m| abd[m % 3]);
@@ -255,6 +277,17 @@ fn steps<T: Real>(samples: &[[T; 3]], m: u8) -> Result<(), TestCaseError> {
             speed.step(a, b, d),
             |o: terrain_observer::SpeedOutput<T>| o.voltage >= sp.voltage_min
                 && o.voltage <= sp.voltage_max
+        );
+        check!(
+            faults,
+            faults.step(&FaultSample {
+                current: [a, d],
+                speed: [b, a],
+                torque: [d, b],
+                voltage: [b, d],
+            }),
+            |o: terrain_observer::FaultStatus<T>| o.residual.iter().all(|r| r.is_finite())
+                && o.raw_residual.iter().all(|r| r.is_finite())
         );
     }
     Ok(())

@@ -6,8 +6,8 @@
 //! `cargo test --release --test long_run -- --ignored`. `LONG_RUN_STEPS` overrides both.
 
 use terrain_observer::{
-    Discretisation, DisturbanceObserver, DriveController, DriveInput, DriveParams, Friction,
-    MotorParams, ObserverParams, RollingTorqueObserver,
+    Discretisation, DisturbanceObserver, DriveController, DriveInput, DriveParams, MotorParams,
+    ObserverParams, RollingTorqueObserver,
 };
 
 fn steps(default: u64) -> u64 {
@@ -34,14 +34,14 @@ impl Rng {
 fn observers(n: u64) {
     let m = MotorParams::<f64>::platform_motor_1();
     let m32 = m.map(|x| x as f32);
-    let p64 = ObserverParams::from_motor(&m, 20.0, 1e-3, Discretisation::Tustin);
-    let p32 = ObserverParams::from_motor(&m32, 20.0, 1e-3, Discretisation::Tustin);
+    let p64 = ObserverParams::from_motor(&m, 20.0, Discretisation::Tustin);
+    let p32 = ObserverParams::from_motor(&m32, 20.0, Discretisation::Tustin);
     let (mut d64, mut d32) = (
-        DisturbanceObserver::new(p64).unwrap(),
-        DisturbanceObserver::new(p32).unwrap(),
+        DisturbanceObserver::new(p64, 1e-3).unwrap(),
+        DisturbanceObserver::new(p32, 1e-3).unwrap(),
     );
-    let mut r64 = RollingTorqueObserver::new(p64, Friction::from_motor(&m, 0.5)).unwrap();
-    let mut r32 = RollingTorqueObserver::new(p32, Friction::from_motor(&m32, 0.5)).unwrap();
+    let mut r64 = RollingTorqueObserver::new(p64, m.friction(0.5), 1e-3).unwrap();
+    let mut r32 = RollingTorqueObserver::new(p32, m32.friction(0.5), 1e-3).unwrap();
     let mut rng = Rng(0x5eed);
     let mut w: f64 = 0.0;
     let (mut worst_drift, mut worst_abs) = (0.0_f64, 0.0_f64);

@@ -4,8 +4,8 @@
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
 use terrain_observer::{
-    Discretisation, DisturbanceObserver, Friction, MotorParams, ObserverParams,
-    RollingTorqueObserver, TerrainEstimator, TerrainParams, WheelPair,
+    Discretisation, DisturbanceObserver, MotorParams, ObserverParams, RollingTorqueObserver,
+    TerrainEstimator, TerrainParams, Wheel, WheelPair,
 };
 
 fn config() -> Config {
@@ -28,8 +28,9 @@ fn any_f64() -> impl Strategy<Value = f64> {
 fn rtob(method: Discretisation, g: f64) -> RollingTorqueObserver<f64> {
     let m = MotorParams::platform_motor_1();
     RollingTorqueObserver::new(
-        ObserverParams::from_motor(&m, g, 1e-3, method),
-        Friction::from_motor(&m, 0.5),
+        ObserverParams::from_motor(&m, g, method),
+        m.friction(0.5),
+        1e-3,
     )
     .unwrap()
 }
@@ -40,7 +41,7 @@ proptest! {
     #[test]
     fn arbitrary_samples_never_panic_or_corrupt(method in method(), g in 1.0..1500.0_f64, samples in prop::collection::vec((any_f64(), any_f64()), 1..64)) {
         let mut r = rtob(method, g);
-        let mut d = DisturbanceObserver::new(ObserverParams::from_motor(&MotorParams::platform_motor_1(), g, 1e-3, method)).unwrap();
+        let mut d = DisturbanceObserver::new(ObserverParams::from_motor(&MotorParams::platform_motor_1(), g, method), 1e-3).unwrap();
         for (i, w) in samples {
             let (rb, db) = (r, d);
             match r.step(i, w) {
@@ -70,11 +71,11 @@ proptest! {
     #[test]
     fn f32_agrees_with_f64(method in method(), g in 10.0..900.0_f64, samples in prop::collection::vec((-2.0..2.0_f64, -100.0..100.0_f64), 1..300)) {
         let m = MotorParams::<f64>::platform_motor_1();
-        let p64 = ObserverParams::from_motor(&m, g, 1e-3, method);
+        let p64 = ObserverParams::from_motor(&m, g, method);
         let m32 = m.map(|x| x as f32);
-        let p32 = ObserverParams::from_motor(&m32, g as f32, 1e-3, method);
-        let mut r64 = RollingTorqueObserver::new(p64, Friction::from_motor(&m, 0.5)).unwrap();
-        let mut r32 = RollingTorqueObserver::new(p32, Friction::from_motor(&m32, 0.5)).unwrap();
+        let p32 = ObserverParams::from_motor(&m32, g as f32, method);
+        let mut r64 = RollingTorqueObserver::new(p64, m.friction(0.5), 1e-3).unwrap();
+        let mut r32 = RollingTorqueObserver::new(p32, m32.friction(0.5), 1e-3).unwrap();
         for (i, w) in samples {
             let a = r64.step(i, w).unwrap().torque;
             let b = f64::from(r32.step(i as f32, w as f32).unwrap().torque);
@@ -84,9 +85,9 @@ proptest! {
 
     #[test]
     fn terrain_and_pair_never_panic(samples in prop::collection::vec((any_f64(), any_f64(), any_f64()), 1..64)) {
-        let p = TerrainParams { gear_ratio: 10.0, wheel_radius: 0.05, normal_load: 14.7, firm_below: 0.06,
-            loose_above: 0.12, min_dwell: 0.05, min_speed: 5.0, sample_time: 1e-3 };
-        let mut est = TerrainEstimator::new(p).unwrap();
+        let wheel = Wheel { radius: 0.05, gear_ratio: 10.0, normal_load: 14.7 };
+        let p = TerrainParams { firm_below: 0.06, loose_above: 0.12, min_dwell: 0.05, min_speed: 5.0 };
+        let mut est = TerrainEstimator::new(p, &wheel, 1e-3).unwrap();
         let pair = WheelPair::new(0.005).unwrap();
         for (t, w, t2) in samples {
             let before = est;
@@ -108,9 +109,9 @@ proptest! {
 
     #[test]
     fn invalid_observer_parameters_are_refused_not_panicking(kt in any_f64(), j in any_f64(), g in any_f64(), ts in any_f64(), method in method()) {
-        let p = ObserverParams { torque_constant: kt, inertia: j, cutoff: g, sample_time: ts, method };
+        let p = ObserverParams { torque_constant: kt, inertia: j, cutoff: g, method };
         let ok = kt.is_finite() && kt > 0.0 && j.is_finite() && j > 0.0 && g.is_finite() && g > 0.0 && ts.is_finite() && ts > 0.0;
-        let built = DisturbanceObserver::new(p);
+        let built = DisturbanceObserver::new(p, ts);
         if !ok {
             prop_assert!(built.is_err());
         }

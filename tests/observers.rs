@@ -8,7 +8,7 @@ use rand_distr::{Distribution, Normal};
 use serde_json::Value;
 use terrain_observer::{
     Discretisation, DisturbanceObserver, Friction, Motor, MotorParams, ObserverParams, Real,
-    RollingTorqueObserver, Surface, TerrainEstimator, TerrainParams, smooth_sign,
+    RollingTorqueObserver, Surface, TerrainEstimator, TerrainParams, Wheel, smooth_sign,
 };
 
 const G: f64 = 500.0;
@@ -19,7 +19,7 @@ fn motor1() -> MotorParams<f64> {
 }
 
 fn obs(method: Discretisation) -> ObserverParams<f64> {
-    ObserverParams::from_motor(&motor1(), G, TS, method)
+    ObserverParams::from_motor(&motor1(), G, method)
 }
 
 /// κ of the dob module docs: the discrete filter's gain on J_n·G·ω's ramp.
@@ -45,10 +45,10 @@ fn dob_and_rtob_match_the_golden_data_along_the_motor_trajectory() {
         ("paper_motor_1", MotorParams::paper_motor_1()),
         ("paper_motor_2", MotorParams::paper_motor_2()),
     ] {
-        let op = ObserverParams::from_motor(&p, G, TS, Discretisation::ZeroOrderHold);
-        let mut dob = DisturbanceObserver::new(op).unwrap();
+        let op = ObserverParams::from_motor(&p, G, Discretisation::ZeroOrderHold);
+        let mut dob = DisturbanceObserver::new(op, TS).unwrap();
         let mut rtob =
-            RollingTorqueObserver::new(op, Friction::viscous(p.viscous_friction)).unwrap();
+            RollingTorqueObserver::new(op, Friction::viscous(p.viscous_friction), TS).unwrap();
         let mut m = Motor::new(p, TS, Discretisation::ZeroOrderHold).unwrap();
         let rows = &g["observers"][name];
         let mut j = 0;
@@ -78,7 +78,7 @@ fn dob_and_rtob_match_the_golden_data_along_the_motor_trajectory() {
 #[test]
 fn the_dob_output_is_the_hand_computed_recurrence_to_the_last_bit() {
     for method in Discretisation::ALL {
-        let mut dob = DisturbanceObserver::new(obs(method)).unwrap();
+        let mut dob = DisturbanceObserver::new(obs(method), TS).unwrap();
         let (a, b0, b1) = dob.filter().coefficients();
         let (kt, jg) = (motor1().torque_constant, motor1().inertia * G);
         let (mut y, mut up) = (0.0, 0.0);
@@ -104,10 +104,9 @@ fn constant_load_is_reached_within_one_percent<T: Real>() {
             torque_constant: c(p.torque_constant),
             inertia: c(p.inertia),
             cutoff: c(p.cutoff),
-            sample_time: c(p.sample_time),
             method,
         };
-        let mut dob = DisturbanceObserver::new(p).unwrap();
+        let mut dob = DisturbanceObserver::new(p, c(TS)).unwrap();
         let (load, w) = (c(0.03), c(20.0));
         dob.set_estimate(T::zero(), w).unwrap();
         let i = load / p.torque_constant;
@@ -154,8 +153,9 @@ fn the_rolling_torque_observer_removes_viscous_friction_exactly_on_a_ramp() {
     };
     for method in [Discretisation::Tustin, Discretisation::BackwardEuler] {
         let mut rtob = RollingTorqueObserver::new(
-            ObserverParams::from_motor(&plant, G, TS, method),
+            ObserverParams::from_motor(&plant, G, method),
             Friction::viscous(plant.viscous_friction),
+            TS,
         )
         .unwrap();
         let (load, alpha) = (0.02, 200.0);
@@ -174,7 +174,7 @@ fn the_rolling_torque_observer_removes_viscous_friction_exactly_on_a_ramp() {
         // B·ω after the filter instead would leave B·α/G = 1.5e-4 N·m
         assert!(worst < 1e-10, "{method:?}: {worst:e}");
         let mut dob =
-            DisturbanceObserver::new(ObserverParams::from_motor(&plant, G, TS, method)).unwrap();
+            DisturbanceObserver::new(ObserverParams::from_motor(&plant, G, method), TS).unwrap();
         dob.set_estimate(load, ramp(&plant, load, alpha, 0, 0.0).1)
             .unwrap();
         let mut after = 0.0;
@@ -194,10 +194,10 @@ fn the_rolling_torque_observer_removes_viscous_friction_exactly_on_a_ramp() {
 fn the_coulomb_option_removes_the_sign_step_at_zero_speed() {
     let plant = MotorParams::platform_motor_1();
     let eps = 0.5;
-    let op = ObserverParams::from_motor(&plant, G, TS, Discretisation::Tustin);
-    let mut with = RollingTorqueObserver::new(op, Friction::from_motor(&plant, eps)).unwrap();
+    let op = ObserverParams::from_motor(&plant, G, Discretisation::Tustin);
+    let mut with = RollingTorqueObserver::new(op, plant.friction(eps), TS).unwrap();
     let mut without =
-        RollingTorqueObserver::new(op, Friction::viscous(plant.viscous_friction)).unwrap();
+        RollingTorqueObserver::new(op, Friction::viscous(plant.viscous_friction), TS).unwrap();
     let (load, alpha) = (0.01, 100.0); // from −10 rad/s through zero to +10 rad/s in 0.2 s
     let (mut e_with, mut lo, mut hi) = (0.0_f64, f64::MAX, f64::MIN);
     for k in 0..2000 {
@@ -229,10 +229,10 @@ fn nominal_mismatch_gives_the_documented_errors() {
     let (load, alpha) = (0.03, 300.0);
     for method in Discretisation::ALL {
         for (kt_f, j_f) in [(1.2, 1.0), (0.8, 1.0), (1.0, 1.2), (1.0, 0.8), (1.2, 0.8)] {
-            let mut p = ObserverParams::from_motor(&plant, G, TS, method);
+            let mut p = ObserverParams::from_motor(&plant, G, method);
             p.torque_constant *= kt_f;
             p.inertia *= j_f;
-            let mut dob = DisturbanceObserver::new(p).unwrap();
+            let mut dob = DisturbanceObserver::new(p, TS).unwrap();
             // constant speed: T̂ → (Kt_n/Kt) T
             let i = load / plant.torque_constant;
             let mut t = 0.0;
@@ -275,8 +275,8 @@ fn estimate_noise_falls_with_the_cutoff() {
     for g in [800.0, 400.0, 200.0, 100.0, 50.0] {
         let mut rng = ChaCha8Rng::seed_from_u64(42);
         let noise = Normal::new(0.0, 5e-3).unwrap();
-        let p = ObserverParams::from_motor(&plant, g, ts, Discretisation::Tustin);
-        let mut dob = DisturbanceObserver::new(p).unwrap();
+        let p = ObserverParams::from_motor(&plant, g, Discretisation::Tustin);
+        let mut dob = DisturbanceObserver::new(p, ts).unwrap();
         let (w_true, i_true) = (40.0, 0.2);
         let mut angle = rng.random::<f64>();
         let mut prev_count = (angle * counts_per_rad).floor();
@@ -307,32 +307,34 @@ fn estimate_noise_falls_with_the_cutoff() {
 fn a_switch_from_cement_to_sand_flips_the_class_once_in_time() {
     let ts = 1e-3;
     let plant = MotorParams::<f64>::platform_motor_1();
-    let tp = TerrainParams {
+    let wheel = Wheel {
+        radius: 0.05,
         gear_ratio: 10.0,
-        wheel_radius: 0.05,
         normal_load: 14.7,
+    };
+    let tp = TerrainParams {
         firm_below: 0.06,
         loose_above: 0.12,
         min_dwell: 0.1,
         min_speed: 5.0,
-        sample_time: ts,
     };
     let g = 100.0;
     let mut rtob = RollingTorqueObserver::new(
-        ObserverParams::from_motor(&plant, g, ts, Discretisation::Tustin),
-        Friction::from_motor(&plant, 0.5),
+        ObserverParams::from_motor(&plant, g, Discretisation::Tustin),
+        plant.friction(0.5),
+        ts,
     )
     .unwrap();
-    let mut est = TerrainEstimator::new(tp).unwrap();
+    let mut est = TerrainEstimator::new(tp, &wheel, ts).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let noise = Normal::new(0.0, 2e-3).unwrap();
     let w = 60.0;
-    let to_torque = |f: f64| f * tp.normal_load * tp.wheel_radius / tp.gear_ratio;
+    let to_torque = |f: f64| f * wheel.normal_load * wheel.radius / wheel.gear_ratio;
     let mut flips = Vec::new();
     let switch_at = 2000;
     for k in 0..5000 {
         let f = if k < switch_at { 0.015 } else { 0.25 };
-        let i = (to_torque(f) + plant.friction_torque(w, 0.5)) / plant.torque_constant
+        let i = (to_torque(f) + plant.friction(0.5).torque(w)) / plant.torque_constant
             + noise.sample(&mut rng);
         let t = rtob.step(i, w).unwrap().torque;
         let out = est.step(t, w).unwrap();

@@ -146,14 +146,15 @@ fn runs_are_reproducible_from_their_seed() {
     assert_ne!(c, run(&left(), false));
 }
 
-/// A left observer whose nominal torque constant is 20 % high (and the right one 20 % low)
-/// makes the algorithm steer the robot further off than no algorithm; measuring the
-/// torque-difference offset on the cement before the strip turns that into a gain again.
+/// A left nominal motor whose torque constant is 20 % high (and the right one 20 % low) biases
+/// the observers and makes the algorithm steer the robot further off than no algorithm;
+/// measuring the torque-difference offset on the cement before the strip turns that into a
+/// gain again. (The nominal Kt now also sets the load feedforward R_n/Kt_n of the speed loops.)
 #[test]
 fn a_calibration_on_uniform_ground_removes_per_wheel_model_bias() {
     let mut sc = Scenario::platform();
-    sc.controller.left.observer.torque_constant *= 1.2;
-    sc.controller.right.observer.torque_constant *= 0.8;
+    sc.controller.motors[0].torque_constant *= 1.2;
+    sc.controller.motors[1].torque_constant *= 0.8;
     let map = Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.6, 2.5);
     let without = Scenario {
         correction: false,
@@ -170,7 +171,7 @@ fn a_calibration_on_uniform_ground_removes_per_wheel_model_bias() {
     .run(&map, false)
     .unwrap()
     .metrics;
-    // seen: without 0.995 m, biased 2.167 m, calibrated 0.507 m (offset 21 mN·m); the
+    // seen: without 1.003 m, biased 2.167 m, calibrated 0.570 m (offset 21 mN·m); the
     // calibration removes the bias, not the ±20 % scale error of the sand signal itself
     assert!(
         biased.max_lateral_m > 1.5 * without.max_lateral_m,

@@ -22,15 +22,43 @@
 //! - sand: c1 = 0.56 is the Mohr–Coulomb limit tan φ + A·c/N of dry sand (φ = 28°,
 //!   c = 1.04 kPa; Wong, *Theory of Ground Vehicles*) for a small wheel's contact patch;
 //!   c2 = 4.0 and c3 = 0 are the project's design values, with which pulling f = 0.25 takes
-//!   14.8 % slip. f = 0.25 is the engineering-table value for loose sand (0.15–0.30). It is
-//!   not Bekker's compaction resistance: with Wong's dry-sand constants (n = 1.1,
-//!   k_c = 0.99 kN/m^(n+1), k_φ = 1528.43 kN/m^(n+2)) a 0.1 m wheel, 20–40 mm wide, under
-//!   13 N sinks only 1.8 mm and meets f ≈ 0.002–0.004; the preset stands for looser sand with
-//!   bulldozing. A Janosi–Hanamoto shear curve with K ≈ 7.5 mm over the short contact would be
-//!   softer than c2 = 4 (more slip for the same pull). Both numbers move the drift, not the
-//!   method; the sweep of the `sand_cement` example varies the conditions.
+//!   14.8 % slip. f = 0.25 is the engineering-table value for loose sand (0.15–0.30), and
+//!   Bekker's compaction resistance of a rigid wheel supports it. With Wong's constants for
+//!   dry sand (Land Locomotion Lab., in Wong's table of Bekker terrain values, Table 2.3 of
+//!   the 4th edition: n = 1.1, k_c = 0.99 kN/m^(n+1), k_φ = 1528.43 kN/m^(n+2)), the
+//!   pressure–sinkage law p = (k_c/b + k_φ) z^n and Wong's rigid-wheel closed forms
+//!
+//!   ```text
+//!   sinkage      z0  = [3W / ((3 − n)(k_c + b k_φ) √D)]^(2/(2n+1))
+//!   compaction   R_c = b (k_c/b + k_φ) z0^(n+1)/(n+1) = (k_c + b k_φ) z0^(n+1)/(n+1)
+//!                    = (3W/√D)^((2n+2)/(2n+1))
+//!                      / ((3 − n)^((2n+2)/(2n+1)) (n+1) (k_c + b k_φ)^(1/(2n+1)))
+//!   coefficient  f   = R_c / W
+//!   ```
+//!
+//!   give, for the platform's W = 13.24 N per driven wheel and D = 0.1 m:
+//!
+//!   ```text
+//!   width b    sinkage z0    R_c       f
+//!   20 mm      21.2 mm       4.58 N    0.346
+//!   35 mm      15.1 mm       3.86 N    0.292
+//!   50 mm      12.1 mm       3.46 N    0.261
+//!   ```
+//!
+//!   so f ≈ 0.26–0.35 for wheels 50–20 mm wide; the preset's f = 0.25 lies just below that
+//!   range, and both lie inside [0.2, 0.4] (`tests/bekker.rs` checks these numbers). Mind the
+//!   width: the load is W = b ∫ p dx over the contact, so the sinkage formula holds the law
+//!   times b, k_c + b k_φ. Putting k_c/b + k_φ there drops that factor b, sinks the wheel only
+//!   1.8 mm and gives a spurious f ≈ 0.002–0.004. Take the result as an order of magnitude,
+//!   not a prediction: Bekker's wheel formulas are for large wheels (Wong: diameters above
+//!   50 cm, and moderate sinkage, z0 ≤ D/6), while this 10 cm wheel sinks 12–21 % of its
+//!   diameter (24–42 % of its radius); slip sinkage and bulldozing, left out, would add to
+//!   R_c. What it settles is that sand's f is tenths, not thousandths. A Janosi–Hanamoto
+//!   shear curve with K ≈ 7.5 mm over the 33–41 mm contact (initial slope l/(2K) ≈ 2.2–2.7)
+//!   would be softer than c2 = 4 (more slip for the same pull). Both numbers move the drift,
+//!   not the method; the sweep of the `sand_cement` example varies the conditions.
 
-use crate::real::{clamp_unit, reciprocal_width};
+use crate::friction::SmoothSign;
 
 /// One surface's contact parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -138,17 +166,19 @@ impl Ground {
         Some(0.5 * (lo + hi))
     }
 
-    /// The rolling resistance for normal load `normal` (N) at contact speed `v_contact` (m/s),
-    /// with a smooth sign of width `v_eps` (m/s).
-    #[inline]
-    pub fn resistance(&self, normal: f64, v_contact: f64, v_eps: f64) -> f64 {
-        self.resistance_with(normal, v_contact, reciprocal_width(v_eps))
-    }
-
-    /// [`resistance`](Self::resistance) with 1/v_ε given (precomputed by the plant).
-    #[inline]
-    pub(crate) fn resistance_with(&self, normal: f64, v_contact: f64, inv_v_eps: f64) -> f64 {
-        self.rolling_resistance * normal * clamp_unit(v_contact * inv_v_eps)
+    /// The rolling resistance f·N·sgn_ε(v_c) (N) for normal load `normal` (N) at contact
+    /// speed `v_contact` (m/s), with the smooth sign `sign` of half-width v_ε (m/s).
+    ///
+    /// ```
+    /// use terrain_observer::SmoothSign;
+    /// use terrain_observer::sim::Ground;
+    /// let sign = SmoothSign::new(0.02);
+    /// assert_eq!(Ground::SAND.resistance(13.0, 0.3, &sign), 0.25 * 13.0);
+    /// assert_eq!(Ground::SAND.resistance(13.0, 0.01, &sign), 0.25 * 13.0 * 0.5);
+    /// ```
+    #[inline(always)]
+    pub fn resistance(&self, normal: f64, v_contact: f64, sign: &SmoothSign<f64>) -> f64 {
+        self.rolling_resistance * normal * sign.at(v_contact)
     }
 }
 

@@ -45,8 +45,10 @@
 
 use super::ground::Ground;
 use super::map::TerrainMap;
-use crate::real::{finite, positive};
-use crate::{Discretisation, Error, Motor, MotorParams, MotorState};
+use crate::discretise::Discretisation;
+use crate::error::{Error, finite, positive};
+use crate::friction::SmoothSign;
+use crate::motor::{Motor, MotorParams, MotorState};
 
 /// Standard gravity, m/s².
 pub const GRAVITY: f64 = 9.80665;
@@ -78,7 +80,7 @@ pub struct RobotParams {
 }
 
 impl RobotParams {
-    /// The platform of DESIGN.md section 3: 3 kg, 90 % of it on the driven wheels, half track
+    /// The simulated platform: 3 kg, 90 % of it on the driven wheels, half track
     /// 0.1 m, wheels of 0.05 m radius behind a 10:1 gearbox, the two Table 1 motors in the
     /// documented B reading (they differ, so equal voltages do not drive straight).
     pub fn platform() -> Self {
@@ -182,9 +184,9 @@ pub struct Robot {
     sin_cos: (f64, f64),
     /// sub-steps since `sin_cos` was last recomputed from the heading
     since_sync: u32,
-    /// 1/v_ε and 1/ε of the smooth signs (no division for them on the hot path)
-    inv_slip_eps: f64,
-    inv_coulomb_eps: f64,
+    /// the smooth signs of the rolling resistance (v_ε) and the Coulomb friction (ε)
+    slip_sign: SmoothSign<f64>,
+    coulomb_sign: SmoothSign<f64>,
     /// r/n, h/m and h·L/I (no division for them on the hot path)
     r_over_n: f64,
     h_over_m: f64,
@@ -220,8 +222,8 @@ impl Robot {
             normal: params.normal_load(),
             sin_cos: (0.0, 1.0),
             since_sync: 0,
-            inv_slip_eps: 1.0 / params.slip_epsilon,
-            inv_coulomb_eps: 1.0 / params.coulomb_epsilon,
+            slip_sign: SmoothSign::new(params.slip_epsilon),
+            coulomb_sign: SmoothSign::new(params.coulomb_epsilon),
             r_over_n: rn,
             h_over_m: h / params.mass,
             h_l_over_i: h * params.half_track / params.yaw_inertia,
@@ -276,7 +278,7 @@ impl Robot {
                 ground: g.name,
                 slip,
                 traction: force,
-                resistance: g.resistance_with(self.normal, v_contact, self.inv_slip_eps),
+                resistance: g.resistance(self.normal, v_contact, &self.slip_sign),
                 load_torque: self.r_over_n * force,
             },
             slope.max(0.0) * inv_den,
@@ -312,11 +314,8 @@ impl Robot {
         let (c1, k1) = self.contact(1, v[1], pos[1], map);
         let mut c = [c0, c1];
         self.stiffness = [k0, k1];
-        let coulomb = [0, 1].map(|w| {
-            motor[w]
-                .0
-                .coulomb_torque_with(motor[w].1.speed, self.inv_coulomb_eps)
-        });
+        let coulomb =
+            [0, 1].map(|w| motor[w].0.coulomb_friction * self.coulomb_sign.at(motor[w].1.speed));
         // Δz = c0 − H F: the change of the relative speeds z = r ω/n − v_c over the sub-step
         // (motors by their ZOH model, body by Euler) is linear in the tractions F; c0 is the
         // change without traction. One linearly implicit step F⁺ = F + K Δz⁺ with

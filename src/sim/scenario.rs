@@ -4,8 +4,11 @@
 use super::map::TerrainMap;
 use super::robot::{Robot, RobotParams};
 use super::sensors::{SensorParams, Sensors};
-use crate::real::{clamp, positive};
-use crate::{DriveController, DriveInput, DriveParams, Error, Surface};
+use crate::drive::params::DriveParams;
+use crate::drive::{DriveController, DriveInput};
+use crate::error::{Error, positive};
+use crate::real::clamp;
+use crate::terrain::Surface;
 
 /// A run's settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -99,7 +102,7 @@ impl Scenario {
     /// A refused setting (robot, controller, a zero `sub_steps`), or a refusal of the
     /// controller or the plant during the run (which a finite plant does not cause).
     pub fn run<M: TerrainMap + ?Sized>(&self, map: &M, trace: bool) -> Result<RunResult, Error> {
-        let ts = self.controller.torque.sample_time;
+        let ts = self.controller.sample_time;
         if self.sub_steps == 0 {
             return Err(Error::NonPositive { name: "sub_steps" });
         }
@@ -108,7 +111,7 @@ impl Scenario {
         let mut robot = Robot::new(self.robot, h)?;
         let mut drive = DriveController::new(self.controller)?;
         drive.set_correction(self.correction);
-        let mut sensors = Sensors::new(self.sensors);
+        let mut sensors = Sensors::new(self.sensors)?;
         let mut rows = Vec::new();
         if trace {
             rows.reserve((self.max_time / ts).min(1e6) as usize);

@@ -15,8 +15,9 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
 use super::robot::RobotState;
-use crate::Side;
+use crate::error::{Error, finite, non_negative, within};
 use crate::real::clamp;
+use crate::torque_diff::Side;
 
 /// An encoder fault on one wheel from time `from_s` on.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -61,6 +62,51 @@ pub struct SensorParams {
     pub encoder_fault: EncoderFault,
     /// Seed of the noise.
     pub seed: u64,
+}
+
+impl SensorParams {
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`Error::NonPositive`] naming `"counts_per_rev"` (0) or `"current_limit"` (not above
+    /// 0; ∞ is allowed); [`Error::NonFinite`] or [`Error::Negative`] naming
+    /// `"current_noise"`, `"current_offset"` or `"current_gain"`; for the encoder fault
+    /// `"from_s"` (finite) and `"keep"` (in [0, 1]).
+    ///
+    /// ```
+    /// use terrain_observer::Error;
+    /// use terrain_observer::sim::SensorParams;
+    /// let p = SensorParams { counts_per_rev: 0, ..SensorParams::default() };
+    /// assert_eq!(p.validate(), Err(Error::NonPositive { name: "counts_per_rev" }));
+    /// ```
+    pub fn validate(&self) -> Result<(), Error> {
+        if self.counts_per_rev == 0 {
+            return Err(Error::NonPositive {
+                name: "counts_per_rev",
+            });
+        }
+        non_negative(self.current_noise, "current_noise")?;
+        for k in 0..2 {
+            finite(self.current_offset[k], "current_offset")?;
+            finite(self.current_gain[k], "current_gain")?;
+        }
+        if self.current_limit.is_nan() || self.current_limit <= 0.0 {
+            return Err(Error::NonPositive {
+                name: "current_limit",
+            });
+        }
+        match self.encoder_fault {
+            EncoderFault::None => {}
+            EncoderFault::Stuck { from_s, .. } => {
+                finite(from_s, "from_s")?;
+            }
+            EncoderFault::DropCounts { from_s, keep, .. } => {
+                finite(from_s, "from_s")?;
+                within(keep, 0.0, 1.0, "keep", "in [0, 1]")?;
+            }
+        }
+        Ok(())
+    }
 }
 
 impl Default for SensorParams {
@@ -108,8 +154,13 @@ pub struct Sensors {
 
 impl Sensors {
     /// Sensors reading a robot whose shafts start at angle 0.
-    pub fn new(params: SensorParams) -> Self {
-        Self {
+    ///
+    /// # Errors
+    /// See [`SensorParams::validate`].
+    pub fn new(params: SensorParams) -> Result<Self, Error> {
+        params.validate()?;
+        let cpr = f64::from(params.counts_per_rev);
+        Ok(Self {
             params,
             rng: ChaCha8Rng::seed_from_u64(params.seed),
             noise: (params.current_noise > 0.0)
@@ -118,9 +169,9 @@ impl Sensors {
             counts: [0; 2],
             reported: [0.0; 2],
             time: 0.0,
-            per_count: 2.0 * core::f64::consts::PI / f64::from(params.counts_per_rev.max(1)),
-            counts_per_rad: f64::from(params.counts_per_rev.max(1)) / (2.0 * core::f64::consts::PI),
-        }
+            per_count: 2.0 * core::f64::consts::PI / cpr,
+            counts_per_rad: cpr / (2.0 * core::f64::consts::PI),
+        })
     }
 
     /// Samples both motors; `period` is the time since the last sample (s).
@@ -163,8 +214,8 @@ impl Sensors {
         self.time += period;
         let mut current = |i: f64, k: usize| {
             let n = self.noise.map_or(0.0, |d| d.sample(&mut self.rng));
-            let limit = p.current_limit.abs();
-            // never panics (unlike `f64::clamp`): a NaN limit is no limit
+            let limit = p.current_limit;
+            // the limit is validated positive; `clamp` never panics (unlike `f64::clamp`)
             clamp(
                 p.current_gain[k] * i + p.current_offset[k] + n,
                 -limit,
@@ -187,22 +238,63 @@ mod tests {
     use super::*;
 
     #[test]
-    fn odd_current_limits_never_panic() {
+    fn a_saturated_sensor_reads_its_limit() {
         let state = RobotState {
-            left: crate::MotorState {
+            left: crate::motor::MotorState {
                 current: 0.5,
                 speed: 1.0,
             },
             ..RobotState::default()
         };
-        for (limit, expect) in [(-0.2, 0.2), (f64::NAN, 0.5), (0.3, 0.3)] {
+        for (limit, expect) in [(0.2, 0.2), (f64::INFINITY, 0.5), (0.6, 0.5)] {
             let mut sensors = Sensors::new(SensorParams {
                 current_noise: 0.0,
                 current_limit: limit,
                 ..SensorParams::default()
-            });
+            })
+            .unwrap();
             let m = sensors.read(&state, 1e-3);
             assert_eq!(m.left_current, expect, "limit {limit}");
         }
+    }
+
+    #[test]
+    fn bad_settings_are_refused_by_name() {
+        let bad = |p: SensorParams| Sensors::new(p).unwrap_err();
+        let d = SensorParams::default();
+        for limit in [-0.2, 0.0, f64::NAN] {
+            assert_eq!(
+                bad(SensorParams {
+                    current_limit: limit,
+                    ..d
+                }),
+                Error::NonPositive {
+                    name: "current_limit"
+                }
+            );
+        }
+        assert_eq!(
+            bad(SensorParams {
+                current_noise: -1e-3,
+                ..d
+            }),
+            Error::Negative {
+                name: "current_noise"
+            }
+        );
+        assert_eq!(
+            bad(SensorParams {
+                encoder_fault: EncoderFault::DropCounts {
+                    side: Side::Left,
+                    from_s: 1.0,
+                    keep: 1.5
+                },
+                ..d
+            }),
+            Error::OutOfRange {
+                name: "keep",
+                expected: "in [0, 1]"
+            }
+        );
     }
 }

@@ -17,11 +17,21 @@
 //! Convention: the output at sample k already contains `u[k]` (the filter state after taking
 //! in the sample). For the zero-order hold this is scipy's `cont2discrete(..., 'zoh')`
 //! realisation with the output read as `x[k+1]`; it saves one sample of delay and is the form
-//! used by disturbance-observer implementations, including the C and Python peers of
-//! `shared/peers`.
+//! disturbance-observer implementations use.
 
-use crate::real::{Real, both_finite, c, finite, positive};
-use crate::{Discretisation, Error};
+use crate::discretise::Discretisation;
+use crate::error::{Error, finite, positive};
+use crate::real::{Real, both_finite, c};
+
+/// The running state of a [`LowPass`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct LowPassState<T> {
+    /// The last output y\[k\].
+    pub output: T,
+    /// The last input u\[k\] (used by the next step only for Tustin).
+    pub previous_input: T,
+}
 
 /// A discretised first-order low-pass filter with unity DC gain (see the [module docs](self)).
 ///
@@ -64,7 +74,9 @@ impl<T: Real> LowPass<T> {
             }
             Discretisation::ForwardEuler => {
                 if x >= two {
-                    return Err(Error::Unstable { method });
+                    return Err(Error::Unstable {
+                        method: method.name(),
+                    });
                 }
                 let a = one - x;
                 (a, one - a, T::zero())
@@ -153,6 +165,14 @@ impl<T: Real> LowPass<T> {
         self.y
     }
 
+    /// The running state (last output and input).
+    pub fn state(&self) -> LowPassState<T> {
+        LowPassState {
+            output: self.y,
+            previous_input: self.u_prev,
+        }
+    }
+
     /// Sets the state to the steady state of a constant input `value`, so the next output
     /// for that input is `value` (a bumpless start).
     ///
@@ -217,7 +237,7 @@ mod tests {
         assert_eq!(
             LowPass::new(2.0_f64, 1.0, Discretisation::ForwardEuler),
             Err(Error::Unstable {
-                method: Discretisation::ForwardEuler
+                method: "forward Euler"
             })
         );
         assert!(LowPass::new(2.0e6_f64, 1.0, Discretisation::Tustin).is_ok());

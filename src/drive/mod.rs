@@ -3,15 +3,20 @@
 //! controller that takes speed off both references.
 //!
 //! ```text
-//! path → wheel references (motor rad/s):  ω_L* = n (v* − L ψ̇*) / r,   ω_R* = n (v* + L ψ̇*) / r
-//!     v*: forward speed (m/s), ψ̇*: yaw rate (rad/s, counter-clockwise positive),
-//!     L: half track (m), r: wheel radius (m), n: gear ratio
+//! path → wheel references (motor rad/s):  ω_L*, ω_R* = Geometry::wheel_references(v*, ψ̇*)
 //! T̂_L, T̂_R = RTOB(i_L, ω_L), RTOB(i_R, ω_R)
-//! (u, Δω_L, Δω_R) = TorqueDiffController(T̂_L, T̂_R)
+//! (u, Δω_L, Δω_R) = TorqueDiffController(T̂_L − ΔT_0/2, T̂_R + ΔT_0/2)   (ΔT_0: calibration, 0 by default)
 //! k = |v*|·n/r / ω₀  (speed scheduling, optional; k = 1 without)
 //! ω_L,ref = ω_L* − sgn(ω_L*)·min(k·Δω_L, |ω_L*|)     (a reduction slows, never reverses)
-//! V_L = PI_L(ω_L,ref, ω_L, T̂_L),  likewise for the right wheel
+//! V_L = PI_L(ω_L,ref, ω_L, T̂_L),  likewise for the right wheel; limits narrowed to ±V_supply
 //! ```
+//!
+//! The house of the drive:
+//! - [`params`]: [`DriveParams`], one nominal motor per wheel, one sample time, the tuning;
+//! - [`fault`]: the [`FaultDetector`] and its fall-back;
+//! - [`calibration`]: the [`OffsetCalibration`] of the torque difference;
+//! - [`presets`]: the simulated platform's settings;
+//! - this module: the composition, [`DriveController`].
 //!
 //! The correction can be switched off at run time ([`DriveController::set_correction`]): the
 //! observers, estimators and torque controller keep running (so switching it on is
@@ -21,95 +26,22 @@
 //! A step is all or nothing: if any part refuses the sample (a non-finite current, speed or
 //! reference), no state changes and the error names the input.
 
-use crate::Error;
-use crate::dob::{ObserverOutput, ObserverParams};
-use crate::lowpass::LowPass;
-use crate::real::{Real, clamp, finite_fast, non_negative, positive, samples};
-use crate::rtob::{Friction, RollingTorqueObserver};
-use crate::speed::{SpeedController, SpeedOutput, SpeedParams};
-use crate::terrain::{TerrainEstimator, TerrainOutput, TerrainParams};
-use crate::torque_diff::{TorqueDiffController, TorqueDiffOutput, TorqueDiffParams};
+pub mod calibration;
+pub mod fault;
+pub mod params;
+pub mod presets;
 
-/// One wheel's settings.
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-pub struct WheelParams<T> {
-    /// The rolling torque observer's nominal motor and filter.
-    pub observer: ObserverParams<T>,
-    /// The friction it removes.
-    pub friction: Friction<T>,
-    /// The PI speed loop.
-    pub speed: SpeedParams<T>,
-}
-
-/// Settings of a [`DriveController`].
-///
-/// The wheel radius and gear ratio of the kinematics are those of `terrain`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-pub struct DriveParams<T> {
-    /// Half the distance between the wheels L, m.
-    pub half_track: T,
-    /// The left wheel.
-    pub left: WheelParams<T>,
-    /// The right wheel.
-    pub right: WheelParams<T>,
-    /// Terrain estimation (the same thresholds on both wheels; also r and n).
-    pub terrain: TerrainParams<T>,
-    /// The torque-difference controller.
-    pub torque: TorqueDiffParams<T>,
-    /// Speed scheduling of the correction: the motor speed ω₀ (rad/s) at which the torque
-    /// controller's gains were tuned, or 0 for none (the paper). The reductions are scaled
-    /// by |v*|·n/r / ω₀, because the speed difference that cancels a slip s is s·ω: a fixed
-    /// gain tuned at one speed over-corrects below it and under-corrects above it.
-    pub correction_reference_speed: T,
-    /// Sensor-fault detection and the fall-back to plain speed control.
-    pub fault: FaultParams<T>,
-}
-
-/// Sensor-fault detection from the signals the controller already has.
-///
-/// ```text
-/// electrical consistency:  ω_emf = (V[k−1] − R_n i) / Kv_n        (the motor's own equation, L di/dt
-///                          r = LPF(ω_emf − ω_encoder)              neglected; LPF cut-off G_r)
-///                          inconsistent ⇔ |r| > r_max               (a stuck or count-dropping encoder,
-///                                                                   a current offset or gain error, a
-///                                                                   supply that sags below the command)
-/// plausibility:            implausible ⇔ |T̂_roll| > T_max           (no ground can push that hard)
-/// fall-back:               while any wheel is inconsistent or implausible, and for `hold_time` after,
-///                          the references pass through unchanged: plain speed control
-/// ```
-///
-/// A limit of 0 switches that check off.
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-pub struct FaultParams<T> {
-    /// Nominal armature resistance R_n of the (left, right) motor, Ω.
-    pub resistance: [T; 2],
-    /// Nominal back-EMF constant Kv_n of the (left, right) motor, V/(rad/s).
-    pub back_emf_constant: [T; 2],
-    /// Largest filtered speed residual r_max, rad/s (0: no consistency check).
-    pub speed_residual_limit: T,
-    /// Cut-off G_r of the residual's low-pass, rad/s.
-    pub residual_cutoff: T,
-    /// Largest plausible rolling torque T_max, N·m (0: no plausibility check).
-    pub torque_limit: T,
-    /// How long the fall-back lasts after the last faulty sample, s.
-    pub hold_time: T,
-}
-
-/// What the fault detection saw in one control period.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct FaultStatus<T> {
-    /// The filtered speed residuals r (left, right), rad/s.
-    pub residual: [T; 2],
-    /// |r| > r_max (left, right).
-    pub inconsistent: [bool; 2],
-    /// |T̂| > T_max (left, right).
-    pub implausible: [bool; 2],
-    /// The correction was withheld this period (a fault now or within `hold_time`).
-    pub fallback: bool,
-}
+use crate::drive::calibration::{CalibrationState, OffsetCalibration};
+use crate::drive::fault::{FaultDetector, FaultSample, FaultState, FaultStatus};
+use crate::drive::params::DriveParams;
+use crate::error::Error;
+use crate::observer::lowpass::LowPassState;
+use crate::observer::rolling::RollingTorqueObserver;
+use crate::observer::torque::ObserverOutput;
+use crate::real::{Real, clamp, finite_fast};
+use crate::speed::{SpeedController, SpeedOutput, SpeedState};
+use crate::terrain::{TerrainEstimator, TerrainOutput, TerrainState};
+use crate::torque_diff::{Side, TorqueDiffController, TorqueDiffOutput, TorqueDiffState};
 
 /// One control period's measurements and path reference.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -156,7 +88,8 @@ pub struct DriveOutput<T> {
     pub right: WheelOutput<T>,
     /// The torque-difference controller's terms (computed even when the correction is off).
     pub torque: TorqueDiffOutput<T>,
-    /// Whether the reductions were applied (the correction is on and no fault holds it back).
+    /// Whether the reductions were applied (the correction is on, no calibration runs and no
+    /// fault holds it back).
     pub correction_enabled: bool,
     /// The fault detection's signals.
     pub faults: FaultStatus<T>,
@@ -170,6 +103,35 @@ impl<T> DriveOutput<T> {
     {
         (self.left.speed.voltage, self.right.speed.voltage)
     }
+
+    /// One wheel's signals.
+    pub fn wheel(&self, side: Side) -> &WheelOutput<T> {
+        match side {
+            Side::Left => &self.left,
+            Side::Right => &self.right,
+        }
+    }
+}
+
+/// The running state of a [`DriveController`], (left, right) where there are two.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DriveState<T> {
+    /// The observers' Q-filters.
+    pub observers: [LowPassState<T>; 2],
+    /// The terrain estimators.
+    pub terrain: [TerrainState; 2],
+    /// The speed loops.
+    pub speed: [SpeedState<T>; 2],
+    /// The torque-difference controller.
+    pub torque: TorqueDiffState<T>,
+    /// The fault detector.
+    pub faults: FaultState<T>,
+    /// The torque-difference calibration.
+    pub calibration: CalibrationState<T>,
+    /// The voltages commanded in the last period, V.
+    pub last_voltage: [T; 2],
+    /// Whether the correction is switched on.
+    pub correction: bool,
 }
 
 /// The Fig. 6 drive controller (see the [module docs](self)).
@@ -189,88 +151,52 @@ impl<T> DriveOutput<T> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DriveController<T> {
     params: DriveParams<T>,
-    wheel_speed_gain: T,
+    /// n/r: motor rad/s per wheel m/s
+    motor_per_wheel: T,
     observers: [RollingTorqueObserver<T>; 2],
     terrain: [TerrainEstimator<T>; 2],
     speed: [SpeedController<T>; 2],
     torque: TorqueDiffController<T>,
+    faults: FaultDetector<T>,
+    calibration: OffsetCalibration<T>,
     correction: bool,
     inv_reference_speed: T,
-    residual_filters: [LowPass<T>; 2],
-    /// 1/Kv_n of each motor, for the consistency check (no division on the hot path)
-    inv_back_emf: [T; 2],
     last_voltage: [T; 2],
-    hold_samples: u32,
-    hold: u32,
-    difference_offset: T,
-    calibration: Option<(T, u32)>,
 }
 
 impl<T: Real> DriveController<T> {
-    /// Validates every part and starts at rest with the correction on.
+    /// Validates the settings, builds every part at the one sample time, and starts at rest
+    /// with the correction on.
     ///
     /// # Errors
-    /// The error of the first part that refuses its settings; [`Error::OutOfRange`] naming
-    /// `"sample_time"` if the parts do not share one sample time.
+    /// See [`DriveParams::validate`]; the error of the first part that refuses its settings
+    /// at the sample time (e.g. [`Error::Unstable`] for a forward-Euler observer).
     pub fn new(params: DriveParams<T>) -> Result<Self, Error> {
-        positive(params.half_track, "half_track")?;
-        let ts = params.torque.sample_time;
-        let same = [
-            params.left.observer.sample_time,
-            params.right.observer.sample_time,
-            params.left.speed.sample_time,
-            params.right.speed.sample_time,
-            params.terrain.sample_time,
-        ];
-        if same.iter().any(|&t| t != ts) {
-            return Err(Error::OutOfRange {
-                name: "sample_time",
-                expected: "the same in every part",
-            });
-        }
-        let terrain = TerrainEstimator::new(params.terrain)?;
-        let f = &params.fault;
-        for k in 0..2 {
-            positive(f.resistance[k], "fault.resistance")?;
-            positive(f.back_emf_constant[k], "fault.back_emf_constant")?;
-        }
-        non_negative(f.speed_residual_limit, "fault.speed_residual_limit")?;
-        non_negative(f.torque_limit, "fault.torque_limit")?;
-        let hold_time = non_negative(f.hold_time, "fault.hold_time")?;
-        let residual = LowPass::new(f.residual_cutoff, ts, crate::Discretisation::ZeroOrderHold)?;
+        params.validate()?;
+        let ts = params.sample_time;
+        let wheel = &params.geometry.wheel;
+        let observer = |side| {
+            RollingTorqueObserver::new(params.observer_params(side), params.friction(side), ts)
+        };
+        let speed = |side| SpeedController::new(params.speed_params(side), ts);
+        let terrain = TerrainEstimator::new(params.terrain, wheel, ts)?;
+        let reference_speed = params.correction_reference_speed;
         Ok(Self {
             params,
-            wheel_speed_gain: params.terrain.gear_ratio / params.terrain.wheel_radius,
-            observers: [
-                RollingTorqueObserver::new(params.left.observer, params.left.friction)?,
-                RollingTorqueObserver::new(params.right.observer, params.right.friction)?,
-            ],
+            motor_per_wheel: wheel.gear_ratio / wheel.radius,
+            observers: [observer(Side::Left)?, observer(Side::Right)?],
             terrain: [terrain, terrain],
-            speed: [
-                SpeedController::new(params.left.speed)?,
-                SpeedController::new(params.right.speed)?,
-            ],
-            torque: TorqueDiffController::new(params.torque)?,
+            speed: [speed(Side::Left)?, speed(Side::Right)?],
+            torque: TorqueDiffController::new(params.torque, ts)?,
+            faults: FaultDetector::new(params.fault, &params.motors, ts)?,
+            calibration: OffsetCalibration::new(),
             correction: true,
-            inv_reference_speed: if non_negative(
-                params.correction_reference_speed,
-                "correction_reference_speed",
-            )? > T::zero()
-            {
-                T::one() / params.correction_reference_speed
+            inv_reference_speed: if reference_speed > T::zero() {
+                T::one() / reference_speed
             } else {
                 T::zero()
             },
-            residual_filters: [residual, residual],
-            inv_back_emf: [
-                T::one() / f.back_emf_constant[0],
-                T::one() / f.back_emf_constant[1],
-            ],
             last_voltage: [T::zero(); 2],
-            hold_samples: samples(hold_time, ts),
-            hold: 0,
-            difference_offset: T::zero(),
-            calibration: None,
         })
     }
 
@@ -285,47 +211,27 @@ impl<T: Real> DriveController<T> {
         let ol = obs_l.compute(input.left_current, input.left_speed);
         let or = obs_r.compute(input.right_current, input.right_speed);
         // the torque difference measured on uniform ground (calibration) is not terrain
-        let half = self.difference_offset * nalgebra::convert::<f64, T>(0.5);
-        let torque = self.torque.compute(ol.torque - half, or.torque + half);
+        let (tl, tr) = self.calibration.corrected(ol.torque, or.torque);
+        let torque = self.torque.compute(tl, tr);
 
-        let v = input.speed_reference * self.wheel_speed_gain;
-        let turn = input.yaw_rate_reference * self.params.half_track * self.wheel_speed_gain;
-        let (base_l, base_r) = (v - turn, v + turn);
+        let (base_l, base_r) = self.params.geometry.references_with(
+            self.motor_per_wheel,
+            input.speed_reference,
+            input.yaw_rate_reference,
+        );
         // fault detection: the motors' electrical equation against the encoders, and the
         // plausibility of the estimates
-        let f = &self.params.fault;
-        let mut faults = FaultStatus {
-            residual: [T::zero(); 2],
-            inconsistent: [false; 2],
-            implausible: [false; 2],
-            fallback: false,
-        };
-        let mut residual_u = [T::zero(); 2];
-        for (k, (current, speed, estimate)) in [
-            (input.left_current, input.left_speed, ol.torque),
-            (input.right_current, input.right_speed, or.torque),
-        ]
-        .into_iter()
-        .enumerate()
-        {
-            let emf_speed =
-                (self.last_voltage[k] - f.resistance[k] * current) * self.inv_back_emf[k];
-            residual_u[k] = emf_speed - speed;
-            faults.residual[k] = self.residual_filters[k].peek(residual_u[k]);
-            faults.inconsistent[k] = f.speed_residual_limit > T::zero()
-                && faults.residual[k].abs() > f.speed_residual_limit;
-            faults.implausible[k] = f.torque_limit > T::zero() && estimate.abs() > f.torque_limit;
-        }
-        let fault_now = faults.inconsistent[0]
-            || faults.inconsistent[1]
-            || faults.implausible[0]
-            || faults.implausible[1];
-        faults.fallback = fault_now || self.hold > 0;
-        let apply = self.correction && !faults.fallback && self.calibration.is_none();
+        let faults = self.faults.compute(&FaultSample {
+            current: [input.left_current, input.right_current],
+            speed: [input.left_speed, input.right_speed],
+            torque: [ol.torque, or.torque],
+            voltage: self.last_voltage,
+        });
+        let apply = self.correction && !faults.fallback && !self.calibration.is_running();
 
         let (ref_l, ref_r) = if apply {
             let k = if self.inv_reference_speed > T::zero() {
-                v.abs() * self.inv_reference_speed
+                (input.speed_reference * self.motor_per_wheel).abs() * self.inv_reference_speed
             } else {
                 T::one()
             };
@@ -340,11 +246,7 @@ impl<T: Real> DriveController<T> {
         let (sl, sr) = if input.supply_voltage > T::zero() {
             let vs = input.supply_voltage;
             let within = |pi: &SpeedController<T>, r: T, w: T, t: T| {
-                let sp = pi.params();
-                let (lo, hi) = (
-                    clamp(-vs, sp.voltage_min, sp.voltage_max),
-                    clamp(vs, sp.voltage_min, sp.voltage_max),
-                );
+                let (lo, hi) = supply_limits(pi, vs);
                 pi.compute_within(r, w, t, lo, hi)
             };
             (
@@ -374,40 +276,25 @@ impl<T: Real> DriveController<T> {
         self.torque.commit(&torque);
         self.speed[0].commit(&sl);
         self.speed[1].commit(&sr);
-        for ((filter, u), y) in self
-            .residual_filters
-            .iter_mut()
-            .zip(residual_u)
-            .zip(faults.residual)
-        {
-            filter.commit(u, y);
-        }
+        self.faults.commit(&faults);
         self.last_voltage = [sl.voltage, sr.voltage];
-        if let Some((sum, n)) = &mut self.calibration {
-            *sum += ol.torque - or.torque;
-            *n = n.saturating_add(1);
-        }
-        self.hold = if fault_now {
-            self.hold_samples
-        } else {
-            self.hold.saturating_sub(1)
-        };
-        let tl = self.terrain[0].update(ol.torque, input.left_speed);
-        let tr = self.terrain[1].update(or.torque, input.right_speed);
+        self.calibration.step(ol.torque - or.torque);
+        let terrain_l = self.terrain[0].update(ol.torque, input.left_speed);
+        let terrain_r = self.terrain[1].update(or.torque, input.right_speed);
 
         Ok(DriveOutput {
             left: WheelOutput {
                 base_reference: base_l,
                 reference: ref_l,
                 observer: ol,
-                terrain: tl,
+                terrain: terrain_l,
                 speed: sl,
             },
             right: WheelOutput {
                 base_reference: base_r,
                 reference: ref_r,
                 observer: or,
-                terrain: tr,
+                terrain: terrain_r,
                 speed: sr,
             },
             torque,
@@ -436,16 +323,13 @@ impl<T: Real> DriveController<T> {
             })
     }
 
-    /// Starts measuring the torque difference on uniform ground: until
+    /// Starts measuring the torque difference on uniform ground (see
+    /// [`calibration`]): until
     /// [`finish_calibration`](Self::finish_calibration) the correction is withheld (plain
     /// speed control) and ΔT = T̂_L − T̂_R is averaged. Drive straight at the speed you will
     /// use, on one surface, after the observers have settled (5/G).
-    ///
-    /// Why: a nominal torque constant off by ε on one wheel scales everything that wheel's
-    /// observer sees, friction included, so its estimate carries a bias ε·(T_load + Bω + C),
-    /// which on small motors can exceed the terrain's own torque difference.
     pub fn start_calibration(&mut self) {
-        self.calibration = Some((T::zero(), 0));
+        self.calibration.start();
     }
 
     /// Ends a calibration: from now on the averaged ΔT is removed (half from each wheel's
@@ -455,21 +339,12 @@ impl<T: Real> DriveController<T> {
     /// [`Error::OutOfRange`] naming `"calibration"` if it was not started or saw no sample;
     /// the offset is then unchanged.
     pub fn finish_calibration(&mut self) -> Result<T, Error> {
-        match self.calibration.take() {
-            Some((sum, n)) if n > 0 => {
-                self.difference_offset = sum / nalgebra::convert::<f64, T>(f64::from(n));
-                Ok(self.difference_offset)
-            }
-            _ => Err(Error::OutOfRange {
-                name: "calibration",
-                expected: "started and fed at least one sample",
-            }),
-        }
+        self.calibration.finish()
     }
 
     /// The torque-difference offset removed before the controller, N·m.
     pub fn difference_offset(&self) -> T {
-        self.difference_offset
+        self.calibration.offset()
     }
 
     /// Sets the torque-difference offset (e.g. a stored calibration), N·m.
@@ -477,13 +352,7 @@ impl<T: Real> DriveController<T> {
     /// # Errors
     /// [`Error::NonFinite`] naming `"difference_offset"`.
     pub fn set_difference_offset(&mut self, offset: T) -> Result<(), Error> {
-        if !offset.is_finite() {
-            return Err(Error::NonFinite {
-                name: "difference_offset",
-            });
-        }
-        self.difference_offset = offset;
-        Ok(())
+        self.calibration.set_offset(offset)
     }
 
     /// Switches the torque-difference correction on or off (bumpless: every part keeps
@@ -497,7 +366,8 @@ impl<T: Real> DriveController<T> {
         self.correction
     }
 
-    /// Every part back to its initial state (the correction setting is kept).
+    /// Every part back to its initial state (the correction setting and the calibration are
+    /// kept).
     pub fn reset(&mut self) {
         self.observers
             .iter_mut()
@@ -505,15 +375,38 @@ impl<T: Real> DriveController<T> {
         self.terrain.iter_mut().for_each(TerrainEstimator::reset);
         self.speed.iter_mut().for_each(SpeedController::reset);
         self.torque.reset();
-        self.residual_filters.iter_mut().for_each(LowPass::reset);
+        self.faults.reset();
         self.last_voltage = [T::zero(); 2];
-        self.hold = 0;
+    }
+
+    /// The running state of every part.
+    pub fn state(&self) -> DriveState<T> {
+        DriveState {
+            observers: [self.observers[0].state(), self.observers[1].state()],
+            terrain: [self.terrain[0].state(), self.terrain[1].state()],
+            speed: [self.speed[0].state(), self.speed[1].state()],
+            torque: self.torque.state(),
+            faults: self.faults.state(),
+            calibration: self.calibration.state(),
+            last_voltage: self.last_voltage,
+            correction: self.correction,
+        }
     }
 
     /// The settings.
     pub fn params(&self) -> &DriveParams<T> {
         &self.params
     }
+}
+
+/// A speed loop's voltage limits narrowed to a measured supply ±`supply` (V).
+#[inline(always)]
+fn supply_limits<T: Real>(pi: &SpeedController<T>, supply: T) -> (T, T) {
+    let sp = pi.params();
+    (
+        clamp(-supply, sp.voltage_min, sp.voltage_max),
+        clamp(supply, sp.voltage_min, sp.voltage_max),
+    )
 }
 
 /// `ω* − sgn(ω*)·min(Δω, |ω*|)`: slows toward zero, never reverses.
@@ -528,86 +421,12 @@ fn reduce<T: Real>(base: T, reduction: T) -> T {
     }
 }
 
-impl<T: Real> DriveParams<T> {
-    /// Settings for the simulated platform of the `sim` module and the examples: two
-    /// Table 1 motors in the documented B reading, gear ratio 10, wheels of 0.05 m radius,
-    /// half track 0.1 m, 1 kHz control, RTOB cut-off G = 10 rad/s (Tustin) with Coulomb
-    /// removal, PI Kp = 0.15 V·s/rad, Ki = 3 V/rad with R/Kt load feedforward, ±12 V, torque
-    /// controller δ = 3 mN·m, Kp = 800 (rad/s)/(N·m), Kd = 5, τ_d = 20 ms, u_max = 40 rad/s,
-    /// k_high = 0.85, k_low = 0.15, correction scheduled with speed around ω₀ = 60 rad/s;
-    /// fault detection with r_max = 6 rad/s (G_r = 5 rad/s), T_max = 0.1 N·m (the contact can
-    /// give at most c1·N·r/n ≈ 55 mN·m on cement), hold 0.5 s.
-    ///
-    /// Tuning: the speed difference that makes the wheels' contacts move together is the sand
-    /// wheel's slip times its speed, s·ω ≈ 0.148 × 60 = 8.9 rad/s at 0.3 m/s, for a torque
-    /// difference r·N·(f_sand − f_cement)/n ≈ 15 mN·m, so Kp·(k_high − k_low) ≈ 580, Kp ≈ 830.
-    /// G = 10 rad/s keeps the encoder's quantisation (J·G·Δω ≈ 2 mN·m at 16384 counts/rev,
-    /// a torque-difference noise of 1.7 mN·m RMS on cement in the simulation, `tests/sim.rs`)
-    /// mostly inside the 3 mN·m dead band; the estimate then settles in 5/G = 0.5 s.
-    pub fn platform_default() -> Self {
-        let c = |x: f64| -> T { nalgebra::convert(x) };
-        let ts = c(1e-3);
-        let wheel = |m: crate::MotorParams<f64>| {
-            let m: crate::MotorParams<T> = m.map(c);
-            WheelParams {
-                observer: ObserverParams::from_motor(
-                    &m,
-                    c(10.0),
-                    ts,
-                    crate::Discretisation::Tustin,
-                ),
-                friction: Friction::from_motor(&m, c(0.5)),
-                speed: SpeedParams {
-                    kp: c(0.15),
-                    ki: c(3.0),
-                    feedforward: m.resistance / m.torque_constant,
-                    voltage_min: c(-12.0),
-                    voltage_max: c(12.0),
-                    sample_time: ts,
-                },
-            }
-        };
-        DriveParams {
-            half_track: c(0.1),
-            left: wheel(crate::MotorParams::platform_motor_1()),
-            right: wheel(crate::MotorParams::platform_motor_2()),
-            terrain: TerrainParams {
-                gear_ratio: c(10.0),
-                wheel_radius: c(0.05),
-                normal_load: c(13.0),
-                firm_below: c(0.06),
-                loose_above: c(0.12),
-                min_dwell: c(0.1),
-                min_speed: c(5.0),
-                sample_time: ts,
-            },
-            torque: TorqueDiffParams {
-                dead_band: c(0.003),
-                kp: c(800.0),
-                kd: c(5.0),
-                derivative_time_constant: c(0.02),
-                output_limit: c(40.0),
-                k_high: c(0.85),
-                k_low: c(0.15),
-                mode: crate::ErrorMode::Paper,
-                sample_time: ts,
-            },
-            correction_reference_speed: c(60.0),
-            fault: FaultParams {
-                resistance: [c(8.062), c(8.099)],
-                back_emf_constant: [c(0.1196), c(0.1192)],
-                speed_residual_limit: c(6.0),
-                residual_cutoff: c(5.0),
-                torque_limit: c(0.1),
-                hold_time: c(0.5),
-            },
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::discretise::Discretisation;
+    use crate::friction::smooth_sign;
+    use crate::motor::{Motor, MotorParams};
 
     fn input(il: f64, ir: f64) -> DriveInput<f64> {
         DriveInput {
@@ -623,13 +442,13 @@ mod tests {
 
     /// Currents that give both wheels the same rolling torque `t` at 40 rad/s.
     fn equal_torque_input(t: f64) -> DriveInput<f64> {
-        let cur = |m: crate::MotorParams<f64>| {
-            (t + m.viscous_friction * 40.0 + m.coulomb_friction * crate::smooth_sign(40.0, 0.5))
+        let cur = |m: MotorParams<f64>| {
+            (t + m.viscous_friction * 40.0 + m.coulomb_friction * smooth_sign(40.0, 0.5))
                 / m.torque_constant
         };
         input(
-            cur(crate::MotorParams::platform_motor_1()),
-            cur(crate::MotorParams::platform_motor_2()),
+            cur(MotorParams::platform_motor_1()),
+            cur(MotorParams::platform_motor_2()),
         )
     }
 
@@ -683,7 +502,6 @@ mod tests {
     /// and it stays withheld for the hold time after the encoder recovers.
     #[test]
     fn a_stuck_encoder_is_detected_and_falls_back_to_speed_control() {
-        use crate::{Discretisation, Motor, MotorParams};
         let p = DriveParams::<f64>::platform_default();
         let mut d = DriveController::new(p).unwrap();
         let mut motors = [
@@ -822,15 +640,37 @@ mod tests {
     }
 
     #[test]
-    fn mismatched_sample_times_are_refused() {
+    fn the_one_sample_time_reaches_every_part() {
+        // forward Euler is stable for G·Ts < 2: 1500 rad/s at 1 ms, not at 2 ms
         let mut p = DriveParams::<f64>::platform_default();
-        p.right.speed.sample_time = 2e-3;
+        p.observer.method = Discretisation::ForwardEuler;
+        p.observer.cutoff = 1500.0;
+        assert!(DriveController::new(p).is_ok());
+        p.sample_time = 2e-3;
         assert_eq!(
             DriveController::new(p),
-            Err(Error::OutOfRange {
-                name: "sample_time",
-                expected: "the same in every part"
+            Err(Error::Unstable {
+                method: "forward Euler"
             })
         );
+    }
+
+    #[test]
+    fn state_shows_every_part_and_reset_clears_it() {
+        let mut d = DriveController::new(DriveParams::platform_default()).unwrap();
+        let fresh = d.state();
+        let slow = DriveInput {
+            left_speed: 30.0,
+            ..input(0.3, 0.25)
+        };
+        for _ in 0..50 {
+            d.step(&slow).unwrap();
+        }
+        let s = d.state();
+        assert!(s.speed[0].integral > 0.0);
+        assert!(s.observers[1].output != 0.0);
+        assert_ne!(s.last_voltage, [0.0; 2]);
+        d.reset();
+        assert_eq!(d.state(), fresh);
     }
 }

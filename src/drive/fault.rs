@@ -1,0 +1,341 @@
+//! Sensor-fault detection from the signals a drive controller already has, and the fall-back
+//! to plain speed control.
+//!
+//! ```text
+//! electrical consistency:  ω_emf = (V[k−1] − R_n i) / Kv_n        (the motor's own equation, L di/dt
+//!                          r = LPF(ω_emf − ω_encoder)              neglected; LPF G_r/(s+G_r), ZOH)
+//!                          inconsistent ⇔ |r| > r_max               (a stuck or count-dropping encoder,
+//!                                                                   a current offset or gain error, a
+//!                                                                   supply that sags below the command)
+//! plausibility:            implausible ⇔ |T̂_roll| > T_max           (no ground can push that hard)
+//! fall-back:               while any wheel is inconsistent or implausible, and for `hold_time` after,
+//!                          the correction is withheld: plain speed control
+//! ```
+//!
+//! R_n and Kv_n are the nominal motors' (one [`MotorParams`] per wheel); the limits are
+//! [`FaultParams`]. A limit of 0 switches that check off.
+
+use crate::discretise::Discretisation;
+use crate::error::{Error, non_negative, positive};
+use crate::motor::MotorParams;
+use crate::observer::lowpass::{LowPass, LowPassState};
+use crate::real::{Real, finite_fast, samples};
+
+/// The limits of the fault checks (see the [module docs](self)).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct FaultParams<T> {
+    /// Largest filtered speed residual r_max, rad/s (0: no consistency check).
+    pub speed_residual_limit: T,
+    /// Cut-off G_r of the residual's low-pass, rad/s.
+    pub residual_cutoff: T,
+    /// Largest plausible rolling torque T_max, N·m (0: no plausibility check).
+    pub torque_limit: T,
+    /// How long the fall-back lasts after the last faulty sample, s.
+    pub hold_time: T,
+}
+
+impl<T: Real> FaultParams<T> {
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`], [`Error::Negative`] or [`Error::NonPositive`] naming the field.
+    pub fn validate(&self) -> Result<(), Error> {
+        non_negative(self.speed_residual_limit, "speed_residual_limit")?;
+        positive(self.residual_cutoff, "residual_cutoff")?;
+        non_negative(self.torque_limit, "torque_limit")?;
+        non_negative(self.hold_time, "hold_time")?;
+        Ok(())
+    }
+}
+
+/// One control period's signals of both wheels, (left, right).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FaultSample<T> {
+    /// The measured armature currents i, A.
+    pub current: [T; 2],
+    /// The encoder speeds ω, rad/s.
+    pub speed: [T; 2],
+    /// The rolling-torque estimates T̂, N·m.
+    pub torque: [T; 2],
+    /// The voltages applied over the last period V[k−1], V.
+    pub voltage: [T; 2],
+}
+
+/// What the fault detection saw in one control period, (left, right).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FaultStatus<T> {
+    /// The unfiltered residuals ω_emf − ω, rad/s.
+    pub raw_residual: [T; 2],
+    /// The filtered residuals r, rad/s.
+    pub residual: [T; 2],
+    /// |r| > r_max.
+    pub inconsistent: [bool; 2],
+    /// |T̂| > T_max.
+    pub implausible: [bool; 2],
+    /// A fault in this sample (any wheel inconsistent or implausible).
+    pub detected: bool,
+    /// The correction is withheld this period (a fault now or within `hold_time`).
+    pub fallback: bool,
+}
+
+/// The running state of a [`FaultDetector`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct FaultState<T> {
+    /// The residual filters, (left, right).
+    pub residual_filters: [LowPassState<T>; 2],
+    /// Samples of fall-back left after the last fault.
+    pub hold_left: u32,
+}
+
+/// The fault detector of a two-wheel drive (see the [module docs](self)).
+///
+/// ```
+/// use terrain_observer::{FaultDetector, FaultParams, FaultSample, MotorParams};
+/// let motors = [MotorParams::<f64>::platform_motor_1(), MotorParams::platform_motor_2()];
+/// let p = FaultParams { speed_residual_limit: 6.0, residual_cutoff: 5.0, torque_limit: 0.1, hold_time: 0.5 };
+/// let mut faults = FaultDetector::new(p, &motors, 1e-3)?;
+/// // 6 V applied, no current, encoder reads 0: the EMF says 50 rad/s, the encoder 0
+/// let s = FaultSample { voltage: [6.0, 0.0], ..Default::default() };
+/// let mut out = faults.step(&s)?;
+/// approx::assert_relative_eq!(out.raw_residual[0], 6.0 / 0.1196, max_relative = 1e-12);
+/// for _ in 0..100 { out = faults.step(&s)?; }
+/// assert!(out.inconsistent[0] && !out.inconsistent[1] && out.fallback);
+/// # Ok::<(), terrain_observer::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FaultDetector<T> {
+    params: FaultParams<T>,
+    resistance: [T; 2],
+    /// 1/Kv_n of each motor (no division on the hot path)
+    inv_back_emf: [T; 2],
+    filters: [LowPass<T>; 2],
+    hold_samples: u32,
+    hold: u32,
+}
+
+impl<T: Real> FaultDetector<T> {
+    /// Validates `params` and the nominal `motors` (left, right) at `sample_time` (s); no
+    /// fault held.
+    ///
+    /// # Errors
+    /// See [`FaultParams::validate`] and [`MotorParams::validate`]; [`Error::NonPositive`] or
+    /// [`Error::NonFinite`] naming `"sample_time"`.
+    pub fn new(
+        params: FaultParams<T>,
+        motors: &[MotorParams<T>; 2],
+        sample_time: T,
+    ) -> Result<Self, Error> {
+        params.validate()?;
+        for m in motors {
+            m.validate()?;
+        }
+        let filter = LowPass::new(
+            params.residual_cutoff,
+            sample_time,
+            Discretisation::ZeroOrderHold,
+        )
+        .map_err(|e| e.renamed("cutoff", "residual_cutoff"))?;
+        Ok(Self {
+            params,
+            resistance: [motors[0].resistance, motors[1].resistance],
+            inv_back_emf: [
+                T::one() / motors[0].back_emf_constant,
+                T::one() / motors[1].back_emf_constant,
+            ],
+            filters: [filter, filter],
+            hold_samples: samples(params.hold_time, sample_time),
+            hold: 0,
+        })
+    }
+
+    /// Checks one period.
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] naming `"sample"` if a signal is not finite (or a residual
+    /// overflows); the state is then unchanged.
+    pub fn step(&mut self, sample: &FaultSample<T>) -> Result<FaultStatus<T>, Error> {
+        let out = self.compute(sample);
+        let check = (out.residual[0] + out.residual[1]) + (sample.torque[0] + sample.torque[1]);
+        if !finite_fast(check) {
+            return Err(Error::NonFinite { name: "sample" });
+        }
+        self.commit(&out);
+        Ok(out)
+    }
+
+    /// The step's arithmetic without the check; valid to commit only if the residuals are
+    /// finite.
+    #[inline(always)]
+    pub(crate) fn compute(&self, sample: &FaultSample<T>) -> FaultStatus<T> {
+        let p = &self.params;
+        let mut out = FaultStatus {
+            raw_residual: [T::zero(); 2],
+            residual: [T::zero(); 2],
+            inconsistent: [false; 2],
+            implausible: [false; 2],
+            detected: false,
+            fallback: false,
+        };
+        for k in 0..2 {
+            let emf_speed =
+                (sample.voltage[k] - self.resistance[k] * sample.current[k]) * self.inv_back_emf[k];
+            out.raw_residual[k] = emf_speed - sample.speed[k];
+            out.residual[k] = self.filters[k].peek(out.raw_residual[k]);
+            out.inconsistent[k] = p.speed_residual_limit > T::zero()
+                && out.residual[k].abs() > p.speed_residual_limit;
+            out.implausible[k] =
+                p.torque_limit > T::zero() && sample.torque[k].abs() > p.torque_limit;
+        }
+        out.detected =
+            out.inconsistent[0] || out.inconsistent[1] || out.implausible[0] || out.implausible[1];
+        out.fallback = out.detected || self.hold > 0;
+        out
+    }
+
+    /// Takes in a period whose status came from [`compute`](Self::compute) and was checked.
+    #[inline(always)]
+    pub(crate) fn commit(&mut self, out: &FaultStatus<T>) {
+        for k in 0..2 {
+            self.filters[k].commit(out.raw_residual[k], out.residual[k]);
+        }
+        self.hold = if out.detected {
+            self.hold_samples
+        } else {
+            self.hold.saturating_sub(1)
+        };
+    }
+
+    /// No fault held, residuals back to zero.
+    pub fn reset(&mut self) {
+        self.filters.iter_mut().for_each(LowPass::reset);
+        self.hold = 0;
+    }
+
+    /// The running state.
+    pub fn state(&self) -> FaultState<T> {
+        FaultState {
+            residual_filters: [self.filters[0].state(), self.filters[1].state()],
+            hold_left: self.hold,
+        }
+    }
+
+    /// The limits.
+    pub fn params(&self) -> &FaultParams<T> {
+        &self.params
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn detector(hold_time: f64) -> FaultDetector<f64> {
+        let motors = [
+            MotorParams::platform_motor_1(),
+            MotorParams::platform_motor_2(),
+        ];
+        let p = FaultParams {
+            speed_residual_limit: 6.0,
+            residual_cutoff: 5.0,
+            torque_limit: 0.1,
+            hold_time,
+        };
+        FaultDetector::new(p, &motors, 1e-3).unwrap()
+    }
+
+    #[test]
+    fn a_consistent_motor_raises_nothing() {
+        let mut d = detector(0.5);
+        let m = MotorParams::<f64>::platform_motor_1();
+        // the electrical equation in steady state: V = R i + Kv ω
+        let (i, w) = (0.3, 50.0);
+        let v = m.resistance * i + m.back_emf_constant * w;
+        for _ in 0..2000 {
+            let out = d
+                .step(&FaultSample {
+                    current: [i, 0.0],
+                    speed: [w, 0.0],
+                    torque: [0.02, 0.0],
+                    voltage: [v, 0.0],
+                })
+                .unwrap();
+            assert!(out.raw_residual[0].abs() < 1e-12);
+            assert!(!out.detected && !out.fallback);
+        }
+    }
+
+    #[test]
+    fn the_fall_back_is_held_for_the_hold_time_after_the_last_fault() {
+        let mut d = detector(0.05);
+        let faulty = FaultSample {
+            torque: [0.5, 0.0],
+            ..FaultSample::default()
+        };
+        assert!(d.step(&faulty).unwrap().implausible[0]);
+        let mut held = 0;
+        while d.step(&FaultSample::default()).unwrap().fallback {
+            held += 1;
+            assert!(held < 1000);
+        }
+        assert_eq!(held, 50);
+    }
+
+    #[test]
+    fn a_non_finite_sample_is_refused_and_changes_nothing() {
+        let mut d = detector(0.5);
+        d.step(&FaultSample {
+            voltage: [3.0, 3.0],
+            ..FaultSample::default()
+        })
+        .unwrap();
+        let before = d;
+        let bad = FaultSample {
+            current: [f64::NAN, 0.0],
+            ..FaultSample::default()
+        };
+        assert_eq!(d.step(&bad), Err(Error::NonFinite { name: "sample" }));
+        assert_eq!(d, before);
+    }
+
+    #[test]
+    fn bad_limits_are_named() {
+        let motors = [MotorParams::<f64>::platform_motor_1(); 2];
+        let p = FaultParams {
+            speed_residual_limit: -1.0,
+            residual_cutoff: 5.0,
+            torque_limit: 0.1,
+            hold_time: 0.5,
+        };
+        assert_eq!(
+            FaultDetector::new(p, &motors, 1e-3),
+            Err(Error::Negative {
+                name: "speed_residual_limit"
+            })
+        );
+        let p = FaultParams {
+            speed_residual_limit: 1.0,
+            residual_cutoff: 0.0,
+            ..p
+        };
+        assert_eq!(
+            FaultDetector::new(p, &motors, 1e-3),
+            Err(Error::NonPositive {
+                name: "residual_cutoff"
+            })
+        );
+        // too small for the filter at this sample time: named as the detector's field
+        let p = FaultParams {
+            residual_cutoff: 1e-300,
+            ..p
+        };
+        assert!(matches!(
+            FaultDetector::new(p, &motors, 1e-3),
+            Err(Error::OutOfRange {
+                name: "residual_cutoff",
+                ..
+            })
+        ));
+    }
+}

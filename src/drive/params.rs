@@ -1,0 +1,326 @@
+//! The settings of a [`DriveController`](super::DriveController): one nominal motor per wheel,
+//! the robot's geometry, one sample time, and the tuning knobs; every constant the parts need
+//! is derived from them.
+//!
+//! ```text
+//! nominal motor (R, L, Kv, Kt, B, C, J)  ──► observer:     Kt_n, J_n          (+ G, method)
+//!                                        ──► friction:     B_n, C_n           (+ ε)
+//!                                        ──► feedforward:  R_n / Kt_n          (V per N·m)
+//!                                        ──► fault model:  R_n, Kv_n
+//! geometry (r, n, L, N)                  ──► kinematics, terrain coefficient
+//! sample time Ts                         ──► every part
+//! ```
+
+use crate::discretise::Discretisation;
+use crate::drive::fault::FaultParams;
+use crate::error::{Error, non_negative, positive};
+use crate::friction::Friction;
+use crate::geometry::Geometry;
+use crate::motor::MotorParams;
+use crate::observer::torque::ObserverParams;
+use crate::real::{Real, c};
+use crate::speed::SpeedParams;
+use crate::terrain::TerrainParams;
+use crate::torque_diff::{ErrorMode, Side, TorqueDiffParams};
+
+/// The rolling torque observers' tuning (the same on both wheels).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct ObserverTuning<T> {
+    /// Cut-off G of the Q-filter, rad/s.
+    pub cutoff: T,
+    /// How G/(s+G) is discretised.
+    pub method: Discretisation,
+    /// Half-width ε of the Coulomb term's smooth sign, rad/s.
+    pub friction_epsilon: T,
+    /// Whether the nominal Coulomb friction C_n is removed (the viscous B_n always is).
+    pub remove_coulomb: bool,
+}
+
+/// The PI speed loops' tuning (the same on both wheels).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct SpeedTuning<T> {
+    /// Proportional gain Kp, V/(rad/s).
+    pub kp: T,
+    /// Integral gain Ki, V/rad.
+    pub ki: T,
+    /// Lowest voltage, V.
+    pub voltage_min: T,
+    /// Highest voltage, V.
+    pub voltage_max: T,
+    /// Whether the observed load torque is fed forward with R_n/Kt_n.
+    pub load_feedforward: bool,
+}
+
+/// Settings of a [`DriveController`](super::DriveController) (see the [module docs](self)).
+///
+/// Build it with [`DriveParams::new`] from the robot's geometry, its two nominal motors and
+/// the control period, then change any tuning field;
+/// [`platform_default`](DriveParams::platform_default) is the simulated platform's.
+///
+/// ```
+/// use terrain_observer::{DriveParams, Geometry, MotorParams, Side, Wheel};
+/// let geometry = Geometry { wheel: Wheel { radius: 0.05, gear_ratio: 10.0, normal_load: 13.0 }, half_track: 0.1 };
+/// let mut p = DriveParams::new(geometry, MotorParams::<f64>::platform_motor_1(), MotorParams::platform_motor_2(), 1e-3)?;
+/// p.observer.cutoff = 20.0;
+/// // every derived constant follows the one nominal motor per wheel
+/// assert_eq!(p.speed_params(Side::Left).feedforward, 8.062 / 0.1196);
+/// assert_eq!(p.observer_params(Side::Right).inertia, 6.0825e-4);
+/// # Ok::<(), terrain_observer::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct DriveParams<T> {
+    /// The control period Ts, s: every part runs at it.
+    pub sample_time: T,
+    /// The robot's wheels and track.
+    pub geometry: Geometry<T>,
+    /// The nominal motor of each wheel, (left, right): what the controller believes it drives.
+    pub motors: [MotorParams<T>; 2],
+    /// The observers' filter.
+    pub observer: ObserverTuning<T>,
+    /// The speed loops.
+    pub speed: SpeedTuning<T>,
+    /// Terrain classification thresholds (the same on both wheels).
+    pub terrain: TerrainParams<T>,
+    /// The torque-difference controller.
+    pub torque: TorqueDiffParams<T>,
+    /// Speed scheduling of the correction: the motor speed ω₀ (rad/s) at which the torque
+    /// controller's gains were tuned, or 0 for none (the paper). The reductions are scaled
+    /// by |v*|·n/r / ω₀, because the speed difference that cancels a slip s is s·ω: a fixed
+    /// gain tuned at one speed over-corrects below it and under-corrects above it.
+    pub correction_reference_speed: T,
+    /// Sensor-fault detection and the fall-back to plain speed control.
+    pub fault: FaultParams<T>,
+}
+
+impl<T: Real> DriveParams<T> {
+    /// Settings for a robot with `geometry`, nominal motors `left_motor` and `right_motor`
+    /// and control period `sample_time` (s), with the default tuning below; validated.
+    ///
+    /// | knob | default |
+    /// |---|---|
+    /// | observer | G = 10 rad/s, Tustin, Coulomb removed with ε = 0.5 rad/s |
+    /// | speed loops | Kp = 0.15 V·s/rad, Ki = 3 V/rad, ±12 V, load feedforward R_n/Kt_n |
+    /// | terrain | firm below f̂ = 0.06, loose above 0.12, dwell 0.1 s, no verdict below 5 rad/s |
+    /// | torque difference | δ = 3 mN·m, Kp = 800 (rad/s)/(N·m), Kd = 5, τ_d = 20 ms, u_max = 40 rad/s, k_high = 0.85, k_low = 0.15, [`ErrorMode::Paper`] |
+    /// | scheduling | ω₀ = 60 rad/s |
+    /// | faults | r_max = 6 rad/s (G_r = 5 rad/s), T_max = 0.1 N·m, hold 0.5 s |
+    ///
+    /// The defaults are the simulated platform's tuning (see
+    /// [`platform_default`](Self::platform_default) for how they were derived); the
+    /// torque-difference gains in particular depend on the ground and the speed, so retune
+    /// them for another robot.
+    ///
+    /// # Errors
+    /// See [`validate`](Self::validate).
+    pub fn new(
+        geometry: Geometry<T>,
+        left_motor: MotorParams<T>,
+        right_motor: MotorParams<T>,
+        sample_time: T,
+    ) -> Result<Self, Error> {
+        let p = Self::with_default_tuning(geometry, left_motor, right_motor, sample_time);
+        p.validate()?;
+        Ok(p)
+    }
+
+    /// [`new`](Self::new) without the validation (for presets known to be valid).
+    pub(crate) fn with_default_tuning(
+        geometry: Geometry<T>,
+        left_motor: MotorParams<T>,
+        right_motor: MotorParams<T>,
+        sample_time: T,
+    ) -> Self {
+        Self {
+            sample_time,
+            geometry,
+            motors: [left_motor, right_motor],
+            observer: ObserverTuning {
+                cutoff: c(10.0),
+                method: Discretisation::Tustin,
+                friction_epsilon: c(0.5),
+                remove_coulomb: true,
+            },
+            speed: SpeedTuning {
+                kp: c(0.15),
+                ki: c(3.0),
+                voltage_min: c(-12.0),
+                voltage_max: c(12.0),
+                load_feedforward: true,
+            },
+            terrain: TerrainParams {
+                firm_below: c(0.06),
+                loose_above: c(0.12),
+                min_dwell: c(0.1),
+                min_speed: c(5.0),
+            },
+            torque: TorqueDiffParams {
+                dead_band: c(0.003),
+                kp: c(800.0),
+                kd: c(5.0),
+                derivative_time_constant: c(0.02),
+                output_limit: c(40.0),
+                k_high: c(0.85),
+                k_low: c(0.15),
+                mode: ErrorMode::Paper,
+            },
+            correction_reference_speed: c(60.0),
+            fault: FaultParams {
+                speed_residual_limit: c(6.0),
+                residual_cutoff: c(5.0),
+                torque_limit: c(0.1),
+                hold_time: c(0.5),
+            },
+        }
+    }
+
+    /// Checks every field (the combinations with the sample time are checked again when the
+    /// parts are built).
+    ///
+    /// # Errors
+    /// The first refusal, naming the field: `"sample_time"`, a geometry or motor field, an
+    /// observer, speed, terrain, torque or fault field, or `"correction_reference_speed"`.
+    pub fn validate(&self) -> Result<(), Error> {
+        positive(self.sample_time, "sample_time")?;
+        self.geometry.validate()?;
+        for m in &self.motors {
+            m.validate()?;
+        }
+        for side in [Side::Left, Side::Right] {
+            self.observer_params(side).validate()?;
+            self.friction(side).validate()?;
+            self.speed_params(side).validate()?;
+        }
+        self.terrain.validate()?;
+        self.torque.validate()?;
+        non_negative(
+            self.correction_reference_speed,
+            "correction_reference_speed",
+        )?;
+        self.fault.validate()?;
+        Ok(())
+    }
+
+    /// The nominal motor of one wheel.
+    pub fn motor(&self, side: Side) -> &MotorParams<T> {
+        &self.motors[index(side)]
+    }
+
+    /// The rolling torque observer's settings of one wheel: Kt_n and J_n of its motor.
+    pub fn observer_params(&self, side: Side) -> ObserverParams<T> {
+        ObserverParams::from_motor(self.motor(side), self.observer.cutoff, self.observer.method)
+    }
+
+    /// The friction one wheel's observer removes: B_n and (if removed) C_n of its motor.
+    pub fn friction(&self, side: Side) -> Friction<T> {
+        let f = self.motor(side).friction(self.observer.friction_epsilon);
+        if self.observer.remove_coulomb {
+            f
+        } else {
+            Friction {
+                coulomb: T::zero(),
+                ..f
+            }
+        }
+    }
+
+    /// One wheel's speed-loop settings: the tuning with feedforward R_n/Kt_n of its motor.
+    pub fn speed_params(&self, side: Side) -> SpeedParams<T> {
+        let m = self.motor(side);
+        let s = &self.speed;
+        SpeedParams {
+            kp: s.kp,
+            ki: s.ki,
+            feedforward: if s.load_feedforward {
+                m.resistance / m.torque_constant
+            } else {
+                T::zero()
+            },
+            voltage_min: s.voltage_min,
+            voltage_max: s.voltage_max,
+        }
+    }
+}
+
+/// The array index of a wheel: 0 left, 1 right.
+pub(crate) fn index(side: Side) -> usize {
+    match side {
+        Side::Left => 0,
+        Side::Right => 1,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Wheel;
+
+    fn geometry() -> Geometry<f64> {
+        Geometry {
+            wheel: Wheel {
+                radius: 0.05,
+                gear_ratio: 10.0,
+                normal_load: 13.0,
+            },
+            half_track: 0.1,
+        }
+    }
+
+    #[test]
+    fn every_derived_constant_follows_the_nominal_motor() {
+        let mut left = MotorParams::<f64>::platform_motor_1();
+        left.torque_constant *= 1.1;
+        left.coulomb_friction = 0.03;
+        let p = DriveParams::new(geometry(), left, MotorParams::platform_motor_2(), 1e-3).unwrap();
+        assert_eq!(p.observer_params(Side::Left).torque_constant, 0.1196 * 1.1);
+        assert_eq!(p.friction(Side::Left).coulomb, 0.03);
+        assert_eq!(
+            p.speed_params(Side::Left).feedforward,
+            8.062 / (0.1196 * 1.1)
+        );
+        assert_eq!(p.friction(Side::Right).coulomb, 0.01573);
+        let no_coulomb = DriveParams {
+            observer: ObserverTuning {
+                remove_coulomb: false,
+                ..p.observer
+            },
+            ..p
+        };
+        assert_eq!(no_coulomb.friction(Side::Left).coulomb, 0.0);
+        assert_eq!(
+            no_coulomb.friction(Side::Left).viscous,
+            left.viscous_friction
+        );
+    }
+
+    #[test]
+    fn a_bad_motor_or_period_is_named() {
+        let mut bad = MotorParams::<f64>::platform_motor_1();
+        bad.inertia = -1.0;
+        assert_eq!(
+            DriveParams::new(geometry(), MotorParams::platform_motor_2(), bad, 1e-3),
+            Err(Error::NonPositive { name: "inertia" })
+        );
+        assert_eq!(
+            DriveParams::new(
+                geometry(),
+                MotorParams::platform_motor_1(),
+                MotorParams::platform_motor_2(),
+                0.0
+            ),
+            Err(Error::NonPositive {
+                name: "sample_time"
+            })
+        );
+        let mut p = DriveParams::<f64>::platform_default();
+        p.correction_reference_speed = -1.0;
+        assert_eq!(
+            p.validate(),
+            Err(Error::Negative {
+                name: "correction_reference_speed"
+            })
+        );
+    }
+}

@@ -1,0 +1,260 @@
+//! The recurrence both torque observers share: a Q-filter over `Kt_n i + J_n G ω` minus a
+//! friction model, with the inertia term taken off after the filter.
+//!
+//! ```text
+//! u[k] = Kt_n i[k] + J_n G ω[k] − T_f(ω[k])        T_f: the friction removed (N·m)
+//! y[k] = a y[k−1] + b0 u[k] + b1 u[k−1]            (see `lowpass`)
+//! T̂[k] = y[k] − J_n G ω[k]                          (N·m)
+//! ```
+//!
+//! [`TorqueObserver`] holds it once, generic over the friction model: with [`NoFriction`]
+//! it is the [`DisturbanceObserver`](super::DisturbanceObserver), with a
+//! [`FrictionCurve`] the [`RollingTorqueObserver`](super::RollingTorqueObserver).
+
+use crate::discretise::Discretisation;
+use crate::error::{Error, finite, positive};
+use crate::friction::FrictionCurve;
+use crate::motor::MotorParams;
+use crate::observer::lowpass::{LowPass, LowPassState};
+use crate::real::{Real, finite_fast};
+
+/// Settings of a disturbance or rolling-torque observer: the nominal motor constants it
+/// believes and its filter.
+///
+/// | field | symbol | unit |
+/// |---|---|---|
+/// | `torque_constant` | Kt_n (nominal) | N·m/A |
+/// | `inertia` | J_n (nominal) | kg·m² |
+/// | `cutoff` | G | rad/s |
+/// | `method` | discretisation of G/(s+G) | – |
+///
+/// The sample time is given to the observer's `new`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct ObserverParams<T> {
+    /// Nominal torque constant Kt_n, N·m/A.
+    pub torque_constant: T,
+    /// Nominal inertia J_n, kg·m².
+    pub inertia: T,
+    /// Cut-off G of the low-pass Q-filter, rad/s.
+    pub cutoff: T,
+    /// How G/(s+G) is discretised.
+    pub method: Discretisation,
+}
+
+impl<T: Real> ObserverParams<T> {
+    /// The nominal constants of `motor` with the given filter settings.
+    ///
+    /// ```
+    /// use terrain_observer::{Discretisation, MotorParams, ObserverParams};
+    /// let p = ObserverParams::from_motor(&MotorParams::<f64>::paper_motor_1(), 500.0, Discretisation::ZeroOrderHold);
+    /// assert_eq!(p.inertia, 6.1016e-4);
+    /// ```
+    pub fn from_motor(motor: &MotorParams<T>, cutoff: T, method: Discretisation) -> Self {
+        Self {
+            torque_constant: motor.torque_constant,
+            inertia: motor.inertia,
+            cutoff,
+            method,
+        }
+    }
+
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] or [`Error::NonPositive`] naming the field (`"inertia"` also
+    /// when J_n·G overflows).
+    pub fn validate(&self) -> Result<(), Error> {
+        positive(self.torque_constant, "torque_constant")?;
+        positive(self.inertia, "inertia")?;
+        positive(self.cutoff, "cutoff")?;
+        finite(self.inertia * self.cutoff, "inertia")?;
+        Ok(())
+    }
+
+    /// The validated filter at `sample_time`.
+    pub(crate) fn filter(&self, sample_time: T) -> Result<LowPass<T>, Error> {
+        self.validate()?;
+        LowPass::new(self.cutoff, sample_time, self.method)
+    }
+}
+
+/// Everything one observer step computed.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ObserverOutput<T> {
+    /// The estimated torque, N·m: T̂_dis for the disturbance observer, the rolling torque for
+    /// the rolling torque observer.
+    pub torque: T,
+    /// The filter's input `u = Kt_n i + J_n G ω` (minus the friction model for the rolling
+    /// torque observer), N·m.
+    pub filter_input: T,
+    /// The filter's output `y`, N·m.
+    pub filtered: T,
+    /// `J_n G ω`, N·m.
+    pub inertia_term: T,
+    /// Friction removed inside the filter, `B_n ω + C_n sgn_ε(ω)`, N·m (0 for the plain
+    /// disturbance observer).
+    pub friction: T,
+}
+
+/// The friction a torque observer removes inside its filter, T_f(ω) in N·m.
+///
+/// Implemented by [`NoFriction`] (the disturbance observer) and [`FrictionCurve`] (the
+/// rolling torque observer); a user may implement it for a friction model of their own (it
+/// should be odd in ω, finite for finite ω, and cheap: it runs on every step).
+pub trait FrictionModel<T>: Copy {
+    /// T_f(ω), N·m, at shaft speed `speed` (rad/s).
+    fn torque(&self, speed: T) -> T;
+}
+
+/// No friction removed: T_f = 0 (the plain disturbance observer).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct NoFriction;
+
+impl<T: Real> FrictionModel<T> for NoFriction {
+    #[inline(always)]
+    fn torque(&self, _speed: T) -> T {
+        T::zero()
+    }
+}
+
+impl<T: Real> FrictionModel<T> for FrictionCurve<T> {
+    #[inline(always)]
+    fn torque(&self, speed: T) -> T {
+        FrictionCurve::torque(self, speed)
+    }
+}
+
+/// A derivative-free torque observer removing the friction model `F` (see the
+/// [module docs](self)); use it through [`DisturbanceObserver`](super::DisturbanceObserver)
+/// or [`RollingTorqueObserver`](super::RollingTorqueObserver).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TorqueObserver<T, F> {
+    filter: LowPass<T>,
+    kt: T,
+    jg: T,
+    friction: F,
+}
+
+impl<T: Real, F: FrictionModel<T>> TorqueObserver<T, F> {
+    /// Validates `params` at `sample_time` and starts from a zero estimate.
+    pub(crate) fn build(
+        params: &ObserverParams<T>,
+        friction: F,
+        sample_time: T,
+    ) -> Result<Self, Error> {
+        Ok(Self {
+            filter: params.filter(sample_time)?,
+            kt: params.torque_constant,
+            jg: params.inertia * params.cutoff,
+            friction,
+        })
+    }
+
+    /// Takes one sample of armature current `current` (A) and shaft speed `speed` (rad/s).
+    ///
+    /// # Errors
+    /// A sample that is not finite, or that would make the estimate overflow, is refused with
+    /// [`Error::NonFinite`] naming `"current"`, `"speed"` or `"estimate"`; the state keeps its
+    /// last good value and the next good sample continues from there.
+    #[inline]
+    pub fn step(&mut self, current: T, speed: T) -> Result<ObserverOutput<T>, Error> {
+        // the public single step: in a loop the compiler hoists this choice out of it
+        let out = if self.filter.has_prev() {
+            self.compute_with::<true>(current, speed)
+        } else {
+            self.compute_with::<false>(current, speed)
+        };
+        // one test covers all: a non-finite current or speed, or an overflow in u or y,
+        // makes the torque non-finite (b0 > 0 is guaranteed by the filter's validation)
+        if finite_fast(out.torque) {
+            self.commit(&out);
+            Ok(out)
+        } else {
+            Err(refusal(current, speed))
+        }
+    }
+
+    /// The step's arithmetic without the check; the output may be committed only if its
+    /// `torque` is finite.
+    #[inline(always)]
+    pub(crate) fn compute(&self, current: T, speed: T) -> ObserverOutput<T> {
+        self.compute_with::<true>(current, speed)
+    }
+
+    /// [`compute`](Self::compute); `PREV = false` is only for a filter without a u[k−1] term.
+    #[inline(always)]
+    fn compute_with<const PREV: bool>(&self, current: T, speed: T) -> ObserverOutput<T> {
+        let friction = self.friction.torque(speed);
+        let inertia_term = self.jg * speed;
+        let u = self.kt * current + (inertia_term - friction);
+        let y = if PREV {
+            self.filter.peek(u)
+        } else {
+            self.filter.peek_without_prev(u)
+        };
+        ObserverOutput {
+            torque: y - inertia_term,
+            filter_input: u,
+            filtered: y,
+            inertia_term,
+            friction,
+        }
+    }
+
+    /// Takes in a sample whose output came from [`compute`](Self::compute) and was checked.
+    #[inline(always)]
+    pub(crate) fn commit(&mut self, out: &ObserverOutput<T>) {
+        self.filter.commit(out.filter_input, out.filtered);
+    }
+
+    /// The last estimate at `speed` (rad/s), N·m: the output of the last accepted step.
+    pub fn estimate(&self, speed: T) -> T {
+        self.filter.output() - self.jg * speed
+    }
+
+    /// Starts bumplessly at a known `torque` (N·m) while turning at `speed` (rad/s): the
+    /// state is set to the steady state of that operating point.
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] naming `"torque"` or `"speed"`.
+    pub fn set_estimate(&mut self, torque: T, speed: T) -> Result<(), Error> {
+        finite(torque, "torque")?;
+        finite(speed, "speed")?;
+        self.filter
+            .set_output(torque + self.jg * speed)
+            .map_err(|_| Error::NonFinite { name: "torque" })
+    }
+
+    /// Back to a zero estimate at standstill.
+    pub fn reset(&mut self) {
+        self.filter.reset();
+    }
+
+    /// The running state: the Q-filter's last output y (N·m) and input u.
+    pub fn state(&self) -> LowPassState<T> {
+        self.filter.state()
+    }
+
+    /// The discretised Q-filter.
+    pub fn filter(&self) -> &LowPass<T> {
+        &self.filter
+    }
+
+    /// The friction model removed inside the filter.
+    pub fn friction_model(&self) -> &F {
+        &self.friction
+    }
+}
+
+/// The error for a refused sample: the first non-finite input, else the estimate overflowed.
+#[cold]
+pub(crate) fn refusal<T: Real>(current: T, speed: T) -> Error {
+    if !current.is_finite() {
+        Error::NonFinite { name: "current" }
+    } else if !speed.is_finite() {
+        Error::NonFinite { name: "speed" }
+    } else {
+        Error::NonFinite { name: "estimate" }
+    }
+}
