@@ -111,7 +111,7 @@ impl<T: Real> Raw<T> {
         let (a, b0, b1) = terrain_observer::LowPass::new(p.observer.cutoff, ts, p.observer.method)
             .unwrap()
             .coefficients();
-        let ((a0, b00, b10), (a1, b01, b11)) = ((a, b0, b1), (a, b0, b1));
+
         let t = &p.torque;
         let den = t.derivative_time_constant + ts;
         let tp = &p.terrain;
@@ -119,9 +119,9 @@ impl<T: Real> Raw<T> {
         let [ml, mr] = &p.motors;
         let eps = T::one() / p.observer.friction_epsilon;
         Raw {
-            na: [-a0, -a1],
-            b0: [b00, b01],
-            b1: [b10, b11],
+            na: [-a, -a],
+            b0: [b0, b0],
+            b1: [b1, b1],
             kt: [ml.torque_constant, mr.torque_constant],
             jg: [
                 ml.inertia * p.observer.cutoff,

@@ -11,7 +11,7 @@
 //! ```
 
 use crate::error::{Error, positive};
-use crate::real::Real;
+use crate::real::{Real, c};
 
 /// One driven wheel: its radius, its gearbox and the load it carries.
 ///
@@ -48,7 +48,7 @@ impl<T: Real> Wheel<T> {
 
     /// The motor speed n·v/r (rad/s) that rolls the wheel at `speed` v (m/s) without slip.
     pub fn motor_speed(&self, speed: T) -> T {
-        speed * self.gear_ratio / self.radius
+        speed * (self.gear_ratio / self.radius)
     }
 }
 
@@ -73,6 +73,26 @@ pub struct Geometry<T> {
 }
 
 impl<T: Real> Geometry<T> {
+    /// The simulated platform: wheels of 0.05 m radius behind 10:1 gearboxes, half track
+    /// 0.1 m, and 13 N on each driven wheel (the simulated robot puts 13.24 N there; a user
+    /// would know it to a few percent).
+    ///
+    /// ```
+    /// use terrain_observer::Geometry;
+    /// let g = Geometry::<f64>::platform();
+    /// assert_eq!(g.wheel.motor_speed(0.3), 60.0);
+    /// ```
+    pub fn platform() -> Self {
+        Geometry {
+            wheel: Wheel {
+                radius: c(0.05),
+                gear_ratio: c(10.0),
+                normal_load: c(13.0),
+            },
+            half_track: c(0.1),
+        }
+    }
+
     /// Checks every field.
     ///
     /// # Errors
@@ -106,14 +126,16 @@ impl<T: Real> Geometry<T> {
 mod tests {
     use super::*;
 
+    const WHEEL: Wheel<f64> = Wheel {
+        radius: 0.05,
+        gear_ratio: 10.0,
+        normal_load: 13.0,
+    };
+
     #[test]
     fn a_straight_path_gives_both_wheels_the_same_reference() {
         let g = Geometry {
-            wheel: Wheel {
-                radius: 0.05_f64,
-                gear_ratio: 10.0,
-                normal_load: 13.0,
-            },
+            wheel: WHEEL,
             half_track: 0.1,
         };
         assert_eq!(g.wheel_references(0.3, 0.0), (60.0, 60.0));
@@ -123,11 +145,7 @@ mod tests {
 
     #[test]
     fn every_bad_field_is_named() {
-        let w = Wheel {
-            radius: 0.05_f64,
-            gear_ratio: 10.0,
-            normal_load: 13.0,
-        };
+        let w = WHEEL;
         let bad = |g: Geometry<f64>| g.validate().unwrap_err();
         let g = Geometry {
             wheel: w,

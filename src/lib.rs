@@ -7,7 +7,7 @@
 #[cfg(all(test, not(feature = "std")))]
 extern crate std;
 
-// The floors, from the ground up (a module uses only the ones above it in this list):
+// The floors, from the ground up (a module uses only the ones before it in this list):
 // real, error, friction · discretise, geometry · motor · observer · torque_diff, speed,
 // terrain · drive · sim
 mod real;

@@ -11,8 +11,8 @@
 //!
 //! Sign convention: positive `T_load` opposes positive rotation (it is subtracted from the
 //! motor torque `Kt i`). Coulomb friction `C·sgn(ω)` is not part of the linear model; a
-//! simulation adds it to the load through [`MotorParams::friction`] (with B set to 0 there,
-//! since the linear model already holds it).
+//! simulation adds `C·sgn_ε(ω)` to the load (only the Coulomb part: the linear model
+//! already holds B ω); [`MotorParams::friction`] gives the whole curve.
 
 use nalgebra::Matrix2;
 

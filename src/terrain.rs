@@ -137,7 +137,10 @@ impl<T: Real> TerrainEstimator<T> {
         Ok(Self {
             params,
             normal_load: wheel.normal_load,
-            to_coefficient: wheel.gear_ratio / (wheel.radius * wheel.normal_load),
+            to_coefficient: finite(
+                wheel.gear_ratio / (wheel.radius * wheel.normal_load),
+                "normal_load",
+            )?,
             dwell_samples,
             surface: Surface::Unknown,
             pending: Surface::Unknown,

@@ -225,7 +225,7 @@ fn steps<T: Real>(samples: &[[T; 3]], m: u8) -> Result<(), TestCaseError> {
         let abd = [a, b, d];
         let i: [T; LANES] = core::array::from_fn(|m| abd[m % 3]);
         let w: [T; LANES] = core::array::from_fn(|m| abd[(m / 3 + m + 1) % 3]);
-        let before = *bank.states();
+        let before = *bank.state();
         let mut out = [T::zero(); LANES];
         let all_ok = bank.step(&i, &w, &mut out);
         let mut twins_ok = true;
@@ -235,7 +235,7 @@ fn steps<T: Real>(samples: &[[T; 3]], m: u8) -> Result<(), TestCaseError> {
                 Err(_) => {
                     twins_ok = false;
                     prop_assert!(!out[m].is_finite());
-                    prop_assert_eq!(bank.states()[m], before[m]);
+                    prop_assert_eq!(bank.state()[m], before[m]);
                 }
             }
         }

@@ -22,7 +22,7 @@ fn obs(method: Discretisation) -> ObserverParams<f64> {
     ObserverParams::from_motor(&motor1(), G, method)
 }
 
-/// κ of the dob module docs: the discrete filter's gain on J_n·G·ω's ramp.
+/// κ of the `observer::disturbance` module docs: the discrete filter's gain on J_n·G·ω's ramp.
 fn kappa(method: Discretisation) -> f64 {
     let x = G * TS;
     match method {

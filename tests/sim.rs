@@ -149,7 +149,7 @@ fn runs_are_reproducible_from_their_seed() {
 /// A left nominal motor whose torque constant is 20 % high (and the right one 20 % low) biases
 /// the observers and makes the algorithm steer the robot further off than no algorithm;
 /// measuring the torque-difference offset on the cement before the strip turns that into a
-/// gain again. (The nominal Kt now also sets the load feedforward R_n/Kt_n of the speed loops.)
+/// gain again. (The nominal Kt also sets the speed loops' load feedforward R_n/Kt_n.)
 #[test]
 fn a_calibration_on_uniform_ground_removes_per_wheel_model_bias() {
     let mut sc = Scenario::platform();

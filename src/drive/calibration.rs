@@ -77,11 +77,12 @@ impl<T: Real> OffsetCalibration<T> {
     ///
     /// # Errors
     /// [`Error::OutOfRange`] naming `"calibration"` if it was not started or saw no sample;
-    /// the offset is then unchanged.
+    /// nothing changes then (a started calibration keeps running).
     pub fn finish(&mut self) -> Result<T, Error> {
-        match self.running.take() {
+        match self.running {
             Some((sum, n)) if n > 0 => {
                 self.offset = sum / c::<T>(f64::from(n));
+                self.running = None;
                 Ok(self.offset)
             }
             _ => Err(Error::OutOfRange {
@@ -136,6 +137,7 @@ mod tests {
         cal.set_offset(0.004).unwrap();
         assert!(cal.finish().is_err());
         cal.start();
+        let before = cal;
         assert!(matches!(
             cal.finish(),
             Err(Error::OutOfRange {
@@ -143,7 +145,10 @@ mod tests {
                 ..
             })
         ));
-        assert_eq!(cal.offset(), 0.004);
+        assert_eq!(cal, before);
+        assert!(cal.is_running());
+        cal.step(0.002);
+        assert_eq!(cal.finish(), Ok(0.002));
     }
 
     #[test]

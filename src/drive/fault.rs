@@ -16,7 +16,7 @@
 //! [`FaultParams`]. A limit of 0 switches that check off.
 
 use crate::discretise::Discretisation;
-use crate::error::{Error, non_negative, positive};
+use crate::error::{Error, finite, non_negative, positive};
 use crate::motor::MotorParams;
 use crate::observer::lowpass::{LowPass, LowPassState};
 use crate::real::{Real, finite_fast, samples};
@@ -137,13 +137,12 @@ impl<T: Real> FaultDetector<T> {
             Discretisation::ZeroOrderHold,
         )
         .map_err(|e| e.renamed("cutoff", "residual_cutoff"))?;
+        let inv_back_emf =
+            |m: &MotorParams<T>| finite(T::one() / m.back_emf_constant, "back_emf_constant");
         Ok(Self {
             params,
             resistance: [motors[0].resistance, motors[1].resistance],
-            inv_back_emf: [
-                T::one() / motors[0].back_emf_constant,
-                T::one() / motors[1].back_emf_constant,
-            ],
+            inv_back_emf: [inv_back_emf(&motors[0])?, inv_back_emf(&motors[1])?],
             filters: [filter, filter],
             hold_samples: samples(params.hold_time, sample_time),
             hold: 0,

@@ -34,7 +34,7 @@ pub mod presets;
 use crate::drive::calibration::{CalibrationState, OffsetCalibration};
 use crate::drive::fault::{FaultDetector, FaultSample, FaultState, FaultStatus};
 use crate::drive::params::DriveParams;
-use crate::error::Error;
+use crate::error::{Error, finite};
 use crate::observer::lowpass::LowPassState;
 use crate::observer::rolling::RollingTorqueObserver;
 use crate::observer::torque::ObserverOutput;
@@ -114,7 +114,8 @@ impl<T> DriveOutput<T> {
 }
 
 /// The running state of a [`DriveController`], (left, right) where there are two.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct DriveState<T> {
     /// The observers' Q-filters.
     pub observers: [LowPassState<T>; 2],
@@ -192,7 +193,7 @@ impl<T: Real> DriveController<T> {
             calibration: OffsetCalibration::new(),
             correction: true,
             inv_reference_speed: if reference_speed > T::zero() {
-                T::one() / reference_speed
+                finite(T::one() / reference_speed, "correction_reference_speed")?
             } else {
                 T::zero()
             },
@@ -380,6 +381,15 @@ impl<T: Real> DriveController<T> {
     }
 
     /// The running state of every part.
+    ///
+    /// ```
+    /// use terrain_observer::{DriveController, DriveInput, DriveParams};
+    /// let mut drive = DriveController::new(DriveParams::<f64>::platform_default())?;
+    /// drive.step(&DriveInput { speed_reference: 0.2, ..Default::default() })?;
+    /// // 40 rad/s short: the integrators took Ki·Ts·e = 3 · 1e-3 · 40 V
+    /// approx::assert_relative_eq!(drive.state().speed[0].integral, 0.12, max_relative = 1e-12);
+    /// # Ok::<(), terrain_observer::Error>(())
+    /// ```
     pub fn state(&self) -> DriveState<T> {
         DriveState {
             observers: [self.observers[0].state(), self.observers[1].state()],

@@ -24,6 +24,13 @@ use crate::terrain::TerrainParams;
 use crate::torque_diff::{ErrorMode, Side, TorqueDiffParams};
 
 /// The rolling torque observers' tuning (the same on both wheels).
+///
+/// ```
+/// use terrain_observer::{Discretisation, ObserverTuning};
+/// let t = ObserverTuning { cutoff: 10.0_f64, method: Discretisation::Tustin, friction_epsilon: 0.5, remove_coulomb: true };
+/// assert!(t.validate().is_ok());
+/// assert!(ObserverTuning { friction_epsilon: -1.0, ..t }.validate().is_err());
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ObserverTuning<T> {
@@ -38,6 +45,13 @@ pub struct ObserverTuning<T> {
 }
 
 /// The PI speed loops' tuning (the same on both wheels).
+///
+/// ```
+/// use terrain_observer::SpeedTuning;
+/// let t = SpeedTuning { kp: 0.15_f64, ki: 3.0, voltage_min: -12.0, voltage_max: 12.0, load_feedforward: true };
+/// assert!(t.validate().is_ok());
+/// assert!(SpeedTuning { voltage_max: -12.0, ..t }.validate().is_err());
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct SpeedTuning<T> {
@@ -51,6 +65,38 @@ pub struct SpeedTuning<T> {
     pub voltage_max: T,
     /// Whether the observed load torque is fed forward with R_n/Kt_n.
     pub load_feedforward: bool,
+}
+
+impl<T: Real> ObserverTuning<T> {
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] or [`Error::NonPositive`] naming `"cutoff"`; [`Error::NonFinite`]
+    /// or [`Error::Negative`] naming `"friction_epsilon"`.
+    pub fn validate(&self) -> Result<(), Error> {
+        positive(self.cutoff, "cutoff")?;
+        non_negative(self.friction_epsilon, "friction_epsilon")?;
+        Ok(())
+    }
+}
+
+impl<T: Real> SpeedTuning<T> {
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] or [`Error::Negative`] naming `"kp"` or `"ki"`;
+    /// [`Error::NonFinite`] naming a limit; [`Error::OutOfRange`] naming `"voltage_max"` if it
+    /// is not above `voltage_min`.
+    pub fn validate(&self) -> Result<(), Error> {
+        SpeedParams {
+            kp: self.kp,
+            ki: self.ki,
+            feedforward: T::zero(),
+            voltage_min: self.voltage_min,
+            voltage_max: self.voltage_max,
+        }
+        .validate()
+    }
 }
 
 /// Settings of a [`DriveController`](super::DriveController) (see the [module docs](self)).
@@ -188,6 +234,9 @@ impl<T: Real> DriveParams<T> {
         for m in &self.motors {
             m.validate()?;
         }
+        self.observer.validate()?;
+        self.speed.validate()?;
+        // what the motors add to the tuning (J_n·G, R_n/Kt_n) must be finite too
         for side in [Side::Left, Side::Right] {
             self.observer_params(side).validate()?;
             self.friction(side).validate()?;
@@ -245,7 +294,7 @@ impl<T: Real> DriveParams<T> {
 }
 
 /// The array index of a wheel: 0 left, 1 right.
-pub(crate) fn index(side: Side) -> usize {
+fn index(side: Side) -> usize {
     match side {
         Side::Left => 0,
         Side::Right => 1,
@@ -255,17 +304,9 @@ pub(crate) fn index(side: Side) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::Wheel;
 
     fn geometry() -> Geometry<f64> {
-        Geometry {
-            wheel: Wheel {
-                radius: 0.05,
-                gear_ratio: 10.0,
-                normal_load: 13.0,
-            },
-            half_track: 0.1,
-        }
+        Geometry::platform()
     }
 
     #[test]
@@ -312,6 +353,14 @@ mod tests {
             ),
             Err(Error::NonPositive {
                 name: "sample_time"
+            })
+        );
+        let mut p = DriveParams::<f64>::platform_default();
+        p.observer.friction_epsilon = f64::NAN;
+        assert_eq!(
+            p.validate(),
+            Err(Error::NonFinite {
+                name: "friction_epsilon"
             })
         );
         let mut p = DriveParams::<f64>::platform_default();

@@ -2,30 +2,9 @@
 //! drive.
 
 use crate::drive::params::DriveParams;
-use crate::geometry::{Geometry, Wheel};
+use crate::geometry::Geometry;
 use crate::motor::MotorParams;
 use crate::real::{Real, c};
-
-impl<T: Real> Geometry<T> {
-    /// The simulated platform: wheels of 0.05 m radius behind 10:1 gearboxes, half track
-    /// 0.1 m, 13 N on each wheel (a 2.65 kg robot).
-    ///
-    /// ```
-    /// use terrain_observer::Geometry;
-    /// let g = Geometry::<f64>::platform();
-    /// assert_eq!(g.wheel.motor_speed(0.3), 60.0);
-    /// ```
-    pub fn platform() -> Self {
-        Geometry {
-            wheel: Wheel {
-                radius: c(0.05),
-                gear_ratio: c(10.0),
-                normal_load: c(13.0),
-            },
-            half_track: c(0.1),
-        }
-    }
-}
 
 impl<T: Real> DriveParams<T> {
     /// Settings for the simulated platform of the `sim` module and the examples:

@@ -122,8 +122,9 @@ impl<T: Real, const N: usize> DisturbanceObserverBank<T, N> {
         all_ok
     }
 
-    /// The filter state y (N·m) of every lane: a lane's estimate at speed ω is y − J_n·G·ω.
-    pub fn states(&self) -> &[T; N] {
+    /// The running state: the filter state y (N·m) of every lane (a lane's estimate at speed
+    /// ω is y − J_n·G·ω).
+    pub fn state(&self) -> &[T; N] {
         self.current().0
     }
 
@@ -230,7 +231,7 @@ mod tests {
     use super::*;
     use crate::discretise::Discretisation;
     use crate::motor::MotorParams;
-    use crate::observer::DisturbanceObserver;
+    use crate::observer::disturbance::DisturbanceObserver;
 
     /// Lanes of a bank against one observer each, for every method: bit-identical estimates,
     /// refused lanes (NaN, infinity, overflow) left as they were, the others stepped, and the
@@ -277,7 +278,7 @@ mod tests {
                         }
                     }
                     let y = single[m].state().output;
-                    assert_eq!(bank.states()[m], y, "{method:?} step {k} lane {m}");
+                    assert_eq!(bank.state()[m], y, "{method:?} step {k} lane {m}");
                 }
                 assert_eq!(ok, all, "{method:?} step {k}");
             }
@@ -308,6 +309,6 @@ mod tests {
         let t = one.step(f64::MAX / 4.0, 0.0).unwrap().torque;
         assert!(t.is_finite() && t > f64::MAX / 5.0);
         assert!(torque.iter().all(|&x| x == t));
-        assert!(bank.states().iter().all(|&y| y == t));
+        assert!(bank.state().iter().all(|&y| y == t));
     }
 }

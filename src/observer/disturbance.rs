@@ -63,7 +63,7 @@ impl<T: Real> DisturbanceObserver<T> {
     /// See [`ObserverParams::validate`]; [`Error::NonPositive`] or [`Error::NonFinite`]
     /// naming `"sample_time"`; [`Error::Unstable`] for forward Euler with `G·Ts ≥ 2`.
     pub fn new(params: ObserverParams<T>, sample_time: T) -> Result<Self, Error> {
-        Self::build(&params, NoFriction, sample_time)
+        Self::with_friction(params, NoFriction, sample_time)
     }
 }
 

@@ -10,8 +10,8 @@
 //! - [`rolling`]: the rolling torque observer (the motor's friction removed: T̂ = T_load);
 //! - [`bank`]: many identical disturbance observers stepped in lockstep.
 //!
-//! Every observer is built as `X::new(params, …, sample_time)` and has `step`, `reset`,
-//! `state` and `estimate`.
+//! Every observer is built as `X::new(params, …, sample_time)` and has `step`, `reset` and
+//! `state`; the single observers also `estimate` and `set_estimate`.
 
 pub mod bank;
 pub mod disturbance;

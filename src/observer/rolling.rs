@@ -52,7 +52,7 @@ impl<T: Real> RollingTorqueObserver<T> {
         sample_time: T,
     ) -> Result<Self, Error> {
         let curve = friction.curve()?;
-        Self::build(&params, curve, sample_time)
+        Self::with_friction(params, curve, sample_time)
     }
 
     /// The friction model it removes.
@@ -66,7 +66,7 @@ mod tests {
     use super::*;
     use crate::discretise::Discretisation;
     use crate::motor::MotorParams;
-    use crate::observer::DisturbanceObserver;
+    use crate::observer::disturbance::DisturbanceObserver;
     use approx::assert_relative_eq;
 
     const TS: f64 = 1e-3;

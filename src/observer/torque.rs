@@ -127,7 +127,25 @@ impl<T: Real> FrictionModel<T> for FrictionCurve<T> {
 
 /// A derivative-free torque observer removing the friction model `F` (see the
 /// [module docs](self)); use it through [`DisturbanceObserver`](super::DisturbanceObserver)
-/// or [`RollingTorqueObserver`](super::RollingTorqueObserver).
+/// or [`RollingTorqueObserver`](super::RollingTorqueObserver), or with a friction model of
+/// your own through [`with_friction`](Self::with_friction).
+///
+/// ```
+/// use terrain_observer::{Discretisation, FrictionModel, ObserverParams, TorqueObserver};
+/// // a quadratic (fan-like) drag as the friction to remove: T_f = k·ω·|ω|
+/// #[derive(Clone, Copy)]
+/// struct Drag(f64);
+/// impl FrictionModel<f64> for Drag {
+///     fn torque(&self, w: f64) -> f64 { self.0 * w * w.abs() }
+/// }
+/// let p = ObserverParams { torque_constant: 0.1, inertia: 1e-3, cutoff: 100.0, method: Discretisation::Tustin };
+/// let mut obs = TorqueObserver::with_friction(p, Drag(1e-5), 1e-3)?;
+/// // 20 rad/s with 0.05 A: Kt i = 5 mN·m, of which k ω² = 4 mN·m is drag
+/// let mut out = obs.step(0.05, 20.0)?;
+/// for _ in 0..500 { out = obs.step(0.05, 20.0)?; }
+/// approx::assert_relative_eq!(out.torque, 1e-3, max_relative = 1e-9);
+/// # Ok::<(), terrain_observer::Error>(())
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TorqueObserver<T, F> {
     filter: LowPass<T>,
@@ -137,9 +155,14 @@ pub struct TorqueObserver<T, F> {
 }
 
 impl<T: Real, F: FrictionModel<T>> TorqueObserver<T, F> {
-    /// Validates `params` at `sample_time` and starts from a zero estimate.
-    pub(crate) fn build(
-        params: &ObserverParams<T>,
+    /// An observer that removes `friction` inside its filter, with `params` at `sample_time`
+    /// (s), starting from a zero estimate.
+    ///
+    /// # Errors
+    /// See [`ObserverParams::validate`]; [`Error::NonPositive`] or [`Error::NonFinite`]
+    /// naming `"sample_time"`; [`Error::Unstable`] for forward Euler with `G·Ts ≥ 2`.
+    pub fn with_friction(
+        params: ObserverParams<T>,
         friction: F,
         sample_time: T,
     ) -> Result<Self, Error> {

@@ -33,8 +33,8 @@
 //! ```
 //!
 //! Why implicit: near standstill on cement k ≈ c1 c2 N / v_ε ≈ 1.4·10⁴ N·s/m and a ≈ 0.62
-//! 1/kg, so h·a·k ≈ 8.6 at h = 1 ms, far past explicit Euler's limit of 2 (the explicit
-//! scheme this replaced needed 4 sub-steps and still rang at the start). The step is stable
+//! 1/kg, so h·a·k ≈ 8.6 at h = 1 ms, far past explicit Euler's limit of 2 (an explicit
+//! scheme needs 4 sub-steps there and still rings at the start). The step is stable
 //! for any h, and a state with Δz = 0 is a fixed point whatever K is, so the slip the model
 //! settles to is not changed by the integrator. The cross term b matters: with the diagonal
 //! alone the wheels' common mode drifts when h·b·k > 1 (≈ 1.15 here). With 1 sub-step the
@@ -48,6 +48,7 @@ use super::map::TerrainMap;
 use crate::discretise::Discretisation;
 use crate::error::{Error, finite, positive};
 use crate::friction::SmoothSign;
+use crate::geometry::Geometry;
 use crate::motor::{Motor, MotorParams, MotorState};
 
 /// Standard gravity, m/s².
@@ -84,12 +85,13 @@ impl RobotParams {
     /// 0.1 m, wheels of 0.05 m radius behind a 10:1 gearbox, the two Table 1 motors in the
     /// documented B reading (they differ, so equal voltages do not drive straight).
     pub fn platform() -> Self {
+        let g = Geometry::<f64>::platform();
         Self {
             mass: 3.0,
             yaw_inertia: 0.04,
-            half_track: 0.1,
-            wheel_radius: 0.05,
-            gear_ratio: 10.0,
+            half_track: g.half_track,
+            wheel_radius: g.wheel.radius,
+            gear_ratio: g.wheel.gear_ratio,
             driven_weight_fraction: 0.9,
             left_motor: MotorParams::platform_motor_1(),
             right_motor: MotorParams::platform_motor_2(),
@@ -388,6 +390,15 @@ impl Robot {
         &self.state
     }
 
+    /// Back to rest at the origin, heading along x.
+    pub fn reset(&mut self) {
+        self.motors.iter_mut().for_each(Motor::reset);
+        self.state = RobotState::default();
+        self.sin_cos = (0.0, 1.0);
+        self.since_sync = 0;
+        self.stiffness = [0.0; 2];
+    }
+
     /// The parameters.
     pub fn params(&self) -> &RobotParams {
         &self.params
@@ -402,7 +413,24 @@ impl Robot {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::{Ground, Patch};
+    use crate::sim::ground::Ground;
+    use crate::sim::map::Patch;
+
+    #[test]
+    fn a_reset_robot_steps_like_a_new_one() {
+        let map = Patch::split(Ground::SAND, Ground::CEMENT);
+        let mut robot = Robot::new(RobotParams::platform(), 1e-3).unwrap();
+        for _ in 0..300 {
+            robot.step(8.0, 4.0, &map).unwrap();
+        }
+        robot.reset();
+        let mut fresh = Robot::new(RobotParams::platform(), 1e-3).unwrap();
+        for _ in 0..50 {
+            robot.step(6.0, 5.0, &map).unwrap();
+            fresh.step(6.0, 5.0, &map).unwrap();
+        }
+        assert_eq!(robot.state(), fresh.state());
+    }
 
     #[test]
     fn the_rotated_sin_cos_stay_those_of_the_heading_while_the_robot_turns() {

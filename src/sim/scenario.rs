@@ -102,6 +102,7 @@ impl Scenario {
     /// A refused setting (robot, controller, a zero `sub_steps`), or a refusal of the
     /// controller or the plant during the run (which a finite plant does not cause).
     pub fn run<M: TerrainMap + ?Sized>(&self, map: &M, trace: bool) -> Result<RunResult, Error> {
+        self.controller.validate()?;
         let ts = self.controller.sample_time;
         if self.sub_steps == 0 {
             return Err(Error::NonPositive { name: "sub_steps" });

@@ -174,6 +174,20 @@ impl Sensors {
         })
     }
 
+    /// Back to the state of [`new`](Self::new): shafts at angle 0, time 0, the noise stream
+    /// from its seed again.
+    pub fn reset(&mut self) {
+        self.rng = ChaCha8Rng::seed_from_u64(self.params.seed);
+        self.counts = [0; 2];
+        self.reported = [0.0; 2];
+        self.time = 0.0;
+    }
+
+    /// The settings.
+    pub fn params(&self) -> &SensorParams {
+        &self.params
+    }
+
     /// Samples both motors; `period` is the time since the last sample (s).
     #[inline]
     pub fn read(&mut self, state: &RobotState, period: f64) -> Measurement {
@@ -256,6 +270,21 @@ mod tests {
             let m = sensors.read(&state, 1e-3);
             assert_eq!(m.left_current, expect, "limit {limit}");
         }
+    }
+
+    #[test]
+    fn a_reset_sensor_reads_like_a_new_one() {
+        let state = RobotState {
+            left_angle: 3.0,
+            ..RobotState::default()
+        };
+        let mut used = Sensors::new(SensorParams::default()).unwrap();
+        for _ in 0..10 {
+            used.read(&state, 1e-3);
+        }
+        used.reset();
+        let mut fresh = Sensors::new(SensorParams::default()).unwrap();
+        assert_eq!(used.read(&state, 1e-3), fresh.read(&state, 1e-3));
     }
 
     #[test]
