@@ -245,24 +245,34 @@ fn one_implicit_sub_step_follows_a_fine_integration_of_the_slip() {
     assert!((a.heading - b.heading).abs() < 1e-3);
 }
 
-/// Settings outside the physical range must not panic the runner (`f64::clamp` would, for a
-/// negative or NaN supply): a NaN supply reaches the controller and is refused by name, a
-/// negative one limits the motors to its magnitude, a zero one stops them.
+/// Settings outside the physical range are refused by name before the run starts (a NaN,
+/// negative or zero supply, a backward calibration window), and never panic the runner.
 #[test]
-fn odd_supply_voltages_are_refused_or_run_without_panicking() {
+fn odd_settings_are_refused_by_name_before_the_run() {
     let run = |v: f64| {
         let mut sc = Scenario::platform();
         sc.supply.voltage = v;
-        sc.supply.sag_voltage = v;
         sc.max_time = 2.0;
         sc.run(&left(), false)
     };
     assert_eq!(
         run(f64::NAN).unwrap_err(),
-        terrain_observer::Error::NonFinite {
-            name: "supply_voltage"
-        }
+        terrain_observer::Error::NonFinite { name: "voltage" }
     );
-    assert!(run(-12.0).unwrap().metrics.x_m > 0.3);
-    assert_eq!(run(0.0).unwrap().metrics.x_m, 0.0);
+    for v in [-12.0, 0.0] {
+        assert_eq!(
+            run(v).unwrap_err(),
+            terrain_observer::Error::NonPositive { name: "voltage" }
+        );
+    }
+    let mut sc = Scenario::platform();
+    sc.calibration = Some((1.0, f64::NAN));
+    assert!(matches!(
+        sc.run(&left(), false),
+        Err(terrain_observer::Error::OutOfRange {
+            name: "calibration",
+            ..
+        })
+    ));
+    assert!(run(12.0).unwrap().metrics.x_m > 0.3);
 }

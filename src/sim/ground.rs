@@ -58,6 +58,7 @@
 //!   would be softer than c2 = 4 (more slip for the same pull). Both numbers move the drift,
 //!   not the method; the sweep of the `sand_cement` example varies the conditions.
 
+use crate::error::{Error, non_negative};
 use crate::friction::SmoothSign;
 
 /// One surface's contact parameters.
@@ -94,6 +95,27 @@ impl Ground {
         c3: 0.0,
         rolling_resistance: 0.25,
     };
+
+    /// Checks every coefficient.
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] or [`Error::Negative`] naming `"c1"`, `"c2"`, `"c3"` or
+    /// `"rolling_resistance"`.
+    ///
+    /// ```
+    /// use terrain_observer::Error;
+    /// use terrain_observer::sim::Ground;
+    /// assert!(Ground::SAND.validate().is_ok());
+    /// let bad = Ground { c2: -1.0, ..Ground::SAND };
+    /// assert_eq!(bad.validate(), Err(Error::Negative { name: "c2" }));
+    /// ```
+    pub fn validate(&self) -> Result<(), Error> {
+        non_negative(self.c1, "c1")?;
+        non_negative(self.c2, "c2")?;
+        non_negative(self.c3, "c3")?;
+        non_negative(self.rolling_resistance, "rolling_resistance")?;
+        Ok(())
+    }
 
     /// The traction coefficient μ(s).
     ///

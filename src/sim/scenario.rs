@@ -6,7 +6,7 @@ use super::robot::{Robot, RobotParams};
 use super::sensors::{SensorParams, Sensors};
 use crate::drive::params::DriveParams;
 use crate::drive::{DriveController, DriveInput};
-use crate::error::{Error, positive};
+use crate::error::{Error, finite, non_negative, positive};
 use crate::real::clamp;
 use crate::terrain::Surface;
 
@@ -65,6 +65,20 @@ impl Supply {
         }
     }
 
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`Error::NonPositive`] or [`Error::NonFinite`] naming `"voltage"` or `"sag_voltage"`
+    /// (a sag to 0 V is refused: use a small positive voltage); [`Error::NonFinite`] naming
+    /// `"sag_from_s"` or `"sag_to_s"`.
+    pub fn validate(&self) -> Result<(), Error> {
+        positive(self.voltage, "voltage")?;
+        positive(self.sag_voltage, "sag_voltage")?;
+        finite(self.sag_from_s, "sag_from_s")?;
+        finite(self.sag_to_s, "sag_to_s")?;
+        Ok(())
+    }
+
     /// The voltage available at time `t` (s).
     pub fn at(&self, t: f64) -> f64 {
         if t >= self.sag_from_s && t < self.sag_to_s {
@@ -96,18 +110,53 @@ impl Scenario {
         }
     }
 
-    /// Runs the scenario over `map`; with `trace`, one [`TraceRow`] per control period.
+    /// Checks every setting: the robot, the sensors, the controller, the supply, and the
+    /// run's own fields.
     ///
     /// # Errors
-    /// A refused setting (robot, controller, a zero `sub_steps`), or a refusal of the
-    /// controller or the plant during the run (which a finite plant does not cause).
-    pub fn run<M: TerrainMap + ?Sized>(&self, map: &M, trace: bool) -> Result<RunResult, Error> {
+    /// The part's error, or [`Error::NonPositive`] naming `"sub_steps"`, `"speed"`,
+    /// `"distance"` or `"max_time"`; [`Error::Negative`] naming `"ramp_time"`;
+    /// [`Error::OutOfRange`] naming `"calibration"` for a window that does not run forward
+    /// from t ≥ 0.
+    ///
+    /// ```
+    /// use terrain_observer::Error;
+    /// use terrain_observer::sim::Scenario;
+    /// assert!(Scenario::platform().validate().is_ok());
+    /// let bad = Scenario { calibration: Some((2.0, 1.0)), ..Scenario::platform() };
+    /// assert!(matches!(bad.validate(), Err(Error::OutOfRange { name: "calibration", .. })));
+    /// ```
+    pub fn validate(&self) -> Result<(), Error> {
+        self.robot.validate()?;
+        self.sensors.validate()?;
         self.controller.validate()?;
-        let ts = self.controller.sample_time;
+        self.supply.validate()?;
         if self.sub_steps == 0 {
             return Err(Error::NonPositive { name: "sub_steps" });
         }
         positive(self.speed, "speed")?;
+        non_negative(self.ramp_time, "ramp_time")?;
+        positive(self.distance, "distance")?;
+        positive(self.max_time, "max_time")?;
+        if let Some((from, to)) = self.calibration {
+            if !(from >= 0.0 && to > from && to.is_finite()) {
+                return Err(Error::OutOfRange {
+                    name: "calibration",
+                    expected: "a window (from, to) with 0 ≤ from < to, finite",
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Runs the scenario over `map`; with `trace`, one [`TraceRow`] per control period.
+    ///
+    /// # Errors
+    /// A refused setting (see [`validate`](Self::validate)), or a refusal of the controller
+    /// or the plant during the run (which a finite plant does not cause).
+    pub fn run<M: TerrainMap + ?Sized>(&self, map: &M, trace: bool) -> Result<RunResult, Error> {
+        self.validate()?;
+        let ts = self.controller.sample_time;
         let h = ts / f64::from(self.sub_steps);
         let mut robot = Robot::new(self.robot, h)?;
         let mut drive = DriveController::new(self.controller)?;
