@@ -1,12 +1,27 @@
-//! Monte Carlo over the sand scenario on every core (rayon): randomised sand strips, speeds,
-//! nominal-model errors and sensor noise, each case run with and without the algorithm.
-//! Prints the distribution of the reduction of the largest lateral deviation (without and
-//! with a calibration of the torque-difference offset on the cement before the strip), the
-//! runs per second, and the scaling from 1 thread to all.
+//! The robustness study: the sand scenario under what a real robot gets wrong, every case
+//! run in every mode, on every core (rayon).
+//!
+//! Each case draws, from its own seeded stream:
+//! - the plant's motors against their datasheet, per wheel: R ±10 %, Kt = Kv ±5 %, B and
+//!   Coulomb C ±30 %, J ±10 % (the controller's nominal motors are always the datasheet:
+//!   `MotorParams::platform_motor_1/2`);
+//! - the motor drivers, per wheel: voltage gain ±3 %, a drop of 0–0.3 V;
+//! - the ground: sand f 0.15–0.35, c1 0.4–0.7, c2 2–8; cement f 0.01–0.03 (the controller's
+//!   gains were tuned on the presets `Ground::SAND` and `Ground::CEMENT`);
+//! - a sand strip of 0.5–2 m starting at 0.6–1.2 m, on either side; 0.15–0.3 m/s;
+//!   4096, 16384 or 65536 counts per revolution; 1–20 mA of current noise.
+//!
+//! The modes: no algorithm (plain speed control), the paper's law with the crate's default
+//! settings, the paper's law after a calibration of the torque-difference offset on the
+//! cement from 1.0 to 1.6 s. Per mode it prints the reduction of the largest lateral deviation
+//! (max|y| without the algorithm / max|y| with it; a run that never arrives counts as 0x) at
+//! 10 % / 50 % / 90 %, the share of cases better than no algorithm, at least 5x and 10x, the
+//! runs that never arrive, and the same plant's drift on uniform cement (median and 90 % of
+//! max|y|, and the share of cases no worse than without the algorithm, within 1 mm).
 //!
 //! ```sh
-//! cargo run --release --example monte_carlo               # 15,000 runs (5,000 cases)
-//! cargo run --release --example monte_carlo -- --runs 2000
+//! cargo run --release --example monte_carlo               # 400 cases
+//! cargo run --release --example monte_carlo -- --cases 2000
 //! ```
 
 use std::time::Instant;
@@ -14,12 +29,47 @@ use std::time::Instant;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
-use terrain_observer::sim::{Ground, Patch, Scenario, SensorParams};
+use terrain_observer::MotorParams;
+use terrain_observer::sim::{Driver, Ground, Patch, Scenario, SensorParams, Uniform};
 
-/// Case `k`'s scenario and map, drawn from its own seeded stream (the same on any thread).
-fn case(k: u64) -> (Scenario, Patch) {
+/// How the controller runs.
+#[derive(Debug, Clone, Copy)]
+enum Mode {
+    None,
+    Paper,
+    Calibrated,
+}
+
+const MODES: [(Mode, &str); 3] = [
+    (Mode::None, "no algorithm"),
+    (Mode::Paper, "paper's law"),
+    (Mode::Calibrated, "paper + calibration"),
+];
+
+/// The plant's motor: the datasheet `m` with each constant off as a real motor's is.
+fn perturbed(m: MotorParams<f64>, rng: &mut ChaCha8Rng) -> MotorParams<f64> {
+    let k = rng.random_range(0.95..1.05);
+    MotorParams {
+        resistance: m.resistance * rng.random_range(0.9..1.1),
+        back_emf_constant: m.back_emf_constant * k,
+        torque_constant: m.torque_constant * k,
+        viscous_friction: m.viscous_friction * rng.random_range(0.7..1.3),
+        coulomb_friction: m.coulomb_friction * rng.random_range(0.7..1.3),
+        inertia: m.inertia * rng.random_range(0.9..1.1),
+        ..m
+    }
+}
+
+/// Case `k`: its scenario (correction on, paper's law), strip and uniform cement.
+fn case(k: u64) -> (Scenario, Patch, Uniform) {
     let mut rng = ChaCha8Rng::seed_from_u64(k);
     let mut sc = Scenario::platform();
+    sc.robot.left_motor = perturbed(sc.robot.left_motor, &mut rng);
+    sc.robot.right_motor = perturbed(sc.robot.right_motor, &mut rng);
+    sc.driver = Driver {
+        gain: [rng.random_range(0.97..1.03), rng.random_range(0.97..1.03)],
+        drop: [rng.random_range(0.0..0.3), rng.random_range(0.0..0.3)],
+    };
     sc.speed = rng.random_range(0.15..0.3);
     sc.sensors = SensorParams {
         counts_per_rev: [4096, 16384, 65536][rng.random_range(0..3)],
@@ -27,94 +77,138 @@ fn case(k: u64) -> (Scenario, Patch) {
         seed: k,
         ..SensorParams::default()
     };
-    // the controller's nominal motors: every constant of each off by up to ±20 %
-    for m in &mut sc.controller.motors {
-        *m = m.map(|x| x * rng.random_range(0.8..1.2));
-    }
-    // the strip starts after 0.6 m, so 1.0–1.6 s (0.3–0.4 m at 0.3 m/s) is on cement
+    let sand = Ground {
+        rolling_resistance: rng.random_range(0.15..0.35),
+        c1: rng.random_range(0.4..0.7),
+        c2: rng.random_range(2.0..8.0),
+        ..Ground::SAND
+    };
+    let cement = Ground {
+        rolling_resistance: rng.random_range(0.01..0.03),
+        ..Ground::CEMENT
+    };
     let from = rng.random_range(0.6..1.2);
     let len = rng.random_range(0.5..2.0);
     let map = if rng.random_bool(0.5) {
-        Patch::left_strip(Ground::CEMENT, Ground::SAND, from, from + len)
+        Patch::left_strip(cement, sand, from, from + len)
     } else {
-        Patch::right_strip(Ground::CEMENT, Ground::SAND, from, from + len)
+        Patch::right_strip(cement, sand, from, from + len)
     };
-    (sc, map)
+    (sc, map, Uniform(cement))
 }
 
-/// The reduction of max|y| for case `k`, without and with calibration (three runs).
-fn reduction(k: u64) -> (f64, f64) {
-    let (sc, map) = case(k);
-    let max_y = |s: Scenario| s.run(&map, false).map(|r| r.metrics.max_lateral_m);
-    let without = max_y(Scenario {
-        correction: false,
-        ..sc
-    });
-    let with = max_y(sc);
-    let calibrated = max_y(Scenario {
-        calibration: Some((1.0, 1.6)),
-        ..sc
-    });
-    match (without, with, calibrated) {
-        (Ok(a), Ok(b), Ok(c)) => (a / b.max(1e-6), a / c.max(1e-6)),
-        _ => (f64::NAN, f64::NAN),
+fn with_mode(sc: Scenario, mode: Mode) -> Scenario {
+    match mode {
+        Mode::None => Scenario {
+            correction: false,
+            ..sc
+        },
+        Mode::Paper => sc,
+        Mode::Calibrated => Scenario {
+            calibration: Some((1.0, 1.6)),
+            ..sc
+        },
     }
 }
 
-fn timed(threads: usize, cases: u64) -> (Vec<(f64, f64)>, f64) {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .expect("thread pool");
-    let t = Instant::now();
-    let r: Vec<(f64, f64)> = pool.install(|| (0..cases).into_par_iter().map(reduction).collect());
-    (r, t.elapsed().as_secs_f64())
+/// One case in every mode: (max|y| on the strip, whether it arrived, max|y| on cement) per
+/// mode.
+type Outcome = Vec<(f64, bool, f64)>;
+
+fn run_case(k: u64) -> Outcome {
+    let (sc, strip, cement) = case(k);
+    MODES
+        .iter()
+        .map(|&(mode, _)| {
+            let s = with_mode(sc, mode);
+            let on_strip = s.run(&strip, false).expect("valid scenario").metrics;
+            let on_cement = s.run(&cement, false).expect("valid scenario").metrics;
+            (
+                on_strip.max_lateral_m,
+                on_strip.reached,
+                on_cement.max_lateral_m,
+            )
+        })
+        .collect()
 }
 
-fn summary(label: &str, mut r: Vec<f64>) {
-    let failed = r.iter().filter(|x| x.is_nan()).count();
-    r.retain(|x| !x.is_nan());
-    r.sort_by(f64::total_cmp);
-    let q = |p: f64| r[((r.len() - 1) as f64 * p).round() as usize];
-    println!(
-        "{label}: reduction of the largest lateral deviation 10 % {:.1}x, median {:.1}x, 90 % {:.1}x; better than without in {:.1} % of cases, at least 5x in {:.1} %; {failed} refused",
-        q(0.1),
-        q(0.5),
-        q(0.9),
-        100.0 * r.iter().filter(|&&x| x > 1.0).count() as f64 / r.len() as f64,
-        100.0 * r.iter().filter(|&&x| x >= 5.0).count() as f64 / r.len() as f64
-    );
+fn quantile(sorted: &[f64], p: f64) -> f64 {
+    sorted[((sorted.len() - 1) as f64 * p).round() as usize]
 }
 
 fn main() {
     let mut args = std::env::args().skip(1);
-    let mut runs = 15_000u64;
+    let mut cases = 400u64;
     while let Some(a) = args.next() {
-        if a == "--runs" {
-            runs = args.next().and_then(|s| s.parse().ok()).expect("--runs N");
+        if a == "--cases" {
+            cases = args.next().and_then(|s| s.parse().ok()).expect("--cases N");
         }
     }
-    let cases = (runs / 3).max(1);
+    let runs = cases * 2 * MODES.len() as u64;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let probe = cases.min(300);
-    let (_, t1) = timed(1, probe);
-    let (_, tn) = timed(cores, probe);
+    let t = Instant::now();
+    let out: Vec<Outcome> = (0..cases).into_par_iter().map(run_case).collect();
+    let secs = t.elapsed().as_secs_f64();
     println!(
-        "scaling on {probe} cases ({} runs): 1 thread {:.0} runs/s, {cores} threads {:.0} runs/s ({:.2}x)",
-        3 * probe,
-        3.0 * probe as f64 / t1,
-        3.0 * probe as f64 / tn,
-        t1 / tn
+        "{cases} cases, {runs} runs in {secs:.2} s on {cores} threads ({:.0} runs/s)",
+        runs as f64 / secs
     );
-    let (r, t) = timed(cores, cases);
     println!(
-        "{} runs ({cases} cases) in {t:.2} s on {cores} threads: {:.0} runs/s",
-        3 * cases,
-        3.0 * cases as f64 / t
+        "{:<22} {:>6} {:>7} {:>6} {:>8} {:>6} {:>6} {:>7}   {:>13} {:>12}",
+        "mode",
+        "10 %",
+        "median",
+        "90 %",
+        "better",
+        ">=5x",
+        ">=10x",
+        "lost",
+        "cement med/90",
+        "cement ok"
     );
-    summary("no calibration", r.iter().map(|x| x.0).collect());
-    summary(
-        "calibrated on cement, 1.0-1.6 s",
-        r.iter().map(|x| x.1).collect(),
+    for (m, &(_, label)) in MODES.iter().enumerate().skip(1) {
+        // a run that never arrives counts as 0x (the plain run's max|y| is its baseline
+        // whether it arrives or not)
+        let mut r: Vec<f64> = out
+            .iter()
+            .map(|c| {
+                if c[m].1 {
+                    c[0].0 / c[m].0.max(1e-6)
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        r.sort_by(f64::total_cmp);
+        let n = r.len() as f64;
+        let share =
+            |f: &dyn Fn(f64) -> bool| 100.0 * r.iter().filter(|&&x| f(x)).count() as f64 / n;
+        let lost = out.iter().filter(|c| !c[m].1).count();
+        let mut cement: Vec<f64> = out.iter().map(|c| c[m].2).collect();
+        cement.sort_by(f64::total_cmp);
+        let ok = 100.0 * out.iter().filter(|c| c[m].2 <= c[0].2 + 1e-3).count() as f64
+            / out.len() as f64;
+        println!(
+            "{label:<22} {:>5.1}x {:>6.1}x {:>5.1}x {:>7.1}% {:>5.1}% {:>5.1}% {:>7}   {:>6.3}/{:<6.3} {:>11.1}%",
+            quantile(&r, 0.1),
+            quantile(&r, 0.5),
+            quantile(&r, 0.9),
+            share(&|x| x > 1.0),
+            share(&|x| x >= 5.0),
+            share(&|x| x >= 10.0),
+            lost,
+            quantile(&cement, 0.5),
+            quantile(&cement, 0.9),
+            ok
+        );
+    }
+    let mut none: Vec<f64> = out.iter().map(|c| c[0].2).collect();
+    none.sort_by(f64::total_cmp);
+    let lost = out.iter().filter(|c| !c[0].1).count();
+    println!(
+        "{:<22} cement max|y| median {:.3} m, 90 % {:.3} m; {lost} strip runs never arrive",
+        "no algorithm",
+        quantile(&none, 0.5),
+        quantile(&none, 0.9)
     );
 }

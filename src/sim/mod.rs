@@ -27,5 +27,5 @@ pub mod sensors;
 pub use ground::{Ground, slip_ratio};
 pub use map::{Patch, TerrainMap, Uniform};
 pub use robot::{Contact, Robot, RobotParams, RobotState};
-pub use scenario::{Metrics, RunResult, Scenario, Supply, TraceRow};
+pub use scenario::{Driver, Metrics, RunResult, Scenario, Supply, TraceRow};
 pub use sensors::{EncoderFault, Measurement, SensorParams, Sensors};

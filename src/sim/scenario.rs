@@ -36,6 +36,60 @@ pub struct Scenario {
     /// A calibration window (start, end) in s, on uniform ground: the controller measures its
     /// torque-difference offset there ([`DriveController::start_calibration`]). `None`: none.
     pub calibration: Option<(f64, f64)>,
+    /// The motor drivers' errors: what reaches each motor is not exactly what was commanded.
+    pub driver: Driver,
+}
+
+/// The motor drivers (H-bridges) of both wheels, (left, right):
+///
+/// ```text
+/// V_motor = clamp(g·V_cmd − d·sgn(V_cmd), ±V_supply)      g: gain (1 = exact), d: drop (V, ≥ 0)
+/// ```
+///
+/// A real bridge loses a few tenths of a volt across its switches and its PWM gain is off by a
+/// few percent; the controller does not know either.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct Driver {
+    /// Voltage gain g of each driver.
+    pub gain: [f64; 2],
+    /// Voltage drop d of each driver, V.
+    pub drop: [f64; 2],
+}
+
+impl Driver {
+    /// Exact drivers: gain 1, no drop.
+    pub const IDEAL: Driver = Driver {
+        gain: [1.0; 2],
+        drop: [0.0; 2],
+    };
+
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] or [`Error::NonPositive`] naming `"gain"`; [`Error::NonFinite`]
+    /// or [`Error::Negative`] naming `"drop"`.
+    pub fn validate(&self) -> Result<(), Error> {
+        for k in 0..2 {
+            positive(self.gain[k], "gain")?;
+            non_negative(self.drop[k], "drop")?;
+        }
+        Ok(())
+    }
+
+    /// The voltage wheel `k` (0 left, 1 right) gets for a command `v` (V), before the supply
+    /// limit: g·v − d·sgn(v), never past zero.
+    ///
+    /// ```
+    /// use terrain_observer::sim::Driver;
+    /// let d = Driver { gain: [1.02, 1.0], drop: [0.3, 0.0] };
+    /// approx::assert_relative_eq!(d.apply(0, 6.0), 1.02 * 6.0 - 0.3);
+    /// assert_eq!(d.apply(0, -0.1), 0.0); // below the drop: nothing
+    /// ```
+    pub fn apply(&self, k: usize, v: f64) -> f64 {
+        let a = (self.gain[k] * v.abs() - self.drop[k]).max(0.0);
+        if v < 0.0 { -a } else { a }
+    }
 }
 
 /// The battery: its voltage, and an optional sag.
@@ -107,6 +161,7 @@ impl Scenario {
             sub_steps: 1,
             supply: Supply::steady(12.0),
             calibration: None,
+            driver: Driver::IDEAL,
         }
     }
 
@@ -131,6 +186,7 @@ impl Scenario {
         self.sensors.validate()?;
         self.controller.validate()?;
         self.supply.validate()?;
+        self.driver.validate()?;
         if self.sub_steps == 0 {
             return Err(Error::NonPositive { name: "sub_steps" });
         }
@@ -197,8 +253,10 @@ impl Scenario {
             })?;
             let (vl, vr) = out.voltages();
             let vs = self.supply.at(t);
-            let vs = vs.abs();
-            let (vl, vr) = (clamp(vl, -vs, vs), clamp(vr, -vs, vs));
+            let (vl, vr) = (
+                clamp(self.driver.apply(0, vl), -vs, vs),
+                clamp(self.driver.apply(1, vr), -vs, vs),
+            );
             let before = *robot.state();
             let mut sub_step = |robot: &mut Robot| {
                 let s = robot.state();
