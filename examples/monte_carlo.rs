@@ -29,8 +29,8 @@ use std::time::Instant;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
-use terrain_observer::MotorParams;
 use terrain_observer::sim::{Driver, Ground, Patch, Scenario, SensorParams, Uniform};
+use terrain_observer::{DriveParams, MotorParams};
 
 /// How the controller runs.
 #[derive(Debug, Clone, Copy)]
@@ -38,12 +38,16 @@ enum Mode {
     None,
     Paper,
     Calibrated,
+    RobustPaperGain,
+    Robust,
 }
 
-const MODES: [(Mode, &str); 3] = [
+const MODES: [(Mode, &str); 5] = [
     (Mode::None, "no algorithm"),
     (Mode::Paper, "paper's law"),
     (Mode::Calibrated, "paper + calibration"),
+    (Mode::RobustPaperGain, "robust, paper's PD"),
+    (Mode::Robust, "robust, slip model"),
 ];
 
 /// The plant's motor: the datasheet `m` with each constant off as a real motor's is.
@@ -61,7 +65,7 @@ fn perturbed(m: MotorParams<f64>, rng: &mut ChaCha8Rng) -> MotorParams<f64> {
 }
 
 /// Case `k`: its scenario (correction on, paper's law), strip and uniform cement.
-fn case(k: u64) -> (Scenario, Patch, Uniform) {
+fn case(k: u64) -> (Scenario, Patch, Uniform, Ground) {
     let mut rng = ChaCha8Rng::seed_from_u64(k);
     let mut sc = Scenario::platform();
     sc.robot.left_motor = perturbed(sc.robot.left_motor, &mut rng);
@@ -94,7 +98,7 @@ fn case(k: u64) -> (Scenario, Patch, Uniform) {
     } else {
         Patch::right_strip(cement, sand, from, from + len)
     };
-    (sc, map, Uniform(cement))
+    (sc, map, Uniform(cement), sand)
 }
 
 fn with_mode(sc: Scenario, mode: Mode) -> Scenario {
@@ -108,16 +112,42 @@ fn with_mode(sc: Scenario, mode: Mode) -> Scenario {
             calibration: Some((1.0, 1.6)),
             ..sc
         },
+        Mode::RobustPaperGain => Scenario {
+            controller: DriveParams {
+                slip: None,
+                ..sc.controller.robust()
+            },
+            ..sc
+        },
+        Mode::Robust => Scenario {
+            controller: sc.controller.robust(),
+            ..sc
+        },
     }
 }
 
-/// One case in every mode: (max|y| on the strip, whether it arrived, max|y| on cement) per
-/// mode.
-type Outcome = Vec<(f64, bool, f64)>;
+/// One case: the true slip of its sand over the slip the robust mode's traction model
+/// assumes for it, its speed, and in every mode (max|y| on the strip, whether it arrived,
+/// max|y| on cement).
+struct Outcome {
+    slip_ratio: f64,
+    speed: f64,
+    runs: Vec<(f64, bool, f64)>,
+}
+
+impl std::ops::Index<usize> for Outcome {
+    type Output = (f64, bool, f64);
+    fn index(&self, m: usize) -> &Self::Output {
+        &self.runs[m]
+    }
+}
 
 fn run_case(k: u64) -> Outcome {
-    let (sc, strip, cement) = case(k);
-    MODES
+    let (sc, strip, cement, sand) = case(k);
+    let f = sand.rolling_resistance;
+    let model = Ground::SAND.slip_for(f).unwrap_or(1.0);
+    let slip_ratio = sand.slip_for(f).unwrap_or(1.0) / model;
+    let runs = MODES
         .iter()
         .map(|&(mode, _)| {
             let s = with_mode(sc, mode);
@@ -129,7 +159,33 @@ fn run_case(k: u64) -> Outcome {
                 on_cement.max_lateral_m,
             )
         })
-        .collect()
+        .collect();
+    Outcome {
+        slip_ratio,
+        speed: sc.speed,
+        runs,
+    }
+}
+
+/// Median reduction of mode `m` over the cases that `keep` selects.
+fn median_of(out: &[Outcome], m: usize, keep: impl Fn(&Outcome) -> bool) -> (f64, usize) {
+    let mut r: Vec<f64> = out
+        .iter()
+        .filter(|c| keep(c))
+        .map(|c| {
+            if c[m].1 {
+                c[0].0 / c[m].0.max(1e-6)
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    r.sort_by(f64::total_cmp);
+    if r.is_empty() {
+        (f64::NAN, 0)
+    } else {
+        (quantile(&r, 0.5), r.len())
+    }
 }
 
 fn quantile(sorted: &[f64], p: f64) -> f64 {
@@ -138,16 +194,21 @@ fn quantile(sorted: &[f64], p: f64) -> f64 {
 
 fn main() {
     let mut args = std::env::args().skip(1);
-    let mut cases = 400u64;
+    let (mut cases, mut first) = (400u64, 0u64);
     while let Some(a) = args.next() {
-        if a == "--cases" {
-            cases = args.next().and_then(|s| s.parse().ok()).expect("--cases N");
+        match a.as_str() {
+            "--cases" => cases = args.next().and_then(|s| s.parse().ok()).expect("--cases N"),
+            "--first" => first = args.next().and_then(|s| s.parse().ok()).expect("--first K"),
+            _ => panic!("usage: monte_carlo [--cases N] [--first K]"),
         }
     }
     let runs = cases * 2 * MODES.len() as u64;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let t = Instant::now();
-    let out: Vec<Outcome> = (0..cases).into_par_iter().map(run_case).collect();
+    let out: Vec<Outcome> = (first..first + cases)
+        .into_par_iter()
+        .map(run_case)
+        .collect();
     let secs = t.elapsed().as_secs_f64();
     println!(
         "{cases} cases, {runs} runs in {secs:.2} s on {cores} threads ({:.0} runs/s)",
@@ -211,4 +272,27 @@ fn main() {
         quantile(&none, 0.5),
         quantile(&none, 0.9)
     );
+    // where the robust mode's traction model is wrong: the sand's true slip at its resistance
+    // over the slip the model (the `Ground::SAND` curve) assumes
+    let robust = MODES.len() - 1;
+    let bands: [(f64, f64); 4] = [(0.0, 0.6), (0.6, 0.8), (0.8, 1.2), (1.2, 9.0)];
+    let parts: Vec<String> = bands
+        .iter()
+        .map(|&(lo, hi)| {
+            let (m, n) = median_of(&out, robust, |c| c.slip_ratio >= lo && c.slip_ratio < hi);
+            format!("{lo:.1}-{hi:.1}: {m:.1}x ({n})")
+        })
+        .collect();
+    println!(
+        "robust mode by true/assumed slip: median (cases) {}",
+        parts.join(", ")
+    );
+    let parts: Vec<String> = [(0.15, 0.2), (0.2, 0.25), (0.25, 0.3)]
+        .iter()
+        .map(|&(lo, hi)| {
+            let (m, n) = median_of(&out, robust, |c| c.speed >= lo && c.speed < hi);
+            format!("{lo:.2}-{hi:.2} m/s: {m:.1}x ({n})")
+        })
+        .collect();
+    println!("robust mode by speed: median (cases) {}", parts.join(", "));
 }

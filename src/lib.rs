@@ -8,13 +8,14 @@
 extern crate std;
 
 // The floors, from the ground up (a module uses only the ones before it in this list):
-// real, error, friction · discretise, geometry · motor · observer · torque_diff, speed,
+// real, error, friction, rls · discretise, geometry · motor · observer · torque_diff, speed,
 // terrain · drive · sim
 mod real;
 
 mod error;
 
 pub mod friction;
+pub mod rls;
 
 pub mod discretise;
 pub mod geometry;
@@ -33,9 +34,14 @@ pub mod drive;
 pub mod sim;
 
 pub use discretise::{ContinuousStateSpace, DiscreteStateSpace, Discretisation};
+pub use drive::baseline::{
+    BaselineLearner, BaselineOutput, BaselineParams, BaselinePhase, BaselineState,
+};
 pub use drive::calibration::{CalibrationState, OffsetCalibration};
 pub use drive::fault::{FaultDetector, FaultParams, FaultSample, FaultState, FaultStatus};
+pub use drive::heading::{HeadingHold, HeadingOutput, HeadingParams, HeadingState};
 pub use drive::params::{DriveParams, ObserverTuning, SpeedTuning};
+pub use drive::slip::{SlipModel, SlipParams, TractionCurve};
 pub use drive::{DriveController, DriveInput, DriveOutput, DriveState, WheelOutput};
 pub use error::Error;
 pub use friction::{Friction, FrictionCurve, SmoothSign, smooth_sign};
@@ -46,6 +52,7 @@ pub use observer::{
     ObserverOutput, ObserverParams, RollingTorqueObserver, TorqueObserver,
 };
 pub use real::Real;
+pub use rls::{Rls, RlsOutput, RlsParams, RlsState};
 pub use speed::{SpeedController, SpeedOutput, SpeedParams, SpeedState};
 pub use terrain::{Surface, TerrainEstimator, TerrainOutput, TerrainParams, TerrainState};
 pub use torque_diff::{

@@ -26,14 +26,20 @@
 //! A step is all or nothing: if any part refuses the sample (a non-finite current, speed or
 //! reference), no state changes and the error names the input.
 
+pub mod baseline;
 pub mod calibration;
 pub mod fault;
+pub mod heading;
 pub mod params;
 pub mod presets;
+pub mod slip;
 
+use crate::drive::baseline::{BaselineLearner, BaselineOutput, BaselinePhase, BaselineState};
 use crate::drive::calibration::{CalibrationState, OffsetCalibration};
 use crate::drive::fault::{FaultDetector, FaultSample, FaultState, FaultStatus};
+use crate::drive::heading::{HeadingHold, HeadingOutput, HeadingState};
 use crate::drive::params::DriveParams;
+use crate::drive::slip::SlipModel;
 use crate::error::{Error, finite};
 use crate::observer::lowpass::LowPassState;
 use crate::observer::rolling::RollingTorqueObserver;
@@ -93,6 +99,10 @@ pub struct DriveOutput<T> {
     pub correction_enabled: bool,
     /// The fault detection's signals.
     pub faults: FaultStatus<T>,
+    /// The baseline identification's signals (robust mode).
+    pub baseline: Option<BaselineOutput<T>>,
+    /// The heading loop's signals (robust mode).
+    pub heading: Option<HeadingOutput<T>>,
 }
 
 impl<T> DriveOutput<T> {
@@ -133,6 +143,10 @@ pub struct DriveState<T> {
     pub last_voltage: [T; 2],
     /// Whether the correction is switched on.
     pub correction: bool,
+    /// The baseline identification (robust mode).
+    pub baseline: Option<BaselineState<T>>,
+    /// The heading loop (robust mode).
+    pub heading: Option<HeadingState<T>>,
 }
 
 /// The Fig. 6 drive controller (see the [module docs](self)).
@@ -163,6 +177,13 @@ pub struct DriveController<T> {
     correction: bool,
     inv_reference_speed: T,
     last_voltage: [T; 2],
+    baseline: Option<BaselineLearner<T>>,
+    heading: Option<HeadingHold<T>>,
+    slip: Option<SlipModel<T>>,
+    /// 1 / (k_high − k_low), for the slip model's output
+    inv_split: T,
+    /// Kv_n of each motor, for the heading loop's voltage prediction
+    back_emf: [T; 2],
 }
 
 impl<T: Real> DriveController<T> {
@@ -182,6 +203,19 @@ impl<T: Real> DriveController<T> {
         let speed = |side| SpeedController::new(params.speed_params(side), ts);
         let terrain = TerrainEstimator::new(params.terrain, wheel, ts)?;
         let reference_speed = params.correction_reference_speed;
+        let baseline = match params.baseline {
+            Some(b) => Some(BaselineLearner::new(
+                b,
+                &params.observer_params(Side::Left),
+                params.observer.friction_epsilon,
+                ts,
+            )?),
+            None => None,
+        };
+        let heading = match params.heading {
+            Some(h) => Some(HeadingHold::new(h, &params.geometry, ts)?),
+            None => None,
+        };
         Ok(Self {
             params,
             motor_per_wheel: wheel.gear_ratio / wheel.radius,
@@ -198,6 +232,21 @@ impl<T: Real> DriveController<T> {
                 T::zero()
             },
             last_voltage: [T::zero(); 2],
+            baseline,
+            heading,
+            slip: match params.slip {
+                Some(s) => Some(SlipModel::new(s, wheel)?),
+                None => None,
+            },
+            inv_split: if params.torque.k_high > params.torque.k_low {
+                T::one() / (params.torque.k_high - params.torque.k_low)
+            } else {
+                T::zero()
+            },
+            back_emf: [
+                params.motors[0].back_emf_constant,
+                params.motors[1].back_emf_constant,
+            ],
         })
     }
 
@@ -211,14 +260,61 @@ impl<T: Real> DriveController<T> {
         let [obs_l, obs_r] = &self.observers;
         let ol = obs_l.compute(input.left_current, input.left_speed);
         let or = obs_r.compute(input.right_current, input.right_speed);
+        let speeds = [input.left_speed, input.right_speed];
+        // the robust mode compares the residuals over the learned baselines
+        let baseline = self
+            .baseline
+            .as_ref()
+            .map(|b| b.compute([ol.torque, or.torque], speeds));
+        // (the filtered difference, inside the noise dead band nothing)
+        let (tl, tr) = match &baseline {
+            Some(b) if b.out.difference.abs() > b.out.band => (b.out.difference, T::zero()),
+            Some(_) => (T::zero(), T::zero()),
+            None => (ol.torque, or.torque),
+        };
         // the torque difference measured on uniform ground (calibration) is not terrain
-        let (tl, tr) = self.calibration.corrected(ol.torque, or.torque);
-        let torque = self.torque.compute(tl, tr);
+        let uncalibrated = tl - tr;
+        let (tl, tr) = self.calibration.corrected(tl, tr);
+        let mut torque = self.torque.compute(tl, tr);
+        let learning = matches!(&baseline, Some(b) if b.out.phase == BaselinePhase::Learning);
+        // the slips the traction model estimates, for the heading memory: while the filtered
+        // difference is outside the dead bands, from the residual difference before its
+        // low-pass (its size does not wait for the filter), the heavier wheel on loose ground
+        let slips = match (&self.slip, &baseline) {
+            (Some(m), Some(b)) if torque.active => {
+                let (heavy, light) = m.slips(b.out.raw_difference);
+                if b.out.raw_difference > T::zero() {
+                    [heavy, light]
+                } else {
+                    [light, heavy]
+                }
+            }
+            _ => [T::zero(); 2],
+        };
+        // the robust mode's correction: the speed difference the traction model asks for
+        if let (Some(m), true) = (&self.slip, torque.active) {
+            let speed = (input.speed_reference * self.motor_per_wheel).abs();
+            let u = clamp(
+                m.speed_difference(torque.difference, speed) * self.inv_split,
+                T::zero(),
+                self.params.torque.output_limit,
+            );
+            let (high, low) = (self.params.torque.k_high * u, self.params.torque.k_low * u);
+            torque.output = u;
+            (torque.left_reduction, torque.right_reduction) = match torque.heavier {
+                Some(Side::Left) => (low, high),
+                _ => (high, low),
+            };
+        }
 
+        let yaw_rate = match &self.heading {
+            Some(h) => input.yaw_rate_reference + h.yaw_rate(),
+            None => input.yaw_rate_reference,
+        };
         let (base_l, base_r) = self.params.geometry.references_with(
             self.motor_per_wheel,
             input.speed_reference,
-            input.yaw_rate_reference,
+            yaw_rate,
         );
         // fault detection: the motors' electrical equation against the encoders, and the
         // plausibility of the estimates
@@ -228,10 +324,11 @@ impl<T: Real> DriveController<T> {
             torque: [ol.torque, or.torque],
             voltage: self.last_voltage,
         });
-        let apply = self.correction && !faults.fallback && !self.calibration.is_running();
+        let apply =
+            self.correction && !faults.fallback && !self.calibration.is_running() && !learning;
 
         let (ref_l, ref_r) = if apply {
-            let k = if self.inv_reference_speed > T::zero() {
+            let k = if self.inv_reference_speed > T::zero() && self.slip.is_none() {
                 (input.speed_reference * self.motor_per_wheel).abs() * self.inv_reference_speed
             } else {
                 T::one()
@@ -242,6 +339,23 @@ impl<T: Real> DriveController<T> {
             )
         } else {
             (base_l, base_r)
+        };
+        // the heading loop: both references scaled together at the voltage limit, and the
+        // speed difference the correction commands left out of the encoder heading
+        let (ref_l, ref_r, heading) = match &self.heading {
+            Some(h) => {
+                let s = self.common_scale([ref_l, ref_r], [ol.torque, or.torque], input);
+                // with a slip model ψ̂ counts the estimated slip; without one it leaves out
+                // the speed difference the correction commands
+                let commanded = if self.slip.is_some() {
+                    T::zero()
+                } else {
+                    ((ref_r - base_r) - (ref_l - base_l)) * s
+                };
+                let out = h.compute(input.yaw_rate_reference, speeds, slips, commanded, s);
+                (ref_l * s, ref_r * s, Some((out, commanded)))
+            }
+            None => (ref_l, ref_r, None),
         };
         let [pi_l, pi_r] = &self.speed;
         let (sl, sr) = if input.supply_voltage > T::zero() {
@@ -268,7 +382,12 @@ impl<T: Real> DriveController<T> {
             + (torque.derivative + (base_l + base_r))
             + ((sl.error + sl.feedforward) + (sr.error + sr.feedforward))
             + (faults.residual[0] + faults.residual[1])
-            + input.supply_voltage;
+            + input.supply_voltage
+            + match (&baseline, &self.baseline) {
+                (Some(e), Some(b)) => b.check_value(e),
+                _ => T::zero(),
+            }
+            + heading.map_or(T::zero(), |(h, _)| h.heading + h.integral);
         if !finite_fast(check) {
             return Err(self.refusal(input));
         }
@@ -279,7 +398,13 @@ impl<T: Real> DriveController<T> {
         self.speed[1].commit(&sr);
         self.faults.commit(&faults);
         self.last_voltage = [sl.voltage, sr.voltage];
-        self.calibration.step(ol.torque - or.torque);
+        self.calibration.step(uncalibrated);
+        if let (Some(b), Some(e)) = (&mut self.baseline, &baseline) {
+            b.commit(e);
+        }
+        if let (Some(h), Some((out, commanded))) = (&mut self.heading, &heading) {
+            h.commit(input.yaw_rate_reference, *commanded, out);
+        }
         let terrain_l = self.terrain[0].update(ol.torque, input.left_speed);
         let terrain_r = self.terrain[1].update(or.torque, input.right_speed);
 
@@ -301,7 +426,31 @@ impl<T: Real> DriveController<T> {
             torque,
             correction_enabled: apply,
             faults,
+            baseline: baseline.map(|b| b.out),
+            heading: heading.map(|(h, _)| h),
         })
+    }
+
+    /// The factor (≤ 1) both references are scaled by so that neither wheel needs more than
+    /// the heading loop's voltage margin of its limit: the voltage a wheel needs is predicted
+    /// from its nominal motor, V ≈ Kv_n ω_ref + (R_n/Kt_n) T̂ (see [`heading`]).
+    #[inline(always)]
+    fn common_scale(&self, reference: [T; 2], torque: [T; 2], input: &DriveInput<T>) -> T {
+        let margin = self.params.heading.map_or(T::one(), |h| h.voltage_margin);
+        let mut scale = T::one();
+        for k in 0..2 {
+            let sp = self.speed[k].params();
+            let limit = if input.supply_voltage > T::zero() {
+                clamp(input.supply_voltage, T::zero(), sp.voltage_max)
+            } else {
+                sp.voltage_max
+            } * margin;
+            let need = (self.back_emf[k] * reference[k] + sp.feedforward * torque[k]).abs();
+            if need > limit && need * scale > limit {
+                scale = limit / need;
+            }
+        }
+        scale
     }
 
     /// Names the first non-finite input, or the quantity that overflowed.
@@ -378,6 +527,12 @@ impl<T: Real> DriveController<T> {
         self.torque.reset();
         self.faults.reset();
         self.last_voltage = [T::zero(); 2];
+        if let Some(b) = &mut self.baseline {
+            b.reset();
+        }
+        if let Some(h) = &mut self.heading {
+            h.reset();
+        }
     }
 
     /// The running state of every part.
@@ -400,6 +555,8 @@ impl<T: Real> DriveController<T> {
             calibration: self.calibration.state(),
             last_voltage: self.last_voltage,
             correction: self.correction,
+            baseline: self.baseline.as_ref().map(BaselineLearner::state),
+            heading: self.heading.as_ref().map(HeadingHold::state),
         }
     }
 

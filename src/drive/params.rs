@@ -12,13 +12,17 @@
 //! ```
 
 use crate::discretise::Discretisation;
+use crate::drive::baseline::BaselineParams;
 use crate::drive::fault::FaultParams;
+use crate::drive::heading::HeadingParams;
+use crate::drive::slip::{self, SlipParams};
 use crate::error::{Error, non_negative, positive};
 use crate::friction::Friction;
 use crate::geometry::Geometry;
 use crate::motor::MotorParams;
 use crate::observer::torque::ObserverParams;
 use crate::real::{Real, c};
+use crate::rls::RlsParams;
 use crate::speed::SpeedParams;
 use crate::terrain::TerrainParams;
 use crate::torque_diff::{ErrorMode, Side, TorqueDiffParams};
@@ -139,6 +143,14 @@ pub struct DriveParams<T> {
     pub correction_reference_speed: T,
     /// Sensor-fault detection and the fall-back to plain speed control.
     pub fault: FaultParams<T>,
+    /// Online identification of each wheel's torque baseline (beyond the paper; `None`: the
+    /// paper's law on the raw estimates).
+    pub baseline: Option<BaselineParams<T>>,
+    /// The heading memory and its loop (beyond the paper; `None`: none).
+    pub heading: Option<HeadingParams<T>>,
+    /// The correction from a traction model instead of the PD gain (beyond the paper; `None`:
+    /// the paper's u = Kp|ΔT| + D with the speed scheduling above).
+    pub slip: Option<SlipParams<T>>,
 }
 
 impl<T: Real> DriveParams<T> {
@@ -219,6 +231,66 @@ impl<T: Real> DriveParams<T> {
                 torque_limit: c(0.1),
                 hold_time: c(0.5),
             },
+            baseline: None,
+            heading: None,
+            slip: None,
+        }
+    }
+
+    /// The robust mode: these settings with the baseline identification, the heading loop and
+    /// the traction-model correction on, at their defaults
+    /// ([`baseline_default`](Self::baseline_default),
+    /// [`heading_default`](Self::heading_default), the simulator's sand and cement curves for
+    /// the slip model). The paper's dead band and split stay the same inside it.
+    ///
+    /// ```
+    /// use terrain_observer::DriveParams;
+    /// let p = DriveParams::<f64>::platform_default().robust();
+    /// assert!(p.baseline.is_some() && p.heading.is_some());
+    /// assert!(p.validate().is_ok());
+    /// ```
+    pub fn robust(self) -> Self {
+        Self {
+            baseline: Some(self.baseline_default()),
+            heading: Some(self.heading_default()),
+            slip: Some(slip::platform()),
+            ..self
+        }
+    }
+
+    /// The baseline identification's defaults: λ = 0.9999 (a memory of about 10⁴ samples),
+    /// P0 = 0.1, trace P ≤ 0.1, learning for 1 s of driving, learning once ready while the
+    /// filtered residual difference is within 5 mN·m, driving above 5 rad/s, ω_s = 60 rad/s,
+    /// α_s = 100 rad/s², the difference low-passed at G_d = 3 rad/s, a noise dead band of
+    /// 3 σ̂.
+    pub fn baseline_default(&self) -> BaselineParams<T> {
+        BaselineParams {
+            rls: RlsParams {
+                forgetting: c(0.9999),
+                initial_covariance: c(0.1),
+                max_covariance: c(0.1),
+            },
+            learning_time: c(1.0),
+            learn_band: c(0.005),
+            min_speed: c(5.0),
+            speed_scale: c(60.0),
+            acceleration_scale: c(100.0),
+            difference_cutoff: c(3.0),
+            noise_factor: c(3.0),
+        }
+    }
+
+    /// The heading loop's defaults: ω_h = 3 rad/s, ζ = 1, |ψ̇_c| ≤ 1 rad/s, speed-loop lag
+    /// 50 ms, references scaled together above 95 % of a wheel's voltage limit, the slip
+    /// estimate's lag the observers' 1/G.
+    pub fn heading_default(&self) -> HeadingParams<T> {
+        HeadingParams {
+            bandwidth: c(3.0),
+            damping: c(1.0),
+            yaw_rate_limit: c(1.0),
+            speed_loop_lag: c(0.05),
+            voltage_margin: c(0.95),
+            slip_lag: T::one() / self.observer.cutoff,
         }
     }
 
@@ -249,6 +321,21 @@ impl<T: Real> DriveParams<T> {
             "correction_reference_speed",
         )?;
         self.fault.validate()?;
+        if let Some(b) = &self.baseline {
+            b.validate()?;
+        }
+        if let Some(h) = &self.heading {
+            h.validate()?;
+        }
+        if let Some(s) = &self.slip {
+            s.validate()?;
+            if self.torque.k_high <= self.torque.k_low {
+                return Err(Error::OutOfRange {
+                    name: "k_low",
+                    expected: "below k_high when the slip model sets the correction",
+                });
+            }
+        }
         Ok(())
     }
 

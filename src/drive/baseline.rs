@@ -1,0 +1,398 @@
+//! Online identification of each wheel's torque baseline on uniform ground (beyond the paper).
+//!
+//! A nominal motor that differs from the real one leaves a bias in the rolling-torque estimate
+//! that depends on the speed and the acceleration: a Coulomb error gives an offset, a viscous
+//! error a term in ω, an inertia error a term in ω̇. Together with the ground's own rolling
+//! resistance, which is the same on both wheels on uniform ground, each wheel's estimate is
+//!
+//! ```text
+//! T̂_i ≈ θ0,i · Q sgn_ε(ω_i) + θ1,i · Q ω_i / ω_s + θ2,i · Q ω̇_i / α_s        (N·m)
+//! Q ω̇ = G (ω − Q ω)                (the Q-filter's derivative: ω is never differentiated)
+//! ω_s, α_s: scales of the regressors (rad/s, rad/s²), so the θ are all N·m
+//! ```
+//!
+//! with the regressors passed through the observer's own Q-filter (the bias enters before
+//! it). A recursive least-squares estimator ([`Rls`]) with forgetting and a bounded
+//! covariance fits θ per wheel, and the controller compares the residuals
+//! `T̃_i = T̂_i − φ_iᵀ θ_i`: on uniform ground both are near zero whatever the motors' errors,
+//! and a ground that differs under one wheel shows as their difference.
+//!
+//! The controller sees the residuals' difference through one more low-pass, and a dead band
+//! that follows the noise it has seen on uniform ground:
+//!
+//! ```text
+//! d = LPF_Gd(T̃_L − T̃_R)                       (ZOH, cut-off G_d)
+//! σ̂²[k] = λ σ̂²[k−1] + (1 − λ) d²               (while learning on uniform ground)
+//! band = k_σ · σ̂                                (the correction acts only where |d| > max(δ, band))
+//! ```
+//!
+//! When it learns:
+//! - **learning** (from the start): every sample; the robot must start on uniform ground, and
+//!   the start-up ramp excites all three regressors. The correction is withheld.
+//! - **ready** after `learning_time` of driving (both motors faster than `min_speed`): θ is
+//!   kept (a steady speed excites only one combination of offset and slope, so learning all
+//!   three there would let them wander and mis-extrapolate when the correction changes a
+//!   wheel's speed), and a slow offset per wheel, `o_i ← o_i + (1 − λ) T̃_i`, follows what
+//!   drifts (temperature, wear) while the residuals agree, |d| < `learn_band` (uniform
+//!   ground); frozen otherwise. The baseline is then φ_iᵀ θ_i + o_i.
+//!
+//! What it assumes: the ground under both wheels is the same while it learns, and the biases
+//! are those three terms. A ground change that is slower than the memory of the forgetting
+//! (about Ts/(1 − λ)) and smaller than `learn_band` is learned as a bias.
+
+use crate::error::{Error, finite, non_negative, positive};
+use crate::friction::SmoothSign;
+use crate::observer::lowpass::LowPass;
+use crate::observer::torque::ObserverParams;
+use crate::real::{Real, finite_fast, samples};
+use crate::rls::{Rls, RlsParams, RlsState, sum};
+
+/// Settings of the baseline identification (see the [module docs](self)).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct BaselineParams<T> {
+    /// The estimators' forgetting and covariance bound.
+    pub rls: RlsParams<T>,
+    /// How long to learn while driving before the correction may act, s.
+    pub learning_time: T,
+    /// Once ready, learn only while |T̃_L − T̃_R| is below this, N·m.
+    pub learn_band: T,
+    /// Motor speed below which the robot does not count as driving, rad/s.
+    pub min_speed: T,
+    /// Scale ω_s of the speed regressor, rad/s.
+    pub speed_scale: T,
+    /// Scale α_s of the acceleration regressor, rad/s².
+    pub acceleration_scale: T,
+    /// Cut-off G_d of the residual difference's low-pass, rad/s.
+    pub difference_cutoff: T,
+    /// k_σ: the dead band is at least this many noise standard deviations.
+    pub noise_factor: T,
+}
+
+impl<T: Real> BaselineParams<T> {
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// See [`RlsParams::validate`]; [`Error::NonFinite`], [`Error::Negative`] or
+    /// [`Error::NonPositive`] naming the field.
+    pub fn validate(&self) -> Result<(), Error> {
+        self.rls.validate()?;
+        non_negative(self.learning_time, "learning_time")?;
+        non_negative(self.learn_band, "learn_band")?;
+        non_negative(self.min_speed, "min_speed")?;
+        positive(self.speed_scale, "speed_scale")?;
+        positive(self.acceleration_scale, "acceleration_scale")?;
+        positive(self.difference_cutoff, "difference_cutoff")?;
+        non_negative(self.noise_factor, "noise_factor")?;
+        Ok(())
+    }
+}
+
+/// Whether the baseline is trusted yet.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum BaselinePhase {
+    /// Still learning: the correction is withheld.
+    #[default]
+    Learning,
+    /// Learned: the correction acts on the residuals.
+    Ready,
+}
+
+/// What the baseline identification computed in one period, (left, right).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct BaselineOutput<T> {
+    /// The phase after this period.
+    pub phase: BaselinePhase,
+    /// The regressors φ of each wheel (Q sgn_ε ω, Q ω / ω_s, Q ω̇ / α_s).
+    pub regressors: [[T; 3]; 2],
+    /// The baseline φᵀθ of each wheel (before this period's update), N·m.
+    pub baseline: [T; 2],
+    /// The residuals T̃ = T̂ − φᵀθ − o, N·m.
+    pub residual: [T; 2],
+    /// Their difference before the low-pass, T̃_L − T̃_R, N·m.
+    pub raw_difference: T,
+    /// Their difference through the low-pass, d, N·m.
+    pub difference: T,
+    /// The noise σ̂ of d on uniform ground, N·m.
+    pub noise: T,
+    /// The noise dead band k_σ·σ̂, N·m.
+    pub band: T,
+    /// Whether the estimators took this sample.
+    pub learned: bool,
+}
+
+/// The running state of a [`BaselineLearner`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct BaselineState<T> {
+    /// θ of each wheel.
+    pub theta: [[T; 3]; 2],
+    /// The covariance P of each wheel.
+    pub covariance: [[[T; 3]; 3]; 2],
+    /// The regressor filters' outputs (Q sgn_ε ω, Q ω) of each wheel.
+    pub filters: [[T; 2]; 2],
+    /// The slow offsets o, N·m.
+    pub offset: [T; 2],
+    /// The difference filter's output d, N·m.
+    pub difference: T,
+    /// σ̂², N²·m².
+    pub noise_variance: T,
+    /// Samples learned while driving.
+    pub learned_samples: u32,
+    /// The phase.
+    pub phase: BaselinePhase,
+}
+
+/// The two wheels' baseline identification (see the [module docs](self)).
+///
+/// ```
+/// use terrain_observer::{BaselineLearner, BaselinePhase, DriveParams};
+/// let p = DriveParams::<f64>::platform_default();
+/// let mut b = BaselineLearner::new(p.baseline_default(), &p.observer_params(terrain_observer::Side::Left), p.observer.friction_epsilon, p.sample_time)?;
+/// // the wheels read 20 and 10 mN·m at a steady 50 rad/s on uniform ground: learned as baseline
+/// let mut out = b.step([0.02, 0.01], [50.0, 50.0])?;
+/// for _ in 0..3000 { out = b.step([0.02, 0.01], [50.0, 50.0])?; }
+/// assert_eq!(out.phase, BaselinePhase::Ready);
+/// // within 2 % after 1 s (the bounded covariance is a prior toward θ = 0)
+/// assert!(out.residual[0].abs() < 0.02 * 0.02 && out.residual[1].abs() < 0.02 * 0.01);
+/// # Ok::<(), terrain_observer::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BaselineLearner<T> {
+    params: BaselineParams<T>,
+    sign: SmoothSign<T>,
+    /// the observer's G (for Q ω̇ = G (ω − Q ω))
+    cutoff: T,
+    inv_speed_scale: T,
+    inv_acceleration_scale: T,
+    /// Q sgn_ε ω and Q ω of each wheel
+    filters: [[LowPass<T>; 2]; 2],
+    rls: [Rls<T, 3>; 2],
+    offset: [T; 2],
+    difference: LowPass<T>,
+    noise_variance: T,
+    /// 1 − λ
+    noise_weight: T,
+    ready_samples: u32,
+    learned_samples: u32,
+    phase: BaselinePhase,
+}
+
+/// One period's arithmetic, before the check.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct BaselineEval<T> {
+    pub(crate) out: BaselineOutput<T>,
+    /// (input, output) of the regressor filters, per wheel: sgn_ε ω then ω
+    filtered: [[(T, T); 2]; 2],
+    next: [RlsState<T, 3>; 2],
+    offset: [T; 2],
+    driving: bool,
+    /// the unfiltered residual difference (the difference filter's input)
+    raw: T,
+    variance: T,
+}
+
+impl<T: Real> BaselineLearner<T> {
+    /// Validates the settings with the observer's filter (`observer`: its cut-off and
+    /// discretisation; the same for both wheels), the smooth sign's half-width `epsilon`
+    /// (rad/s) and `sample_time` (s); starts learning from θ = 0.
+    ///
+    /// # Errors
+    /// See [`BaselineParams::validate`] and [`ObserverParams::validate`]; the filter's errors
+    /// at `sample_time`.
+    pub fn new(
+        params: BaselineParams<T>,
+        observer: &ObserverParams<T>,
+        epsilon: T,
+        sample_time: T,
+    ) -> Result<Self, Error> {
+        params.validate()?;
+        let f = observer.filter(sample_time)?;
+        let rls = Rls::new(params.rls)?;
+        Ok(Self {
+            params,
+            sign: SmoothSign::new(non_negative(epsilon, "friction_epsilon")?),
+            cutoff: observer.cutoff,
+            inv_speed_scale: finite(T::one() / params.speed_scale, "speed_scale")?,
+            inv_acceleration_scale: finite(
+                T::one() / params.acceleration_scale,
+                "acceleration_scale",
+            )?,
+            filters: [[f; 2]; 2],
+            rls: [rls; 2],
+            offset: [T::zero(); 2],
+            difference: LowPass::new(
+                params.difference_cutoff,
+                sample_time,
+                crate::discretise::Discretisation::ZeroOrderHold,
+            )
+            .map_err(|e| e.renamed("cutoff", "difference_cutoff"))?,
+            noise_variance: T::zero(),
+            noise_weight: T::one() - params.rls.forgetting,
+            ready_samples: samples(params.learning_time, sample_time),
+            learned_samples: 0,
+            phase: BaselinePhase::Learning,
+        })
+    }
+
+    /// One period with both wheels' rolling-torque estimates (N·m) and speeds (rad/s).
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] naming `"sample"`; the state is then unchanged.
+    pub fn step(&mut self, torque: [T; 2], speed: [T; 2]) -> Result<BaselineOutput<T>, Error> {
+        let e = self.compute(torque, speed);
+        if !finite_fast(self.check_value(&e)) {
+            return Err(Error::NonFinite { name: "sample" });
+        }
+        self.commit(&e);
+        Ok(e.out)
+    }
+
+    /// The sum that is finite exactly when the evaluation may be committed.
+    #[inline(always)]
+    pub(crate) fn check_value(&self, e: &BaselineEval<T>) -> T {
+        (e.out.residual[0] + e.out.residual[1] + e.variance)
+            + (e.offset[0] + e.offset[1])
+            + (sum(&e.next[0].theta) + sum(&e.next[1].theta))
+            + (e.next[0].covariance[0][0] + e.next[1].covariance[0][0])
+    }
+
+    /// The period's arithmetic without the check.
+    #[inline(always)]
+    pub(crate) fn compute(&self, torque: [T; 2], speed: [T; 2]) -> BaselineEval<T> {
+        let mut out = BaselineOutput {
+            phase: self.phase,
+            regressors: [[T::zero(); 3]; 2],
+            baseline: [T::zero(); 2],
+            residual: [T::zero(); 2],
+            raw_difference: T::zero(),
+            difference: T::zero(),
+            noise: T::zero(),
+            band: T::zero(),
+            learned: false,
+        };
+        let mut filtered = [[(T::zero(), T::zero()); 2]; 2];
+        for k in 0..2 {
+            let w = speed[k];
+            let s = self.sign.at(w);
+            let qs = self.filters[k][0].peek(s);
+            let qw = self.filters[k][1].peek(w);
+            filtered[k] = [(s, qs), (w, qw)];
+            let phi = [
+                qs,
+                qw * self.inv_speed_scale,
+                self.cutoff * (w - qw) * self.inv_acceleration_scale,
+            ];
+            out.regressors[k] = phi;
+            out.baseline[k] = self.rls[k].predict(&phi) + self.offset[k];
+            out.residual[k] = torque[k] - out.baseline[k];
+        }
+        let driving =
+            speed[0].abs() > self.params.min_speed && speed[1].abs() > self.params.min_speed;
+        let raw = out.residual[0] - out.residual[1];
+        out.raw_difference = raw;
+        out.difference = self.difference.peek(raw);
+        let agree = out.difference.abs() < self.params.learn_band;
+        let learn = match self.phase {
+            BaselinePhase::Learning => true,
+            BaselinePhase::Ready => agree,
+        };
+        let mut next = [self.rls[0].state(), self.rls[1].state()];
+        let mut offset = self.offset;
+        match (self.phase, learn) {
+            (BaselinePhase::Learning, _) => {
+                for k in 0..2 {
+                    next[k] = self.rls[k].compute(&out.regressors[k], torque[k]).0;
+                }
+            }
+            (BaselinePhase::Ready, true) => {
+                for (o, r) in offset.iter_mut().zip(out.residual) {
+                    *o += self.noise_weight * r;
+                }
+            }
+            (BaselinePhase::Ready, false) => {}
+        }
+        out.learned = learn;
+        let variance = if learn && driving {
+            self.noise_variance
+                + self.noise_weight * (out.difference * out.difference - self.noise_variance)
+        } else {
+            self.noise_variance
+        };
+        out.noise = variance.sqrt();
+        out.band = self.params.noise_factor * out.noise;
+
+        let learned = self.learned_samples + u32::from(learn && driving);
+        out.phase = if learned >= self.ready_samples {
+            BaselinePhase::Ready
+        } else {
+            self.phase
+        };
+        BaselineEval {
+            out,
+            filtered,
+            next,
+            offset,
+            driving,
+            raw,
+            variance,
+        }
+    }
+
+    /// Takes in a checked evaluation.
+    #[inline(always)]
+    pub(crate) fn commit(&mut self, e: &BaselineEval<T>) {
+        for k in 0..2 {
+            for (f, &(u, y)) in self.filters[k].iter_mut().zip(&e.filtered[k]) {
+                f.commit(u, y);
+            }
+            if e.out.learned {
+                self.rls[k].commit(&e.next[k]);
+            }
+        }
+        self.offset = e.offset;
+        self.difference.commit(e.raw, e.out.difference);
+        self.noise_variance = e.variance;
+        if e.out.learned && e.driving {
+            self.learned_samples = self.learned_samples.saturating_add(1);
+        }
+        self.phase = e.out.phase;
+    }
+
+    /// Back to learning from θ = 0.
+    pub fn reset(&mut self) {
+        for k in 0..2 {
+            self.filters[k].iter_mut().for_each(LowPass::reset);
+            self.rls[k].reset();
+        }
+        self.difference.reset();
+        self.offset = [T::zero(); 2];
+        self.noise_variance = T::zero();
+        self.learned_samples = 0;
+        self.phase = BaselinePhase::Learning;
+    }
+
+    /// The running state.
+    pub fn state(&self) -> BaselineState<T> {
+        let s = [self.rls[0].state(), self.rls[1].state()];
+        BaselineState {
+            theta: [s[0].theta, s[1].theta],
+            covariance: [s[0].covariance, s[1].covariance],
+            filters: [
+                [self.filters[0][0].output(), self.filters[0][1].output()],
+                [self.filters[1][0].output(), self.filters[1][1].output()],
+            ],
+            offset: self.offset,
+            difference: self.difference.output(),
+            noise_variance: self.noise_variance,
+            learned_samples: self.learned_samples,
+            phase: self.phase,
+        }
+    }
+
+    /// The settings.
+    pub fn params(&self) -> &BaselineParams<T> {
+        &self.params
+    }
+}

@@ -1,0 +1,307 @@
+//! A memory of the heading the encoders can see, and a loop that holds it (beyond the paper).
+//!
+//! ```text
+//! encoder heading:  ψ̂[k] = ψ̂[k−1] + Ts · r/(2 n L) · (ω_R (1 − ŝ_R) − ω_L (1 − ŝ_L) − d_f)   (rad)
+//!                   ŝ_L, ŝ_R: the slips the traction model estimates from the torque difference
+//!                   (see `slip`; 0 without it), so ψ̂ is the heading the contacts turn,
+//!                   the encoders' heading minus the heading the estimated slip takes away;
+//!                   without a slip model instead
+//!                   d_f = LPF_τ(d),  d = (ω_R,ref − ω_R*) − (ω_L,ref − ω_L*)
+//!                   (the speed difference the torque-difference correction commands: it is
+//!                    meant to cancel the slip, which the encoders cannot see; the low-pass
+//!                    with the speed loops' lag τ keeps its transient out of ψ̂)
+//!                   the slip estimate comes through the observers' lag τ_s = 1/G, so the
+//!                   heading it takes away is read with that lag undone (1 + τ_s s on the
+//!                   integral): ψ̂_s = ψ̂ − τ_s · r/(2 n L) · (ω_R ŝ_R − ω_L ŝ_L)
+//! reference:        ψ*[k] = ψ*[k−1] + Ts · ψ̇*
+//! error:            e = ψ̂_s − ψ*,   E[k] = E[k−1] + Ts · e      (E·v is the lateral offset)
+//! yaw-rate command: ψ̇_c = clamp(−2ζω_h e − ω_h² E, ±ψ̇_max)   (PI; E frozen while clamped)
+//! ```
+//!
+//! At constant speed v the loop is the line-following law ÿ + 2ζω_h ẏ + ω_h² y = 0 on the
+//! lateral offset y ≈ v·E: two unequal motors, a start-up that turns the robot, a driver that
+//! gives one wheel less voltage are all seen by the encoders and brought back. Slip is not:
+//! the torque-difference law is the slip feed-forward, and ψ̂ leaves its speed difference out.
+//!
+//! Cross-coupled limits: when one wheel would need more voltage than `voltage_margin` of its
+//! limit, both references are scaled by the same factor, so their ratio (which holds the
+//! heading) is kept instead of one loop saturating alone (the cross-coupling idea of Feng,
+//! Koren and Borenstein, *Cross-coupling motion controller for mobile robots*, IEEE Control
+//! Systems Magazine 13(6), 1993). The voltage a wheel needs is predicted from its nominal
+//! motor: V ≈ Kv_n ω_ref + (R_n/Kt_n) T̂.
+
+use crate::discretise::Discretisation;
+use crate::error::{Error, finite, non_negative, positive, within};
+use crate::geometry::Geometry;
+use crate::observer::lowpass::LowPass;
+use crate::real::{Real, c, clamp};
+
+/// Settings of the heading loop (see the [module docs](self)).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct HeadingParams<T> {
+    /// Bandwidth ω_h of the line-following loop, rad/s.
+    pub bandwidth: T,
+    /// Damping ζ.
+    pub damping: T,
+    /// Largest yaw-rate command ψ̇_max, rad/s.
+    pub yaw_rate_limit: T,
+    /// Time constant τ of the speed loops, for the commanded difference's low-pass, s.
+    pub speed_loop_lag: T,
+    /// Share of a wheel's voltage limit above which both references are scaled, in (0, 1].
+    pub voltage_margin: T,
+    /// The lag τ_s of the slip estimate (the observers' 1/G), s.
+    pub slip_lag: T,
+}
+
+impl<T: Real> HeadingParams<T> {
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`], [`Error::NonPositive`] or [`Error::Negative`] naming the field;
+    /// [`Error::OutOfRange`] naming `"voltage_margin"` (not in (0, 1]).
+    pub fn validate(&self) -> Result<(), Error> {
+        positive(self.bandwidth, "bandwidth")?;
+        non_negative(self.damping, "damping")?;
+        non_negative(self.yaw_rate_limit, "yaw_rate_limit")?;
+        positive(self.speed_loop_lag, "speed_loop_lag")?;
+        non_negative(self.slip_lag, "slip_lag")?;
+        within(
+            self.voltage_margin,
+            T::zero(),
+            T::one(),
+            "voltage_margin",
+            "in (0, 1]",
+        )?;
+        if self.voltage_margin <= T::zero() {
+            return Err(Error::OutOfRange {
+                name: "voltage_margin",
+                expected: "in (0, 1]",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// What the heading loop computed in one period.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct HeadingOutput<T> {
+    /// The yaw-rate command ψ̇_c this period used (from the state before it), rad/s.
+    pub yaw_rate: T,
+    /// The heading ψ̂_s after this period (the slip estimate's lag undone), rad.
+    pub heading: T,
+    /// The heading error e = ψ̂ − ψ* after this period, rad.
+    pub error: T,
+    /// The integral E of the heading error, rad·s.
+    pub integral: T,
+    /// The commanded difference d_f left out of ψ̂, motor rad/s.
+    pub correction_difference: T,
+    /// The factor both references were scaled by (1: no limit reached).
+    pub scale: T,
+    /// The lag correction of the slip's heading, ψ̂_s − ψ̂, rad.
+    pub lead: T,
+}
+
+/// The running state of a [`HeadingHold`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct HeadingState<T> {
+    /// ψ̂, rad.
+    pub heading: T,
+    /// The lag correction of the last period, rad.
+    pub lead: T,
+    /// ψ*, rad.
+    pub reference: T,
+    /// E, rad·s.
+    pub integral: T,
+    /// d_f, motor rad/s.
+    pub correction_difference: T,
+}
+
+/// The heading memory and its loop (see the [module docs](self)).
+///
+/// ```
+/// use terrain_observer::{Geometry, HeadingHold, HeadingParams};
+/// let p = HeadingParams { bandwidth: 3.0_f64, damping: 1.0, yaw_rate_limit: 1.0, speed_loop_lag: 0.05, voltage_margin: 0.95, slip_lag: 0.1 };
+/// let mut h = HeadingHold::new(p, &Geometry::platform(), 1e-3)?;
+/// // the right wheel runs 1 rad/s faster for 0.1 s: the robot turned left by
+/// // r/(2nL)·1·0.1 = 0.0025 rad, and the loop asks to turn right
+/// let mut out = h.step(0.0, [60.0, 61.0], [0.0; 2], 0.0)?;
+/// for _ in 1..100 { out = h.step(0.0, [60.0, 61.0], [0.0; 2], 0.0)?; }
+/// approx::assert_relative_eq!(out.heading, 0.0025, max_relative = 1e-9);
+/// assert!(h.yaw_rate() < 0.0);
+/// # Ok::<(), terrain_observer::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeadingHold<T> {
+    params: HeadingParams<T>,
+    sample_time: T,
+    /// Ts · r / (2 n L)
+    heading_per_speed: T,
+    /// τ_s · r / (2 n L)
+    lead_per_speed: T,
+    kp: T,
+    ki: T,
+    lag: LowPass<T>,
+    heading: T,
+    /// −τ_s · r/(2nL) · (ω_R ŝ_R − ω_L ŝ_L) of the last period
+    lead: T,
+    reference: T,
+    integral: T,
+}
+
+impl<T: Real> HeadingHold<T> {
+    /// Validates the settings for a robot of `geometry` at `sample_time` (s); heading 0.
+    ///
+    /// # Errors
+    /// See [`HeadingParams::validate`] and [`Geometry::validate`]; [`Error::NonPositive`] or
+    /// [`Error::NonFinite`] naming `"sample_time"`.
+    pub fn new(
+        params: HeadingParams<T>,
+        geometry: &Geometry<T>,
+        sample_time: T,
+    ) -> Result<Self, Error> {
+        params.validate()?;
+        geometry.validate()?;
+        let ts = positive(sample_time, "sample_time")?;
+        let w = &geometry.wheel;
+        let two: T = c(2.0);
+        Ok(Self {
+            params,
+            sample_time: ts,
+            heading_per_speed: finite(
+                ts * w.radius / (two * w.gear_ratio * geometry.half_track),
+                "half_track",
+            )?,
+            lead_per_speed: finite(
+                params.slip_lag * w.radius / (two * w.gear_ratio * geometry.half_track),
+                "slip_lag",
+            )?,
+            kp: two * params.damping * params.bandwidth,
+            ki: finite(params.bandwidth * params.bandwidth, "bandwidth")?,
+            lag: LowPass::new(
+                T::one() / params.speed_loop_lag,
+                ts,
+                Discretisation::ZeroOrderHold,
+            )
+            .map_err(|e| e.renamed("cutoff", "speed_loop_lag"))?,
+            heading: T::zero(),
+            lead: T::zero(),
+            reference: T::zero(),
+            integral: T::zero(),
+        })
+    }
+
+    /// The yaw-rate command ψ̇_c for the next period (from the present state), rad/s.
+    #[inline(always)]
+    pub fn yaw_rate(&self) -> T {
+        let e = self.heading + self.lead - self.reference;
+        let lim = self.params.yaw_rate_limit;
+        clamp(-(self.kp * e + self.ki * self.integral), -lim, lim)
+    }
+
+    /// One period: the path's yaw rate ψ̇* (rad/s), the measured motor speeds (left, right)
+    /// (rad/s), the estimated slips (left, right), and the speed difference the correction
+    /// commanded this period that ψ̂ leaves out, d (motor rad/s; 0 when the slips are given).
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] naming `"sample"`; the state is then unchanged.
+    pub fn step(
+        &mut self,
+        yaw_rate_reference: T,
+        speed: [T; 2],
+        slip: [T; 2],
+        correction_difference: T,
+    ) -> Result<HeadingOutput<T>, Error> {
+        let out = self.compute(
+            yaw_rate_reference,
+            speed,
+            slip,
+            correction_difference,
+            T::one(),
+        );
+        if !out.heading.is_finite() || !out.integral.is_finite() {
+            return Err(Error::NonFinite { name: "sample" });
+        }
+        self.commit(yaw_rate_reference, correction_difference, &out);
+        Ok(out)
+    }
+
+    /// The period's arithmetic without the check (`scale`: the factor the references were
+    /// scaled by, reported only).
+    #[inline(always)]
+    pub(crate) fn compute(
+        &self,
+        yaw_rate_reference: T,
+        speed: [T; 2],
+        slip: [T; 2],
+        correction_difference: T,
+        scale: T,
+    ) -> HeadingOutput<T> {
+        let yaw_rate = self.yaw_rate();
+        let d = self.lag.peek(correction_difference);
+        let contact = [speed[0] - speed[0] * slip[0], speed[1] - speed[1] * slip[1]];
+        let heading = self.heading + self.heading_per_speed * ((contact[1] - contact[0]) - d);
+        let lead = -self.lead_per_speed * (speed[1] * slip[1] - speed[0] * slip[0]);
+        let reference = self.reference + self.sample_time * yaw_rate_reference;
+        let error = heading + lead - reference;
+        // conditional integration: hold E while the command is at its limit
+        let lim = self.params.yaw_rate_limit;
+        let saturated = yaw_rate >= lim || yaw_rate <= -lim;
+        let integral = if saturated {
+            self.integral
+        } else {
+            self.integral + self.sample_time * error
+        };
+        HeadingOutput {
+            yaw_rate,
+            heading: heading + lead,
+            error,
+            integral,
+            correction_difference: d,
+            scale,
+            lead,
+        }
+    }
+
+    /// Takes in a checked period.
+    #[inline(always)]
+    pub(crate) fn commit(
+        &mut self,
+        yaw_rate_reference: T,
+        correction_difference: T,
+        out: &HeadingOutput<T>,
+    ) {
+        self.lag
+            .commit(correction_difference, out.correction_difference);
+        self.lead = out.lead;
+        self.heading = out.heading - out.lead;
+        self.reference += self.sample_time * yaw_rate_reference;
+        self.integral = out.integral;
+    }
+
+    /// Back to heading 0 with no history.
+    pub fn reset(&mut self) {
+        self.lag.reset();
+        self.heading = T::zero();
+        self.lead = T::zero();
+        self.reference = T::zero();
+        self.integral = T::zero();
+    }
+
+    /// The running state.
+    pub fn state(&self) -> HeadingState<T> {
+        HeadingState {
+            heading: self.heading,
+            lead: self.lead,
+            reference: self.reference,
+            integral: self.integral,
+            correction_difference: self.lag.output(),
+        }
+    }
+
+    /// The settings.
+    pub fn params(&self) -> &HeadingParams<T> {
+        &self.params
+    }
+}

@@ -1,0 +1,253 @@
+//! A correction fitted to the ground it meets: the speed difference that cancels the slip,
+//! from the torque difference through a traction model (beyond the paper).
+//!
+//! The paper's law takes u = Kp·|ΔT| (+ D) off the references: one gain, tuned for one sand
+//! and one speed. What cancels the drift is a rim-speed difference equal to the difference of
+//! the wheels' slips times the speed, and the slip a wheel needs depends on its ground:
+//!
+//! ```text
+//! resistance:  f_heavy = f_firm + n |ΔT| / (r N),   f_light = f_firm      (ΔT after the baseline)
+//! traction:    μ(s) = c1 (1 − e^(−c2 s))  ⇒  s(μ) = −ln(1 − μ/c1) / c2     (μ < c1; c3 = 0)
+//!              s_heavy = s_loose(f_heavy),  s_light = s_firm(f_light)       (each class its curve)
+//! difference:  Δω = |ω*| (s_heavy − s_light) / (1 − s_light)                (rim speeds, motor rad/s:
+//!              the contacts then move together, ω_h (1 − s_h) = ω_l (1 − s_l))
+//! output:      u = Δω / (k_high − k_low), split as the paper's law splits it
+//! ```
+//!
+//! The wheel that feels more resistance is taken to be on loose ground (its curve `loose`),
+//! the other on firm ground (`firm`). What it assumes: the curves (the user sets them per
+//! terrain class; the defaults are the simulator's sand and cement presets), that the firm
+//! ground's resistance is `firm_resistance`, and that the whole torque difference is rolling
+//! resistance. Where the real sand is stiffer than `loose` says (larger c2), the model asks
+//! for more slip than there is and over-corrects; where it is softer, it under-corrects.
+
+use crate::error::{Error, positive, within};
+use crate::geometry::Wheel;
+use crate::real::{Real, c, clamp};
+
+/// A traction curve μ(s) = c1 (1 − e^(−c2 s)) for slips up to its peak.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct TractionCurve<T> {
+    /// Peak level c1.
+    pub c1: T,
+    /// Initial stiffness c2 (dμ/ds at s = 0 is c1·c2).
+    pub c2: T,
+}
+
+impl<T: Real> TractionCurve<T> {
+    /// Checks both fields.
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] or [`Error::NonPositive`] naming `"c1"` or `"c2"`.
+    pub fn validate(&self) -> Result<(), Error> {
+        positive(self.c1, "c1")?;
+        positive(self.c2, "c2")?;
+        Ok(())
+    }
+
+    /// The slip s at which the curve gives `mu`, capped at `max_slip` (also where μ ≥ c1).
+    ///
+    /// ```
+    /// use terrain_observer::TractionCurve;
+    /// let sand = TractionCurve { c1: 0.56_f64, c2: 4.0 };
+    /// // f = 0.25 needs 14.8 % slip
+    /// approx::assert_relative_eq!(sand.slip_for(0.25, 0.9), 0.1478, max_relative = 1e-3);
+    /// ```
+    pub fn slip_for(&self, mu: T, max_slip: T) -> T {
+        let x = mu / self.c1;
+        if x >= T::one() {
+            return max_slip;
+        }
+        let s = -(T::one() - x).ln() / self.c2;
+        clamp(s, T::zero(), max_slip)
+    }
+}
+
+/// Settings of the model-based correction (see the [module docs](self)).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct SlipParams<T> {
+    /// The curve of loose ground (the heavier wheel's).
+    pub loose: TractionCurve<T>,
+    /// The curve of firm ground (the lighter wheel's).
+    pub firm: TractionCurve<T>,
+    /// The firm ground's rolling-resistance coefficient f_firm.
+    pub firm_resistance: T,
+    /// The largest slip the model asks for, in (0, 1).
+    pub max_slip: T,
+}
+
+impl<T: Real> SlipParams<T> {
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// See [`TractionCurve::validate`]; [`Error::OutOfRange`] naming `"firm_resistance"` (not
+    /// in [0, 1]) or `"max_slip"` (not in (0, 1)).
+    pub fn validate(&self) -> Result<(), Error> {
+        self.loose.validate()?;
+        self.firm.validate()?;
+        within(
+            self.firm_resistance,
+            T::zero(),
+            T::one(),
+            "firm_resistance",
+            "in [0, 1]",
+        )?;
+        let s = within(self.max_slip, T::zero(), T::one(), "max_slip", "in (0, 1)")?;
+        if s <= T::zero() || s >= T::one() {
+            return Err(Error::OutOfRange {
+                name: "max_slip",
+                expected: "in (0, 1)",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// The model-based correction (see the [module docs](self)).
+///
+/// ```
+/// use terrain_observer::{SlipModel, SlipParams, TractionCurve, Wheel};
+/// let p = SlipParams {
+///     loose: TractionCurve { c1: 0.56_f64, c2: 4.0 },
+///     firm: TractionCurve { c1: 0.84, c2: 25.168 },
+///     firm_resistance: 0.015,
+///     max_slip: 0.5,
+/// };
+/// let m = SlipModel::new(p, &Wheel { radius: 0.05, gear_ratio: 10.0, normal_load: 13.0 })?;
+/// // sand (f = 0.25) under one wheel at 60 rad/s: ΔT = r N (0.25 − 0.015) / n
+/// let dw = m.speed_difference(0.05 * 13.0 * 0.235 / 10.0, 60.0);
+/// approx::assert_relative_eq!(dw, 8.83, max_relative = 1e-3);
+/// # Ok::<(), terrain_observer::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SlipModel<T> {
+    params: SlipParams<T>,
+    /// n / (r N): torque at the motor to resistance coefficient
+    to_coefficient: T,
+    /// the firm wheel's slip at its own resistance
+    firm_slip: T,
+}
+
+impl<T: Real> SlipModel<T> {
+    /// Validates the settings for the robot's `wheel`.
+    ///
+    /// # Errors
+    /// See [`SlipParams::validate`] and [`Wheel::validate`].
+    pub fn new(params: SlipParams<T>, wheel: &Wheel<T>) -> Result<Self, Error> {
+        params.validate()?;
+        wheel.validate()?;
+        Ok(Self {
+            params,
+            to_coefficient: wheel.gear_ratio / (wheel.radius * wheel.normal_load),
+            firm_slip: params
+                .firm
+                .slip_for(params.firm_resistance, params.max_slip),
+        })
+    }
+
+    /// The slips (heavier wheel, lighter wheel) a torque difference `difference` (N·m at the
+    /// motor, either sign) implies.
+    #[inline]
+    pub fn slips(&self, difference: T) -> (T, T) {
+        let p = &self.params;
+        let heavy = p.firm_resistance + difference.abs() * self.to_coefficient;
+        let s = p.loose.slip_for(heavy, p.max_slip);
+        (
+            if s > self.firm_slip {
+                s
+            } else {
+                self.firm_slip
+            },
+            self.firm_slip,
+        )
+    }
+
+    /// The rim-speed difference Δω (motor rad/s) that cancels the slip a torque difference
+    /// `difference` (N·m at the motor, either sign) implies at motor speed `speed` (rad/s).
+    #[inline]
+    pub fn speed_difference(&self, difference: T, speed: T) -> T {
+        let (heavy, light) = self.slips(difference);
+        speed.abs() * (heavy - light) / (T::one() - light)
+    }
+
+    /// The settings.
+    pub fn params(&self) -> &SlipParams<T> {
+        &self.params
+    }
+}
+
+/// The simulator's sand and cement curves (`sim::Ground::SAND`, `CEMENT` without the decline
+/// c3), f_firm = 0.015, slips up to 0.5.
+pub(crate) fn platform<T: Real>() -> SlipParams<T> {
+    SlipParams {
+        loose: TractionCurve {
+            c1: c(0.56),
+            c2: c(4.0),
+        },
+        firm: TractionCurve {
+            c1: c(0.84),
+            c2: c(25.168),
+        },
+        firm_resistance: c(0.015),
+        max_slip: c(0.5),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_larger_torque_difference_asks_for_a_larger_speed_difference() {
+        let m = SlipModel::new(
+            platform::<f64>(),
+            &Wheel {
+                radius: 0.05,
+                gear_ratio: 10.0,
+                normal_load: 13.0,
+            },
+        )
+        .unwrap();
+        // at no difference the heavier wheel is still taken to be on loose ground at f_firm
+        // (the drive uses the model only outside the dead band)
+        let p = platform::<f64>();
+        let zero = 60.0 * (p.loose.slip_for(0.015, 0.5) - m.firm_slip) / (1.0 - m.firm_slip);
+        approx::assert_relative_eq!(m.speed_difference(0.0, 60.0), zero, max_relative = 1e-12);
+        assert!(zero < 0.5, "{zero}");
+        let a = m.speed_difference(0.01, 60.0);
+        let b = m.speed_difference(0.02, 60.0);
+        assert!(0.0 < a && a < b, "{a} {b}");
+        assert_eq!(m.speed_difference(-0.01, 60.0), a);
+        // proportional to the speed
+        approx::assert_relative_eq!(
+            m.speed_difference(0.01, 30.0),
+            a / 2.0,
+            max_relative = 1e-12
+        );
+        // beyond the curve's peak: capped
+        let capped = m.speed_difference(1.0, 60.0);
+        approx::assert_relative_eq!(
+            capped,
+            60.0 * (0.5 - m.firm_slip) / (1.0 - m.firm_slip),
+            max_relative = 1e-12
+        );
+    }
+
+    #[test]
+    fn bad_curves_are_named() {
+        let mut p = platform::<f64>();
+        p.loose.c2 = 0.0;
+        assert_eq!(p.validate(), Err(Error::NonPositive { name: "c2" }));
+        let mut p = platform::<f64>();
+        p.max_slip = 1.0;
+        assert!(matches!(
+            p.validate(),
+            Err(Error::OutOfRange {
+                name: "max_slip",
+                ..
+            })
+        ));
+    }
+}
