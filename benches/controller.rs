@@ -336,6 +336,15 @@ fn bench_type<T: Real>(c: &mut Criterion, name: &str) {
     g.bench_function("raw_scalar", |b| {
         b.iter(|| black_box(raw(&mut r, black_box(&inputs))))
     });
+    // the robust mode (baseline identification, heading loop, traction model) on the same
+    // inputs, from a state past its learning phase
+    let mut robust = DriveController::new(p.robust()).unwrap();
+    for _ in 0..2 {
+        library(&mut robust, &inputs);
+    }
+    g.bench_function("robust", |b| {
+        b.iter(|| black_box(library(&mut robust, black_box(&inputs))))
+    });
     g.finish();
 }
 

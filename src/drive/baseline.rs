@@ -22,7 +22,8 @@
 //!
 //! ```text
 //! d = LPF_Gd(T̃_L − T̃_R)                       (ZOH, cut-off G_d)
-//! σ̂²[k] = λ σ̂²[k−1] + (1 − λ) d²               (while learning on uniform ground)
+//! m̂[k] = λ m̂[k−1] + (1 − λ) |d|                (mean |d| while learning on uniform ground)
+//! σ̂ = 1.2533 m̂                                 (σ of a normal d from its mean |d|: √(π/2))
 //! band = k_σ · σ̂                                (the correction acts only where |d| > max(δ, band))
 //! ```
 //!
@@ -44,7 +45,7 @@ use crate::error::{Error, finite, non_negative, positive};
 use crate::friction::SmoothSign;
 use crate::observer::lowpass::LowPass;
 use crate::observer::torque::ObserverParams;
-use crate::real::{Real, finite_fast, samples};
+use crate::real::{Real, c, finite_fast, samples};
 use crate::rls::{Rls, RlsParams, RlsState, sum};
 
 /// Settings of the baseline identification (see the [module docs](self)).
@@ -104,8 +105,6 @@ pub enum BaselinePhase {
 pub struct BaselineOutput<T> {
     /// The phase after this period.
     pub phase: BaselinePhase,
-    /// The regressors φ of each wheel (Q sgn_ε ω, Q ω / ω_s, Q ω̇ / α_s).
-    pub regressors: [[T; 3]; 2],
     /// The baseline φᵀθ of each wheel (before this period's update), N·m.
     pub baseline: [T; 2],
     /// The residuals T̃ = T̂ − φᵀθ − o, N·m.
@@ -136,8 +135,8 @@ pub struct BaselineState<T> {
     pub offset: [T; 2],
     /// The difference filter's output d, N·m.
     pub difference: T,
-    /// σ̂², N²·m².
-    pub noise_variance: T,
+    /// m̂, the mean |d| on uniform ground, N·m.
+    pub noise_mean: T,
     /// Samples learned while driving.
     pub learned_samples: u32,
     /// The phase.
@@ -171,7 +170,9 @@ pub struct BaselineLearner<T> {
     rls: [Rls<T, 3>; 2],
     offset: [T; 2],
     difference: LowPass<T>,
-    noise_variance: T,
+    noise_mean: T,
+    /// k_σ·√(π/2)
+    band_per_mean: T,
     /// 1 − λ
     noise_weight: T,
     ready_samples: u32,
@@ -185,12 +186,13 @@ pub(crate) struct BaselineEval<T> {
     pub(crate) out: BaselineOutput<T>,
     /// (input, output) of the regressor filters, per wheel: sgn_ε ω then ω
     filtered: [[(T, T); 2]; 2],
-    next: [RlsState<T, 3>; 2],
+    /// the estimators' next state (only while learning)
+    next: Option<[RlsState<T, 3>; 2]>,
     offset: [T; 2],
     driving: bool,
     /// the unfiltered residual difference (the difference filter's input)
     raw: T,
-    variance: T,
+    mean: T,
 }
 
 impl<T: Real> BaselineLearner<T> {
@@ -228,7 +230,8 @@ impl<T: Real> BaselineLearner<T> {
                 crate::discretise::Discretisation::ZeroOrderHold,
             )
             .map_err(|e| e.renamed("cutoff", "difference_cutoff"))?,
-            noise_variance: T::zero(),
+            noise_mean: T::zero(),
+            band_per_mean: params.noise_factor * c(1.253_314_137_315_500_3),
             noise_weight: T::one() - params.rls.forgetting,
             ready_samples: samples(params.learning_time, sample_time),
             learned_samples: 0,
@@ -252,10 +255,12 @@ impl<T: Real> BaselineLearner<T> {
     /// The sum that is finite exactly when the evaluation may be committed.
     #[inline(always)]
     pub(crate) fn check_value(&self, e: &BaselineEval<T>) -> T {
-        (e.out.residual[0] + e.out.residual[1] + e.variance)
+        (e.out.residual[0] + e.out.residual[1] + e.mean)
             + (e.offset[0] + e.offset[1])
-            + (sum(&e.next[0].theta) + sum(&e.next[1].theta))
-            + (e.next[0].covariance[0][0] + e.next[1].covariance[0][0])
+            + e.next.as_ref().map_or(T::zero(), |n| {
+                (sum(&n[0].theta) + sum(&n[1].theta))
+                    + (n[0].covariance[0][0] + n[1].covariance[0][0])
+            })
     }
 
     /// The period's arithmetic without the check.
@@ -263,7 +268,6 @@ impl<T: Real> BaselineLearner<T> {
     pub(crate) fn compute(&self, torque: [T; 2], speed: [T; 2]) -> BaselineEval<T> {
         let mut out = BaselineOutput {
             phase: self.phase,
-            regressors: [[T::zero(); 3]; 2],
             baseline: [T::zero(); 2],
             residual: [T::zero(); 2],
             raw_difference: T::zero(),
@@ -273,6 +277,8 @@ impl<T: Real> BaselineLearner<T> {
             learned: false,
         };
         let mut filtered = [[(T::zero(), T::zero()); 2]; 2];
+        // φ of each wheel: Q sgn_ε ω, Q ω / ω_s, Q ω̇ / α_s
+        let mut regressors = [[T::zero(); 3]; 2];
         for k in 0..2 {
             let w = speed[k];
             let s = self.sign.at(w);
@@ -284,7 +290,7 @@ impl<T: Real> BaselineLearner<T> {
                 qw * self.inv_speed_scale,
                 self.cutoff * (w - qw) * self.inv_acceleration_scale,
             ];
-            out.regressors[k] = phi;
+            regressors[k] = phi;
             out.baseline[k] = self.rls[k].predict(&phi) + self.offset[k];
             out.residual[k] = torque[k] - out.baseline[k];
         }
@@ -298,13 +304,14 @@ impl<T: Real> BaselineLearner<T> {
             BaselinePhase::Learning => true,
             BaselinePhase::Ready => agree,
         };
-        let mut next = [self.rls[0].state(), self.rls[1].state()];
+        let mut next = None;
         let mut offset = self.offset;
         match (self.phase, learn) {
             (BaselinePhase::Learning, _) => {
-                for k in 0..2 {
-                    next[k] = self.rls[k].compute(&out.regressors[k], torque[k]).0;
-                }
+                next = Some([
+                    self.rls[0].compute(&regressors[0], torque[0]).0,
+                    self.rls[1].compute(&regressors[1], torque[1]).0,
+                ]);
             }
             (BaselinePhase::Ready, true) => {
                 for (o, r) in offset.iter_mut().zip(out.residual) {
@@ -314,14 +321,13 @@ impl<T: Real> BaselineLearner<T> {
             (BaselinePhase::Ready, false) => {}
         }
         out.learned = learn;
-        let variance = if learn && driving {
-            self.noise_variance
-                + self.noise_weight * (out.difference * out.difference - self.noise_variance)
+        let mean = if learn && driving {
+            self.noise_mean + self.noise_weight * (out.difference.abs() - self.noise_mean)
         } else {
-            self.noise_variance
+            self.noise_mean
         };
-        out.noise = variance.sqrt();
-        out.band = self.params.noise_factor * out.noise;
+        out.noise = mean * c(1.253_314_137_315_500_3);
+        out.band = self.band_per_mean * mean;
 
         let learned = self.learned_samples + u32::from(learn && driving);
         out.phase = if learned >= self.ready_samples {
@@ -336,7 +342,7 @@ impl<T: Real> BaselineLearner<T> {
             offset,
             driving,
             raw,
-            variance,
+            mean,
         }
     }
 
@@ -347,13 +353,13 @@ impl<T: Real> BaselineLearner<T> {
             for (f, &(u, y)) in self.filters[k].iter_mut().zip(&e.filtered[k]) {
                 f.commit(u, y);
             }
-            if e.out.learned {
-                self.rls[k].commit(&e.next[k]);
+            if let Some(n) = &e.next {
+                self.rls[k].commit(&n[k]);
             }
         }
         self.offset = e.offset;
         self.difference.commit(e.raw, e.out.difference);
-        self.noise_variance = e.variance;
+        self.noise_mean = e.mean;
         if e.out.learned && e.driving {
             self.learned_samples = self.learned_samples.saturating_add(1);
         }
@@ -368,7 +374,7 @@ impl<T: Real> BaselineLearner<T> {
         }
         self.difference.reset();
         self.offset = [T::zero(); 2];
-        self.noise_variance = T::zero();
+        self.noise_mean = T::zero();
         self.learned_samples = 0;
         self.phase = BaselinePhase::Learning;
     }
@@ -385,7 +391,7 @@ impl<T: Real> BaselineLearner<T> {
             ],
             offset: self.offset,
             difference: self.difference.output(),
-            noise_variance: self.noise_variance,
+            noise_mean: self.noise_mean,
             learned_samples: self.learned_samples,
             phase: self.phase,
         }

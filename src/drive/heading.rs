@@ -10,7 +10,9 @@
 //!                   (the speed difference the torque-difference correction commands: it is
 //!                    meant to cancel the slip, which the encoders cannot see; the low-pass
 //!                    with the speed loops' lag τ keeps its transient out of ψ̂)
-//!                   the slip estimate comes through the observers' lag τ_s = 1/G, so the
+//!                   the slip estimate comes through a lag τ_s (the observers' 1/G and the
+//!                   difference filter's 1/G_d; a cascade of first-order lags delays the
+//!                   integral of a step by the sum of their time constants), so the
 //!                   heading it takes away is read with that lag undone (1 + τ_s s on the
 //!                   integral): ψ̂_s = ψ̂ − τ_s · r/(2 n L) · (ω_R ŝ_R − ω_L ŝ_L)
 //! reference:        ψ*[k] = ψ*[k−1] + Ts · ψ̇*
@@ -50,7 +52,8 @@ pub struct HeadingParams<T> {
     pub speed_loop_lag: T,
     /// Share of a wheel's voltage limit above which both references are scaled, in (0, 1].
     pub voltage_margin: T,
-    /// The lag τ_s of the slip estimate (the observers' 1/G), s.
+    /// The lag τ_s of the slip estimate (the observers' 1/G, plus 1/G_d of the difference
+    /// filter when the estimate comes through it), s.
     pub slip_lag: T,
 }
 

@@ -180,6 +180,8 @@ pub struct DriveController<T> {
     baseline: Option<BaselineLearner<T>>,
     heading: Option<HeadingHold<T>>,
     slip: Option<SlipModel<T>>,
+    /// any of the robust mode's parts is on
+    robust: bool,
     /// 1 / (k_high − k_low), for the slip model's output
     inv_split: T,
     /// Kv_n of each motor, for the heading loop's voltage prediction
@@ -238,6 +240,7 @@ impl<T: Real> DriveController<T> {
                 Some(s) => Some(SlipModel::new(s, wheel)?),
                 None => None,
             },
+            robust: params.baseline.is_some() || params.heading.is_some() || params.slip.is_some(),
             inv_split: if params.torque.k_high > params.torque.k_low {
                 T::one() / (params.torque.k_high - params.torque.k_low)
             } else {
@@ -257,15 +260,35 @@ impl<T: Real> DriveController<T> {
     /// `"speed_reference"`, …) or the overflowing quantity; no state changes.
     #[inline(always)]
     pub fn step(&mut self, input: &DriveInput<T>) -> Result<DriveOutput<T>, Error> {
+        // the paper's path has none of the robust mode's parts, compiled without them
+        if self.robust {
+            self.step_with::<true>(input)
+        } else {
+            self.step_with::<false>(input)
+        }
+    }
+
+    /// [`step`](Self::step) with (`ROBUST`) or without the robust mode's parts.
+    #[inline(always)]
+    fn step_with<const ROBUST: bool>(
+        &mut self,
+        input: &DriveInput<T>,
+    ) -> Result<DriveOutput<T>, Error> {
+        let (baseline_part, heading_part, slip_part) = if ROBUST {
+            (
+                self.baseline.as_ref(),
+                self.heading.as_ref(),
+                self.slip.as_ref(),
+            )
+        } else {
+            (None, None, None)
+        };
         let [obs_l, obs_r] = &self.observers;
         let ol = obs_l.compute(input.left_current, input.left_speed);
         let or = obs_r.compute(input.right_current, input.right_speed);
         let speeds = [input.left_speed, input.right_speed];
         // the robust mode compares the residuals over the learned baselines
-        let baseline = self
-            .baseline
-            .as_ref()
-            .map(|b| b.compute([ol.torque, or.torque], speeds));
+        let baseline = baseline_part.map(|b| b.compute([ol.torque, or.torque], speeds));
         // (the filtered difference, inside the noise dead band nothing)
         let (tl, tr) = match &baseline {
             Some(b) if b.out.difference.abs() > b.out.band => (b.out.difference, T::zero()),
@@ -277,25 +300,19 @@ impl<T: Real> DriveController<T> {
         let (tl, tr) = self.calibration.corrected(tl, tr);
         let mut torque = self.torque.compute(tl, tr);
         let learning = matches!(&baseline, Some(b) if b.out.phase == BaselinePhase::Learning);
-        // the slips the traction model estimates, for the heading memory: while the filtered
-        // difference is outside the dead bands, from the residual difference before its
-        // low-pass (its size does not wait for the filter), the heavier wheel on loose ground
-        let slips = match (&self.slip, &baseline) {
-            (Some(m), Some(b)) if torque.active => {
-                let (heavy, light) = m.slips(b.out.raw_difference);
-                if b.out.raw_difference > T::zero() {
-                    [heavy, light]
-                } else {
-                    [light, heavy]
-                }
-            }
-            _ => [T::zero(); 2],
-        };
-        // the robust mode's correction: the speed difference the traction model asks for
-        if let (Some(m), true) = (&self.slip, torque.active) {
+        // the robust mode's correction: the slips the traction model estimates from the
+        // torque difference (the heavier wheel on loose ground), for the heading memory and
+        // for the speed difference that cancels them
+        let mut slips = [T::zero(); 2];
+        if let (Some(m), true) = (slip_part, torque.active) {
+            let (heavy, light) = m.slips(torque.difference);
+            slips = match torque.heavier {
+                Some(Side::Left) => [heavy, light],
+                _ => [light, heavy],
+            };
             let speed = (input.speed_reference * self.motor_per_wheel).abs();
             let u = clamp(
-                m.speed_difference(torque.difference, speed) * self.inv_split,
+                m.speed_difference_for((heavy, light), speed) * self.inv_split,
                 T::zero(),
                 self.params.torque.output_limit,
             );
@@ -307,7 +324,7 @@ impl<T: Real> DriveController<T> {
             };
         }
 
-        let yaw_rate = match &self.heading {
+        let yaw_rate = match heading_part {
             Some(h) => input.yaw_rate_reference + h.yaw_rate(),
             None => input.yaw_rate_reference,
         };
@@ -328,7 +345,7 @@ impl<T: Real> DriveController<T> {
             self.correction && !faults.fallback && !self.calibration.is_running() && !learning;
 
         let (ref_l, ref_r) = if apply {
-            let k = if self.inv_reference_speed > T::zero() && self.slip.is_none() {
+            let k = if self.inv_reference_speed > T::zero() && slip_part.is_none() {
                 (input.speed_reference * self.motor_per_wheel).abs() * self.inv_reference_speed
             } else {
                 T::one()
@@ -342,12 +359,12 @@ impl<T: Real> DriveController<T> {
         };
         // the heading loop: both references scaled together at the voltage limit, and the
         // speed difference the correction commands left out of the encoder heading
-        let (ref_l, ref_r, heading) = match &self.heading {
+        let (ref_l, ref_r, heading) = match heading_part {
             Some(h) => {
                 let s = self.common_scale([ref_l, ref_r], [ol.torque, or.torque], input);
                 // with a slip model ψ̂ counts the estimated slip; without one it leaves out
                 // the speed difference the correction commands
-                let commanded = if self.slip.is_some() {
+                let commanded = if slip_part.is_some() {
                     T::zero()
                 } else {
                     ((ref_r - base_r) - (ref_l - base_l)) * s
@@ -383,7 +400,7 @@ impl<T: Real> DriveController<T> {
             + ((sl.error + sl.feedforward) + (sr.error + sr.feedforward))
             + (faults.residual[0] + faults.residual[1])
             + input.supply_voltage
-            + match (&baseline, &self.baseline) {
+            + match (&baseline, baseline_part) {
                 (Some(e), Some(b)) => b.check_value(e),
                 _ => T::zero(),
             }
@@ -399,11 +416,13 @@ impl<T: Real> DriveController<T> {
         self.faults.commit(&faults);
         self.last_voltage = [sl.voltage, sr.voltage];
         self.calibration.step(uncalibrated);
-        if let (Some(b), Some(e)) = (&mut self.baseline, &baseline) {
-            b.commit(e);
-        }
-        if let (Some(h), Some((out, commanded))) = (&mut self.heading, &heading) {
-            h.commit(input.yaw_rate_reference, *commanded, out);
+        if ROBUST {
+            if let (Some(b), Some(e)) = (&mut self.baseline, &baseline) {
+                b.commit(e);
+            }
+            if let (Some(h), Some((out, commanded))) = (&mut self.heading, &heading) {
+                h.commit(input.yaw_rate_reference, *commanded, out);
+            }
         }
         let terrain_l = self.terrain[0].update(ol.torque, input.left_speed);
         let terrain_r = self.terrain[1].update(or.torque, input.right_speed);

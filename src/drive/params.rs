@@ -282,7 +282,7 @@ impl<T: Real> DriveParams<T> {
 
     /// The heading loop's defaults: ω_h = 3 rad/s, ζ = 1, |ψ̇_c| ≤ 1 rad/s, speed-loop lag
     /// 50 ms, references scaled together above 95 % of a wheel's voltage limit, the slip
-    /// estimate's lag the observers' 1/G.
+    /// estimate's lag that of the observers and the difference filter, 1/G + 1/G_d.
     pub fn heading_default(&self) -> HeadingParams<T> {
         HeadingParams {
             bandwidth: c(3.0),
@@ -290,7 +290,8 @@ impl<T: Real> DriveParams<T> {
             yaw_rate_limit: c(1.0),
             speed_loop_lag: c(0.05),
             voltage_margin: c(0.95),
-            slip_lag: T::one() / self.observer.cutoff,
+            slip_lag: T::one() / self.observer.cutoff
+                + T::one() / self.baseline_default().difference_cutoff,
         }
     }
 

@@ -128,6 +128,10 @@ pub struct SlipModel<T> {
     to_coefficient: T,
     /// the firm wheel's slip at its own resistance
     firm_slip: T,
+    /// 1/c1 and 1/c2 of the loose curve, 1/(1 − firm slip)
+    inv_c1: T,
+    inv_c2: T,
+    inv_firm_rolling: T,
 }
 
 impl<T: Real> SlipModel<T> {
@@ -138,12 +142,16 @@ impl<T: Real> SlipModel<T> {
     pub fn new(params: SlipParams<T>, wheel: &Wheel<T>) -> Result<Self, Error> {
         params.validate()?;
         wheel.validate()?;
+        let firm_slip = params
+            .firm
+            .slip_for(params.firm_resistance, params.max_slip);
         Ok(Self {
             params,
             to_coefficient: wheel.gear_ratio / (wheel.radius * wheel.normal_load),
-            firm_slip: params
-                .firm
-                .slip_for(params.firm_resistance, params.max_slip),
+            firm_slip,
+            inv_c1: T::one() / params.loose.c1,
+            inv_c2: T::one() / params.loose.c2,
+            inv_firm_rolling: T::one() / (T::one() - firm_slip),
         })
     }
 
@@ -153,23 +161,33 @@ impl<T: Real> SlipModel<T> {
     pub fn slips(&self, difference: T) -> (T, T) {
         let p = &self.params;
         let heavy = p.firm_resistance + difference.abs() * self.to_coefficient;
-        let s = p.loose.slip_for(heavy, p.max_slip);
-        (
-            if s > self.firm_slip {
-                s
-            } else {
-                self.firm_slip
-            },
-            self.firm_slip,
-        )
+        // s_loose(μ) of `TractionCurve::slip_for`, with 1/c1 and 1/c2 computed once
+        let x = heavy * self.inv_c1;
+        let s = if x >= T::one() {
+            p.max_slip
+        } else {
+            clamp(-(T::one() - x).ln() * self.inv_c2, T::zero(), p.max_slip)
+        };
+        let s = if s > self.firm_slip {
+            s
+        } else {
+            self.firm_slip
+        };
+        (s, self.firm_slip)
+    }
+
+    /// The rim-speed difference Δω (motor rad/s) that cancels the slips (heavier, lighter) of
+    /// [`slips`](Self::slips) at motor speed `speed` (rad/s).
+    #[inline]
+    pub fn speed_difference_for(&self, slips: (T, T), speed: T) -> T {
+        speed.abs() * (slips.0 - slips.1) * self.inv_firm_rolling
     }
 
     /// The rim-speed difference Δω (motor rad/s) that cancels the slip a torque difference
     /// `difference` (N·m at the motor, either sign) implies at motor speed `speed` (rad/s).
     #[inline]
     pub fn speed_difference(&self, difference: T, speed: T) -> T {
-        let (heavy, light) = self.slips(difference);
-        speed.abs() * (heavy - light) / (T::one() - light)
+        self.speed_difference_for(self.slips(difference), speed)
     }
 
     /// The settings.
