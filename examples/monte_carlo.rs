@@ -34,15 +34,21 @@ use terrain_observer::{DriveParams, MotorParams};
 
 /// How the controller runs.
 #[derive(Debug, Clone, Copy)]
-enum Mode {
+pub enum Mode {
+    /// No algorithm: plain speed control.
     None,
+    /// The paper's law with the crate's default settings.
     Paper,
+    /// The paper's law after a calibration of the torque-difference offset.
     Calibrated,
+    /// The robust mode with the paper's PD gain instead of the slip model.
     RobustPaperGain,
+    /// The robust mode with the slip model.
     Robust,
 }
 
-const MODES: [(Mode, &str); 5] = [
+/// Every mode with its label.
+pub const MODES: [(Mode, &str); 5] = [
     (Mode::None, "no algorithm"),
     (Mode::Paper, "paper's law"),
     (Mode::Calibrated, "paper + calibration"),
@@ -65,7 +71,7 @@ fn perturbed(m: MotorParams<f64>, rng: &mut ChaCha8Rng) -> MotorParams<f64> {
 }
 
 /// Case `k`: its scenario (correction on, paper's law), strip and uniform cement.
-fn case(k: u64) -> (Scenario, Patch, Uniform, Ground) {
+pub fn case(k: u64) -> (Scenario, Patch, Uniform, Ground) {
     let mut rng = ChaCha8Rng::seed_from_u64(k);
     let mut sc = Scenario::platform();
     sc.robot.left_motor = perturbed(sc.robot.left_motor, &mut rng);
@@ -101,7 +107,8 @@ fn case(k: u64) -> (Scenario, Patch, Uniform, Ground) {
     (sc, map, Uniform(cement), sand)
 }
 
-fn with_mode(sc: Scenario, mode: Mode) -> Scenario {
+/// The scenario `sc` run in `mode`.
+pub fn with_mode(sc: Scenario, mode: Mode) -> Scenario {
     match mode {
         Mode::None => Scenario {
             correction: false,

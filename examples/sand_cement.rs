@@ -7,12 +7,15 @@
 //! cargo run --release --example sand_cement -- --out DIR
 //! ```
 //!
-//! Runs: (1) both wheels on cement, (2) left wheel on sand without the algorithm, (3) with it,
-//! (4) the mirror case, right wheel on sand, with it, and (5) the mirror without it, for
-//! comparison. It prints a table of the metrics and writes into the output folder:
+//! Runs: (1) both wheels on cement, (2) left wheel on sand without the algorithm, (3) with it
+//! (the paper's law), (4) the mirror case, right wheel on sand, with it, and (5) the mirror
+//! without it, for comparison; then (6–8) cement, left sand and right sand with the robust
+//! mode (`DriveParams::robust`, beyond the paper). It prints a table of the metrics and writes
+//! into the output folder:
 //!
 //! - `cement.csv`, `sand_without.csv`, `sand_with.csv`, `sand_right_with.csv`,
-//!   `sand_right_without.csv`: one row per control period (1 ms). Columns: `t_s` time;
+//!   `sand_right_without.csv`, `cement_robust.csv`, `sand_robust.csv`,
+//!   `sand_right_robust.csv`: one row per control period (1 ms). Columns: `t_s` time;
 //!   `x_m`, `y_m` position (the line is the x axis, left is +y); `heading_rad`;
 //!   `left_speed_rad_s`, `right_speed_rad_s` motor speeds; `left_ref_rad_s`,
 //!   `right_ref_rad_s` the speed loops' references after the torque-difference reduction;
@@ -24,7 +27,7 @@
 //!   `right_ground` the true surfaces.
 //! - `<run>.png`: reaction torques (estimated and true) and reference and actual speed of
 //!   each wheel against time, like the paper's Figs. 9 to 11;
-//! - `paths.png`: the XY paths of runs 2 and 3 (and the mirror pair), like Figs. 12 and 13.
+//! - `paths.png`: the XY paths of runs 2, 3 and 7 (and the mirror runs), like Figs. 12 and 13.
 //!
 //! The figures' text is set in DejaVu Sans, embedded in the binary by the `dejavu` crate, so
 //! they are written with their text on any machine, with or without system fonts.
@@ -43,6 +46,8 @@ struct Run {
     title: &'static str,
     map: Box<dyn TerrainMap>,
     correction: bool,
+    /// the robust mode (beyond the paper) instead of the paper's law
+    robust: bool,
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -70,30 +75,56 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             title: "Both wheels on cement",
             map: Box::new(Uniform(Ground::CEMENT)),
             correction: true,
+            robust: false,
         },
         Run {
             name: "sand_without",
             title: "Left wheel on sand, without algorithm",
             map: left(),
             correction: false,
+            robust: false,
         },
         Run {
             name: "sand_with",
             title: "Left wheel on sand, with algorithm",
             map: left(),
             correction: true,
+            robust: false,
         },
         Run {
             name: "sand_right_with",
             title: "Right wheel on sand, with algorithm",
             map: right(),
             correction: true,
+            robust: false,
         },
         Run {
             name: "sand_right_without",
             title: "Right wheel on sand, without algorithm",
             map: right(),
             correction: false,
+            robust: false,
+        },
+        Run {
+            name: "cement_robust",
+            title: "Both wheels on cement, robust mode",
+            map: Box::new(Uniform(Ground::CEMENT)),
+            correction: true,
+            robust: true,
+        },
+        Run {
+            name: "sand_robust",
+            title: "Left wheel on sand, robust mode",
+            map: left(),
+            correction: true,
+            robust: true,
+        },
+        Run {
+            name: "sand_right_robust",
+            title: "Right wheel on sand, robust mode",
+            map: right(),
+            correction: true,
+            robust: true,
         },
     ];
     register_font()?;
@@ -115,9 +146,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     let mut traces = Vec::new();
     for run in &runs {
+        let platform = Scenario::platform();
         let scenario = Scenario {
             correction: run.correction,
-            ..Scenario::platform()
+            controller: if run.robust {
+                platform.controller.robust()
+            } else {
+                platform.controller
+            },
+            ..platform
         };
         let result = scenario.run(run.map.as_ref(), true)?;
         print_row(run.name, &result.metrics);
@@ -152,13 +189,25 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         rw.metrics.final_lateral_m.abs(),
         rwo.metrics.final_lateral_m.abs() / rw.metrics.final_lateral_m.abs()
     );
+    let (robust, rrobust) = (get("sand_robust"), get("sand_right_robust"));
+    println!(
+        "robust mode: left sand |y_final| {:.3} m ({:.1}x smaller than without), mirror {:.3} m ({:.1}x); cement {:.4} m (paper's law {:.4} m)",
+        robust.metrics.final_lateral_m.abs(),
+        without.metrics.final_lateral_m.abs() / robust.metrics.final_lateral_m.abs(),
+        rrobust.metrics.final_lateral_m.abs(),
+        rwo.metrics.final_lateral_m.abs() / rrobust.metrics.final_lateral_m.abs(),
+        get("cement_robust").metrics.final_lateral_m.abs(),
+        get("cement").metrics.final_lateral_m.abs()
+    );
     plot_paths(
         &out.join("paths.png"),
         &[
             ("without algorithm", &without.trace, RED),
-            ("with algorithm", &with.trace, BLUE),
+            ("paper's law", &with.trace, BLUE),
+            ("robust mode", &robust.trace, RGBColor(20, 150, 60)),
             ("mirror, without", &rwo.trace, RGBColor(230, 140, 140)),
-            ("mirror, with", &rw.trace, RGBColor(120, 150, 230)),
+            ("mirror, paper's law", &rw.trace, RGBColor(120, 150, 230)),
+            ("mirror, robust", &rrobust.trace, RGBColor(120, 200, 140)),
         ],
     )?;
     println!("figures and CSV traces written to {}", out.display());

@@ -174,7 +174,8 @@ impl<T: Real, const N: usize> Rls<T, N> {
             }
             trace += p[i][i];
         }
-        if trace > self.params.max_covariance {
+        // a trace that overflowed is left as it is, so the step is refused
+        if trace > self.params.max_covariance && trace.is_finite() {
             let s = self.params.max_covariance / trace;
             for row in p.iter_mut() {
                 for v in row.iter_mut() {

@@ -5,10 +5,10 @@
 
 use allocation_counter::measure;
 use terrain_observer::{
-    Discretisation, DisturbanceObserver, DisturbanceObserverBank, DriveController, DriveInput,
-    DriveParams, FaultDetector, FaultSample, LowPass, Motor, MotorParams, ObserverParams,
-    OffsetCalibration, RollingTorqueObserver, Side, SpeedController, TerrainEstimator,
-    TorqueDiffController, WheelPair,
+    BaselineLearner, BaselinePhase, Discretisation, DisturbanceObserver, DisturbanceObserverBank,
+    DriveController, DriveInput, DriveParams, FaultDetector, FaultSample, HeadingHold, LowPass,
+    Motor, MotorParams, ObserverParams, OffsetCalibration, Rls, RollingTorqueObserver, Side,
+    SpeedController, TerrainEstimator, TorqueDiffController, WheelPair,
 };
 
 /// Samples that visit every path: ordinary, large, zero, NaN and infinite.
@@ -57,6 +57,18 @@ fn no_step_of_the_crate_allocates() {
     let mut calibration = OffsetCalibration::<f64>::new();
     calibration.start();
     let mut drive = DriveController::new(dp).unwrap();
+    // the robust mode and its parts on their own
+    let mut robust = DriveController::new(dp.robust()).unwrap();
+    let bp = dp.baseline_default();
+    let mut baseline = BaselineLearner::new(
+        bp,
+        &dp.observer_params(Side::Left),
+        dp.observer.friction_epsilon,
+        ts,
+    )
+    .unwrap();
+    let mut heading = HeadingHold::new(dp.heading_default(), &dp.geometry, ts).unwrap();
+    let mut rls = Rls::<f64, 3>::new(bp.rls).unwrap();
     let (i, w) = ([0.3; 64], [20.0; 64]);
     let mut out = [0.0; 64];
 
@@ -79,7 +91,7 @@ fn no_step_of_the_crate_allocates() {
                 voltage: [b, c],
             });
             calibration.step(a * 1e-3);
-            let _ = drive.step(&DriveInput {
+            let input = DriveInput {
                 speed_reference: 0.3,
                 yaw_rate_reference: 0.0,
                 left_current: a * 0.01,
@@ -87,9 +99,20 @@ fn no_step_of_the_crate_allocates() {
                 left_speed: c,
                 right_speed: a,
                 supply_voltage: b,
-            });
+            };
+            let _ = drive.step(&input);
+            let _ = robust.step(&input);
+            let _ = baseline.step([a * 1e-3, b * 1e-3], [c, a]);
+            let _ = heading.step(a * 1e-3, [b, c], [a * 1e-3, c * 1e-3], b * 1e-2, a > 0.0);
+            let _ = rls.step(&[a, b * 1e-2, c * 1e-2], c * 1e-3);
         }
     });
+    // the samples took both baselines past their learning: both phases ran inside
+    assert_eq!(
+        robust.state().baseline.map(|b| b.phase),
+        Some(BaselinePhase::Ready)
+    );
+    assert_eq!(baseline.state().phase, BaselinePhase::Ready);
 }
 
 #[cfg(feature = "sim")]

@@ -9,9 +9,10 @@
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
 use terrain_observer::{
-    Discretisation, DisturbanceObserver, DisturbanceObserverBank, DriveParams, Error, ErrorMode,
-    FaultDetector, FaultParams, FaultSample, Friction, LowPass, Motor, MotorParams, ObserverParams,
-    Real, RollingTorqueObserver, Side, SpeedController, SpeedParams, TerrainEstimator,
+    BaselineLearner, BaselineParams, Discretisation, DisturbanceObserver, DisturbanceObserverBank,
+    DriveController, DriveInput, DriveParams, Error, ErrorMode, FaultDetector, FaultParams,
+    FaultSample, Friction, HeadingHold, LowPass, Motor, MotorParams, ObserverParams, Real, Rls,
+    RlsParams, RollingTorqueObserver, Side, SpeedController, SpeedParams, TerrainEstimator,
     TerrainParams, TorqueDiffController, TorqueDiffParams, Wheel,
 };
 
@@ -293,6 +294,226 @@ fn steps<T: Real>(samples: &[[T; 3]], m: u8) -> Result<(), TestCaseError> {
     Ok(())
 }
 
+/// Whether a value's `Debug` text shows no NaN and no infinity (every float of a state).
+fn all_finite(x: &impl core::fmt::Debug) -> bool {
+    format!("{x:?}")
+        .split(|c: char| !(c.is_alphanumeric() || c == '_'))
+        .all(|word| word != "NaN" && word != "inf")
+}
+
+/// The drive controller (the paper's law, the robust mode, and the robust mode with a
+/// baseline that is ready at once) and the robust mode's parts on their own (the baseline
+/// learner, learning and ready; the heading loop; two RLS estimators): any sample is
+/// accepted with bounded outputs and a finite state, or refused by name without a change.
+fn robust_steps<T: Real>(samples: &[[T; 7]]) -> Result<(), TestCaseError> {
+    let c = |x: f64| -> T { nalgebra::convert(x) };
+    let dp = DriveParams::<T>::platform_default();
+    let (v_min, v_max) = (dp.speed.voltage_min, dp.speed.voltage_max);
+    let bp = dp.baseline_default();
+    let ready = BaselineParams {
+        learning_time: T::zero(),
+        ..bp
+    };
+    let mut drives = [
+        DriveController::new(dp).unwrap(),
+        DriveController::new(dp.robust()).unwrap(),
+        DriveController::new(DriveParams {
+            baseline: Some(ready),
+            ..dp.robust()
+        })
+        .unwrap(),
+    ];
+    let learner = |b| {
+        BaselineLearner::new(
+            b,
+            &dp.observer_params(Side::Left),
+            dp.observer.friction_epsilon,
+            dp.sample_time,
+        )
+        .unwrap()
+    };
+    let mut baselines = [learner(bp), learner(ready)];
+    let mut heading = HeadingHold::new(dp.heading_default(), &dp.geometry, dp.sample_time).unwrap();
+    let mut rls = [
+        Rls::<T, 3>::new(bp.rls).unwrap(),
+        Rls::<T, 3>::new(RlsParams {
+            forgetting: c(0.99),
+            initial_covariance: c(1e4),
+            max_covariance: c(1e5),
+        })
+        .unwrap(),
+    ];
+    let drive_names = [
+        "left_current",
+        "right_current",
+        "left_speed",
+        "right_speed",
+        "speed_reference",
+        "yaw_rate_reference",
+        "supply_voltage",
+        "state",
+    ];
+    for &v in samples {
+        let input = DriveInput {
+            speed_reference: v[0],
+            yaw_rate_reference: v[1],
+            left_current: v[2],
+            right_current: v[3],
+            left_speed: v[4],
+            right_speed: v[5],
+            supply_voltage: v[6],
+        };
+        for drive in &mut drives {
+            let (before, state) = (*drive, drive.state());
+            match drive.step(&input) {
+                Ok(o) => {
+                    let (vl, vr) = o.voltages();
+                    prop_assert!(vl >= v_min && vl <= v_max && vr >= v_min && vr <= v_max);
+                    prop_assert!(
+                        all_finite(&drive.state()),
+                        "{:?} -> {:?}",
+                        input,
+                        drive.state()
+                    );
+                }
+                Err(e) => {
+                    prop_assert!(drive_names.contains(&name_of(e)), "{:?}", e);
+                    prop_assert_eq!(drive.state(), state);
+                    prop_assert_eq!(*drive, before);
+                }
+            }
+        }
+        for b in &mut baselines {
+            let before = format!("{b:?}");
+            match b.step([v[2], v[3]], [v[4], v[5]]) {
+                Ok(o) => {
+                    prop_assert!(all_finite(&o.residual) && all_finite(&o.baseline));
+                    prop_assert!(all_finite(&b.state()), "{:?}", b.state());
+                }
+                Err(e) => {
+                    prop_assert_eq!(name_of(e), "sample");
+                    prop_assert_eq!(format!("{b:?}"), before);
+                }
+            }
+        }
+        let before = format!("{heading:?}");
+        match heading.step(v[1], [v[4], v[5]], [v[2], v[3]], v[0], v[6] > T::zero()) {
+            Ok(o) => {
+                prop_assert!(o.yaw_rate.abs() <= dp.heading_default().yaw_rate_limit);
+                prop_assert!(o.heading.is_finite() && o.integral.is_finite());
+                prop_assert!(all_finite(&heading.state()), "{:?}", heading.state());
+            }
+            Err(e) => {
+                prop_assert_eq!(name_of(e), "sample");
+                prop_assert_eq!(format!("{heading:?}"), before);
+            }
+        }
+        for r in &mut rls {
+            let before = *r;
+            match r.step(&[v[0], v[1], v[2]], v[3]) {
+                Ok(o) => {
+                    prop_assert!(o.covariance_trace <= r.params().max_covariance);
+                    prop_assert!(o.error.is_finite() && all_finite(r.theta()));
+                    prop_assert!(all_finite(&r.state()), "{:?}", r.state());
+                }
+                Err(e) => {
+                    prop_assert_eq!(name_of(e), "sample");
+                    prop_assert_eq!(*r, before);
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+// Samples the properties above found that once left a non-finite state behind when accepted.
+
+#[test]
+fn a_heading_hold_refuses_a_non_finite_yaw_rate_reference_at_its_limit() {
+    let p = DriveParams::<f64>::platform_default();
+    let mut h = HeadingHold::new(p.heading_default(), &p.geometry, p.sample_time).unwrap();
+    // the right wheel 10^5 rad/s faster for one period: 2.5 rad, the command at its limit
+    h.step(0.0, [0.0, 1e5], [0.0; 2], 0.0, true).unwrap();
+    assert_eq!(h.yaw_rate(), -1.0);
+    let before = h;
+    assert_eq!(
+        h.step(f64::NAN, [0.0; 2], [0.0; 2], 0.0, true),
+        Err(Error::NonFinite { name: "sample" })
+    );
+    assert!(all_finite(&h.state()), "{:?}", h.state());
+    assert_eq!(h, before);
+}
+
+#[test]
+fn a_baseline_learner_refuses_a_residual_difference_that_overflows() {
+    let p = DriveParams::<f64>::platform_default();
+    let mut b = BaselineLearner::new(
+        p.baseline_default(),
+        &p.observer_params(Side::Left),
+        p.observer.friction_epsilon,
+        p.sample_time,
+    )
+    .unwrap();
+    let before = b;
+    // at rest (not driving, so the noise mean does not see d): T̃_L − T̃_R = +∞
+    assert_eq!(
+        b.step([f64::MAX, -f64::MAX], [0.0; 2]),
+        Err(Error::NonFinite { name: "sample" })
+    );
+    assert!(all_finite(&b.state()), "{:?}", b.state());
+    assert_eq!(b, before);
+    // and an ordinary sample is still taken
+    assert!(b.step([0.01, 0.01], [40.0; 2]).is_ok());
+}
+
+#[test]
+fn the_robust_drive_keeps_a_finite_heading_reference_under_a_huge_yaw_rate_reference() {
+    let mut d = DriveController::new(DriveParams::<f64>::platform_default().robust()).unwrap();
+    let mut input = DriveInput {
+        speed_reference: 0.2,
+        yaw_rate_reference: 5e306,
+        left_current: 0.2,
+        right_current: 0.2,
+        left_speed: 40.0,
+        right_speed: 40.0,
+        supply_voltage: 12.0,
+    };
+    // ψ* grows by Ts·ψ̇* = 5e303 rad a period: past f64::MAX after 36 000 periods
+    for _ in 0..40_000 {
+        let _ = d.step(&input);
+        assert!(all_finite(&d.state()), "{:?}", d.state().heading);
+    }
+    input.yaw_rate_reference = 0.0;
+    let out = d.step(&input).unwrap();
+    assert!(out.heading.unwrap().yaw_rate.abs() < 1.0);
+}
+
+#[test]
+fn an_rls_estimator_refuses_an_update_whose_covariance_overflows() {
+    let p = DriveParams::<f64>::platform_default()
+        .baseline_default()
+        .rls;
+    let mut rls = Rls::<f64, 3>::new(p).unwrap();
+    // huge regressors (found by the property above) leave P with a tiny off-diagonal term
+    for phi in [
+        [-6.101537824484586e272, 0.0, 0.0],
+        [0.0, 3.557645794275299e83, 0.0],
+        [6.944162008838553e37, 0.0, -5.3723281029030456e66],
+    ] {
+        rls.step(&phi, 0.0).unwrap();
+    }
+    assert!(all_finite(&rls.state()));
+    let before = rls;
+    // the next one overflows P[0][0]: refused, or taken with a finite P
+    match rls.step(&[0.0, 3.0267132561194364e83, -2.519576333160783e281], 0.0) {
+        Ok(_) => assert!(all_finite(&rls.state()), "{:?}", rls.state()),
+        Err(e) => {
+            assert_eq!(e, Error::NonFinite { name: "sample" });
+            assert_eq!(rls, before);
+        }
+    }
+}
+
 fn f64s() -> impl Strategy<Value = f64> {
     prop_oneof![3 => prop::num::f64::ANY, 1 => -1e3..1e3_f64, 1 => prop::sample::select(vec![0.0, -0.0, 1e-310, -1e-310, f64::MIN_POSITIVE, f64::MAX, -f64::MAX])]
 }
@@ -322,5 +543,15 @@ proptest! {
     #[test]
     fn steps_accept_or_refuse_cleanly_in_f32(s in prop::collection::vec(prop::array::uniform3(f32s()), 1..40), m in any::<u8>()) {
         steps(&s, m)?;
+    }
+
+    #[test]
+    fn robust_steps_accept_or_refuse_cleanly_in_f64(s in prop::collection::vec(prop::array::uniform7(f64s()), 1..40)) {
+        robust_steps(&s)?;
+    }
+
+    #[test]
+    fn robust_steps_accept_or_refuse_cleanly_in_f32(s in prop::collection::vec(prop::array::uniform7(f32s()), 1..40)) {
+        robust_steps(&s)?;
     }
 }

@@ -65,16 +65,40 @@ fn observers(n: u64) {
     assert!(worst_drift < 1e-4, "{worst_drift:e}");
 }
 
+/// Whether a value's `Debug` text shows no NaN and no infinity (every float of a state).
+fn all_finite(x: &impl std::fmt::Debug) -> bool {
+    format!("{x:?}")
+        .split(|c: char| !(c.is_alphanumeric() || c == '_'))
+        .all(|word| word != "NaN" && word != "inf")
+}
+
 /// The drive controller with random currents and speeds around a run: voltages stay within
 /// ±12 V, integrals within the limits, the observers' estimates bounded (0.5 N·m; 0.184 seen
 /// over 10^9 steps) and f32 within 1e-4 N·m of f64 (6e-7 seen).
-fn drive(n: u64) {
-    let mut d64 = DriveController::new(DriveParams::<f64>::platform_default()).unwrap();
-    let mut d32 = DriveController::new(DriveParams::<f32>::platform_default()).unwrap();
+///
+/// With `robust` (`DriveParams::robust`) as well: the baseline's residuals stay bounded
+/// (0.2 N·m; 0.054 seen over 10^6 steps, 0.064 over 10^8) and f32 within 1e-3 N·m of f64
+/// (4.9e-6 seen over 10^6 steps, 1.0e-4 over 10^8), the heading loop's command within its
+/// limit, and both states finite. (The heading memory itself is an integral of the random
+/// speed difference: finite, not bounded — 9257 rad after 10^8 steps — and f32 drifts from
+/// f64 there, 2.5 rad after 10^8 steps, so it is not compared.)
+fn drive(n: u64, robust: bool) {
+    let (p64, p32) = (
+        DriveParams::<f64>::platform_default(),
+        DriveParams::<f32>::platform_default(),
+    );
+    let (p64, p32) = if robust {
+        (p64.robust(), p32.robust())
+    } else {
+        (p64, p32)
+    };
+    let mut d64 = DriveController::new(p64).unwrap();
+    let mut d32 = DriveController::new(p32).unwrap();
     let mut rng = Rng(0xd21e);
     let (mut wl, mut wr) = (0.0_f64, 0.0_f64);
     let mut worst_torque: f64 = 0.0;
     let mut worst_drift: f64 = 0.0;
+    let (mut worst_residual, mut worst_residual_drift) = (0.0_f64, 0.0_f64);
     for _ in 0..n {
         wl = (wl + rng.next()).clamp(-80.0, 80.0);
         wr = (wr + rng.next()).clamp(-80.0, 80.0);
@@ -104,12 +128,36 @@ fn drive(n: u64) {
             worst_torque = worst_torque.max(w.observer.torque.abs());
             worst_drift = worst_drift.max((w.observer.torque - f64::from(x.observer.torque)).abs());
         }
+        if robust {
+            let (ba, bb) = (a.baseline.unwrap(), b.baseline.unwrap());
+            for k in 0..2 {
+                let (r, r32) = (ba.residual[k], f64::from(bb.residual[k]));
+                assert!(r.is_finite() && r32.is_finite());
+                worst_residual = worst_residual.max(r.abs()).max(r32.abs());
+                worst_residual_drift = worst_residual_drift.max((r - r32).abs());
+            }
+            let (ha, hb) = (a.heading.unwrap(), b.heading.unwrap());
+            assert!(ha.yaw_rate.abs() <= 1.0 && hb.yaw_rate.abs() <= 1.0);
+            assert!(ha.heading.is_finite() && hb.heading.is_finite());
+        }
     }
+    let mode = if robust { "robust drive" } else { "drive" };
     println!(
-        "drive controller, {n} steps: largest |T̂| {worst_torque:.4} N·m, largest f32 − f64 of T̂ {worst_drift:.3e} N·m"
+        "{mode} controller, {n} steps: largest |T̂| {worst_torque:.4} N·m, largest f32 − f64 of T̂ {worst_drift:.3e} N·m"
     );
     assert!(worst_torque < 0.5);
     assert!(worst_drift < 1e-4, "{worst_drift:e}");
+    if robust {
+        println!(
+            "  baseline: largest |T̃| {worst_residual:.4} N·m, largest f32 − f64 of T̃ {worst_residual_drift:.3e} N·m; heading {:.3} rad (f64), {:.3} rad (f32)",
+            d64.state().heading.unwrap().heading,
+            d32.state().heading.unwrap().heading
+        );
+        assert!(worst_residual < 0.2, "{worst_residual}");
+        assert!(worst_residual_drift < 1e-3, "{worst_residual_drift:e}");
+    }
+    assert!(all_finite(&d64.state()), "{:?}", d64.state());
+    assert!(all_finite(&d32.state()), "{:?}", d32.state());
 }
 
 #[test]
@@ -119,7 +167,12 @@ fn observers_stay_bounded_over_a_million_steps() {
 
 #[test]
 fn the_drive_controller_stays_bounded_over_a_million_steps() {
-    drive(steps(1_000_000));
+    drive(steps(1_000_000), false);
+}
+
+#[test]
+fn the_robust_drive_controller_stays_bounded_over_a_million_steps() {
+    drive(steps(1_000_000), true);
 }
 
 #[test]
@@ -131,5 +184,11 @@ fn observers_stay_bounded_over_a_billion_steps() {
 #[test]
 #[ignore = "10^9 steps: run in release with --ignored"]
 fn the_drive_controller_stays_bounded_over_a_billion_steps() {
-    drive(steps(1_000_000_000));
+    drive(steps(1_000_000_000), false);
+}
+
+#[test]
+#[ignore = "10^9 steps: run in release with --ignored"]
+fn the_robust_drive_controller_stays_bounded_over_a_billion_steps() {
+    drive(steps(1_000_000_000), true);
 }

@@ -256,10 +256,12 @@ impl<T: Real> BaselineLearner<T> {
     #[inline(always)]
     pub(crate) fn check_value(&self, e: &BaselineEval<T>) -> T {
         (e.out.residual[0] + e.out.residual[1] + e.mean)
+            + (e.out.raw_difference + e.out.difference)
             + (e.offset[0] + e.offset[1])
             + e.next.as_ref().map_or(T::zero(), |n| {
-                (sum(&n[0].theta) + sum(&n[1].theta))
-                    + (n[0].covariance[0][0] + n[1].covariance[0][0])
+                // every entry of θ and P (a P that overflowed is not bounded: see `rls`)
+                let p = |s: &RlsState<T, 3>| s.covariance.iter().fold(T::zero(), |a, r| a + sum(r));
+                (sum(&n[0].theta) + sum(&n[1].theta)) + (p(&n[0]) + p(&n[1]))
             })
     }
 

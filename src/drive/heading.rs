@@ -36,7 +36,13 @@ use crate::discretise::Discretisation;
 use crate::error::{Error, finite, non_negative, positive, within};
 use crate::geometry::Geometry;
 use crate::observer::lowpass::LowPass;
-use crate::real::{Real, c, clamp};
+use crate::real::{Real, c, clamp, finite_fast};
+
+/// The sum that is finite exactly when a period's output may be committed.
+#[inline(always)]
+pub(crate) fn check_value<T: Real>(out: &HeadingOutput<T>) -> T {
+    (out.heading + out.integral) + (out.error + out.reference) + out.correction_difference
+}
 
 /// Settings of the heading loop (see the [module docs](self)).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -93,6 +99,8 @@ pub struct HeadingOutput<T> {
     pub yaw_rate: T,
     /// The heading ψ̂_s after this period (the slip estimate's lag undone), rad.
     pub heading: T,
+    /// The reference ψ* after this period, rad.
+    pub reference: T,
     /// The heading error e = ψ̂ − ψ* after this period, rad.
     pub error: T,
     /// The integral E of the heading error, rad·s.
@@ -129,8 +137,8 @@ pub struct HeadingState<T> {
 /// let mut h = HeadingHold::new(p, &Geometry::platform(), 1e-3)?;
 /// // the right wheel runs 1 rad/s faster for 0.1 s: the robot turned left by
 /// // r/(2nL)·1·0.1 = 0.0025 rad, and the loop asks to turn right
-/// let mut out = h.step(0.0, [60.0, 61.0], [0.0; 2], 0.0)?;
-/// for _ in 1..100 { out = h.step(0.0, [60.0, 61.0], [0.0; 2], 0.0)?; }
+/// let mut out = h.step(0.0, [60.0, 61.0], [0.0; 2], 0.0, true)?;
+/// for _ in 1..100 { out = h.step(0.0, [60.0, 61.0], [0.0; 2], 0.0, true)?; }
 /// approx::assert_relative_eq!(out.heading, 0.0025, max_relative = 1e-9);
 /// assert!(h.yaw_rate() < 0.0);
 /// # Ok::<(), terrain_observer::Error>(())
@@ -204,8 +212,10 @@ impl<T: Real> HeadingHold<T> {
     }
 
     /// One period: the path's yaw rate ψ̇* (rad/s), the measured motor speeds (left, right)
-    /// (rad/s), the estimated slips (left, right), and the speed difference the correction
-    /// commanded this period that ψ̂ leaves out, d (motor rad/s; 0 when the slips are given).
+    /// (rad/s), the estimated slips (left, right), the speed difference the correction
+    /// commanded this period that ψ̂ leaves out, d (motor rad/s; 0 when the slips are given),
+    /// and whether the loop acts (`false`: no command, ψ̂ goes on integrating and the reference
+    /// follows it, so the loop resumes without a bump).
     ///
     /// # Errors
     /// [`Error::NonFinite`] naming `"sample"`; the state is then unchanged.
@@ -215,6 +225,7 @@ impl<T: Real> HeadingHold<T> {
         speed: [T; 2],
         slip: [T; 2],
         correction_difference: T,
+        active: bool,
     ) -> Result<HeadingOutput<T>, Error> {
         let out = self.compute(
             yaw_rate_reference,
@@ -222,17 +233,19 @@ impl<T: Real> HeadingHold<T> {
             slip,
             correction_difference,
             T::one(),
+            active,
         );
-        if !out.heading.is_finite() || !out.integral.is_finite() {
+        if !finite_fast(check_value(&out)) {
             return Err(Error::NonFinite { name: "sample" });
         }
-        self.commit(yaw_rate_reference, correction_difference, &out);
+        self.commit(correction_difference, &out);
         Ok(out)
     }
 
     /// The period's arithmetic without the check (`scale`: the factor the references were
-    /// scaled by, reported only).
+    /// scaled by, reported only; `active`: see [`step`](Self::step)).
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn compute(
         &self,
         yaw_rate_reference: T,
@@ -240,18 +253,24 @@ impl<T: Real> HeadingHold<T> {
         slip: [T; 2],
         correction_difference: T,
         scale: T,
+        active: bool,
     ) -> HeadingOutput<T> {
-        let yaw_rate = self.yaw_rate();
+        let yaw_rate = if active { self.yaw_rate() } else { T::zero() };
         let d = self.lag.peek(correction_difference);
         let contact = [speed[0] - speed[0] * slip[0], speed[1] - speed[1] * slip[1]];
         let heading = self.heading + self.heading_per_speed * ((contact[1] - contact[0]) - d);
         let lead = -self.lead_per_speed * (speed[1] * slip[1] - speed[0] * slip[0]);
-        let reference = self.reference + self.sample_time * yaw_rate_reference;
+        // inactive, the reference follows the heading: the loop resumes without a bump
+        let reference = if active {
+            self.reference + self.sample_time * yaw_rate_reference
+        } else {
+            heading + lead
+        };
         let error = heading + lead - reference;
-        // conditional integration: hold E while the command is at its limit
+        // conditional integration: hold E while the command is at its limit (or inactive)
         let lim = self.params.yaw_rate_limit;
         let saturated = yaw_rate >= lim || yaw_rate <= -lim;
-        let integral = if saturated {
+        let integral = if saturated || !active {
             self.integral
         } else {
             self.integral + self.sample_time * error
@@ -259,6 +278,7 @@ impl<T: Real> HeadingHold<T> {
         HeadingOutput {
             yaw_rate,
             heading: heading + lead,
+            reference,
             error,
             integral,
             correction_difference: d,
@@ -269,17 +289,12 @@ impl<T: Real> HeadingHold<T> {
 
     /// Takes in a checked period.
     #[inline(always)]
-    pub(crate) fn commit(
-        &mut self,
-        yaw_rate_reference: T,
-        correction_difference: T,
-        out: &HeadingOutput<T>,
-    ) {
+    pub(crate) fn commit(&mut self, correction_difference: T, out: &HeadingOutput<T>) {
         self.lag
             .commit(correction_difference, out.correction_difference);
         self.lead = out.lead;
         self.heading = out.heading - out.lead;
-        self.reference += self.sample_time * yaw_rate_reference;
+        self.reference = out.reference;
         self.integral = out.integral;
     }
 

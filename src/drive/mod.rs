@@ -37,7 +37,7 @@ pub mod slip;
 use crate::drive::baseline::{BaselineLearner, BaselineOutput, BaselinePhase, BaselineState};
 use crate::drive::calibration::{CalibrationState, OffsetCalibration};
 use crate::drive::fault::{FaultDetector, FaultSample, FaultState, FaultStatus};
-use crate::drive::heading::{HeadingHold, HeadingOutput, HeadingState};
+use crate::drive::heading::{HeadingHold, HeadingOutput, HeadingState, check_value};
 use crate::drive::params::DriveParams;
 use crate::drive::slip::SlipModel;
 use crate::error::{Error, finite};
@@ -300,11 +300,25 @@ impl<T: Real> DriveController<T> {
         let (tl, tr) = self.calibration.corrected(tl, tr);
         let mut torque = self.torque.compute(tl, tr);
         let learning = matches!(&baseline, Some(b) if b.out.phase == BaselinePhase::Learning);
+        // fault detection: the motors' electrical equation against the encoders, and the
+        // plausibility of the estimates
+        let faults = self.faults.compute(&FaultSample {
+            current: [input.left_current, input.right_current],
+            speed: [input.left_speed, input.right_speed],
+            torque: [ol.torque, or.torque],
+            voltage: self.last_voltage,
+        });
+        let apply =
+            self.correction && !faults.fallback && !self.calibration.is_running() && !learning;
+        // the heading loop acts while the correction is on and no fault holds it back: the
+        // robust mode switched off, or falling back, is plain speed control (a stuck or
+        // count-dropping encoder would mislead the heading memory)
+        let steer = self.correction && !faults.fallback;
         // the robust mode's correction: the slips the traction model estimates from the
         // torque difference (the heavier wheel on loose ground), for the heading memory and
-        // for the speed difference that cancels them
+        // for the speed difference that cancels them; only where the correction applies
         let mut slips = [T::zero(); 2];
-        if let (Some(m), true) = (slip_part, torque.active) {
+        if let (Some(m), true) = (slip_part, torque.active && apply) {
             let (heavy, light) = m.slips(torque.difference);
             slips = match torque.heavier {
                 Some(Side::Left) => [heavy, light],
@@ -325,24 +339,14 @@ impl<T: Real> DriveController<T> {
         }
 
         let yaw_rate = match heading_part {
-            Some(h) => input.yaw_rate_reference + h.yaw_rate(),
-            None => input.yaw_rate_reference,
+            Some(h) if steer => input.yaw_rate_reference + h.yaw_rate(),
+            _ => input.yaw_rate_reference,
         };
         let (base_l, base_r) = self.params.geometry.references_with(
             self.motor_per_wheel,
             input.speed_reference,
             yaw_rate,
         );
-        // fault detection: the motors' electrical equation against the encoders, and the
-        // plausibility of the estimates
-        let faults = self.faults.compute(&FaultSample {
-            current: [input.left_current, input.right_current],
-            speed: [input.left_speed, input.right_speed],
-            torque: [ol.torque, or.torque],
-            voltage: self.last_voltage,
-        });
-        let apply =
-            self.correction && !faults.fallback && !self.calibration.is_running() && !learning;
 
         let (ref_l, ref_r) = if apply {
             let k = if self.inv_reference_speed > T::zero() && slip_part.is_none() {
@@ -361,7 +365,11 @@ impl<T: Real> DriveController<T> {
         // speed difference the correction commands left out of the encoder heading
         let (ref_l, ref_r, heading) = match heading_part {
             Some(h) => {
-                let s = self.common_scale([ref_l, ref_r], [ol.torque, or.torque], input);
+                let s = if steer {
+                    self.common_scale([ref_l, ref_r], [ol.torque, or.torque], input)
+                } else {
+                    T::one()
+                };
                 // with a slip model ψ̂ counts the estimated slip; without one it leaves out
                 // the speed difference the correction commands
                 let commanded = if slip_part.is_some() {
@@ -369,7 +377,7 @@ impl<T: Real> DriveController<T> {
                 } else {
                     ((ref_r - base_r) - (ref_l - base_l)) * s
                 };
-                let out = h.compute(input.yaw_rate_reference, speeds, slips, commanded, s);
+                let out = h.compute(input.yaw_rate_reference, speeds, slips, commanded, s, steer);
                 (ref_l * s, ref_r * s, Some((out, commanded)))
             }
             None => (ref_l, ref_r, None),
@@ -404,7 +412,7 @@ impl<T: Real> DriveController<T> {
                 (Some(e), Some(b)) => b.check_value(e),
                 _ => T::zero(),
             }
-            + heading.map_or(T::zero(), |(h, _)| h.heading + h.integral);
+            + heading.map_or(T::zero(), |(h, _)| check_value(&h));
         if !finite_fast(check) {
             return Err(self.refusal(input));
         }
@@ -421,7 +429,7 @@ impl<T: Real> DriveController<T> {
                 b.commit(e);
             }
             if let (Some(h), Some((out, commanded))) = (&mut self.heading, &heading) {
-                h.commit(input.yaw_rate_reference, *commanded, out);
+                h.commit(*commanded, out);
             }
         }
         let terrain_l = self.terrain[0].update(ol.torque, input.left_speed);
