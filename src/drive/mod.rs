@@ -16,6 +16,10 @@
 //! - [`fault`]: the [`FaultDetector`] and its fall-back;
 //! - [`calibration`]: the [`OffsetCalibration`] of the torque difference;
 //! - [`presets`]: the simulated platform's settings;
+//! - the robust mode (beyond the paper, [`DriveParams::robust`]): [`baseline`] (the torque
+//!   baselines learned on uniform ground, compared instead of the raw estimates),
+//!   [`heading`] (a heading memory and its loop, added to the path's yaw rate) and [`slip`]
+//!   (the correction from a traction model instead of the PD gain);
 //! - this module: the composition, [`DriveController`].
 //!
 //! The correction can be switched off at run time ([`DriveController::set_correction`]): the
@@ -73,7 +77,8 @@ pub struct DriveInput<T> {
 /// One wheel's signals in a [`DriveOutput`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WheelOutput<T> {
-    /// The path's reference for this wheel ω*, motor rad/s.
+    /// The path's reference for this wheel ω*, motor rad/s (in the robust mode with the
+    /// heading loop's yaw rate added to the path's).
     pub base_reference: T,
     /// The reference the speed loop followed, after the reduction, rad/s.
     pub reference: T,
