@@ -306,24 +306,33 @@ impl<T: Real> DriveController<T> {
         let mut torque = self.torque.compute(tl, tr);
         let learning = matches!(&baseline, Some(b) if b.out.phase == BaselinePhase::Learning);
         // fault detection: the motors' electrical equation against the encoders, and the
-        // plausibility of the estimates
-        let faults = self.faults.compute(&FaultSample {
+        // plausibility of the estimates (the robust mode needs it before the references)
+        let sample = FaultSample {
             current: [input.left_current, input.right_current],
             speed: [input.left_speed, input.right_speed],
             torque: [ol.torque, or.torque],
             voltage: self.last_voltage,
-        });
-        let apply =
-            self.correction && !faults.fallback && !self.calibration.is_running() && !learning;
+        };
+        let early = if ROBUST {
+            Some(self.faults.compute(&sample))
+        } else {
+            None
+        };
         // the heading loop acts while the correction is on and no fault holds it back: the
         // robust mode switched off, or falling back, is plain speed control (a stuck or
         // count-dropping encoder would mislead the heading memory)
-        let steer = self.correction && !faults.fallback;
+        let steer = early.is_some_and(|f| self.correction && !f.fallback);
+        let applies = |f: &FaultStatus<T>| {
+            self.correction && !f.fallback && !self.calibration.is_running() && !learning
+        };
         // the robust mode's correction: the slips the traction model estimates from the
         // torque difference (the heavier wheel on loose ground), for the heading memory and
         // for the speed difference that cancels them; only where the correction applies
         let mut slips = [T::zero(); 2];
-        if let (Some(m), true) = (slip_part, torque.active && apply) {
+        if let (Some(m), true) = (
+            slip_part,
+            torque.active && early.is_some_and(|f| applies(&f)),
+        ) {
             let (heavy, light) = m.slips(torque.difference);
             slips = match torque.heavier {
                 Some(Side::Left) => [heavy, light],
@@ -352,6 +361,11 @@ impl<T: Real> DriveController<T> {
             input.speed_reference,
             yaw_rate,
         );
+        let faults = match early {
+            Some(f) => f,
+            None => self.faults.compute(&sample),
+        };
+        let apply = applies(&faults);
 
         let (ref_l, ref_r) = if apply {
             let k = if self.inv_reference_speed > T::zero() && slip_part.is_none() {
