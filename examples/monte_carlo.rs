@@ -142,6 +142,18 @@ struct Outcome {
     runs: Vec<(f64, bool, f64)>,
 }
 
+impl Outcome {
+    /// The reduction of mode `m`: max|y| without the algorithm over max|y| with it, 0 for a
+    /// run that never arrives.
+    fn reduction(&self, m: usize) -> f64 {
+        if self[m].1 {
+            self[0].0 / self[m].0.max(1e-6)
+        } else {
+            0.0
+        }
+    }
+}
+
 impl std::ops::Index<usize> for Outcome {
     type Output = (f64, bool, f64);
     fn index(&self, m: usize) -> &Self::Output {
@@ -179,13 +191,7 @@ fn median_of(out: &[Outcome], m: usize, keep: impl Fn(&Outcome) -> bool) -> (f64
     let mut r: Vec<f64> = out
         .iter()
         .filter(|c| keep(c))
-        .map(|c| {
-            if c[m].1 {
-                c[0].0 / c[m].0.max(1e-6)
-            } else {
-                0.0
-            }
-        })
+        .map(|c| c.reduction(m))
         .collect();
     r.sort_by(f64::total_cmp);
     if r.is_empty() {
@@ -237,16 +243,7 @@ fn main() {
     for (m, &(_, label)) in MODES.iter().enumerate().skip(1) {
         // a run that never arrives counts as 0x (the plain run's max|y| is its baseline
         // whether it arrives or not)
-        let mut r: Vec<f64> = out
-            .iter()
-            .map(|c| {
-                if c[m].1 {
-                    c[0].0 / c[m].0.max(1e-6)
-                } else {
-                    0.0
-                }
-            })
-            .collect();
+        let mut r: Vec<f64> = out.iter().map(|c| c.reduction(m)).collect();
         r.sort_by(f64::total_cmp);
         let n = r.len() as f64;
         let share =
