@@ -139,6 +139,7 @@ pub fn with_mode(sc: Scenario, mode: Mode) -> Scenario {
 struct Outcome {
     slip_ratio: f64,
     speed: f64,
+    sand: Ground,
     runs: Vec<(f64, bool, f64)>,
 }
 
@@ -182,6 +183,7 @@ fn run_case(k: u64) -> Outcome {
     Outcome {
         slip_ratio,
         speed: sc.speed,
+        sand,
         runs,
     }
 }
@@ -299,4 +301,29 @@ fn main() {
         })
         .collect();
     println!("robust mode by speed: median (cases) {}", parts.join(", "));
+    // the sands under the robust runs that never arrive
+    let lost: Vec<&Outcome> = out.iter().filter(|c| !c[robust].1).collect();
+    if !lost.is_empty() {
+        let range = |f: &dyn Fn(&Outcome) -> f64| {
+            lost.iter()
+                .map(|c| f(c))
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| {
+                    (lo.min(x), hi.max(x))
+                })
+        };
+        let load = range(&|c| c.sand.rolling_resistance / c.sand.c1);
+        let c2 = range(&|c| c.sand.c2);
+        let slip = range(&|c| c.sand.slip_for(c.sand.rolling_resistance).unwrap_or(1.0));
+        println!(
+            "robust mode, runs that never arrive: {} on sands with f/c1 {:.2}-{:.2}, c2 {:.1}-{:.1} (slip at their resistance {:.2}-{:.2}); without the algorithm {} of them never arrive either",
+            lost.len(),
+            load.0,
+            load.1,
+            c2.0,
+            c2.1,
+            slip.0,
+            slip.1,
+            lost.iter().filter(|c| !c[0].1).count()
+        );
+    }
 }

@@ -33,22 +33,12 @@ impl<T: Real> RlsParams<T> {
     /// Checks every field.
     ///
     /// # Errors
-    /// [`Error::OutOfRange`] naming `"forgetting"` (not in (0, 1]); [`Error::NonPositive`] or
-    /// [`Error::NonFinite`] naming `"initial_covariance"` or `"max_covariance"`.
+    /// [`Error::NonPositive`] or [`Error::OutOfRange`] naming `"forgetting"` (not in
+    /// (0, 1]); [`Error::NonPositive`] or [`Error::NonFinite`] naming `"initial_covariance"`
+    /// or `"max_covariance"`.
     pub fn validate(&self) -> Result<(), Error> {
-        within(
-            self.forgetting,
-            T::zero(),
-            T::one(),
-            "forgetting",
-            "in (0, 1]",
-        )?;
-        if self.forgetting <= T::zero() {
-            return Err(Error::OutOfRange {
-                name: "forgetting",
-                expected: "in (0, 1]",
-            });
-        }
+        let f = positive(self.forgetting, "forgetting")?;
+        within(f, T::zero(), T::one(), "forgetting", "in (0, 1]")?;
         positive(self.initial_covariance, "initial_covariance")?;
         positive(self.max_covariance, "max_covariance")?;
         Ok(())
@@ -316,13 +306,10 @@ mod tests {
             Err(Error::NonFinite { name: "sample" })
         );
         assert_eq!(rls, before);
-        assert!(matches!(
+        assert_eq!(
             Rls::<f64, 2>::new(params(0.0)),
-            Err(Error::OutOfRange {
-                name: "forgetting",
-                ..
-            })
-        ));
+            Err(Error::NonPositive { name: "forgetting" })
+        );
         assert!(matches!(
             Rls::<f64, 2>::new(params(1.5)),
             Err(Error::OutOfRange {

@@ -68,26 +68,16 @@ impl<T: Real> HeadingParams<T> {
     ///
     /// # Errors
     /// [`Error::NonFinite`], [`Error::NonPositive`] or [`Error::Negative`] naming the field;
-    /// [`Error::OutOfRange`] naming `"voltage_margin"` (not in (0, 1]).
+    /// [`Error::NonPositive`] or [`Error::OutOfRange`] naming `"voltage_margin"` (not in
+    /// (0, 1]).
     pub fn validate(&self) -> Result<(), Error> {
         positive(self.bandwidth, "bandwidth")?;
         non_negative(self.damping, "damping")?;
         non_negative(self.yaw_rate_limit, "yaw_rate_limit")?;
         positive(self.speed_loop_lag, "speed_loop_lag")?;
         non_negative(self.slip_lag, "slip_lag")?;
-        within(
-            self.voltage_margin,
-            T::zero(),
-            T::one(),
-            "voltage_margin",
-            "in (0, 1]",
-        )?;
-        if self.voltage_margin <= T::zero() {
-            return Err(Error::OutOfRange {
-                name: "voltage_margin",
-                expected: "in (0, 1]",
-            });
-        }
+        let m = positive(self.voltage_margin, "voltage_margin")?;
+        within(m, T::zero(), T::one(), "voltage_margin", "in (0, 1]")?;
         Ok(())
     }
 }

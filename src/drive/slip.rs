@@ -55,12 +55,17 @@ impl<T: Real> TractionCurve<T> {
     /// approx::assert_relative_eq!(sand.slip_for(0.25, 0.9), 0.1478, max_relative = 1e-3);
     /// ```
     pub fn slip_for(&self, mu: T, max_slip: T) -> T {
-        let x = mu / self.c1;
-        if x >= T::one() {
-            return max_slip;
-        }
-        let s = -(T::one() - x).ln() / self.c2;
-        clamp(s, T::zero(), max_slip)
+        inverse(mu / self.c1, T::one() / self.c2, max_slip)
+    }
+}
+
+/// s = −ln(1 − x)/c2 for x = μ/c1, in [0, `max_slip`] (`max_slip` for x ≥ 1), given 1/c2.
+#[inline(always)]
+fn inverse<T: Real>(x: T, inv_c2: T, max_slip: T) -> T {
+    if x >= T::one() {
+        max_slip
+    } else {
+        clamp(-(T::one() - x).ln() * inv_c2, T::zero(), max_slip)
     }
 }
 
@@ -83,7 +88,7 @@ impl<T: Real> SlipParams<T> {
     ///
     /// # Errors
     /// See [`TractionCurve::validate`]; [`Error::OutOfRange`] naming `"firm_resistance"` (not
-    /// in [0, 1]) or `"max_slip"` (not in (0, 1)).
+    /// in [0, 1]) or `"max_slip"` (≥ 1); [`Error::NonPositive`] naming `"max_slip"` (≤ 0).
     pub fn validate(&self) -> Result<(), Error> {
         self.loose.validate()?;
         self.firm.validate()?;
@@ -94,8 +99,8 @@ impl<T: Real> SlipParams<T> {
             "firm_resistance",
             "in [0, 1]",
         )?;
-        let s = within(self.max_slip, T::zero(), T::one(), "max_slip", "in (0, 1)")?;
-        if s <= T::zero() || s >= T::one() {
+        let s = positive(self.max_slip, "max_slip")?;
+        if s >= T::one() {
             return Err(Error::OutOfRange {
                 name: "max_slip",
                 expected: "in (0, 1)",
@@ -162,12 +167,7 @@ impl<T: Real> SlipModel<T> {
         let p = &self.params;
         let heavy = p.firm_resistance + difference.abs() * self.to_coefficient;
         // s_loose(μ) of `TractionCurve::slip_for`, with 1/c1 and 1/c2 computed once
-        let x = heavy * self.inv_c1;
-        let s = if x >= T::one() {
-            p.max_slip
-        } else {
-            clamp(-(T::one() - x).ln() * self.inv_c2, T::zero(), p.max_slip)
-        };
+        let s = inverse(heavy * self.inv_c1, self.inv_c2, p.max_slip);
         let s = if s > self.firm_slip {
             s
         } else {
