@@ -9,7 +9,7 @@ extern crate std;
 
 // The floors, from the ground up (a module uses only the ones before it in this list):
 // real, error, friction, rls · discretise, geometry · motor · observer · torque_diff, speed,
-// terrain · drive · sim
+// torque_pd, terrain · drive · sim
 mod real;
 
 mod error;
@@ -27,6 +27,7 @@ pub mod observer;
 pub mod speed;
 pub mod terrain;
 pub mod torque_diff;
+pub mod torque_pd;
 
 pub mod drive;
 
@@ -59,3 +60,4 @@ pub use torque_diff::{
     ErrorMode, PairOutput, Side, TorqueDiffController, TorqueDiffOutput, TorqueDiffParams,
     TorqueDiffState, WheelPair,
 };
+pub use torque_pd::{TorquePdController, TorquePdOutput, TorquePdParams, TorquePdState};

@@ -229,7 +229,7 @@ pub struct MotorState<T> {
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Motor<T: Real> {
-    params: MotorParams<T>,
+    params: Option<MotorParams<T>>,
     model: DiscreteStateSpace<T, 2, 2, 2>,
     state: MotorState<T>,
 }
@@ -248,7 +248,61 @@ impl<T: Real> Motor<T> {
         params.validate()?;
         let model = params.continuous().discretise(sample_time, method)?;
         Ok(Self {
-            params,
+            params: Some(params),
+            model,
+            state: MotorState {
+                current: T::zero(),
+                speed: T::zero(),
+            },
+        })
+    }
+
+    /// A motor from given discrete matrices (from a datasheet tool, scipy's `cont2discrete`,
+    /// or an identification), starting at rest; `model.method` is kept as a label of how
+    /// they were obtained, and `Cd`, `Dd` are not used (the output is the state).
+    ///
+    /// ```text
+    /// [i, ω][k+1] = Ad [i, ω][k] + Bd [V, T_load][k]      (i in A, ω in rad/s, V in V, T_load in N·m)
+    /// ```
+    ///
+    /// ```
+    /// use nalgebra::Matrix2;
+    /// use terrain_observer::{DiscreteStateSpace, Discretisation, Motor};
+    /// // Table 1 motor 1 at Ts = 1 ms, zero-order hold, as scipy's cont2discrete gives it
+    /// let model = DiscreteStateSpace {
+    ///     a: Matrix2::new(0.8539566052083747, -0.0016083509151334594, 0.13477609527136125, 0.5441833286415168),
+    ///     b: Matrix2::new(0.018092824240482516, 0.0014970381676859335, 0.0014970381676859335, -1.2278028175522178),
+    ///     c: Matrix2::identity(),
+    ///     d: Matrix2::zeros(),
+    ///     sample_time: 1e-3,
+    ///     method: Discretisation::ZeroOrderHold,
+    /// };
+    /// let mut m = Motor::from_discrete(model)?;
+    /// let s = m.step(12.0, 0.0)?;
+    /// assert_eq!(s.current, 0.018092824240482516 * 12.0);
+    /// assert!(m.params().is_none());
+    /// # Ok::<(), terrain_observer::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`Error::NonPositive`] or [`Error::NonFinite`] naming `"sample_time"`;
+    /// [`Error::NonFinite`] naming `"Ad"` or `"Bd"`; [`Error::Unstable`] (method
+    /// `"given matrices"`) when a pole of `Ad` lies on or outside the unit circle.
+    pub fn from_discrete(model: DiscreteStateSpace<T, 2, 2, 2>) -> Result<Self, Error> {
+        positive(model.sample_time, "sample_time")?;
+        if !model.a.iter().all(|x| x.is_finite()) {
+            return Err(Error::NonFinite { name: "Ad" });
+        }
+        if !model.b.iter().all(|x| x.is_finite()) {
+            return Err(Error::NonFinite { name: "Bd" });
+        }
+        if !model.is_stable() {
+            return Err(Error::Unstable {
+                method: "given matrices",
+            });
+        }
+        Ok(Self {
+            params: None,
             model,
             state: MotorState {
                 current: T::zero(),
@@ -312,9 +366,10 @@ impl<T: Real> Motor<T> {
         };
     }
 
-    /// The parameters it was built from.
-    pub fn params(&self) -> &MotorParams<T> {
-        &self.params
+    /// The physical parameters it was built from; `None` for a motor built
+    /// [`from_discrete`](Self::from_discrete) matrices.
+    pub fn params(&self) -> Option<&MotorParams<T>> {
+        self.params.as_ref()
     }
 
     /// The discrete model (Ad, Bd, Cd, Dd, Ts, method).
@@ -322,10 +377,24 @@ impl<T: Real> Motor<T> {
         &self.model
     }
 
-    /// The closed-form continuous steady state (see [`MotorParams::steady_state`]); the
-    /// discrete model's steady state equals it for ZOH and Tustin.
+    /// The steady state for a constant `voltage` (V) and `load_torque` (N·m): the closed
+    /// form of [`MotorParams::steady_state`] (which the discrete model's steady state equals
+    /// for ZOH and Tustin), or for a motor built [`from_discrete`](Self::from_discrete)
+    /// matrices the discrete one, `(I − Ad)⁻¹ Bd u` (which a stable `Ad` always has).
     pub fn steady_state(&self, voltage: T, load_torque: T) -> MotorState<T> {
-        self.params.steady_state(voltage, load_torque)
+        match &self.params {
+            Some(p) => p.steady_state(voltage, load_torque),
+            None => {
+                let x = self
+                    .model
+                    .steady_state(&nalgebra::Vector2::new(voltage, load_torque))
+                    .unwrap_or_else(|| nalgebra::Vector2::repeat(c(f64::NAN)));
+                MotorState {
+                    current: x[0],
+                    speed: x[1],
+                }
+            }
+        }
     }
 }
 

@@ -7,8 +7,14 @@
 //! I[k] = I[k−1] + Ki·Ts·e[k]                      (V; conditional integration, below)
 //! F = K_ff·T̂                                      (V; K_ff = R_n/Kt_n turns torque into the
 //!                                                  stall voltage that produces it; 0 = off)
-//! v = P + I + F,   V = clamp(v, V_min, V_max)
+//! v = P + I + F (+ U),   V = clamp(v, V_min, V_max)
 //! ```
+//!
+//! `U` is an optional extra voltage term of the caller's
+//! ([`step_with_voltage`](SpeedController::step_with_voltage)), for instance the signed
+//! torque-difference PD in volts of [`crate::torque_pd`]: it is added inside the clamp and the
+//! anti-windup sees it, so the integral does not wind up against a term that saturates the
+//! output.
 //!
 //! Anti-windup by conditional integration (clamping): the integral is not advanced when the
 //! output is saturated and the error would drive it further into saturation, and it is kept
@@ -68,7 +74,9 @@ pub struct SpeedOutput<T> {
     pub integral: T,
     /// K_ff·T̂, V.
     pub feedforward: T,
-    /// P + I + F before the limits, V.
+    /// The caller's extra voltage term U, V (0 for [`SpeedController::step`]).
+    pub extra: T,
+    /// P + I + F (+ U) before the limits, V.
     pub unsaturated: T,
     /// The voltage to apply, V.
     pub voltage: T,
@@ -139,6 +147,55 @@ impl<T: Real> SpeedController<T> {
         Ok(out)
     }
 
+    /// [`step`](Self::step) with an extra voltage term `extra` (V) added inside the clamp
+    /// and the anti-windup: `v = P + I + F + U`.
+    ///
+    /// ```
+    /// use terrain_observer::{SpeedController, SpeedParams};
+    /// let p = SpeedParams { kp: 0.5, ki: 10.0, feedforward: 0.0, voltage_min: -12.0, voltage_max: 12.0 };
+    /// let mut pi = SpeedController::new(p, 1e-3)?;
+    /// // e = 2 rad/s: P = 1 V, I = 10·1e-3·2 = 0.02 V, U = −0.5 V
+    /// let out = pi.step_with_voltage(2.0, 0.0, 0.0, -0.5)?;
+    /// approx::assert_relative_eq!(out.voltage, 1.0 + 0.02 - 0.5, max_relative = 1e-15);
+    /// // a term that saturates the output holds the integral (conditional integration)
+    /// let held = pi.step_with_voltage(2.0, 0.0, 0.0, 20.0)?;
+    /// assert!(held.saturated);
+    /// assert_eq!(held.integral, out.integral);
+    /// # Ok::<(), terrain_observer::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    /// As [`step`](Self::step), and [`Error::NonFinite`] naming `"extra"`; the state is then
+    /// unchanged.
+    #[inline]
+    pub fn step_with_voltage(
+        &mut self,
+        reference: T,
+        speed: T,
+        load_torque: T,
+        extra: T,
+    ) -> Result<SpeedOutput<T>, Error> {
+        let p = &self.params;
+        let out = self.compute_terms::<true>(
+            reference,
+            speed,
+            load_torque,
+            extra,
+            p.voltage_min,
+            p.voltage_max,
+        );
+        // one test: a non-finite input or sum makes the unsaturated voltage non-finite
+        if !finite_fast(out.unsaturated) {
+            finite(reference, "reference")?;
+            finite(speed, "speed")?;
+            finite(load_torque, "load_torque")?;
+            finite(extra, "extra")?;
+            return Err(Error::NonFinite { name: "error" });
+        }
+        self.commit(&out);
+        Ok(out)
+    }
+
     #[inline]
     pub(crate) fn evaluate(
         &self,
@@ -180,12 +237,28 @@ impl<T: Real> SpeedController<T> {
         lo: T,
         hi: T,
     ) -> SpeedOutput<T> {
+        self.compute_terms::<false>(reference, speed, load_torque, T::zero(), lo, hi)
+    }
+
+    /// The step's arithmetic within [lo, hi]; `EXTRA = false` leaves the extra term out of
+    /// the sums (not even `+ 0`, which is not free: it turns −0 into +0).
+    #[inline(always)]
+    fn compute_terms<const EXTRA: bool>(
+        &self,
+        reference: T,
+        speed: T,
+        load_torque: T,
+        extra: T,
+        lo: T,
+        hi: T,
+    ) -> SpeedOutput<T> {
         let p = &self.params;
         let error = reference - speed;
         let feedforward = p.feedforward * load_torque;
         let proportional = p.kp * error;
         let advanced = clamp(self.integral + self.ki_ts * error, lo, hi);
-        let trial = proportional + advanced + feedforward;
+        let with_extra = |v: T| if EXTRA { v + extra } else { v };
+        let trial = with_extra(proportional + advanced + feedforward);
         // conditional integration: hold the integral if it would push further into saturation
         let winding = (trial > hi && error > T::zero()) || (trial < lo && error < T::zero());
         let integral = if winding {
@@ -193,7 +266,7 @@ impl<T: Real> SpeedController<T> {
         } else {
             advanced
         };
-        let unsaturated = proportional + integral + feedforward;
+        let unsaturated = with_extra(proportional + integral + feedforward);
         // P + F can only overflow to ±∞ here (both finite, of opposite sign at worst ∞ − ∞
         // cannot occur since error + feedforward is finite); the clamp maps ±∞ to a limit
         let voltage = clamp(unsaturated, lo, hi);
@@ -202,6 +275,7 @@ impl<T: Real> SpeedController<T> {
             proportional,
             integral,
             feedforward,
+            extra: if EXTRA { extra } else { T::zero() },
             unsaturated,
             voltage,
             saturated: unsaturated > hi || unsaturated < lo,

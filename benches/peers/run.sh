@@ -24,7 +24,7 @@ declare -A FLAGS=(
   [native_nofma]="-O3 -march=native -ffp-contract=off"
   [native]="-O3 -march=native"
 )
-programs=(kernels closed_loop)
+programs=(kernels closed_loop composed)
 
 echo "== machine"
 echo "date:  $(date -u +%FT%TZ)"
@@ -64,7 +64,7 @@ for p in "${programs[@]}"; do
   fi
 done
 echo "deterministic results (-O3):"
-sed 's/^/  /' "$OUT/kernels_x86_64.check" "$OUT/closed_loop_x86_64.check"
+sed 's/^/  /' "$OUT/kernels_x86_64.check" "$OUT/closed_loop_x86_64.check" "$OUT/composed_x86_64.check"
 
 echo "== timing (tab-separated: name, flags, median ns per step, details, checksum)"
 declare -A MED
