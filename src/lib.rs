@@ -49,8 +49,9 @@ pub use friction::{Friction, FrictionCurve, SmoothSign, smooth_sign};
 pub use geometry::{Geometry, Wheel};
 pub use motor::{Motor, MotorParams, MotorState};
 pub use observer::{
-    DisturbanceObserver, DisturbanceObserverBank, FrictionModel, LowPass, LowPassState, NoFriction,
-    ObserverOutput, ObserverParams, RollingTorqueObserver, TorqueObserver,
+    AnyForm, DisturbanceObserver, DisturbanceObserverBank, FilterForm, FrictionModel, LowPass,
+    LowPassState, NoFriction, ObserverOutput, ObserverParams, OnePole, PoleZero,
+    RollingTorqueObserver, TorqueObserver,
 };
 pub use real::Real;
 pub use rls::{Rls, RlsOutput, RlsParams, RlsState};

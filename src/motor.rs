@@ -19,6 +19,8 @@ use nalgebra::Matrix2;
 use crate::discretise::{ContinuousStateSpace, DiscreteStateSpace, Discretisation};
 use crate::error::{Error, finite, non_negative, positive};
 use crate::friction::Friction;
+#[cfg(feature = "fma")]
+use crate::real::mul_add;
 use crate::real::{Real, c, finite_fast};
 
 /// Physical parameters of a permanent-magnet DC motor, SI units.
@@ -322,8 +324,26 @@ impl<T: Real> Motor<T> {
     pub fn step(&mut self, voltage: T, load_torque: T) -> Result<MotorState<T>, Error> {
         let (ad, bd) = (&self.model.a, &self.model.b);
         let (x0, x1) = (self.state.current, self.state.speed);
-        let i = (ad.m11 * x0 + ad.m12 * x1) + (bd.m11 * voltage + bd.m12 * load_torque);
-        let w = (ad.m21 * x0 + ad.m22 * x1) + (bd.m21 * voltage + bd.m22 * load_torque);
+        #[cfg(not(feature = "fma"))]
+        let (i, w) = (
+            (ad.m11 * x0 + ad.m12 * x1) + (bd.m11 * voltage + bd.m12 * load_torque),
+            (ad.m21 * x0 + ad.m22 * x1) + (bd.m21 * voltage + bd.m22 * load_torque),
+        );
+        // fused: the input part first (off the state's chain), then x1 and x0, so the state
+        // passes through at most two fused multiply-adds per step
+        #[cfg(feature = "fma")]
+        let (i, w) = (
+            mul_add(
+                ad.m11,
+                x0,
+                mul_add(ad.m12, x1, mul_add(bd.m11, voltage, bd.m12 * load_torque)),
+            ),
+            mul_add(
+                ad.m22,
+                x1,
+                mul_add(ad.m21, x0, mul_add(bd.m21, voltage, bd.m22 * load_torque)),
+            ),
+        );
         // i + w is finite exactly when both are (short of an overflow of the sum itself,
         // which is refused too): one test on the hot path
         if finite_fast(i + w) {

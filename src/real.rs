@@ -51,6 +51,34 @@ pub(crate) fn samples<T: Real>(duration: T, sample_time: T) -> u32 {
         .unwrap_or(u32::MAX)
 }
 
+/// `v − n·y`, the recurrence step of a filter stored with its negated pole `n = −a`
+/// (bit-identical to `a·y + v`). With the `fma` feature one fused multiply-add,
+/// `(−n)·y + v` rounded once.
+#[inline(always)]
+pub(crate) fn sub_mul<T: Real>(v: T, n: T, y: T) -> T {
+    #[cfg(feature = "fma")]
+    {
+        (-n).mul_add(y, v)
+    }
+    #[cfg(not(feature = "fma"))]
+    {
+        v - n * y
+    }
+}
+
+/// `a·x + c`; with the `fma` feature one fused multiply-add, rounded once.
+#[inline(always)]
+pub(crate) fn mul_add<T: Real>(a: T, x: T, c: T) -> T {
+    #[cfg(feature = "fma")]
+    {
+        a.mul_add(x, c)
+    }
+    #[cfg(not(feature = "fma"))]
+    {
+        a * x + c
+    }
+}
+
 /// `a` and `b` are both finite, in one compare: `x − x` is 0 for every finite `x` and NaN
 /// for NaN and ±∞. Cheaper on a hot path than two `is_finite` tests.
 #[inline(always)]

@@ -84,7 +84,15 @@ fn the_dob_output_is_the_hand_computed_recurrence_to_the_last_bit() {
         let (mut y, mut up) = (0.0, 0.0);
         for (i, w) in [(0.5, 1.0), (0.7, 1.2), (-0.3, 0.9), (1.1, -2.0), (0.0, 0.0)] {
             let u = kt * i + jg * w;
-            y = a * y + (b0 * u + b1 * up);
+            // with the `fma` feature a·y is fused into the sum (one rounding fewer)
+            #[cfg(not(feature = "fma"))]
+            {
+                y = a * y + (b0 * u + b1 * up);
+            }
+            #[cfg(feature = "fma")]
+            {
+                y = f64::mul_add(a, y, b0 * u + b1 * up);
+            }
             up = u;
             let out = dob.step(i, w).unwrap();
             assert_eq!(out.torque, y - jg * w, "{method:?}");

@@ -2,7 +2,7 @@
 
 use crate::error::Error;
 use crate::observer::torque::ObserverParams;
-use crate::real::{Real, finite_fast};
+use crate::real::{Real, finite_fast, sub_mul};
 
 /// `N` disturbance observers with the same settings, stepped in lockstep over arrays (struct
 /// of arrays): the same recurrence as [`DisturbanceObserver`](super::DisturbanceObserver),
@@ -198,9 +198,9 @@ fn lanes<T: Real, const N: usize, const PREV: bool>(
             let jw = c.jg * speed[m];
             let u = c.kt * current[m] + jw;
             let y = if PREV {
-                (c.b1 * u_old[m] + c.b0 * u) - c.na * y_old[m]
+                sub_mul(c.b1 * u_old[m] + c.b0 * u, c.na, y_old[m])
             } else {
-                c.b0 * u - c.na * y_old[m]
+                sub_mul(c.b0 * u, c.na, y_old[m])
             };
             let t = y - jw;
             y_new[m] = y;

@@ -21,7 +21,54 @@
 
 use crate::discretise::Discretisation;
 use crate::error::{Error, finite, positive};
-use crate::real::{Real, both_finite, c};
+use crate::real::{Real, both_finite, c, sub_mul};
+
+/// The form of the filter's recurrence, fixed by type so that a step has no runtime branch.
+///
+/// ```text
+/// OnePole    y[k] = b0·u[k] + a·y[k−1]                  (ZOH, forward and backward Euler: b1 = 0)
+/// PoleZero   y[k] = b0·u[k] + b1·u[k−1] + a·y[k−1]      (Tustin)
+/// AnyForm    either, chosen each step from b1 (the default; one branch per step)
+/// ```
+///
+/// A single observer's step in a loop has its branch hoisted by the compiler, but with two or
+/// more observers in one loop the compiler computes both forms and blends them; an observer
+/// whose form is fixed ([`TorqueObserver::with_form`](crate::TorqueObserver::with_form))
+/// computes only its own. The results are the same bit for bit.
+pub trait FilterForm: Copy + core::fmt::Debug + PartialEq + Default {
+    /// `Some(true)`: the recurrence has the `b1·u[k−1]` term; `Some(false)`: it has not;
+    /// `None`: decided each step.
+    const PREVIOUS_INPUT: Option<bool>;
+    /// The form's name, for errors.
+    const NAME: &'static str;
+}
+
+/// The form chosen each step from the coefficients (see [`FilterForm`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct AnyForm;
+
+/// `y[k] = b0·u[k] + a·y[k−1]`: zero-order hold, forward and backward Euler (see [`FilterForm`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct OnePole;
+
+/// `y[k] = b0·u[k] + b1·u[k−1] + a·y[k−1]`: Tustin (see [`FilterForm`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct PoleZero;
+
+impl FilterForm for AnyForm {
+    const PREVIOUS_INPUT: Option<bool> = None;
+    const NAME: &'static str = "any form";
+}
+
+impl FilterForm for OnePole {
+    const PREVIOUS_INPUT: Option<bool> = Some(false);
+    const NAME: &'static str = "one pole (zero-order hold, forward or backward Euler)";
+}
+
+impl FilterForm for PoleZero {
+    const PREVIOUS_INPUT: Option<bool> = Some(true);
+    const NAME: &'static str = "pole and zero (Tustin)";
+}
 
 /// The running state of a [`LowPass`].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -117,8 +164,9 @@ impl<T: Real> LowPass<T> {
     pub(crate) fn peek(&self, u: T) -> T {
         // Written as v − (−a)·y (bit-identical to a·y + v): a sum of three products would be
         // turned by LLVM's SLP vectoriser into a packed multiply plus shuffles, which adds
-        // two cycles to the loop-carried y chain; the subtraction keeps it at mul + add.
-        (self.b1 * self.u_prev + self.b0 * u) - self.neg_a * self.y
+        // two cycles to the loop-carried y chain; the subtraction keeps it at mul + add
+        // (one fused multiply-add with the `fma` feature).
+        sub_mul(self.b1 * self.u_prev + self.b0 * u, self.neg_a, self.y)
     }
 
     /// [`peek`](Self::peek) for a filter without a u[k−1] term (b1 = 0: zero-order hold and
@@ -128,13 +176,18 @@ impl<T: Real> LowPass<T> {
     /// add.
     #[inline(always)]
     pub(crate) fn peek_without_prev(&self, u: T) -> T {
-        self.b0 * u - self.neg_a * self.y
+        sub_mul(self.b0 * u, self.neg_a, self.y)
     }
 
     /// Whether the filter has a u[k−1] term (b1 ≠ 0: Tustin).
     #[inline(always)]
     pub(crate) fn has_prev(&self) -> bool {
         self.b1 != T::zero()
+    }
+
+    /// Whether the filter's coefficients have the form `M`.
+    pub(crate) fn fits<M: FilterForm>(&self) -> bool {
+        M::PREVIOUS_INPUT.is_none_or(|prev| prev == self.has_prev())
     }
 
     /// Takes in a sample whose output `y` was computed by [`peek`](Self::peek).
@@ -300,7 +353,15 @@ mod tests {
         let u = [1.0, -2.0, 0.5, 4.0];
         let (mut y, mut up) = (0.0, 0.0);
         for &uk in &u {
-            y = a * y + (b0 * uk + b1 * up);
+            // with the `fma` feature a·y is fused into the sum (one rounding fewer)
+            #[cfg(not(feature = "fma"))]
+            {
+                y = a * y + (b0 * uk + b1 * up);
+            }
+            #[cfg(feature = "fma")]
+            {
+                y = a.mul_add(y, b0 * uk + b1 * up);
+            }
             up = uk;
             assert_eq!(f.step(uk).unwrap(), y);
         }

@@ -21,6 +21,6 @@ pub mod torque;
 
 pub use self::bank::DisturbanceObserverBank;
 pub use self::disturbance::DisturbanceObserver;
-pub use self::lowpass::{LowPass, LowPassState};
+pub use self::lowpass::{AnyForm, FilterForm, LowPass, LowPassState, OnePole, PoleZero};
 pub use self::rolling::RollingTorqueObserver;
 pub use self::torque::{FrictionModel, NoFriction, ObserverOutput, ObserverParams, TorqueObserver};

@@ -15,7 +15,7 @@ use crate::discretise::Discretisation;
 use crate::error::{Error, finite, positive};
 use crate::friction::FrictionCurve;
 use crate::motor::MotorParams;
-use crate::observer::lowpass::{LowPass, LowPassState};
+use crate::observer::lowpass::{AnyForm, FilterForm, LowPass, LowPassState};
 use crate::real::{Real, finite_fast};
 
 /// Settings of a disturbance or rolling-torque observer: the nominal motor constants it
@@ -146,12 +146,16 @@ impl<T: Real> FrictionModel<T> for FrictionCurve<T> {
 /// approx::assert_relative_eq!(out.torque, 1e-3, max_relative = 1e-9);
 /// # Ok::<(), terrain_observer::Error>(())
 /// ```
+///
+/// The third parameter fixes the Q-filter's [`FilterForm`] by type; the default,
+/// [`AnyForm`], decides it each step (see [`with_form`](Self::with_form)).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TorqueObserver<T, F> {
+pub struct TorqueObserver<T, F, M = AnyForm> {
     filter: LowPass<T>,
     kt: T,
     jg: T,
     friction: F,
+    form: M,
 }
 
 impl<T: Real, F: FrictionModel<T>> TorqueObserver<T, F> {
@@ -171,9 +175,47 @@ impl<T: Real, F: FrictionModel<T>> TorqueObserver<T, F> {
             kt: params.torque_constant,
             jg: params.inertia * params.cutoff,
             friction,
+            form: AnyForm,
         })
     }
 
+    /// The same observer with its Q-filter's form fixed by type, so that its step has no
+    /// branch: [`OnePole`](crate::observer::lowpass::OnePole) for the zero-order hold and the
+    /// Euler methods, [`PoleZero`](crate::observer::lowpass::PoleZero) for Tustin. Every
+    /// result is the same bit for bit.
+    ///
+    /// ```
+    /// use terrain_observer::{Discretisation, DisturbanceObserver, ObserverParams, OnePole};
+    /// let p = ObserverParams { torque_constant: 0.1, inertia: 1e-3, cutoff: 100.0, method: Discretisation::ZeroOrderHold };
+    /// let mut any = DisturbanceObserver::new(p, 1e-3)?;
+    /// let mut fixed = any.with_form::<OnePole>()?;
+    /// assert_eq!(fixed.step(0.2, 5.0)?, any.step(0.2, 5.0)?);
+    /// // a Tustin filter does not have the one-pole form
+    /// let tustin = ObserverParams { method: Discretisation::Tustin, ..p };
+    /// assert!(DisturbanceObserver::new(tustin, 1e-3)?.with_form::<OnePole>().is_err());
+    /// # Ok::<(), terrain_observer::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`Error::OutOfRange`] naming `"method"` when the filter does not have the form `M`.
+    pub fn with_form<M: FilterForm>(self) -> Result<TorqueObserver<T, F, M>, Error> {
+        if !self.filter.fits::<M>() {
+            return Err(Error::OutOfRange {
+                name: "method",
+                expected: M::NAME,
+            });
+        }
+        Ok(TorqueObserver {
+            filter: self.filter,
+            kt: self.kt,
+            jg: self.jg,
+            friction: self.friction,
+            form: M::default(),
+        })
+    }
+}
+
+impl<T: Real, F: FrictionModel<T>, M: FilterForm> TorqueObserver<T, F, M> {
     /// Takes one sample of armature current `current` (A) and shaft speed `speed` (rad/s).
     ///
     /// # Errors
@@ -182,8 +224,13 @@ impl<T: Real, F: FrictionModel<T>> TorqueObserver<T, F> {
     /// last good value and the next good sample continues from there.
     #[inline]
     pub fn step(&mut self, current: T, speed: T) -> Result<ObserverOutput<T>, Error> {
-        // the public single step: in a loop the compiler hoists this choice out of it
-        let out = if self.filter.has_prev() {
+        // the form: fixed by M at compile time, or chosen from b1 (a single observer's step in
+        // a loop has this choice hoisted out of it; several in one loop compute both forms)
+        let prev = match M::PREVIOUS_INPUT {
+            Some(prev) => prev,
+            None => self.filter.has_prev(),
+        };
+        let out = if prev {
             self.compute_with::<true>(current, speed)
         } else {
             self.compute_with::<false>(current, speed)
