@@ -238,17 +238,15 @@ impl<T: Real> CutoffTuningParams<T> {
         let one = T::one();
         let jc = self.inertia * cutoff * (one - b0);
         let bv = self.viscous_friction;
-        let (hw2, hw1) = gains(
-            a,
-            [jc + bv * b0, -(jc + jc) + bv * (b1 - b0), jc - bv * b1],
-        );
+        let (hw2, hw1) = gains(a, [jc + bv * b0, -(jc + jc) + bv * (b1 - b0), jc - bv * b1]);
         let (hc2, _) = gains(a, [b0, b1, T::zero()]);
         let (he2, _) = gains(a, [one - b0, T::zero(), T::zero()]);
         let q2 = dw * dw * hw2 / c(12.0);
         let kc = self.torque_constant * self.current_noise;
         let c2 = kc * kc * hc2;
         let n2 = q2 + c2;
-        let lag2 = self.torque_step * self.torque_step * self.sample_time * he2 / self.step_interval;
+        let lag2 =
+            self.torque_step * self.torque_step * self.sample_time * he2 / self.step_interval;
         // settling: the first k with (1 − b0)|a|^k ≤ band
         let band: T = c(SETTLING_BAND);
         let e0 = one - b0;
@@ -317,11 +315,11 @@ impl<T: Real> CutoffTuningParams<T> {
     ///     settling_time: None, band_factor: 3.0,
     /// };
     /// let t = p.tune()?;
-    /// // the encoder-dominated optimum (3 ΔT²/(2 T_step (J Δω)²))^(1/3) ≈ 8.9 rad/s
-    /// assert!((t.observer.cutoff - 8.9).abs() < 0.5, "{}", t.observer.cutoff);
+    /// // the encoder-dominated optimum (3 ΔT²/(2 T_step (J Δω)²))^(1/3) ≈ 11.9 rad/s
+    /// assert!((t.observer.cutoff - 11.9).abs() < 0.2, "{}", t.observer.cutoff);
     /// assert!(!t.settling_limited);
-    /// // δ = 3·√2·σ_T̂ ≈ 3.5 mN·m
-    /// assert!((t.dead_band - 3.5e-3).abs() < 0.3e-3, "{}", t.dead_band);
+    /// // δ = 3·√2·σ_T̂ ≈ 3·√2·J G Δω/√6 = 4.8 mN·m
+    /// assert!((t.dead_band - 4.8e-3).abs() < 0.2e-3, "{}", t.dead_band);
     /// // asking for 0.2 s raises G to about ln 50/0.2 = 19.6 rad/s
     /// let fast = CutoffTuningParams { settling_time: Some(0.2), ..p }.tune()?;
     /// assert!(fast.settling_limited && fast.prediction.settling_time <= 0.2);
@@ -386,9 +384,8 @@ impl<T: Real> CutoffTuningParams<T> {
     /// The least G in [e^lo, e^hi] whose discrete filter settles within `t_s` (bisection on
     /// ln G; the settling time falls with G there).
     fn settling_cutoff(&self, t_s: T, lo: T, hi: T) -> Result<T, Error> {
-        let settles = |ln_g: T| -> Result<bool, Error> {
-            Ok(self.model(ln_g.exp())?.settling_time <= t_s)
-        };
+        let settles =
+            |ln_g: T| -> Result<bool, Error> { Ok(self.model(ln_g.exp())?.settling_time <= t_s) };
         if !settles(hi)? {
             return Err(Error::OutOfRange {
                 name: "settling_time",
@@ -445,6 +442,15 @@ mod tests {
     /// a quantised encoder and a noisy current against one fed the mean speed and the true
     /// current; the speed wanders by several counts per period.
     fn monte_carlo<T: Real>(p: &CutoffTuningParams<T>, cutoff: T, seed: u64) -> f64 {
+        monte_carlo_with_peak(p, cutoff, seed).0
+    }
+
+    /// [`monte_carlo`] and the largest |noisy − clean| seen.
+    fn monte_carlo_with_peak<T: Real>(
+        p: &CutoffTuningParams<T>,
+        cutoff: T,
+        seed: u64,
+    ) -> (f64, f64) {
         let obs = ObserverParams {
             torque_constant: p.torque_constant,
             inertia: p.inertia,
@@ -463,7 +469,7 @@ mod tests {
         let noise = Normal::new(0.0, to_f64(p.current_noise).max(1e-300)).unwrap();
         let q = core::f64::consts::TAU * to_f64(p.encoder_ratio) / f64::from(p.counts_per_rev);
         let (mut theta, mut count_prev) = (0.0_f64, 0.0_f64);
-        let (mut s, mut s2, mut n) = (0.0, 0.0, 0usize);
+        let (mut s, mut s2, mut n, mut peak) = (0.0, 0.0, 0usize, 0.0_f64);
         let steps = 120_000;
         for k in 0..steps {
             let t = k as f64 * ts;
@@ -475,7 +481,12 @@ mod tests {
             let w_bar = (theta - theta_prev) / ts;
             count_prev = count;
             let i = 0.2;
-            let e = noise.sample(&mut rng) * if p.current_noise > T::zero() { 1.0 } else { 0.0 };
+            let e = noise.sample(&mut rng)
+                * if p.current_noise > T::zero() {
+                    1.0
+                } else {
+                    0.0
+                };
             let a = noisy.step(c(i + e), c(w_hat)).unwrap().torque;
             let b = clean.step(c(i), c(w_bar)).unwrap().torque;
             if k > 5_000 {
@@ -483,10 +494,11 @@ mod tests {
                 s += d;
                 s2 += d * d;
                 n += 1;
+                peak = peak.max(d.abs());
             }
         }
         let m = s / n as f64;
-        (s2 / n as f64 - m * m).sqrt()
+        ((s2 / n as f64 - m * m).sqrt(), peak)
     }
 
     fn predicted_noise_matches_a_monte_carlo_of_the_discrete_filter<T: Real>(tol: f64) {
@@ -523,5 +535,284 @@ mod tests {
     #[test]
     fn predicted_noise_matches_a_monte_carlo_of_the_discrete_filter_f32() {
         predicted_noise_matches_a_monte_carlo_of_the_discrete_filter::<f32>(0.08);
+    }
+    fn the_closed_forms_hold_without_viscous_friction<T: Real>(tol: f64) {
+        for method in [Discretisation::ZeroOrderHold, Discretisation::Tustin] {
+            let p = CutoffTuningParams {
+                viscous_friction: T::zero(),
+                ..platform::<T>(method)
+            };
+            for g in [1.0, 10.0, 100.0, 900.0] {
+                let x: f64 = g * 1e-3;
+                let pr = p.predict(c(g)).unwrap();
+                let (a, b0, _) = LowPass::new(x, 1.0, method).unwrap().coefficients();
+                let hc = match method {
+                    Discretisation::ZeroOrderHold => (x / 2.0).tanh(),
+                    _ => x / (2.0 + x),
+                };
+                let kc = 0.1196 * 5e-3;
+                let jg = 6.1016e-4 * g * (1.0 - b0);
+                let hw = jg * jg * (1.0 + (2.0 - a).powi(2) + (1.0 - a).powi(3) / (1.0 + a));
+                let dw = core::f64::consts::TAU / (16384.0 * 1e-3);
+                let close = |got: T, want: f64| (to_f64(got) / want - 1.0).abs() < tol;
+                assert!(close(pr.current_noise, kc * hc.sqrt()), "{method:?} {g}");
+                assert!(
+                    close(pr.quantisation_noise, dw * (hw / 12.0).sqrt()),
+                    "{method:?} {g}"
+                );
+                // and the small-G·Ts limits
+                if x <= 0.01 {
+                    let q = 6.1016e-4 * g * dw / 6f64.sqrt();
+                    assert!((to_f64(pr.quantisation_noise) / q - 1.0).abs() < 0.02);
+                    let lag = 0.0156 / (2.0 * g * 4.0_f64).sqrt();
+                    assert!((to_f64(pr.lag_rms) / lag - 1.0).abs() < 0.02);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_closed_forms_hold_without_viscous_friction_in_both_precisions() {
+        the_closed_forms_hold_without_viscous_friction::<f64>(1e-9);
+        the_closed_forms_hold_without_viscous_friction::<f32>(2e-3);
+    }
+
+    fn the_quantisation_part_stays_inside_its_peak_bound<T: Real>() {
+        // noise-free current: the whole deviation is the encoder's
+        let p = CutoffTuningParams {
+            current_noise: T::zero(),
+            ..platform::<T>(Discretisation::Tustin)
+        };
+        for g in [5.0, 50.0] {
+            let pr = p.predict(c(g)).unwrap();
+            let (sd, peak) = monte_carlo_with_peak(&p, c(g), 3);
+            assert!(
+                peak <= to_f64(pr.quantisation_peak) * 1.001,
+                "G {g}: {peak:e}"
+            );
+            // the bound is not loose: the peak seen reaches most of it
+            assert!(peak > 0.7 * to_f64(pr.quantisation_peak), "G {g}: {peak:e}");
+            assert!((sd / to_f64(pr.quantisation_noise) - 1.0).abs() < 0.05);
+        }
+    }
+
+    #[test]
+    fn the_quantisation_part_stays_inside_its_peak_bound_in_both_precisions() {
+        the_quantisation_part_stays_inside_its_peak_bound::<f64>();
+        the_quantisation_part_stays_inside_its_peak_bound::<f32>();
+    }
+
+    fn the_rule_minimises_the_predicted_error<T: Real>() {
+        for (cpr, sigma) in [(1024, 50e-3), (16384, 5e-3), (1 << 20, 1e-3)] {
+            let p = CutoffTuningParams {
+                counts_per_rev: cpr,
+                current_noise: c(sigma),
+                ..platform::<T>(Discretisation::Tustin)
+            };
+            let t = p.tune().unwrap();
+            let best = to_f64(t.prediction.rms_error);
+            let g = to_f64(t.observer.cutoff);
+            // no cut-off of a fine grid over the search range does better
+            for k in 0..=400 {
+                let h = 0.1 * 10f64.powf(k as f64 * 4.0 / 400.0);
+                let e = to_f64(p.predict(c(h)).unwrap().rms_error);
+                assert!(
+                    e >= best * (1.0 - 1e-5),
+                    "CPR {cpr}: G {h} gives {e:e} < {best:e} at {g}"
+                );
+            }
+            assert_eq!(t.optimal_cutoff, t.observer.cutoff);
+            assert!(!t.settling_limited);
+            // δ = k·√2·σ_T̂
+            let want = 3.0 * 2f64.sqrt() * to_f64(t.prediction.estimate_noise);
+            assert!((to_f64(t.dead_band) / want - 1.0).abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn the_rule_minimises_the_predicted_error_in_both_precisions() {
+        the_rule_minimises_the_predicted_error::<f64>();
+        the_rule_minimises_the_predicted_error::<f32>();
+    }
+
+    fn the_cutoff_respects_the_settling_time<T: Real>() {
+        for method in Discretisation::ALL {
+            for t_s in [0.05, 0.2, 1.0] {
+                let p = CutoffTuningParams {
+                    settling_time: Some(c(t_s)),
+                    ..platform::<T>(method)
+                };
+                let t = p.tune().unwrap();
+                let g = t.observer.cutoff;
+                assert!(t.prediction.settling_time <= c(t_s), "{method:?} {t_s}");
+                // the filter's own step response: within 2 % from t_s on
+                let within = |g: T| {
+                    let mut f = LowPass::new(g, p.sample_time, method).unwrap();
+                    let n = (t_s / 1e-3_f64 + 1e-9).floor() as usize;
+                    let mut e = 1.0;
+                    for _ in 0..=n {
+                        e = 1.0 - to_f64(f.step(T::one()).unwrap());
+                    }
+                    e.abs() <= SETTLING_BAND * (1.0 + 1e-4)
+                };
+                assert!(within(g), "{method:?} {t_s}: G {}", to_f64(g));
+                if t.settling_limited {
+                    // the least such G: 1 % less does not settle
+                    assert!(!within(g * c(0.99)), "{method:?} {t_s}");
+                    assert!(t.settling_cutoff == g && t.optimal_cutoff < g);
+                    // about ln 50 / t_s (the discrete forms settle a few per cent apart)
+                    let cont = 50f64.ln() / t_s;
+                    assert!((to_f64(g) / cont - 1.0).abs() < 0.1, "{method:?} {t_s}");
+                } else {
+                    assert!(t.settling_cutoff <= g);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_cutoff_respects_the_settling_time_in_both_precisions() {
+        the_cutoff_respects_the_settling_time::<f64>();
+        the_cutoff_respects_the_settling_time::<f32>();
+    }
+
+    fn bad_inputs_are_refused_by_name<T: Real>() {
+        let p = platform::<T>(Discretisation::Tustin);
+        let nan: T = c(f64::NAN);
+        let cases: [(CutoffTuningParams<T>, Error); 12] = [
+            (
+                CutoffTuningParams {
+                    sample_time: T::zero(),
+                    ..p
+                },
+                Error::NonPositive {
+                    name: "sample_time",
+                },
+            ),
+            (
+                CutoffTuningParams {
+                    counts_per_rev: 0,
+                    ..p
+                },
+                Error::NonPositive {
+                    name: "counts_per_rev",
+                },
+            ),
+            (
+                CutoffTuningParams {
+                    encoder_ratio: -T::one(),
+                    ..p
+                },
+                Error::NonPositive {
+                    name: "encoder_ratio",
+                },
+            ),
+            (
+                CutoffTuningParams {
+                    current_noise: -T::one(),
+                    ..p
+                },
+                Error::Negative {
+                    name: "current_noise",
+                },
+            ),
+            (
+                CutoffTuningParams {
+                    torque_constant: nan,
+                    ..p
+                },
+                Error::NonFinite {
+                    name: "torque_constant",
+                },
+            ),
+            (
+                CutoffTuningParams {
+                    inertia: T::zero(),
+                    ..p
+                },
+                Error::NonPositive { name: "inertia" },
+            ),
+            (
+                CutoffTuningParams {
+                    viscous_friction: -T::one(),
+                    ..p
+                },
+                Error::Negative {
+                    name: "viscous_friction",
+                },
+            ),
+            (
+                CutoffTuningParams {
+                    torque_step: T::zero(),
+                    ..p
+                },
+                Error::NonPositive {
+                    name: "torque_step",
+                },
+            ),
+            (
+                CutoffTuningParams {
+                    step_interval: nan,
+                    ..p
+                },
+                Error::NonFinite {
+                    name: "step_interval",
+                },
+            ),
+            (
+                CutoffTuningParams {
+                    settling_time: Some(T::zero()),
+                    ..p
+                },
+                Error::NonPositive {
+                    name: "settling_time",
+                },
+            ),
+            (
+                CutoffTuningParams {
+                    band_factor: T::zero(),
+                    ..p
+                },
+                Error::NonPositive {
+                    name: "band_factor",
+                },
+            ),
+            (
+                CutoffTuningParams {
+                    encoder_ratio: T::max_value().unwrap(),
+                    ..p
+                },
+                Error::NonFinite {
+                    name: "counts_per_rev",
+                },
+            ),
+        ];
+        for (bad, err) in cases {
+            assert_eq!(bad.validate(), Err(err));
+            assert_eq!(bad.tune(), Err(err));
+            assert_eq!(bad.predict(c(10.0)), Err(err));
+        }
+        // a settling time no cut-off up to 1/Ts meets, and a bad cut-off to predict
+        let fast = CutoffTuningParams {
+            settling_time: Some(c(1.5e-3)),
+            ..p
+        };
+        assert!(matches!(
+            fast.tune(),
+            Err(Error::OutOfRange {
+                name: "settling_time",
+                ..
+            })
+        ));
+        assert_eq!(
+            p.predict(T::zero()),
+            Err(Error::NonPositive { name: "cutoff" })
+        );
+    }
+
+    #[test]
+    fn bad_inputs_are_refused_by_name_in_both_precisions() {
+        bad_inputs_are_refused_by_name::<f64>();
+        bad_inputs_are_refused_by_name::<f32>();
     }
 }
