@@ -55,8 +55,9 @@
 //!    (1 − b0)|a|^k ≤ 0.02 (≈ ln 50 / G = 3.9/G). A required t_s sets G ≥ G_s, the least G
 //!    whose discrete filter settles within t_s.
 //!
-//! The rule: G = max(argmin E, G_s), found on the exact discrete E (golden section over
-//! ln G, 10⁻⁴ ≤ G·Ts ≤ 1; E is unimodal there) and δ = k·√2·σ_T̂(G).
+//! The rule: G = max(argmin E, G_s), found on the exact discrete E by a golden-section
+//! search over ln G in 10⁻⁴ ≤ G·Ts ≤ 1 (E is convex in G for G·Ts ≪ 1, and a unit test checks
+//! the result against a fine grid), and δ = k·√2·σ_T̂(G).
 //! ```
 //!
 //! [`CutoffTuningParams::tune`] applies the rule; [`CutoffTuningParams::predict`] evaluates the model at
@@ -519,6 +520,10 @@ mod tests {
                 let predicted = to_f64(p.predict(c(g)).unwrap().estimate_noise);
                 let measured = monte_carlo(&p, c(g), 7 + k as u64);
                 let rel = (measured / predicted - 1.0).abs();
+                std::println!(
+                    "{method:?} CPR {cpr} σ {sigma} G {g}: measured/predicted − 1 = {:+.4}",
+                    measured / predicted - 1.0
+                );
                 assert!(
                     rel < tol,
                     "{method:?} CPR {cpr} σ {sigma} G {g}: predicted {predicted:e}, measured {measured:e}"
@@ -529,12 +534,12 @@ mod tests {
 
     #[test]
     fn predicted_noise_matches_a_monte_carlo_of_the_discrete_filter_f64() {
-        predicted_noise_matches_a_monte_carlo_of_the_discrete_filter::<f64>(0.05);
+        predicted_noise_matches_a_monte_carlo_of_the_discrete_filter::<f64>(0.04);
     }
 
     #[test]
     fn predicted_noise_matches_a_monte_carlo_of_the_discrete_filter_f32() {
-        predicted_noise_matches_a_monte_carlo_of_the_discrete_filter::<f32>(0.08);
+        predicted_noise_matches_a_monte_carlo_of_the_discrete_filter::<f32>(0.04);
     }
     fn the_closed_forms_hold_without_viscous_friction<T: Real>(tol: f64) {
         for method in [Discretisation::ZeroOrderHold, Discretisation::Tustin] {
