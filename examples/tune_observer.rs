@@ -153,7 +153,8 @@ fn main() -> Result<(), Error> {
     }
 
     println!(
-        "\n| CPR | σ_i (mA) | best G (rad/s) | best RMS (mN·m) | rule's G (rad/s) | rule's RMS (mN·m) | ratio | within 10 % | predicted RMS (mN·m) |"
+        "\n| CPR | σ_i (mA) | best G (rad/s) | best RMS (mN·m) | rule's G (rad/s) | \
+         rule's RMS (mN·m) | ratio | within 10 % | predicted RMS (mN·m) |"
     );
     println!("|---|---|---|---|---|---|---|---|---|");
     let mut all_within = true;
@@ -173,7 +174,8 @@ fn main() -> Result<(), Error> {
         );
     }
     println!(
-        "\n| CPR | σ_i (mA) | rule's G (rad/s) | settling (s) | σ_Δ predicted (mN·m) | σ_Δ on cement (mN·m) | δ = 3σ_Δ (mN·m) | share outside ±δ |"
+        "\n| CPR | σ_i (mA) | rule's G (rad/s) | settling (s) | σ_Δ predicted (mN·m) | \
+         σ_Δ on cement (mN·m) | δ = 3σ_Δ (mN·m) | share outside ±δ |"
     );
     println!("|---|---|---|---|---|---|---|---|");
     for (cpr, sigma, tuned, _, _, sd, outside) in &summary {

@@ -20,7 +20,7 @@
 //!    The observer T̂ = Q(Kt_n î + J_n G ω̂ − B_n ω̂ − C_n sgn_ε ω̂) − J_n G ω̂ is linear in the
 //!    noises (sgn_ε is flat away from ω = 0):
 //!        δT̂ = Kt_n·Q·n_i − [J_n G (1 − Q) + B_n Q]·n_ω,     n_ω = −Δω (1 − z⁻¹) f
-//!    so with N_c = (b0, b1, 0) and N_ω = c·(1, −2, 1) + B_n·(b0, b1 − b0, −b1), c = J_n G (1 − b0):
+//!    so with c = J_n G (1 − b0), N_c = (b0, b1, 0), N_ω = c·(1, −2, 1) + B_n·(b0, b1 − b0, −b1):
 //!        current part   Kt_n σ_i · (N_c(z⁻¹)/(1 − a z⁻¹))                on white noise
 //!        encoder part   Δω · (N_ω(z⁻¹)/(1 − a z⁻¹))                      on f, var 1/12
 //!
@@ -36,16 +36,16 @@
 //!    |encoder part| ≲ J_n G Δω. The encoder part is high-pass (it passes 1 − Q), so a
 //!    lower G is the only cure; the current part is averaged by Q.
 //!
-//! 4. The two wheels' noises are independent: the difference T̂_L − T̂_R has σ_Δ = √2 σ_T̂.
-//!    Dead band δ = k·σ_Δ (k = `band_factor`). For Gaussian noise k = 3 is left 0.27 % of the
-//!    time; the encoder part alone is a sum of four uniforms (Irwin–Hall) for G·Ts ≪ 1,
-//!    which exceeds 3σ only 0.04 % of the time.
+//! 4. The two wheels' noises are independent: the difference T̂_L − T̂_R has σ_Δ = √2 σ_T̂
+//!    (and its encoder part is bounded by twice one wheel's). Dead band δ = k·σ_Δ
+//!    (k = `band_factor`): a Gaussian difference leaves ±3σ_Δ 0.27 % of the time; the encoder
+//!    part alone is, for G·Ts ≪ 1, J_n G Δω times a sum of four independent uniforms
+//!    (Irwin–Hall), which leaves ±3σ only 0.04 % of the time.
 //!
 //! 5. The torque to follow: steps of ΔT (a terrain transition changes the rolling torque by
 //!    r·N·(f₂ − f₁)/n) about every T_step seconds per observer, each settled before the next.
 //!    After a step the estimate's error is (1 − Q)·step: e[k] = ΔT (1 − b0) a^k, so
-//!        lag² = ΔT² · Ts · Σ e²/ΔT² / T_step = ΔT² Ts (1 − b0)²/((1 − a²) T_step)
-//!                                                                    ≈ ΔT²/(2 G T_step)
+//!        lag² = Ts·Σ e[k]² / T_step = ΔT² Ts (1 − b0)²/((1 − a²) T_step) ≈ ΔT²/(2 G T_step)
 //!    Expected mean-square error:  E(G) = σ_T̂²(G) + lag²(G).
 //!    For G·Ts ≪ 1:  E ≈ (J_n Δω)² G²/6 + Kt_n² σ_i² Ts G/2 + ΔT²/(2 T_step G), convex, with
 //!    the optimum at the root of (J_n Δω)² G³/3 + Kt_n² σ_i² Ts G²/2 = ΔT²/(2 T_step); with the
@@ -60,8 +60,8 @@
 //! the result against a fine grid), and δ = k·√2·σ_T̂(G).
 //! ```
 //!
-//! [`CutoffTuningParams::tune`] applies the rule; [`CutoffTuningParams::predict`] evaluates the model at
-//! any cut-off (for comparing cut-offs).
+//! [`CutoffTuningParams::tune`] applies the rule; [`CutoffTuningParams::predict`] evaluates
+//! the model at any cut-off (for comparing cut-offs).
 
 use crate::discretise::Discretisation;
 use crate::error::{Error, finite, non_negative, positive};
@@ -69,7 +69,8 @@ use crate::observer::lowpass::LowPass;
 use crate::observer::torque::ObserverParams;
 use crate::real::{Real, c};
 
-/// The settling band of [`CutoffPrediction::settling_time`]: the step error within 2 % of the step.
+/// The settling band of [`CutoffPrediction::settling_time`]: the step error within 2 % of
+/// the step.
 pub const SETTLING_BAND: f64 = 0.02;
 
 /// The smallest and largest G·Ts the rule considers.
@@ -83,11 +84,11 @@ const X_MAX: f64 = 1.0;
 /// |---|---|---|
 /// | `sample_time` | Ts | s |
 /// | `counts_per_rev` | CPR (after quadrature decoding) | counts per encoder-shaft revolution |
-/// | `encoder_ratio` | n_e (1: encoder on the motor; gear ratio: on the wheel) | motor rev per encoder rev |
+/// | `encoder_ratio` | n_e (1: on the motor; gear ratio: on the wheel) | motor rev/encoder rev |
 /// | `current_noise` | σ_i | A |
 /// | `torque_constant` | Kt_n | N·m/A |
 /// | `inertia` | J_n | kg·m² |
-/// | `viscous_friction` | B_n removed inside the filter (0 for the disturbance observer) | N·m·s/rad |
+/// | `viscous_friction` | B_n removed in the filter (0: disturbance observer) | N·m·s/rad |
 /// | `method` | discretisation of G/(s+G) | – |
 /// | `torque_step` | ΔT | N·m |
 /// | `step_interval` | T_step, mean time between steps at one observer | s |
@@ -526,7 +527,7 @@ mod tests {
                 );
                 assert!(
                     rel < tol,
-                    "{method:?} CPR {cpr} σ {sigma} G {g}: predicted {predicted:e}, measured {measured:e}"
+                    "{method:?} CPR {cpr} σ {sigma} G {g}: {predicted:e} against {measured:e}"
                 );
             }
         }
