@@ -1,6 +1,7 @@
 //! The observers' tuning rule in the simulator: its cut-off's RMS torque error is within 10 %
 //! of the best of a coarse grid of cut-offs, for one sensor quality (the full check over four
 //! qualities and a 20-point grid is `examples/tune_observer.rs`).
+#![cfg(feature = "sim")]
 
 use terrain_observer::observer::CutoffTuningParams;
 use terrain_observer::sim::{Ground, Patch, Scenario, SensorParams};
