@@ -821,4 +821,88 @@ mod tests {
         bad_inputs_are_refused_by_name::<f64>();
         bad_inputs_are_refused_by_name::<f32>();
     }
+    proptest::proptest! {
+        #![proptest_config(proptest::test_runner::Config {
+            cases: 256,
+            rng_seed: proptest::test_runner::RngSeed::Fixed(0x7e57),
+            ..proptest::test_runner::Config::default()
+        })]
+
+        #[test]
+        fn for_any_sensible_inputs_the_rule_is_a_local_optimum_and_f32_follows_f64(
+            ts_exp in -4.5_f64..-2.0,
+            cpr_exp in 8u32..22,
+            ratio in proptest::sample::select(vec![1.0, 10.0, 50.0]),
+            sigma in 0.0_f64..0.1,
+            j_exp in -6.0_f64..-2.0,
+            b_rel in 0.0_f64..2.0,
+            step_exp in -3.0_f64..-0.5,
+            interval in 0.5_f64..100.0,
+            t_s in proptest::option::of(0.01_f64..5.0),
+            method in proptest::sample::select(Discretisation::ALL.to_vec()),
+        ) {
+            let ts = 10f64.powf(ts_exp);
+            let j = 10f64.powf(j_exp);
+            let p = CutoffTuningParams {
+                sample_time: ts,
+                counts_per_rev: 1 << cpr_exp,
+                encoder_ratio: ratio,
+                current_noise: sigma,
+                torque_constant: 0.1,
+                inertia: j,
+                viscous_friction: b_rel * j,
+                method,
+                torque_step: 10f64.powf(step_exp),
+                step_interval: interval,
+                settling_time: t_s,
+                band_factor: 3.0,
+            };
+            let t = match p.tune() {
+                Ok(t) => t,
+                // only a settling time too short for G·Ts ≤ 1 is refused
+                Err(e) => {
+                    proptest::prop_assert!(
+                        matches!(e, Error::OutOfRange { name: "settling_time", .. }),
+                        "{e:?}"
+                    );
+                    proptest::prop_assert!(t_s.unwrap() < 10.0 * ts);
+                    return Ok(());
+                }
+            };
+            let g = t.observer.cutoff;
+            proptest::prop_assert!(g * ts >= 0.99e-4 && g * ts <= 1.0 + 1e-9, "G·Ts = {}", g * ts);
+            if let Some(t_s) = t_s {
+                proptest::prop_assert!(t.prediction.settling_time <= t_s);
+            }
+            let e = t.prediction.rms_error;
+            // no nearby cut-off allowed by the settling time does better
+            for f in [0.9, 1.1] {
+                let h = g * f;
+                if h >= t.settling_cutoff && h * ts <= 1.0 {
+                    proptest::prop_assert!(p.predict(h).unwrap().rms_error >= e * (1.0 - 1e-9));
+                }
+            }
+            let want = 3.0 * 2f64.sqrt() * t.prediction.estimate_noise;
+            proptest::prop_assert!((t.dead_band / want - 1.0).abs() < 1e-12);
+            // the same rule in f32
+            let p32 = CutoffTuningParams {
+                sample_time: ts as f32,
+                counts_per_rev: p.counts_per_rev,
+                encoder_ratio: ratio as f32,
+                current_noise: sigma as f32,
+                torque_constant: 0.1_f32,
+                inertia: j as f32,
+                viscous_friction: (b_rel * j) as f32,
+                method,
+                torque_step: p.torque_step as f32,
+                step_interval: interval as f32,
+                settling_time: t_s.map(|x| x as f32),
+                band_factor: 3.0_f32,
+            };
+            if let Ok(t32) = p32.tune() {
+                let rms32 = f64::from(p.predict(f64::from(t32.observer.cutoff)).unwrap().rms_error);
+                proptest::prop_assert!(rms32 <= e * 1.001, "f32 {} against f64 {}", t32.observer.cutoff, g);
+            }
+        }
+    }
 }
