@@ -832,7 +832,7 @@ mod tests {
         fn for_any_sensible_inputs_the_rule_is_a_local_optimum_and_f32_follows_f64(
             ts_exp in -4.5_f64..-2.0,
             cpr_exp in 8u32..22,
-            ratio in proptest::sample::select(vec![1.0, 10.0, 50.0]),
+            ratio in proptest::sample::select(std::vec![1.0, 10.0, 50.0]),
             sigma in 0.0_f64..0.1,
             j_exp in -6.0_f64..-2.0,
             b_rel in 0.0_f64..2.0,
@@ -900,8 +900,9 @@ mod tests {
                 band_factor: 3.0_f32,
             };
             if let Ok(t32) = p32.tune() {
-                let rms32 = f64::from(p.predict(f64::from(t32.observer.cutoff)).unwrap().rms_error);
-                proptest::prop_assert!(rms32 <= e * 1.001, "f32 {} against f64 {}", t32.observer.cutoff, g);
+                let g32 = f64::from(t32.observer.cutoff);
+                let rms32 = p.predict(g32).unwrap().rms_error;
+                proptest::prop_assert!(rms32 <= e * 1.001, "f32 {g32} against f64 {g}");
             }
         }
     }
