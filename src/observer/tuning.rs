@@ -71,6 +71,15 @@ use crate::real::{Real, c};
 
 /// The settling band of [`CutoffPrediction::settling_time`]: the step error within 2 % of
 /// the step.
+///
+/// ```text
+/// settled at the first k with (1 − b0)|a|^k ≤ SETTLING_BAND      (≈ ln(1/0.02)/G = 3.9/G)
+/// ```
+///
+/// ```
+/// use terrain_observer::observer::tuning::SETTLING_BAND;
+/// assert_eq!(SETTLING_BAND, 0.02);
+/// ```
 pub const SETTLING_BAND: f64 = 0.02;
 
 /// The smallest and largest G·Ts the rule considers.
@@ -106,6 +115,9 @@ const X_MAX: f64 = 1.0;
 /// };
 /// assert!(p.validate().is_ok());
 /// assert!(CutoffTuningParams { counts_per_rev: 0, ..p }.validate().is_err());
+/// // the encoder's speed quantum 2π/(16384 · 1 ms) = 0.383 rad/s
+/// assert!((p.predict(10.0)?.speed_quantum - 0.3835).abs() < 1e-4);
+/// # Ok::<(), terrain_observer::Error>(())
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -140,6 +152,30 @@ pub struct CutoffTuningParams<T> {
 
 /// The model's prediction for one cut-off (see the [module docs](self)); all torques at the
 /// observer's shaft.
+///
+/// ```text
+/// σ_T̂² = σ_q² + σ_c²,   σ_Δ = √2 σ_T̂,   rms_error² = σ_T̂² + lag²            (N·m)
+/// ```
+///
+/// ```
+/// use terrain_observer::Discretisation;
+/// use terrain_observer::observer::CutoffTuningParams;
+/// let p = CutoffTuningParams {
+///     sample_time: 1e-3_f64, counts_per_rev: 4096, encoder_ratio: 1.0, current_noise: 20e-3,
+///     torque_constant: 0.1196, inertia: 6.1016e-4, viscous_friction: 0.0,
+///     method: Discretisation::Tustin, torque_step: 0.0156, step_interval: 10.0,
+///     settling_time: None, band_factor: 3.0,
+/// };
+/// let pr = p.predict(5.0)?;
+/// let sum = pr.quantisation_noise.powi(2) + pr.current_noise.powi(2);
+/// approx::assert_relative_eq!(pr.estimate_noise, sum.sqrt(), max_relative = 1e-12);
+/// let diff = pr.estimate_noise * 2f64.sqrt();
+/// approx::assert_relative_eq!(pr.difference_noise, diff, max_relative = 1e-12);
+/// // Δω = 2π/(4096 · 1 ms) = 1.534 rad/s; the peak ≈ J G Δω = 4.7 mN·m
+/// approx::assert_relative_eq!(pr.speed_quantum, 1.534, max_relative = 1e-3);
+/// approx::assert_relative_eq!(pr.quantisation_peak, 4.68e-3, max_relative = 0.01);
+/// # Ok::<(), terrain_observer::Error>(())
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CutoffPrediction<T> {
     /// The cut-off G, rad/s.
@@ -166,6 +202,29 @@ pub struct CutoffPrediction<T> {
 }
 
 /// The rule's result: the observer's settings, the dead band, and why.
+///
+/// ```text
+/// G = max(optimal_cutoff, settling_cutoff),   δ = k·σ_Δ(G)
+/// ```
+///
+/// ```
+/// use terrain_observer::{Discretisation, TorqueObserver, NoFriction};
+/// use terrain_observer::observer::CutoffTuningParams;
+/// let p = CutoffTuningParams {
+///     sample_time: 1e-3_f64, counts_per_rev: 65536, encoder_ratio: 1.0, current_noise: 1e-3,
+///     torque_constant: 0.1196, inertia: 6.1016e-4, viscous_friction: 0.0,
+///     method: Discretisation::ZeroOrderHold, torque_step: 0.0156, step_interval: 10.0,
+///     settling_time: Some(0.5), band_factor: 3.0,
+/// };
+/// let t = p.tune()?;
+/// // a fine encoder: the optimum (≈ 22 rad/s) is faster than the 0.5 s asked for (≈ 7.8 rad/s)
+/// assert!(!t.settling_limited);
+/// assert!(t.optimal_cutoff > 20.0 && t.settling_cutoff < 8.0);
+/// // the settings build an observer directly
+/// let obs = TorqueObserver::with_friction(t.observer, NoFriction, 1e-3)?;
+/// assert_eq!(obs.filter().coefficients().0, (-t.observer.cutoff * 1e-3).exp());
+/// # Ok::<(), terrain_observer::Error>(())
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CutoffTuning<T> {
     /// The observer's settings with the chosen cut-off G.
