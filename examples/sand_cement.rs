@@ -33,11 +33,13 @@
 //! they are written with their text on any machine, with or without system fonts.
 
 use std::fs;
-use std::io::{BufWriter, Write};
+use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
-use terrain_observer::sim::{Ground, Metrics, Patch, Scenario, TerrainMap, TraceRow, Uniform};
+use terrain_observer::sim::{
+    self, Ground, Metrics, Patch, Scenario, TerrainMap, TraceRow, Uniform,
+};
 
 const STRIP: (f64, f64) = (0.5, 2.5);
 
@@ -251,12 +253,7 @@ fn print_row(name: &str, m: &Metrics) {
 }
 
 fn write_csv(path: &Path, rows: &[TraceRow]) -> std::io::Result<()> {
-    let mut f = BufWriter::new(fs::File::create(path)?);
-    writeln!(f, "{}", TraceRow::CSV_HEADER)?;
-    for r in rows {
-        writeln!(f, "{}", r.csv_line())?;
-    }
-    f.flush()
+    sim::write_csv(BufWriter::new(fs::File::create(path)?), rows)
 }
 
 /// Registers DejaVu Sans, embedded by the `dejavu` crate, as plotters' "sans-serif", so the

@@ -5,7 +5,9 @@
 //! - [`map`]: which surface is where ([`Patch`] strips and splits, or your own [`TerrainMap`]);
 //! - [`robot`]: the plant, two geared motors and a planar body with longitudinal slip;
 //! - [`sensors`]: encoder quantisation and current noise from a seeded RNG;
-//! - [`scenario`]: the closed loop at the control period, metrics and traces.
+//! - [`scenario`]: the closed loop at the control period, metrics, traces and drive logs;
+//! - [`log`]: the drive log ([`LogRow`]) as CSV, and its checked reader ([`LogReader`]);
+//! - [`replay`]: the drive controller run offline over a log ([`Replay`]).
 //!
 //! ```
 //! use terrain_observer::sim::{Ground, Patch, Scenario};
@@ -19,13 +21,17 @@
 //! ```
 
 pub mod ground;
+pub mod log;
 pub mod map;
+pub mod replay;
 pub mod robot;
 pub mod scenario;
 pub mod sensors;
 
 pub use ground::{Ground, slip_ratio};
+pub use log::{LogError, LogErrorKind, LogReader, LogRow, write_csv, write_log};
 pub use map::{Patch, TerrainMap, Uniform};
+pub use replay::{Replay, ReplayRow, replay_log};
 pub use robot::{Contact, Robot, RobotParams, RobotState};
 pub use scenario::{Driver, Metrics, RunResult, Scenario, Supply, TraceRow};
 pub use sensors::{EncoderFault, Measurement, SensorParams, Sensors};

@@ -1,7 +1,9 @@
 //! The scenario runner: the drive controller at its control period, the plant in sub-steps,
 //! sensors in between, a trace of every signal and the run's metrics.
 
+use super::log::LogRow;
 use super::map::TerrainMap;
+use super::replay::surface_name;
 use super::robot::{Robot, RobotParams};
 use super::sensors::{SensorParams, Sensors};
 use crate::drive::params::DriveParams;
@@ -205,7 +207,9 @@ impl Scenario {
         Ok(())
     }
 
-    /// Runs the scenario over `map`; with `trace`, one [`TraceRow`] per control period.
+    /// Runs the scenario over `map`; with `trace`, one [`TraceRow`] and one [`LogRow`] (what
+    /// the controller consumed and commanded, for [`replay`](super::replay)) per control
+    /// period.
     ///
     /// # Errors
     /// A refused setting (see [`validate`](Self::validate)), or a refusal of the controller
@@ -218,10 +222,13 @@ impl Scenario {
         let mut drive = DriveController::new(self.controller)?;
         drive.set_correction(self.correction);
         let mut sensors = Sensors::new(self.sensors)?;
-        let mut rows = Vec::new();
+        let (mut rows, mut log) = (Vec::new(), Vec::new());
         if trace {
-            rows.reserve((self.max_time / ts).min(1e6) as usize);
+            let n = (self.max_time / ts).min(1e6) as usize;
+            rows.reserve(n);
+            log.reserve(n);
         }
+        let mut calibrating = false;
         let mut m = Metrics::default();
         let (mut err2, mut err_n) = ([0.0; 2], 0usize);
         let steps = (self.max_time / ts).ceil() as u64;
@@ -231,14 +238,16 @@ impl Scenario {
             if let Some((from, to)) = self.calibration {
                 if k == (from / ts).round() as u64 {
                     drive.start_calibration();
+                    calibrating = true;
                 }
                 if k == (to / ts).round() as u64 {
                     m.difference_offset_nm = drive.finish_calibration()?;
+                    calibrating = false;
                 }
             }
             let meas = sensors.read(robot.state(), ts);
             let v_ref = self.speed * (t / self.ramp_time).min(1.0);
-            let out = drive.step(&DriveInput {
+            let input = DriveInput {
                 speed_reference: v_ref,
                 yaw_rate_reference: 0.0,
                 left_current: meas.left_current,
@@ -250,8 +259,27 @@ impl Scenario {
                 } else {
                     0.0
                 },
-            })?;
+            };
+            let out = drive.step(&input)?;
             let (vl, vr) = out.voltages();
+            if trace {
+                let counts = sensors.counts();
+                log.push(LogRow {
+                    t_s: t,
+                    speed_reference_m_s: input.speed_reference,
+                    yaw_rate_reference_rad_s: input.yaw_rate_reference,
+                    supply_voltage_v: input.supply_voltage,
+                    left_voltage_v: vl,
+                    right_voltage_v: vr,
+                    left_current_a: input.left_current,
+                    right_current_a: input.right_current,
+                    left_speed_rad_s: input.left_speed,
+                    right_speed_rad_s: input.right_speed,
+                    left_encoder_count: Some(counts[0]),
+                    right_encoder_count: Some(counts[1]),
+                    calibrating,
+                });
+            }
             let vs = self.supply.at(t);
             let (vl, vr) = (
                 clamp(self.driver.apply(0, vl), -vs, vs),
@@ -333,6 +361,7 @@ impl Scenario {
         Ok(RunResult {
             metrics: m,
             trace: rows,
+            log,
         })
     }
 }
@@ -373,11 +402,30 @@ pub struct RunResult {
     pub metrics: Metrics,
     /// One row per control period (empty unless traced).
     pub trace: Vec<TraceRow>,
+    /// The drive log: one row per control period of what the controller consumed and
+    /// commanded (empty unless traced). Written with [`write_log`](super::write_log), it
+    /// replays to the same estimates bit for bit.
+    pub log: Vec<LogRow>,
 }
 
 /// One control period of a traced run. Speeds are motor-shaft speeds; torques are at the
-/// motor shaft; slips are ratios.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// motor shaft; slips are ratios. It serialises (csv and serde, [`write_csv`](super::write_csv))
+/// with the field names as the header, floats at full precision and the surfaces as
+/// `unknown`, `firm` or `loose`.
+///
+/// ```
+/// use terrain_observer::sim::{Ground, Patch, Scenario, write_csv};
+/// let map = Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.5, 2.5);
+/// let run = Scenario { max_time: 0.01, ..Scenario::platform() }.run(&map, true)?;
+/// assert_eq!((run.trace.len(), run.log.len()), (10, 10));
+/// let mut csv = Vec::new();
+/// write_csv(&mut csv, &run.trace)?;
+/// let text = String::from_utf8(csv)?;
+/// assert!(text.starts_with("t_s,x_m,y_m,heading_rad,"));
+/// assert!(text.lines().nth(1).unwrap().ends_with(",unknown,unknown,cement,cement"));
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct TraceRow {
     /// Time, s.
     pub t_s: f64,
@@ -414,49 +462,13 @@ pub struct TraceRow {
     /// The torque-difference controller's output u, rad/s.
     pub torque_output_rad_s: f64,
     /// The left terrain estimator's verdict.
+    #[serde(serialize_with = "surface_name")]
     pub left_surface: Surface,
     /// The right terrain estimator's verdict.
+    #[serde(serialize_with = "surface_name")]
     pub right_surface: Surface,
     /// The true surface under the left wheel.
     pub left_ground: &'static str,
     /// The true surface under the right wheel.
     pub right_ground: &'static str,
-}
-
-impl TraceRow {
-    /// The CSV header, in the order of [`csv_line`](Self::csv_line).
-    pub const CSV_HEADER: &'static str = "t_s,x_m,y_m,heading_rad,left_speed_rad_s,right_speed_rad_s,left_ref_rad_s,right_ref_rad_s,left_torque_est_nm,right_torque_est_nm,left_torque_true_nm,right_torque_true_nm,left_slip,right_slip,left_voltage_v,right_voltage_v,torque_output_rad_s,left_surface,right_surface,left_ground,right_ground";
-
-    /// The row as CSV (no newline).
-    pub fn csv_line(&self) -> String {
-        let surface = |s: Surface| match s {
-            Surface::Unknown => "unknown",
-            Surface::Firm => "firm",
-            Surface::Loose => "loose",
-        };
-        format!(
-            "{:.4},{:.6},{:.6},{:.6},{:.4},{:.4},{:.4},{:.4},{:.6e},{:.6e},{:.6e},{:.6e},{:.5},{:.5},{:.4},{:.4},{:.4},{},{},{},{}",
-            self.t_s,
-            self.x_m,
-            self.y_m,
-            self.heading_rad,
-            self.left_speed_rad_s,
-            self.right_speed_rad_s,
-            self.left_ref_rad_s,
-            self.right_ref_rad_s,
-            self.left_torque_est_nm,
-            self.right_torque_est_nm,
-            self.left_torque_true_nm,
-            self.right_torque_true_nm,
-            self.left_slip,
-            self.right_slip,
-            self.left_voltage_v,
-            self.right_voltage_v,
-            self.torque_output_rad_s,
-            surface(self.left_surface),
-            surface(self.right_surface),
-            self.left_ground,
-            self.right_ground
-        )
-    }
 }

@@ -188,6 +188,13 @@ impl Sensors {
         &self.params
     }
 
+    /// The (left, right) encoder counts as last reported (a faulty encoder's, not the true
+    /// ones), 0 before the first [`read`](Self::read).
+    pub fn counts(&self) -> [i64; 2] {
+        // whole counts, far inside i64 (`as` saturates, it cannot panic)
+        [self.reported[0] as i64, self.reported[1] as i64]
+    }
+
     /// Samples both motors; `period` is the time since the last sample (s).
     #[inline]
     pub fn read(&mut self, state: &RobotState, period: f64) -> Measurement {
