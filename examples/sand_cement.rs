@@ -5,7 +5,17 @@
 //! ```sh
 //! cargo run --release --example sand_cement              # writes into target/sand_cement/
 //! cargo run --release --example sand_cement -- --out DIR
+//! cargo run --release --example sand_cement -- --params FILE       # the controller from FILE
+//! cargo run --release --example sand_cement -- --save-params FILE  # writes the default, exits
 //! ```
+//!
+//! A parameters file is `DriveParams<f64>` as JSON (serde), e.g. what the commissioning
+//! example writes. With `--params` the controller of every run takes it (validated first;
+//! the plant stays the simulated robot): the paper's-law runs without its robust-mode parts
+//! (`baseline`, `heading`, `slip`), the robust runs with them, or with their defaults
+//! (`DriveParams::robust`) where the file has none. `--save-params` writes the default
+//! settings with the robust-mode parts filled in, a template that `--params` turns back into
+//! exactly the default experiment.
 //!
 //! Runs: (1) both wheels on cement, (2) left wheel on sand without the algorithm, (3) with it
 //! (the paper's law), (4) the mirror case, right wheel on sand, with it, and (5) the mirror
@@ -37,6 +47,7 @@ use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
+use terrain_observer::DriveParams;
 use terrain_observer::sim::{
     self, Ground, Metrics, Patch, Scenario, TerrainMap, TraceRow, Uniform,
 };
@@ -52,8 +63,26 @@ struct Run {
     robust: bool,
 }
 
+/// The command line.
+struct Args {
+    out: PathBuf,
+    params: Option<PathBuf>,
+    save_params: Option<PathBuf>,
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let out = parse_out()?;
+    let args = parse_args()?;
+    if let Some(path) = &args.save_params {
+        let template = DriveParams::<f64>::platform_default().robust();
+        fs::write(path, serde_json::to_string_pretty(&template)? + "\n")?;
+        println!("default controller settings written to {}", path.display());
+        return Ok(());
+    }
+    let controller = match &args.params {
+        Some(path) => Some(load_params(path)?),
+        None => None,
+    };
+    let out = args.out;
     fs::create_dir_all(&out)?;
     let left = || {
         Box::new(Patch::left_strip(
@@ -134,6 +163,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "terrain-observer: sand/cement experiment, 0.3 m/s for 3 m, sand from x = {} m to {} m",
         STRIP.0, STRIP.1
     );
+    if let Some(path) = &args.params {
+        println!("controller settings from {}", path.display());
+    }
     println!(
         "{:<20} {:>10} {:>10} {:>10} {:>8} {:>8} {:>9} {:>8} {:>14}",
         "run",
@@ -151,10 +183,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let platform = Scenario::platform();
         let scenario = Scenario {
             correction: run.correction,
-            controller: if run.robust {
-                platform.controller.robust()
-            } else {
-                platform.controller
+            controller: match controller {
+                None if run.robust => platform.controller.robust(),
+                None => platform.controller,
+                Some(p) if run.robust => robust_of(p),
+                Some(p) => DriveParams {
+                    baseline: None,
+                    heading: None,
+                    slip: None,
+                    ..p
+                },
             },
             ..platform
         };
@@ -216,24 +254,55 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     Ok(())
 }
 
-fn parse_out() -> Result<PathBuf, String> {
+const USAGE: &str = "usage: sand_cement [--out DIR] [--params FILE] [--save-params FILE]   (default out: target/sand_cement)";
+
+fn parse_args() -> Result<Args, String> {
     let mut args = std::env::args().skip(1);
-    let mut out = PathBuf::from("target/sand_cement");
+    let mut parsed = Args {
+        out: PathBuf::from("target/sand_cement"),
+        params: None,
+        save_params: None,
+    };
     while let Some(a) = args.next() {
         match a.as_str() {
-            "--out" => out = args.next().ok_or("--out needs a folder")?.into(),
+            "--out" => parsed.out = args.next().ok_or("--out needs a folder")?.into(),
+            "--params" => {
+                parsed.params = Some(args.next().ok_or("--params needs a file")?.into());
+            }
+            "--save-params" => {
+                parsed.save_params = Some(args.next().ok_or("--save-params needs a file")?.into());
+            }
             "-h" | "--help" => {
-                println!("usage: sand_cement [--out DIR]   (default target/sand_cement)");
+                println!("{USAGE}");
                 std::process::exit(0);
             }
-            other => {
-                return Err(format!(
-                    "unknown argument {other:?}; usage: sand_cement [--out DIR]"
-                ));
-            }
+            other => return Err(format!("unknown argument {other:?}; {USAGE}")),
         }
     }
-    Ok(out)
+    Ok(parsed)
+}
+
+/// A parameters file: `DriveParams<f64>` as JSON, validated.
+fn load_params(path: &Path) -> Result<DriveParams<f64>, String> {
+    let text =
+        fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let p: DriveParams<f64> = serde_json::from_str(&text)
+        .map_err(|e| format!("{} is not a parameters file: {e}", path.display()))?;
+    p.validate()
+        .map_err(|e| format!("{}: refused setting: {e}", path.display()))?;
+    Ok(p)
+}
+
+/// The robust mode of loaded settings: the file's robust-mode parts, their defaults where it
+/// has none.
+fn robust_of(p: DriveParams<f64>) -> DriveParams<f64> {
+    let defaults = p.robust();
+    DriveParams {
+        baseline: p.baseline.or(defaults.baseline),
+        heading: p.heading.or(defaults.heading),
+        slip: p.slip.or(defaults.slip),
+        ..p
+    }
 }
 
 fn print_row(name: &str, m: &Metrics) {

@@ -46,10 +46,7 @@ fn a_file_with_a_bad_value_loads_but_does_not_validate() {
     let mut json = serde_json::to_value(DriveParams::<f64>::platform_default()).unwrap();
     json["motors"][1]["inductance"] = (-1e-3).into();
     let p: DriveParams<f64> = serde_json::from_value(json).unwrap();
-    assert_eq!(
-        p.validate(),
-        Err(Error::NonPositive { name: "inductance" })
-    );
+    assert_eq!(p.validate(), Err(Error::NonPositive { name: "inductance" }));
     assert!(DriveController::new(p).is_err());
 }
 

@@ -121,7 +121,10 @@ fn a_simulated_log_replays_to_the_live_estimates_bit_for_bit_in_every_mode() {
             assert!(same(r.right_voltage_v, l.right_voltage_v), "{at}");
         }
         // the run is not trivial: the left wheel was told loose, and the correction acted
-        assert!(rows.iter().any(|r| r.left_surface == Surface::Loose), "{name}");
+        assert!(
+            rows.iter().any(|r| r.left_surface == Surface::Loose),
+            "{name}"
+        );
         if sc.correction {
             assert!(
                 rows.iter()
@@ -139,7 +142,11 @@ fn the_faulty_run_replays_its_fall_back_and_its_supply() {
     let rows = replayed(&sc, &live);
     assert!(rows.iter().any(|r| r.fallback));
     assert!(live.log.iter().any(|l| l.supply_voltage_v == 7.0));
-    assert!(live.log.iter().any(|l| l.left_voltage_v > 7.0 && l.t_s < 2.0));
+    assert!(
+        live.log
+            .iter()
+            .any(|l| l.left_voltage_v > 7.0 && l.t_s < 2.0)
+    );
     assert!(
         rows.iter()
             .filter(|r| (2.0..4.0).contains(&r.t_s))
@@ -169,7 +176,11 @@ fn replaying_with_other_settings_changes_the_commands_not_the_measurements() {
     let live = sc.run(&sand_left(), true).unwrap();
     let mut other = sc.controller;
     other.torque.kp *= 2.0;
-    let rows = replay_log(csv_of(&live).as_slice(), DriveController::new(other).unwrap()).unwrap();
+    let rows = replay_log(
+        csv_of(&live).as_slice(),
+        DriveController::new(other).unwrap(),
+    )
+    .unwrap();
     // the observers see the same measurements: the same estimates
     assert!(
         rows.iter()
@@ -234,11 +245,7 @@ fn bad_values_are_refused_with_their_line_and_column() {
             "1.5",
             LogErrorKind::Unparsable("1.5".into()),
         ),
-        (
-            "calibrating",
-            "yes",
-            LogErrorKind::Unparsable("yes".into()),
-        ),
+        ("calibrating", "yes", LogErrorKind::Unparsable("yes".into())),
     ] {
         let e = read(&with_field(&lines, 20, col, value)).unwrap_err();
         assert_eq!((e.line, e.column.as_deref()), (20, Some(col)), "{col}");
@@ -277,7 +284,10 @@ fn a_replay_names_the_line_the_controller_refuses() {
     let e = replay_log(text.as_bytes(), drive).unwrap_err();
     assert_eq!(e.line, 12);
     assert!(matches!(e.kind, LogErrorKind::Refused(_)), "{e}");
-    assert!(e.to_string().starts_with("line 12: the drive controller refused the row"));
+    assert!(
+        e.to_string()
+            .starts_with("line 12: the drive controller refused the row")
+    );
 }
 
 proptest! {
