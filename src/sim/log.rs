@@ -27,6 +27,7 @@
 //! Floats are written with the shortest representation that reads back to the same `f64`
 //! (csv writes them that way), so a written log reads back bit for bit.
 
+use std::collections::VecDeque;
 use std::fmt;
 use std::io::{self, Read, Write};
 
@@ -205,20 +206,47 @@ impl fmt::Display for LogError {
 
 impl std::error::Error for LogError {}
 
-/// A reader that remembers the last byte it passed on (to tell a cut file).
+/// A reader that remembers the last byte it passed on (to tell a cut file) and where the
+/// line feeds are that csv has not consumed yet (to tell the line a record ended on: csv's
+/// own position is where its parse began, before any blank lines it skipped).
 #[derive(Debug)]
-struct LastByte<R> {
+struct Tracked<R> {
     inner: R,
     last: Option<u8>,
+    /// bytes passed on so far
+    offset: u64,
+    /// offsets of the line feeds passed on, from the end of the last record on (at most a
+    /// read-ahead buffer's worth)
+    line_feeds: VecDeque<u64>,
 }
 
-impl<R: Read> Read for LastByte<R> {
+impl<R: Read> Read for Tracked<R> {
     fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
         let n = self.inner.read(buf)?;
-        if let Some(&b) = buf.get(..n).and_then(<[u8]>::last) {
+        let got = buf.get(..n).unwrap_or_default();
+        if let Some(&b) = got.last() {
             self.last = Some(b);
         }
+        for (k, _) in got.iter().enumerate().filter(|(_, b)| **b == b'\n') {
+            self.line_feeds.push_back(self.offset + k as u64);
+        }
+        self.offset += n as u64;
         Ok(n)
+    }
+}
+
+/// The line on which csv's last record (or the failed attempt at one) ended: its position
+/// after the record, less the line feed that ended the record if one did.
+fn record_line<R: Read>(csv: &mut csv::Reader<Tracked<R>>) -> u64 {
+    let (end, line) = (csv.position().byte(), csv.position().line());
+    let feeds = &mut csv.get_mut().line_feeds;
+    while feeds.front().is_some_and(|&o| o + 1 < end) {
+        feeds.pop_front();
+    }
+    if end > 0 && feeds.front() == Some(&(end - 1)) {
+        line.saturating_sub(1).max(1)
+    } else {
+        line
     }
 }
 
@@ -243,7 +271,7 @@ impl<R: Read> Read for LastByte<R> {
 /// ```
 #[derive(Debug)]
 pub struct LogReader<R> {
-    csv: csv::Reader<LastByte<R>>,
+    csv: csv::Reader<Tracked<R>>,
     headers: csv::StringRecord,
     record: csv::StringRecord,
     /// the last good row and its line, not yet yielded
@@ -259,22 +287,30 @@ impl<R: Read> LogReader<R> {
     /// Reads the header and checks that it has every required column.
     ///
     /// # Errors
-    /// [`LogErrorKind::MissingColumn`] at line 1 naming the first missing column (an empty
-    /// input lacks them all); [`LogErrorKind::Unparsable`] or [`LogErrorKind::Io`] if the
+    /// [`LogErrorKind::MissingColumn`] at the header's line (1, after any blank lines)
+    /// naming the first missing column (an empty input lacks them all); [`LogErrorKind::Unparsable`] or [`LogErrorKind::Io`] if the
     /// header cannot be read.
     pub fn new(reader: R) -> Result<Self, LogError> {
         let mut csv = csv::ReaderBuilder::new()
             .trim(csv::Trim::All)
-            .from_reader(LastByte {
+            .from_reader(Tracked {
                 inner: reader,
                 last: None,
+                offset: 0,
+                line_feeds: VecDeque::new(),
             });
-        let headers = csv.headers().map_err(|e| csv_error(&e, None))?.clone();
+        let headers = csv.headers().cloned();
+        let line = record_line(&mut csv);
+        let headers = headers.map_err(|e| csv_error(&e, line, None))?;
         if let Some(missing) = LogRow::REQUIRED
             .iter()
             .find(|name| !headers.iter().any(|h| h == **name))
         {
-            return Err(LogError::at(1, Some(missing), LogErrorKind::MissingColumn));
+            return Err(LogError::at(
+                line,
+                Some(missing),
+                LogErrorKind::MissingColumn,
+            ));
         }
         Ok(Self {
             csv,
@@ -288,6 +324,18 @@ impl<R: Read> LogReader<R> {
     }
 
     /// The line of the row last yielded (1 before the first).
+    ///
+    /// ```
+    /// use terrain_observer::sim::LogReader;
+    /// let log = "t_s,speed_reference_m_s,left_voltage_v,right_voltage_v,left_current_a,right_current_a,left_speed_rad_s,right_speed_rad_s\n\
+    ///            \n\
+    ///            0.001,0.1,1,1,0.2,0.2,3,3\n";
+    /// let mut rows = LogReader::new(log.as_bytes())?;
+    /// assert_eq!(rows.headers().count(), 8);
+    /// rows.next().unwrap()?;
+    /// assert_eq!(rows.line(), 3); // the empty line 2 is skipped
+    /// # Ok::<(), terrain_observer::sim::LogError>(())
+    /// ```
     pub fn line(&self) -> u64 {
         self.line
     }
@@ -299,14 +347,11 @@ impl<R: Read> LogReader<R> {
 
     /// Reads and checks the next line: `Ok(None)` at the end of the input.
     fn read_row(&mut self) -> Result<Option<(LogRow, u64)>, LogError> {
-        if !self
-            .csv
-            .read_record(&mut self.record)
-            .map_err(|e| csv_error(&e, Some(&self.headers)))?
-        {
+        let read = self.csv.read_record(&mut self.record);
+        let line = record_line(&mut self.csv);
+        if !read.map_err(|e| csv_error(&e, line, Some(&self.headers)))? {
             return Ok(None);
         }
-        let line = self.record.position().map_or(0, csv::Position::line);
         let row: LogRow = self.record.deserialize(Some(&self.headers)).map_err(|e| {
             let column = deserialize_column(&e, &self.headers);
             let text = match e.kind() {
@@ -343,8 +388,8 @@ impl<R: Read> Iterator for LogReader<R> {
             match self.read_row() {
                 Ok(Some((row, line))) => {
                     if let Some((previous, _)) = &self.pending {
-                        // written so that a NaN could not pass (they are refused above)
-                        if !(row.t_s > previous.t_s) {
+                        // (both finite: non-finite times are refused above)
+                        if row.t_s <= previous.t_s {
                             self.done = true;
                             self.failed = Some(LogError::at(
                                 line,
@@ -369,7 +414,7 @@ impl<R: Read> Iterator for LogReader<R> {
                         return Some(Ok(self.yielded((row, line))));
                     }
                     // the cut fell in the last field (a line has every field, checked)
-                    let column = self.headers.iter().last();
+                    let column = self.headers.iter().next_back();
                     return Some(Err(LogError::at(line, column, LogErrorKind::Truncated)));
                 }
                 Err(e) => {
@@ -403,8 +448,7 @@ fn deserialize_column<'h>(e: &csv::Error, headers: &'h csv::StringRecord) -> Opt
 }
 
 /// A csv reading error as a [`LogError`].
-fn csv_error(e: &csv::Error, headers: Option<&csv::StringRecord>) -> LogError {
-    let line = e.position().map_or(1, csv::Position::line);
+fn csv_error(e: &csv::Error, line: u64, headers: Option<&csv::StringRecord>) -> LogError {
     match e.kind() {
         csv::ErrorKind::UnequalLengths {
             expected_len, len, ..
@@ -466,6 +510,16 @@ pub fn write_csv<'a, W: Write, S: Serialize + 'a>(
 }
 
 /// Writes a drive log ([`write_csv`] of [`LogRow`]s).
+///
+/// ```
+/// use terrain_observer::sim::{LogRow, write_log};
+/// let mut out = Vec::new();
+/// write_log(&mut out, &[LogRow { t_s: 0.25, left_encoder_count: Some(-3), ..LogRow::default() }])?;
+/// let text = String::from_utf8(out)?;
+/// assert_eq!(text.lines().count(), 2);
+/// assert!(text.ends_with("0.25,0.0,0.0,0.0,0.0,0.0,0.0,0.0,0.0,0.0,-3,,false\n"));
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 ///
 /// # Errors
 /// The writer's I/O error.
@@ -577,6 +631,21 @@ mod tests {
                 .len(),
             1
         );
+    }
+
+    #[test]
+    fn lines_are_counted_through_blank_lines_and_crlf_line_ends() {
+        let good = "0.001,0.1,1,1,0.2,0.2,3,3";
+        let bad = "0.002,0.1,1,1,0.2,0.2,NaN,3";
+        let e = read(&format!("\n{HEADER}\n{good}\n\n\n{bad}\n")).unwrap_err();
+        assert_eq!((e.line, e.column.as_deref()), (7, Some("left_speed_rad_s")));
+        let crlf = HEADER.replace('\n', "\r\n");
+        let e = read(&format!("{crlf}{good}\r\n\r\n{bad}\r\n")).unwrap_err();
+        assert_eq!(e.line, 4);
+        let e = read(&format!("{crlf}{good}\r\n0.002,0.1\r\n")).unwrap_err();
+        assert_eq!((e.line, e.column.as_deref()), (3, Some("left_voltage_v")));
+        let e = LogReader::new(format!("\n\nt_s\n{good}\n").as_bytes()).unwrap_err();
+        assert_eq!((e.line, e.kind), (3, LogErrorKind::MissingColumn));
     }
 
     #[test]

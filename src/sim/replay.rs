@@ -123,6 +123,17 @@ pub struct ReplayRow {
 
 impl ReplayRow {
     /// The row of a controller output `out` at time `t_s`.
+    ///
+    /// ```
+    /// use terrain_observer::sim::{LogRow, Replay, ReplayRow};
+    /// use terrain_observer::{DriveController, DriveParams, Surface};
+    /// let mut replay = Replay::new(DriveController::new(DriveParams::<f64>::platform_default())?);
+    /// let log = LogRow { t_s: 0.5, speed_reference_m_s: 0.1, ..LogRow::default() };
+    /// let row = ReplayRow::new(log.t_s, &replay.step(&log)?);
+    /// assert_eq!((row.t_s, row.left_base_ref_rad_s), (0.5, 20.0));
+    /// assert_eq!(row.left_surface, Surface::Unknown);
+    /// # Ok::<(), terrain_observer::Error>(())
+    /// ```
     pub fn new(t_s: f64, out: &DriveOutput<f64>) -> Self {
         let (vl, vr) = out.voltages();
         Self {

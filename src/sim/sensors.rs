@@ -190,6 +190,15 @@ impl Sensors {
 
     /// The (left, right) encoder counts as last reported (a faulty encoder's, not the true
     /// ones), 0 before the first [`read`](Self::read).
+    ///
+    /// ```
+    /// use terrain_observer::sim::{RobotState, SensorParams, Sensors};
+    /// let mut s = Sensors::new(SensorParams::default())?;
+    /// s.read(&RobotState { left_angle: 1.0, ..RobotState::default() }, 1e-3);
+    /// // ⌊1 rad · 16384 / 2π⌋
+    /// assert_eq!(s.counts(), [2607, 0]);
+    /// # Ok::<(), terrain_observer::Error>(())
+    /// ```
     pub fn counts(&self) -> [i64; 2] {
         // whole counts, far inside i64 (`as` saturates, it cannot panic)
         [self.reported[0] as i64, self.reported[1] as i64]
