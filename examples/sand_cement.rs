@@ -13,9 +13,9 @@
 //! example writes. With `--params` the controller of every run takes it (validated first;
 //! the plant stays the simulated robot): the paper's-law runs without its robust-mode parts
 //! (`baseline`, `heading`, `slip`), the robust runs with them, or with their defaults
-//! (`DriveParams::robust`) where the file has none. `--save-params` writes the default
-//! settings with the robust-mode parts filled in, a template that `--params` turns back into
-//! exactly the default experiment.
+//! (`DriveParams::robust`) where the file has none (`null`). `--save-params` writes the
+//! default settings (`DriveParams::platform_default`, the paper's law), a template that
+//! `--params` turns back into exactly the default experiment.
 //!
 //! Runs: (1) both wheels on cement, (2) left wheel on sand without the algorithm, (3) with it
 //! (the paper's law), (4) the mirror case, right wheel on sand, with it, and (5) the mirror
@@ -73,7 +73,7 @@ struct Args {
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args = parse_args()?;
     if let Some(path) = &args.save_params {
-        let template = DriveParams::<f64>::platform_default().robust();
+        let template = DriveParams::<f64>::platform_default();
         fs::write(path, serde_json::to_string_pretty(&template)? + "\n")?;
         println!("default controller settings written to {}", path.display());
         return Ok(());

@@ -187,7 +187,7 @@ impl fmt::Display for LogError {
         match &self.kind {
             LogErrorKind::MissingColumn => f.write_str("the header lacks this required column"),
             LogErrorKind::FieldCount { expected, found } => {
-                write!(f, "{found} fields where the header has {expected}")
+                write!(f, "{found} of the header's {expected} fields")
             }
             LogErrorKind::Unparsable(text) => write!(f, "cannot read {text:?}"),
             LogErrorKind::NonFinite => f.write_str("the value is not finite"),

@@ -8,9 +8,17 @@
 //!
 //! The controller's inputs are exactly the log's columns, so replaying a log of a simulated
 //! run with the run's controller settings gives the live run's estimates and commands bit for
-//! bit; with other settings (a `--params` file) it shows what they would have done with the
-//! same measurements. What the controller commands does not reach the logged plant: the
-//! measurements stay those of the log.
+//! bit; with other settings it shows what they would have made of the same measurements.
+//! What the controller commands does not reach the logged plant, the measurements stay those
+//! of the log, so with other settings the loop is open:
+//! - the torque estimates and terrain classes depend on the measurements alone and are
+//!   exact; the torque-difference output and the references follow from them;
+//! - the speed loops' voltages drift from the logged ones (their integrators see speed
+//!   errors the plant never answered);
+//! - the fault detector checks each motor's electrical equation with the voltages this
+//!   controller commanded, which the logged motors never received: a difference of
+//!   r_max·Kv_n (0.7 V on the platform) reads as a sensor fault and withholds the correction.
+//!   Set `fault.speed_residual_limit` to 0 to replay other settings without that check.
 
 use std::io::Read;
 
