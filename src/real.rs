@@ -84,14 +84,18 @@ pub(crate) fn mul_add<T: Real>(a: T, x: T, c: T) -> T {
 #[inline(always)]
 #[allow(clippy::eq_op)]
 pub(crate) fn both_finite<T: Real>(a: T, b: T) -> bool {
-    (a - a) + (b - b) == T::zero()
+    let d = (a - a) + (b - b);
+    d == d
 }
 
-/// `x` is finite, in one subtraction and one compare.
+/// `x` is finite, in one subtraction and one compare: `x − x` is 0 for every finite `x`
+/// and NaN for NaN and ±∞, and a value equals itself exactly when it is not NaN (one
+/// unordered compare with one branch on x86, where `== 0` needs two).
 #[inline(always)]
 #[allow(clippy::eq_op)]
 pub(crate) fn finite_fast<T: Real>(x: T) -> bool {
-    x - x == T::zero()
+    let d = x - x;
+    d == d
 }
 
 /// `x` is NaN.
