@@ -8,8 +8,8 @@
 extern crate std;
 
 // The floors, from the ground up (a module uses only the ones before it in this list):
-// real, error, friction, rls · discretise, geometry · motor · observer · torque_diff, speed,
-// terrain · drive · sim
+// real, error, friction, rls · discretise, geometry · motor · observer · ident, torque_diff,
+// speed, terrain · drive · sim
 mod real;
 
 mod error;
@@ -23,6 +23,8 @@ pub mod geometry;
 pub mod motor;
 
 pub mod observer;
+
+pub mod ident;
 
 pub mod speed;
 pub mod terrain;

@@ -43,6 +43,7 @@
 
 use crate::error::{Error, finite, non_negative, positive};
 use crate::friction::SmoothSign;
+use crate::ident::regressor::{MotionRegressor, MotionSample};
 use crate::observer::lowpass::LowPass;
 use crate::observer::torque::ObserverParams;
 use crate::real::{Real, c, finite_fast, samples};
@@ -160,13 +161,10 @@ pub struct BaselineState<T> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BaselineLearner<T> {
     params: BaselineParams<T>,
-    sign: SmoothSign<T>,
-    /// the observer's G (for Q ω̇ = G (ω − Q ω))
-    cutoff: T,
     inv_speed_scale: T,
     inv_acceleration_scale: T,
-    /// Q sgn_ε ω and Q ω of each wheel
-    filters: [[LowPass<T>; 2]; 2],
+    /// Q sgn_ε ω, Q ω and Q ω̇ = G (ω − Q ω) of each wheel (the observer's G)
+    regressors: [MotionRegressor<T>; 2],
     rls: [Rls<T, 3>; 2],
     offset: [T; 2],
     difference: LowPass<T>,
@@ -184,8 +182,8 @@ pub struct BaselineLearner<T> {
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct BaselineEval<T> {
     pub(crate) out: BaselineOutput<T>,
-    /// (input, output) of the regressor filters, per wheel: sgn_ε ω then ω
-    filtered: [[(T, T); 2]; 2],
+    /// the regressor filters' samples, per wheel
+    motion: [MotionSample<T>; 2],
     /// the estimators' next state (only while learning)
     next: Option<[RlsState<T, 3>; 2]>,
     offset: [T; 2],
@@ -212,16 +210,15 @@ impl<T: Real> BaselineLearner<T> {
         params.validate()?;
         let f = observer.filter(sample_time)?;
         let rls = Rls::new(params.rls)?;
+        let sign = SmoothSign::new(non_negative(epsilon, "friction_epsilon")?);
         Ok(Self {
             params,
-            sign: SmoothSign::new(non_negative(epsilon, "friction_epsilon")?),
-            cutoff: observer.cutoff,
             inv_speed_scale: finite(T::one() / params.speed_scale, "speed_scale")?,
             inv_acceleration_scale: finite(
                 T::one() / params.acceleration_scale,
                 "acceleration_scale",
             )?,
-            filters: [[f; 2]; 2],
+            regressors: [MotionRegressor::new(f, observer.cutoff, sign); 2],
             rls: [rls; 2],
             offset: [T::zero(); 2],
             difference: LowPass::new(
@@ -278,19 +275,18 @@ impl<T: Real> BaselineLearner<T> {
             band: T::zero(),
             learned: false,
         };
-        let mut filtered = [[(T::zero(), T::zero()); 2]; 2];
+        let motion = [
+            self.regressors[0].peek(speed[0]),
+            self.regressors[1].peek(speed[1]),
+        ];
         // φ of each wheel: Q sgn_ε ω, Q ω / ω_s, Q ω̇ / α_s
         let mut regressors = [[T::zero(); 3]; 2];
         for k in 0..2 {
-            let w = speed[k];
-            let s = self.sign.at(w);
-            let qs = self.filters[k][0].peek(s);
-            let qw = self.filters[k][1].peek(w);
-            filtered[k] = [(s, qs), (w, qw)];
+            let m = &motion[k];
             let phi = [
-                qs,
-                qw * self.inv_speed_scale,
-                self.cutoff * (w - qw) * self.inv_acceleration_scale,
+                m.filtered_sign,
+                m.speed.value * self.inv_speed_scale,
+                m.speed.derivative * self.inv_acceleration_scale,
             ];
             regressors[k] = phi;
             out.baseline[k] = self.rls[k].predict(&phi) + self.offset[k];
@@ -339,7 +335,7 @@ impl<T: Real> BaselineLearner<T> {
         };
         BaselineEval {
             out,
-            filtered,
+            motion,
             next,
             offset,
             driving,
@@ -352,9 +348,7 @@ impl<T: Real> BaselineLearner<T> {
     #[inline(always)]
     pub(crate) fn commit(&mut self, e: &BaselineEval<T>) {
         for k in 0..2 {
-            for (f, &(u, y)) in self.filters[k].iter_mut().zip(&e.filtered[k]) {
-                f.commit(u, y);
-            }
+            self.regressors[k].commit(&e.motion[k]);
             if let Some(n) = &e.next {
                 self.rls[k].commit(&n[k]);
             }
@@ -371,7 +365,7 @@ impl<T: Real> BaselineLearner<T> {
     /// Back to learning from θ = 0.
     pub fn reset(&mut self) {
         for k in 0..2 {
-            self.filters[k].iter_mut().for_each(LowPass::reset);
+            self.regressors[k].reset();
             self.rls[k].reset();
         }
         self.difference.reset();
@@ -387,10 +381,7 @@ impl<T: Real> BaselineLearner<T> {
         BaselineState {
             theta: [s[0].theta, s[1].theta],
             covariance: [s[0].covariance, s[1].covariance],
-            filters: [
-                [self.filters[0][0].output(), self.filters[0][1].output()],
-                [self.filters[1][0].output(), self.filters[1][1].output()],
-            ],
+            filters: [self.regressors[0].outputs(), self.regressors[1].outputs()],
             offset: self.offset,
             difference: self.difference.output(),
             noise_mean: self.noise_mean,

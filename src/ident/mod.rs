@@ -1,0 +1,3 @@
+//! Motor identification for commissioning.
+
+pub(crate) mod regressor;
