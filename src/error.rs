@@ -59,6 +59,15 @@ pub enum Error {
         /// What was being inverted.
         name: &'static str,
     },
+    /// A log does not excite a parameter the identification must fit
+    /// ([`ident`](crate::ident)): the parameter cannot be told from the others or from the
+    /// noise, so the fit refuses it rather than return a bad value.
+    NotExcited {
+        /// The parameter (the [`MotorParams`](crate::MotorParams) field).
+        parameter: &'static str,
+        /// What the log lacks, e.g. `"a reversal of the speed"`.
+        lacks: &'static str,
+    },
 }
 
 impl fmt::Display for Error {
@@ -73,6 +82,9 @@ impl fmt::Display for Error {
                 "{method} discretisation is unstable at this sample time although the continuous model is stable"
             ),
             Error::Singular { name } => write!(f, "`{name}` is singular"),
+            Error::NotExcited { parameter, lacks } => {
+                write!(f, "the log does not excite `{parameter}`: it lacks {lacks}")
+            }
         }
     }
 }
@@ -93,7 +105,7 @@ impl Error {
                 expected,
             },
             Error::Singular { name } => Error::Singular { name: swap(name) },
-            e @ Error::Unstable { .. } => e,
+            e @ (Error::Unstable { .. } | Error::NotExcited { .. }) => e,
         }
     }
 }
@@ -164,6 +176,13 @@ mod tests {
             (
                 Error::Singular { name: "I - a Ts A" },
                 "`I - a Ts A` is singular",
+            ),
+            (
+                Error::NotExcited {
+                    parameter: "coulomb_friction",
+                    lacks: "a reversal of the speed",
+                },
+                "the log does not excite `coulomb_friction`: it lacks a reversal of the speed",
             ),
         ];
         for (e, s) in cases {
