@@ -1,2 +1,236 @@
-//! Placeholder.
-fn main() {}
+//! Commissioning: identify both motors of a simulated robot whose motors are off their
+//! datasheet, from the manoeuvre of `terrain_observer::ident::Manoeuvre` run with the wheels
+//! lifted, and write the controller's settings with the identified motors.
+//!
+//! The plant's motors are drawn as in the robustness study (`sim::rig::perturbed`: R ±10 %,
+//! Kt = Kv ±5 %, B and C ±30 %, J ±10 %) from seed `--seed K` (the study's case K has the same
+//! motors); the sensors have 16384 counts per revolution and 5 mA of current noise unless
+//! `--cpr` and `--noise` say otherwise; the drivers are exact (the log holds the voltage the
+//! motor gets).
+//!
+//! ```sh
+//! cargo run --release --example commission                          # seed 0, writes target/commission/params.json
+//! cargo run --release --example commission -- --seed 3 --out my.json
+//! cargo run --release --example commission -- --study               # the accuracy table over 100 robots
+//! cargo run --release --example commission -- --study --robots 100 --first 100000
+//! ```
+
+use std::path::PathBuf;
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use terrain_observer::ident::{IdentParams, Identified, Manoeuvre, identify};
+use terrain_observer::sim::rig::{perturbed, record};
+use terrain_observer::sim::{Driver, RobotParams, SensorParams};
+use terrain_observer::{DriveParams, Error, Geometry, MotorParams};
+
+/// The robot of seed `k`: the platform with both motors perturbed (left, then right).
+fn robot(k: u64) -> RobotParams {
+    let mut rng = ChaCha8Rng::seed_from_u64(k);
+    let mut r = RobotParams::platform();
+    r.left_motor = perturbed(r.left_motor, &mut rng);
+    r.right_motor = perturbed(r.right_motor, &mut rng);
+    r
+}
+
+/// Both motors of `robot` identified from the manoeuvre with sensors of `cpr` counts per
+/// revolution and `noise` A of current noise (seed `seed`).
+fn commission(
+    robot: &RobotParams,
+    cpr: u32,
+    noise: f64,
+    seed: u64,
+) -> [Result<Identified<f64>, Error>; 2] {
+    let man = Manoeuvre::platform();
+    let params = IdentParams::new(man.sample_time);
+    let sensors = SensorParams {
+        counts_per_rev: cpr,
+        current_noise: noise,
+        seed,
+        ..SensorParams::default()
+    };
+    match record(robot, &man, sensors, &Driver::IDEAL, 1) {
+        Ok([l, r]) => [identify(params, l), identify(params, r)],
+        Err(e) => [Err(e), Err(e)],
+    }
+}
+
+/// (label, field) of every fitted parameter.
+const FIELDS: [(&str, fn(&MotorParams<f64>) -> f64); 7] = [
+    ("R", |m| m.resistance),
+    ("L", |m| m.inductance),
+    ("Kv", |m| m.back_emf_constant),
+    ("Kt", |m| m.torque_constant),
+    ("J", |m| m.inertia),
+    ("B", |m| m.viscous_friction),
+    ("C", |m| m.coulomb_friction),
+];
+
+fn single(seed: u64, cpr: u32, noise: f64, out: PathBuf) {
+    let robot = robot(seed);
+    let sheets = [
+        MotorParams::platform_motor_1(),
+        MotorParams::platform_motor_2(),
+    ];
+    let truth = [robot.left_motor, robot.right_motor];
+    let man = Manoeuvre::<f64>::platform();
+    println!(
+        "commissioning: robot of seed {seed}, wheels lifted, {cpr} counts/rev, {:.0} mA current noise",
+        noise * 1e3
+    );
+    println!(
+        "manoeuvre: steps of {:.0}, {:.0}, {:.0} V ({:.1} s each), a ramp to {:.0} V over {:.1} s, {:.0} V, {:.0} V, a reversal step to {:.0} V, a coast; {:.1} s at {:.0} Hz",
+        man.amplitude / 3.0,
+        2.0 * man.amplitude / 3.0,
+        man.amplitude,
+        man.step_time,
+        -man.amplitude,
+        man.ramp_time,
+        -man.amplitude,
+        -man.amplitude / 3.0,
+        man.amplitude / 3.0,
+        man.duration(),
+        1.0 / man.sample_time
+    );
+    let fits = commission(&robot, cpr, noise, seed);
+    let mut motors = sheets;
+    for (w, (fit, name)) in fits.iter().zip(["left", "right"]).enumerate() {
+        let fit = match fit {
+            Ok(f) => f,
+            Err(e) => {
+                eprintln!("{name} motor: {e}");
+                std::process::exit(1);
+            }
+        };
+        motors[w] = fit.motor;
+        println!(
+            "\n{name} motor ({} samples; residual {:.2} mV, {:.3} mN·m)",
+            fit.samples,
+            fit.residual_rms[0] * 1e3,
+            fit.residual_rms[1] * 1e3
+        );
+        println!(
+            "{:<4} {:>12} {:>12} {:>8} {:>12} {:>8} {:>10}",
+            "", "true", "datasheet", "error", "identified", "error", "std err"
+        );
+        for (label, f) in FIELDS {
+            let (t, d, i, s) = (
+                f(&truth[w]),
+                f(&sheets[w]),
+                f(&fit.motor),
+                f(&fit.std_error),
+            );
+            println!(
+                "{label:<4} {t:>12.5e} {d:>12.5e} {:>+7.2}% {i:>12.5e} {:>+7.2}% {:>9.2}%",
+                100.0 * (d / t - 1.0),
+                100.0 * (i / t - 1.0),
+                100.0 * s / i.abs()
+            );
+        }
+    }
+    let params = DriveParams::new(Geometry::platform(), motors[0], motors[1], 1e-3)
+        .expect("identified motors are valid");
+    if let Some(dir) = out.parent() {
+        std::fs::create_dir_all(dir).expect("create the output directory");
+    }
+    let json = serde_json::to_string_pretty(&params).expect("serialise DriveParams");
+    std::fs::write(&out, json).expect("write the params file");
+    println!(
+        "\nwrote {} (DriveParams<f64> with the identified motors)",
+        out.display()
+    );
+}
+
+fn quantile(sorted: &[f64], p: f64) -> f64 {
+    sorted[((sorted.len() - 1) as f64 * p).round() as usize]
+}
+
+fn study(first: u64, robots: u64) {
+    let conditions: [(u32, f64); 5] = [
+        (16384, 5e-3),
+        (65536, 1e-3),
+        (4096, 5e-3),
+        (16384, 20e-3),
+        (4096, 20e-3),
+    ];
+    println!(
+        "identification accuracy: {robots} robots (seeds {first}..{}), both motors each, wheels lifted, the platform manoeuvre",
+        first + robots
+    );
+    println!("|error| of each parameter against the plant's: median / 90 %, in %\n");
+    let mut header = "| counts/rev, noise | fits |".to_string();
+    let mut rule = "|---|---|".to_string();
+    for (label, _) in FIELDS {
+        header += &format!(" {label} |");
+        rule += "---|";
+    }
+    println!("{header}\n{rule}");
+    for (cpr, noise) in conditions {
+        let results: Vec<(MotorParams<f64>, Result<Identified<f64>, Error>)> = (first
+            ..first + robots)
+            .into_par_iter()
+            .flat_map_iter(|k| {
+                let r = robot(k);
+                let [a, b] = commission(&r, cpr, noise, k);
+                [(r.left_motor, a), (r.right_motor, b)]
+            })
+            .collect();
+        let ok: Vec<(MotorParams<f64>, Identified<f64>)> = results
+            .iter()
+            .filter_map(|(t, f)| f.as_ref().ok().map(|f| (*t, *f)))
+            .collect();
+        let failed: Vec<String> = results
+            .iter()
+            .filter_map(|(_, f)| f.as_ref().err().map(|e| e.to_string()))
+            .collect();
+        let mut row = format!(
+            "| {cpr}, {:.0} mA | {}/{} |",
+            noise * 1e3,
+            ok.len(),
+            results.len()
+        );
+        for (_, f) in FIELDS {
+            let mut e: Vec<f64> = ok
+                .iter()
+                .map(|(t, fit)| 100.0 * (f(&fit.motor) / f(t) - 1.0).abs())
+                .collect();
+            e.sort_by(f64::total_cmp);
+            if e.is_empty() {
+                row += " - |";
+            } else {
+                row += &format!(" {:.2} / {:.2} |", quantile(&e, 0.5), quantile(&e, 0.9));
+            }
+        }
+        println!("{row}");
+        for f in failed.iter().take(3) {
+            eprintln!("  refused: {f}");
+        }
+    }
+}
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let (mut seed, mut cpr, mut noise) = (0u64, 16384u32, 5e-3);
+    let (mut first, mut robots, mut run_study) = (0u64, 100u64, false);
+    let mut out = PathBuf::from("target/commission/params.json");
+    let usage = "usage: commission [--seed K] [--cpr N] [--noise A] [--out FILE] | --study [--robots N] [--first K]";
+    while let Some(a) = args.next() {
+        let mut value = || args.next().expect(usage);
+        match a.as_str() {
+            "--seed" => seed = value().parse().expect(usage),
+            "--cpr" => cpr = value().parse().expect(usage),
+            "--noise" => noise = value().parse().expect(usage),
+            "--out" => out = PathBuf::from(value()),
+            "--study" => run_study = true,
+            "--robots" => robots = value().parse().expect(usage),
+            "--first" => first = value().parse().expect(usage),
+            _ => panic!("{usage}"),
+        }
+    }
+    if run_study {
+        study(first, robots);
+    } else {
+        single(seed, cpr, noise, out);
+    }
+}

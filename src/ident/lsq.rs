@@ -203,7 +203,11 @@ mod tests {
             ls.push(&[a, 2.0 * a, a]);
         }
         let s = ls.solve(2, &[1.0]).unwrap();
-        assert!(s.inflation[0] > 1e12 && s.inflation[1] > 1e12, "{:?}", s.inflation);
+        assert!(
+            s.inflation[0] > 1e12 && s.inflation[1] > 1e12,
+            "{:?}",
+            s.inflation
+        );
         // an orthogonal pair inflates nothing
         let mut ls = LeastSquares::<f64, 3>::new();
         for k in 0..20 {

@@ -149,9 +149,7 @@ mod tests {
         // no voltage beyond the amplitude
         assert!(v.iter().all(|&x| x.abs() <= top));
         // the reversal step: −3 V to +3 V between two samples
-        let jump = v
-            .windows(2)
-            .any(|w| w[0] == c(-3.0) && w[1] == c(3.0));
+        let jump = v.windows(2).any(|w| w[0] == c(-3.0) && w[1] == c(3.0));
         assert!(jump);
         assert_eq!(m.voltage_at(m.duration()), T::zero());
     }

@@ -21,8 +21,8 @@
 //!   V̄ = V[k−1] (the voltage applied from sample k−1 on), ī = (i[k−1] + i[k]) / 2 and ω̄ = the
 //!   encoder's speed at k (counts over the period). With the Tustin filter the filtered
 //!   equations then hold to second order in the sample time.
-//! - The filters start from rest: the first 5/G seconds only warm them up (a log that starts
-//!   at rest loses nothing).
+//! - The filters start from zero: the first [`IdentParams::warm_up`] seconds only feed them
+//!   (a log that starts at rest needs little; one that starts in motion about 5/G).
 //! - Standard errors are σ̂·√(κ·((AᵀA)⁻¹)_jj) from the residual σ̂² = ‖y − Aθ‖²/(n − p), with
 //!   κ = 1/Σ h_k² (h: the discrete Q-filter's impulse response) the long-run over the sample
 //!   variance of white noise through Q: the filtered residuals are correlated over about 1/G,
@@ -60,7 +60,7 @@ const MIN_SAMPLES: u32 = 100;
 /// ```
 /// use terrain_observer::ident::IdentParams;
 /// let p = IdentParams::<f64>::new(1e-3);
-/// assert_eq!((p.cutoff, p.reversal_speed), (10.0, 5.0));
+/// assert_eq!((p.cutoff, p.reversal_speed), (5.0, 5.0));
 /// assert!(p.validate().is_ok());
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -72,6 +72,8 @@ pub struct IdentParams<T> {
     pub cutoff: T,
     /// How G/(s+G) is discretised (Tustin keeps the filtered equations second-order exact).
     pub method: Discretisation,
+    /// The samples of the first `warm_up` seconds only feed the filters, s.
+    pub warm_up: T,
     /// Half-width ε of the Coulomb term's smooth sign, rad/s.
     pub friction_epsilon: T,
     /// The inductance L, H: `None` to estimate it, `Some(L)` to take it as known.
@@ -88,20 +90,21 @@ pub struct IdentParams<T> {
 }
 
 impl<T: Real> IdentParams<T> {
-    /// The defaults at sample time `sample_time` (s): G = 10 rad/s (the observers'), Tustin,
-    /// ε = 0.5 rad/s, L estimated, a speed range of 20 rad/s, a reversal beyond ±5 rad/s, a
-    /// peak acceleration of 20 rad/s², standard errors within 5 %.
+    /// The defaults at sample time `sample_time` (s): G = 5 rad/s, Tustin, a warm-up of
+    /// 0.5 s (the manoeuvre's rest), ε = 0.5 rad/s, L estimated, a speed range of 20 rad/s, a reversal beyond ±5 rad/s, a
+    /// peak acceleration of 20 rad/s², standard errors within 25 %.
     pub fn new(sample_time: T) -> Self {
         Self {
             sample_time,
-            cutoff: c(10.0),
+            cutoff: c(5.0),
             method: Discretisation::Tustin,
+            warm_up: c(0.5),
             friction_epsilon: c(0.5),
             inductance: None,
             min_speed_range: c(20.0),
             reversal_speed: c(5.0),
             min_acceleration: c(20.0),
-            max_relative_error: c(0.05),
+            max_relative_error: c(0.25),
         }
     }
 
@@ -113,6 +116,7 @@ impl<T: Real> IdentParams<T> {
     pub fn validate(&self) -> Result<(), Error> {
         positive(self.sample_time, "sample_time")?;
         positive(self.cutoff, "cutoff")?;
+        crate::error::non_negative(self.warm_up, "warm_up")?;
         crate::error::non_negative(self.friction_epsilon, "friction_epsilon")?;
         if let Some(l) = self.inductance {
             positive(l, "inductance")?;
@@ -231,7 +235,11 @@ impl<T: Real> MotorIdentifier<T> {
         )?;
         Ok(Self {
             params,
-            motion: MotionRegressor::new(f, params.cutoff, SmoothSign::new(params.friction_epsilon)),
+            motion: MotionRegressor::new(
+                f,
+                params.cutoff,
+                SmoothSign::new(params.friction_epsilon),
+            ),
             current: FilteredDerivative::new(f, params.cutoff),
             voltage: f,
             load: f,
@@ -239,7 +247,7 @@ impl<T: Real> MotorIdentifier<T> {
             mechanical: LeastSquares::new(),
             previous: None,
             long_run,
-            warm_up: samples(c::<T>(5.0) / params.cutoff, params.sample_time),
+            warm_up: samples(params.warm_up, params.sample_time),
             seen: 0,
             speed_range: (T::zero(), T::zero()),
             peak_acceleration: T::zero(),
@@ -328,7 +336,7 @@ impl<T: Real> MotorIdentifier<T> {
         if n < MIN_SAMPLES {
             return Err(Error::OutOfRange {
                 name: "samples",
-                expected: "at least 100 after the filter's warm-up of 5/G",
+                expected: "at least 100 after the warm-up",
             });
         }
         let (lo, hi) = self.speed_range;
@@ -480,8 +488,8 @@ mod tests {
         let sign = SmoothSign::new(c(0.5));
         if start != T::zero() {
             // at rest at `start` (steady state with the Coulomb friction)
-            let current = (truth.viscous_friction * start + truth.coulomb_friction)
-                / truth.torque_constant;
+            let current =
+                (truth.viscous_friction * start + truth.coulomb_friction) / truth.torque_constant;
             motor
                 .set_state(crate::motor::MotorState {
                     current,
@@ -544,10 +552,14 @@ mod tests {
     /// A deterministic stand-in for white noise of σ ≈ `sigma` (a sum of uniforms from an LCG).
     fn noise(sigma: f64) -> impl Fn(usize) -> f64 {
         move |k| {
-            let mut x = (k as u64).wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            let mut x = (k as u64)
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             let mut sum = 0.0;
             for _ in 0..4 {
-                x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                x = x
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
                 sum += (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
             }
             sum * sigma * (3.0_f64).sqrt()
@@ -558,7 +570,13 @@ mod tests {
     fn standard_errors_shrink_with_more_data() {
         let truth = MotorParams::<f64>::platform_motor_1();
         let once = manoeuvre::<f64>();
-        let twice: Vec<f64> = once.iter().chain(once.iter()).chain(once.iter()).chain(once.iter()).copied().collect();
+        let twice: Vec<f64> = once
+            .iter()
+            .chain(once.iter())
+            .chain(once.iter())
+            .chain(once.iter())
+            .copied()
+            .collect();
         let short = identify(IdentParams::new(1e-3), log(truth, once, 0.0, noise(0.02))).unwrap();
         let long = identify(IdentParams::new(1e-3), log(truth, twice, 0.0, noise(0.02))).unwrap();
         let (s, l) = (short.std_error, long.std_error);
@@ -596,7 +614,13 @@ mod tests {
         let v = (0..8000).map(|k| [3.0, 6.0, 9.0, 0.0][k / 2000]);
         let e = identify(IdentParams::new(1e-3), log(truth, v, 0.0, |_| 0.0)).unwrap_err();
         assert!(
-            matches!(e, Error::NotExcited { parameter: "coulomb_friction", .. }),
+            matches!(
+                e,
+                Error::NotExcited {
+                    parameter: "coulomb_friction",
+                    ..
+                }
+            ),
             "{e}"
         );
     }
@@ -610,28 +634,59 @@ mod tests {
             9.0 - 18.0 * (1.0 - ((t - 20.0) / 20.0).abs())
         });
         let e = identify(IdentParams::new(1e-3), log(truth, v, 74.0, |_| 0.0)).unwrap_err();
-        assert!(matches!(e, Error::NotExcited { parameter: "inertia", .. }), "{e}");
+        assert!(
+            matches!(
+                e,
+                Error::NotExcited {
+                    parameter: "inertia",
+                    ..
+                }
+            ),
+            "{e}"
+        );
     }
 
     #[test]
     fn a_short_log_and_a_bad_sample_are_refused_by_name() {
         let mut id = MotorIdentifier::new(IdentParams::<f64>::new(1e-3)).unwrap();
-        assert!(matches!(id.fit(), Err(Error::OutOfRange { name: "samples", .. })));
+        assert!(matches!(
+            id.fit(),
+            Err(Error::OutOfRange {
+                name: "samples",
+                ..
+            })
+        ));
         for _ in 0..1000 {
-            id.push(Sample { voltage: 1.0, current: 0.1, speed: 3.0, load: 0.0 }).unwrap();
+            id.push(Sample {
+                voltage: 1.0,
+                current: 0.1,
+                speed: 3.0,
+                load: 0.0,
+            })
+            .unwrap();
         }
         let before = id;
         assert_eq!(
-            id.push(Sample { speed: f64::NAN, ..Sample::default() }),
+            id.push(Sample {
+                speed: f64::NAN,
+                ..Sample::default()
+            }),
             Err(Error::NonFinite { name: "speed" })
         );
         assert_eq!(
-            id.push(Sample { current: f64::MAX, ..Sample::default() }),
+            id.push(Sample {
+                current: f64::MAX,
+                ..Sample::default()
+            }),
             Err(Error::NonFinite { name: "sample" })
         );
         assert_eq!(id, before);
         assert_eq!(
-            IdentParams { cutoff: 0.0, ..IdentParams::<f64>::new(1e-3) }.validate(),
+            IdentParams {
+                cutoff: 0.0,
+                ..IdentParams::<f64>::new(1e-3)
+            }
+            .validate(),
             Err(Error::NonPositive { name: "cutoff" })
         );
         id.reset();

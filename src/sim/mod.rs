@@ -4,6 +4,7 @@
 //! - [`ground`]: surfaces (Burckhardt traction, rolling resistance) with their sources;
 //! - [`map`]: which surface is where ([`Patch`] strips and splits, or your own [`TerrainMap`]);
 //! - [`robot`]: the plant, two geared motors and a planar body with longitudinal slip;
+//! - [`rig`]: the robot on a test stand, wheels lifted, for the commissioning manoeuvre;
 //! - [`sensors`]: encoder quantisation and current noise from a seeded RNG;
 //! - [`scenario`]: the closed loop at the control period, metrics and traces.
 //!
@@ -20,6 +21,7 @@
 
 pub mod ground;
 pub mod map;
+pub mod rig;
 pub mod robot;
 pub mod scenario;
 pub mod sensors;
