@@ -56,8 +56,14 @@ fn commission(
     }
 }
 
+/// One field of a motor.
+type Field = fn(&MotorParams<f64>) -> f64;
+
+/// A plant's motor and its fit.
+type Fitted = (MotorParams<f64>, Result<Identified<f64>, Error>);
+
 /// (label, field) of every fitted parameter.
-const FIELDS: [(&str, fn(&MotorParams<f64>) -> f64); 7] = [
+const FIELDS: [(&str, Field); 7] = [
     ("R", |m| m.resistance),
     ("L", |m| m.inductance),
     ("Kv", |m| m.back_emf_constant),
@@ -167,8 +173,7 @@ fn study(first: u64, robots: u64) {
     }
     println!("{header}\n{rule}");
     for (cpr, noise) in conditions {
-        let results: Vec<(MotorParams<f64>, Result<Identified<f64>, Error>)> = (first
-            ..first + robots)
+        let results: Vec<Fitted> = (first..first + robots)
             .into_par_iter()
             .flat_map_iter(|k| {
                 let r = robot(k);

@@ -2,7 +2,7 @@
 //! identification fits.
 
 use crate::error::{Error, positive};
-use crate::real::{Real, c, samples};
+use crate::real::{Real, c, is_nan, samples};
 
 /// The voltage levels (in units of the amplitude A) and durations of the manoeuvre's
 /// segments: `(from, to, duration)` with the duration in step times (`None`: the ramp time).
@@ -115,7 +115,7 @@ impl<T: Real> Manoeuvre<T> {
 
     /// The voltage at time `t` (s): 0 before 0 and after the end.
     pub fn voltage_at(&self, t: T) -> T {
-        if !(t >= T::zero()) {
+        if is_nan(t) || t < T::zero() {
             return T::zero();
         }
         let mut start = T::zero();
@@ -145,7 +145,7 @@ mod tests {
         let m = Manoeuvre::<T>::platform();
         let v: std::vec::Vec<T> = (0..m.len()).map(|k| m.voltage(k)).collect();
         let top: T = c(9.0);
-        assert!(v.iter().any(|&x| x == top) && v.iter().any(|&x| x == -top));
+        assert!(v.contains(&top) && v.contains(&-top));
         // no voltage beyond the amplitude
         assert!(v.iter().all(|&x| x.abs() <= top));
         // the reversal step: −3 V to +3 V between two samples

@@ -45,7 +45,7 @@ use crate::error::{Error, finite, positive};
 use crate::friction::SmoothSign;
 use crate::motor::MotorParams;
 use crate::observer::lowpass::LowPass;
-use crate::real::{Real, c, samples};
+use crate::real::{Real, c, is_nan, samples};
 use lsq::LeastSquares;
 use regressor::{FilteredDerivative, MotionRegressor};
 
@@ -377,7 +377,7 @@ impl<T: Real> MotorIdentifier<T> {
         let e_var = self.long_run * e.residual / c(f64::from(e.dof.max(1)));
         let limit: T = c(MAX_INFLATION);
         for (j, name) in e_names.iter().enumerate() {
-            if !(e.inflation[j] <= limit) {
+            if e.inflation[j] > limit || is_nan(e.inflation[j]) {
                 return Err(not_told_apart(name));
             }
         }
@@ -394,7 +394,7 @@ impl<T: Real> MotorIdentifier<T> {
             .ok_or(not_told_apart("inertia"))?;
         let m_names = ["inertia", "viscous_friction", "coulomb_friction"];
         for (j, name) in m_names.iter().enumerate() {
-            if !(m.inflation[j] <= limit) {
+            if m.inflation[j] > limit || is_nan(m.inflation[j]) {
                 return Err(not_told_apart(name));
             }
         }
@@ -416,7 +416,7 @@ impl<T: Real> MotorIdentifier<T> {
         }
         let (inductance, inductance_se) = match p.inductance {
             None => {
-                if !(e.theta[2] > T::zero()) {
+                if e.theta[2] <= T::zero() || is_nan(e.theta[2]) {
                     return Err(unconfident("inductance"));
                 }
                 (e.theta[2], e_se[2])

@@ -203,7 +203,7 @@ mod tests {
             / (m.resistance * m.viscous_friction + m.torque_constant * m.back_emf_constant);
         approx::assert_relative_eq!(rig.state().left.speed, expect, max_relative = 1e-6);
         assert!(rig.state().right.speed < 0.0);
-        let before = rig.state().clone();
+        let before = *rig.state();
         assert_eq!(
             rig.step(f64::NAN, 0.0).unwrap_err(),
             Error::NonFinite {
