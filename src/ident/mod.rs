@@ -17,10 +17,14 @@
 //!   moves to the left-hand side).
 //! - T_load is the known load of each sample ([`Sample::load`]): 0 with the wheels lifted, or
 //!   the rolling torque of a known uniform ground.
-//! - Each period's equation is written for the means over the period that ends at sample k:
-//!   V̄ = V[k−1] (the voltage applied from sample k−1 on), ī = (i[k−1] + i[k]) / 2 and ω̄ = the
-//!   encoder's speed at k (counts over the period). With the Tustin filter the filtered
-//!   equations then hold to second order in the sample time.
+//! - Each period's equation is written for the means over the period that ends at sample k
+//!   (V̄: the voltage applied from sample k−1 on; ī: the mean of the currents at k−1 and k;
+//!   ω̄: the encoder's speed at k, counts over the period). With the Tustin filter the
+//!   filtered equations then hold to second order in the sample time:
+//!
+//! ```text
+//! V̄[k] = V[k−1],   ī[k] = (i[k−1] + i[k]) / 2,   ω̄[k] = ω_enc[k]
+//! ```
 //! - The filters start from zero: the first [`IdentParams::warm_up`] seconds only feed them
 //!   (a log that starts at rest needs little; one that starts in motion about 5/G).
 //! - Standard errors are σ̂·√(κ·((AᵀA)⁻¹)_jj) from the residual σ̂² = ‖y − Aθ‖²/(n − p), with
