@@ -17,7 +17,7 @@
 
 use std::path::PathBuf;
 
-use rand::SeedableRng;
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use terrain_observer::ident::{IdentParams, Identified, Manoeuvre, identify};
@@ -25,19 +25,29 @@ use terrain_observer::sim::rig::{perturbed, record};
 use terrain_observer::sim::{Driver, RobotParams, SensorParams};
 use terrain_observer::{DriveParams, Error, Geometry, MotorParams};
 
-/// The robot of seed `k`: the platform with both motors perturbed (left, then right).
-fn robot(k: u64) -> RobotParams {
+/// The robot of seed `k`: the platform with both motors perturbed (left, then right), and
+/// the motor drivers the study's case `k` draws next (gain ±3 %, a drop of 0–0.3 V).
+fn robot_and_driver(k: u64) -> (RobotParams, Driver) {
     let mut rng = ChaCha8Rng::seed_from_u64(k);
     let mut r = RobotParams::platform();
     r.left_motor = perturbed(r.left_motor, &mut rng);
     r.right_motor = perturbed(r.right_motor, &mut rng);
-    r
+    let driver = Driver {
+        gain: [rng.random_range(0.97..1.03), rng.random_range(0.97..1.03)],
+        drop: [rng.random_range(0.0..0.3), rng.random_range(0.0..0.3)],
+    };
+    (r, driver)
+}
+
+fn robot(k: u64) -> RobotParams {
+    robot_and_driver(k).0
 }
 
 /// Both motors of `robot` identified from the manoeuvre with sensors of `cpr` counts per
 /// revolution and `noise` A of current noise (seed `seed`).
 fn commission(
     robot: &RobotParams,
+    driver: &Driver,
     cpr: u32,
     noise: f64,
     seed: u64,
@@ -50,7 +60,7 @@ fn commission(
         seed,
         ..SensorParams::default()
     };
-    match record(robot, &man, sensors, &Driver::IDEAL, 1) {
+    match record(robot, &man, sensors, driver, 1) {
         Ok([l, r]) => [identify(params, l), identify(params, r)],
         Err(e) => [Err(e), Err(e)],
     }
@@ -99,7 +109,7 @@ fn single(seed: u64, cpr: u32, noise: f64, out: PathBuf) {
         man.duration(),
         1.0 / man.sample_time
     );
-    let fits = commission(&robot, cpr, noise, seed);
+    let fits = commission(&robot, &Driver::IDEAL, cpr, noise, seed);
     let mut motors = sheets;
     for (w, (fit, name)) in fits.iter().zip(["left", "right"]).enumerate() {
         let fit = match fit {
@@ -153,16 +163,18 @@ fn quantile(sorted: &[f64], p: f64) -> f64 {
 }
 
 fn study(first: u64, robots: u64) {
-    let conditions: [(u32, f64); 5] = [
-        (16384, 5e-3),
-        (65536, 1e-3),
-        (4096, 5e-3),
-        (16384, 20e-3),
-        (4096, 20e-3),
+    // (counts/rev, current noise, whether the drivers err as in the robustness study)
+    let conditions: [(u32, f64, bool); 6] = [
+        (16384, 5e-3, false),
+        (65536, 1e-3, false),
+        (4096, 5e-3, false),
+        (16384, 20e-3, false),
+        (4096, 20e-3, false),
+        (16384, 5e-3, true),
     ];
     println!(
-        "identification accuracy: {robots} robots (seeds {first}..{}), both motors each, wheels lifted, the platform manoeuvre",
-        first + robots
+        "identification accuracy: {robots} robots (seeds {first} to {}), both motors each, wheels lifted, the platform manoeuvre",
+        first + robots - 1
     );
     println!("|error| of each parameter against the plant's: median / 90 %, in %\n");
     let mut header = "| counts/rev, noise | fits |".to_string();
@@ -172,12 +184,13 @@ fn study(first: u64, robots: u64) {
         rule += "---|";
     }
     println!("{header}\n{rule}");
-    for (cpr, noise) in conditions {
+    for (cpr, noise, drivers) in conditions {
         let results: Vec<Fitted> = (first..first + robots)
             .into_par_iter()
             .flat_map_iter(|k| {
-                let r = robot(k);
-                let [a, b] = commission(&r, cpr, noise, k);
+                let (r, d) = robot_and_driver(k);
+                let d = if drivers { d } else { Driver::IDEAL };
+                let [a, b] = commission(&r, &d, cpr, noise, k);
                 [(r.left_motor, a), (r.right_motor, b)]
             })
             .collect();
@@ -190,8 +203,9 @@ fn study(first: u64, robots: u64) {
             .filter_map(|(_, f)| f.as_ref().err().map(|e| e.to_string()))
             .collect();
         let mut row = format!(
-            "| {cpr}, {:.0} mA | {}/{} |",
+            "| {cpr}, {:.0} mA{} | {}/{} |",
             noise * 1e3,
+            if drivers { ", drivers off" } else { "" },
             ok.len(),
             results.len()
         );

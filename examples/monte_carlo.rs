@@ -13,7 +13,11 @@
 //!
 //! The modes: no algorithm (plain speed control), the paper's law with the crate's default
 //! settings, the paper's law after a calibration of the torque-difference offset on the
-//! cement from 1.0 to 1.6 s. Per mode it prints the reduction of the largest lateral deviation
+//! cement from 1.0 to 1.6 s, the robust mode with the paper's PD gain and with the slip model
+//! (nominal motors: the datasheet), and the robust mode with the motors identified by
+//! commissioning (`ident`: the manoeuvre run on the same plant with its wheels lifted, read
+//! by the case's sensors through the case's drivers, as a user would log it; the datasheet if
+//! the fit refuses the log). Per mode it prints the reduction of the largest lateral deviation
 //! (max|y| without the algorithm / max|y| with it; a run that never arrives counts as 0x) at
 //! 10 % / 50 % / 90 %, the share of cases better than no algorithm, at least 5x and 10x, the
 //! runs that never arrive, and the same plant's drift on uniform cement (median and 90 % of
@@ -29,8 +33,10 @@ use std::time::Instant;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
+use terrain_observer::ident::{IdentParams, Manoeuvre, identify};
+use terrain_observer::sim::rig::{perturbed, record};
 use terrain_observer::sim::{Driver, Ground, Patch, Scenario, SensorParams, Uniform};
-use terrain_observer::{DriveParams, MotorParams};
+use terrain_observer::{DriveParams, Error, MotorParams};
 
 /// How the controller runs.
 #[derive(Debug, Clone, Copy)]
@@ -45,29 +51,27 @@ pub enum Mode {
     RobustPaperGain,
     /// The robust mode with the slip model.
     Robust,
+    /// The robust mode with the slip model and the motors identified by commissioning.
+    RobustIdentified,
 }
 
 /// Every mode with its label.
-pub const MODES: [(Mode, &str); 5] = [
+pub const MODES: [(Mode, &str); 6] = [
     (Mode::None, "no algorithm"),
     (Mode::Paper, "paper's law"),
     (Mode::Calibrated, "paper + calibration"),
     (Mode::RobustPaperGain, "robust, paper's PD"),
     (Mode::Robust, "robust, slip model"),
+    (Mode::RobustIdentified, "robust, identified"),
 ];
 
-/// The plant's motor: the datasheet `m` with each constant off as a real motor's is.
-fn perturbed(m: MotorParams<f64>, rng: &mut ChaCha8Rng) -> MotorParams<f64> {
-    let k = rng.random_range(0.95..1.05);
-    MotorParams {
-        resistance: m.resistance * rng.random_range(0.9..1.1),
-        back_emf_constant: m.back_emf_constant * k,
-        torque_constant: m.torque_constant * k,
-        viscous_friction: m.viscous_friction * rng.random_range(0.7..1.3),
-        coulomb_friction: m.coulomb_friction * rng.random_range(0.7..1.3),
-        inertia: m.inertia * rng.random_range(0.9..1.1),
-        ..m
-    }
+/// The plant's motors of `sc` identified by commissioning: the platform manoeuvre with the
+/// wheels lifted, logged through the scenario's sensors and drivers.
+pub fn identified(sc: &Scenario) -> Result<[MotorParams<f64>; 2], Error> {
+    let man = Manoeuvre::platform();
+    let [l, r] = record(&sc.robot, &man, sc.sensors, &sc.driver, 1)?;
+    let p = IdentParams::new(man.sample_time);
+    Ok([identify(p, l)?.motor, identify(p, r)?.motor])
 }
 
 /// Case `k`: its scenario (correction on, paper's law), strip and uniform cement.
@@ -130,6 +134,14 @@ pub fn with_mode(sc: Scenario, mode: Mode) -> Scenario {
             controller: sc.controller.robust(),
             ..sc
         },
+        Mode::RobustIdentified => Scenario {
+            controller: DriveParams {
+                motors: identified(&sc).unwrap_or(sc.controller.motors),
+                ..sc.controller
+            }
+            .robust(),
+            ..sc
+        },
     }
 }
 
@@ -137,6 +149,8 @@ pub fn with_mode(sc: Scenario, mode: Mode) -> Scenario {
 /// assumes for it, its speed, and in every mode (max|y| on the strip, whether it arrived,
 /// max|y| on cement).
 struct Outcome {
+    /// Whether commissioning refused the case's log.
+    refused: bool,
     slip_ratio: f64,
     speed: f64,
     sand: Ground,
@@ -181,6 +195,7 @@ fn run_case(k: u64) -> Outcome {
         })
         .collect();
     Outcome {
+        refused: identified(&sc).is_err(),
         slip_ratio,
         speed: sc.speed,
         sand,
@@ -269,6 +284,12 @@ fn main() {
             ok
         );
     }
+    println!(
+        "{:<22} commissioning refused {} of {} logs (the datasheet stands in)",
+        "robust, identified",
+        out.iter().filter(|c| c.refused).count(),
+        out.len()
+    );
     let mut none: Vec<f64> = out.iter().map(|c| c[0].2).collect();
     none.sort_by(f64::total_cmp);
     let lost = out.iter().filter(|c| !c[0].1).count();
@@ -280,7 +301,10 @@ fn main() {
     );
     // where the robust mode's traction model is wrong: the sand's true slip at its resistance
     // over the slip the model (the `Ground::SAND` curve) assumes
-    let robust = MODES.len() - 1;
+    let robust = MODES
+        .iter()
+        .position(|(m, _)| matches!(m, Mode::Robust))
+        .unwrap_or(MODES.len() - 1);
     let bands: [(f64, f64); 4] = [(0.0, 0.6), (0.6, 0.8), (0.8, 1.2), (1.2, 9.0)];
     let parts: Vec<String> = bands
         .iter()
