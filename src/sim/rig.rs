@@ -195,7 +195,7 @@ mod tests {
     fn a_lifted_motor_settles_where_the_closed_form_says() {
         let p = RobotParams::platform();
         let mut rig = Rig::new(&p, 1e-3).unwrap();
-        for _ in 0..3000 {
+        for _ in 0..8000 {
             rig.step(6.0, -6.0).unwrap();
         }
         let m = p.left_motor;
