@@ -104,3 +104,20 @@ fn a_noisier_encoder_costs_accuracy_but_is_still_fitted() {
     assert!(fit.std_error.inertia > f.std_error.inertia);
     assert!(fit.std_error.resistance > f.std_error.resistance);
 }
+
+#[cfg(feature = "count-allocations")]
+#[test]
+fn taking_in_a_log_and_fitting_it_never_allocates() {
+    use terrain_observer::ident::MotorIdentifier;
+    let r = robot(7300);
+    let man = Manoeuvre::platform();
+    let [l, _] = record(&r, &man, SensorParams::default(), &Driver::IDEAL, 1).unwrap();
+    let mut id = MotorIdentifier::new(IdentParams::new(man.sample_time)).unwrap();
+    let info = allocation_counter::measure(|| {
+        for s in &l {
+            id.push(*s).unwrap();
+        }
+        std::hint::black_box(id.fit().unwrap());
+    });
+    assert_eq!(info.count_total, 0, "{} bytes", info.bytes_total);
+}

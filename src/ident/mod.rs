@@ -487,6 +487,18 @@ mod tests {
         start: T,
         noise: impl Fn(usize) -> T,
     ) -> Vec<Sample<T>> {
+        loaded(truth, voltages, start, noise, |_| T::zero())
+    }
+
+    /// [`log`] with a known load torque `load(k)` held over the period from sample k (and
+    /// logged with sample k + 1, as the mean over the period that ends there).
+    fn loaded<T: Real>(
+        truth: MotorParams<T>,
+        voltages: impl IntoIterator<Item = T>,
+        start: T,
+        noise: impl Fn(usize) -> T,
+        load: impl Fn(usize) -> T,
+    ) -> Vec<Sample<T>> {
         let ts: T = c(1e-3);
         let mut motor = Motor::new(truth, ts, Discretisation::ZeroOrderHold).unwrap();
         let sign = SmoothSign::new(c(0.5));
@@ -509,11 +521,11 @@ mod tests {
                 voltage: v,
                 current: s.current + noise(k),
                 speed: c::<T>(0.5) * (last + s.speed),
-                load: T::zero(),
+                load: if k == 0 { T::zero() } else { load(k - 1) },
             });
             last = s.speed;
             motor
-                .step(v, truth.coulomb_friction * sign.at(s.speed))
+                .step(v, truth.coulomb_friction * sign.at(s.speed) + load(k))
                 .unwrap();
         }
         out
@@ -596,6 +608,33 @@ mod tests {
         }
         // and the errors are of the size the standard errors say
         assert!((long.motor.resistance - truth.resistance).abs() < 5.0 * l.resistance);
+    }
+
+    #[test]
+    fn a_known_load_and_a_known_inductance_are_taken_into_account() {
+        let truth = MotorParams::<f64>::platform_motor_1();
+        // a load that changes with time, as on a known ground
+        let load = |k: usize| 0.01 + 0.005 * (k as f64 * 1e-3).sin();
+        let samples = loaded(truth, manoeuvre::<f64>(), 0.0, |_| 0.0, load);
+        let p = IdentParams {
+            inductance: Some(truth.inductance),
+            ..IdentParams::new(1e-3)
+        };
+        let fit = identify(p, samples.iter().copied()).unwrap();
+        assert_eq!(fit.motor.inductance, truth.inductance);
+        assert_eq!(fit.std_error.inductance, 0.0);
+        for (a, b) in [
+            (fit.motor.resistance, truth.resistance),
+            (fit.motor.inertia, truth.inertia),
+            (fit.motor.viscous_friction, truth.viscous_friction),
+            (fit.motor.coulomb_friction, truth.coulomb_friction),
+        ] {
+            assert!(relative(a, b) < 5e-3, "{a} against {b}");
+        }
+        // the same log fitted as if the shaft were free takes the load for friction
+        let free: Vec<Sample<f64>> = samples.iter().map(|s| Sample { load: 0.0, ..*s }).collect();
+        let wrong = identify(p, free).map(|f| f.motor.coulomb_friction);
+        assert!(wrong.is_err() || relative(wrong.unwrap(), truth.coulomb_friction) > 0.1);
     }
 
     #[test]
