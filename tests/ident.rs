@@ -121,3 +121,25 @@ fn taking_in_a_log_and_fitting_it_never_allocates() {
     });
     assert_eq!(info.count_total, 0, "{} bytes", info.bytes_total);
 }
+
+#[test]
+fn the_robust_mode_with_the_identified_motors_holds_the_line_on_cement() {
+    use terrain_observer::sim::{Ground, Scenario, Uniform};
+    let seed = 7400;
+    let [(_, left), (_, right)] = identified(seed);
+    let plant = robot(seed);
+    let sc = Scenario {
+        robot: plant,
+        controller: DriveParams::new(Geometry::platform(), left, right, 1e-3)
+            .unwrap()
+            .robust(),
+        ..Scenario::platform()
+    };
+    let m = sc.run(&Uniform(Ground::CEMENT), false).unwrap().metrics;
+    println!(
+        "max|y| {:.4} m, final {:.4} m",
+        m.max_lateral_m, m.final_lateral_m
+    );
+    assert!(m.reached);
+    assert!(m.max_lateral_m < 0.01, "{}", m.max_lateral_m);
+}

@@ -135,6 +135,19 @@ impl<T: Real> Manoeuvre<T> {
     pub fn voltage(&self, k: u32) -> T {
         self.voltage_at(c::<T>(f64::from(k)) * self.sample_time)
     }
+
+    /// The whole sequence, one voltage per sample.
+    ///
+    /// ```
+    /// use terrain_observer::ident::Manoeuvre;
+    /// let m = Manoeuvre::<f32>::platform();
+    /// let peak = m.voltages().fold(0.0_f32, |a, v| a.max(v.abs()));
+    /// assert_eq!(peak, 9.0);
+    /// assert_eq!(m.voltages().count(), 10_500);
+    /// ```
+    pub fn voltages(&self) -> impl Iterator<Item = T> + '_ {
+        (0..self.len()).map(|k| self.voltage(k))
+    }
 }
 
 #[cfg(test)]
