@@ -161,6 +161,33 @@ pub struct Sample<T> {
 }
 
 /// What a fit found: the identified motor and a standard error per field.
+///
+/// ```text
+/// motor.f ± std_error.f      for every field f of MotorParams (Kt = Kv; L ± 0 when given)
+/// residual_rms = √(‖y − Aθ‖² / n) of each filtered equation
+/// ```
+///
+/// ```
+/// use terrain_observer::{Discretisation, Motor, MotorParams};
+/// use terrain_observer::ident::{IdentParams, Manoeuvre, Sample, identify};
+/// let truth = MotorParams::<f64>::platform_motor_2();
+/// let man = Manoeuvre::platform();
+/// let mut motor = Motor::new(truth, man.sample_time, Discretisation::ZeroOrderHold)?;
+/// let mut last = 0.0;
+/// let log: Vec<Sample<f64>> = man.voltages().map(|v| {
+///     let s = motor.state();
+///     let sample = Sample { voltage: v, current: s.current, speed: 0.5 * (last + s.speed), load: 0.0 };
+///     last = s.speed;
+///     let _ = motor.step(v, truth.coulomb_friction * (s.speed / 0.5).clamp(-1.0, 1.0));
+///     sample
+/// }).collect();
+/// let fit = identify(IdentParams::new(man.sample_time), log)?;
+/// // 10.5 s at 1 kHz less the first sample and the 0.5 s warm-up
+/// assert_eq!(fit.samples, 9_999);
+/// // a noiseless log: the standard errors are tiny
+/// assert!(fit.std_error.inertia < 1e-3 * fit.motor.inertia);
+/// # Ok::<(), terrain_observer::Error>(())
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Identified<T> {
@@ -457,6 +484,17 @@ impl<T: Real> MotorIdentifier<T> {
 
 /// Fits a whole log in one call: [`MotorIdentifier::push`] for each sample, then
 /// [`fit`](MotorIdentifier::fit).
+///
+/// ```
+/// use terrain_observer::Error;
+/// use terrain_observer::ident::{IdentParams, Sample, identify};
+/// // two seconds at rest excite nothing
+/// let log = (0..2000).map(|_| Sample::<f64>::default());
+/// assert_eq!(
+///     identify(IdentParams::new(1e-3), log),
+///     Err(Error::NotExcited { parameter: "back_emf_constant", lacks: "a range of speeds (`min_speed_range`)" })
+/// );
+/// ```
 ///
 /// # Errors
 /// Those of [`MotorIdentifier::new`], [`push`](MotorIdentifier::push) and
