@@ -184,6 +184,7 @@ fn study(first: u64, robots: u64) {
         rule += "---|";
     }
     println!("{header}\n{rule}");
+    let mut ratios = Vec::new();
     for (cpr, noise, drivers) in conditions {
         let results: Vec<Fitted> = (first..first + robots)
             .into_par_iter()
@@ -222,9 +223,31 @@ fn study(first: u64, robots: u64) {
             }
         }
         println!("{row}");
+        // how the standard errors compare with the errors (median of |error| / std err)
+        let mut ratio = String::new();
+        for (label, f) in FIELDS {
+            let mut r: Vec<f64> = ok
+                .iter()
+                .filter(|(_, fit)| f(&fit.std_error) > 0.0)
+                .map(|(t, fit)| (f(&fit.motor) - f(t)).abs() / f(&fit.std_error))
+                .collect();
+            r.sort_by(f64::total_cmp);
+            if !r.is_empty() {
+                ratio += &format!(" {label} {:.2}", quantile(&r, 0.5));
+            }
+        }
+        ratios.push(format!(
+            "{cpr}, {:.0} mA{}:{ratio}",
+            noise * 1e3,
+            if drivers { ", drivers off" } else { "" }
+        ));
         for f in failed.iter().take(3) {
             eprintln!("  refused: {f}");
         }
+    }
+    println!("\n|error| / standard error, median:");
+    for r in ratios {
+        println!("  {r}");
     }
 }
 
