@@ -49,7 +49,7 @@ use crate::error::{Error, finite, positive};
 use crate::friction::SmoothSign;
 use crate::motor::MotorParams;
 use crate::observer::lowpass::LowPass;
-use crate::real::{Real, c, is_nan, samples};
+use crate::real::{Real, c, finite_fast, is_nan, samples};
 use lsq::LeastSquares;
 use regressor::{FilteredDerivative, MotionRegressor};
 
@@ -322,6 +322,11 @@ impl<T: Real> MotorIdentifier<T> {
         let v = self.voltage.peek(prev.voltage);
         let l = self.load.peek(sample.load);
         let w = m.speed;
+        if !finite_fast(
+            (w.value + w.derivative + m.filtered_sign) + (i.value + i.derivative) + (v + l),
+        ) {
+            return Err(Error::NonFinite { name: "sample" });
+        }
         let fitted = self.seen >= self.warm_up;
         let (mut el, mut me) = (self.electrical, self.mechanical);
         if fitted
@@ -762,6 +767,18 @@ mod tests {
             Err(Error::NonFinite { name: "sample" })
         );
         assert_eq!(id, before);
+        // also while the filters warm up (nothing is fitted yet)
+        let mut fresh = MotorIdentifier::new(IdentParams::<f64>::new(1e-3)).unwrap();
+        fresh.push(Sample::default()).unwrap();
+        let before = fresh;
+        assert_eq!(
+            fresh.push(Sample {
+                current: f64::MAX,
+                ..Sample::default()
+            }),
+            Err(Error::NonFinite { name: "sample" })
+        );
+        assert_eq!(fresh, before);
         assert_eq!(
             IdentParams {
                 cutoff: 0.0,
