@@ -143,3 +143,32 @@ fn the_robust_mode_with_the_identified_motors_holds_the_line_on_cement() {
     assert!(m.reached);
     assert!(m.max_lateral_m < 0.01, "{}", m.max_lateral_m);
 }
+
+#[test]
+fn in_f32_the_fit_still_meets_the_targets() {
+    let r = robot(7500);
+    let man = Manoeuvre::platform();
+    let [l, _] = record(&r, &man, SensorParams::default(), &Driver::IDEAL, 1).unwrap();
+    let log = l.iter().map(|s| terrain_observer::ident::Sample::<f32> {
+        voltage: s.voltage as f32,
+        current: s.current as f32,
+        speed: s.speed as f32,
+        load: 0.0,
+    });
+    let fit = identify(IdentParams::<f32>::new(1e-3), log).unwrap().motor;
+    let t = r.left_motor.map(|x| x as f32);
+    let err = |a: f32, b: f32| (a / b - 1.0).abs();
+    println!(
+        "f32: R {:.3} %, Kv {:.3} %, J {:.3} %, B {:.3} %, C {:.3} %",
+        100.0 * err(fit.resistance, t.resistance),
+        100.0 * err(fit.back_emf_constant, t.back_emf_constant),
+        100.0 * err(fit.inertia, t.inertia),
+        100.0 * err(fit.viscous_friction, t.viscous_friction),
+        100.0 * err(fit.coulomb_friction, t.coulomb_friction)
+    );
+    assert!(err(fit.resistance, t.resistance) < 0.02);
+    assert!(err(fit.back_emf_constant, t.back_emf_constant) < 0.02);
+    assert!(err(fit.inertia, t.inertia) < 0.05);
+    assert!(err(fit.viscous_friction, t.viscous_friction) < 0.10);
+    assert!(err(fit.coulomb_friction, t.coulomb_friction) < 0.10);
+}
