@@ -4,6 +4,7 @@
 //! - [`ground`]: surfaces (Burckhardt traction, rolling resistance) with their sources;
 //! - [`map`]: which surface is where ([`Patch`] strips and splits, or your own [`TerrainMap`]);
 //! - [`robot`]: the plant, two geared motors and a planar body with longitudinal slip;
+//! - [`rig`]: the robot on a test stand, wheels lifted, for the commissioning manoeuvre;
 //! - [`sensors`]: encoder quantisation and current noise from a seeded RNG;
 //! - [`scenario`]: the closed loop at the control period, metrics, traces and drive logs;
 //! - [`log`]: the drive log ([`LogRow`]) as CSV, and its checked reader ([`LogReader`]);
@@ -24,6 +25,7 @@ pub mod ground;
 pub mod log;
 pub mod map;
 pub mod replay;
+pub mod rig;
 pub mod robot;
 pub mod scenario;
 pub mod sensors;
