@@ -233,7 +233,18 @@ pub struct MotorState<T> {
 pub struct Motor<T: Real> {
     params: Option<MotorParams<T>>,
     model: DiscreteStateSpace<T, 2, 2, 2>,
+    /// [Ad | Bd] row by row: [a11, a12, b11, b12], [a21, a22, b21, b22]
+    rows: [[T; 4]; 2],
     state: MotorState<T>,
+}
+
+/// [Ad | Bd] row by row.
+fn rows<T: Real>(m: &DiscreteStateSpace<T, 2, 2, 2>) -> [[T; 4]; 2] {
+    let (a, b) = (&m.a, &m.b);
+    [
+        [a.m11, a.m12, b.m11, b.m12],
+        [a.m21, a.m22, b.m21, b.m22],
+    ]
 }
 
 impl<T: Real> Motor<T> {
@@ -251,6 +262,7 @@ impl<T: Real> Motor<T> {
         let model = params.continuous().discretise(sample_time, method)?;
         Ok(Self {
             params: Some(params),
+            rows: rows(&model),
             model,
             state: MotorState {
                 current: T::zero(),
@@ -305,6 +317,7 @@ impl<T: Real> Motor<T> {
         }
         Ok(Self {
             params: None,
+            rows: rows(&model),
             model,
             state: MotorState {
                 current: T::zero(),
@@ -322,26 +335,26 @@ impl<T: Real> Motor<T> {
     /// is then unchanged.
     #[inline]
     pub fn step(&mut self, voltage: T, load_torque: T) -> Result<MotorState<T>, Error> {
-        let (ad, bd) = (&self.model.a, &self.model.b);
+        let [r1, r2] = &self.rows;
         let (x0, x1) = (self.state.current, self.state.speed);
         #[cfg(not(feature = "fma"))]
         let (i, w) = (
-            (ad.m11 * x0 + ad.m12 * x1) + (bd.m11 * voltage + bd.m12 * load_torque),
-            (ad.m21 * x0 + ad.m22 * x1) + (bd.m21 * voltage + bd.m22 * load_torque),
+            (r1[0] * x0 + r1[1] * x1) + (r1[2] * voltage + r1[3] * load_torque),
+            (r2[0] * x0 + r2[1] * x1) + (r2[2] * voltage + r2[3] * load_torque),
         );
         // fused: the input part first (off the state's chain), then x1 and x0, so the state
         // passes through at most two fused multiply-adds per step
         #[cfg(feature = "fma")]
         let (i, w) = (
             mul_add(
-                ad.m11,
+                r1[0],
                 x0,
-                mul_add(ad.m12, x1, mul_add(bd.m11, voltage, bd.m12 * load_torque)),
+                mul_add(r1[1], x1, mul_add(r1[2], voltage, r1[3] * load_torque)),
             ),
             mul_add(
-                ad.m22,
+                r2[1],
                 x1,
-                mul_add(ad.m21, x0, mul_add(bd.m21, voltage, bd.m22 * load_torque)),
+                mul_add(r2[0], x0, mul_add(r2[2], voltage, r2[3] * load_torque)),
             ),
         );
         // i + w is finite exactly when both are (short of an overflow of the sum itself,

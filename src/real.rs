@@ -94,8 +94,7 @@ pub(crate) fn both_finite<T: Real>(a: T, b: T) -> bool {
 #[inline(always)]
 #[allow(clippy::eq_op)]
 pub(crate) fn finite_fast<T: Real>(x: T) -> bool {
-    let d = x - x;
-    d == d
+    x.is_finite()
 }
 
 /// `x` is NaN.

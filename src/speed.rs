@@ -184,16 +184,15 @@ impl<T: Real> SpeedController<T> {
             p.voltage_min,
             p.voltage_max,
         );
-        // one test: a non-finite input or sum makes the unsaturated voltage non-finite
-        if !finite_fast(out.unsaturated) {
-            finite(reference, "reference")?;
-            finite(speed, "speed")?;
-            finite(load_torque, "load_torque")?;
-            finite(extra, "extra")?;
-            return Err(Error::NonFinite { name: "error" });
+        // one test, off the voltage's chain: e + F + U is finite exactly when every input is
+        // (short of an overflow of the sum, refused too); with finite inputs the clamps keep
+        // the voltage and the integral finite whatever P is
+        if finite_fast((out.error + out.feedforward) + extra) {
+            self.commit(&out);
+            Ok(out)
+        } else {
+            Err(refusal(reference, speed, load_torque, extra))
         }
-        self.commit(&out);
-        Ok(out)
     }
 
     #[inline]
@@ -322,6 +321,23 @@ impl<T: Real> SpeedController<T> {
     pub fn params(&self) -> &SpeedParams<T> {
         &self.params
     }
+}
+
+/// The error for a refused sample: the first non-finite input, else their sum overflowed.
+#[cold]
+#[inline(never)]
+fn refusal<T: Real>(reference: T, speed: T, load_torque: T, extra: T) -> Error {
+    [
+        (reference, "reference"),
+        (speed, "speed"),
+        (load_torque, "load_torque"),
+        (extra, "extra"),
+    ]
+    .into_iter()
+    .find(|(x, _)| !x.is_finite())
+    .map_or(Error::NonFinite { name: "error" }, |(_, name)| {
+        Error::NonFinite { name }
+    })
 }
 
 #[cfg(test)]
