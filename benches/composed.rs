@@ -143,6 +143,10 @@ struct Raw {
     jg: [f64; 2],
     viscous: [f64; 2],
     kff: [f64; 2],
+    /// PD: dead band, Kp, τ/(τ+Ts), Kd/(τ+Ts), limit
+    pd: [f64; 5],
+    /// PI: Kp, Ki·Ts, lowest and highest voltage
+    pi: [f64; 4],
 }
 
 fn raw_params() -> Raw {
@@ -171,6 +175,8 @@ fn raw_params() -> Raw {
             m[0].resistance / m[0].torque_constant,
             m[1].resistance / m[1].torque_constant,
         ],
+        pd: [0.0, 20.0, 0.0 / (0.0 + TS), 0.01 / (0.0 + TS), 24.0],
+        pi: [100.0, 1000.0 * TS, -24.0, 24.0],
     }
 }
 
@@ -186,8 +192,16 @@ fn clamp(x: f64, lo: f64, hi: f64) -> f64 {
 
 /// The PI with its extra term, in the crate's order.
 #[inline(always)]
-fn pi(integral: &mut f64, reference: f64, w: f64, torque: f64, kff: f64, extra: f64) -> f64 {
-    let (kp, ki_ts, lo, hi) = (100.0, 1000.0 * TS, -24.0, 24.0);
+fn pi(
+    gains: [f64; 4],
+    integral: &mut f64,
+    reference: f64,
+    w: f64,
+    torque: f64,
+    kff: f64,
+    extra: f64,
+) -> f64 {
+    let [kp, ki_ts, lo, hi] = gains;
     let e = reference - w;
     let ff = kff * torque;
     let p = kp * e;
@@ -203,10 +217,10 @@ fn pi(integral: &mut f64, reference: f64, w: f64, torque: f64, kff: f64, extra: 
 }
 
 /// The same arithmetic by hand on scalars, in the order the crate's steps use, without the
-/// finiteness checks.
+/// finiteness checks; gains and limits are run-time values, as the crate's types hold them.
 #[inline(never)]
 fn by_hand(c: Raw) -> Final {
-    let (kp_d, d_gain) = (20.0, 0.01 / TS);
+    let [band, kp_d, d_pole, d_gain, limit] = c.pd;
     let (mut i0, mut w0, mut i1, mut w1) = (0.0, 0.0, 0.0, 0.0);
     let (mut y0, mut y1, mut deriv, mut d_prev) = (0.0, 0.0, 0.0, 0.0);
     let (mut int0, mut int1) = (0.0, 0.0);
@@ -223,15 +237,15 @@ fn by_hand(c: Raw) -> Final {
         y1 = c.b0 * (c.kt[1] * i1 + jw1) - c.neg_a * y1;
         t1 = (y1 - jw1) - c.viscous[1] * w1;
         let d = t0 - t1;
-        deriv = 0.0 * deriv + d_gain * (d - d_prev);
+        deriv = d_pole * deriv + d_gain * (d - d_prev);
         d_prev = d;
-        let u = if d.abs() > 0.0 {
-            clamp(kp_d * d + deriv, -24.0, 24.0)
+        let u = if d.abs() > band {
+            clamp(kp_d * d + deriv, -limit, limit)
         } else {
             0.0
         };
-        v0 = pi(&mut int0, reference, w0, t0, c.kff[0], -u);
-        v1 = pi(&mut int1, reference, w1, t1, c.kff[1], u);
+        v0 = pi(c.pi, &mut int0, reference, w0, t0, c.kff[0], -u);
+        v1 = pi(c.pi, &mut int1, reference, w1, t1, c.kff[1], u);
         let (a, b) = (&c.ad[0], &c.bd[0]);
         let ni0 = (a[0] * i0 + a[1] * w0) + (b[0] * v0 + b[1] * load0);
         let nw0 = (a[2] * i0 + a[3] * w0) + (b[2] * v0 + b[3] * load0);

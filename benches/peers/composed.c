@@ -14,7 +14,10 @@
  * from 2 s, 0.03 N m on the right from 6 s; checksum sum_k (w_left + w_right). The arithmetic
  * follows the crate's step functions in their order and association (it is the loop
  * `by_hand` of composed.rs), so at -O3 and at -O3 -march=native -ffp-contract=off the result
- * is bit-identical to the crate's (`cargo bench --bench composed -- --check`).
+ * is bit-identical to the crate's (`cargo bench --bench composed -- --check`). Every gain and
+ * limit is a run-time value in co_params, as the crate's types hold them (a program that
+ * reads its configuration has them so; with compile-time constants the compiler would fold
+ * Ki Ts = 1 and the limits into the code).
  *
  *   ./composed          time one whole 10^4-step run, median ns per step
  *   ./composed check    the run's checksum and final state, 17 significant digits
@@ -28,7 +31,8 @@ typedef struct {
     double ad1[4], bd1[4], ad2[4], bd2[4]; /* motors, row-major */
     double b0, na;                         /* the Q-filter: b0 = 1 - a, na = -a */
     double kt1, jg1, bv1, kt2, jg2, bv2;   /* observers: Kt, J G, viscous B */
-    double kpd, d_gain;                    /* PD: Kp, Kd/Ts */
+    double band, kpd, d_pole, d_gain, ulim; /* PD: dead band, Kp, tau/(tau+Ts), Kd/(tau+Ts), limit */
+    double kp, ki_ts, vlo, vhi;            /* PI: Kp, Ki Ts, limits */
     double kff1, kff2;                     /* PI feedforward R/Kt */
 } co_params;
 
@@ -38,8 +42,9 @@ typedef struct { double cs, i1, w1, i2, w2, t1, t2, v1, v2; } co_final;
 static inline double clampd(double x, double lo, double hi) { return x > hi ? hi : (x < lo ? lo : x); }
 
 /* SpeedController::step_with_voltage */
-static inline double pi_step(double *integ, double ref, double w, double torque, double kff, double extra) {
-    const double kp = 100.0, ki_ts = 1000.0 * TS, lo = -24.0, hi = 24.0;
+static inline double pi_step(const co_params *c, double *integ, double ref, double w, double torque, double kff,
+                             double extra) {
+    const double kp = c->kp, ki_ts = c->ki_ts, lo = c->vlo, hi = c->vhi;
     double e = ref - w;
     double ff = kff * torque;
     double p = kp * e;
@@ -63,14 +68,14 @@ PEER_NOINLINE static co_final run(const co_params *c) {
         double jw2 = c->jg2 * w2;
         y2 = c->b0 * (c->kt2 * i2 + jw2) - c->na * y2;
         t2 = (y2 - jw2) - c->bv2 * w2;
-        /* TorquePdController::step (tau = 0: the pole is 0) */
+        /* TorquePdController::step */
         double d = t1 - t2;
-        deriv = 0.0 * deriv + c->d_gain * (d - d_prev);
+        deriv = c->d_pole * deriv + c->d_gain * (d - d_prev);
         d_prev = d;
-        double u = fabs(d) > 0.0 ? clampd(c->kpd * d + deriv, -24.0, 24.0) : 0.0;
+        double u = fabs(d) > c->band ? clampd(c->kpd * d + deriv, -c->ulim, c->ulim) : 0.0;
         /* SpeedController::step_with_voltage, each wheel */
-        v1 = pi_step(&integ1, wref, w1, t1, c->kff1, -u);
-        v2 = pi_step(&integ2, wref, w2, t2, c->kff2, u);
+        v1 = pi_step(c, &integ1, wref, w1, t1, c->kff1, -u);
+        v2 = pi_step(c, &integ2, wref, w2, t2, c->kff2, u);
         /* Motor::step */
         double ni1 = (c->ad1[0] * i1 + c->ad1[1] * w1) + (c->bd1[0] * v1 + c->bd1[1] * tl1);
         double nw1 = (c->ad1[2] * i1 + c->ad1[3] * w1) + (c->bd1[2] * v1 + c->bd1[3] * tl1);
@@ -100,7 +105,9 @@ static co_params setup(void) {
     c.b0 = f.b0; c.na = -f.a;
     c.kt1 = m1->kt; c.jg1 = m1->j * g; c.bv1 = m1->b;
     c.kt2 = m2->kt; c.jg2 = m2->j * g; c.bv2 = m2->b;
-    c.kpd = 20.0; c.d_gain = 0.01 / (0.0 + TS);
+    const double tau = 0.0;
+    c.band = 0.0; c.kpd = 20.0; c.d_pole = tau / (tau + TS); c.d_gain = 0.01 / (tau + TS); c.ulim = 24.0;
+    c.kp = 100.0; c.ki_ts = 1000.0 * TS; c.vlo = -24.0; c.vhi = 24.0;
     c.kff1 = m1->r / m1->kt; c.kff2 = m2->r / m2->kt;
     return c;
 }
