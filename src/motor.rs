@@ -241,10 +241,7 @@ pub struct Motor<T: Real> {
 /// [Ad | Bd] row by row.
 fn rows<T: Real>(m: &DiscreteStateSpace<T, 2, 2, 2>) -> [[T; 4]; 2] {
     let (a, b) = (&m.a, &m.b);
-    [
-        [a.m11, a.m12, b.m11, b.m12],
-        [a.m21, a.m22, b.m21, b.m22],
-    ]
+    [[a.m11, a.m12, b.m11, b.m12], [a.m21, a.m22, b.m21, b.m22]]
 }
 
 impl<T: Real> Motor<T> {
