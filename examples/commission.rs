@@ -21,7 +21,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use terrain_observer::ident::{IdentParams, Identified, Manoeuvre, identify};
-use terrain_observer::sim::rig::{perturbed, record};
+use terrain_observer::sim::rig::{perturbed_platform, record};
 use terrain_observer::sim::{Driver, RobotParams, SensorParams};
 use terrain_observer::{DriveParams, Error, Geometry, MotorParams};
 
@@ -29,9 +29,7 @@ use terrain_observer::{DriveParams, Error, Geometry, MotorParams};
 /// the motor drivers the study's case `k` draws next (gain ±3 %, a drop of 0–0.3 V).
 fn robot_and_driver(k: u64) -> (RobotParams, Driver) {
     let mut rng = ChaCha8Rng::seed_from_u64(k);
-    let mut r = RobotParams::platform();
-    r.left_motor = perturbed(r.left_motor, &mut rng);
-    r.right_motor = perturbed(r.right_motor, &mut rng);
+    let r = perturbed_platform(&mut rng);
     let driver = Driver {
         gain: [rng.random_range(0.97..1.03), rng.random_range(0.97..1.03)],
         drop: [rng.random_range(0.0..0.3), rng.random_range(0.0..0.3)],

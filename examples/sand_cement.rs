@@ -7,6 +7,7 @@
 //! cargo run --release --example sand_cement -- --out DIR
 //! cargo run --release --example sand_cement -- --params FILE       # the controller from FILE
 //! cargo run --release --example sand_cement -- --save-params FILE  # writes the default, exits
+//! cargo run --release --example sand_cement -- --plant-seed K      # the plant: a perturbed robot
 //! ```
 //!
 //! A parameters file is `DriveParams<f64>` as JSON (serde), e.g. what the commissioning
@@ -15,7 +16,11 @@
 //! (`baseline`, `heading`, `slip`), the robust runs with them, or with their defaults
 //! (`DriveParams::robust`) where the file has none (`null`). `--save-params` writes the
 //! default settings (`DriveParams::platform_default`, the paper's law), a template that
-//! `--params` turns back into exactly the default experiment.
+//! `--params` turns back into exactly the default experiment. `--plant-seed K` replaces the
+//! plant's motors by those of the commissioning example's robot of seed K
+//! (`sim::rig::perturbed_platform`), so that `commission -- --seed K` and then `sand_cement --
+//! --plant-seed K --params target/commission/params.json` run the controller on the robot it
+//! was commissioned on.
 //!
 //! Runs: (1) both wheels on cement, (2) left wheel on sand without the algorithm, (3) with it
 //! (the paper's law), (4) the mirror case, right wheel on sand, with it, and (5) the mirror
@@ -42,6 +47,8 @@
 //! The figures' text is set in DejaVu Sans, embedded in the binary by the `dejavu` crate, so
 //! they are written with their text on any machine, with or without system fonts.
 
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 use std::fs;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
@@ -49,7 +56,7 @@ use std::path::{Path, PathBuf};
 use plotters::prelude::*;
 use terrain_observer::DriveParams;
 use terrain_observer::sim::{
-    self, Ground, Metrics, Patch, Scenario, TerrainMap, TraceRow, Uniform,
+    self, Ground, Metrics, Patch, Scenario, TerrainMap, TraceRow, Uniform, rig::perturbed_platform,
 };
 
 const STRIP: (f64, f64) = (0.5, 2.5);
@@ -68,6 +75,7 @@ struct Args {
     out: PathBuf,
     params: Option<PathBuf>,
     save_params: Option<PathBuf>,
+    plant_seed: Option<u64>,
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -166,6 +174,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if let Some(path) = &args.params {
         println!("controller settings from {}", path.display());
     }
+    if let Some(k) = args.plant_seed {
+        println!(
+            "plant: the platform with the perturbed motors of seed {k} (sim::rig::perturbed_platform)"
+        );
+    }
     println!(
         "{:<20} {:>10} {:>10} {:>10} {:>8} {:>8} {:>9} {:>8} {:>14}",
         "run",
@@ -180,7 +193,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     let mut traces = Vec::new();
     for run in &runs {
-        let platform = Scenario::platform();
+        let mut platform = Scenario::platform();
+        if let Some(k) = args.plant_seed {
+            platform.robot = perturbed_platform(&mut ChaCha8Rng::seed_from_u64(k));
+        }
         let scenario = Scenario {
             correction: run.correction,
             controller: match controller {
@@ -254,7 +270,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     Ok(())
 }
 
-const USAGE: &str = "usage: sand_cement [--out DIR] [--params FILE] [--save-params FILE]   (default out: target/sand_cement)";
+const USAGE: &str = "usage: sand_cement [--out DIR] [--params FILE] [--plant-seed K] [--save-params FILE]   (default out: target/sand_cement)";
 
 fn parse_args() -> Result<Args, String> {
     let mut args = std::env::args().skip(1);
@@ -262,12 +278,20 @@ fn parse_args() -> Result<Args, String> {
         out: PathBuf::from("target/sand_cement"),
         params: None,
         save_params: None,
+        plant_seed: None,
     };
     while let Some(a) = args.next() {
         match a.as_str() {
             "--out" => parsed.out = args.next().ok_or("--out needs a folder")?.into(),
             "--params" => {
                 parsed.params = Some(args.next().ok_or("--params needs a file")?.into());
+            }
+            "--plant-seed" => {
+                let k = args.next().ok_or("--plant-seed needs a number")?;
+                parsed.plant_seed = Some(
+                    k.parse()
+                        .map_err(|_| format!("--plant-seed {k:?}: not a number"))?,
+                );
             }
             "--save-params" => {
                 parsed.save_params = Some(args.next().ok_or("--save-params needs a file")?.into());

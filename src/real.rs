@@ -66,17 +66,11 @@ pub(crate) fn sub_mul<T: Real>(v: T, n: T, y: T) -> T {
     }
 }
 
-/// `a·x + c`; with the `fma` feature one fused multiply-add, rounded once.
+/// `a·x + c` as one fused multiply-add, rounded once (the `fma` feature).
+#[cfg(feature = "fma")]
 #[inline(always)]
 pub(crate) fn mul_add<T: Real>(a: T, x: T, c: T) -> T {
-    #[cfg(feature = "fma")]
-    {
-        a.mul_add(x, c)
-    }
-    #[cfg(not(feature = "fma"))]
-    {
-        a * x + c
-    }
+    a.mul_add(x, c)
 }
 
 /// `a` and `b` are both finite, in one compare: `x − x` is 0 for every finite `x` and NaN

@@ -562,6 +562,30 @@ impl<T: Real> DriveController<T> {
         self.correction
     }
 
+    /// Tells the controller the voltages the motors really received over the last period
+    /// (V, left and right), in place of the ones it commanded: the fault detection checks each
+    /// motor's electrical equation, V = R_n i + Kv_n ω, with them at the next step. For a
+    /// drive whose driver reports its terminal voltages, and for a replay of a log whose
+    /// commands were made by other settings (`sim::Replay` feeds the logged voltages).
+    ///
+    /// ```
+    /// use terrain_observer::{DriveController, DriveInput, DriveParams};
+    /// let mut drive = DriveController::new(DriveParams::<f64>::platform_default())?;
+    /// drive.step(&DriveInput { speed_reference: 0.2, ..Default::default() })?;
+    /// drive.set_applied_voltages([3.0, 2.5])?;
+    /// assert_eq!(drive.state().last_voltage, [3.0, 2.5]);
+    /// # Ok::<(), terrain_observer::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] naming `"left_voltage"` or `"right_voltage"`; nothing changes then.
+    pub fn set_applied_voltages(&mut self, voltages: [T; 2]) -> Result<(), Error> {
+        finite(voltages[0], "left_voltage")?;
+        finite(voltages[1], "right_voltage")?;
+        self.last_voltage = voltages;
+        Ok(())
+    }
+
     /// Every part back to its initial state (the correction setting and the calibration are
     /// kept).
     pub fn reset(&mut self) {

@@ -15,10 +15,10 @@
 //!   exact; the torque-difference output and the references follow from them;
 //! - the speed loops' voltages drift from the logged ones (their integrators see speed
 //!   errors the plant never answered);
-//! - the fault detector checks each motor's electrical equation with the voltages this
-//!   controller commanded, which the logged motors never received: a difference of
-//!   r_max·Kv_n (0.7 V on the platform) reads as a sensor fault and withholds the correction.
-//!   Set `fault.speed_residual_limit` to 0 to replay other settings without that check.
+//! - the fault detector checks each motor's electrical equation with the voltages the log
+//!   says the motors received (the previous row's, through
+//!   [`DriveController::set_applied_voltages`]), not with the ones this controller commanded,
+//!   so other settings do not read as a sensor fault.
 
 use std::io::Read;
 
@@ -44,6 +44,7 @@ use crate::terrain::Surface;
 pub struct Replay {
     drive: DriveController<f64>,
     calibrating: bool,
+    applied: Option<[f64; 2]>,
 }
 
 impl Replay {
@@ -52,6 +53,7 @@ impl Replay {
         Self {
             drive,
             calibrating: false,
+            applied: None,
         }
     }
 
@@ -73,6 +75,10 @@ impl Replay {
         };
         // the step refuses what the calibration would take: try it on a copy first
         let mut drive = self.drive;
+        // the fault check sees the voltages the logged motors received over the last period
+        if let Some(v) = self.applied {
+            drive.set_applied_voltages(v)?;
+        }
         if row.calibrating && !self.calibrating {
             drive.start_calibration();
         } else if !row.calibrating && self.calibrating {
@@ -81,6 +87,7 @@ impl Replay {
         let out = drive.step(&input)?;
         self.drive = drive;
         self.calibrating = row.calibrating;
+        self.applied = Some([row.left_voltage_v, row.right_voltage_v]);
         Ok(out)
     }
 

@@ -45,6 +45,26 @@ pub fn perturbed<R: rand::Rng + ?Sized>(m: MotorParams<f64>, rng: &mut R) -> Mot
     }
 }
 
+/// The platform robot with both motors drawn by [`perturbed`] (the left, then the right)
+/// from `rng`: a robot whose motors differ from their datasheet as a real one's do. The
+/// commissioning example's robot of seed `k` is `perturbed_platform(&mut
+/// ChaCha8Rng::seed_from_u64(k))`, and the sand/cement example's `--plant-seed k` drives it.
+///
+/// ```
+/// use rand::SeedableRng;
+/// use terrain_observer::sim::{RobotParams, rig::perturbed_platform};
+/// let r = perturbed_platform(&mut rand_chacha::ChaCha8Rng::seed_from_u64(0));
+/// let nominal = RobotParams::platform();
+/// assert_ne!(r.left_motor, nominal.left_motor);
+/// assert_eq!(r.wheel_radius, nominal.wheel_radius);
+/// ```
+pub fn perturbed_platform<R: rand::Rng + ?Sized>(rng: &mut R) -> RobotParams {
+    let mut r = RobotParams::platform();
+    r.left_motor = perturbed(r.left_motor, rng);
+    r.right_motor = perturbed(r.right_motor, rng);
+    r
+}
+
 /// The two motors of a robot with its wheels lifted (see the [module docs](self)).
 ///
 /// ```
