@@ -297,8 +297,8 @@ impl<T: Real> Motor<T> {
     ///
     /// # Errors
     /// [`Error::NonPositive`] or [`Error::NonFinite`] naming `"sample_time"`;
-    /// [`Error::NonFinite`] naming `"Ad"` or `"Bd"`; [`Error::Unstable`] (method
-    /// `"given matrices"`) when a pole of `Ad` lies on or outside the unit circle.
+    /// [`Error::NonFinite`] naming `"Ad"` or `"Bd"`; [`Error::OutOfRange`] naming `"Ad"` when
+    /// a pole of `Ad` lies on or outside the unit circle.
     pub fn from_discrete(model: DiscreteStateSpace<T, 2, 2, 2>) -> Result<Self, Error> {
         positive(model.sample_time, "sample_time")?;
         if !model.a.iter().all(|x| x.is_finite()) {
@@ -308,8 +308,9 @@ impl<T: Real> Motor<T> {
             return Err(Error::NonFinite { name: "Bd" });
         }
         if !model.is_stable() {
-            return Err(Error::Unstable {
-                method: "given matrices",
+            return Err(Error::OutOfRange {
+                name: "Ad",
+                expected: "its eigenvalues inside the unit circle (a stable motor)",
             });
         }
         Ok(Self {
@@ -339,8 +340,9 @@ impl<T: Real> Motor<T> {
             (r1[0] * x0 + r1[1] * x1) + (r1[2] * voltage + r1[3] * load_torque),
             (r2[0] * x0 + r2[1] * x1) + (r2[2] * voltage + r2[3] * load_torque),
         );
-        // fused: the input part first (off the state's chain), then x1 and x0, so the state
-        // passes through at most two fused multiply-adds per step
+        // fused: the input part first (off the state's chain), then the off-diagonal state
+        // term, then the diagonal one, so the state passes through at most two fused
+        // multiply-adds per step
         #[cfg(feature = "fma")]
         let (i, w) = (
             mul_add(
@@ -499,5 +501,52 @@ mod tests {
         );
         m.reset();
         assert_eq!(m.state(), MotorState::default());
+    }
+
+    #[test]
+    fn a_motor_from_its_own_discrete_matrices_steps_bit_for_bit_like_it() {
+        let p = MotorParams::<f64>::platform_motor_1();
+        let mut a = Motor::new(p, 1e-3, Discretisation::ZeroOrderHold).unwrap();
+        let mut b = Motor::from_discrete(*a.model()).unwrap();
+        for k in 0..200 {
+            let v = if k < 100 { 12.0 } else { -6.0 };
+            assert_eq!(a.step(v, 0.01).unwrap(), b.step(v, 0.01).unwrap());
+        }
+        assert!(b.params().is_none());
+        // the discrete steady state equals the closed form for ZOH
+        let (sa, sb) = (a.steady_state(12.0, 0.01), b.steady_state(12.0, 0.01));
+        assert_relative_eq!(sa.current, sb.current, max_relative = 1e-9);
+        assert_relative_eq!(sa.speed, sb.speed, max_relative = 1e-9);
+    }
+
+    #[test]
+    fn given_matrices_that_are_unstable_or_not_finite_are_refused_by_name() {
+        let good = *Motor::new(
+            MotorParams::<f64>::platform_motor_1(),
+            1e-3,
+            Discretisation::ZeroOrderHold,
+        )
+        .unwrap()
+        .model();
+        let mut unstable = good;
+        unstable.a[(1, 1)] = 1.5;
+        assert!(matches!(
+            Motor::from_discrete(unstable),
+            Err(Error::OutOfRange { name: "Ad", .. })
+        ));
+        let mut nan = good;
+        nan.b[(0, 1)] = f64::NAN;
+        assert_eq!(
+            Motor::from_discrete(nan),
+            Err(Error::NonFinite { name: "Bd" })
+        );
+        let mut ts = good;
+        ts.sample_time = 0.0;
+        assert_eq!(
+            Motor::from_discrete(ts),
+            Err(Error::NonPositive {
+                name: "sample_time"
+            })
+        );
     }
 }

@@ -82,11 +82,10 @@ pub(crate) fn both_finite<T: Real>(a: T, b: T) -> bool {
     d == d
 }
 
-/// `x` is finite, in one subtraction and one compare: `x − x` is 0 for every finite `x`
-/// and NaN for NaN and ±∞, and a value equals itself exactly when it is not NaN (one
-/// unordered compare with one branch on x86, where `== 0` needs two).
+/// `x` is finite: `|x| < ∞`, one mask and one compare with one branch on x86 (the test
+/// `x − x == 0` needs a subtraction and two branches, and it takes a floating-point port
+/// the steps' arithmetic needs).
 #[inline(always)]
-#[allow(clippy::eq_op)]
 pub(crate) fn finite_fast<T: Real>(x: T) -> bool {
     x.is_finite()
 }

@@ -63,7 +63,8 @@ impl<T: Real> SpeedParams<T> {
     }
 }
 
-/// Everything one [`SpeedController::step`] computed.
+/// Everything one [`SpeedController::step`] or
+/// [`step_with_voltage`](SpeedController::step_with_voltage) computed.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SpeedOutput<T> {
     /// e = ω_ref − ω, rad/s.
@@ -165,8 +166,9 @@ impl<T: Real> SpeedController<T> {
     /// ```
     ///
     /// # Errors
-    /// As [`step`](Self::step), and [`Error::NonFinite`] naming `"extra"`; the state is then
-    /// unchanged.
+    /// [`Error::NonFinite`] naming `"reference"`, `"speed"`, `"load_torque"` or `"extra"`, or
+    /// `"error"` if the sum e + F + U of finite inputs overflows (a feedforward K_ff·T̂
+    /// beyond the type's range among them); the state is then unchanged.
     #[inline]
     pub fn step_with_voltage(
         &mut self,
@@ -456,5 +458,44 @@ mod tests {
             Err(Error::NonFinite { name: "error" })
         );
         assert_eq!(pi, before);
+    }
+
+    #[test]
+    fn an_extra_term_of_zero_changes_nothing_and_a_bad_one_is_refused_whole() {
+        let (mut a, mut b) = (
+            SpeedController::new(params(), TS).unwrap(),
+            SpeedController::new(params(), TS).unwrap(),
+        );
+        for k in 0..50 {
+            let w = k as f64;
+            let x = a.step(30.0, w, 0.01).unwrap();
+            let y = b.step_with_voltage(30.0, w, 0.01, 0.0).unwrap();
+            assert_eq!((x.voltage, x.integral), (y.voltage, y.integral));
+        }
+        let before = b;
+        assert_eq!(
+            b.step_with_voltage(30.0, 1.0, 0.0, f64::NAN),
+            Err(Error::NonFinite { name: "extra" })
+        );
+        assert_eq!(
+            b.step_with_voltage(f64::INFINITY, 1.0, 0.0, 0.5),
+            Err(Error::NonFinite { name: "reference" })
+        );
+        assert_eq!(b, before);
+    }
+
+    #[test]
+    fn the_extra_term_is_inside_the_clamp_and_the_anti_windup() {
+        let mut pi = SpeedController::new(params(), TS).unwrap();
+        // e = 1 rad/s: P = 0.3 V, I = 6·1e-3 V; U = 20 V saturates the output
+        let out = pi.step_with_voltage(1.0, 0.0, 0.0, 20.0).unwrap();
+        assert_eq!(out.voltage, 12.0);
+        assert!(out.saturated);
+        // the integral did not advance into the saturation it would deepen
+        assert_eq!(out.integral, 0.0);
+        // the opposite term pulls the output off the lower limit
+        let out = pi.step_with_voltage(1.0, 0.0, 0.0, -20.0).unwrap();
+        assert_eq!(out.voltage, -12.0);
+        approx::assert_relative_eq!(out.integral, 6e-3, max_relative = 1e-12);
     }
 }

@@ -25,6 +25,15 @@ use crate::error::{Error, finite, non_negative};
 use crate::real::{Real, clamp, finite_fast};
 
 /// Settings of a [`TorquePdController`].
+///
+/// ```
+/// use terrain_observer::TorquePdParams;
+/// let p = TorquePdParams { dead_band: 0.003, kp: 20.0, kd: 0.0, derivative_time_constant: 0.0, output_limit: 2.0 };
+/// assert!(p.validate().is_ok());
+/// // signed gains are allowed; a negative limit is not
+/// assert!(TorquePdParams { kp: -20.0, ..p }.validate().is_ok());
+/// assert!(TorquePdParams { output_limit: -1.0, ..p }.validate().is_err());
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct TorquePdParams<T> {
@@ -56,6 +65,21 @@ impl<T: Real> TorquePdParams<T> {
 }
 
 /// Everything one [`TorquePdController::step`] computed.
+///
+/// ```
+/// use terrain_observer::{TorquePdController, TorquePdParams};
+/// let p = TorquePdParams { dead_band: 0.003, kp: 20.0, kd: 0.0, derivative_time_constant: 0.0, output_limit: 2.0 };
+/// let mut pd = TorquePdController::new(p, 1e-3)?;
+/// // inside the dead band: no output
+/// let out = pd.step(0.012, 0.010)?;
+/// assert!(!out.active);
+/// assert_eq!(out.output, 0.0);
+/// // outside: u = Kp·d = 20 · 0.01 V, taken from the left wheel and given to the right
+/// let out = pd.step(0.02, 0.01)?;
+/// approx::assert_relative_eq!(out.right_voltage, 0.2, max_relative = 1e-12);
+/// assert_eq!(out.left_voltage, -out.right_voltage);
+/// # Ok::<(), terrain_observer::Error>(())
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct TorquePdOutput<T> {
     /// d = T̂_L − T̂_R, N·m.
@@ -77,6 +101,17 @@ pub struct TorquePdOutput<T> {
 }
 
 /// The running state of a [`TorquePdController`].
+///
+/// ```
+/// use terrain_observer::{TorquePdController, TorquePdParams};
+/// let p = TorquePdParams { dead_band: 0.0, kp: 20.0, kd: 0.01, derivative_time_constant: 0.0, output_limit: 24.0 };
+/// let mut pd = TorquePdController::new(p, 1e-3)?;
+/// pd.step(0.03, 0.01)?;
+/// // D = Kd/Ts · (d − 0) = 0.01/1e-3 · 0.02 V
+/// approx::assert_relative_eq!(pd.state().derivative, 0.2, max_relative = 1e-12);
+/// approx::assert_relative_eq!(pd.state().previous_difference, 0.02, max_relative = 1e-12);
+/// # Ok::<(), terrain_observer::Error>(())
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct TorquePdState<T> {
@@ -131,8 +166,9 @@ impl<T: Real> TorquePdController<T> {
     /// One control period on the two wheels' torque estimates (N·m).
     ///
     /// # Errors
-    /// [`Error::NonFinite`] naming `"left_torque"` or `"right_torque"` (or `"difference"`
-    /// if their difference overflows); the state is then unchanged.
+    /// [`Error::NonFinite`] naming `"left_torque"` or `"right_torque"`, or `"difference"` if
+    /// their difference or the derivative term Kd/(τ+Ts)·(d_k − d_(k−1)) overflows; the state
+    /// is then unchanged.
     #[inline]
     pub fn step(&mut self, left_torque: T, right_torque: T) -> Result<TorquePdOutput<T>, Error> {
         let out = self.compute(left_torque, right_torque);

@@ -7,8 +7,9 @@ use allocation_counter::measure;
 use terrain_observer::{
     BaselineLearner, BaselinePhase, Discretisation, DisturbanceObserver, DisturbanceObserverBank,
     DriveController, DriveInput, DriveParams, FaultDetector, FaultSample, HeadingHold, LowPass,
-    Motor, MotorParams, ObserverParams, OffsetCalibration, Rls, RollingTorqueObserver, Side,
-    SpeedController, TerrainEstimator, TorqueDiffController, WheelPair,
+    Motor, MotorParams, ObserverParams, OffsetCalibration, OnePole, Rls, RollingTorqueObserver,
+    Side, SpeedController, TerrainEstimator, TorqueDiffController, TorquePdController,
+    TorquePdParams, WheelPair,
 };
 
 /// Samples that visit every path: ordinary, large, zero, NaN and infinite.
@@ -69,6 +70,28 @@ fn no_step_of_the_crate_allocates() {
     .unwrap();
     let mut heading = HeadingHold::new(dp.heading_default(), &dp.geometry, ts).unwrap();
     let mut rls = Rls::<f64, 3>::new(bp.rls).unwrap();
+    // the parts of a user's own loop
+    let mut given = Motor::from_discrete(*motor.model()).unwrap();
+    let op = dp.observer_params(Side::Left);
+    let op = ObserverParams {
+        method: Discretisation::ZeroOrderHold,
+        ..op
+    };
+    let mut formed = DisturbanceObserver::new(op, ts)
+        .unwrap()
+        .with_form::<OnePole>()
+        .unwrap();
+    let mut pd = TorquePdController::new(
+        TorquePdParams {
+            dead_band: 0.003,
+            kp: 20.0,
+            kd: 0.01,
+            derivative_time_constant: 0.0,
+            output_limit: 24.0,
+        },
+        ts,
+    )
+    .unwrap();
     let (i, w) = ([0.3; 64], [20.0; 64]);
     let mut out = [0.0; 64];
 
@@ -84,6 +107,10 @@ fn no_step_of_the_crate_allocates() {
             let _ = pair.compare(a, b);
             let _ = torque.step(a * 1e-3, c * 1e-3);
             let _ = speed.step(a, b, c);
+            let _ = given.step(a, b * 1e-3);
+            let _ = formed.step(a, b);
+            let _ = pd.step(a * 1e-3, c * 1e-3);
+            let _ = speed.step_with_voltage(a, b, c, a * 0.1);
             let _ = faults.step(&FaultSample {
                 current: [a * 0.01, b * 0.01],
                 speed: [c, a],

@@ -11,9 +11,10 @@ use proptest::test_runner::{Config, RngSeed};
 use terrain_observer::{
     BaselineLearner, BaselineParams, Discretisation, DisturbanceObserver, DisturbanceObserverBank,
     DriveController, DriveInput, DriveParams, Error, ErrorMode, FaultDetector, FaultParams,
-    FaultSample, Friction, HeadingHold, LowPass, Motor, MotorParams, ObserverParams, Real, Rls,
-    RlsParams, RollingTorqueObserver, Side, SpeedController, SpeedParams, TerrainEstimator,
-    TerrainParams, TorqueDiffController, TorqueDiffParams, Wheel,
+    FaultSample, Friction, HeadingHold, LowPass, Motor, MotorParams, ObserverParams, OnePole, Real,
+    Rls, RlsParams, RollingTorqueObserver, Side, SpeedController, SpeedParams, TerrainEstimator,
+    TerrainParams, TorqueDiffController, TorqueDiffParams, TorquePdController, TorquePdParams,
+    Wheel,
 };
 
 fn config() -> Config {
@@ -218,6 +219,29 @@ fn steps<T: Real>(samples: &[[T; 3]], m: u8) -> Result<(), TestCaseError> {
     let mut torque = TorqueDiffController::new(dp.torque, dp.sample_time).unwrap();
     let mut speed = SpeedController::new(sp, dp.sample_time).unwrap();
     let mut faults = FaultDetector::new(dp.fault, &dp.motors, dp.sample_time).unwrap();
+    // the parts of a user's own loop: a motor from its discrete matrices, an observer whose
+    // form is fixed by type, the PD in volts and the PI with its extra voltage term
+    let mut given = Motor::from_discrete(*motor.model()).unwrap();
+    let mut formed = (match method(m) {
+        Discretisation::Tustin => None,
+        _ => Some(
+            DisturbanceObserver::new(op, ts)
+                .unwrap()
+                .with_form::<OnePole>()
+                .unwrap(),
+        ),
+    })
+    .into_iter()
+    .collect::<Vec<_>>();
+    let pdp = TorquePdParams {
+        dead_band: c(0.003),
+        kp: c(20.0),
+        kd: c(0.01),
+        derivative_time_constant: c(0.0),
+        output_limit: c(24.0),
+    };
+    let mut pd = TorquePdController::new(pdp, ts).unwrap();
+    let mut speed_u = SpeedController::new(sp, dp.sample_time).unwrap();
     // a bank of 11 lanes (one block of 8 and a rest) beside one observer per lane
     const LANES: usize = 11;
     let mut bank = DisturbanceObserverBank::<T, LANES>::new(op, ts).unwrap();
@@ -258,6 +282,7 @@ fn steps<T: Real>(samples: &[[T; 3]], m: u8) -> Result<(), TestCaseError> {
             motor.step(a, b),
             |s: terrain_observer::MotorState<T>| s.current.is_finite() && s.speed.is_finite()
         );
+        let mut dob_twin = dob;
         check!(
             dob,
             dob.step(a, b),
@@ -278,6 +303,32 @@ fn steps<T: Real>(samples: &[[T; 3]], m: u8) -> Result<(), TestCaseError> {
             speed.step(a, b, d),
             |o: terrain_observer::SpeedOutput<T>| o.voltage >= sp.voltage_min
                 && o.voltage <= sp.voltage_max
+        );
+        check!(
+            given,
+            given.step(a, b),
+            |s: terrain_observer::MotorState<T>| s.current.is_finite() && s.speed.is_finite()
+        );
+        // an observer with its form fixed by type answers like the one that chooses it
+        for f in formed.iter_mut() {
+            let before = *f;
+            let (fixed, chosen) = (f.step(a, b), dob_twin.step(a, b));
+            prop_assert_eq!(fixed, chosen);
+            if fixed.is_err() {
+                prop_assert_eq!(*f, before);
+            }
+        }
+        check!(pd, pd.step(a, b), |o: terrain_observer::TorquePdOutput<
+            T,
+        >| o.output.abs()
+            <= pdp.output_limit
+            && o.left_voltage == -o.right_voltage);
+        check!(
+            speed_u,
+            speed_u.step_with_voltage(a, b, d, a),
+            |o: terrain_observer::SpeedOutput<T>| o.voltage >= sp.voltage_min
+                && o.voltage <= sp.voltage_max
+                && o.integral.is_finite()
         );
         check!(
             faults,

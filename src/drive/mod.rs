@@ -144,7 +144,8 @@ pub struct DriveState<T> {
     pub faults: FaultState<T>,
     /// The torque-difference calibration.
     pub calibration: CalibrationState<T>,
-    /// The voltages commanded in the last period, V.
+    /// The voltages of the last period, V: those commanded, or those given to
+    /// [`DriveController::set_applied_voltages`] since.
     pub last_voltage: [T; 2],
     /// Whether the correction is switched on.
     pub correction: bool,

@@ -34,6 +34,7 @@
 //! and the error settles with the filter's time constant 1/G.
 
 use crate::error::Error;
+use crate::observer::lowpass::AnyForm;
 use crate::observer::torque::{NoFriction, ObserverParams, TorqueObserver};
 use crate::real::Real;
 
@@ -54,7 +55,7 @@ use crate::real::Real;
 /// approx::assert_relative_eq!(out.torque, 0.02, max_relative = 1e-12);
 /// # Ok::<(), terrain_observer::Error>(())
 /// ```
-pub type DisturbanceObserver<T> = TorqueObserver<T, NoFriction>;
+pub type DisturbanceObserver<T, M = AnyForm> = TorqueObserver<T, NoFriction, M>;
 
 impl<T: Real> DisturbanceObserver<T> {
     /// Validates `params` at `sample_time` (s) and starts from a zero estimate.

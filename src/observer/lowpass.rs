@@ -35,6 +35,13 @@ use crate::real::{Real, both_finite, c, sub_mul};
 /// more observers in one loop the compiler computes both forms and blends them; an observer
 /// whose form is fixed ([`TorqueObserver::with_form`](crate::TorqueObserver::with_form))
 /// computes only its own. The results are the same bit for bit.
+///
+/// ```
+/// use terrain_observer::{AnyForm, FilterForm, OnePole, PoleZero};
+/// assert_eq!(OnePole::PREVIOUS_INPUT, Some(false));
+/// assert_eq!(PoleZero::PREVIOUS_INPUT, Some(true));
+/// assert_eq!(AnyForm::PREVIOUS_INPUT, None);
+/// ```
 pub trait FilterForm: Copy + core::fmt::Debug + PartialEq + Default {
     /// `Some(true)`: the recurrence has the `b1·u[k−1]` term; `Some(false)`: it has not;
     /// `None`: decided each step.
@@ -43,15 +50,42 @@ pub trait FilterForm: Copy + core::fmt::Debug + PartialEq + Default {
     const NAME: &'static str;
 }
 
-/// The form chosen each step from the coefficients (see [`FilterForm`]).
+/// The form chosen each step from the coefficients (see [`FilterForm`]): the default of
+/// every observer.
+///
+/// ```
+/// use terrain_observer::{AnyForm, Discretisation, DisturbanceObserver, ObserverParams};
+/// let p = ObserverParams { torque_constant: 0.1, inertia: 1e-3, cutoff: 100.0, method: Discretisation::Tustin };
+/// let dob: DisturbanceObserver<f64, AnyForm> = DisturbanceObserver::new(p, 1e-3)?;
+/// assert_eq!(dob.estimate(0.0), 0.0);
+/// # Ok::<(), terrain_observer::Error>(())
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct AnyForm;
 
 /// `y[k] = b0·u[k] + a·y[k−1]`: zero-order hold, forward and backward Euler (see [`FilterForm`]).
+///
+/// ```
+/// use terrain_observer::{Discretisation, DisturbanceObserver, ObserverParams, OnePole};
+/// let p = ObserverParams { torque_constant: 0.1, inertia: 1e-3, cutoff: 100.0, method: Discretisation::BackwardEuler };
+/// let mut dob: DisturbanceObserver<f64, OnePole> = DisturbanceObserver::new(p, 1e-3)?.with_form()?;
+/// // at rest with 0.1 A: u = Kt i = 0.01 N·m, y = b0·u with b0 = 1 − 1/(1 + G·Ts)
+/// approx::assert_relative_eq!(dob.step(0.1, 0.0)?.torque, 0.01 * (1.0 - 1.0 / 1.1), max_relative = 1e-12);
+/// # Ok::<(), terrain_observer::Error>(())
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct OnePole;
 
 /// `y[k] = b0·u[k] + b1·u[k−1] + a·y[k−1]`: Tustin (see [`FilterForm`]).
+///
+/// ```
+/// use terrain_observer::{Discretisation, DisturbanceObserver, ObserverParams, PoleZero};
+/// let p = ObserverParams { torque_constant: 0.1, inertia: 1e-3, cutoff: 100.0, method: Discretisation::Tustin };
+/// let mut dob: DisturbanceObserver<f64, PoleZero> = DisturbanceObserver::new(p, 1e-3)?.with_form()?;
+/// // at rest with 0.1 A: y = b0·u with b0 = G·Ts/(2 + G·Ts)
+/// approx::assert_relative_eq!(dob.step(0.1, 0.0)?.torque, 0.01 * 0.1 / 2.1, max_relative = 1e-12);
+/// # Ok::<(), terrain_observer::Error>(())
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct PoleZero;
 

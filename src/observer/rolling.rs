@@ -19,6 +19,7 @@
 
 use crate::error::Error;
 use crate::friction::{Friction, FrictionCurve};
+use crate::observer::lowpass::{AnyForm, FilterForm};
 use crate::observer::torque::{ObserverParams, TorqueObserver};
 use crate::real::Real;
 
@@ -38,7 +39,7 @@ use crate::real::Real;
 /// approx::assert_relative_eq!(out.friction, 0.01, max_relative = 1e-12);
 /// # Ok::<(), terrain_observer::Error>(())
 /// ```
-pub type RollingTorqueObserver<T> = TorqueObserver<T, FrictionCurve<T>>;
+pub type RollingTorqueObserver<T, M = AnyForm> = TorqueObserver<T, FrictionCurve<T>, M>;
 
 impl<T: Real> RollingTorqueObserver<T> {
     /// Validates the settings at `sample_time` (s) and starts from a zero estimate.
@@ -54,7 +55,9 @@ impl<T: Real> RollingTorqueObserver<T> {
         let curve = friction.curve()?;
         Self::with_friction(params, curve, sample_time)
     }
+}
 
+impl<T: Real, M: FilterForm> RollingTorqueObserver<T, M> {
     /// The friction model it removes.
     pub fn friction(&self) -> &Friction<T> {
         self.friction_model().params()

@@ -15,8 +15,8 @@
 //!   exact; the torque-difference output and the references follow from them;
 //! - the speed loops' voltages drift from the logged ones (their integrators see speed
 //!   errors the plant never answered);
-//! - the fault detector checks each motor's electrical equation with the voltages the log
-//!   says the motors received (the previous row's, through
+//! - the fault detector checks each motor's electrical equation with the logged voltages, the
+//!   ones the logged motors were driven with (the previous row's, through
 //!   [`DriveController::set_applied_voltages`]), not with the ones this controller commanded,
 //!   so other settings do not read as a sensor fault.
 
@@ -61,9 +61,14 @@ impl Replay {
     /// step on the row's measurements and references.
     ///
     /// # Errors
-    /// The controller's refusal ([`Error::NonFinite`] naming the input), or that of
-    /// [`DriveController::finish_calibration`]; no state changes then.
+    /// The controller's refusal ([`Error::NonFinite`] naming the input), that of
+    /// [`DriveController::finish_calibration`], or [`Error::NonFinite`] naming
+    /// `"left_voltage"` or `"right_voltage"` for a logged voltage that is not finite; no state
+    /// changes then.
     pub fn step(&mut self, row: &LogRow) -> Result<DriveOutput<f64>, Error> {
+        // the row's voltages are the next row's applied ones: refuse them with this row
+        crate::error::finite(row.left_voltage_v, "left_voltage")?;
+        crate::error::finite(row.right_voltage_v, "right_voltage")?;
         let input = DriveInput {
             speed_reference: row.speed_reference_m_s,
             yaw_rate_reference: row.yaw_rate_reference_rad_s,
