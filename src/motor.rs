@@ -340,20 +340,21 @@ impl<T: Real> Motor<T> {
             (r1[0] * x0 + r1[1] * x1) + (r1[2] * voltage + r1[3] * load_torque),
             (r2[0] * x0 + r2[1] * x1) + (r2[2] * voltage + r2[3] * load_torque),
         );
-        // fused: the input part first (off the state's chain), then the off-diagonal state
-        // term, then the diagonal one, so the state passes through at most two fused
-        // multiply-adds per step
+        // fused: the input part first (off the state's chain), then the diagonal state term,
+        // then the off-diagonal one: the state passes through at most two fused multiply-adds
+        // per step, and where the vectoriser packs both rows into one register, the swap of
+        // [i, ω] that the off-diagonal terms need feeds only the last of them
         #[cfg(feature = "fma")]
         let (i, w) = (
             mul_add(
-                r1[0],
-                x0,
-                mul_add(r1[1], x1, mul_add(r1[2], voltage, r1[3] * load_torque)),
+                r1[1],
+                x1,
+                mul_add(r1[0], x0, mul_add(r1[2], voltage, r1[3] * load_torque)),
             ),
             mul_add(
-                r2[1],
-                x1,
-                mul_add(r2[0], x0, mul_add(r2[2], voltage, r2[3] * load_torque)),
+                r2[0],
+                x0,
+                mul_add(r2[1], x1, mul_add(r2[2], voltage, r2[3] * load_torque)),
             ),
         );
         // i + w is finite exactly when both are (short of an overflow of the sum itself,

@@ -1,7 +1,7 @@
 //! The `fma` feature against the unfused arithmetic: each step's result differs from the
 //! unfused formula only by its rounding (the fused form rounds a·x + c once), and over a long
-//! run the two trajectories stay within 500 ε of each other (measured: motor 150 ε in f64,
-//! 250 ε in f32, relative to max(|x|, 10⁻³); observer under 5 ε). Without the feature
+//! run the two trajectories stay within 500 ε of each other (measured: motor 75 ε in f64,
+//! 180 ε in f32, relative to max(|x|, 10⁻³); observer under 5 ε). Without the feature
 //! the crate's steps are the unfused formulas to the last bit.
 
 use terrain_observer::{
