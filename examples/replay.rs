@@ -24,6 +24,8 @@
 //! - `replay.png`: the estimated torques, the terrain classes, the references and the
 //!   commanded voltages (with the logged ones) against time.
 
+mod shared;
+use shared::{load_params, range, register_font};
 use std::fs;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
@@ -213,30 +215,6 @@ fn parse_args() -> Result<Args, String> {
         }
     }
     Ok(parsed)
-}
-
-/// A parameters file: `DriveParams<f64>` as JSON, validated.
-fn load_params(path: &Path) -> Result<DriveParams<f64>, String> {
-    let text =
-        fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let p: DriveParams<f64> = serde_json::from_str(&text)
-        .map_err(|e| format!("{} is not a parameters file: {e}", path.display()))?;
-    p.validate()
-        .map_err(|e| format!("{}: refused setting: {e}", path.display()))?;
-    Ok(p)
-}
-
-/// Registers DejaVu Sans, embedded by the `dejavu` crate, as plotters' "sans-serif", so the
-/// figure does not depend on the machine's fonts.
-fn register_font() -> Result<(), &'static str> {
-    plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular())
-        .map_err(|_| "the embedded DejaVu Sans font could not be parsed")
-}
-
-fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = values.fold((f64::MAX, f64::MIN), |(lo, hi), v| (lo.min(v), hi.max(v)));
-    let pad = 0.05 * (hi - lo).max(1e-9);
-    (lo - pad, hi + pad)
 }
 
 type Plot = Result<(), Box<dyn std::error::Error>>;

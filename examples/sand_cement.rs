@@ -47,8 +47,10 @@
 //! The figures' text is set in DejaVu Sans, embedded in the binary by the `dejavu` crate, so
 //! they are written with their text on any machine, with or without system fonts.
 
+mod shared;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use shared::{load_params, range, register_font};
 use std::fs;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
@@ -306,17 +308,6 @@ fn parse_args() -> Result<Args, String> {
     Ok(parsed)
 }
 
-/// A parameters file: `DriveParams<f64>` as JSON, validated.
-fn load_params(path: &Path) -> Result<DriveParams<f64>, String> {
-    let text =
-        fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let p: DriveParams<f64> = serde_json::from_str(&text)
-        .map_err(|e| format!("{} is not a parameters file: {e}", path.display()))?;
-    p.validate()
-        .map_err(|e| format!("{}: refused setting: {e}", path.display()))?;
-    Ok(p)
-}
-
 /// The robust mode of loaded settings: the file's robust-mode parts, their defaults where it
 /// has none.
 fn robust_of(p: DriveParams<f64>) -> DriveParams<f64> {
@@ -347,19 +338,6 @@ fn print_row(name: &str, m: &Metrics) {
 
 fn write_csv(path: &Path, rows: &[TraceRow]) -> std::io::Result<()> {
     sim::write_csv(BufWriter::new(fs::File::create(path)?), rows)
-}
-
-/// Registers DejaVu Sans, embedded by the `dejavu` crate, as plotters' "sans-serif", so the
-/// figures do not depend on the machine's fonts.
-fn register_font() -> Result<(), &'static str> {
-    plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular())
-        .map_err(|_| "the embedded DejaVu Sans font could not be parsed")
-}
-
-fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = values.fold((f64::MAX, f64::MIN), |(lo, hi), v| (lo.min(v), hi.max(v)));
-    let pad = 0.05 * (hi - lo).max(1e-9);
-    (lo - pad, hi + pad)
 }
 
 type Plot = Result<(), Box<dyn std::error::Error>>;
