@@ -2,6 +2,8 @@
 //! experiment (section 3, Figs. 9 to 13) with a physically grounded plant.
 //!
 //! - [`ground`]: surfaces (Burckhardt traction, rolling resistance) with their sources;
+//! - [`terramechanics`]: a Bekker–Wong rigid wheel on soil (sinkage, compaction resistance,
+//!   Janosi–Hanamoto thrust) with Wong's terrain values, convertible to a [`Ground`];
 //! - [`map`]: which surface is where ([`Patch`] strips and splits, or your own [`TerrainMap`]);
 //! - [`robot`]: the plant, two geared motors and a planar body with longitudinal slip;
 //! - [`rig`]: the robot on a test stand, wheels lifted, for the commissioning manoeuvre;
@@ -29,6 +31,7 @@ pub mod rig;
 pub mod robot;
 pub mod scenario;
 pub mod sensors;
+pub mod terramechanics;
 
 pub use ground::{Ground, slip_ratio};
 pub use log::{LogError, LogErrorKind, LogReader, LogRow, write_csv, write_log};
@@ -37,3 +40,4 @@ pub use replay::{Replay, ReplayRow, replay_log};
 pub use robot::{Contact, Robot, RobotParams, RobotState};
 pub use scenario::{Driver, Metrics, RunResult, Scenario, Supply, TraceRow};
 pub use sensors::{EncoderFault, Measurement, SensorParams, Sensors};
+pub use terramechanics::{BekkerWong, RigidWheel, SoilParams, WheelForces};
