@@ -767,7 +767,10 @@ mod tests {
         let x = SERIES_BELOW;
         let closed = 1.0 + (-x).exp_m1() / x;
         let series = x * (0.5 - x * (1.0 / 6.0 - x * (1.0 / 24.0 - x / 120.0)));
-        assert!((closed - series).abs() < 1e-12 * series, "{closed} {series}");
+        assert!(
+            (closed - series).abs() < 1e-12 * series,
+            "{closed} {series}"
+        );
         assert_eq!(shear_factor(0.0), 0.0);
         assert!((shear_factor(50.0) - (1.0 - 1.0 / 50.0)).abs() < 1e-15);
     }
@@ -820,10 +823,7 @@ mod tests {
             })
         ));
         let m = BekkerWong::new(SoilParams::DRY_SAND, large()).unwrap();
-        assert_eq!(
-            m.forces(f64::NAN),
-            Err(Error::NonFinite { name: "slip" })
-        );
+        assert_eq!(m.forces(f64::NAN), Err(Error::NonFinite { name: "slip" }));
         assert_eq!(m.slip_for_pull(f64::NAN), None);
     }
 }
