@@ -60,7 +60,7 @@
 //! let wheel = RigidWheel { diameter: 1.0, width: 0.3, load: 10e3 };
 //! let m = BekkerWong::new(SoilParams::DRY_SAND, wheel)?;
 //! assert!((m.sinkage() - 0.1216).abs() < 1e-4); // m
-//! assert!((m.compaction_resistance() - 2.074e3).abs() < 1.0); // N
+//! assert!((m.compaction_resistance() - 2622.2).abs() < 0.1); // N, f = 0.262
 //! assert!(m.is_within_bekker_validity());
 //! let at20 = m.forces(0.2)?;
 //! assert!(at20.thrust > 0.0 && at20.thrust < m.max_thrust());
@@ -321,7 +321,7 @@ impl RigidWheel {
 /// let wheel = RigidWheel { diameter: 1.0, width: 0.3, load: 10e3 };
 /// let m = BekkerWong::new(SoilParams::SANDY_LOAM, wheel)?;
 /// assert!((m.sinkage() - 0.05137).abs() < 1e-5);
-/// assert!((m.resistance_coefficient() - 0.0705).abs() < 1e-3);
+/// assert!((m.resistance_coefficient() - 0.1739).abs() < 1e-4);
 /// # Ok::<(), terrain_observer::Error>(())
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -690,7 +690,8 @@ impl BekkerWong {
     /// ```
     pub fn slip_for_pull(&self, pull: f64) -> Option<f64> {
         let net = |s: f64| self.forces(s).map_or(f64::NAN, |f| f.longitudinal);
-        if !pull.is_finite() || !(net(1.0) >= pull) {
+        let full = self.forces(1.0).ok()?.longitudinal;
+        if !pull.is_finite() || full < pull {
             return None;
         }
         if net(0.0) >= pull {
