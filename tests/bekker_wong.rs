@@ -138,7 +138,7 @@ fn the_large_wheels_sit_inside_bekkers_validity_and_the_platform_wheel_does_not(
 fn the_closed_form_sinkage_carries_the_load_under_the_true_rim_within_a_few_percent() {
     // The closed form approximates the rim by a parabola and truncates a series; the load
     // integral under the circle says how much that costs. Measured: dry sand 0.4–2.7 %,
-    // sandy loam 4.5–5.5 % (the closed form sinks the wheel less than the circle needs).
+    // sandy loam 4.6–5.4 % (the closed form sinks the wheel less than the circle needs).
     println!("soil        D (m)   b (m)   W (N)     z0 (mm)  z_circle (mm)  z0/z_circle");
     for (d, b, w) in LARGE.iter().copied().chain([0.02, 0.035, 0.05].map(|b| {
         let p = platform_wheel(b);

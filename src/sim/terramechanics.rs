@@ -44,9 +44,32 @@
 //!
 //! Validity: Wong reports Bekker's wheel formulas as reasonable for diameters above 50 cm and
 //! moderate sinkage (z0 ≤ D/6) ([`BekkerWong::is_within_bekker_validity`]); for smaller wheels
-//! they under-predict the sinkage and resistance. Slip sinkage and bulldozing are not in the
-//! closed forms; the linear slip-sinkage term is an optional empirical correction (it sinks
-//! the wheel deeper than vertical equilibrium would, as a slipping wheel digs in).
+//! take the numbers as orders of magnitude. Slip sinkage and bulldozing are not in the closed
+//! forms; the linear slip-sinkage term is an optional empirical correction (it sinks the
+//! wheel deeper than vertical equilibrium would, as a slipping wheel digs in). Against the
+//! load integral under the true circular rim the closed-form sinkage is 0.4–2.7 % short for
+//! dry sand and 4.6–5.4 % short for the sandy loam, on large and small wheels alike
+//! (`tests/bekker_wong.rs`).
+//!
+//! Beside [`Ground::SAND`] (c1 = 0.56, c2 = 4, f = 0.25, pulling its own resistance at
+//! 14.8 % slip), the platform's wheel (D = 0.1 m, W = 13.24 N, outside Bekker's validity)
+//! gives, as `cargo test --all-features --test bekker_wong -- --nocapture` prints:
+//!
+//! ```text
+//! soil        b (mm)  z0 (mm)  R_c (N)  f      c1 = H_max/W  c2 = l0/2K  self-propelled slip
+//! dry sand    20      21.17    4.580    0.346  0.604         0.920       none
+//! dry sand    35      15.05    3.861    0.292  0.638         0.776       0.887
+//! dry sand    50      12.08    3.460    0.261  0.668         0.695       0.784
+//! sandy loam  20       4.52    2.160    0.163  0.610         0.532       0.620
+//! sandy loam  35       2.99    1.758    0.133  0.633         0.433       0.567
+//! sandy loam  50       2.28    1.533    0.116  0.652         0.377       0.536
+//! ```
+//!
+//! Sand's f agrees with the preset (tenths); its shear curve does not: over a 35–46 mm
+//! contact a K of 25 mm develops little shear, so the wheel needs most of its slip to pull
+//! its own resistance. The shear modulus decides it: for dry sand at b = 35 mm the
+//! self-propelled slip is 0.177, 0.266, 0.355 and 0.887 for K = 5, 7.5, 10 and 25 mm (c2 =
+//! 3.88, 2.59, 1.94, 0.78); the preset's c2 = 4 corresponds to K ≈ 5 mm, a compact sand.
 //!
 //! Terrain values ([`SoilParams::DRY_SAND`], [`SoilParams::SANDY_LOAM`]): Wong's table of
 //! Bekker terrain values (Table 2.3 of the 4th edition), rows "dry sand (Land Locomotion
