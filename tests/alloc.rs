@@ -159,3 +159,22 @@ fn the_simulated_plant_and_sensors_do_not_allocate_per_step() {
         }
     });
 }
+
+#[test]
+#[cfg(feature = "sim")]
+fn the_terramechanics_model_does_not_allocate_per_force() {
+    use terrain_observer::sim::{BekkerWong, RigidWheel, SoilParams};
+    let wheel = RigidWheel {
+        diameter: 1.0,
+        width: 0.3,
+        load: 10e3,
+    };
+    let model = BekkerWong::new(SoilParams::DRY_SAND, wheel).unwrap();
+    assert_no_allocation("terramechanics", || {
+        for k in 0..10_000u32 {
+            let s = f64::from(k) / 5_000.0 - 1.0;
+            let _ = model.forces(s);
+            let _ = model.forces(f64::NAN);
+        }
+    });
+}
