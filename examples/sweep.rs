@@ -1,5 +1,6 @@
 //! Sweep of the sand experiment: how much the algorithm reduces the final lateral deviation
-//! over sand-strip lengths, speeds, a ±20 % error of the controller's nominal motor model
+//! over sand-strip lengths, three sands (the preset, a stiffer and a softer one, within the
+//! robustness study's ranges), speeds, a ±20 % error of the controller's nominal motor model
 //! against the plant (every constant of both nominal motors scaled together: a wrong
 //! datasheet), and sensor noise levels. Each case runs with and without the
 //! algorithm (same seed); the reduction is max|y| without / max|y| with over the run (the
@@ -13,21 +14,47 @@
 use terrain_observer::sim::{Ground, Patch, Scenario, SensorParams};
 
 fn main() -> Result<(), terrain_observer::Error> {
-    let strips: [(&str, Patch); 4] = [
+    // the sands: the preset, a stiffer one (it slips less for more resistance: c2 = 8,
+    // f = 0.2) and a softer one (c2 = 2, f = 0.3)
+    let sands: [(&str, Ground); 3] = [
+        ("preset sand", Ground::SAND),
         (
-            "strip 0.5 m",
-            Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.5, 1.0),
+            "stiff sand",
+            Ground {
+                name: "stiff sand",
+                c2: 8.0,
+                rolling_resistance: 0.2,
+                ..Ground::SAND
+            },
         ),
         (
-            "strip 1 m",
-            Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.5, 1.5),
+            "soft sand",
+            Ground {
+                name: "soft sand",
+                c2: 2.0,
+                rolling_resistance: 0.3,
+                ..Ground::SAND
+            },
         ),
-        (
-            "strip 2 m",
-            Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.5, 2.5),
-        ),
-        ("whole run", Patch::split(Ground::SAND, Ground::CEMENT)),
     ];
+    let strips = |sand: Ground| -> [(&'static str, Patch); 4] {
+        [
+            (
+                "strip 0.5 m",
+                Patch::left_strip(Ground::CEMENT, sand, 0.5, 1.0),
+            ),
+            (
+                "strip 1 m",
+                Patch::left_strip(Ground::CEMENT, sand, 0.5, 1.5),
+            ),
+            (
+                "strip 2 m",
+                Patch::left_strip(Ground::CEMENT, sand, 0.5, 2.5),
+            ),
+            ("whole run", Patch::split(sand, Ground::CEMENT)),
+        ]
+    };
+    let strip_names = strips(Ground::SAND).map(|s| s.0);
     let speeds = [0.15, 0.25, 0.35];
     let mismatches = [0.8, 1.0, 1.2];
     let noises: [(&str, SensorParams); 3] = [
@@ -50,35 +77,37 @@ fn main() -> Result<(), terrain_observer::Error> {
         ),
     ];
     let mut cases = Vec::new();
-    for (si, (_, map)) in strips.iter().enumerate() {
-        for (vi, &speed) in speeds.iter().enumerate() {
-            for (mi, &k) in mismatches.iter().enumerate() {
-                for (ni, (_, sensors)) in noises.iter().enumerate() {
-                    let mut sc = Scenario {
-                        speed,
-                        sensors: *sensors,
-                        ..Scenario::platform()
-                    };
-                    // every constant of both nominal motors scaled by k
-                    for m in &mut sc.controller.motors {
-                        *m = m.map(|x| x * k);
+    for (gi, &(_, sand)) in sands.iter().enumerate() {
+        for (si, (_, map)) in strips(sand).iter().enumerate() {
+            for (vi, &speed) in speeds.iter().enumerate() {
+                for (mi, &k) in mismatches.iter().enumerate() {
+                    for (ni, (_, sensors)) in noises.iter().enumerate() {
+                        let mut sc = Scenario {
+                            speed,
+                            sensors: *sensors,
+                            ..Scenario::platform()
+                        };
+                        // every constant of both nominal motors scaled by k
+                        for m in &mut sc.controller.motors {
+                            *m = m.map(|x| x * k);
+                        }
+                        let without = Scenario {
+                            correction: false,
+                            ..sc
+                        }
+                        .run(map, false)?
+                        .metrics;
+                        let with = sc.run(map, false)?.metrics;
+                        let ratio = without.max_lateral_m / with.max_lateral_m.max(1e-6);
+                        cases.push((
+                            [si, gi, vi, mi, ni],
+                            ratio,
+                            without.max_lateral_m,
+                            with.max_lateral_m,
+                            with.time_s / without.time_s,
+                            with.fallback_fraction,
+                        ));
                     }
-                    let without = Scenario {
-                        correction: false,
-                        ..sc
-                    }
-                    .run(map, false)?
-                    .metrics;
-                    let with = sc.run(map, false)?.metrics;
-                    let ratio = without.max_lateral_m / with.max_lateral_m.max(1e-6);
-                    cases.push((
-                        [si, vi, mi, ni],
-                        ratio,
-                        without.max_lateral_m,
-                        with.max_lateral_m,
-                        with.time_s / without.time_s,
-                        with.fallback_fraction,
-                    ));
                 }
             }
         }
@@ -99,8 +128,9 @@ fn main() -> Result<(), terrain_observer::Error> {
         q(1.0),
         100.0 * ratios.iter().filter(|&&r| r >= 5.0).count() as f64 / ratios.len() as f64
     );
-    let dims: [(&str, Vec<&str>); 4] = [
-        ("sand", strips.iter().map(|s| s.0).collect()),
+    let dims: [(&str, Vec<&str>); 5] = [
+        ("strip", strip_names.to_vec()),
+        ("ground", sands.iter().map(|s| s.0).collect()),
         ("speed", vec!["0.15 m/s", "0.25 m/s", "0.35 m/s"]),
         ("nominal model", vec!["x0.8", "x1.0", "x1.2"]),
         ("sensors", noises.iter().map(|n| n.0).collect()),
@@ -117,11 +147,26 @@ fn main() -> Result<(), terrain_observer::Error> {
             .collect();
         println!("  by {title:<14} {}", parts.join(", "));
     }
+    // with the right motor model, by ground: the law's gain fits the preset sand
+    let right_model: Vec<String> = sands
+        .iter()
+        .enumerate()
+        .map(|(gi, (label, _))| {
+            let mut r: Vec<f64> = cases
+                .iter()
+                .filter(|c| c.0[1] == gi && c.0[3] == 1)
+                .map(|c| c.1)
+                .collect();
+            r.sort_by(f64::total_cmp);
+            format!("{label}: median {:.1}x (min {:.1}x)", r[r.len() / 2], r[0])
+        })
+        .collect();
+    println!("  by ground, model x1.0  {}", right_model.join(", "));
     // a wrong R or Kv makes the motor's electrical equation disagree with the encoder: the
     // fault detection takes it for a sensor fault and withholds the correction
     let withheld: Vec<String> = (0..mismatches.len())
         .map(|i| {
-            let mut f: Vec<f64> = cases.iter().filter(|c| c.0[2] == i).map(|c| c.5).collect();
+            let mut f: Vec<f64> = cases.iter().filter(|c| c.0[3] == i).map(|c| c.5).collect();
             f.sort_by(f64::total_cmp);
             format!(
                 "x{:.1}: median {:.0} %",
@@ -138,10 +183,18 @@ fn main() -> Result<(), terrain_observer::Error> {
     worst.sort_by(|a, b| a.1.total_cmp(&b.1));
     println!("worst cases:");
     for c in worst.iter().take(5) {
-        let [si, vi, mi, ni] = c.0;
+        let [si, gi, vi, mi, ni] = c.0;
         println!(
-            "  {:<12} {:.2} m/s  model x{:.1}  {:<13}  max|y| without {:.3} m, with {:.3} m ({:.1}x), time with/without {:.2}",
-            strips[si].0, speeds[vi], mismatches[mi], noises[ni].0, c.2, c.3, c.1, c.4
+            "  {:<12} {:<11} {:.2} m/s  model x{:.1}  {:<13}  max|y| without {:.3} m, with {:.3} m ({:.1}x), time with/without {:.2}",
+            strip_names[si],
+            sands[gi].0,
+            speeds[vi],
+            mismatches[mi],
+            noises[ni].0,
+            c.2,
+            c.3,
+            c.1,
+            c.4
         );
     }
     Ok(())
