@@ -4,8 +4,11 @@
 //!
 //! ```sh
 //! cargo run --release --example replay                         # a simulated log, replayed
-//! cargo run --release --example replay -- LOG.csv [--params FILE] [--out DIR]
+//! cargo run --release --example replay -- LOG.csv [--params FILE] [--out DIR] [--cpr N]
 //! ```
+//!
+//! A log without speed columns is read with its encoder counts: `--cpr N` counts per motor
+//! revolution (default 16384), at the settings' sample time (`LogReader::with_encoder`).
 //!
 //! Without a log it first simulates the sand/cement experiment (the left wheel on sand from
 //! x = 0.5 m to 2.5 m, the paper's law) and writes that run's log to `OUT/log.csv`, then
@@ -36,12 +39,13 @@ use terrain_observer::sim::{
 };
 use terrain_observer::{DriveController, DriveParams, Surface};
 
-const USAGE: &str = "usage: replay [LOG.csv] [--params FILE] [--out DIR]   (no LOG: a simulated sand/cement log; default out: target/replay)";
+const USAGE: &str = "usage: replay [LOG.csv] [--params FILE] [--out DIR] [--cpr N]   (no LOG: a simulated sand/cement log; default out: target/replay)";
 
 struct Args {
     log: Option<PathBuf>,
     params: Option<PathBuf>,
     out: PathBuf,
+    counts_per_rev: u32,
 }
 
 fn main() {
@@ -68,8 +72,13 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     };
     let file = fs::File::open(&log_path)
         .map_err(|e| format!("cannot open {}: {e}", log_path.display()))?;
-    let mut reader = LogReader::new(std::io::BufReader::new(file))
-        .map_err(|e| format!("{}: {e}", log_path.display()))?;
+    // the speeds from the log, or from its encoder counts if it has no speed columns
+    let mut reader = LogReader::with_encoder(
+        std::io::BufReader::new(file),
+        args.counts_per_rev,
+        params.sample_time,
+    )
+    .map_err(|e| format!("{}: {e}", log_path.display()))?;
     let mut replay = Replay::new(DriveController::new(params)?);
     let (mut logged, mut rows) = (Vec::new(), Vec::new());
     while let Some(row) = reader.next() {
@@ -199,11 +208,18 @@ fn parse_args() -> Result<Args, String> {
         log: None,
         params: None,
         out: PathBuf::from("target/replay"),
+        counts_per_rev: 16384,
     };
     while let Some(a) = args.next() {
         match a.as_str() {
             "--out" => parsed.out = args.next().ok_or("--out needs a folder")?.into(),
             "--params" => parsed.params = Some(args.next().ok_or("--params needs a file")?.into()),
+            "--cpr" => {
+                let n = args.next().ok_or("--cpr needs a number")?;
+                parsed.counts_per_rev = n
+                    .parse()
+                    .map_err(|_| format!("--cpr {n:?}: not a number of counts"))?;
+            }
             "-h" | "--help" => {
                 println!("{USAGE}");
                 std::process::exit(0);

@@ -6,8 +6,8 @@
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
 use terrain_observer::sim::{
-    Driver, EncoderFault, Ground, LogErrorKind, LogReader, LogRow, Patch, ReplayRow, RunResult,
-    Scenario, SensorParams, Supply, replay_log, write_log,
+    Driver, EncoderFault, Ground, LogErrorKind, LogReader, LogRow, Patch, Replay, ReplayRow,
+    RunResult, Scenario, SensorParams, Supply, replay_log, write_log,
 };
 use terrain_observer::{DriveController, DriveParams, Side, Surface};
 
@@ -133,6 +133,86 @@ fn a_simulated_log_replays_to_the_live_estimates_bit_for_bit_in_every_mode() {
             );
         }
     }
+}
+
+/// The CSV text without the named columns (the log's fields are plain numbers: no quoting).
+fn without_columns(csv: &[u8], drop: &[&str]) -> String {
+    let text = std::str::from_utf8(csv).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let keep: Vec<bool> = header.iter().map(|h| !drop.contains(h)).collect();
+    let pick = |line: &str| -> String {
+        line.split(',')
+            .zip(&keep)
+            .filter(|(_, k)| **k)
+            .map(|(f, _)| f)
+            .collect::<Vec<_>>()
+            .join(",")
+    };
+    let mut out = pick(&header.join(","));
+    out.push('\n');
+    for line in lines {
+        out.push_str(&pick(line));
+        out.push('\n');
+    }
+    out
+}
+
+#[test]
+fn a_log_with_counts_and_no_speeds_replays_bit_for_bit_too() {
+    // the paper's law and the faulty robust run (an encoder that drops counts)
+    for (name, sc) in [modes()[0], modes()[4]] {
+        let live = sc.run(&sand_left(), true).unwrap();
+        let counts_only = without_columns(&csv_of(&live), &LogRow::SPEEDS);
+        assert!(!counts_only.lines().next().unwrap().contains("speed_rad_s"));
+        let reader = LogReader::with_encoder(
+            counts_only.as_bytes(),
+            sc.sensors.counts_per_rev,
+            sc.controller.sample_time,
+        )
+        .unwrap();
+        let mut drive = DriveController::new(sc.controller).unwrap();
+        drive.set_correction(sc.correction);
+        let mut replay = Replay::new(drive);
+        let mut n = 0;
+        for (row, (l, t)) in reader.zip(live.log.iter().zip(&live.trace)) {
+            let row = row.unwrap();
+            let at = format!("{name} at t = {} s", row.t_s);
+            assert!(same(row.left_speed_rad_s, l.left_speed_rad_s), "{at}");
+            assert!(same(row.right_speed_rad_s, l.right_speed_rad_s), "{at}");
+            let out = replay.step(&row).unwrap();
+            assert!(same(out.left.observer.torque, t.left_torque_est_nm), "{at}");
+            assert!(
+                same(out.right.observer.torque, t.right_torque_est_nm),
+                "{at}"
+            );
+            n += 1;
+        }
+        assert_eq!(n, live.log.len(), "{name}");
+    }
+}
+
+#[test]
+fn a_log_without_speeds_needs_both_counts_and_a_count_in_every_row() {
+    let header = "t_s,speed_reference_m_s,left_voltage_v,right_voltage_v,left_current_a,right_current_a,left_encoder_count";
+    let e = LogReader::with_encoder(format!("{header}\n").as_bytes(), 16384, 1e-3).unwrap_err();
+    // one count column is not enough: the speeds are then required, the first one named
+    assert_eq!(e.kind, LogErrorKind::MissingColumn);
+    assert_eq!(e.column.as_deref(), Some("left_speed_rad_s"));
+    // without the encoder, the speeds are required as ever
+    let e = LogReader::new(format!("{header},right_encoder_count\n").as_bytes()).unwrap_err();
+    assert_eq!(e.column.as_deref(), Some("left_speed_rad_s"));
+    let log =
+        format!("{header},right_encoder_count\n0,0.1,1,1,0.2,0.2,5,6\n0.001,0.1,1,1,0.2,0.2,,7\n");
+    let mut rows = LogReader::with_encoder(log.as_bytes(), 16384, 1e-3).unwrap();
+    assert!(rows.next().unwrap().is_ok());
+    let e = rows.next().unwrap().unwrap_err();
+    assert_eq!(
+        (e.line, e.column.as_deref(), e.kind),
+        (3, Some("left_encoder_count"), LogErrorKind::Empty)
+    );
+    assert!(LogReader::with_encoder(log.as_bytes(), 0, 1e-3).is_err());
+    assert!(LogReader::with_encoder(log.as_bytes(), 16384, f64::NAN).is_err());
 }
 
 #[test]

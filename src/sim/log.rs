@@ -66,9 +66,12 @@ pub struct LogRow {
     pub left_current_a: f64,
     /// Right measured current, A.
     pub right_current_a: f64,
-    /// Left motor speed as the controller saw it, rad/s.
+    /// Left motor speed as the controller saw it, rad/s (from the counts if the log has no
+    /// speed columns, see [`LogReader::with_encoder`]).
+    #[serde(default)]
     pub left_speed_rad_s: f64,
     /// Right motor speed as the controller saw it, rad/s.
+    #[serde(default)]
     pub right_speed_rad_s: f64,
     /// Left encoder count, if logged.
     #[serde(default)]
@@ -82,6 +85,12 @@ pub struct LogRow {
 }
 
 impl LogRow {
+    /// The speed columns, which [`LogReader::with_encoder`] can do without.
+    pub const SPEEDS: [&'static str; 2] = ["left_speed_rad_s", "right_speed_rad_s"];
+
+    /// The encoder count columns.
+    pub const COUNTS: [&'static str; 2] = ["left_encoder_count", "right_encoder_count"];
+
     /// The columns a log must have.
     pub const REQUIRED: [&'static str; 8] = [
         "t_s",
@@ -138,6 +147,9 @@ pub enum LogErrorKind {
     },
     /// The last line does not end with a line break: the file was cut short.
     Truncated,
+    /// The field is empty where a value is needed (an encoder count when the speed comes
+    /// from the counts).
+    Empty,
     /// Reading failed (the message of the I/O error).
     Io(String),
     /// The drive controller refused the row (in a replay).
@@ -198,6 +210,7 @@ impl fmt::Display for LogError {
             LogErrorKind::Truncated => {
                 f.write_str("the last line ends without a line break (truncated file)")
             }
+            LogErrorKind::Empty => f.write_str("the field is empty"),
             LogErrorKind::Io(msg) => write!(f, "read error: {msg}"),
             LogErrorKind::Refused(e) => write!(f, "the drive controller refused the row: {e}"),
         }
@@ -272,6 +285,8 @@ fn record_line<R: Read>(csv: &mut csv::Reader<Tracked<R>>) -> u64 {
 #[derive(Debug)]
 pub struct LogReader<R> {
     csv: csv::Reader<Tracked<R>>,
+    /// speeds from the counts: 2π/(CPR·Ts) and the previous row's counts
+    from_counts: Option<(f64, Option<[i64; 2]>)>,
     headers: csv::StringRecord,
     record: csv::StringRecord,
     /// the last good row and its line, not yet yielded
@@ -312,15 +327,99 @@ impl<R: Read> LogReader<R> {
                 LogErrorKind::MissingColumn,
             ));
         }
-        Ok(Self {
+        Ok(Self::with_headers(csv, headers, None))
+    }
+
+    /// A reader for a log whose speeds may come from its encoder counts: with the speed
+    /// columns it reads them as [`new`](Self::new) does; without them it needs both count
+    /// columns and turns each row's counts into the speeds the way the simulator's sensors do,
+    ///
+    /// ```text
+    /// ω̂[k] = (count[k] − count[k−1]) · (2π/CPR) / Ts       (rad/s; the first row reads 0)
+    /// ```
+    ///
+    /// with `counts_per_rev` counts per motor revolution (after quadrature decoding) and the
+    /// control period `sample_time` (s), not the rows' time stamps (a log's jitter would
+    /// otherwise show as speed).
+    ///
+    /// ```
+    /// use terrain_observer::sim::LogReader;
+    /// let log = "t_s,speed_reference_m_s,left_voltage_v,right_voltage_v,left_current_a,right_current_a,left_encoder_count,right_encoder_count\n\
+    ///            0.000,0.1,1,1,0.2,0.2,100,200\n\
+    ///            0.001,0.1,1,1,0.2,0.2,103,202\n";
+    /// let mut rows = LogReader::with_encoder(log.as_bytes(), 16384, 1e-3)?;
+    /// assert_eq!(rows.next().unwrap()?.left_speed_rad_s, 0.0);
+    /// let second = rows.next().unwrap()?;
+    /// // 3 counts in 1 ms at 16384 counts/rev
+    /// let per_count_per_s = 2.0 * std::f64::consts::PI / 16384.0 / 1e-3;
+    /// assert_eq!(second.left_speed_rad_s, 3.0 * per_count_per_s);
+    /// assert_eq!(second.right_speed_rad_s, 2.0 * per_count_per_s);
+    /// # Ok::<(), terrain_observer::sim::LogError>(())
+    /// ```
+    ///
+    /// # Errors
+    /// As [`new`](Self::new), but a log without speed columns must have both count columns
+    /// ([`LogErrorKind::MissingColumn`] naming the speed column it lacks otherwise); a
+    /// `counts_per_rev` of 0 or a `sample_time` that is not positive and finite is refused
+    /// at line 1 as [`LogErrorKind::Refused`]. Each row's count must then be there
+    /// ([`LogErrorKind::Empty`] names the column).
+    pub fn with_encoder(
+        reader: R,
+        counts_per_rev: u32,
+        sample_time: f64,
+    ) -> Result<Self, LogError> {
+        let refused = |e| LogError::at(1, None, LogErrorKind::Refused(e));
+        if counts_per_rev == 0 {
+            return Err(refused(Error::NonPositive {
+                name: "counts_per_rev",
+            }));
+        }
+        crate::error::positive(sample_time, "sample_time").map_err(refused)?;
+        let mut csv = csv::ReaderBuilder::new()
+            .trim(csv::Trim::All)
+            .from_reader(Tracked {
+                inner: reader,
+                last: None,
+                offset: 0,
+                line_feeds: VecDeque::new(),
+            });
+        let headers = csv.headers().cloned();
+        let line = record_line(&mut csv);
+        let headers = headers.map_err(|e| csv_error(&e, line, None))?;
+        let has = |name: &str| headers.iter().any(|h| h == name);
+        let speeds = LogRow::SPEEDS.iter().all(|n| has(n));
+        let counts = LogRow::COUNTS.iter().all(|n| has(n));
+        if let Some(missing) = LogRow::REQUIRED
+            .iter()
+            .find(|name| !(has(name) || (counts && LogRow::SPEEDS.contains(*name))))
+        {
+            return Err(LogError::at(
+                line,
+                Some(missing),
+                LogErrorKind::MissingColumn,
+            ));
+        }
+        // the sensors' expression, so a simulated log's speeds come back bit for bit
+        let per_count = 2.0 * core::f64::consts::PI / f64::from(counts_per_rev);
+        let from_counts = (!speeds).then_some((per_count / sample_time, None));
+        Ok(Self::with_headers(csv, headers, from_counts))
+    }
+
+    fn with_headers(
+        csv: csv::Reader<Tracked<R>>,
+        headers: csv::StringRecord,
+        from_counts: Option<(f64, Option<[i64; 2]>)>,
+    ) -> Self {
+        Self {
             csv,
+            from_counts,
             headers,
             record: csv::StringRecord::new(),
             pending: None,
             failed: None,
             done: false,
             line: 1,
-        })
+        }
     }
 
     /// The line of the row last yielded (1 before the first).
@@ -369,6 +468,31 @@ impl<R: Read> LogReader<R> {
         })?;
         if let Some((name, _)) = row.floats().iter().find(|(_, x)| !x.is_finite()) {
             return Err(LogError::at(line, Some(name), LogErrorKind::NonFinite));
+        }
+        let mut row = row;
+        if let Some((per_count_per_s, previous)) = &mut self.from_counts {
+            let now = match (row.left_encoder_count, row.right_encoder_count) {
+                (Some(l), Some(r)) => [l, r],
+                (None, _) => {
+                    return Err(LogError::at(
+                        line,
+                        Some(LogRow::COUNTS[0]),
+                        LogErrorKind::Empty,
+                    ));
+                }
+                (_, None) => {
+                    return Err(LogError::at(
+                        line,
+                        Some(LogRow::COUNTS[1]),
+                        LogErrorKind::Empty,
+                    ));
+                }
+            };
+            let before = previous.unwrap_or(now);
+            let speed = |k: usize| now[k].wrapping_sub(before[k]) as f64 * *per_count_per_s;
+            row.left_speed_rad_s = speed(0);
+            row.right_speed_rad_s = speed(1);
+            *previous = Some(now);
         }
         Ok(Some((row, line)))
     }
