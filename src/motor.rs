@@ -233,7 +233,10 @@ pub struct MotorState<T> {
 pub struct Motor<T: Real> {
     params: Option<MotorParams<T>>,
     model: DiscreteStateSpace<T, 2, 2, 2>,
-    /// [Ad | Bd] row by row: [a11, a12, b11, b12], [a21, a22, b21, b22]
+    /// [Ad | Bd] row by row, [a11, a12, b11, b12], [a21, a22, b21, b22]: a copy of `model`'s
+    /// matrices (nalgebra keeps them column by column) laid out for the step; with the `fma`
+    /// feature the vectoriser packs the column-major layout into a slower form (see
+    /// `benches/README.md`)
     rows: [[T; 4]; 2],
     state: MotorState<T>,
 }

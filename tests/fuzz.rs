@@ -222,7 +222,7 @@ fn steps<T: Real>(samples: &[[T; 3]], m: u8) -> Result<(), TestCaseError> {
     // the parts of a user's own loop: a motor from its discrete matrices, an observer whose
     // form is fixed by type, the PD in volts and the PI with its extra voltage term
     let mut given = Motor::from_discrete(*motor.model()).unwrap();
-    let mut formed = (match method(m) {
+    let mut formed = match method(m) {
         Discretisation::Tustin => None,
         _ => Some(
             DisturbanceObserver::new(op, ts)
@@ -230,9 +230,7 @@ fn steps<T: Real>(samples: &[[T; 3]], m: u8) -> Result<(), TestCaseError> {
                 .with_form::<OnePole>()
                 .unwrap(),
         ),
-    })
-    .into_iter()
-    .collect::<Vec<_>>();
+    };
     let pdp = TorquePdParams {
         dead_band: c(0.003),
         kp: c(20.0),
@@ -310,7 +308,7 @@ fn steps<T: Real>(samples: &[[T; 3]], m: u8) -> Result<(), TestCaseError> {
             |s: terrain_observer::MotorState<T>| s.current.is_finite() && s.speed.is_finite()
         );
         // an observer with its form fixed by type answers like the one that chooses it
-        for f in formed.iter_mut() {
+        if let Some(f) = formed.as_mut() {
             let before = *f;
             let (fixed, chosen) = (f.step(a, b), dob_twin.step(a, b));
             prop_assert_eq!(fixed, chosen);

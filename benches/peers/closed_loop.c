@@ -47,9 +47,6 @@ typedef struct {
 
 typedef struct { double i1, w1, i2, w2, t1, t2, v1, v2, integ1, integ2, deriv; } cl_final;
 
-/* the crate's clamp: by comparisons, NaN stays NaN */
-static inline double clampd(double x, double lo, double hi) { return x > hi ? hi : (x < lo ? lo : x); }
-
 /* SpeedController::compute_within */
 static inline double pi_step(double *integ, double ref, double w, double torque, double kp, double ki_ts,
                              double kff, double lo, double hi) {

@@ -27,8 +27,7 @@ median() {
   local dir="$crit/$1/new"
   [ -f "$dir/estimates.json" ] || { echo "-"; return; }
   local ns elems
-  ns=$(sed -n 's/.*"median":{[^}]*}[^}]*"point_estimate":\([0-9.e+-]*\).*/\1/p' "$dir/estimates.json")
-  [ -n "$ns" ] || ns=$(tr -d '\n ' <"$dir/estimates.json" | sed -n 's/.*"median":{"confidence_interval":{[^}]*},"point_estimate":\([0-9.e+-]*\).*/\1/p')
+  ns=$(tr -d '\n ' <"$dir/estimates.json" | sed -n 's/.*"median":{"confidence_interval":{[^}]*},"point_estimate":\([0-9.e+-]*\).*/\1/p')
   elems=$(tr -d '\n ' <"$dir/benchmark.json" | sed -n 's/.*"throughput":{"[A-Za-z]*":\([0-9]*\)}.*/\1/p')
   [ -n "$elems" ] || elems=1
   awk -v t="$ns" -v n="$elems" 'BEGIN { printf "%.3f", t / n }'

@@ -38,9 +38,6 @@ typedef struct {
 
 typedef struct { double cs, i1, w1, i2, w2, t1, t2, v1, v2; } co_final;
 
-/* the crate's clamp: by comparisons, NaN stays NaN */
-static inline double clampd(double x, double lo, double hi) { return x > hi ? hi : (x < lo ? lo : x); }
-
 /* SpeedController::step_with_voltage */
 static inline double pi_step(const co_params *c, double *integ, double ref, double w, double torque, double kff,
                              double extra) {

@@ -243,6 +243,9 @@ static inline peer_timing peer_time(peer_iter_fn f, void *ctx, double elements) 
     return r;
 }
 
+/* the crate's clamp (src/real.rs `clamp`): by comparisons, NaN stays NaN */
+static inline double clampd(double x, double lo, double hi) { return x > hi ? hi : (x < lo ? lo : x); }
+
 /* one line per kernel, tab-separated: name, flags, median ns per element, then details */
 static inline void peer_report(const char *name, peer_timing t, double checksum) {
     printf("%s\t%s\t%.3f\tmin=%.3f max=%.3f samples=%ld iters=%ld\tchecksum=%.17g\n", name,

@@ -306,28 +306,7 @@ impl<R: Read> LogReader<R> {
     /// naming the first missing column (an empty input lacks them all); [`LogErrorKind::Unparsable`] or [`LogErrorKind::Io`] if the
     /// header cannot be read.
     pub fn new(reader: R) -> Result<Self, LogError> {
-        let mut csv = csv::ReaderBuilder::new()
-            .trim(csv::Trim::All)
-            .from_reader(Tracked {
-                inner: reader,
-                last: None,
-                offset: 0,
-                line_feeds: VecDeque::new(),
-            });
-        let headers = csv.headers().cloned();
-        let line = record_line(&mut csv);
-        let headers = headers.map_err(|e| csv_error(&e, line, None))?;
-        if let Some(missing) = LogRow::REQUIRED
-            .iter()
-            .find(|name| !headers.iter().any(|h| h == **name))
-        {
-            return Err(LogError::at(
-                line,
-                Some(missing),
-                LogErrorKind::MissingColumn,
-            ));
-        }
-        Ok(Self::with_headers(csv, headers, None))
+        Self::open(reader, None)
     }
 
     /// A reader for a log whose speeds may come from its encoder counts: with the speed
@@ -375,6 +354,15 @@ impl<R: Read> LogReader<R> {
             }));
         }
         crate::error::positive(sample_time, "sample_time").map_err(refused)?;
+        // the sensors' expression, so a simulated log's speeds come back bit for bit
+        let per_count = 2.0 * core::f64::consts::PI / f64::from(counts_per_rev);
+        Self::open(reader, Some(per_count / sample_time))
+    }
+
+    /// Reads the header and checks its columns: the speeds are required unless
+    /// `per_count_per_s` (2π/(CPR·Ts)) is given and both count columns are there, in which
+    /// case the speeds come from the counts.
+    fn open(reader: R, per_count_per_s: Option<f64>) -> Result<Self, LogError> {
         let mut csv = csv::ReaderBuilder::new()
             .trim(csv::Trim::All)
             .from_reader(Tracked {
@@ -387,11 +375,12 @@ impl<R: Read> LogReader<R> {
         let line = record_line(&mut csv);
         let headers = headers.map_err(|e| csv_error(&e, line, None))?;
         let has = |name: &str| headers.iter().any(|h| h == name);
-        let speeds = LogRow::SPEEDS.iter().all(|n| has(n));
-        let counts = LogRow::COUNTS.iter().all(|n| has(n));
+        let from_counts = per_count_per_s.filter(|_| {
+            !LogRow::SPEEDS.iter().all(|n| has(n)) && LogRow::COUNTS.iter().all(|n| has(n))
+        });
         if let Some(missing) = LogRow::REQUIRED
             .iter()
-            .find(|name| !(has(name) || (counts && LogRow::SPEEDS.contains(*name))))
+            .find(|name| !(has(name) || (from_counts.is_some() && LogRow::SPEEDS.contains(*name))))
         {
             return Err(LogError::at(
                 line,
@@ -399,27 +388,16 @@ impl<R: Read> LogReader<R> {
                 LogErrorKind::MissingColumn,
             ));
         }
-        // the sensors' expression, so a simulated log's speeds come back bit for bit
-        let per_count = 2.0 * core::f64::consts::PI / f64::from(counts_per_rev);
-        let from_counts = (!speeds).then_some((per_count / sample_time, None));
-        Ok(Self::with_headers(csv, headers, from_counts))
-    }
-
-    fn with_headers(
-        csv: csv::Reader<Tracked<R>>,
-        headers: csv::StringRecord,
-        from_counts: Option<(f64, Option<[i64; 2]>)>,
-    ) -> Self {
-        Self {
+        Ok(Self {
             csv,
-            from_counts,
+            from_counts: from_counts.map(|k| (k, None)),
             headers,
             record: csv::StringRecord::new(),
             pending: None,
             failed: None,
             done: false,
             line: 1,
-        }
+        })
     }
 
     /// The line of the row last yielded (1 before the first).
