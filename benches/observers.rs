@@ -2,7 +2,9 @@
 //! run. Motor 1, Ts = 1e-4 s, G = 500 rad/s, ZOH low-pass (the C peer's kernel).
 //!
 //! - `*_seq`: one observer, 4096 dependent steps per iteration (latency-bound), per step;
-//! - `dob_bank_1024`: 1024 observers in lockstep over 4 cycled input rows, per observer-step.
+//! - `dob_bank_1024`: 1024 observers in lockstep over 4 cycled input rows, per observer-step;
+//! - with the `fma` feature, `dob_seq_*/fma_floor`: a chain of one fused multiply-add per step
+//!   (`y = a·y + u[k]`), the latency floor of any observer step on the machine at hand.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -62,6 +64,21 @@ fn raw<T: Real>(c: [T; 4], y: &mut T, i: &[T], w: &[T]) -> T {
         let jw = jg * w;
         yy = a * yy + b * (kt * i + jw);
         cs += yy - jw;
+    }
+    *y = yy;
+    cs
+}
+
+/// One fused multiply-add on the loop-carried chain per step, `y = a·y + u[k]`: what one
+/// observer step cannot beat on the machine at hand (one FMA's latency).
+#[cfg(feature = "fma")]
+#[inline(never)]
+fn fma_floor<T: Real>(a: T, y: &mut T, u: &[T]) -> T {
+    let mut yy = *y;
+    let mut cs = T::zero();
+    for &u in u {
+        yy = a.mul_add(yy, u);
+        cs += yy;
     }
     *y = yy;
     cs
@@ -138,6 +155,10 @@ fn bench_type<T: Real>(c: &mut Criterion, name: &str) {
     });
     g.bench_function("raw_scalar", |bch| {
         bch.iter(|| black_box(raw(black_box(coeffs), &mut y, black_box(&i), black_box(&w))))
+    });
+    #[cfg(feature = "fma")]
+    g.bench_function("fma_floor", |bch| {
+        bch.iter(|| black_box(fma_floor(black_box(a), &mut y, black_box(&i))))
     });
     g.finish();
 

@@ -28,7 +28,9 @@
 //!
 //! Modes, all with `sim::skid_steer_controller` (the platform's tuning with each wheel's
 //! load from the robot's mass, what `SkidScenario::platform` uses): without the algorithm
-//! (correction off), the paper's law, and the robust mode (`.robust()` of it). It prints one table (max|y|, final y,
+//! (correction off), the paper's law, the robust mode (`.robust()` of it), and the robust
+//! mode with the heading memory's slip lead through a lag of the slip estimate's own lag
+//! ("lagged lead", `HeadingParams::lead_lag` = `slip_lag`). It prints one table (max|y|, final y,
 //! whether the robot reached x = 3 m within the scenario's 30 s, the time, the reduction
 //! max|y| without / max|y| with, taken as 0 for a run that does not arrive, and the share of
 //! periods the torque controller was active) and the targets: the two-left-wheels case
@@ -71,19 +73,25 @@ const Y_CAP: f64 = 0.4;
 /// A mode: its name, whether the correction is on, the controller.
 type Mode = (&'static str, bool, DriveParams<f64>);
 
-fn modes<const N: usize>() -> [Mode; 3] {
+fn modes<const N: usize>() -> [Mode; 4] {
     let p = SkidScenario::<N>::platform().controller;
+    let mut lagged = p.robust();
+    if let Some(h) = lagged.heading.as_mut() {
+        h.lead_lag = h.slip_lag;
+    }
     [
         ("without", false, p),
         ("paper's law", true, p),
         ("robust", true, p.robust()),
+        ("lagged lead", true, lagged),
     ]
 }
 
-const COLOURS: [RGBColor; 3] = [
+const COLOURS: [RGBColor; 4] = [
     RGBColor(210, 40, 40),
     RGBColor(40, 70, 210),
     RGBColor(20, 150, 60),
+    RGBColor(230, 150, 20),
 ];
 
 /// One run, reduced to what the table and the paths figure need.
@@ -257,7 +265,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!(
         "targets: left wheels on sand reduced >= {TARGET_SIDE}x, front-left on sand >= {TARGET_WHEEL}x, cement max|y| <= without"
     );
-    for k in 1..3 {
+    for k in 1..4 {
         let mode = modes::<1>()[k].0;
         let check = |case: usize, target: f64| {
             let runs = &cases[case].robots[0].1;

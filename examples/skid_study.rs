@@ -34,7 +34,9 @@
 //!
 //! `--ideal-motors`, `--ideal-drivers` and `--ideal-sensors` take that part exactly (the
 //! datasheet, exact drivers, the default 16384 counts and 5 mA) instead of drawing it, every
-//! other draw unchanged: which error holds a mode back.
+//! other draw unchanged: which error holds a mode back. `--lead-lag` runs the robust mode
+//! with the heading memory's slip lead through a lag of the slip estimate's own lag
+//! (`HeadingParams::lead_lag` = `slip_lag`).
 
 use std::f64::consts::PI;
 use std::time::Instant;
@@ -144,8 +146,12 @@ fn in_every_mode<const N: usize, M: TerrainMap>(
     sc: SkidScenario<N>,
     map: &M,
     cement: Ground,
+    lead_lag: bool,
 ) -> Runs {
-    let robust = sc.controller.robust();
+    let mut robust = sc.controller.robust();
+    if let (true, Some(h)) = (lead_lag, robust.heading.as_mut()) {
+        h.lead_lag = h.slip_lag;
+    }
     let modes = [
         SkidScenario {
             correction: false,
@@ -169,7 +175,7 @@ fn in_every_mode<const N: usize, M: TerrainMap>(
 
 /// One case: the three layouts in every mode, with the true slip of its sand over the slip
 /// the robust mode's traction model assumes for it (at the sand's resistance), and its speed.
-fn run_case(k: u64, ideal: Ideal) -> ([Runs; 3], f64, f64) {
+fn run_case(k: u64, ideal: Ideal, lead_lag: bool) -> ([Runs; 3], f64, f64) {
     let mut d = Draw::new(k);
     let f = d.sand.rolling_resistance;
     let slip_ratio = d.sand.slip_for(f).unwrap_or(1.0) / Ground::SAND.slip_for(f).unwrap_or(1.0);
@@ -185,7 +191,7 @@ fn run_case(k: u64, ideal: Ideal) -> ([Runs; 3], f64, f64) {
     } else {
         Patch::right_strip(cement, sand, from, from + len)
     };
-    let side = in_every_mode(four, &strip, cement);
+    let side = in_every_mode(four, &strip, cement, lead_lag);
     // one wheel: patches as long as the wheelbase, a wheelbase apart
     let four = d.scenario::<2>(ideal);
     let wheelbase = four.robot.axle_x[0] - four.robot.axle_x[1];
@@ -209,6 +215,7 @@ fn run_case(k: u64, ideal: Ideal) -> ([Runs; 3], f64, f64) {
             patches,
         },
         cement,
+        lead_lag,
     );
     // diagonal: a six-wheel robot across a band
     let six = d.scenario::<3>(ideal);
@@ -224,6 +231,7 @@ fn run_case(k: u64, ideal: Ideal) -> ([Runs; 3], f64, f64) {
             patches: vec![band],
         },
         cement,
+        lead_lag,
     );
     ([side, one, diagonal], slip_ratio, speed)
 }
@@ -233,7 +241,12 @@ fn main() {
         "skid_study",
         200,
         0,
-        &["--ideal-motors", "--ideal-drivers", "--ideal-sensors"],
+        &[
+            "--ideal-motors",
+            "--ideal-drivers",
+            "--ideal-sensors",
+            "--lead-lag",
+        ],
     );
     let ideal = Ideal {
         motors: given[0],
@@ -248,10 +261,13 @@ fn main() {
     if !exact.is_empty() {
         println!("exact (not drawn): {}", exact.join(", "));
     }
+    if given[3] {
+        println!("robust mode: the slip's lead through a lag of slip_lag (--lead-lag)");
+    }
     let t = Instant::now();
     let all: Vec<([Runs; 3], f64, f64)> = (first..first + cases)
         .into_par_iter()
-        .map(|k| run_case(k, ideal))
+        .map(|k| run_case(k, ideal, given[3]))
         .collect();
     let out: Vec<[Runs; 3]> = all.iter().map(|c| c.0).collect();
     let runs = cases * 3 * 3 * 2;

@@ -9,7 +9,17 @@ use terrain_observer::{DriveController, DriveInput, DriveParams, SkidSteerInput}
 /// max|y| and arrival of the robot with `N` axles over `map`: without the algorithm, with the
 /// paper's law, and in the robust mode.
 fn three_modes<const N: usize, M: TerrainMap>(map: &M) -> [(f64, bool); 3] {
+    let [none, paper, robust, _] = four_modes::<N, M>(map);
+    [none, paper, robust]
+}
+
+/// [`three_modes`] and the robust mode with the slip's lead through a lag of `slip_lag`.
+fn four_modes<const N: usize, M: TerrainMap>(map: &M) -> [(f64, bool); 4] {
     let sc = SkidScenario::<N>::platform();
+    let mut lagged = sc.controller.robust();
+    if let Some(h) = lagged.heading.as_mut() {
+        h.lead_lag = h.slip_lag;
+    }
     [
         SkidScenario {
             correction: false,
@@ -18,6 +28,10 @@ fn three_modes<const N: usize, M: TerrainMap>(map: &M) -> [(f64, bool); 3] {
         sc,
         SkidScenario {
             controller: sc.controller.robust(),
+            ..sc
+        },
+        SkidScenario {
+            controller: lagged,
             ..sc
         },
     ]
@@ -43,16 +57,20 @@ fn one_wheel_at_a_time() -> Patches {
 
 #[test]
 fn the_robust_mode_reduces_the_four_wheel_drifts_and_the_paper_law_runs_away() {
-    let [none, paper, robust] =
-        three_modes::<2, _>(&Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.8, 2.3));
+    let [none, paper, robust, lagged] =
+        four_modes::<2, _>(&Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.8, 2.3));
     // both left wheels on sand: the robot turns toward it without the algorithm
     assert!(none.0 > 0.2 && none.1, "{none:?}");
     assert!(robust.1 && none.0 / robust.0 > 5.0, "{robust:?}");
+    // with the lagged lead the exit from the sand no longer turns it: the example's 10x
+    assert!(lagged.1 && none.0 / lagged.0 >= 10.0, "{none:?} {lagged:?}");
     // the paper's law takes its own turn's scrub for terrain and never arrives
     assert!(!paper.1 && paper.0 > 0.5, "{paper:?}");
 
-    let [none, _, robust] = three_modes::<2, _>(&one_wheel_at_a_time());
-    assert!(robust.1 && none.0 / robust.0 > 5.0, "{none:?} {robust:?}");
+    // one left wheel on sand at a time: at least the 5x of the example's target, both ways
+    let [none, _, robust, lagged] = four_modes::<2, _>(&one_wheel_at_a_time());
+    assert!(robust.1 && none.0 / robust.0 >= 5.0, "{none:?} {robust:?}");
+    assert!(lagged.1 && none.0 / lagged.0 >= 5.0, "{none:?} {lagged:?}");
 }
 
 #[test]

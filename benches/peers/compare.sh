@@ -32,9 +32,10 @@ median() {
   [ -n "$elems" ] || elems=1
   awk -v t="$ns" -v n="$elems" 'BEGIN { printf "%.3f", t / n }'
 }
-# the C median at -O3 of a kernel, in ns
+# the C median at -O3 of a kernel, in ns (a third argument picks another build: native)
 cmedian() {
-  awk -F'\t' -v k="$1" '$1 == k && $2 == "-O3" { print $3; exit }' "$target/peers/${2}_x86_64.txt"
+  local build=${3:-x86_64}
+  awk -F'\t' -v k="$1" '$1 == k { print $3; exit }' "$target/peers/${2}_${build}.txt"
 }
 ratio() { awk -v a="$1" -v b="$2" 'BEGIN { if (a == "-" || b == "" || b == 0) print "-"; else printf "%.2fx", a / b }'; }
 
@@ -53,4 +54,16 @@ row "RollingTorqueObserver f64" rtob_seq_f64/library rtob_seq_f64/raw_scalar rto
 row "bank of 1024, per lane f64" dob_bank_1024_f64/library dob_bank_1024_f64/raw_scalar dob_bank_1024_f64 kernels
 row "composed loop f64" composed_loop_10k/crate_types composed_loop_10k/raw_scalar composed_loop_f64 composed
 row "composed loop, one check" composed_loop_10k/crate_types_one_check composed_loop_10k/raw_scalar composed_loop_f64 composed
+# with --features fma (and RUSTFLAGS="-C target-cpu=native"): the observer step beside a bare
+# chain of one fused multiply-add per step, the latency floor, and C's fused form (-march=native)
+if [ -f "$crit/dob_seq_f64/fma_floor/new/estimates.json" ]; then
+  echo "== fma: one observer step against one fused multiply-add's latency (the floor)"
+  printf '%-28s %10s %10s %10s %10s %10s %10s\n' kernel library floor "C fused" "C floor" "lib/floor" "C/C floor"
+  lib=$(median dob_seq_f64/library)
+  floor=$(median dob_seq_f64/fma_floor)
+  c=$(cmedian dob_seq_ay_f64 kernels native)
+  cfloor=$(cmedian fma_floor_f64 kernels native)
+  printf '%-28s %10s %10s %10s %10s %10s %10s\n' "DisturbanceObserver f64" "$lib" "$floor" "${c:--}" "${cfloor:--}" \
+    "$(ratio "$lib" "$floor")" "$(ratio "$c" "$cfloor")"
+fi
 echo "(the C table with every build: $target/compare_peers.txt; cargo's output: $target/compare_cargo.txt)"

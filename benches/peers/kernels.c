@@ -3,6 +3,7 @@
  *   motor_step_f64     benches/motor.rs      group motor_step_f64 (library, raw_scalar)
  *   dob_seq_f64        benches/observers.rs  group dob_seq_f64
  *   dob_seq_ay_f64     the same recurrence in the association a*y + b0*u (no Rust bench)
+ *   fma_floor_f64      benches/observers.rs  dob_seq_f64/fma_floor (`--features fma`)
  *   rtob_seq_f64       benches/observers.rs  group rtob_seq_f64
  *   dob_bank_1024_f64  benches/observers.rs  group dob_bank_1024_f64
  *
@@ -104,6 +105,22 @@ PEER_NOINLINE static double dob_seq_ay(dob_ctx *c) {
     return cs;
 }
 static double dob_ay_iter(void *c) { return dob_seq_ay((dob_ctx *)c); }
+
+/* One fused multiply-add on the loop-carried chain per step, y = fma(a, y, i[k]): the latency
+ * floor of any observer step where the target has FMA (the -march=native build; elsewhere
+ * fma() is a library call). Not an observer: the yardstick of one. */
+PEER_NOINLINE static double fma_floor(dob_ctx *c) {
+    const double a = -c->na;
+    const double *restrict i = c->i;
+    double y = c->y, cs = 0.0;
+    for (unsigned k = 0; k < PEER_BUF; k++) {
+        y = fma(a, y, i[k]);
+        cs += y;
+    }
+    c->y = y;
+    return cs;
+}
+static double fma_floor_iter(void *c) { return fma_floor((dob_ctx *)c); }
 
 PEER_NOINLINE static double rtob_seq(dob_ctx *c) {
     const double na = c->na, b0 = c->b0, kt = c->kt, jg = c->jg, bv = c->bv;
@@ -248,6 +265,8 @@ int main(int argc, char **argv) {
     peer_report("dob_seq_f64", peer_time(dob_iter, &dc, PEER_BUF), cs_dob);
     peer_report("dob_seq_ay_f64", peer_time(dob_ay_iter, &dc, PEER_BUF), cs_dob_ay);
     peer_report("rtob_seq_f64", peer_time(rtob_iter, &dc, PEER_BUF), cs_rtob);
+    const double cs_floor = dob_check(&dc, fma_floor);
+    peer_report("fma_floor_f64", peer_time(fma_floor_iter, &dc, PEER_BUF), cs_floor);
     peer_report("dob_bank_1024_f64", peer_time(bank_iter, &bc, (double)ROWS * LANES), cs_bank);
     free(v); free(tl); free(cur); free(spd); free(bc.block);
     return 0;

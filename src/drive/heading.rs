@@ -14,7 +14,12 @@
 //!                   difference filter's 1/G_d; a cascade of first-order lags delays the
 //!                   integral of a step by the sum of their time constants), so the
 //!                   heading it takes away is read with that lag undone (1 + τ_s s on the
-//!                   integral): ψ̂_s = ψ̂ − τ_s · r/(2 n L) · (ω_R ŝ_R − ω_L ŝ_L)
+//!                   integral): ψ̂_s = ψ̂ + λ,  λ = −τ_s · r/(2 n L) · (ω_R ŝ_R − ω_L ŝ_L)
+//!                   optionally through a lag τ_λ (`lead_lag`, backward Euler):
+//!                   λ_f[k] = λ_f[k−1] + Ts/(τ_λ + Ts) · (λ[k] − λ_f[k−1]),  ψ̂_s = ψ̂ + λ_f
+//!                   (a step of ŝ that did not come through the lag, such as a switch
+//!                    between two slip models, then reaches ψ̂_s as a ramp instead of a jump;
+//!                    once ŝ has settled λ_f = λ; the onset of real slip reaches ψ̂_s later too)
 //! reference:        ψ*[k] = ψ*[k−1] + Ts · ψ̇*
 //! error:            e = ψ̂_s − ψ*,   E[k] = E[k−1] + Ts · e      (E·v is the lateral offset)
 //! yaw-rate command: ψ̇_c = clamp(−2ζω_h e − ω_h² E, ±ψ̇_max)   (PI; E frozen while clamped)
@@ -61,6 +66,8 @@ pub struct HeadingParams<T> {
     /// The lag τ_s of the slip estimate (the observers' 1/G, plus 1/G_d of the difference
     /// filter when the estimate comes through it), s.
     pub slip_lag: T,
+    /// The lag τ_λ the slip's lead passes through, s (0: none).
+    pub lead_lag: T,
 }
 
 impl<T: Real> HeadingParams<T> {
@@ -76,6 +83,7 @@ impl<T: Real> HeadingParams<T> {
         non_negative(self.yaw_rate_limit, "yaw_rate_limit")?;
         positive(self.speed_loop_lag, "speed_loop_lag")?;
         non_negative(self.slip_lag, "slip_lag")?;
+        non_negative(self.lead_lag, "lead_lag")?;
         let m = positive(self.voltage_margin, "voltage_margin")?;
         within(m, T::zero(), T::one(), "voltage_margin", "in (0, 1]")?;
         Ok(())
@@ -123,7 +131,7 @@ pub struct HeadingState<T> {
 ///
 /// ```
 /// use terrain_observer::{Geometry, HeadingHold, HeadingParams};
-/// let p = HeadingParams { bandwidth: 3.0_f64, damping: 1.0, yaw_rate_limit: 1.0, speed_loop_lag: 0.05, voltage_margin: 0.95, slip_lag: 0.1 };
+/// let p = HeadingParams { bandwidth: 3.0_f64, damping: 1.0, yaw_rate_limit: 1.0, speed_loop_lag: 0.05, voltage_margin: 0.95, slip_lag: 0.1, lead_lag: 0.0 };
 /// let mut h = HeadingHold::new(p, &Geometry::platform(), 1e-3)?;
 /// // the right wheel runs 1 rad/s faster for 0.1 s: the robot turned left by
 /// // r/(2nL)·1·0.1 = 0.0025 rad, and the loop asks to turn right
@@ -145,8 +153,12 @@ pub struct HeadingHold<T> {
     ki: T,
     lag: LowPass<T>,
     heading: T,
-    /// −τ_s · r/(2nL) · (ω_R ŝ_R − ω_L ŝ_L) of the last period
+    /// λ_f: −τ_s · r/(2nL) · (ω_R ŝ_R − ω_L ŝ_L) of the last period, through the lead's lag
     lead: T,
+    /// Ts / (τ_λ + Ts)
+    lead_alpha: T,
+    /// whether the lead passes through its lag (τ_λ > 0)
+    lead_lagged: bool,
     reference: T,
     integral: T,
 }
@@ -188,6 +200,8 @@ impl<T: Real> HeadingHold<T> {
             .map_err(|e| e.renamed("cutoff", "speed_loop_lag"))?,
             heading: T::zero(),
             lead: T::zero(),
+            lead_alpha: ts / (params.lead_lag + ts),
+            lead_lagged: params.lead_lag > T::zero(),
             reference: T::zero(),
             integral: T::zero(),
         })
@@ -250,6 +264,11 @@ impl<T: Real> HeadingHold<T> {
         let contact = [speed[0] - speed[0] * slip[0], speed[1] - speed[1] * slip[1]];
         let heading = self.heading + self.heading_per_speed * ((contact[1] - contact[0]) - d);
         let lead = -self.lead_per_speed * (speed[1] * slip[1] - speed[0] * slip[0]);
+        let lead = if self.lead_lagged {
+            self.lead + self.lead_alpha * (lead - self.lead)
+        } else {
+            lead
+        };
         // inactive, the reference follows the heading: the loop resumes without a bump
         let reference = if active {
             self.reference + self.sample_time * yaw_rate_reference
@@ -311,5 +330,76 @@ impl<T: Real> HeadingHold<T> {
     /// The settings.
     pub fn params(&self) -> &HeadingParams<T> {
         &self.params
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn params<T: Real>(lead_lag: f64) -> HeadingParams<T> {
+        HeadingParams {
+            bandwidth: c(3.0),
+            damping: c(1.0),
+            yaw_rate_limit: c(1.0),
+            speed_loop_lag: c(0.05),
+            voltage_margin: c(0.95),
+            slip_lag: c(0.3),
+            lead_lag: c(lead_lag),
+        }
+    }
+
+    /// Runs `h` for `n` periods at 60 rad/s with a slip estimate of 0.1 on the left wheel
+    /// from the first period, and returns the last output.
+    fn run<T: Real>(h: &mut HeadingHold<T>, n: usize) -> HeadingOutput<T> {
+        let mut out = HeadingOutput::default();
+        for _ in 0..n {
+            out = h
+                .step(
+                    T::zero(),
+                    [c(60.0), c(60.0)],
+                    [c(0.1), T::zero()],
+                    T::zero(),
+                    true,
+                )
+                .unwrap();
+        }
+        out
+    }
+
+    fn a_lagged_lead_ramps_to_the_unlagged_lead_body<T: Real>() {
+        let g = Geometry::<T>::platform();
+        let ts: T = c(1e-3);
+        let mut plain = HeadingHold::new(params::<T>(0.0), &g, ts).unwrap();
+        let mut lagged = HeadingHold::new(params::<T>(0.3), &g, ts).unwrap();
+        // λ = τ_s r/(2nL) ω ŝ = 0.3 · 0.025 · 60 · 0.1 = 0.045 rad at once without the lag,
+        // and Ts/(τ_λ + Ts) of it in the first period with the lag
+        let (first_plain, first_lagged) = (run(&mut plain, 1), run(&mut lagged, 1));
+        let lead: T = c(0.045);
+        approx::assert_relative_eq!(first_plain.lead, lead, max_relative = c(1e-5));
+        approx::assert_relative_eq!(
+            first_lagged.lead,
+            lead * ts / (c::<T>(0.3) + ts),
+            max_relative = c(1e-5)
+        );
+        // 5 s on (about 17 lags), the same lead
+        let (end_plain, end_lagged) = (run(&mut plain, 5000), run(&mut lagged, 5000));
+        approx::assert_relative_eq!(end_lagged.lead, end_plain.lead, max_relative = c(1e-4));
+    }
+
+    #[test]
+    fn a_lagged_lead_ramps_to_the_unlagged_lead() {
+        a_lagged_lead_ramps_to_the_unlagged_lead_body::<f32>();
+        a_lagged_lead_ramps_to_the_unlagged_lead_body::<f64>();
+    }
+
+    #[test]
+    fn a_negative_or_nan_lead_lag_is_refused_by_name() {
+        for bad in [-0.1, f64::NAN] {
+            let mut p = params::<f64>(0.0);
+            p.lead_lag = bad;
+            let e = HeadingHold::new(p, &Geometry::platform(), 1e-3).unwrap_err();
+            assert!(e.to_string().contains("lead_lag"), "{e}");
+        }
     }
 }

@@ -282,7 +282,8 @@ impl<T: Real> DriveParams<T> {
 
     /// The heading loop's defaults: ω_h = 3 rad/s, ζ = 1, |ψ̇_c| ≤ 1 rad/s, speed-loop lag
     /// 50 ms, references scaled together above 95 % of a wheel's voltage limit, the slip
-    /// estimate's lag that of the observers and the difference filter, 1/G + 1/G_d.
+    /// estimate's lag that of the observers and the difference filter, 1/G + 1/G_d, and no
+    /// lag on the slip's lead.
     pub fn heading_default(&self) -> HeadingParams<T> {
         HeadingParams {
             bandwidth: c(3.0),
@@ -292,6 +293,7 @@ impl<T: Real> DriveParams<T> {
             voltage_margin: c(0.95),
             slip_lag: T::one() / self.observer.cutoff
                 + T::one() / self.baseline_default().difference_cutoff,
+            lead_lag: T::zero(),
         }
     }
 
