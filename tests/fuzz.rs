@@ -11,10 +11,10 @@ use proptest::test_runner::{Config, RngSeed};
 use terrain_observer::{
     BaselineLearner, BaselineParams, Discretisation, DisturbanceObserver, DisturbanceObserverBank,
     DriveController, DriveInput, DriveParams, Error, ErrorMode, FaultDetector, FaultParams,
-    FaultSample, Friction, HeadingHold, LowPass, Motor, MotorParams, ObserverParams, OnePole, Real,
-    Rls, RlsParams, RollingTorqueObserver, Side, SpeedController, SpeedParams, TerrainEstimator,
-    TerrainParams, TorqueDiffController, TorqueDiffParams, TorquePdController, TorquePdParams,
-    Wheel,
+    FaultSample, Friction, HeadingHold, HeadingParams, LowPass, Motor, MotorParams, ObserverParams,
+    OnePole, Real, Rls, RlsParams, RollingTorqueObserver, Side, SpeedController, SpeedParams,
+    TerrainEstimator, TerrainParams, TorqueDiffController, TorqueDiffParams, TorquePdController,
+    TorquePdParams, Wheel,
 };
 
 fn config() -> Config {
@@ -382,7 +382,12 @@ fn robust_steps<T: Real>(samples: &[[T; 7]]) -> Result<(), TestCaseError> {
         .unwrap()
     };
     let mut baselines = [learner(bp), learner(ready)];
-    let mut heading = HeadingHold::new(dp.heading_default(), &dp.geometry, dp.sample_time).unwrap();
+    // the heading loop alone with its slip lead lagged (the drives run it unlagged)
+    let lagged = HeadingParams {
+        lead_lag: dp.heading_default().slip_lag,
+        ..dp.heading_default()
+    };
+    let mut heading = HeadingHold::new(lagged, &dp.geometry, dp.sample_time).unwrap();
     let mut rls = [
         Rls::<T, 3>::new(bp.rls).unwrap(),
         Rls::<T, 3>::new(RlsParams {
