@@ -75,6 +75,7 @@ pub mod heading;
 pub mod params;
 pub mod presets;
 pub mod slip;
+pub mod slope;
 
 use crate::drive::baseline::{BaselineLearner, BaselineOutput, BaselinePhase, BaselineState};
 use crate::drive::calibration::{CalibrationState, OffsetCalibration};

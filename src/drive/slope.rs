@@ -1,0 +1,944 @@
+//! The traction slope of one wheel measured online from a speed dither (beyond the paper), so
+//! that its slip is read off the ground it is on instead of an assumed traction curve.
+//!
+//! Two tones are added to the wheel's speed reference, and the wheel's reaction torque (the
+//! rolling torque observer's T̂) and its encoder speed are demodulated at both over a window
+//! (a lock-in with a Hann window). At a tone Ω the traction answers the rim speed through the
+//! contact and the body:
+//!
+//! ```text
+//! contact:   F = N μ(s),  s = 1 − v/(r ω_w)
+//!            δF = N μ'(s)(1 − s) (δω_w/ω_w − δv/v)                    (small signals)
+//! body:      δv = δF / (jΩ m_e)        m_e: the mass the contact drives (kg)
+//! at the motor shaft (T = r F / n, ω = n ω_w):
+//!            H(jΩ) = δT/δω = k · jΩM / (k + jΩM)
+//!            k = (r/n) N μ'(s)(1 − s) / ω       (N·m·s/rad: the contact's stiffness)
+//!            M = m_e r² (1 − s) / n²            (kg·m²: the body reflected to the motor)
+//!            Re H = k (ΩM)² / (k² + (ΩM)²),   i.e.  1 / Re H = 1/k + (k/M²) / Ω²
+//! ```
+//!
+//! Only the real part is used: the imaginary part holds the motor's inertia, which the
+//! observer removes with its nominal J_n, and a J off by a few percent is as large as the
+//! contact's whole response. The measured ratio is corrected for the observer's Q-filter, its
+//! discrete derivative and the half-sample lag of a speed counted over a period:
+//!
+//! ```text
+//! lock-in:   X_i = Σ_k h_k x[k] e^(−jΩ_i k Ts)      h_k = ½ − ½ cos(2π k/K), K samples a window
+//!            S ← λ S + X at each window's end        (the windows so far, weighted by λ per window)
+//! measured:  Ĥ_i = S_T,i / (Q(z_i) S_W,i)            z_i = e^(jΩ_i Ts), Q: the observer's filter
+//! corrected: H_i = (Ĥ_i + B_n + J_n D(z_i)) · P(z_i) − B_n − jΩ_i J_n
+//!            D = G (1 − Q)/Q  (the observer's derivative),  P = (1 − z⁻¹)/(jΩ Ts)  (ω[k] =
+//!            (θ[k] − θ[k−1])/Ts, the speed counted over the last period)
+//! fit:       two tones, R_i = Re H_i:
+//!            free (no mass given):  1/R_i = a + b/Ω_i²  through both points, k = 1/a, M = √(k/b)
+//!            with m_e given:        k minimises Σ_i (R_i − k q_i/(k² + q_i))², q_i = (Ω_i M)²,
+//!                                   against k = ∞ (R = 0: firm), M = m_e r² (1 − ŝ)/n²
+//!                                   with the slip ŝ of the previous pass
+//! slope:     D̂ = μ'(s)(1 − s) = k ω̄ n / (r N)        (ω̄: the window's mean speed)
+//! ```
+//!
+//! With the exponential curve μ(s) = c1 (1 − e^(−c2 s)), μ' = c2 (c1 − μ), so the measured
+//! slope and the wheel's traction level μ (its resistance, from the torque) give the slip
+//! without c2 (see [`slip_from_slope`]): only the peak c1 is assumed, and it matters much less.
+//!
+//! A firm contact is far stiffer than the body is heavy at the tones (k ≫ ΩM): its real
+//! response falls as (ΩM)²/k, and the fit finds a large k (a slip near 0) or, where k = ∞
+//! fits as well, none: the verdict is then [`SlopeVerdict::Firm`]. The free fit needs both responses positive and rising with Ω;
+//! where they are not (too little signal), the verdict is [`SlopeVerdict::Unresolved`].
+//!
+//! What it assumes: the wheel's ground and speed do not change over the window, the other
+//! wheel holds the body (the one-mass picture; `contact_mass` is the mass the contact drives,
+//! for a two-wheel robot pivoting about its other wheel (I + m L²)/(2L)²), the motor's
+//! nominal B_n is right (an error ΔB adds to Re H directly), and the speed loop lets the
+//! tones through (a PI with kp V/(rad/s) passes about kp·amplitude volts at the tones: keep
+//! that within the voltage headroom; [`SlopeInput::gain`] scales the dither).
+
+use crate::drive::params::ObserverTuning;
+use crate::error::{Error, finite, positive, within};
+use crate::geometry::Wheel;
+use crate::motor::MotorParams;
+use crate::observer::lowpass::LowPass;
+use crate::real::{Real, c, clamp, samples};
+
+/// A complex number (private arithmetic of the lock-in).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct Cx<T> {
+    re: T,
+    im: T,
+}
+
+impl<T: Real> Cx<T> {
+    fn new(re: T, im: T) -> Self {
+        Self { re, im }
+    }
+    fn add(self, o: Self) -> Self {
+        Self::new(self.re + o.re, self.im + o.im)
+    }
+    fn sub(self, o: Self) -> Self {
+        Self::new(self.re - o.re, self.im - o.im)
+    }
+    fn mul(self, o: Self) -> Self {
+        Self::new(
+            self.re * o.re - self.im * o.im,
+            self.re * o.im + self.im * o.re,
+        )
+    }
+    fn div(self, o: Self) -> Self {
+        let d = o.re * o.re + o.im * o.im;
+        Self::new(
+            (self.re * o.re + self.im * o.im) / d,
+            (self.im * o.re - self.re * o.im) / d,
+        )
+    }
+    fn scale(self, s: T) -> Self {
+        Self::new(self.re * s, self.im * s)
+    }
+    fn abs(self) -> T {
+        (self.re * self.re + self.im * self.im).sqrt()
+    }
+}
+
+/// The slip at which the exponential curve with peak `peak` (c1) has traction `mu` and
+/// slope `slope` = μ'(s)(1 − s), capped at `max_slip`:
+///
+/// ```text
+/// μ = c1 (1 − e^(−c2 s)),  μ' = c2 (c1 − μ)   ⇒   c2 = D / ((c1 − μ)(1 − s)),  s = −ln(1 − μ/c1)/c2
+/// ⇒  s = A / (1 + A),   A = −ln(1 − μ/c1) (c1 − μ) / D
+/// ```
+///
+/// `max_slip` where μ ≥ c1 or D ≤ 0; 0 for μ ≤ 0.
+///
+/// ```
+/// use terrain_observer::drive::slope::slip_from_slope;
+/// // sand c1 = 0.56, c2 = 4 at μ = 0.25: s = 0.1478, D = 4 (0.56 − 0.25)(1 − s) = 1.0567
+/// let s = slip_from_slope(0.25_f64, 1.0567, 0.56, 0.9);
+/// approx::assert_relative_eq!(s, 0.1478, max_relative = 1e-3);
+/// ```
+pub fn slip_from_slope<T: Real>(mu: T, slope: T, peak: T, max_slip: T) -> T {
+    if mu <= T::zero() {
+        return T::zero();
+    }
+    let x = mu / peak;
+    if x >= T::one() || slope <= T::zero() {
+        return max_slip;
+    }
+    let a = -(T::one() - x).ln() * (peak - mu) / slope;
+    clamp(a / (T::one() + a), T::zero(), max_slip)
+}
+
+/// Settings of the slope estimator (see the [module docs](self)).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct SlopeParams<T> {
+    /// Sample time Ts, s.
+    pub sample_time: T,
+    /// The two tones f1 < f2, Hz.
+    pub frequencies: [T; 2],
+    /// Each tone's amplitude on the speed reference, motor rad/s.
+    pub amplitude: T,
+    /// The lock-in window, s: at least two periods of f1 and of f2 − f1.
+    pub window: T,
+    /// The dither's ramp-in before the first window, s (≥ 0).
+    pub settle: T,
+    /// The weight λ in (0, 1] of the earlier windows' sums at each window's end (1: every
+    /// window since the start counts alike, so the estimate sharpens while the ground stays).
+    pub forgetting: T,
+    /// The wheel (radius, gear ratio, normal load).
+    pub wheel: Wheel<T>,
+    /// The wheel's nominal motor (the observer's J_n and B_n).
+    pub motor: MotorParams<T>,
+    /// The rolling torque observer's tuning (its Q-filter).
+    pub observer: ObserverTuning<T>,
+    /// The mass the contact drives m_e, kg, for the fit with a known mass; `None`: the mass
+    /// is fitted too.
+    pub contact_mass: Option<T>,
+}
+
+impl<T: Real> SlopeParams<T> {
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] or [`Error::NonPositive`] naming `"sample_time"`,
+    /// `"frequencies"`, `"amplitude"`, `"window"`, `"forgetting"` or `"contact_mass"`;
+    /// [`Error::Negative`] naming `"settle"`; [`Error::OutOfRange`] naming `"frequencies"`
+    /// (not f1 < f2 < 1/(4 Ts)), `"window"` (shorter than two periods of f1 and of f2 − f1)
+    /// or `"forgetting"` (above 1); the wheel's, the
+    /// motor's and the observer tuning's errors.
+    pub fn validate(&self) -> Result<(), Error> {
+        let ts = positive(self.sample_time, "sample_time")?;
+        let f1 = positive(self.frequencies[0], "frequencies")?;
+        let f2 = positive(self.frequencies[1], "frequencies")?;
+        within(
+            f2,
+            f1,
+            c::<T>(0.25) / ts,
+            "frequencies",
+            "f1 < f2 < 1/(4 Ts)",
+        )?;
+        if f2 <= f1 {
+            return Err(Error::OutOfRange {
+                name: "frequencies",
+                expected: "f1 < f2 < 1/(4 Ts)",
+            });
+        }
+        positive(self.amplitude, "amplitude")?;
+        let w = positive(self.window, "window")?;
+        let two: T = c(2.0);
+        if w * f1 < two || w * (f2 - f1) < two {
+            return Err(Error::OutOfRange {
+                name: "window",
+                expected: "at least two periods of f1 and of f2 − f1",
+            });
+        }
+        crate::error::non_negative(self.settle, "settle")?;
+        let l = positive(self.forgetting, "forgetting")?;
+        if l > T::one() {
+            return Err(Error::OutOfRange {
+                name: "forgetting",
+                expected: "in (0, 1]",
+            });
+        }
+        self.wheel.validate()?;
+        self.motor.validate()?;
+        self.observer.validate()?;
+        if let Some(m) = self.contact_mass {
+            positive(m, "contact_mass")?;
+        }
+        Ok(())
+    }
+}
+
+/// What a window found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SlopeVerdict {
+    /// A finite stiffness: [`SlopeEstimate::slope`] holds it.
+    Measured,
+    /// Stiffer than the tones resolve: firm ground (slip ≈ 0).
+    Firm,
+    /// Too little signal for the fit (no window yet, or responses that do not fit the model).
+    #[default]
+    Unresolved,
+}
+
+/// One window's result, with its intermediate terms.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SlopeEstimate<T> {
+    /// The corrected response H_i = δT/δω at each tone, (real, imaginary), N·m·s/rad.
+    pub response: [[T; 2]; 2],
+    /// The speed's amplitude at each tone |W_i|, motor rad/s.
+    pub speed_amplitude: [T; 2],
+    /// The window's mean speed ω̄ (Hann-weighted), motor rad/s.
+    pub speed: T,
+    /// The window's mean reaction torque (Hann-weighted), N·m at the motor.
+    pub torque: T,
+    /// The contact's stiffness k, N·m·s/rad (0 unless measured).
+    pub stiffness: T,
+    /// The reflected body M, kg·m² (fitted, or from `contact_mass`; 0 if not resolved).
+    pub reflected_mass: T,
+    /// The traction slope D̂ = μ'(s)(1 − s) (0 unless measured).
+    pub slope: T,
+    /// What the window found.
+    pub verdict: SlopeVerdict,
+}
+
+impl<T: Real> SlopeEstimate<T> {
+    /// The slip for traction level `mu` on a curve with peak `peak` (c1), capped at
+    /// `max_slip` ([`slip_from_slope`]): 0 on firm ground, `None` if not resolved.
+    pub fn slip(&self, mu: T, peak: T, max_slip: T) -> Option<T> {
+        match self.verdict {
+            SlopeVerdict::Measured => Some(slip_from_slope(mu, self.slope, peak, max_slip)),
+            SlopeVerdict::Firm => Some(T::zero()),
+            SlopeVerdict::Unresolved => None,
+        }
+    }
+}
+
+/// One period's measurements of the dithered wheel.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SlopeInput<T> {
+    /// The wheel's reaction torque T̂ (the rolling torque observer's), N·m at the motor.
+    pub torque: T,
+    /// The wheel's encoder speed, motor rad/s.
+    pub speed: T,
+    /// The dither's gain in [0, 1] (clamped), e.g. to keep within the voltage headroom.
+    pub gain: T,
+}
+
+/// One period's output.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SlopeOutput<T> {
+    /// The dither to add to the wheel's speed reference this period, motor rad/s.
+    pub dither: T,
+    /// Whether a window ended this period (then `estimate` is new).
+    pub finished: bool,
+    /// The last finished window's result (`Unresolved` before the first).
+    pub estimate: SlopeEstimate<T>,
+}
+
+/// Per tone, what does not change: the rotation per sample and the corrections.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct ToneConst<T> {
+    /// e^(jΩ Ts)
+    step: Cx<T>,
+    /// Ω, rad/s
+    omega: T,
+    /// Q(z)
+    q: Cx<T>,
+    /// B_n + J_n D(z)
+    observer_terms: Cx<T>,
+    /// P(z) = (1 − z⁻¹)/(jΩ Ts)
+    counted: Cx<T>,
+    /// B_n + jΩ J_n
+    plant_terms: Cx<T>,
+}
+
+/// The running state.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct SlopeRun<T> {
+    /// samples since the start
+    k: u32,
+    /// the tones' phasors e^(jΩ k Ts)
+    phase: [Cx<T>; 2],
+    /// the window's phasor e^(j 2π n/K), n samples into the window
+    window_phase: Cx<T>,
+    /// this window's Σ h T̂ e^(−jθ), Σ h ω e^(−jθ) per tone; Σ h, Σ h T̂, Σ h ω
+    window: Sums<T>,
+    /// samples into the window
+    n: u32,
+    /// the sums of the finished windows, weighted by λ per window
+    total: Sums<T>,
+    estimate: SlopeEstimate<T>,
+}
+
+/// A window's lock-in sums (or the weighted total of several).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct Sums<T> {
+    torque: [Cx<T>; 2],
+    speed: [Cx<T>; 2],
+    weight: T,
+    torque_mean: T,
+    speed_mean: T,
+}
+
+impl<T: Real> Sums<T> {
+    /// λ·self + other
+    fn blend(self, lambda: T, other: &Sums<T>) -> Self {
+        let mix = |a: Cx<T>, b: Cx<T>| a.scale(lambda).add(b);
+        Self {
+            torque: [
+                mix(self.torque[0], other.torque[0]),
+                mix(self.torque[1], other.torque[1]),
+            ],
+            speed: [
+                mix(self.speed[0], other.speed[0]),
+                mix(self.speed[1], other.speed[1]),
+            ],
+            weight: self.weight * lambda + other.weight,
+            torque_mean: self.torque_mean * lambda + other.torque_mean,
+            speed_mean: self.speed_mean * lambda + other.speed_mean,
+        }
+    }
+}
+
+/// The slope estimator of one wheel (see the [module docs](self)).
+///
+/// ```
+/// use terrain_observer::drive::slope::{SlopeEstimator, SlopeInput, SlopeParams, SlopeVerdict};
+/// use terrain_observer::{DriveParams, Wheel};
+/// let d = DriveParams::<f64>::platform_default();
+/// let p = SlopeParams {
+///     sample_time: 1e-3,
+///     frequencies: [6.0, 12.0],
+///     amplitude: 10.0,
+///     window: 4.0,
+///     settle: 0.5,
+///     forgetting: 1.0,
+///     wheel: Wheel { radius: 0.05, gear_ratio: 10.0, normal_load: 13.24 },
+///     motor: d.motors[0],
+///     observer: d.observer,
+///     contact_mass: Some(1.75),
+/// };
+/// let mut est = SlopeEstimator::new(p)?;
+/// let input = SlopeInput { torque: 0.02, speed: 50.0, gain: 1.0 };
+/// // the dither ramps in over `settle`: at the 101st period 0.2 of 10 (sin θ1 + sin θ2)
+/// let mut out = est.step(&input)?;
+/// for _ in 0..100 { out = est.step(&input)?; }
+/// let (t1, t2) = (2.0 * core::f64::consts::PI * 6.0 * 0.1, 2.0 * core::f64::consts::PI * 12.0 * 0.1);
+/// approx::assert_relative_eq!(out.dither, 2.0 * (t1.sin() + t2.sin()), max_relative = 1e-9);
+/// assert_eq!(out.estimate.verdict, SlopeVerdict::Unresolved);
+/// # Ok::<(), terrain_observer::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SlopeEstimator<T> {
+    params: SlopeParams<T>,
+    tones: [ToneConst<T>; 2],
+    /// e^(j 2π/K)
+    window_step: Cx<T>,
+    window_samples: u32,
+    settle_samples: u32,
+    /// n / (r N)
+    to_slope: T,
+    run: SlopeRun<T>,
+}
+
+impl<T: Real> SlopeEstimator<T> {
+    /// Validates the settings; the dither starts at the first step.
+    ///
+    /// # Errors
+    /// See [`SlopeParams::validate`]; the observer filter's errors at the sample time.
+    pub fn new(params: SlopeParams<T>) -> Result<Self, Error> {
+        params.validate()?;
+        let ts = params.sample_time;
+        let filter = LowPass::new(params.observer.cutoff, ts, params.observer.method)?;
+        let (a, b0, b1) = filter.coefficients();
+        let g = params.observer.cutoff;
+        let (jn, bn) = (params.motor.inertia, params.motor.viscous_friction);
+        let two_pi: T = c(core::f64::consts::TAU);
+        let one = Cx::new(T::one(), T::zero());
+        let tones = params.frequencies.map(|f| {
+            let omega = two_pi * f;
+            let x = omega * ts;
+            let step = Cx::new(x.cos(), x.sin());
+            let back = Cx::new(x.cos(), -x.sin()); // z⁻¹
+            let q = Cx::new(b0, T::zero())
+                .add(back.scale(b1))
+                .div(one.sub(back.scale(a)));
+            let derivative = one.sub(q).div(q).scale(g);
+            ToneConst {
+                step,
+                omega,
+                q,
+                observer_terms: Cx::new(bn, T::zero()).add(derivative.scale(jn)),
+                counted: one.sub(back).div(Cx::new(T::zero(), x)),
+                plant_terms: Cx::new(bn, omega * jn),
+            }
+        });
+        let window_samples = samples(params.window, ts).max(2);
+        let k: T = c(f64::from(window_samples));
+        let wx = two_pi / k;
+        let w = params.wheel;
+        let est = Self {
+            params,
+            tones,
+            window_step: Cx::new(wx.cos(), wx.sin()),
+            window_samples,
+            settle_samples: samples(params.settle, ts),
+            to_slope: w.gear_ratio / (w.radius * w.normal_load),
+            run: SlopeRun::default(),
+        };
+        Ok(Self {
+            run: est.fresh(),
+            ..est
+        })
+    }
+
+    /// The state at the start: phases at 0, no window.
+    fn fresh(&self) -> SlopeRun<T> {
+        let one = Cx::new(T::one(), T::zero());
+        SlopeRun {
+            phase: [one; 2],
+            window_phase: one,
+            ..SlopeRun::default()
+        }
+    }
+
+    /// Back to the start (the dither ramps in again; the windows' sums and the last estimate
+    /// are dropped): for new ground.
+    pub fn reset(&mut self) {
+        self.run = self.fresh();
+    }
+
+    /// The settings.
+    pub fn params(&self) -> &SlopeParams<T> {
+        &self.params
+    }
+
+    /// One period: the dither for this period's reference, and the lock-in of this period's
+    /// torque and speed.
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] naming `"torque"`, `"speed"` or `"gain"`; no state changes.
+    pub fn step(&mut self, input: &SlopeInput<T>) -> Result<SlopeOutput<T>, Error> {
+        let torque = finite(input.torque, "torque")?;
+        let speed = finite(input.speed, "speed")?;
+        let gain = clamp(finite(input.gain, "gain")?, T::zero(), T::one());
+        let mut run = self.run;
+        let ramp = if run.k >= self.settle_samples {
+            T::one()
+        } else {
+            c::<T>(f64::from(run.k)) / c::<T>(f64::from(self.settle_samples))
+        };
+        let amplitude = self.params.amplitude * gain * ramp;
+        let dither = (run.phase[0].im + run.phase[1].im) * amplitude;
+        let mut finished = false;
+        if run.k >= self.settle_samples {
+            let half: T = c(0.5);
+            let h = half - half * run.window_phase.re;
+            let w = &mut run.window;
+            for i in 0..2 {
+                let e = Cx::new(run.phase[i].re * h, -run.phase[i].im * h);
+                w.torque[i] = w.torque[i].add(e.scale(torque));
+                w.speed[i] = w.speed[i].add(e.scale(speed));
+            }
+            w.weight += h;
+            w.torque_mean += h * torque;
+            w.speed_mean += h * speed;
+            run.n += 1;
+            run.window_phase = renormalised(run.window_phase.mul(self.window_step));
+            if run.n >= self.window_samples {
+                run.total = run.total.blend(self.params.forgetting, &run.window);
+                run.estimate = self.finish(&run.total);
+                finished = true;
+                let (k, phase, total, estimate) = (run.k, run.phase, run.total, run.estimate);
+                run = SlopeRun {
+                    k,
+                    phase,
+                    total,
+                    estimate,
+                    ..self.fresh()
+                };
+            }
+        }
+        for (p, t) in run.phase.iter_mut().zip(&self.tones) {
+            *p = renormalised(p.mul(t.step));
+        }
+        run.k = run.k.saturating_add(1);
+        self.run = run;
+        Ok(SlopeOutput {
+            dither,
+            finished,
+            estimate: run.estimate,
+        })
+    }
+
+    /// The result of the finished windows' sums.
+    fn finish(&self, run: &Sums<T>) -> SlopeEstimate<T> {
+        let two: T = c(2.0);
+        let inv_weight = T::one() / run.weight;
+        let mut response = [[T::zero(); 2]; 2];
+        let mut speed_amplitude = [T::zero(); 2];
+        let mut real = [T::zero(); 2];
+        for i in 0..2 {
+            let t = &self.tones[i];
+            let measured = run.torque[i].div(t.q.mul(run.speed[i]));
+            let h = measured
+                .add(t.observer_terms)
+                .mul(t.counted)
+                .sub(t.plant_terms);
+            response[i] = [h.re, h.im];
+            real[i] = h.re;
+            speed_amplitude[i] = run.speed[i].abs() * two * inv_weight;
+        }
+        let speed = run.speed_mean * inv_weight;
+        let omega = [self.tones[0].omega, self.tones[1].omega];
+        let (verdict, stiffness, mass) = match self.params.contact_mass {
+            None => free_fit(real, omega),
+            Some(m) => {
+                // M = m_e r² (1 − s)/n², s from the previous pass (3 passes)
+                let w = &self.params.wheel;
+                let m0 = m * w.radius * w.radius / (w.gear_ratio * w.gear_ratio);
+                let mut s = T::zero();
+                let mut out = (SlopeVerdict::Unresolved, T::zero(), m0);
+                for _ in 0..3 {
+                    let mm = m0 * (T::one() - s);
+                    out = mass_fit(real, omega, mm);
+                    s = match out.0 {
+                        SlopeVerdict::Measured => {
+                            let mu = run.torque_mean * inv_weight * self.to_slope;
+                            let d = out.1 * speed.abs() * self.to_slope;
+                            // the slip of a curve with a generous peak: only (1 − s) is needed
+                            slip_from_slope(mu, d, c(0.6), c(0.9))
+                        }
+                        _ => T::zero(),
+                    };
+                }
+                out
+            }
+        };
+        let slope = if verdict == SlopeVerdict::Measured {
+            stiffness * speed.abs() * self.to_slope
+        } else {
+            T::zero()
+        };
+        SlopeEstimate {
+            response,
+            speed_amplitude,
+            speed,
+            torque: run.torque_mean * inv_weight,
+            stiffness,
+            reflected_mass: mass,
+            slope,
+            verdict,
+        }
+    }
+}
+
+/// The phasor `p` brought back to unit length (one Newton step: the rotation's rounding
+/// would otherwise grow or shrink it).
+#[inline(always)]
+fn renormalised<T: Real>(p: Cx<T>) -> Cx<T> {
+    let r2 = p.re * p.re + p.im * p.im;
+    let s = c::<T>(1.5) - c::<T>(0.5) * r2;
+    p.scale(s)
+}
+
+/// The free fit through both points 1/R_i = a + b/Ω_i²: (verdict, k, M).
+fn free_fit<T: Real>(real: [T; 2], omega: [T; 2]) -> (SlopeVerdict, T, T) {
+    let unresolved = (SlopeVerdict::Unresolved, T::zero(), T::zero());
+    if !(real[0] > T::zero() && real[1] > T::zero()) {
+        return unresolved;
+    }
+    let (y1, y2) = (T::one() / real[0], T::one() / real[1]);
+    let (x1, x2) = (
+        T::one() / (omega[0] * omega[0]),
+        T::one() / (omega[1] * omega[1]),
+    );
+    let b = (y1 - y2) / (x1 - x2);
+    let a = y1 - b * x1;
+    // (finite: both responses are positive and Ω1 < Ω2)
+    if b <= T::zero() {
+        return unresolved;
+    }
+    if a <= T::zero() {
+        return (SlopeVerdict::Firm, T::zero(), T::zero());
+    }
+    let k = T::one() / a;
+    (SlopeVerdict::Measured, k, (k / b).sqrt())
+}
+
+/// The fit of k with the reflected mass `m` known: least squares on the real parts over a
+/// grid in ln k from 10⁻³ Ω1 M to 10³ Ω2 M, refined by golden-section search; (verdict, k,
+/// M). Firm ground where k = ∞ (no real response) fits at least as well as the grid's best.
+fn mass_fit<T: Real>(real: [T; 2], omega: [T; 2], m: T) -> (SlopeVerdict, T, T) {
+    let q = [(omega[0] * m).powi(2), (omega[1] * m).powi(2)];
+    let cost = |u: T| {
+        let k = u.exp();
+        let mut s = T::zero();
+        for i in 0..2 {
+            let e = real[i] - k * q[i] / (k * k + q[i]);
+            s += e * e;
+        }
+        s
+    };
+    // k from 10⁻³ Ω1 M to 10³ Ω2 M
+    let ln1000: T = c(1000.0_f64.ln());
+    let lo = (omega[0] * m).ln() - ln1000;
+    let hi = (omega[1] * m).ln() + ln1000;
+    const GRID: u32 = 96;
+    let du = (hi - lo) / c::<T>(f64::from(GRID));
+    let mut best = (cost(lo), 0u32);
+    for i in 1..=GRID {
+        let v = cost(lo + du * c::<T>(f64::from(i)));
+        if v < best.0 {
+            best = (v, i);
+        }
+    }
+    // k = ∞: no real response at all
+    if real[0] * real[0] + real[1] * real[1] <= best.0 {
+        return (SlopeVerdict::Firm, T::zero(), m);
+    }
+    if !best.0.is_finite() {
+        return (SlopeVerdict::Unresolved, T::zero(), m);
+    }
+    let at = |i: u32| lo + du * c::<T>(f64::from(i));
+    let (mut a, mut b) = (at(best.1.saturating_sub(1)), at(best.1 + 1));
+    let g: T = c(0.618_033_988_749_894_9);
+    let (mut x1, mut x2) = (b - g * (b - a), a + g * (b - a));
+    let (mut f1, mut f2) = (cost(x1), cost(x2));
+    for _ in 0..40 {
+        if f1 < f2 {
+            b = x2;
+            x2 = x1;
+            f2 = f1;
+            x1 = b - g * (b - a);
+            f1 = cost(x1);
+        } else {
+            a = x1;
+            x1 = x2;
+            f1 = f2;
+            x2 = a + g * (b - a);
+            f2 = cost(x2);
+        }
+    }
+    let u = (a + b) * c::<T>(0.5);
+    (SlopeVerdict::Measured, u.exp(), m)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::drive::params::DriveParams;
+    use approx::assert_relative_eq;
+
+    fn params<T: Real>(mass: Option<T>) -> SlopeParams<T> {
+        let d = DriveParams::<T>::platform_default();
+        SlopeParams {
+            sample_time: c(1e-3),
+            frequencies: [c(6.0), c(12.0)],
+            amplitude: c(10.0),
+            window: c(2.0),
+            settle: c(0.5),
+            forgetting: c(1.0),
+            wheel: Wheel {
+                radius: c(0.05),
+                gear_ratio: c(10.0),
+                normal_load: c(13.24),
+            },
+            motor: d.motors[0],
+            observer: d.observer,
+            contact_mass: mass,
+        }
+    }
+
+    /// The signals a wheel with contact stiffness `k` and reflected body `m` (kg·m²) gives:
+    /// per tone the true speed W, the counted speed W·P, and the observer's T̂ =
+    /// Q ((H + B + jΩJ) W − (B + J D) W P), with the motor's J and B the nominal ones.
+    fn run_synthetic<T: Real>(
+        est: &mut SlopeEstimator<T>,
+        k: f64,
+        m: f64,
+        windows: u32,
+    ) -> SlopeEstimate<T> {
+        let tones = est.tones;
+        let (w0, t0) = (50.0, 0.02);
+        let mut phasors = [(Cx::<f64>::default(), Cx::<f64>::default()); 2];
+        for (i, t) in tones.iter().enumerate() {
+            let to = |x: Cx<T>| {
+                Cx::new(
+                    nalgebra::try_convert::<T, f64>(x.re).unwrap(),
+                    nalgebra::try_convert::<T, f64>(x.im).unwrap(),
+                )
+            };
+            let omega = nalgebra::try_convert::<T, f64>(t.omega).unwrap();
+            let jm = Cx::new(0.0, omega * m);
+            let h = Cx::new(k, 0.0).mul(jm).div(Cx::new(k, 0.0).add(jm));
+            let w = Cx::new(0.5, 0.0); // true speed amplitude, rad/s
+            let wm = w.mul(to(t.counted));
+            let torque = to(t.q).mul(
+                h.add(to(t.plant_terms))
+                    .mul(w)
+                    .sub(to(t.observer_terms).mul(wm)),
+            );
+            phasors[i] = (torque, wm);
+        }
+        let ts = nalgebra::try_convert::<T, f64>(est.params.sample_time).unwrap();
+        let omega = tones.map(|t| nalgebra::try_convert::<T, f64>(t.omega).unwrap());
+        let mut out = SlopeOutput::default();
+        let total = est.settle_samples + windows * est.window_samples;
+        for n in 0..total {
+            let t = f64::from(n) * ts;
+            let (mut tq, mut sp) = (t0, w0);
+            for i in 0..2 {
+                let (cs, sn) = ((omega[i] * t).cos(), (omega[i] * t).sin());
+                // Re(X e^{jθ})
+                tq += phasors[i].0.re * cs - phasors[i].0.im * sn;
+                sp += phasors[i].1.re * cs - phasors[i].1.im * sn;
+            }
+            out = est
+                .step(&SlopeInput {
+                    torque: c(tq),
+                    speed: c(sp),
+                    gain: T::one(),
+                })
+                .unwrap();
+        }
+        assert!(out.finished);
+        out.estimate
+    }
+
+    fn recovers_a_sand_contact<T: Real>(tol: f64) {
+        // sand: k = 2·10⁻³ N·m·s/rad, M = 1.75 kg · 0.05² · 0.9 / 10² = 3.94·10⁻⁵ kg·m²
+        let m = 1.75 * 0.05 * 0.05 * 0.9 / 100.0;
+        let mut free = SlopeEstimator::new(params::<T>(None)).unwrap();
+        let e = run_synthetic(&mut free, 2e-3, m, 1);
+        assert_eq!(e.verdict, SlopeVerdict::Measured);
+        assert_relative_eq!(e.stiffness, c::<T>(2e-3), max_relative = c::<T>(tol));
+        assert_relative_eq!(e.reflected_mass, c::<T>(m), max_relative = c::<T>(tol));
+        assert_relative_eq!(e.speed, c::<T>(50.0), max_relative = c::<T>(1e-4));
+        assert_relative_eq!(
+            e.speed_amplitude[0],
+            c::<T>(0.5),
+            max_relative = c::<T>(0.01)
+        );
+        // D = k ω n/(r N)
+        let d = 2e-3 * 50.0 * 10.0 / (0.05 * 13.24);
+        assert_relative_eq!(e.slope, c::<T>(d), max_relative = c::<T>(tol));
+        // with the mass given (M from m_e and the estimated slip, here μ = 0.02·10/(0.05·13.24))
+        let mut known = SlopeEstimator::new(params::<T>(Some(c(1.75)))).unwrap();
+        let e = run_synthetic(&mut known, 2e-3, m, 1);
+        assert_eq!(e.verdict, SlopeVerdict::Measured);
+        assert_relative_eq!(e.stiffness, c::<T>(2e-3), max_relative = c::<T>(0.15));
+    }
+
+    #[test]
+    fn a_sand_contact_is_recovered_from_its_response_in_both_precisions() {
+        recovers_a_sand_contact::<f64>(1e-3);
+        recovers_a_sand_contact::<f32>(2e-2);
+    }
+
+    #[test]
+    fn a_cement_contact_gives_a_small_slip_and_a_stiffer_one_reads_firm() {
+        let m = 1.75 * 0.05 * 0.05 / 100.0;
+        let mut known = SlopeEstimator::new(params::<f64>(Some(1.75))).unwrap();
+        // cement: k = 0.04 N·m·s/rad, some 12 times Ω2 M
+        let e = run_synthetic(&mut known, 0.04, m, 1);
+        assert_eq!(e.verdict, SlopeVerdict::Measured);
+        assert_relative_eq!(e.stiffness, 0.04, max_relative = 0.05);
+        assert!(e.slip(0.03, 0.84, 0.9).unwrap() < 0.01);
+        // past 10³ Ω2 M
+        known.reset();
+        let e = run_synthetic(&mut known, 50.0, m, 1);
+        assert_eq!(e.verdict, SlopeVerdict::Firm);
+        assert_eq!(e.slip(0.015, 0.56, 0.9), Some(0.0));
+    }
+
+    #[test]
+    fn later_windows_keep_the_estimate_of_a_steady_response() {
+        let m = 1.75 * 0.05 * 0.05 * 0.9 / 100.0;
+        let mut one = SlopeEstimator::new(params::<f64>(None)).unwrap();
+        let mut three = one;
+        let a = run_synthetic(&mut one, 2e-3, m, 1);
+        let b = run_synthetic(&mut three, 2e-3, m, 3);
+        assert_relative_eq!(a.stiffness, b.stiffness, max_relative = 1e-6);
+        assert_relative_eq!(a.speed, b.speed, max_relative = 1e-9);
+    }
+
+    #[test]
+    fn the_slip_from_the_slope_inverts_the_exponential_curve() {
+        for &(c1, c2, s) in &[
+            (0.56_f64, 4.0_f64, 0.1_f64),
+            (0.4, 8.0, 0.05),
+            (0.7, 2.0, 0.3),
+        ] {
+            let mu: f64 = c1 * (1.0 - (-c2 * s).exp());
+            let d = c2 * (c1 - mu) * (1.0 - s);
+            assert_relative_eq!(slip_from_slope(mu, d, c1, 0.9), s, max_relative = 1e-12);
+        }
+        assert_eq!(slip_from_slope(0.6, 1.0, 0.56, 0.9), 0.9);
+        assert_eq!(slip_from_slope(0.2, 0.0, 0.56, 0.9), 0.9);
+        assert_eq!(slip_from_slope(0.0, 1.0, 0.56, 0.9), 0.0);
+    }
+
+    #[test]
+    fn a_non_finite_input_is_refused_and_changes_nothing() {
+        let mut est = SlopeEstimator::new(params::<f64>(None)).unwrap();
+        let good = SlopeInput {
+            torque: 0.02,
+            speed: 50.0,
+            gain: 1.0,
+        };
+        est.step(&good).unwrap();
+        let before = est;
+        for (bad, name) in [
+            (
+                SlopeInput {
+                    torque: f64::NAN,
+                    ..good
+                },
+                "torque",
+            ),
+            (
+                SlopeInput {
+                    speed: f64::INFINITY,
+                    ..good
+                },
+                "speed",
+            ),
+            (
+                SlopeInput {
+                    gain: f64::NAN,
+                    ..good
+                },
+                "gain",
+            ),
+        ] {
+            assert_eq!(est.step(&bad), Err(Error::NonFinite { name }));
+            assert_eq!(est, before);
+        }
+    }
+
+    #[test]
+    fn bad_settings_are_named() {
+        let p = params::<f64>(None);
+        let bad = |q: SlopeParams<f64>| SlopeEstimator::new(q).unwrap_err();
+        assert!(matches!(
+            bad(SlopeParams {
+                frequencies: [12.0, 6.0],
+                ..p
+            }),
+            Error::OutOfRange {
+                name: "frequencies",
+                ..
+            }
+        ));
+        assert!(matches!(
+            bad(SlopeParams {
+                frequencies: [6.0, 300.0],
+                ..p
+            }),
+            Error::OutOfRange {
+                name: "frequencies",
+                ..
+            }
+        ));
+        assert!(matches!(
+            bad(SlopeParams { window: 0.2, ..p }),
+            Error::OutOfRange { name: "window", .. }
+        ));
+        assert_eq!(
+            bad(SlopeParams {
+                amplitude: 0.0,
+                ..p
+            }),
+            Error::NonPositive { name: "amplitude" }
+        );
+        assert_eq!(
+            bad(SlopeParams { settle: -1.0, ..p }),
+            Error::Negative { name: "settle" }
+        );
+        assert!(matches!(
+            bad(SlopeParams {
+                forgetting: 1.5,
+                ..p
+            }),
+            Error::OutOfRange {
+                name: "forgetting",
+                ..
+            }
+        ));
+        assert_eq!(
+            bad(SlopeParams {
+                contact_mass: Some(0.0),
+                ..p
+            }),
+            Error::NonPositive {
+                name: "contact_mass"
+            }
+        );
+    }
+
+    #[test]
+    fn the_gain_scales_the_dither_and_a_reset_starts_it_again() {
+        let mut est = SlopeEstimator::new(SlopeParams {
+            settle: 0.0,
+            ..params::<f64>(None)
+        })
+        .unwrap();
+        let input = |gain| SlopeInput {
+            torque: 0.0,
+            speed: 50.0,
+            gain,
+        };
+        est.step(&input(1.0)).unwrap();
+        let mut twin = est;
+        let full = est.step(&input(1.0)).unwrap().dither;
+        let half = twin.step(&input(0.5)).unwrap().dither;
+        assert_relative_eq!(half, 0.5 * full, max_relative = 1e-12);
+        assert_eq!(
+            twin.step(&input(7.0)).unwrap().dither,
+            est.step(&input(1.0)).unwrap().dither
+        );
+        est.reset();
+        assert_eq!(est.step(&input(1.0)).unwrap().dither, 0.0);
+    }
+}
