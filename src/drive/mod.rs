@@ -457,6 +457,8 @@ pub struct DriveController<T, const N: usize = 1> {
     baseline: Option<BaselineLearner<T>>,
     heading: Option<HeadingHold<T>>,
     slip: Option<SlipModel<T>>,
+    /// the measured traction slope of each side's wheel (left, right), if set
+    traction_slope: [Option<T>; 2],
     /// any of the robust mode's parts is on
     robust: bool,
     /// 1 / (k_high − k_low), for the slip model's output
@@ -628,6 +630,7 @@ impl<T: Real, const N: usize> DriveController<T, N> {
                 Some(s) => Some(SlipModel::new(s, wheel)?),
                 None => None,
             },
+            traction_slope: [None; 2],
             robust: params.baseline.is_some() || params.heading.is_some() || params.slip.is_some(),
             inv_split: if params.torque.k_high > params.torque.k_low {
                 T::one() / (params.torque.k_high - params.torque.k_low)
@@ -798,8 +801,14 @@ impl<T: Real, const N: usize> DriveController<T, N> {
                 });
                 hi - lo > torque.difference.abs()
             };
+            let heavier_slope = match torque.heavier {
+                Some(Side::Left) => self.traction_slope[0],
+                _ => self.traction_slope[1],
+            };
             let (heavy, light) = if mixed {
                 m.mixed_slips(torque.difference)
+            } else if let Some(d) = heavier_slope {
+                m.slips_with_slope(torque.difference, d)
             } else {
                 m.slips(torque.difference)
             };
@@ -1055,6 +1064,48 @@ impl<T: Real, const N: usize> DriveController<T, N> {
         self.correction
     }
 
+    /// The measured traction slope D = μ'(s)(1 − s) of side `side`'s wheel (from a
+    /// [`SlopeEstimator`](crate::drive::slope::SlopeEstimator)), or `None` (the default): while
+    /// it is set and that side is the heavier, the robust mode's slip model reads the heavier
+    /// wheel's slip from it instead of its loose curve's c2
+    /// ([`SlipModel::slips_with_slope`]); on mixed ground (several axles) it is not used.
+    /// Without a slip model it changes nothing. [`reset`](Self::reset) keeps it.
+    ///
+    /// ```
+    /// use terrain_observer::{DriveController, DriveParams, Error, Side};
+    /// let mut drive = DriveController::new(DriveParams::<f64>::platform_default().robust())?;
+    /// drive.set_traction_slope(Side::Left, Some(1.06))?;
+    /// assert_eq!(drive.traction_slope(Side::Left), Some(1.06));
+    /// assert_eq!(
+    ///     drive.set_traction_slope(Side::Right, Some(0.0)),
+    ///     Err(Error::NonPositive { name: "traction_slope" })
+    /// );
+    /// # Ok::<(), terrain_observer::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] or [`Error::NonPositive`] naming `"traction_slope"`; nothing
+    /// changes then.
+    pub fn set_traction_slope(&mut self, side: Side, slope: Option<T>) -> Result<(), Error> {
+        if let Some(d) = slope {
+            crate::error::positive(d, "traction_slope")?;
+        }
+        self.traction_slope[match side {
+            Side::Left => 0,
+            Side::Right => 1,
+        }] = slope;
+        Ok(())
+    }
+
+    /// The traction slope set for side `side`'s wheel
+    /// ([`set_traction_slope`](Self::set_traction_slope)).
+    pub fn traction_slope(&self, side: Side) -> Option<T> {
+        self.traction_slope[match side {
+            Side::Left => 0,
+            Side::Right => 1,
+        }]
+    }
+
     /// Tells the controller the voltages every motor really received over the last period,
     /// V, `[axle][side]` (see [`set_applied_voltages`](DriveController::set_applied_voltages)).
     ///
@@ -1228,6 +1279,64 @@ mod tests {
             cur(MotorParams::platform_motor_1()),
             cur(MotorParams::platform_motor_2()),
         )
+    }
+
+    /// Currents that give the wheels the rolling torques `tl` and `tr` at 40 rad/s.
+    fn torque_input(tl: f64, tr: f64) -> DriveInput<f64> {
+        let cur = |m: MotorParams<f64>, t: f64| {
+            (t + m.viscous_friction * 40.0 + m.coulomb_friction * smooth_sign(40.0, 0.5))
+                / m.torque_constant
+        };
+        input(
+            cur(MotorParams::platform_motor_1(), tl),
+            cur(MotorParams::platform_motor_2(), tr),
+        )
+    }
+
+    #[test]
+    fn a_measured_traction_slope_sets_the_heavier_wheels_slip_and_the_lighter_ones_changes_nothing()
+    {
+        let mut p = DriveParams::<f64>::platform_default().robust();
+        // synthetic samples do not obey the motors' electrical equation
+        p.fault.speed_residual_limit = 0.0;
+        p.fault.torque_limit = 0.0;
+        let mut plain = DriveController::new(p).unwrap();
+        let (mut steep, mut other) = (plain, plain);
+        steep.set_traction_slope(Side::Left, Some(2.0)).unwrap();
+        other.set_traction_slope(Side::Right, Some(2.0)).unwrap();
+        assert_eq!(steep.traction_slope(Side::Left), Some(2.0));
+        assert_eq!(steep.traction_slope(Side::Right), None);
+        // 1.5 s of equal torques (the baseline learns), then 20 mN·m more on the left
+        let (mut a, mut b) = (None, None);
+        for k in 0..2500 {
+            let i = if k < 1500 {
+                torque_input(0.01, 0.01)
+            } else {
+                torque_input(0.03, 0.01)
+            };
+            let (x, y, z) = (plain.step(&i), steep.step(&i), other.step(&i));
+            assert_eq!(x, z, "sample {k}");
+            (a, b) = (Some(x.unwrap()), Some(y.unwrap()));
+        }
+        let (a, b) = (a.unwrap(), b.unwrap());
+        assert!(a.torque.active && a.torque.heavier == Some(Side::Left));
+        // f_heavy ≈ 0.32: the loose curve (c2 = 4) asks for about 21 % slip, the slope
+        // D = 2 for about 9 %, so a smaller speed difference
+        assert!(b.torque.output > 0.0, "{}", b.torque.output);
+        assert!(
+            b.torque.output < 0.6 * a.torque.output,
+            "{} {}",
+            b.torque.output,
+            a.torque.output
+        );
+        let mut bad = plain;
+        assert_eq!(
+            bad.set_traction_slope(Side::Left, Some(f64::NAN)),
+            Err(Error::NonFinite {
+                name: "traction_slope"
+            })
+        );
+        assert_eq!(bad, plain);
     }
 
     #[test]

@@ -181,6 +181,47 @@ impl<T: Real> SlipModel<T> {
         (s, self.firm_slip)
     }
 
+    /// The slips (heavier wheel, lighter wheel) a torque difference `difference` (N·m at the
+    /// motor, either sign) implies when the heavier wheel's traction slope D = μ'(s)(1 − s)
+    /// has been measured (`slope`, > 0; see [`slope`](crate::drive::slope)): the loose curve's
+    /// c2 is not used, only its peak c1,
+    ///
+    /// ```text
+    /// s_heavy = max(A / (1 + A), s_light),  A = −ln(1 − f_heavy/c1) (c1 − f_heavy) / D
+    /// s_light = s_firm(f_firm)
+    /// ```
+    ///
+    /// ```
+    /// use terrain_observer::{SlipModel, SlipParams, TractionCurve, Wheel};
+    /// let p = SlipParams {
+    ///     loose: TractionCurve { c1: 0.56_f64, c2: 4.0 },
+    ///     firm: TractionCurve { c1: 0.84, c2: 25.168 },
+    ///     firm_resistance: 0.015,
+    ///     max_slip: 0.5,
+    /// };
+    /// let m = SlipModel::new(p, &Wheel { radius: 0.05, gear_ratio: 10.0, normal_load: 13.0 })?;
+    /// let dt = 0.05 * 13.0 * 0.235 / 10.0; // f_heavy = 0.25
+    /// // the slope of the c2 = 4 curve at f = 0.25 gives back its slip, 14.8 %
+    /// let (heavy, _) = m.slips_with_slope(dt, 4.0 * (0.56 - 0.25) * (1.0 - 0.1478));
+    /// approx::assert_relative_eq!(heavy, m.slips(dt).0, max_relative = 1e-3);
+    /// // a slope twice as steep: about half the slip
+    /// let (stiffer, _) = m.slips_with_slope(dt, 2.0 * 4.0 * (0.56 - 0.25) * (1.0 - 0.1478));
+    /// approx::assert_relative_eq!(stiffer, 0.0798, max_relative = 1e-3);
+    /// # Ok::<(), terrain_observer::Error>(())
+    /// ```
+    #[inline]
+    pub fn slips_with_slope(&self, difference: T, slope: T) -> (T, T) {
+        let p = &self.params;
+        let heavy = p.firm_resistance + difference.abs() * self.to_coefficient;
+        let s = crate::drive::slope::slip_from_slope(heavy, slope, p.loose.c1, p.max_slip);
+        let s = if s > self.firm_slip {
+            s
+        } else {
+            self.firm_slip
+        };
+        (s, self.firm_slip)
+    }
+
     /// The slips (heavier side, lighter side) a torque difference `difference` (N·m at the
     /// motor, per wheel) implies when the heavier side's wheels are on mixed ground, some
     /// loose and some firm: the side's wheels share one contact speed, and its slip is read
