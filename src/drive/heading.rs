@@ -395,11 +395,14 @@ mod tests {
 
     #[test]
     fn a_negative_or_nan_lead_lag_is_refused_by_name() {
-        for bad in [-0.1, f64::NAN] {
+        let name = "lead_lag";
+        for (bad, error) in [
+            (-0.1, Error::Negative { name }),
+            (f64::NAN, Error::NonFinite { name }),
+        ] {
             let mut p = params::<f64>(0.0);
             p.lead_lag = bad;
-            let e = HeadingHold::new(p, &Geometry::platform(), 1e-3).unwrap_err();
-            assert!(e.to_string().contains("lead_lag"), "{e}");
+            assert_eq!(HeadingHold::new(p, &Geometry::platform(), 1e-3), Err(error));
         }
     }
 }
