@@ -142,6 +142,47 @@ fn no_step_of_the_crate_allocates() {
     assert_eq!(baseline.state().phase, BaselinePhase::Ready);
 }
 
+#[test]
+fn the_slope_probe_and_its_estimator_do_not_allocate_per_period() {
+    use terrain_observer::drive::slope::{ProbeParams, ProbePhase, SlopeProbe};
+    let dp = DriveParams::<f64>::platform_default().robust();
+    let mut drive = DriveController::new(dp).unwrap();
+    // short windows, so that several finish inside
+    let p = ProbeParams {
+        frequencies: [100.0, 200.0],
+        window: 0.02,
+        hold: 0.0,
+        ..ProbeParams::platform_default()
+    };
+    let mut probe = SlopeProbe::new(p, &dp).unwrap();
+    let mut finished = 0u32;
+    let mut probing = false;
+    assert_no_allocation("slope probe", || {
+        for k in 0..20_000u32 {
+            let (a, b) = (sample(k), sample(k + 3));
+            let mut input = DriveInput {
+                speed_reference: 0.3,
+                yaw_rate_reference: 0.0,
+                left_current: if k > 5_000 { 0.6 } else { 0.3 },
+                right_current: 0.3,
+                left_speed: 60.0 + if a.is_finite() { a * 0.01 } else { 0.0 },
+                right_speed: 60.0,
+                supply_voltage: b,
+            };
+            probe.apply(&mut input);
+            if let Ok(out) = drive.step(&input) {
+                if let Ok(o) = probe.update(&out, &input) {
+                    let _ = o.command.apply_to(&mut drive);
+                    finished += u32::from(o.finished);
+                    probing |= o.phase == ProbePhase::Probing;
+                }
+            }
+        }
+    });
+    // the samples took the probe through its windows
+    assert!(probing && finished > 10, "{finished}");
+}
+
 #[cfg(feature = "sim")]
 #[test]
 fn the_simulated_plant_and_sensors_do_not_allocate_per_step() {

@@ -822,3 +822,120 @@ proptest! {
         plant_steps(&s)?;
     }
 }
+
+// The slope probe of the robust drive.
+
+use terrain_observer::drive::slope::{ProbeParams, SlopeCommand, SlopeProbe};
+use terrain_observer::{DriveOutput, TorqueDiffOutput, WheelOutput};
+
+/// A drive's output from `[left torque, right torque, left voltage, right voltage]`, the
+/// heavier side the larger torque's (active unless they are equal or not comparable).
+fn probe_output<T: Real>(v: &[T; 7]) -> DriveOutput<T> {
+    let wheel = |t: T, u: T| {
+        let mut w = WheelOutput::<T>::default();
+        w.observer.torque = t;
+        w.speed.voltage = u;
+        w
+    };
+    let heavier = if v[0] > v[1] {
+        Some(Side::Left)
+    } else if v[1] > v[0] {
+        Some(Side::Right)
+    } else {
+        None
+    };
+    DriveOutput {
+        left: wheel(v[0], v[2]),
+        right: wheel(v[1], v[3]),
+        torque: TorqueDiffOutput {
+            active: heavier.is_some(),
+            heavier,
+            ..TorqueDiffOutput::default()
+        },
+        correction_enabled: true,
+        faults: Default::default(),
+        baseline: None,
+        heading: None,
+    }
+}
+
+/// Whether a probe's period is sound: a gain in [0, 1], a finite dither, a slope to set
+/// finite and positive (so the drive takes it).
+fn sound<T: Real>(o: &terrain_observer::drive::slope::ProbeOutput<T>) -> bool {
+    let set_ok = match o.command {
+        SlopeCommand::Set { slope, .. } => slope.is_finite() && slope > T::zero(),
+        _ => true,
+    };
+    o.gain >= T::zero() && o.gain <= T::one() && o.dither.iter().all(|d| d.is_finite()) && set_ok
+}
+
+/// The slope probe fed arbitrary drive outputs and inputs (no panic; a refusal names the
+/// value and changes nothing), and the probe on a robust drive as a user runs it (apply,
+/// step, update, command): every output the drive accepts, the probe accepts, and its
+/// command the drive takes.
+fn probe_steps<T: Real>(samples: &[[T; 7]]) -> Result<(), TestCaseError> {
+    let dp = DriveParams::<T>::platform_default().robust();
+    // windows of 20 periods, so that sequences of a few dozen periods finish some
+    let quick = ProbeParams {
+        frequencies: [nalgebra::convert(100.0), nalgebra::convert(200.0)],
+        window: nalgebra::convert(0.02),
+        hold: T::zero(),
+        settle: T::zero(),
+        ..ProbeParams::platform_default()
+    };
+    let mut alone = SlopeProbe::new(quick, &dp).unwrap();
+    let mut probe = SlopeProbe::new(quick, &dp).unwrap();
+    let mut drive = DriveController::new(dp).unwrap();
+    let names = [
+        "left_speed",
+        "right_speed",
+        "supply_voltage",
+        "left_voltage",
+        "right_voltage",
+        "left_torque",
+        "right_torque",
+    ];
+    for v in samples {
+        let input = DriveInput {
+            speed_reference: nalgebra::convert(0.3),
+            yaw_rate_reference: T::zero(),
+            left_current: v[0],
+            right_current: v[1],
+            left_speed: v[4],
+            right_speed: v[5],
+            supply_voltage: v[6],
+        };
+        let before = alone;
+        match alone.update(&probe_output(v), &input) {
+            Ok(o) => prop_assert!(sound(&o), "{:?}", o),
+            Err(e) => {
+                prop_assert!(names.contains(&name_of(e)), "{:?}", e);
+                prop_assert_eq!(alone, before);
+            }
+        }
+        let mut input = input;
+        probe.apply(&mut input);
+        if let Ok(out) = drive.step(&input) {
+            let o = probe.update(&out, &input);
+            prop_assert!(o.is_ok(), "{:?} -> {:?}", input, o);
+            let o = o.unwrap();
+            prop_assert!(sound(&o), "{:?}", o);
+            prop_assert!(o.command.apply_to(&mut drive).is_ok());
+        }
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(config())]
+
+    #[test]
+    fn the_slope_probe_accepts_or_refuses_cleanly_in_f64(s in prop::collection::vec(prop::array::uniform7(f64s()), 1..60)) {
+        probe_steps(&s)?;
+    }
+
+    #[test]
+    fn the_slope_probe_accepts_or_refuses_cleanly_in_f32(s in prop::collection::vec(prop::array::uniform7(f32s()), 1..60)) {
+        probe_steps(&s)?;
+    }
+}
