@@ -629,7 +629,7 @@ fn mass_fit<T: Real>(real: [T; 2], omega: [T; 2], m: T) -> (SlopeVerdict, T, T) 
         s
     };
     // k from 10⁻³ Ω1 M to 10³ Ω2 M
-    let ln1000: T = c(1000.0_f64.ln());
+    let ln1000: T = c::<T>(1000.0).ln();
     let lo = (omega[0] * m).ln() - ln1000;
     let hi = (omega[1] * m).ln() + ln1000;
     const GRID: u32 = 96;
