@@ -7,6 +7,7 @@ use super::replay::surface_name;
 use super::robot::{Robot, RobotParams};
 use super::sensors::{SensorParams, Sensors};
 use crate::drive::params::DriveParams;
+use crate::drive::slope::{ProbeParams, SlopeProbe};
 use crate::drive::{DriveController, DriveInput};
 use crate::error::{Error, finite, non_negative, positive};
 use crate::real::clamp;
@@ -40,6 +41,11 @@ pub struct Scenario {
     pub calibration: Option<(f64, f64)>,
     /// The motor drivers' errors: what reaches each motor is not exactly what was commanded.
     pub driver: Driver,
+    /// A [`SlopeProbe`] on the controller (built from `controller`), run each period as a
+    /// user runs it: its dither added to the input, the drive stepped, the probe updated with
+    /// the drive's output and its command carried out. `None`: none. The drive log holds the
+    /// dithered references but not the slopes set, so such a run does not replay bit for bit.
+    pub slope_probe: Option<ProbeParams<f64>>,
 }
 
 /// The motor drivers (H-bridges) of both wheels, (left, right):
@@ -164,14 +170,15 @@ impl Scenario {
             supply: Supply::steady(12.0),
             calibration: None,
             driver: Driver::IDEAL,
+            slope_probe: None,
         }
     }
 
-    /// Checks every setting: the robot, the sensors, the controller, the supply, and the
-    /// run's own fields.
+    /// Checks every setting: the robot, the sensors, the controller, the supply, the slope
+    /// probe, and the run's own fields.
     ///
     /// # Errors
-    /// The part's error, or [`Error::NonPositive`] naming `"sub_steps"`, `"speed"`,
+    /// The part's error (the slope probe's: [`SlopeProbe::new`]), or [`Error::NonPositive`] naming `"sub_steps"`, `"speed"`,
     /// `"distance"` or `"max_time"`; [`Error::Negative`] naming `"ramp_time"`;
     /// [`Error::OutOfRange`] naming `"calibration"` for a window that does not run forward
     /// from t ≥ 0.
@@ -189,6 +196,9 @@ impl Scenario {
         self.controller.validate()?;
         self.supply.validate()?;
         self.driver.validate()?;
+        if let Some(p) = self.slope_probe {
+            SlopeProbe::new(p, &self.controller)?;
+        }
         if self.sub_steps == 0 {
             return Err(Error::NonPositive { name: "sub_steps" });
         }
@@ -221,6 +231,10 @@ impl Scenario {
         let mut robot = Robot::new(self.robot, h)?;
         let mut drive = DriveController::new(self.controller)?;
         drive.set_correction(self.correction);
+        let mut probe = match self.slope_probe {
+            Some(p) => Some(SlopeProbe::new(p, &self.controller)?),
+            None => None,
+        };
         let mut sensors = Sensors::new(self.sensors)?;
         let (mut rows, mut log) = (Vec::new(), Vec::new());
         if trace {
@@ -247,7 +261,7 @@ impl Scenario {
             }
             let meas = sensors.read(robot.state(), ts);
             let v_ref = self.speed * (t / self.ramp_time).min(1.0);
-            let input = DriveInput {
+            let mut input = DriveInput {
                 speed_reference: v_ref,
                 yaw_rate_reference: 0.0,
                 left_current: meas.left_current,
@@ -260,7 +274,13 @@ impl Scenario {
                     0.0
                 },
             };
+            if let Some(p) = &probe {
+                p.apply(&mut input);
+            }
             let out = drive.step(&input)?;
+            if let Some(p) = &mut probe {
+                p.update(&out, &input)?.command.apply_to(&mut drive)?;
+            }
             let (vl, vr) = out.voltages();
             if trace {
                 let counts = sensors.counts();
