@@ -17,7 +17,12 @@
 //! (nominal motors: the datasheet), and the robust mode with the motors identified by
 //! commissioning (`ident`: the manoeuvre run on the same plant with its wheels lifted, read
 //! by the case's sensors through the case's drivers, as a user would log it; the datasheet if
-//! the fit refuses the log). Per mode it prints the reduction of the largest lateral deviation
+//! the fit refuses the log), and both robust modes with the slope probe
+//! (`drive::slope::SlopeProbe` at `ProbeParams::platform_default`, through
+//! `Scenario::slope_probe`): once the torque controller has shown the same heavier side for
+//! 0.3 s, the heavier wheel's speed reference is dithered at 6 and 12 Hz within its voltage
+//! headroom, and each 1 s window's measured traction slope replaces the slip model's assumed
+//! c2 for that wheel until the side is no longer the heavier. Per mode it prints the reduction of the largest lateral deviation
 //! (max|y| without the algorithm / max|y| with it; a run that never arrives counts as 0x) at
 //! 10 % / 50 % / 90 %, the share of cases better than no algorithm, at least 5x and 10x, the
 //! runs that never arrive, and the same plant's drift on uniform cement (median and 90 % of
@@ -36,6 +41,7 @@ use shared::{Conditions, quantile, study_args};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
+use terrain_observer::drive::slope::ProbeParams;
 use terrain_observer::ident::{IdentParams, Manoeuvre, identify};
 use terrain_observer::sim::rig::{perturbed, record};
 use terrain_observer::sim::{Driver, Ground, Patch, Scenario, Uniform};
@@ -56,16 +62,22 @@ pub enum Mode {
     Robust,
     /// The robust mode with the slip model and the motors identified by commissioning.
     RobustIdentified,
+    /// [`Mode::Robust`] with the slope probe.
+    RobustProbe,
+    /// [`Mode::RobustIdentified`] with the slope probe.
+    RobustIdentifiedProbe,
 }
 
 /// Every mode with its label.
-pub const MODES: [(Mode, &str); 6] = [
+pub const MODES: [(Mode, &str); 8] = [
     (Mode::None, "no algorithm"),
     (Mode::Paper, "paper's law"),
     (Mode::Calibrated, "paper + calibration"),
     (Mode::RobustPaperGain, "robust, paper's PD"),
     (Mode::Robust, "robust, slip model"),
     (Mode::RobustIdentified, "robust, identified"),
+    (Mode::RobustProbe, "robust + slope probe"),
+    (Mode::RobustIdentifiedProbe, "identified + slope probe"),
 ];
 
 /// The plant's motors of `sc` identified by commissioning: the platform manoeuvre with the
@@ -135,6 +147,14 @@ pub fn with_mode(sc: Scenario, mode: Mode) -> Scenario {
             }
             .robust(),
             ..sc
+        },
+        Mode::RobustProbe => Scenario {
+            slope_probe: Some(ProbeParams::platform_default()),
+            ..with_mode(sc, Mode::Robust)
+        },
+        Mode::RobustIdentifiedProbe => Scenario {
+            slope_probe: Some(ProbeParams::platform_default()),
+            ..with_mode(sc, Mode::RobustIdentified)
         },
     }
 }
@@ -227,7 +247,7 @@ fn main() {
         runs as f64 / secs
     );
     println!(
-        "{:<22} {:>6} {:>7} {:>6} {:>8} {:>6} {:>6} {:>7}   {:>13} {:>12}",
+        "{:<24} {:>6} {:>7} {:>6} {:>8} {:>6} {:>6} {:>7}   {:>13} {:>12}",
         "mode",
         "10 %",
         "median",
@@ -253,7 +273,7 @@ fn main() {
         let ok = 100.0 * out.iter().filter(|c| c[m].2 <= c[0].2 + 1e-3).count() as f64
             / out.len() as f64;
         println!(
-            "{label:<22} {:>5.1}x {:>6.1}x {:>5.1}x {:>7.1}% {:>5.1}% {:>5.1}% {:>7}   {:>6.3}/{:<6.3} {:>11.1}%",
+            "{label:<24} {:>5.1}x {:>6.1}x {:>5.1}x {:>7.1}% {:>5.1}% {:>5.1}% {:>7}   {:>6.3}/{:<6.3} {:>11.1}%",
             quantile(&r, 0.1),
             quantile(&r, 0.5),
             quantile(&r, 0.9),
@@ -267,7 +287,7 @@ fn main() {
         );
     }
     println!(
-        "{:<22} commissioning refused {} of {} logs (the datasheet stands in)",
+        "{:<24} commissioning refused {} of {} logs (the datasheet stands in)",
         "robust, identified",
         out.iter().filter(|c| c.refused).count(),
         out.len()
@@ -276,7 +296,7 @@ fn main() {
     none.sort_by(f64::total_cmp);
     let lost = out.iter().filter(|c| !c[0].1).count();
     println!(
-        "{:<22} cement max|y| median {:.3} m, 90 % {:.3} m; {lost} strip runs never arrive",
+        "{:<24} cement max|y| median {:.3} m, 90 % {:.3} m; {lost} strip runs never arrive",
         "no algorithm",
         quantile(&none, 0.5),
         quantile(&none, 0.9)
@@ -287,18 +307,24 @@ fn main() {
         .iter()
         .position(|(m, _)| matches!(m, Mode::Robust))
         .unwrap_or(MODES.len() - 1);
-    let bands: [(f64, f64); 4] = [(0.0, 0.6), (0.6, 0.8), (0.8, 1.2), (1.2, 9.0)];
-    let parts: Vec<String> = bands
+    let probe = MODES
         .iter()
-        .map(|&(lo, hi)| {
-            let (m, n) = median_of(&out, robust, |c| c.slip_ratio >= lo && c.slip_ratio < hi);
-            format!("{lo:.1}-{hi:.1}: {m:.1}x ({n})")
-        })
-        .collect();
-    println!(
-        "robust mode by true/assumed slip: median (cases) {}",
-        parts.join(", ")
-    );
+        .position(|(m, _)| matches!(m, Mode::RobustProbe))
+        .unwrap_or(MODES.len() - 1);
+    let bands: [(f64, f64); 4] = [(0.0, 0.6), (0.6, 0.8), (0.8, 1.2), (1.2, 9.0)];
+    for (m, name) in [(robust, "robust mode"), (probe, "robust + slope probe")] {
+        let parts: Vec<String> = bands
+            .iter()
+            .map(|&(lo, hi)| {
+                let (r, n) = median_of(&out, m, |c| c.slip_ratio >= lo && c.slip_ratio < hi);
+                format!("{lo:.1}-{hi:.1}: {r:.1}x ({n})")
+            })
+            .collect();
+        println!(
+            "{name} by true/assumed slip: median (cases) {}",
+            parts.join(", ")
+        );
+    }
     let parts: Vec<String> = [(0.15, 0.2), (0.2, 0.25), (0.25, 0.3)]
         .iter()
         .map(|&(lo, hi)| {
