@@ -2,8 +2,9 @@
 //! traction-model correction) against the paper's law, in simulation and on synthetic
 //! samples (fixed seeds throughout).
 //!
-//! The robustness study's sample here is seeds 5000..5016: not the README's report (0..400)
-//! and not the cases the robust mode was tuned on (100000..).
+//! The robustness study's sample here is seeds 5000..5016, and 10000..10020 for the slope
+//! probe: not the README's report (0..400) and not the cases the robust mode was tuned on
+//! (100000..).
 #![cfg(feature = "sim")]
 
 #[path = "../examples/monte_carlo.rs"]
@@ -245,4 +246,32 @@ fn the_robust_mode_learns_a_constant_per_wheel_bias_on_uniform_ground() {
         // measured: robust max|y| 0.0007 / 0.0039 m, the paper's law 3.8 m
         assert!(with.max_lateral_m < 0.01, "{}", with.max_lateral_m);
     }
+}
+
+#[test]
+fn on_a_seeded_dev_sample_the_slope_probe_beats_the_robust_mode_and_leaves_uniform_cement_alone() {
+    let seeds = 10000..10020u64;
+    let (mut robust_r, mut probe_r) = (Vec::new(), Vec::new());
+    let mut better = 0;
+    for k in seeds.clone() {
+        let none = study(k, Mode::None);
+        let robust = study(k, Mode::Robust);
+        let probe = study(k, Mode::RobustProbe);
+        let (r, p) = (reduction(none, robust), reduction(none, probe));
+        println!(
+            "seed {k}: robust {r:.2}x, + slope probe {p:.2}x; cement max|y| {:.5} / {:.5} m",
+            robust.2, probe.2
+        );
+        // on uniform cement no side reads heavier for long: the probe never starts
+        assert_eq!(probe.2, robust.2, "seed {k}");
+        better += usize::from(p > r);
+        robust_r.push(r);
+        probe_r.push(p);
+    }
+    let (r, p) = (median(robust_r), median(probe_r));
+    println!(
+        "seeds {seeds:?}: median reduction robust {r:.2}x, + slope probe {p:.2}x; the probe better in {better}"
+    );
+    // measured: median 2.29x robust, 3.13x with the probe (better in 8 of the 20 cases)
+    assert!(p > r, "{p} vs {r}");
 }
