@@ -917,8 +917,8 @@ struct ProbeRun<T> {
 ///             stop → Clear(s)
 /// ```
 ///
-/// Kp·2A is the dither's peak through the speed loop's proportional term: the gain keeps it
-/// within the wheel's voltage headroom, so the loop never saturates on the dither. Per period,
+/// Kp·2A is the dither's peak through the speed loop's proportional term: the gain scales it
+/// to the wheel's voltage headroom, to keep the dithered loop off its limit. Per period,
 /// in this order: [`apply`](Self::apply) the dither to the drive's input, step the drive,
 /// [`update`](Self::update) the probe with the drive's output and the same input, and carry
 /// out its [`command`](ProbeOutput::command).
