@@ -69,6 +69,34 @@ fn inverse<T: Real>(x: T, inv_c2: T, max_slip: T) -> T {
     }
 }
 
+/// The slip at which the exponential curve with peak `peak` (c1) has traction `mu` and
+/// slope `slope` = μ'(s)(1 − s), capped at `max_slip`:
+///
+/// ```text
+/// μ = c1 (1 − e^(−c2 s)),  μ' = c2 (c1 − μ)   ⇒   c2 = D / ((c1 − μ)(1 − s)),  s = −ln(1 − μ/c1)/c2
+/// ⇒  s = A / (1 + A),   A = −ln(1 − μ/c1) (c1 − μ) / D
+/// ```
+///
+/// `max_slip` where μ ≥ c1 or D ≤ 0; 0 for μ ≤ 0.
+///
+/// ```
+/// use terrain_observer::drive::slip::slip_from_slope;
+/// // sand c1 = 0.56, c2 = 4 at μ = 0.25: s = 0.1478, D = 4 (0.56 − 0.25)(1 − s) = 1.0567
+/// let s = slip_from_slope(0.25_f64, 1.0567, 0.56, 0.9);
+/// approx::assert_relative_eq!(s, 0.1478, max_relative = 1e-3);
+/// ```
+pub fn slip_from_slope<T: Real>(mu: T, slope: T, peak: T, max_slip: T) -> T {
+    if mu <= T::zero() {
+        return T::zero();
+    }
+    let x = mu / peak;
+    if x >= T::one() || slope <= T::zero() {
+        return max_slip;
+    }
+    let a = -(T::one() - x).ln() * (peak - mu) / slope;
+    clamp(a / (T::one() + a), T::zero(), max_slip)
+}
+
 /// Settings of the model-based correction (see the [module docs](self)).
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -213,7 +241,7 @@ impl<T: Real> SlipModel<T> {
     pub fn slips_with_slope(&self, difference: T, slope: T) -> (T, T) {
         let p = &self.params;
         let heavy = p.firm_resistance + difference.abs() * self.to_coefficient;
-        let s = crate::drive::slope::slip_from_slope(heavy, slope, p.loose.c1, p.max_slip);
+        let s = slip_from_slope(heavy, slope, p.loose.c1, p.max_slip);
         let s = if s > self.firm_slip {
             s
         } else {
