@@ -4,6 +4,7 @@
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
+use terrain_observer::drive::slope::{ProbeParams, SlopeProbe};
 use terrain_observer::{DriveController, DriveInput, DriveParams, Real};
 
 mod common;
@@ -37,6 +38,29 @@ fn library<T: Real>(d: &mut DriveController<T>, inputs: &[DriveInput<T>]) -> T {
     let mut cs = T::zero();
     for input in inputs {
         if let Ok(out) = d.step(input) {
+            let (vl, vr) = out.voltages();
+            cs += vl + vr;
+        }
+    }
+    cs
+}
+
+/// The robust drive with the slope probe around it, per period as a user runs it: the
+/// probe's dither into the input, the drive's step, the probe's update, its command.
+#[inline(never)]
+fn library_probe<T: Real>(
+    d: &mut DriveController<T>,
+    probe: &mut SlopeProbe<T>,
+    inputs: &[DriveInput<T>],
+) -> T {
+    let mut cs = T::zero();
+    for input in inputs {
+        let mut input = *input;
+        probe.apply(&mut input);
+        if let Ok(out) = d.step(&input) {
+            if let Ok(o) = probe.update(&out, &input) {
+                let _ = o.command.apply_to(d);
+            }
             let (vl, vr) = out.voltages();
             cs += vl + vr;
         }
@@ -344,6 +368,17 @@ fn bench_type<T: Real>(c: &mut Criterion, name: &str) {
     }
     g.bench_function("robust", |b| {
         b.iter(|| black_box(library(&mut robust, black_box(&inputs))))
+    });
+    // and with the slope probe: the inputs' sway makes the left side heavier for part of
+    // each window, so the probe holds, probes and stops as on a strip
+    let rp = p.robust();
+    let mut probed = DriveController::new(rp).unwrap();
+    let mut probe = SlopeProbe::new(ProbeParams::platform_default(), &rp).unwrap();
+    for _ in 0..2 {
+        library_probe(&mut probed, &mut probe, &inputs);
+    }
+    g.bench_function("robust_probe", |b| {
+        b.iter(|| black_box(library_probe(&mut probed, &mut probe, black_box(&inputs))))
     });
     g.finish();
 }
