@@ -56,8 +56,10 @@
 //! - [`presets`]: the simulated platform's settings;
 //! - the robust mode (beyond the paper, [`DriveParams::robust`]): [`baseline`] (the torque
 //!   baselines learned on uniform ground, compared instead of the raw estimates),
-//!   [`heading`] (a heading memory and its loop, added to the path's yaw rate) and [`slip`]
-//!   (the correction from a traction model instead of the PD gain);
+//!   [`heading`] (a heading memory and its loop, added to the path's yaw rate), [`slip`]
+//!   (the correction from a traction model instead of the PD gain) and, opt-in, [`slope`]
+//!   (the heavier wheel's traction slope measured by a speed dither, handed to the slip
+//!   model through [`DriveController::set_traction_slope`]);
 //! - this module: the composition, [`DriveController`].
 //!
 //! The correction can be switched off at run time ([`DriveController::set_correction`]): the
