@@ -1200,6 +1200,7 @@ mod tests {
     use super::*;
     use crate::drive::params::DriveParams;
     use approx::assert_relative_eq;
+    use std::vec::Vec;
 
     fn params<T: Real>(mass: Option<T>) -> SlopeParams<T> {
         let d = DriveParams::<T>::platform_default();
