@@ -36,7 +36,7 @@
 use std::time::Instant;
 
 mod shared;
-use shared::{Conditions, quantile, study_args};
+use shared::{Conditions, by_bands, quantile, study_args};
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -313,26 +313,18 @@ fn main() {
         .unwrap_or(MODES.len() - 1);
     let bands: [(f64, f64); 4] = [(0.0, 0.6), (0.6, 0.8), (0.8, 1.2), (1.2, 9.0)];
     for (m, name) in [(robust, "robust mode"), (probe, "robust + slope probe")] {
-        let parts: Vec<String> = bands
-            .iter()
-            .map(|&(lo, hi)| {
-                let (r, n) = median_of(&out, m, |c| c.slip_ratio >= lo && c.slip_ratio < hi);
-                format!("{lo:.1}-{hi:.1}: {r:.1}x ({n})")
-            })
-            .collect();
-        println!(
-            "{name} by true/assumed slip: median (cases) {}",
-            parts.join(", ")
-        );
+        let parts = by_bands(&bands, 1, "", |lo, hi| {
+            median_of(&out, m, |c| c.slip_ratio >= lo && c.slip_ratio < hi)
+        });
+        println!("{name} by true/assumed slip: median (cases) {parts}");
     }
-    let parts: Vec<String> = [(0.15, 0.2), (0.2, 0.25), (0.25, 0.3)]
-        .iter()
-        .map(|&(lo, hi)| {
-            let (m, n) = median_of(&out, robust, |c| c.speed >= lo && c.speed < hi);
-            format!("{lo:.2}-{hi:.2} m/s: {m:.1}x ({n})")
-        })
-        .collect();
-    println!("robust mode by speed: median (cases) {}", parts.join(", "));
+    let parts = by_bands(
+        &[(0.15, 0.2), (0.2, 0.25), (0.25, 0.3)],
+        2,
+        " m/s",
+        |lo, hi| median_of(&out, robust, |c| c.speed >= lo && c.speed < hi),
+    );
+    println!("robust mode by speed: median (cases) {parts}");
     // the sands under the robust runs that never arrive
     let lost: Vec<&Outcome> = out.iter().filter(|c| !c[robust].1).collect();
     if !lost.is_empty() {

@@ -42,7 +42,7 @@ use std::f64::consts::PI;
 use std::time::Instant;
 
 mod shared;
-use shared::{Conditions, quantile, study_args};
+use shared::{Conditions, by_bands, quantile, study_args};
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -361,26 +361,16 @@ fn main() {
             (quantile(&r, 0.5), r.len())
         }
     };
-    let parts: Vec<String> = [(0.0, 0.6), (0.6, 0.8), (0.8, 1.2), (1.2, 9.0)]
-        .iter()
-        .map(|&(lo, hi)| {
-            let (m, n) = median(&|ratio, _| ratio >= lo && ratio < hi);
-            format!("{lo:.1}-{hi:.1}: {m:.1}x ({n})")
-        })
-        .collect();
-    println!(
-        "side layout, robust mode by true/assumed slip: median (cases) {}",
-        parts.join(", ")
+    let bands = [(0.0, 0.6), (0.6, 0.8), (0.8, 1.2), (1.2, 9.0)];
+    let parts = by_bands(&bands, 1, "", |lo, hi| {
+        median(&|ratio, _| ratio >= lo && ratio < hi)
+    });
+    println!("side layout, robust mode by true/assumed slip: median (cases) {parts}");
+    let parts = by_bands(
+        &[(0.15, 0.2), (0.2, 0.25), (0.25, 0.3)],
+        2,
+        " m/s",
+        |lo, hi| median(&|_, v| v >= lo && v < hi),
     );
-    let parts: Vec<String> = [(0.15, 0.2), (0.2, 0.25), (0.25, 0.3)]
-        .iter()
-        .map(|&(lo, hi)| {
-            let (m, n) = median(&|_, v| v >= lo && v < hi);
-            format!("{lo:.2}-{hi:.2} m/s: {m:.1}x ({n})")
-        })
-        .collect();
-    println!(
-        "side layout, robust mode by speed: median (cases) {}",
-        parts.join(", ")
-    );
+    println!("side layout, robust mode by speed: median (cases) {parts}");
 }

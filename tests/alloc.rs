@@ -144,13 +144,16 @@ fn no_step_of_the_crate_allocates() {
 
 #[test]
 fn the_slope_probe_and_its_estimator_do_not_allocate_per_period() {
-    use terrain_observer::drive::slope::{ProbeParams, ProbePhase, SlopeProbe};
+    use terrain_observer::drive::slope::{DitherParams, ProbeParams, ProbePhase, SlopeProbe};
     let dp = DriveParams::<f64>::platform_default().robust();
     let mut drive = DriveController::new(dp).unwrap();
     // short windows, so that several finish inside
     let p = ProbeParams {
-        frequencies: [100.0, 200.0],
-        window: 0.02,
+        dither: DitherParams {
+            frequencies: [100.0, 200.0],
+            window: 0.02,
+            ..DitherParams::platform_default()
+        },
         hold: 0.0,
         ..ProbeParams::platform_default()
     };

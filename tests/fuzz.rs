@@ -825,7 +825,7 @@ proptest! {
 
 // The slope probe of the robust drive.
 
-use terrain_observer::drive::slope::{ProbeParams, SlopeCommand, SlopeProbe};
+use terrain_observer::drive::slope::{DitherParams, ProbeParams, SlopeCommand, SlopeProbe};
 use terrain_observer::{DriveOutput, TorqueDiffOutput, WheelOutput};
 
 /// A drive's output from `[left torque, right torque, left voltage, right voltage]`, the
@@ -877,10 +877,13 @@ fn probe_steps<T: Real>(samples: &[[T; 7]]) -> Result<(), TestCaseError> {
     let dp = DriveParams::<T>::platform_default().robust();
     // windows of 20 periods, so that sequences of a few dozen periods finish some
     let quick = ProbeParams {
-        frequencies: [nalgebra::convert(100.0), nalgebra::convert(200.0)],
-        window: nalgebra::convert(0.02),
+        dither: DitherParams {
+            frequencies: [nalgebra::convert(100.0), nalgebra::convert(200.0)],
+            window: nalgebra::convert(0.02),
+            settle: T::zero(),
+            ..DitherParams::platform_default()
+        },
         hold: T::zero(),
-        settle: T::zero(),
         ..ProbeParams::platform_default()
     };
     let mut alone = SlopeProbe::new(quick, &dp).unwrap();

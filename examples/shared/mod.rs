@@ -17,6 +17,24 @@ pub fn quantile(sorted: &[f64], p: f64) -> f64 {
     sorted[((sorted.len() - 1) as f64 * p).round() as usize]
 }
 
+/// The studies' breakdown line: per band [lo, hi) the median reduction and the case count
+/// `median(lo, hi)` gives, as `lo-hi<unit>: 2.0x (36)` with `decimals` on the bounds.
+pub fn by_bands(
+    bands: &[(f64, f64)],
+    decimals: usize,
+    unit: &str,
+    median: impl Fn(f64, f64) -> (f64, usize),
+) -> String {
+    bands
+        .iter()
+        .map(|&(lo, hi)| {
+            let (m, n) = median(lo, hi);
+            format!("{lo:.decimals$}-{hi:.decimals$}{unit}: {m:.1}x ({n})")
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 /// A study's `--cases N` and `--first K` (defaults given) and which of the switches `flags`
 /// were given, or a usage error naming `name`.
 pub fn study_args(name: &str, cases: u64, first: u64, flags: &[&str]) -> (u64, u64, Vec<bool>) {

@@ -157,8 +157,6 @@ pub struct HeadingHold<T> {
     lead: T,
     /// Ts / (τ_λ + Ts)
     lead_alpha: T,
-    /// whether the lead passes through its lag (τ_λ > 0)
-    lead_lagged: bool,
     reference: T,
     integral: T,
 }
@@ -201,7 +199,6 @@ impl<T: Real> HeadingHold<T> {
             heading: T::zero(),
             lead: T::zero(),
             lead_alpha: ts / (params.lead_lag + ts),
-            lead_lagged: params.lead_lag > T::zero(),
             reference: T::zero(),
             integral: T::zero(),
         })
@@ -264,7 +261,8 @@ impl<T: Real> HeadingHold<T> {
         let contact = [speed[0] - speed[0] * slip[0], speed[1] - speed[1] * slip[1]];
         let heading = self.heading + self.heading_per_speed * ((contact[1] - contact[0]) - d);
         let lead = -self.lead_per_speed * (speed[1] * slip[1] - speed[0] * slip[0]);
-        let lead = if self.lead_lagged {
+        // without a lag the lead is taken as computed (exactly, not through α = 1)
+        let lead = if self.params.lead_lag > T::zero() {
             self.lead + self.lead_alpha * (lead - self.lead)
         } else {
             lead

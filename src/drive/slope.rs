@@ -107,12 +107,11 @@ impl<T: Real> Cx<T> {
     }
 }
 
-/// Settings of the slope estimator (see the [module docs](self)).
+/// The dither's and the lock-in's settings, shared by [`SlopeParams`] (one estimator) and
+/// [`ProbeParams`] (the supervisor).
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-pub struct SlopeParams<T> {
-    /// Sample time Ts, s.
-    pub sample_time: T,
+pub struct DitherParams<T> {
     /// The two tones f1 < f2, Hz.
     pub frequencies: [T; 2],
     /// Each tone's amplitude on the speed reference, motor rad/s.
@@ -124,38 +123,43 @@ pub struct SlopeParams<T> {
     /// The weight λ in (0, 1] of the earlier windows' sums at each window's end (1: every
     /// window since the start counts alike, so the estimate sharpens while the ground stays).
     pub forgetting: T,
-    /// The wheel (radius, gear ratio, normal load).
-    pub wheel: Wheel<T>,
-    /// The wheel's nominal motor (the observer's J_n and B_n).
-    pub motor: MotorParams<T>,
-    /// The rolling torque observer's tuning (its Q-filter).
-    pub observer: ObserverTuning<T>,
     /// The mass the contact drives m_e, kg, for the fit with a known mass; `None`: the mass
     /// is fitted too.
     pub contact_mass: Option<T>,
 }
 
-impl<T: Real> SlopeParams<T> {
-    /// Checks every field.
+impl<T: Real> DitherParams<T> {
+    /// The settings for the simulated platform: tones of 6 and 12 Hz at 10 motor rad/s each,
+    /// 1 s windows after 0.5 s of ramp-in, no forgetting, the mass fitted.
+    pub fn platform_default() -> Self {
+        Self {
+            frequencies: [c(6.0), c(12.0)],
+            amplitude: c(10.0),
+            window: T::one(),
+            settle: c(0.5),
+            forgetting: T::one(),
+            contact_mass: None,
+        }
+    }
+
+    /// Checks every field that does not depend on the sample time (the upper bound on f2 is
+    /// checked by [`SlopeParams::validate`]).
     ///
     /// # Errors
-    /// [`Error::NonFinite`] or [`Error::NonPositive`] naming `"sample_time"`,
-    /// `"frequencies"`, `"amplitude"`, `"window"`, `"forgetting"` or `"contact_mass"`;
-    /// [`Error::Negative`] naming `"settle"`; [`Error::OutOfRange`] naming `"frequencies"`
-    /// (not f1 < f2 < 1/(4 Ts)), `"window"` (shorter than two periods of f1 and of f2 − f1)
-    /// or `"forgetting"` (above 1); the wheel's, the
-    /// motor's and the observer tuning's errors.
+    /// [`Error::NonFinite`] or [`Error::NonPositive`] naming `"frequencies"`,
+    /// `"amplitude"`, `"window"`, `"forgetting"` or `"contact_mass"`; [`Error::Negative`]
+    /// naming `"settle"`; [`Error::OutOfRange`] naming `"frequencies"` (not f1 < f2),
+    /// `"window"` (shorter than two periods of f1 and of f2 − f1) or `"forgetting"` (above 1).
+    ///
+    /// ```
+    /// use terrain_observer::Error;
+    /// use terrain_observer::drive::slope::DitherParams;
+    /// let p = DitherParams { settle: -0.1, ..DitherParams::<f64>::platform_default() };
+    /// assert_eq!(p.validate(), Err(Error::Negative { name: "settle" }));
+    /// ```
     pub fn validate(&self) -> Result<(), Error> {
-        let ts = positive(self.sample_time, "sample_time")?;
         let f1 = positive(self.frequencies[0], "frequencies")?;
         let f2 = positive(self.frequencies[1], "frequencies")?;
-        within(
-            f2,
-            f1,
-            c::<T>(0.25) / ts,
-            "frequencies",
-            "f1 < f2 < 1/(4 Ts)",
-        )?;
         if f2 <= f1 {
             return Err(Error::OutOfRange {
                 name: "frequencies",
@@ -171,20 +175,51 @@ impl<T: Real> SlopeParams<T> {
                 expected: "at least two periods of f1 and of f2 − f1",
             });
         }
-        crate::error::non_negative(self.settle, "settle")?;
+        non_negative(self.settle, "settle")?;
         let l = positive(self.forgetting, "forgetting")?;
-        if l > T::one() {
+        within(l, T::zero(), T::one(), "forgetting", "in (0, 1]")?;
+        if let Some(m) = self.contact_mass {
+            positive(m, "contact_mass")?;
+        }
+        Ok(())
+    }
+}
+
+/// Settings of the slope estimator (see the [module docs](self)).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct SlopeParams<T> {
+    /// Sample time Ts, s.
+    pub sample_time: T,
+    /// The dither and the lock-in.
+    pub dither: DitherParams<T>,
+    /// The wheel (radius, gear ratio, normal load).
+    pub wheel: Wheel<T>,
+    /// The wheel's nominal motor (the observer's J_n and B_n).
+    pub motor: MotorParams<T>,
+    /// The rolling torque observer's tuning (its Q-filter).
+    pub observer: ObserverTuning<T>,
+}
+
+impl<T: Real> SlopeParams<T> {
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] or [`Error::NonPositive`] naming `"sample_time"`; the dither's
+    /// errors ([`DitherParams::validate`]) and [`Error::OutOfRange`] naming `"frequencies"`
+    /// when f2 ≥ 1/(4 Ts); the wheel's, the motor's and the observer tuning's errors.
+    pub fn validate(&self) -> Result<(), Error> {
+        let ts = positive(self.sample_time, "sample_time")?;
+        self.dither.validate()?;
+        if self.dither.frequencies[1] >= c::<T>(0.25) / ts {
             return Err(Error::OutOfRange {
-                name: "forgetting",
-                expected: "in (0, 1]",
+                name: "frequencies",
+                expected: "f1 < f2 < 1/(4 Ts)",
             });
         }
         self.wheel.validate()?;
         self.motor.validate()?;
         self.observer.validate()?;
-        if let Some(m) = self.contact_mass {
-            positive(m, "contact_mass")?;
-        }
         Ok(())
     }
 }
@@ -324,20 +359,15 @@ impl<T: Real> Sums<T> {
 /// The slope estimator of one wheel (see the [module docs](self)).
 ///
 /// ```
-/// use terrain_observer::drive::slope::{SlopeEstimator, SlopeInput, SlopeParams, SlopeVerdict};
+/// use terrain_observer::drive::slope::{DitherParams, SlopeEstimator, SlopeInput, SlopeParams, SlopeVerdict};
 /// use terrain_observer::{DriveParams, Wheel};
 /// let d = DriveParams::<f64>::platform_default();
 /// let p = SlopeParams {
 ///     sample_time: 1e-3,
-///     frequencies: [6.0, 12.0],
-///     amplitude: 10.0,
-///     window: 4.0,
-///     settle: 0.5,
-///     forgetting: 1.0,
+///     dither: DitherParams { window: 4.0, contact_mass: Some(1.75), ..DitherParams::platform_default() },
 ///     wheel: Wheel { radius: 0.05, gear_ratio: 10.0, normal_load: 13.24 },
 ///     motor: d.motors[0],
 ///     observer: d.observer,
-///     contact_mass: Some(1.75),
 /// };
 /// let mut est = SlopeEstimator::new(p)?;
 /// let input = SlopeInput { torque: 0.02, speed: 50.0, gain: 1.0 };
@@ -376,7 +406,7 @@ impl<T: Real> SlopeEstimator<T> {
         let (jn, bn) = (params.motor.inertia, params.motor.viscous_friction);
         let two_pi: T = c(core::f64::consts::TAU);
         let one = Cx::new(T::one(), T::zero());
-        let tones = params.frequencies.map(|f| {
+        let tones = params.dither.frequencies.map(|f| {
             let omega = two_pi * f;
             let x = omega * ts;
             let step = Cx::new(x.cos(), x.sin());
@@ -394,7 +424,7 @@ impl<T: Real> SlopeEstimator<T> {
                 plant_terms: Cx::new(bn, omega * jn),
             }
         });
-        let window_samples = samples(params.window, ts).max(2);
+        let window_samples = samples(params.dither.window, ts).max(2);
         let k: T = c(f64::from(window_samples));
         let wx = two_pi / k;
         let w = params.wheel;
@@ -403,7 +433,7 @@ impl<T: Real> SlopeEstimator<T> {
             tones,
             window_step: Cx::new(wx.cos(), wx.sin()),
             window_samples,
-            settle_samples: samples(params.settle, ts),
+            settle_samples: samples(params.dither.settle, ts),
             to_slope: w.gear_ratio / (w.radius * w.normal_load),
             run: SlopeRun::default(),
         };
@@ -449,7 +479,7 @@ impl<T: Real> SlopeEstimator<T> {
         } else {
             c::<T>(f64::from(run.k)) / c::<T>(f64::from(self.settle_samples))
         };
-        let amplitude = self.params.amplitude * gain * ramp;
+        let amplitude = self.params.dither.amplitude * gain * ramp;
         let dither = (run.phase[0].im + run.phase[1].im) * amplitude;
         let mut finished = false;
         if run.k >= self.settle_samples {
@@ -467,7 +497,7 @@ impl<T: Real> SlopeEstimator<T> {
             run.n += 1;
             run.window_phase = renormalised(run.window_phase.mul(self.window_step));
             if run.n >= self.window_samples {
-                run.total = run.total.blend(self.params.forgetting, &run.window);
+                run.total = run.total.blend(self.params.dither.forgetting, &run.window);
                 run.estimate = self.finish(&run.total);
                 finished = true;
                 let (k, phase, total, estimate) = (run.k, run.phase, run.total, run.estimate);
@@ -512,7 +542,7 @@ impl<T: Real> SlopeEstimator<T> {
         }
         let speed = run.speed_mean * inv_weight;
         let omega = [self.tones[0].omega, self.tones[1].omega];
-        let (verdict, stiffness, mass) = match self.params.contact_mass {
+        let (verdict, stiffness, mass) = match self.params.dither.contact_mass {
             None => free_fit(real, omega),
             Some(m) => {
                 // M = m_e r² (1 − s)/n², s from the previous pass (3 passes)
@@ -652,18 +682,9 @@ fn mass_fit<T: Real>(real: [T; 2], omega: [T; 2], m: T) -> (SlopeVerdict, T, T) 
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ProbeParams<T> {
-    /// The two tones f1 < f2, Hz.
-    pub frequencies: [T; 2],
-    /// Each tone's amplitude A on the probed wheel's speed reference, motor rad/s.
-    pub amplitude: T,
-    /// The lock-in window, s: at least two periods of f1 and of f2 − f1.
-    pub window: T,
-    /// The dither's ramp-in before the first window, s (≥ 0).
-    pub settle: T,
-    /// The weight λ in (0, 1] of the earlier windows' sums at each window's end.
-    pub forgetting: T,
-    /// The mass the contact drives m_e, kg, or `None`: fitted with the stiffness.
-    pub contact_mass: Option<T>,
+    /// The dither and the lock-in (each tone's amplitude goes on the probed wheel's speed
+    /// reference).
+    pub dither: DitherParams<T>,
     /// How long the torque controller must show the same heavier side before the probe
     /// starts on it, and how long that side must be gone before it stops, s (≥ 0).
     pub hold: T,
@@ -685,16 +706,11 @@ impl<T: Real> ProbeParams<T> {
     /// let p = ProbeParams::<f64>::platform_default();
     /// assert!(p.validate().is_ok());
     /// // the dither's peak through the speed loop's Kp = 0.15 V·s/rad: 3 V at full gain
-    /// assert_eq!(0.15 * 2.0 * p.amplitude, 3.0);
+    /// assert_eq!(0.15 * 2.0 * p.dither.amplitude, 3.0);
     /// ```
     pub fn platform_default() -> Self {
         Self {
-            frequencies: [c(6.0), c(12.0)],
-            amplitude: c(10.0),
-            window: c(1.0),
-            settle: c(0.5),
-            forgetting: T::one(),
-            contact_mass: None,
+            dither: DitherParams::platform_default(),
             hold: c(0.3),
             voltage_margin: c(0.95),
             voltage_time_constant: T::one(),
@@ -705,11 +721,9 @@ impl<T: Real> ProbeParams<T> {
     /// Checks every field that does not depend on the sample time.
     ///
     /// # Errors
-    /// [`Error::NonFinite`] or [`Error::NonPositive`] naming `"frequencies"`, `"amplitude"`,
-    /// `"window"`, `"forgetting"`, `"contact_mass"`, `"voltage_margin"`,
-    /// `"voltage_time_constant"` or `"gain_rate"`; [`Error::Negative`] naming `"settle"` or
-    /// `"hold"`; [`Error::OutOfRange`] naming `"frequencies"` (not f1 < f2), `"window"`
-    /// (shorter than two periods of f1 and of f2 − f1), `"forgetting"` or
+    /// The dither's errors ([`DitherParams::validate`]); [`Error::NonFinite`] or
+    /// [`Error::NonPositive`] naming `"voltage_margin"`, `"voltage_time_constant"` or
+    /// `"gain_rate"`; [`Error::Negative`] naming `"hold"`; [`Error::OutOfRange`] naming
     /// `"voltage_margin"` (above 1).
     ///
     /// ```
@@ -719,42 +733,10 @@ impl<T: Real> ProbeParams<T> {
     /// assert_eq!(p.validate(), Err(Error::Negative { name: "hold" }));
     /// ```
     pub fn validate(&self) -> Result<(), Error> {
-        let f1 = positive(self.frequencies[0], "frequencies")?;
-        let f2 = positive(self.frequencies[1], "frequencies")?;
-        if f2 <= f1 {
-            return Err(Error::OutOfRange {
-                name: "frequencies",
-                expected: "f1 < f2 < 1/(4 Ts)",
-            });
-        }
-        positive(self.amplitude, "amplitude")?;
-        let w = positive(self.window, "window")?;
-        let two: T = c(2.0);
-        if w * f1 < two || w * (f2 - f1) < two {
-            return Err(Error::OutOfRange {
-                name: "window",
-                expected: "at least two periods of f1 and of f2 − f1",
-            });
-        }
-        non_negative(self.settle, "settle")?;
-        let l = positive(self.forgetting, "forgetting")?;
-        if l > T::one() {
-            return Err(Error::OutOfRange {
-                name: "forgetting",
-                expected: "in (0, 1]",
-            });
-        }
-        if let Some(m) = self.contact_mass {
-            positive(m, "contact_mass")?;
-        }
+        self.dither.validate()?;
         non_negative(self.hold, "hold")?;
         let m = positive(self.voltage_margin, "voltage_margin")?;
-        if m > T::one() {
-            return Err(Error::OutOfRange {
-                name: "voltage_margin",
-                expected: "in (0, 1]",
-            });
-        }
+        within(m, T::zero(), T::one(), "voltage_margin", "in (0, 1]")?;
         positive(self.voltage_time_constant, "voltage_time_constant")?;
         positive(self.gain_rate, "gain_rate")?;
         Ok(())
@@ -764,15 +746,10 @@ impl<T: Real> ProbeParams<T> {
     fn slope_params(&self, drive: &DriveParams<T>, side: Side) -> SlopeParams<T> {
         SlopeParams {
             sample_time: drive.sample_time,
-            frequencies: self.frequencies,
-            amplitude: self.amplitude,
-            window: self.window,
-            settle: self.settle,
-            forgetting: self.forgetting,
+            dither: self.dither,
             wheel: drive.geometry.wheel,
             motor: *drive.motor(side),
             observer: drive.observer,
-            contact_mass: self.contact_mass,
         }
     }
 }
@@ -991,7 +968,7 @@ impl<T: Real> SlopeProbe<T> {
             hold_samples: samples(params.hold, ts).max(1),
             voltage_alpha,
             gain_alpha,
-            inv_swing: T::one() / (kp * c::<T>(2.0) * params.amplitude),
+            inv_swing: T::one() / (kp * c::<T>(2.0) * params.dither.amplitude),
             loop_limit,
             wheel_per_motor: w.radius / w.gear_ratio,
             half_track: drive.geometry.half_track,
@@ -1206,11 +1183,11 @@ mod tests {
         let d = DriveParams::<T>::platform_default();
         SlopeParams {
             sample_time: c(1e-3),
-            frequencies: [c(6.0), c(12.0)],
-            amplitude: c(10.0),
-            window: c(2.0),
-            settle: c(0.5),
-            forgetting: c(1.0),
+            dither: DitherParams {
+                window: c(2.0),
+                contact_mass: mass,
+                ..DitherParams::platform_default()
+            },
             wheel: Wheel {
                 radius: c(0.05),
                 gear_ratio: c(10.0),
@@ -1218,7 +1195,6 @@ mod tests {
             },
             motor: d.motors[0],
             observer: d.observer,
-            contact_mass: mass,
         }
     }
 
@@ -1407,7 +1383,10 @@ mod tests {
         let bad = |q: SlopeParams<f64>| SlopeEstimator::new(q).unwrap_err();
         assert!(matches!(
             bad(SlopeParams {
-                frequencies: [12.0, 6.0],
+                dither: DitherParams {
+                    frequencies: [12.0, 6.0],
+                    ..p.dither
+                },
                 ..p
             }),
             Error::OutOfRange {
@@ -1417,7 +1396,10 @@ mod tests {
         ));
         assert!(matches!(
             bad(SlopeParams {
-                frequencies: [6.0, 300.0],
+                dither: DitherParams {
+                    frequencies: [6.0, 300.0],
+                    ..p.dither
+                },
                 ..p
             }),
             Error::OutOfRange {
@@ -1426,23 +1408,41 @@ mod tests {
             }
         ));
         assert!(matches!(
-            bad(SlopeParams { window: 0.2, ..p }),
+            bad(SlopeParams {
+                dither: DitherParams {
+                    window: 0.2,
+                    ..p.dither
+                },
+                ..p
+            }),
             Error::OutOfRange { name: "window", .. }
         ));
         assert_eq!(
             bad(SlopeParams {
-                amplitude: 0.0,
+                dither: DitherParams {
+                    amplitude: 0.0,
+                    ..p.dither
+                },
                 ..p
             }),
             Error::NonPositive { name: "amplitude" }
         );
         assert_eq!(
-            bad(SlopeParams { settle: -1.0, ..p }),
+            bad(SlopeParams {
+                dither: DitherParams {
+                    settle: -1.0,
+                    ..p.dither
+                },
+                ..p
+            }),
             Error::Negative { name: "settle" }
         );
         assert!(matches!(
             bad(SlopeParams {
-                forgetting: 1.5,
+                dither: DitherParams {
+                    forgetting: 1.5,
+                    ..p.dither
+                },
                 ..p
             }),
             Error::OutOfRange {
@@ -1452,7 +1452,10 @@ mod tests {
         ));
         assert_eq!(
             bad(SlopeParams {
-                contact_mass: Some(0.0),
+                dither: DitherParams {
+                    contact_mass: Some(0.0),
+                    ..p.dither
+                },
                 ..p
             }),
             Error::NonPositive {
@@ -1463,9 +1466,13 @@ mod tests {
 
     #[test]
     fn the_gain_scales_the_dither_and_a_reset_starts_it_again() {
+        let p = params::<f64>(None);
         let mut est = SlopeEstimator::new(SlopeParams {
-            settle: 0.0,
-            ..params::<f64>(None)
+            dither: DitherParams {
+                settle: 0.0,
+                ..p.dither
+            },
+            ..p
         })
         .unwrap();
         let input = |gain| SlopeInput {
@@ -1657,7 +1664,10 @@ mod tests {
         let p = DriveParams::<f64>::platform_default().robust();
         let mut pr = probe(ProbeParams::<f64> {
             hold: 0.0,
-            settle: 0.0,
+            dither: DitherParams {
+                settle: 0.0,
+                ..DitherParams::platform_default()
+            },
             ..ProbeParams::platform_default()
         });
         let out = drive_out(Some(Side::Left), [0.03, 0.02], [6.0, 5.0]);
@@ -1726,7 +1736,10 @@ mod tests {
         // firm ground (the mass given, the stiffness past the tones' reach)
         let mut pr = probe(ProbeParams {
             hold: 0.0,
-            contact_mass: Some(1.75),
+            dither: DitherParams {
+                contact_mass: Some(1.75),
+                ..DitherParams::platform_default()
+            },
             ..ProbeParams::platform_default()
         });
         let o = probe_synthetic(&mut pr, 50.0, m / 0.9);
@@ -1796,9 +1809,14 @@ mod tests {
         let p = ProbeParams::<f64>::platform_default();
         let d = DriveParams::<f64>::platform_default().robust();
         let bad = |q: ProbeParams<f64>| SlopeProbe::new(q, &d).unwrap_err();
+        // the dither's own checks (DitherParams::validate), and the bound on f2 the drive's
+        // sample time sets
         assert!(matches!(
             bad(ProbeParams {
-                frequencies: [12.0, 6.0],
+                dither: DitherParams {
+                    frequencies: [12.0, 6.0],
+                    ..p.dither
+                },
                 ..p
             }),
             Error::OutOfRange {
@@ -1808,18 +1826,17 @@ mod tests {
         ));
         assert!(matches!(
             bad(ProbeParams {
-                frequencies: [6.0, 400.0],
-                window: 10.0,
+                dither: DitherParams {
+                    frequencies: [6.0, 400.0],
+                    window: 10.0,
+                    ..p.dither
+                },
                 ..p
             }),
             Error::OutOfRange {
                 name: "frequencies",
                 ..
             }
-        ));
-        assert!(matches!(
-            bad(ProbeParams { window: 0.2, ..p }),
-            Error::OutOfRange { name: "window", .. }
         ));
         assert_eq!(
             bad(ProbeParams {
