@@ -31,7 +31,17 @@
 //! ```sh
 //! cargo run --release --example monte_carlo               # 400 cases
 //! cargo run --release --example monte_carlo -- --cases 2000
+//! cargo run --release --example monte_carlo -- --ideal-motors --ideal-drivers --ideal-sensors
+//! cargo run --release --example monte_carlo -- --ideal-ground
 //! ```
+//!
+//! `--ideal-motors`, `--ideal-drivers` and `--ideal-sensors` take that part exactly (the
+//! datasheet, exact drivers, the default 16384 counts and 5 mA) instead of drawing it, every
+//! other draw unchanged: which error holds a mode back. `--ideal-ground` makes the grounds the
+//! ones the robust mode's slip model assumes: the sand's traction curve its loose curve (c1,
+//! c2 of `Ground::SAND`; the sand's resistance f still drawn, the torque measures it), the
+//! cement's curve its firm curve (`Ground::CEMENT` without the decline c3) and the cement's f
+//! its `firm_resistance` (0.015).
 
 use std::time::Instant;
 
@@ -44,7 +54,7 @@ use rayon::prelude::*;
 use terrain_observer::drive::slope::ProbeParams;
 use terrain_observer::ident::{IdentParams, Manoeuvre, identify};
 use terrain_observer::sim::rig::{perturbed, record};
-use terrain_observer::sim::{Driver, Ground, Patch, Scenario, Uniform};
+use terrain_observer::sim::{Driver, Ground, Patch, Scenario, SensorParams, Uniform};
 use terrain_observer::{DriveParams, Error, MotorParams};
 
 /// How the controller runs.
@@ -89,24 +99,79 @@ pub fn identified(sc: &Scenario) -> Result<[MotorParams<f64>; 2], Error> {
     Ok([identify(p, l)?.motor, identify(p, r)?.motor])
 }
 
+/// What a run of the study takes exactly as the datasheet, the defaults and the slip model
+/// say instead of drawing it (to see which error holds a mode back).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Ideal {
+    /// both motors are their datasheet
+    pub motors: bool,
+    /// both drivers are exact
+    pub drivers: bool,
+    /// the default sensors: 16384 counts per revolution, 5 mA
+    pub sensors: bool,
+    /// the grounds are the slip model's: the sand's curve its loose curve (f drawn), the
+    /// cement its firm curve at `firm_resistance`
+    pub ground: bool,
+}
+
 /// Case `k`: its scenario (correction on, paper's law), strip and uniform cement.
 pub fn case(k: u64) -> (Scenario, Patch, Uniform, Ground) {
+    case_with(k, Ideal::default())
+}
+
+/// [`case`] `k` with the parts `ideal` names taken exactly, every other draw the same.
+pub fn case_with(k: u64, ideal: Ideal) -> (Scenario, Patch, Uniform, Ground) {
     let mut rng = ChaCha8Rng::seed_from_u64(k);
     let mut sc = Scenario::platform();
-    sc.robot.left_motor = perturbed(sc.robot.left_motor, &mut rng);
-    sc.robot.right_motor = perturbed(sc.robot.right_motor, &mut rng);
-    sc.driver = Driver {
+    // drawn either way, so the other draws stay the same
+    let left = perturbed(sc.robot.left_motor, &mut rng);
+    let right = perturbed(sc.robot.right_motor, &mut rng);
+    if !ideal.motors {
+        sc.robot.left_motor = left;
+        sc.robot.right_motor = right;
+    }
+    let driver = Driver {
         gain: [rng.random_range(0.97..1.03), rng.random_range(0.97..1.03)],
         drop: [rng.random_range(0.0..0.3), rng.random_range(0.0..0.3)],
     };
+    if !ideal.drivers {
+        sc.driver = driver;
+    }
     let Conditions {
         speed,
         sensors,
-        sand,
-        cement,
+        mut sand,
+        mut cement,
     } = Conditions::draw(&mut rng, k);
     sc.speed = speed;
-    sc.sensors = sensors;
+    sc.sensors = if ideal.sensors {
+        SensorParams {
+            seed: sensors.seed,
+            ..SensorParams::default()
+        }
+    } else {
+        sensors
+    };
+    if ideal.ground {
+        let model = sc
+            .controller
+            .robust()
+            .slip
+            .expect("the robust mode's slip model");
+        sand = Ground {
+            c1: model.loose.c1,
+            c2: model.loose.c2,
+            c3: 0.0,
+            ..sand
+        };
+        cement = Ground {
+            c1: model.firm.c1,
+            c2: model.firm.c2,
+            c3: 0.0,
+            rolling_resistance: model.firm_resistance,
+            ..cement
+        };
+    }
     let from = rng.random_range(0.6..1.2);
     let len = rng.random_range(0.5..2.0);
     let map = if rng.random_bool(0.5) {
@@ -190,8 +255,8 @@ impl std::ops::Index<usize> for Outcome {
     }
 }
 
-fn run_case(k: u64) -> Outcome {
-    let (sc, strip, cement, sand) = case(k);
+fn run_case(k: u64, ideal: Ideal) -> Outcome {
+    let (sc, strip, cement, sand) = case_with(k, ideal);
     let f = sand.rolling_resistance;
     let model = Ground::SAND.slip_for(f).unwrap_or(1.0);
     let slip_ratio = sand.slip_for(f).unwrap_or(1.0) / model;
@@ -233,13 +298,37 @@ fn median_of(out: &[Outcome], m: usize, keep: impl Fn(&Outcome) -> bool) -> (f64
 }
 
 fn main() {
-    let (cases, first, _) = study_args("monte_carlo", 400, 0, &[]);
+    let (cases, first, given) = study_args(
+        "monte_carlo",
+        400,
+        0,
+        &[
+            "--ideal-motors",
+            "--ideal-drivers",
+            "--ideal-sensors",
+            "--ideal-ground",
+        ],
+    );
+    let ideal = Ideal {
+        motors: given[0],
+        drivers: given[1],
+        sensors: given[2],
+        ground: given[3],
+    };
+    let exact: Vec<&str> = ["motors", "drivers", "sensors", "ground"]
+        .into_iter()
+        .zip(&given)
+        .filter_map(|(n, &g)| g.then_some(n))
+        .collect();
+    if !exact.is_empty() {
+        println!("exact (not drawn): {}", exact.join(", "));
+    }
     let runs = cases * 2 * MODES.len() as u64;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let t = Instant::now();
     let out: Vec<Outcome> = (first..first + cases)
         .into_par_iter()
-        .map(run_case)
+        .map(|k| run_case(k, ideal))
         .collect();
     let secs = t.elapsed().as_secs_f64();
     println!(
