@@ -18,7 +18,8 @@ pub fn quantile(sorted: &[f64], p: f64) -> f64 {
 }
 
 /// The studies' breakdown line: per band [lo, hi) the median reduction and the case count
-/// `median(lo, hi)` gives, as `lo-hi<unit>: 2.0x (36)` with `decimals` on the bounds.
+/// `median(lo, hi)` gives, as `lo-hi<unit>: 2.0x (36)` with `decimals` on the bounds (`- (0)`
+/// for a band without cases).
 pub fn by_bands(
     bands: &[(f64, f64)],
     decimals: usize,
@@ -29,7 +30,11 @@ pub fn by_bands(
         .iter()
         .map(|&(lo, hi)| {
             let (m, n) = median(lo, hi);
-            format!("{lo:.decimals$}-{hi:.decimals$}{unit}: {m:.1}x ({n})")
+            if n == 0 {
+                format!("{lo:.decimals$}-{hi:.decimals$}{unit}: - (0)")
+            } else {
+                format!("{lo:.decimals$}-{hi:.decimals$}{unit}: {m:.1}x ({n})")
+            }
         })
         .collect::<Vec<_>>()
         .join(", ")
