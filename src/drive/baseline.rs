@@ -22,6 +22,8 @@
 //!
 //! ```text
 //! d = LPF_Gd(T̃_L − T̃_R)                       (ZOH, cut-off G_d)
+//! Σ = LPF_Gd(T̃_L + T̃_R)                       (the same filter; a drive with several axles
+//!                                               compares its sides by it)
 //! m̂[k] = λ m̂[k−1] + (1 − λ) |d|                (mean |d| while learning on uniform ground)
 //! σ̂ = 1.2533 m̂                                 (σ of a normal d from its mean |d|: √(π/2))
 //! band = k_σ · σ̂                                (the correction acts only where |d| > max(δ, band))
@@ -114,6 +116,9 @@ pub struct BaselineOutput<T> {
     pub raw_difference: T,
     /// Their difference through the low-pass, d, N·m.
     pub difference: T,
+    /// Their sum through the same low-pass, Σ = LP(T̃_L + T̃_R), N·m (on a drive with several
+    /// axles, the excess of the side that reads heavier).
+    pub sum: T,
     /// The noise σ̂ of d on uniform ground, N·m.
     pub noise: T,
     /// The noise dead band k_σ·σ̂, N·m.
@@ -136,6 +141,8 @@ pub struct BaselineState<T> {
     pub offset: [T; 2],
     /// The difference filter's output d, N·m.
     pub difference: T,
+    /// The sum filter's output Σ, N·m.
+    pub sum: T,
     /// m̂, the mean |d| on uniform ground, N·m.
     pub noise_mean: T,
     /// Samples learned while driving.
@@ -168,6 +175,8 @@ pub struct BaselineLearner<T> {
     rls: [Rls<T, 3>; 2],
     offset: [T; 2],
     difference: LowPass<T>,
+    /// the residuals' sum through the difference filter's low-pass
+    sum: LowPass<T>,
     noise_mean: T,
     /// k_σ·√(π/2)
     band_per_mean: T,
@@ -190,6 +199,8 @@ pub(crate) struct BaselineEval<T> {
     driving: bool,
     /// the unfiltered residual difference (the difference filter's input)
     raw: T,
+    /// the unfiltered residual sum (the sum filter's input)
+    raw_sum: T,
     mean: T,
 }
 
@@ -210,6 +221,12 @@ impl<T: Real> BaselineLearner<T> {
         params.validate()?;
         let f = observer.filter(sample_time)?;
         let rls = Rls::new(params.rls)?;
+        let difference = LowPass::new(
+            params.difference_cutoff,
+            sample_time,
+            crate::discretise::Discretisation::ZeroOrderHold,
+        )
+        .map_err(|e| e.renamed("cutoff", "difference_cutoff"))?;
         let sign = SmoothSign::new(non_negative(epsilon, "friction_epsilon")?);
         Ok(Self {
             params,
@@ -221,12 +238,8 @@ impl<T: Real> BaselineLearner<T> {
             regressors: [MotionRegressor::new(f, observer.cutoff, sign); 2],
             rls: [rls; 2],
             offset: [T::zero(); 2],
-            difference: LowPass::new(
-                params.difference_cutoff,
-                sample_time,
-                crate::discretise::Discretisation::ZeroOrderHold,
-            )
-            .map_err(|e| e.renamed("cutoff", "difference_cutoff"))?,
+            difference,
+            sum: difference,
             noise_mean: T::zero(),
             band_per_mean: params.noise_factor * c(1.253_314_137_315_500_3),
             noise_weight: T::one() - params.rls.forgetting,
@@ -254,6 +267,7 @@ impl<T: Real> BaselineLearner<T> {
     pub(crate) fn check_value(&self, e: &BaselineEval<T>) -> T {
         (e.out.residual[0] + e.out.residual[1] + e.mean)
             + (e.out.raw_difference + e.out.difference)
+            + (e.raw_sum + e.out.sum)
             + (e.offset[0] + e.offset[1])
             + e.next.as_ref().map_or(T::zero(), |n| {
                 // every entry of θ and P (a P that overflowed is not bounded: see `rls`)
@@ -271,6 +285,7 @@ impl<T: Real> BaselineLearner<T> {
             residual: [T::zero(); 2],
             raw_difference: T::zero(),
             difference: T::zero(),
+            sum: T::zero(),
             noise: T::zero(),
             band: T::zero(),
             learned: false,
@@ -297,6 +312,8 @@ impl<T: Real> BaselineLearner<T> {
         let raw = out.residual[0] - out.residual[1];
         out.raw_difference = raw;
         out.difference = self.difference.peek(raw);
+        let raw_sum = out.residual[0] + out.residual[1];
+        out.sum = self.sum.peek(raw_sum);
         let agree = out.difference.abs() < self.params.learn_band;
         let learn = match self.phase {
             BaselinePhase::Learning => true,
@@ -340,6 +357,7 @@ impl<T: Real> BaselineLearner<T> {
             offset,
             driving,
             raw,
+            raw_sum,
             mean,
         }
     }
@@ -355,6 +373,7 @@ impl<T: Real> BaselineLearner<T> {
         }
         self.offset = e.offset;
         self.difference.commit(e.raw, e.out.difference);
+        self.sum.commit(e.raw_sum, e.out.sum);
         self.noise_mean = e.mean;
         if e.out.learned && e.driving {
             self.learned_samples = self.learned_samples.saturating_add(1);
@@ -369,6 +388,7 @@ impl<T: Real> BaselineLearner<T> {
             self.rls[k].reset();
         }
         self.difference.reset();
+        self.sum.reset();
         self.offset = [T::zero(); 2];
         self.noise_mean = T::zero();
         self.learned_samples = 0;
@@ -384,6 +404,7 @@ impl<T: Real> BaselineLearner<T> {
             filters: [self.regressors[0].outputs(), self.regressors[1].outputs()],
             offset: self.offset,
             difference: self.difference.output(),
+            sum: self.sum.output(),
             noise_mean: self.noise_mean,
             learned_samples: self.learned_samples,
             phase: self.phase,
@@ -393,5 +414,58 @@ impl<T: Real> BaselineLearner<T> {
     /// The settings.
     pub fn params(&self) -> &BaselineParams<T> {
         &self.params
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{DriveParams, Side};
+
+    fn learner<T: Real>() -> BaselineLearner<T> {
+        let p = DriveParams::<T>::platform_default();
+        BaselineLearner::new(
+            p.baseline_default(),
+            &p.observer_params(Side::Left),
+            p.observer.friction_epsilon,
+            p.sample_time,
+        )
+        .unwrap()
+    }
+
+    fn the_residual_sum_passes_the_difference_filter_body<T: Real>() {
+        let mut b = learner::<T>();
+        // θ = 0 and no offset at the start: the residuals are the torques themselves, and
+        // one period of the ZOH low-pass G_d = 3 rad/s passes (1 − e^(−G_d Ts)) of its input
+        let (l, r): (T, T) = (c(0.03), c(0.01));
+        let out = b.step([l, r], [c(50.0), c(50.0)]).unwrap();
+        let gain: T = T::one() - (c::<T>(-3.0 * 1e-3)).exp();
+        approx::assert_relative_eq!(out.sum, gain * (l + r), max_relative = c(1e-4));
+        approx::assert_relative_eq!(out.difference, gain * (l - r), max_relative = c(1e-4));
+        assert_eq!(b.state().sum, out.sum);
+        // a second period moves it on from there, and a reset clears it
+        let next = b.step([l, r], [c(50.0), c(50.0)]).unwrap();
+        assert!(next.sum > out.sum && next.sum < l + r);
+        b.reset();
+        assert_eq!(b.state().sum, T::zero());
+    }
+
+    #[test]
+    fn the_residual_sum_passes_the_difference_filter() {
+        the_residual_sum_passes_the_difference_filter_body::<f32>();
+        the_residual_sum_passes_the_difference_filter_body::<f64>();
+    }
+
+    #[test]
+    fn a_sample_that_overflows_the_sum_changes_nothing() {
+        let mut b = learner::<f64>();
+        b.step([0.03, 0.01], [50.0, 50.0]).unwrap();
+        let before = b.state();
+        // each torque finite, their sum not
+        assert_eq!(
+            b.step([f64::MAX, f64::MAX], [50.0, 50.0]),
+            Err(Error::NonFinite { name: "sample" })
+        );
+        assert_eq!(b.state(), before);
     }
 }

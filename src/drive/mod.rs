@@ -35,14 +35,17 @@
 //!
 //! ```text
 //! r_L, r_R = the sides' residuals over their learned baselines          (N·m, see `baseline`)
-//! S = max(r_L + r_R, 0)     (the extra resistance: scrub adds to one side what it takes off the other)
+//! Σ = LPF_Gd(r_L + r_R)    (the sum through the difference's low-pass)
+//! S = max(Σ, 0)            (the extra resistance: scrub adds to one side what it takes off the other)
 //! ΔT_eff = +S if d > 0, −S if d < 0, 0 inside the band                  (d: the filtered r_L − r_R)
 //! mixed ⇔ max_k T̂_k,h − min_k T̂_k,h > |ΔT|    (h: the heavier side; one wheel carries the excess)
 //! slips = SlipModel::mixed_slips(ΔT) if mixed, SlipModel::slips(ΔT) otherwise
 //! ```
 //!
 //! A side with some wheels on sand and some on firm ground moves at the speed its firm wheels
-//! set, so its slip is the firm curve's at the side's resistance. What it assumes: only one
+//! set, so its slip is the firm curve's at the side's resistance. The sum is filtered like the
+//! difference because S is clamped at zero: the raw sum's noise would pass the clamp as a
+//! positive bias, a slip the heading memory would count on uniform ground. What it assumes: only one
 //! side meets extra resistance at a time (where both sides are partly on sand the lighter
 //! side is taken as firm and the slip difference is over-estimated), the wheels of a side
 //! on one ground share its resistance equally, and the spread of a side's raw estimates is
@@ -730,9 +733,10 @@ impl<T: Real, const N: usize> DriveController<T, N> {
         };
         // (the filtered difference, inside the noise dead band nothing)
         let (tl, tr) = match &baseline {
-            // several axles: the sides' excess, which a turn's scrub leaves alone
+            // several axles: the sides' excess, which a turn's scrub leaves alone (filtered
+            // before the clamp at zero, which would turn the raw sum's noise into a bias)
             Some(b) if N > 1 && b.out.difference.abs() > b.out.band => {
-                let excess = b.out.residual[0] + b.out.residual[1];
+                let excess = b.out.sum;
                 let excess = if excess > T::zero() {
                     excess
                 } else {
