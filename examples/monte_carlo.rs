@@ -46,7 +46,7 @@
 use std::time::Instant;
 
 mod shared;
-use shared::{Conditions, by_bands, quantile, study_args};
+use shared::{Conditions, by_bands, print_exact, quantile, study_args};
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -315,14 +315,7 @@ fn main() {
         sensors: given[2],
         ground: given[3],
     };
-    let exact: Vec<&str> = ["motors", "drivers", "sensors", "ground"]
-        .into_iter()
-        .zip(&given)
-        .filter_map(|(n, &g)| g.then_some(n))
-        .collect();
-    if !exact.is_empty() {
-        println!("exact (not drawn): {}", exact.join(", "));
-    }
+    print_exact(&["motors", "drivers", "sensors", "ground"], &given);
     let runs = cases * 2 * MODES.len() as u64;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let t = Instant::now();

@@ -42,7 +42,7 @@ use std::f64::consts::PI;
 use std::time::Instant;
 
 mod shared;
-use shared::{Conditions, by_bands, quantile, study_args};
+use shared::{Conditions, by_bands, print_exact, quantile, study_args};
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -253,14 +253,7 @@ fn main() {
         drivers: given[1],
         sensors: given[2],
     };
-    let exact: Vec<&str> = ["motors", "drivers", "sensors"]
-        .into_iter()
-        .zip(&given)
-        .filter_map(|(n, &g)| g.then_some(n))
-        .collect();
-    if !exact.is_empty() {
-        println!("exact (not drawn): {}", exact.join(", "));
-    }
+    print_exact(&["motors", "drivers", "sensors"], &given);
     if given[3] {
         println!("robust mode: the slip's lead through a lag of slip_lag (--lead-lag)");
     }

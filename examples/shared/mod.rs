@@ -17,6 +17,19 @@ pub fn quantile(sorted: &[f64], p: f64) -> f64 {
     sorted[((sorted.len() - 1) as f64 * p).round() as usize]
 }
 
+/// Prints which of the parts `names` a study takes exactly (`given`, in the same order), if
+/// any: `exact (not drawn): motors, sensors`.
+pub fn print_exact(names: &[&str], given: &[bool]) {
+    let exact: Vec<&str> = names
+        .iter()
+        .zip(given)
+        .filter_map(|(&n, &g)| g.then_some(n))
+        .collect();
+    if !exact.is_empty() {
+        println!("exact (not drawn): {}", exact.join(", "));
+    }
+}
+
 /// The studies' breakdown line: per band [lo, hi) the median reduction and the case count
 /// `median(lo, hi)` gives, as `lo-hi<unit>: 2.0x (36)` with `decimals` on the bounds (`- (0)`
 /// for a band without cases).
