@@ -5,6 +5,7 @@
 //!
 //! ```sh
 //! cargo run --release --example faults
+//! cargo run --release --example faults -- --robust   # the same faults in the robust mode
 //! ```
 
 use terrain_observer::Side;
@@ -111,11 +112,26 @@ pub fn cases() -> Vec<(&'static str, Scenario)> {
     ]
 }
 
+/// `sc` with its controller in the robust mode (`DriveParams::robust`), its motors kept.
+pub fn robust(sc: Scenario) -> Scenario {
+    Scenario {
+        controller: sc.controller.robust(),
+        ..sc
+    }
+}
+
 fn main() -> Result<(), terrain_observer::Error> {
+    let in_robust_mode = std::env::args().skip(1).any(|a| a == "--robust");
+    let mode = |sc: Scenario| if in_robust_mode { robust(sc) } else { sc };
     let map = Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.5, 2.5);
-    let free = Scenario::platform().run(&map, false)?.metrics;
+    let free = mode(Scenario::platform()).run(&map, false)?.metrics;
     println!(
-        "largest lateral deviation max|y| [m] (final y in brackets); fault-free with the algorithm: {:.3}",
+        "{}; largest lateral deviation max|y| [m] (final y in brackets); fault-free with the algorithm: {:.3}",
+        if in_robust_mode {
+            "robust mode"
+        } else {
+            "paper's law"
+        },
         free.max_lateral_m
     );
     println!(
@@ -124,6 +140,7 @@ fn main() -> Result<(), terrain_observer::Error> {
     );
     let show = |m: &Metrics| format!("{:.3} ({:+.3})", m.max_lateral_m, m.final_lateral_m);
     for (name, sc) in cases() {
+        let sc = mode(sc);
         let without = Scenario {
             correction: false,
             ..sc

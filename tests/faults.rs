@@ -11,8 +11,20 @@ use terrain_observer::sim::{Ground, Patch, Scenario};
 
 #[test]
 fn with_detection_no_fault_makes_the_algorithm_worse_than_speed_control() {
+    no_fault_makes_it_worse(|sc| sc);
+}
+
+/// The robust mode's fault check lets the residual grow with the speed, and a current offset
+/// from the start is then no longer detected: its learned baselines take it in instead.
+#[test]
+fn in_the_robust_mode_no_fault_makes_the_algorithm_worse_than_speed_control() {
+    no_fault_makes_it_worse(faults::robust);
+}
+
+fn no_fault_makes_it_worse(mode: fn(Scenario) -> Scenario) {
     let map = Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.5, 2.5);
     for (name, sc) in faults::cases() {
+        let sc = mode(sc);
         if !sc.supply.measured {
             continue; // an unmeasured sag looks like a sensor fault: see the next test
         }

@@ -181,6 +181,7 @@ fn constructors<T: Real>(v: [T; 10], m: u8) -> Result<(), TestCaseError> {
     }
     let fp = FaultParams {
         speed_residual_limit: v[0],
+        speed_residual_fraction: v[8],
         residual_cutoff: v[1],
         torque_limit: v[2],
         hold_time: v[3],
@@ -190,6 +191,7 @@ fn constructors<T: Real>(v: [T; 10], m: u8) -> Result<(), TestCaseError> {
         prop_assert!(
             [
                 "speed_residual_limit",
+                "speed_residual_fraction",
                 "residual_cutoff",
                 "torque_limit",
                 "hold_time",

@@ -37,6 +37,9 @@ fn a_file_without_the_optional_parts_is_the_paper_mode() {
     for key in ["baseline", "heading", "slip"] {
         json[key] = serde_json::Value::Null;
     }
+    // and the part of the fault check's limit that grows with the speed, which the robust
+    // mode sets
+    json["fault"]["speed_residual_fraction"] = 0.0.into();
     let p: DriveParams<f64> = serde_json::from_value(json).unwrap();
     assert_eq!(p, DriveParams::platform_default());
 }

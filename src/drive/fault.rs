@@ -4,7 +4,7 @@
 //! ```text
 //! electrical consistency:  ω_emf = (V[k−1] − R_n i) / Kv_n        (the motor's own equation, L di/dt
 //!                          r = LPF(ω_emf − ω_encoder)              neglected; LPF G_r/(s+G_r), ZOH)
-//!                          inconsistent ⇔ |r| > r_max               (a stuck or count-dropping encoder,
+//!                          inconsistent ⇔ |r| > r_max + ρ|ω|        (a stuck or count-dropping encoder,
 //!                                                                   a current offset or gain error, a
 //!                                                                   supply that sags below the command)
 //! plausibility:            implausible ⇔ |T̂_roll| > T_max           (no ground can push that hard)
@@ -13,7 +13,12 @@
 //! ```
 //!
 //! R_n and Kv_n are the nominal motors' (one [`MotorParams`] per wheel); the limits are
-//! [`FaultParams`]. A limit of 0 switches that check off.
+//! [`FaultParams`]. A limit of 0 switches that check off. The part ρ|ω| of the residual's
+//! limit (`speed_residual_fraction`, 0 by default) grows with the encoder speed: a nominal Kv
+//! off by ε, or a driver's gain off by ε, leaves a residual of about ε|ω|, which a fixed r_max
+//! takes for a sensor fault at speed. The robust mode sets ρ = 0.05
+//! ([`DriveParams::robust`](crate::DriveParams::robust)): its learned baselines take in the
+//! constant biases (a current offset among them) that the wider limit no longer catches.
 
 use crate::discretise::Discretisation;
 use crate::error::{Error, finite, non_negative, positive};
@@ -27,6 +32,8 @@ use crate::real::{Real, finite_fast, samples};
 pub struct FaultParams<T> {
     /// Largest filtered speed residual r_max, rad/s (0: no consistency check).
     pub speed_residual_limit: T,
+    /// The part ρ of the encoder speed |ω| added to r_max (≥ 0, dimensionless).
+    pub speed_residual_fraction: T,
     /// Cut-off G_r of the residual's low-pass, rad/s.
     pub residual_cutoff: T,
     /// Largest plausible rolling torque T_max, N·m (0: no plausibility check).
@@ -42,6 +49,7 @@ impl<T: Real> FaultParams<T> {
     /// [`Error::NonFinite`], [`Error::Negative`] or [`Error::NonPositive`] naming the field.
     pub fn validate(&self) -> Result<(), Error> {
         non_negative(self.speed_residual_limit, "speed_residual_limit")?;
+        non_negative(self.speed_residual_fraction, "speed_residual_fraction")?;
         positive(self.residual_cutoff, "residual_cutoff")?;
         non_negative(self.torque_limit, "torque_limit")?;
         non_negative(self.hold_time, "hold_time")?;
@@ -94,7 +102,7 @@ pub struct FaultState<T> {
 /// ```
 /// use terrain_observer::{FaultDetector, FaultParams, FaultSample, MotorParams};
 /// let motors = [MotorParams::<f64>::platform_motor_1(), MotorParams::platform_motor_2()];
-/// let p = FaultParams { speed_residual_limit: 6.0, residual_cutoff: 5.0, torque_limit: 0.1, hold_time: 0.5 };
+/// let p = FaultParams { speed_residual_limit: 6.0, speed_residual_fraction: 0.0, residual_cutoff: 5.0, torque_limit: 0.1, hold_time: 0.5 };
 /// let mut faults = FaultDetector::new(p, &motors, 1e-3)?;
 /// // 6 V applied, no current, encoder reads 0: the EMF says 50 rad/s, the encoder 0
 /// let s = FaultSample { voltage: [6.0, 0.0], ..Default::default() };
@@ -183,7 +191,8 @@ impl<T: Real> FaultDetector<T> {
             out.raw_residual[k] = emf_speed - sample.speed[k];
             out.residual[k] = self.filters[k].peek(out.raw_residual[k]);
             out.inconsistent[k] = p.speed_residual_limit > T::zero()
-                && out.residual[k].abs() > p.speed_residual_limit;
+                && out.residual[k].abs()
+                    > p.speed_residual_limit + p.speed_residual_fraction * sample.speed[k].abs();
             out.implausible[k] =
                 p.torque_limit > T::zero() && sample.torque[k].abs() > p.torque_limit;
         }
@@ -237,6 +246,7 @@ mod tests {
         ];
         let p = FaultParams {
             speed_residual_limit: 6.0,
+            speed_residual_fraction: 0.0,
             residual_cutoff: 5.0,
             torque_limit: 0.1,
             hold_time,
@@ -263,6 +273,61 @@ mod tests {
             assert!(out.raw_residual[0].abs() < 1e-12);
             assert!(!out.detected && !out.fallback);
         }
+    }
+
+    #[test]
+    fn the_residual_limit_grows_by_its_fraction_of_the_speed() {
+        let m = MotorParams::<f64>::platform_motor_1();
+        // Kv 9 % low at 100 rad/s: a steady residual of 9 rad/s, above r_max = 6 but below
+        // r_max + 0.05·100 = 11
+        let (i, w) = (0.3, 100.0);
+        let v = m.resistance * i + m.back_emf_constant * (w + 9.0);
+        let run = |fraction: f64| {
+            let mut d = detector(0.5);
+            d.params.speed_residual_fraction = fraction;
+            let sample = FaultSample {
+                current: [i, 0.0],
+                speed: [w, 0.0],
+                torque: [0.02, 0.0],
+                voltage: [v, 0.0],
+            };
+            let mut out = d.step(&sample).unwrap();
+            for _ in 0..2000 {
+                out = d.step(&sample).unwrap();
+            }
+            approx::assert_relative_eq!(out.residual[0], 9.0, max_relative = 1e-3);
+            out.inconsistent[0]
+        };
+        assert!(run(0.0));
+        assert!(!run(0.05));
+        // a stuck encoder still reads inconsistent: its own speed is 0
+        let mut d = detector(0.5);
+        d.params.speed_residual_fraction = 0.05;
+        let stuck = FaultSample {
+            current: [i, 0.0],
+            speed: [0.0, 0.0],
+            torque: [0.02, 0.0],
+            voltage: [m.resistance * i + m.back_emf_constant * w, 0.0],
+        };
+        let mut out = d.step(&stuck).unwrap();
+        for _ in 0..2000 {
+            out = d.step(&stuck).unwrap();
+        }
+        assert!(out.inconsistent[0]);
+    }
+
+    #[test]
+    fn a_negative_speed_residual_fraction_is_refused_by_name() {
+        let p = FaultParams {
+            speed_residual_fraction: -0.01,
+            ..crate::DriveParams::<f64>::platform_default().fault
+        };
+        assert_eq!(
+            p.validate(),
+            Err(Error::Negative {
+                name: "speed_residual_fraction"
+            })
+        );
     }
 
     #[test]
@@ -303,6 +368,7 @@ mod tests {
         let motors = [MotorParams::<f64>::platform_motor_1(); 2];
         let p = FaultParams {
             speed_residual_limit: -1.0,
+            speed_residual_fraction: 0.0,
             residual_cutoff: 5.0,
             torque_limit: 0.1,
             hold_time: 0.5,

@@ -227,6 +227,7 @@ impl<T: Real> DriveParams<T> {
             correction_reference_speed: c(60.0),
             fault: FaultParams {
                 speed_residual_limit: c(6.0),
+                speed_residual_fraction: T::zero(),
                 residual_cutoff: c(5.0),
                 torque_limit: c(0.1),
                 hold_time: c(0.5),
@@ -241,12 +242,15 @@ impl<T: Real> DriveParams<T> {
     /// the traction-model correction on, at their defaults
     /// ([`baseline_default`](Self::baseline_default),
     /// [`heading_default`](Self::heading_default), the simulator's sand and cement curves for
-    /// the slip model). The paper's dead band and split stay the same inside it.
+    /// the slip model), and the fault check's speed residual allowed to grow by 5 % of the
+    /// speed (`FaultParams::speed_residual_fraction`: a datasheet-level Kv or driver error,
+    /// not a sensor fault). The paper's dead band and split stay the same inside it.
     ///
     /// ```
     /// use terrain_observer::DriveParams;
     /// let p = DriveParams::<f64>::platform_default().robust();
     /// assert!(p.baseline.is_some() && p.heading.is_some());
+    /// assert_eq!(p.fault.speed_residual_fraction, 0.05);
     /// assert!(p.validate().is_ok());
     /// ```
     pub fn robust(self) -> Self {
@@ -254,6 +258,10 @@ impl<T: Real> DriveParams<T> {
             baseline: Some(self.baseline_default()),
             heading: Some(self.heading_default()),
             slip: Some(slip::platform()),
+            fault: FaultParams {
+                speed_residual_fraction: c(0.05),
+                ..self.fault
+            },
             ..self
         }
     }
