@@ -335,15 +335,12 @@ impl<T: Real> HeadingHold<T> {
 mod tests {
     use super::*;
 
+    /// The platform's heading loop with a slip lag of 0.3 s and the lead's lag `lead_lag`.
     fn params<T: Real>(lead_lag: f64) -> HeadingParams<T> {
         HeadingParams {
-            bandwidth: c(3.0),
-            damping: c(1.0),
-            yaw_rate_limit: c(1.0),
-            speed_loop_lag: c(0.05),
-            voltage_margin: c(0.95),
             slip_lag: c(0.3),
             lead_lag: c(lead_lag),
+            ..crate::DriveParams::<T>::platform_default().heading_default()
         }
     }
 
