@@ -33,7 +33,13 @@
 //! cargo run --release --example monte_carlo -- --cases 2000
 //! cargo run --release --example monte_carlo -- --ideal-motors --ideal-drivers --ideal-sensors
 //! cargo run --release --example monte_carlo -- --ideal-ground
+//! cargo run --release --example monte_carlo -- --trace 140
 //! ```
+//!
+//! `--trace K` runs case K alone in every mode, on its strip and on uniform cement, prints
+//! each run's metrics and writes their traces (the columns of `sim::TraceRow`, one row per
+//! 1 ms period) to `target/monte_carlo/case_K/` (`-- --trace K --ideal-ground` and the
+//! other switches apply to it too).
 //!
 //! `--ideal-motors`, `--ideal-drivers` and `--ideal-sensors` take that part exactly (the
 //! datasheet, exact drivers, the default 16384 counts and 5 mA) instead of drawing it, every
@@ -46,7 +52,7 @@
 use std::time::Instant;
 
 mod shared;
-use shared::{Conditions, by_bands, print_exact, quantile, study_args};
+use shared::{Conditions, by_bands, print_exact, quantile, study_args_from};
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -297,8 +303,71 @@ fn median_of(out: &[Outcome], m: usize, keep: impl Fn(&Outcome) -> bool) -> (f64
     }
 }
 
-fn main() {
-    let (cases, first, given) = study_args(
+/// Runs case `k` in every mode with traces: prints each run's metrics and writes the traces
+/// to `target/monte_carlo/case_K/`.
+fn trace_case(k: u64, ideal: Ideal) -> std::io::Result<()> {
+    let (sc, strip, cement, sand) = case_with(k, ideal);
+    let dir = std::path::PathBuf::from(format!("target/monte_carlo/case_{k}"));
+    std::fs::create_dir_all(&dir)?;
+    println!(
+        "case {k}: {:.3} m/s; sand f {:.3}, c1 {:.3}, c2 {:.2} (slip at its resistance {:.3}; the slip model assumes {:.3}); {} counts/rev, {:.1} mA",
+        sc.speed,
+        sand.rolling_resistance,
+        sand.c1,
+        sand.c2,
+        sand.slip_for(sand.rolling_resistance).unwrap_or(1.0),
+        Ground::SAND
+            .slip_for(sand.rolling_resistance)
+            .unwrap_or(1.0),
+        sc.sensors.counts_per_rev,
+        1e3 * sc.sensors.current_noise
+    );
+    println!(
+        "{:<26} {:<7} {:>9} {:>9} {:>8} {:>8}  file",
+        "mode", "ground", "max|y|_m", "y_final", "reached", "time_s"
+    );
+    for &(mode, label) in &MODES {
+        let s = with_mode(sc, mode);
+        // "robust + slope probe" → robust_slope_probe
+        let name = label
+            .split(|c: char| !c.is_ascii_alphanumeric())
+            .filter(|w| !w.is_empty())
+            .collect::<Vec<_>>()
+            .join("_");
+        for (ground, result) in [
+            ("strip", s.run(&strip, true)),
+            ("cement", s.run(&cement, true)),
+        ] {
+            let r = result.expect("valid scenario");
+            let file = dir.join(format!("{name}_{ground}.csv"));
+            terrain_observer::sim::write_csv(std::fs::File::create(&file)?, &r.trace)?;
+            let m = r.metrics;
+            println!(
+                "{label:<26} {ground:<7} {:>9.4} {:>+9.4} {:>8} {:>8.2}  {}",
+                m.max_lateral_m,
+                m.final_lateral_m,
+                if m.reached { "yes" } else { "no" },
+                m.time_s,
+                file.display()
+            );
+        }
+    }
+    Ok(())
+}
+
+fn main() -> std::io::Result<()> {
+    // `--trace K` is taken out before the study's own arguments
+    let mut args: Vec<String> = std::env::args().collect();
+    let trace = args.iter().position(|a| a == "--trace").map(|i| {
+        let k = args
+            .get(i + 1)
+            .and_then(|s| s.parse::<u64>().ok())
+            .expect("--trace K");
+        args.drain(i..i + 2);
+        k
+    });
+    let (cases, first, given) = study_args_from(
+        args,
         "monte_carlo",
         400,
         0,
@@ -316,6 +385,9 @@ fn main() {
         ground: given[3],
     };
     print_exact(&["motors", "drivers", "sensors", "ground"], &given);
+    if let Some(k) = trace {
+        return trace_case(k, ideal);
+    }
     let runs = cases * 2 * MODES.len() as u64;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let t = Instant::now();
@@ -420,8 +492,13 @@ fn main() {
         let load = range(&|c| c.sand.rolling_resistance / c.sand.c1);
         let c2 = range(&|c| c.sand.c2);
         let slip = range(&|c| c.sand.slip_for(c.sand.rolling_resistance).unwrap_or(1.0));
+        let assumed = range(&|c| {
+            Ground::SAND
+                .slip_for(c.sand.rolling_resistance)
+                .unwrap_or(1.0)
+        });
         println!(
-            "robust mode, runs that never arrive: {} on sands with f/c1 {:.2}-{:.2}, c2 {:.1}-{:.1} (slip at their resistance {:.2}-{:.2}); without the algorithm {} of them never arrive either",
+            "robust mode, runs that never arrive: {} on sands with f/c1 {:.2}-{:.2}, c2 {:.1}-{:.1} (slip at their resistance {:.2}-{:.2}, where the slip model assumes {:.2}-{:.2}); without the algorithm {} of them never arrive either",
             lost.len(),
             load.0,
             load.1,
@@ -429,7 +506,10 @@ fn main() {
             c2.1,
             slip.0,
             slip.1,
+            assumed.0,
+            assumed.1,
             lost.iter().filter(|c| !c[0].1).count()
         );
     }
+    Ok(())
 }

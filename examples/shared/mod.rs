@@ -56,7 +56,18 @@ pub fn by_bands(
 /// A study's `--cases N` and `--first K` (defaults given) and which of the switches `flags`
 /// were given, or a usage error naming `name`.
 pub fn study_args(name: &str, cases: u64, first: u64, flags: &[&str]) -> (u64, u64, Vec<bool>) {
-    let mut args = std::env::args().skip(1);
+    study_args_from(std::env::args().collect(), name, cases, first, flags)
+}
+
+/// [`study_args`] from `args` (the program's name first).
+pub fn study_args_from(
+    args: Vec<String>,
+    name: &str,
+    cases: u64,
+    first: u64,
+    flags: &[&str],
+) -> (u64, u64, Vec<bool>) {
+    let mut args = args.into_iter().skip(1);
     let (mut cases, mut first) = (cases, first);
     let mut given = vec![false; flags.len()];
     while let Some(a) = args.next() {
