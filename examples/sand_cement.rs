@@ -36,7 +36,9 @@
 //!   `right_ref_rad_s` the speed loops' references after the torque-difference reduction;
 //!   `left_torque_est_nm`, `right_torque_est_nm` the rolling torque observers' estimates and
 //!   `left_torque_true_nm`, `right_torque_true_nm` the simulator's load torques r·F/n, all at
-//!   the motor shaft; `left_slip`, `right_slip` slip ratios; `left_voltage_v`,
+//!   the motor shaft; `left_slip`, `right_slip` slip ratios; `left_slip_est`,
+//!   `right_slip_est`, `heading_est_rad` the robust mode's estimated slips and its heading
+//!   memory ψ̂ (0 in the paper's mode); `left_voltage_v`,
 //!   `right_voltage_v`; `torque_output_rad_s` the torque controller's output u;
 //!   `left_surface`, `right_surface` the terrain estimators' verdicts; `left_ground`,
 //!   `right_ground` the true surfaces.

@@ -49,6 +49,43 @@ fn on_cement_the_robust_mode_ends_within_a_centimetre_of_the_line_and_the_papers
     );
 }
 
+#[test]
+fn the_trace_shows_the_slip_the_heading_memory_counts_and_on_the_preset_sand_it_is_the_true_one() {
+    use terrain_observer::sim::Patch;
+    let sand = Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.5, 2.5);
+    let run = robust(Scenario::platform()).run(&sand, true).unwrap();
+    // the steady part of the strip: the left wheel on sand from x = 0.8 m to 2.3 m
+    let rows: Vec<_> = run
+        .trace
+        .iter()
+        .filter(|r| r.x_m > 0.8 && r.x_m < 2.3)
+        .collect();
+    let mean = |f: &dyn Fn(&&terrain_observer::sim::TraceRow) -> f64| {
+        rows.iter().map(f).sum::<f64>() / rows.len() as f64
+    };
+    let (est, truth) = (mean(&|r| r.left_slip_est), mean(&|r| r.left_slip));
+    println!("left slip on the strip: estimated {est:.4}, true {truth:.4}");
+    // measured: 0.1513 against 0.1481 (the controller's 13.0 N wheel load against the
+    // plant's 13.24 N)
+    assert_relative_eq!(est, truth, max_relative = 0.05);
+    assert_relative_eq!(
+        mean(&|r| r.right_slip_est),
+        mean(&|r| r.right_slip),
+        epsilon = 2e-3
+    );
+    // ψ̂ follows the heading (it counts the estimated slip) ...
+    let last = run.trace.last().unwrap();
+    assert_abs_diff_eq!(last.heading_est_rad, last.heading_rad, epsilon = 0.03);
+    // ... and in the paper's mode there is neither
+    let paper = Scenario::platform().run(&sand, true).unwrap();
+    assert!(
+        paper
+            .trace
+            .iter()
+            .all(|r| r.left_slip_est == 0.0 && r.right_slip_est == 0.0 && r.heading_est_rad == 0.0)
+    );
+}
+
 /// max|y| on the strip, whether it arrived, max|y| on uniform cement.
 type Outcome = (f64, bool, f64);
 

@@ -109,6 +109,9 @@ pub struct HeadingOutput<T> {
     pub scale: T,
     /// The lag correction of the slip's heading, ψ̂_s − ψ̂, rad.
     pub lead: T,
+    /// The slips ŝ (left, right) ψ̂ counted this period (0 where the correction does not
+    /// apply, and without a slip model).
+    pub slips: [T; 2],
 }
 
 /// The running state of a [`HeadingHold`].
@@ -291,6 +294,7 @@ impl<T: Real> HeadingHold<T> {
             correction_difference: d,
             scale,
             lead,
+            slips: slip,
         }
     }
 
@@ -380,6 +384,23 @@ mod tests {
         // 5 s on (about 17 lags), the same lead
         let (end_plain, end_lagged) = (run(&mut plain, 5000), run(&mut lagged, 5000));
         approx::assert_relative_eq!(end_lagged.lead, end_plain.lead, max_relative = c(1e-4));
+    }
+
+    fn the_output_shows_the_slips_it_counted_body<T: Real>() {
+        let g = Geometry::<T>::platform();
+        let ts: T = c(1e-3);
+        let mut h = HeadingHold::new(params::<T>(0.0), &g, ts).unwrap();
+        let out = run(&mut h, 1);
+        assert_eq!(out.slips, [c(0.1), T::zero()]);
+        // the contacts turn it by Ts r/(2nL) (ω_R − ω_L (1 − ŝ_L)) = 1e-3 · 0.025 · 6 rad,
+        // and the lead adds 0.045 rad
+        approx::assert_relative_eq!(out.heading - out.lead, c(1.5e-4), max_relative = c(1e-4));
+    }
+
+    #[test]
+    fn the_output_shows_the_slips_it_counted() {
+        the_output_shows_the_slips_it_counted_body::<f32>();
+        the_output_shows_the_slips_it_counted_body::<f64>();
     }
 
     #[test]

@@ -353,6 +353,9 @@ impl Scenario {
                     right_torque_true_nm: contacts[1].load_torque,
                     left_slip: contacts[0].slip,
                     right_slip: contacts[1].slip,
+                    left_slip_est: out.heading.map_or(0.0, |h| h.slips[0]),
+                    right_slip_est: out.heading.map_or(0.0, |h| h.slips[1]),
+                    heading_est_rad: out.heading.map_or(0.0, |h| h.heading),
                     left_voltage_v: vl,
                     right_voltage_v: vr,
                     torque_output_rad_s: out.torque.output,
@@ -475,6 +478,13 @@ pub struct TraceRow {
     pub left_slip: f64,
     /// Right slip ratio.
     pub right_slip: f64,
+    /// The left slip the robust mode's heading memory counted (its traction model's estimate;
+    /// 0 without a heading memory or where the correction does not apply).
+    pub left_slip_est: f64,
+    /// The right slip the heading memory counted.
+    pub right_slip_est: f64,
+    /// The heading memory's ψ̂ (with its lag correction), rad; 0 without one.
+    pub heading_est_rad: f64,
     /// Left motor voltage applied, V.
     pub left_voltage_v: f64,
     /// Right motor voltage applied, V.
