@@ -22,8 +22,11 @@
 //! `Scenario::slope_probe`): once the torque controller has shown the same heavier side for
 //! 0.3 s, the heavier wheel's speed reference is dithered at 6 and 12 Hz within its voltage
 //! headroom, and each 1 s window's measured traction slope replaces the slip model's assumed
-//! c2 for that wheel until the side is no longer the heavier. Per mode it prints the reduction of the largest lateral deviation
-//! (max|y| without the algorithm / max|y| with it; a run that never arrives counts as 0x) at
+//! c2 for that wheel until the side is no longer the heavier; last the robust mode with the
+//! cautious loose curve (`SlipParams::cautious`: the curve for a sand known only by its
+//! range), without and with the probe. Per mode it prints the reduction of the largest
+//! lateral deviation (max|y| without the algorithm / max|y| with it; a run that never
+//! arrives counts as 0x) at
 //! 10 % / 50 % / 90 %, the share of cases better than no algorithm, at least 5x and 10x, the
 //! runs that never arrive, and the same plant's drift on uniform cement (median and 90 % of
 //! max|y|, and the share of cases no worse than without the algorithm, within 1 mm).
@@ -61,7 +64,7 @@ use terrain_observer::drive::slope::ProbeParams;
 use terrain_observer::ident::{IdentParams, Manoeuvre, identify};
 use terrain_observer::sim::rig::{perturbed, record};
 use terrain_observer::sim::{Driver, Ground, Patch, Scenario, SensorParams, Uniform};
-use terrain_observer::{DriveParams, Error, MotorParams};
+use terrain_observer::{DriveParams, Error, MotorParams, SlipParams};
 
 /// How the controller runs.
 #[derive(Debug, Clone, Copy)]
@@ -82,10 +85,14 @@ pub enum Mode {
     RobustProbe,
     /// [`Mode::RobustIdentified`] with the slope probe.
     RobustIdentifiedProbe,
+    /// [`Mode::Robust`] with the cautious loose curve (`SlipParams::cautious`).
+    RobustCautious,
+    /// [`Mode::RobustCautious`] with the slope probe.
+    RobustCautiousProbe,
 }
 
 /// Every mode with its label.
-pub const MODES: [(Mode, &str); 8] = [
+pub const MODES: [(Mode, &str); 10] = [
     (Mode::None, "no algorithm"),
     (Mode::Paper, "paper's law"),
     (Mode::Calibrated, "paper + calibration"),
@@ -94,6 +101,8 @@ pub const MODES: [(Mode, &str); 8] = [
     (Mode::RobustIdentified, "robust, identified"),
     (Mode::RobustProbe, "robust + slope probe"),
     (Mode::RobustIdentifiedProbe, "identified + slope probe"),
+    (Mode::RobustCautious, "robust, cautious curve"),
+    (Mode::RobustCautiousProbe, "cautious + slope probe"),
 ];
 
 /// The plant's motors of `sc` identified by commissioning: the platform manoeuvre with the
@@ -226,6 +235,17 @@ pub fn with_mode(sc: Scenario, mode: Mode) -> Scenario {
         Mode::RobustIdentifiedProbe => Scenario {
             slope_probe: Some(ProbeParams::platform_default()),
             ..with_mode(sc, Mode::RobustIdentified)
+        },
+        Mode::RobustCautious => Scenario {
+            controller: DriveParams {
+                slip: Some(SlipParams::cautious()),
+                ..sc.controller.robust()
+            },
+            ..sc
+        },
+        Mode::RobustCautiousProbe => Scenario {
+            slope_probe: Some(ProbeParams::platform_default()),
+            ..with_mode(sc, Mode::RobustCautious)
         },
     }
 }
@@ -466,7 +486,15 @@ fn main() -> std::io::Result<()> {
         .position(|(m, _)| matches!(m, Mode::RobustProbe))
         .unwrap_or(MODES.len() - 1);
     let bands: [(f64, f64); 4] = [(0.0, 0.6), (0.6, 0.8), (0.8, 1.2), (1.2, 9.0)];
-    for (m, name) in [(robust, "robust mode"), (probe, "robust + slope probe")] {
+    let cautious = MODES
+        .iter()
+        .position(|(m, _)| matches!(m, Mode::RobustCautious))
+        .unwrap_or(MODES.len() - 1);
+    for (m, name) in [
+        (robust, "robust mode"),
+        (probe, "robust + slope probe"),
+        (cautious, "cautious curve (bands of the preset sand)"),
+    ] {
         let parts = by_bands(&bands, 1, "", |lo, hi| {
             median_of(&out, m, |c| c.slip_ratio >= lo && c.slip_ratio < hi)
         });
@@ -480,36 +508,38 @@ fn main() -> std::io::Result<()> {
     );
     println!("robust mode by speed: median (cases) {parts}");
     // the sands under the robust runs that never arrive
-    let lost: Vec<&Outcome> = out.iter().filter(|c| !c[robust].1).collect();
-    if !lost.is_empty() {
-        let range = |f: &dyn Fn(&Outcome) -> f64| {
-            lost.iter()
-                .map(|c| f(c))
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| {
-                    (lo.min(x), hi.max(x))
-                })
-        };
-        let load = range(&|c| c.sand.rolling_resistance / c.sand.c1);
-        let c2 = range(&|c| c.sand.c2);
-        let slip = range(&|c| c.sand.slip_for(c.sand.rolling_resistance).unwrap_or(1.0));
-        let assumed = range(&|c| {
-            Ground::SAND
-                .slip_for(c.sand.rolling_resistance)
-                .unwrap_or(1.0)
-        });
-        println!(
-            "robust mode, runs that never arrive: {} on sands with f/c1 {:.2}-{:.2}, c2 {:.1}-{:.1} (slip at their resistance {:.2}-{:.2}, where the slip model assumes {:.2}-{:.2}); without the algorithm {} of them never arrive either",
-            lost.len(),
-            load.0,
-            load.1,
-            c2.0,
-            c2.1,
-            slip.0,
-            slip.1,
-            assumed.0,
-            assumed.1,
-            lost.iter().filter(|c| !c[0].1).count()
-        );
+    let preset = SlipParams::preset().loose;
+    for (m, name, curve) in [
+        (robust, "robust mode", preset),
+        (cautious, "cautious curve", SlipParams::cautious().loose),
+    ] {
+        let lost: Vec<&Outcome> = out.iter().filter(|c| !c[m].1).collect();
+        if !lost.is_empty() {
+            let range = |f: &dyn Fn(&Outcome) -> f64| {
+                lost.iter()
+                    .map(|c| f(c))
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| {
+                        (lo.min(x), hi.max(x))
+                    })
+            };
+            let load = range(&|c| c.sand.rolling_resistance / c.sand.c1);
+            let c2 = range(&|c| c.sand.c2);
+            let slip = range(&|c| c.sand.slip_for(c.sand.rolling_resistance).unwrap_or(1.0));
+            let assumed = range(&|c| curve.slip_for(c.sand.rolling_resistance, 1.0));
+            println!(
+                "{name}, runs that never arrive: {} on sands with f/c1 {:.2}-{:.2}, c2 {:.1}-{:.1} (slip at their resistance {:.2}-{:.2}, where the slip model assumes {:.2}-{:.2}); without the algorithm {} of them never arrive either",
+                lost.len(),
+                load.0,
+                load.1,
+                c2.0,
+                c2.1,
+                slip.0,
+                slip.1,
+                assumed.0,
+                assumed.1,
+                lost.iter().filter(|c| !c[0].1).count()
+            );
+        }
     }
     Ok(())
 }

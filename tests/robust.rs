@@ -155,6 +155,44 @@ fn on_a_seeded_sample_of_the_study_the_robust_mode_beats_the_papers_law() {
     assert!(robust_m > 2.0, "{robust_m}");
 }
 
+#[test]
+fn on_a_seeded_sample_the_cautious_curve_leaves_fewer_stiff_sands_worse_than_none_than_the_preset()
+{
+    let seeds = 5000..5040u64;
+    let (mut preset_better, mut cautious_better) = (0, 0);
+    let (mut stiff, mut stiff_preset_worse, mut stiff_cautious_worse) = (0, 0, 0);
+    for k in seeds.clone() {
+        let sand = monte_carlo::case(k).3;
+        let f = sand.rolling_resistance;
+        let ratio = sand.slip_for(f).unwrap_or(1.0) / Ground::SAND.slip_for(f).unwrap_or(1.0);
+        let none = study(k, Mode::None);
+        let (preset, cautious) = (
+            reduction(none, study(k, Mode::Robust)),
+            reduction(none, study(k, Mode::RobustCautious)),
+        );
+        println!(
+            "case {k}: true/preset slip {ratio:.2}: preset {preset:.2}x, cautious {cautious:.2}x"
+        );
+        preset_better += usize::from(preset > 1.0);
+        cautious_better += usize::from(cautious > 1.0);
+        if ratio < 0.7 {
+            stiff += 1;
+            stiff_preset_worse += usize::from(preset <= 1.0);
+            stiff_cautious_worse += usize::from(cautious <= 1.0);
+        }
+    }
+    println!(
+        "seeds {seeds:?}: better than none, preset {preset_better}, cautious {cautious_better}; \
+         of {stiff} sands slipping under 0.7 of the preset's slip, not better than none: \
+         preset {stiff_preset_worse}, cautious {stiff_cautious_worse}"
+    );
+    // measured: better than none in 37 and 37 of 40; of the 11 stiff sands the preset leaves
+    // 2 and the cautious curve none not better than none (the cautious curve's 3 are softer
+    // sands, which it under-corrects, one of them lost by every mode)
+    assert!(cautious_better >= preset_better);
+    assert!(stiff > 0 && stiff_cautious_worse < stiff_preset_worse);
+}
+
 /// A synthetic sample: constant currents (the left wheel 0.6 A, the right 0.2 A: about
 /// 48 mN·m more torque on the left) at the motor speed `w` on both wheels.
 fn sample(w: f64) -> DriveInput<f64> {

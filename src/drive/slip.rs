@@ -326,9 +326,80 @@ pub(crate) fn platform<T: Real>() -> SlipParams<T> {
     }
 }
 
+impl<T: Real> SlipParams<T> {
+    /// The settings of [`DriveParams::robust`](crate::DriveParams::robust): the loose curve is
+    /// the simulator's preset sand (c1 0.56, c2 4), the firm curve its cement (c1 0.84,
+    /// c2 25.168), f_firm = 0.015, slips up to 0.5.
+    ///
+    /// ```
+    /// use terrain_observer::SlipParams;
+    /// let p = SlipParams::<f64>::preset();
+    /// // the preset sand at its resistance f = 0.25 slips 14.8 %
+    /// approx::assert_relative_eq!(p.loose.slip_for(0.25, p.max_slip), 0.1478, max_relative = 1e-3);
+    /// ```
+    pub fn preset() -> Self {
+        platform()
+    }
+
+    /// [`preset`](Self::preset) with a loose curve for a sand that is not known, only its
+    /// range: c1 0.56, c2 6, the curve whose slip at each resistance is the harmonic mean of
+    /// the slips of the stiffest and the softest sand of the range c1 0.4–0.7, c2 2–8:
+    ///
+    /// ```text
+    /// a correction that assumes the slip ŝ where the sand slips s leaves |1 − ŝ/s| of the drift
+    /// stiffest sand (s_min: c1 0.7, c2 8):  ŝ/s_min − 1    (over-corrects; > 1: worse than none)
+    /// softest sand  (s_max: c1 0.4, c2 2):  1 − ŝ/s_max    (under-corrects; never worse than none)
+    /// equal at      ŝ = 2 / (1/s_min + 1/s_max)           (the worst case of either is then the least)
+    /// f = 0.25:     s_min 0.055, s_max 0.49  ⇒  ŝ 0.099, at most 0.80 of the drift left
+    ///               (the preset sand assumes 0.148: 1.68 of the drift left on the stiffest)
+    /// ```
+    ///
+    /// c1 0.56 and c2 6 give that slip within 3 % for f from 0.15 to 0.35 (at f = 0.35 the
+    /// softest sand's slip is taken as 1). Against the preset it trades the cases whose sand
+    /// is the preset one (it under-corrects them by a third) for the stiffer sands, which the
+    /// preset over-corrects by more than the drift it cancels.
+    ///
+    /// ```
+    /// use terrain_observer::SlipParams;
+    /// let p = SlipParams::<f64>::cautious();
+    /// approx::assert_relative_eq!(p.loose.slip_for(0.25, p.max_slip), 0.0986, max_relative = 1e-3);
+    /// assert_eq!(p.firm, SlipParams::<f64>::preset().firm);
+    /// ```
+    pub fn cautious() -> Self {
+        Self {
+            loose: TractionCurve {
+                c1: c(0.56),
+                c2: c(6.0),
+            },
+            ..platform()
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_cautious_curve_slips_the_harmonic_mean_of_the_ranges_extremes() {
+        let cautious = SlipParams::<f64>::cautious().loose;
+        let (stiffest, softest) = (
+            TractionCurve { c1: 0.7, c2: 8.0 },
+            TractionCurve { c1: 0.4, c2: 2.0 },
+        );
+        for f in [0.15, 0.2, 0.25, 0.3, 0.35] {
+            let (lo, hi) = (stiffest.slip_for(f, 1.0), softest.slip_for(f, 1.0));
+            let harmonic = 2.0 / (1.0 / lo + 1.0 / hi);
+            let s = cautious.slip_for(f, 1.0);
+            approx::assert_relative_eq!(s, harmonic, max_relative = 0.03);
+            // the worst over- and under-correction leave the same share of the drift, under 1
+            let (over, under) = (s / lo - 1.0, 1.0 - s / hi);
+            assert!(over < 1.0 && under < 1.0, "f {f}: {over} {under}");
+            // the preset over-corrects the stiffest sand by more than the drift it cancels
+            let preset = SlipParams::<f64>::preset().loose.slip_for(f, 1.0);
+            assert!(preset / lo - 1.0 > 1.0, "f {f}");
+        }
+    }
 
     #[test]
     fn a_larger_torque_difference_asks_for_a_larger_speed_difference() {
