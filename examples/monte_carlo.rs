@@ -475,6 +475,27 @@ fn main() -> std::io::Result<()> {
         quantile(&none, 0.5),
         quantile(&none, 0.9)
     );
+    // the cases whose strip the robot crosses without any algorithm: there a mode can be
+    // compared with arriving
+    let arrives: Vec<&Outcome> = out.iter().filter(|c| c[0].1).collect();
+    let parts: Vec<String> = MODES
+        .iter()
+        .enumerate()
+        .skip(1)
+        .map(|(m, &(_, label))| {
+            let better = arrives.iter().filter(|c| c.reduction(m) > 1.0).count();
+            let lost = arrives.iter().filter(|c| !c[m].1).count();
+            format!(
+                "{label} {:.1}% ({lost} lost)",
+                100.0 * better as f64 / arrives.len().max(1) as f64
+            )
+        })
+        .collect();
+    println!(
+        "where no algorithm arrives ({} cases), better than none: {}",
+        arrives.len(),
+        parts.join(", ")
+    );
     // where the robust mode's traction model is wrong: the sand's true slip at its resistance
     // over the slip the model (the `Ground::SAND` curve) assumes
     let robust = MODES
