@@ -28,7 +28,8 @@
 //!
 //! Modes, all with `sim::skid_steer_controller` (the platform's tuning with each wheel's
 //! load from the robot's mass, what `SkidScenario::platform` uses): without the algorithm
-//! (correction off), the paper's law, the robust mode (`.robust()` of it), and the robust
+//! (correction off), the paper's law, the robust mode for several axles
+//! (`.robust_skid_steer()` of it: the side memory and ω_h = 2 rad/s), and the robust
 //! mode with the heading memory's slip lead through a lag of the slip estimate's own lag
 //! ("lagged lead", `HeadingParams::lead_lag` = `slip_lag`). It prints one table (max|y|, final y,
 //! whether the robot reached x = 3 m within the scenario's 30 s, the time, the reduction
@@ -75,14 +76,14 @@ type Mode = (&'static str, bool, DriveParams<f64>);
 
 fn modes<const N: usize>() -> [Mode; 4] {
     let p = SkidScenario::<N>::platform().controller;
-    let mut lagged = p.robust();
+    let mut lagged = p.robust_skid_steer();
     if let Some(h) = lagged.heading.as_mut() {
         h.lead_lag = h.slip_lag;
     }
     [
         ("without", false, p),
         ("paper's law", true, p),
-        ("robust", true, p.robust()),
+        ("robust", true, p.robust_skid_steer()),
         ("lagged lead", true, lagged),
     ]
 }

@@ -18,7 +18,8 @@
 //!   - **diagonal**: a six-wheel robot crossing a sand band 0.4–0.8 m wide at 30–60° to its
 //!     path, centred at x = 1.2–1.8 m, tilted either way.
 //!
-//! The modes: no algorithm, the paper's law, and the robust mode, all with
+//! The modes: no algorithm, the paper's law, and the robust mode for several axles
+//! (`DriveParams::robust_skid_steer`: the side memory and ω_h = 2 rad/s), all with
 //! [`skid_steer_controller`] (the platform's tuning with the wheel load from the robot's
 //! mass). Per layout and mode it prints the reduction of the largest lateral deviation
 //! (max|y| without the algorithm / max|y| with it; a run that never arrives counts as 0x) at
@@ -148,7 +149,7 @@ fn in_every_mode<const N: usize, M: TerrainMap>(
     cement: Ground,
     lead_lag: bool,
 ) -> Runs {
-    let mut robust = sc.controller.robust();
+    let mut robust = sc.controller.robust_skid_steer();
     if let (true, Some(h)) = (lead_lag, robust.heading.as_mut()) {
         h.lead_lag = h.slip_lag;
     }

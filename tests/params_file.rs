@@ -34,7 +34,7 @@ fn the_platform_settings_read_back_equal_in_both_modes() {
 fn a_file_without_the_optional_parts_is_the_paper_mode() {
     let robust = DriveParams::<f64>::platform_default().robust();
     let mut json: serde_json::Value = serde_json::to_value(robust).unwrap();
-    for key in ["baseline", "heading", "slip"] {
+    for key in ["baseline", "heading", "slip", "side"] {
         json[key] = serde_json::Value::Null;
     }
     // and the part of the fault check's limit that grows with the speed, which the robust

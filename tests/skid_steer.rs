@@ -13,10 +13,11 @@ fn three_modes<const N: usize, M: TerrainMap>(map: &M) -> [(f64, bool); 3] {
     [none, paper, robust]
 }
 
-/// [`three_modes`] and the robust mode with the slip's lead through a lag of `slip_lag`.
+/// [`three_modes`] and the robust mode with the slip's lead through a lag of `slip_lag` (the
+/// robust mode for several axles, `DriveParams::robust_skid_steer`, as the example runs it).
 fn four_modes<const N: usize, M: TerrainMap>(map: &M) -> [(f64, bool); 4] {
     let sc = SkidScenario::<N>::platform();
-    let mut lagged = sc.controller.robust();
+    let mut lagged = sc.controller.robust_skid_steer();
     if let Some(h) = lagged.heading.as_mut() {
         h.lead_lag = h.slip_lag;
     }
@@ -27,7 +28,7 @@ fn four_modes<const N: usize, M: TerrainMap>(map: &M) -> [(f64, bool); 4] {
         },
         sc,
         SkidScenario {
-            controller: sc.controller.robust(),
+            controller: sc.controller.robust_skid_steer(),
             ..sc
         },
         SkidScenario {
@@ -61,17 +62,18 @@ fn the_robust_mode_reduces_the_four_wheel_drifts_and_the_paper_law_runs_away() {
         four_modes::<2, _>(&Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.8, 2.3));
     // both left wheels on sand: the robot turns toward it without the algorithm
     assert!(none.0 > 0.2 && none.1, "{none:?}");
-    // (the example's 6.2x, short of its 10x target; 5.2x with the lagged lead)
+    // (the example's 5.7x, short of its 10x target; 5.2x with the lagged lead)
     assert!(robust.1 && none.0 / robust.0 > 5.0, "{robust:?}");
     assert!(lagged.1 && none.0 / lagged.0 > 4.0, "{none:?} {lagged:?}");
     // the paper's law takes its own turn's scrub for terrain and never arrives
     assert!(!paper.1 && paper.0 > 0.5, "{paper:?}");
 
-    // one left wheel on sand at a time: better than without, both ways (the example's 2.2x
-    // and 2.7x, short of its 5x target)
+    // one left wheel on sand at a time: the side memory names the left side as each wheel
+    // meets the sand, whichever way the torque difference points (the example's 5.5x and
+    // 9.7x, its 5x target met; 2.2x and 2.7x on the side the difference names)
     let [none, _, robust, lagged] = four_modes::<2, _>(&one_wheel_at_a_time());
-    assert!(robust.1 && none.0 / robust.0 > 2.0, "{none:?} {robust:?}");
-    assert!(lagged.1 && none.0 / lagged.0 > 2.0, "{none:?} {lagged:?}");
+    assert!(robust.1 && none.0 / robust.0 > 5.0, "{none:?} {robust:?}");
+    assert!(lagged.1 && none.0 / lagged.0 > 5.0, "{none:?} {lagged:?}");
 }
 
 #[test]
@@ -96,6 +98,27 @@ fn a_diagonal_band_under_both_sides_is_the_case_the_robust_mode_makes_worse() {
     });
     assert!(robust.1);
     assert!(robust.0 > none.0, "{none:?} {robust:?}");
+}
+
+#[test]
+fn the_two_wheel_drive_does_not_use_the_side_memory() {
+    let p = DriveParams::<f64>::platform_default().robust();
+    assert!(p.side.is_some());
+    let mut with = DriveController::new(p).unwrap();
+    let mut without = DriveController::new(DriveParams { side: None, ..p }).unwrap();
+    for k in 0..3000 {
+        let t = f64::from(k) * 1e-3;
+        let input = DriveInput {
+            speed_reference: 0.3 * (t / 0.5).min(1.0),
+            yaw_rate_reference: 0.0,
+            left_current: 0.2 + 0.1 * (t * 3.0).sin(),
+            right_current: 0.2,
+            left_speed: 60.0 * (t / 0.5).min(1.0),
+            right_speed: 60.0 * (t / 0.5).min(1.0) + 0.5 * (t * 7.0).cos(),
+            supply_voltage: 12.0,
+        };
+        assert_eq!(with.step(&input).unwrap(), without.step(&input).unwrap());
+    }
 }
 
 #[test]
@@ -148,7 +171,7 @@ fn with_coarse_encoders_and_noisy_currents_the_robust_mode_still_drifts_less_on_
             ..sc
         };
         let robust = SkidScenario {
-            controller: sc.controller.robust(),
+            controller: sc.controller.robust_skid_steer(),
             ..sc
         };
         let [a, b] = [none, robust].map(|s| {

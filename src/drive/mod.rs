@@ -38,6 +38,9 @@
 //! Σ = LPF_Gd(r_L + r_R)    (the sum through the difference's low-pass)
 //! S = max(Σ, 0)            (the extra resistance: scrub adds to one side what it takes off the other)
 //! ΔT_eff = +S if d > 0, −S if d < 0, 0 inside the band                  (d: the filtered r_L − r_R)
+//!   with the side memory (`DriveParams::side`, see `side`):
+//! ΔT_eff = +S if the memory names the left side, −S the right (sgn d until it names one),
+//!          0 while S is inside the band
 //! mixed ⇔ max_k T̂_k,h − min_k T̂_k,h > |ΔT|    (h: the heavier side; one wheel carries the excess)
 //! slips = SlipModel::mixed_slips(ΔT) if mixed, SlipModel::slips(ΔT) otherwise
 //! ```
@@ -60,7 +63,9 @@
 //! - the robust mode (beyond the paper, [`DriveParams::robust`]): [`baseline`] (the torque
 //!   baselines learned on uniform ground, compared instead of the raw estimates),
 //!   [`heading`] (a heading memory and its loop, added to the path's yaw rate), [`slip`]
-//!   (the correction from a traction model instead of the PD gain) and, opt-in, [`slope`]
+//!   (the correction from a traction model instead of the PD gain), [`side`] (several
+//!   axles: the side the ground changed under, from the wheels of a side that disagree;
+//!   [`DriveParams::robust_skid_steer`] adds a slower heading loop) and, opt-in, [`slope`]
 //!   (the heavier wheel's traction slope measured by a speed dither, handed to the slip
 //!   model through [`DriveController::set_traction_slope`]);
 //! - this module: the composition, [`DriveController`].
@@ -79,6 +84,7 @@ pub mod fault;
 pub mod heading;
 pub mod params;
 pub mod presets;
+pub mod side;
 pub mod slip;
 pub mod slope;
 
@@ -87,6 +93,7 @@ use crate::drive::calibration::{CalibrationState, OffsetCalibration};
 use crate::drive::fault::{FaultDetector, FaultSample, FaultState, FaultStatus};
 use crate::drive::heading::{HeadingHold, HeadingOutput, HeadingState, check_value};
 use crate::drive::params::DriveParams;
+use crate::drive::side::SideMemory;
 use crate::drive::slip::SlipModel;
 use crate::error::{Error, finite};
 use crate::motor::MotorParams;
@@ -472,6 +479,8 @@ pub struct DriveController<T, const N: usize = 1> {
     back_emf: [[T; 2]; N],
     /// 1/N, for the sides' means
     inv_axles: T,
+    /// several axles, robust mode: the side the ground changed under
+    side_memory: Option<SideMemory<T, N>>,
 }
 
 impl<T: Real> DriveController<T> {
@@ -645,6 +654,10 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             back_emf: motors.map(|a| a.map(|m| m.back_emf_constant)),
             // N ≤ 4 is exact in f32 and f64 (1/3 is rounded)
             inv_axles: T::one() / c::<T>(N as f64),
+            side_memory: match (params.side, N > 1 && params.baseline.is_some()) {
+                (Some(p), true) => Some(SideMemory::new(p, ts)?),
+                _ => None,
+            },
         })
     }
 
@@ -731,8 +744,40 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             Some(b) => Some(b.compute(side_torque, speeds)),
             None => None,
         };
+        // several axles: the side memory, from the wheels of a side that disagree (see `side`)
+        #[allow(
+            clippy::manual_map,
+            reason = "Option::map's closure would be compiled out of line"
+        )]
+        let side_step = match (&self.side_memory, &baseline) {
+            (Some(m), Some(b)) => {
+                let mut torque = [[T::zero(); 2]; N];
+                for (t, o) in torque.iter_mut().zip(&obs) {
+                    *t = [o[0].torque, o[1].torque];
+                }
+                Some(m.compute(&torque, b.out.phase == BaselinePhase::Learning))
+            }
+            _ => None,
+        };
         // (the filtered difference, inside the noise dead band nothing)
         let (tl, tr) = match &baseline {
+            // several axles with the side memory: the sides' excess whenever it is outside the
+            // noise band, on the side the memory names (the filtered difference's until a
+            // side has stood out): a turn's scrub moves the difference, not the excess
+            Some(b) if N > 1 && side_step.is_some() => {
+                let excess = b.out.sum;
+                let left = match side_step.as_ref().and_then(|s| s.side) {
+                    Some(side) => side == Side::Left,
+                    None => b.out.difference > T::zero(),
+                };
+                if excess <= b.out.band {
+                    (T::zero(), T::zero())
+                } else if left {
+                    (excess, T::zero())
+                } else {
+                    (T::zero(), excess)
+                }
+            }
             // several axles: the sides' excess, which a turn's scrub leaves alone (filtered
             // before the clamp at zero, which would turn the raw sum's noise into a bias)
             Some(b) if N > 1 && b.out.difference.abs() > b.out.band => {
@@ -937,6 +982,9 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             }
             if let (Some(h), Some((out, commanded))) = (&mut self.heading, &heading) {
                 h.commit(*commanded, out);
+            }
+            if let (Some(m), Some(step)) = (&mut self.side_memory, &side_step) {
+                m.commit(step);
             }
         }
         let base = [base_l, base_r];
@@ -1154,6 +1202,9 @@ impl<T: Real, const N: usize> DriveController<T, N> {
         }
         if let Some(h) = &mut self.heading {
             h.reset();
+        }
+        if let Some(m) = &mut self.side_memory {
+            m.reset();
         }
     }
 
@@ -1740,5 +1791,67 @@ mod tests {
         input.speed = [[10.0; 2]; 2];
         let out = d.step_wheels(&input).unwrap();
         assert!(out.wheels[1][0].observer.torque < out.wheels[0][0].observer.torque);
+    }
+
+    /// A four-wheel robust drive ramped to 40 rad/s in 0.5 s, fed wheel currents: 3 s on
+    /// uniform ground, then
+    /// the front-left wheel alone draws 0.05 A less (it meets sand at the side's small slip)
+    /// while the right side pushes 0.1 A harder, then both left wheels draw their old current
+    /// and the right side still pushes: the heavier side the drive settles on.
+    fn heavier_after_a_left_entry(
+        side: Option<crate::drive::side::SideParams<f64>>,
+    ) -> Option<Side> {
+        let p = DriveParams {
+            side,
+            ..DriveParams::<f64>::platform_default().robust()
+        };
+        let mut d = DriveController::<f64, 2>::skid_steer(p).unwrap();
+        let motors: [MotorParams<f64>; 2] = [
+            MotorParams::platform_motor_1(),
+            MotorParams::platform_motor_2(),
+        ];
+        let mut heavier = None;
+        for k in 0..6000 {
+            let t = f64::from(k) * 1e-3;
+            let (front_left, right) = match t {
+                t if t < 3.0 => (0.0, 0.0),
+                t if t < 3.6 => (-0.05, 0.1),
+                _ => (0.0, 0.1),
+            };
+            let current = [[0.2 + front_left, 0.2 + right], [0.2, 0.2 + right]];
+            let w = 40.0 * (t / 0.5).min(1.0);
+            // the voltages that fit the motors' electrical equation: no fault is seen
+            let v = current.map(|a| {
+                [0, 1].map(|s| motors[s].resistance * a[s] + motors[s].back_emf_constant * w)
+            });
+            d.set_wheel_voltages(v).unwrap();
+            let out = d
+                .step_wheels(&SkidSteerInput {
+                    speed_reference: 0.2 * (t / 0.5).min(1.0),
+                    yaw_rate_reference: 0.0,
+                    current,
+                    speed: [[w; 2]; 2],
+                    supply_voltage: 0.0,
+                })
+                .unwrap();
+            assert!(
+                out.faults.iter().all(|f| !f.fallback),
+                "{t} {:?}",
+                out.faults
+            );
+            heavier = out.torque.heavier;
+        }
+        heavier
+    }
+
+    #[test]
+    fn the_side_memory_keeps_the_side_whose_wheel_stood_out_against_the_torque_difference() {
+        // the right side draws more: the filtered difference names the right side
+        assert_eq!(heavier_after_a_left_entry(None), Some(Side::Right));
+        // the front-left wheel stood out from its neighbour as the excess appeared
+        assert_eq!(
+            heavier_after_a_left_entry(Some(crate::drive::side::SideParams::platform())),
+            Some(Side::Left)
+        );
     }
 }

@@ -15,6 +15,7 @@ use crate::discretise::Discretisation;
 use crate::drive::baseline::BaselineParams;
 use crate::drive::fault::FaultParams;
 use crate::drive::heading::HeadingParams;
+use crate::drive::side::SideParams;
 use crate::drive::slip::{self, SlipParams};
 use crate::error::{Error, non_negative, positive};
 use crate::friction::Friction;
@@ -151,6 +152,12 @@ pub struct DriveParams<T> {
     /// The correction from a traction model instead of the PD gain (beyond the paper; `None`:
     /// the paper's u = Kp|ΔT| + D with the speed scheduling above).
     pub slip: Option<SlipParams<T>>,
+    /// Several axles, robust mode: the side memory that names the side the ground changed
+    /// under from the wheels of a side that disagree ([`side`](crate::drive::side); `None`:
+    /// the side the filtered difference points to, outside its noise band). Two wheels: not
+    /// used. A file without it loads as `None`.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub side: Option<SideParams<T>>,
 }
 
 impl<T: Real> DriveParams<T> {
@@ -235,6 +242,7 @@ impl<T: Real> DriveParams<T> {
             baseline: None,
             heading: None,
             slip: None,
+            side: None,
         }
     }
 
@@ -242,9 +250,11 @@ impl<T: Real> DriveParams<T> {
     /// the traction-model correction on, at their defaults
     /// ([`baseline_default`](Self::baseline_default),
     /// [`heading_default`](Self::heading_default), the simulator's sand and cement curves for
-    /// the slip model), and the fault check's speed residual allowed to grow by 5 % of the
-    /// speed (`FaultParams::speed_residual_fraction`: a datasheet-level Kv or driver error,
-    /// not a sensor fault). The paper's dead band and split stay the same inside it.
+    /// the slip model), the side memory for several axles ([`SideParams::platform`]; a
+    /// two-wheel drive does not use it), and the fault check's speed residual allowed to grow
+    /// by 5 % of the speed (`FaultParams::speed_residual_fraction`: a datasheet-level Kv or
+    /// driver error, not a sensor fault). The paper's dead band and split stay the same inside
+    /// it.
     ///
     /// ```
     /// use terrain_observer::DriveParams;
@@ -258,11 +268,39 @@ impl<T: Real> DriveParams<T> {
             baseline: Some(self.baseline_default()),
             heading: Some(self.heading_default()),
             slip: Some(slip::platform()),
+            side: Some(SideParams::platform()),
             fault: FaultParams {
                 speed_residual_fraction: c(0.05),
                 ..self.fault
             },
             ..self
+        }
+    }
+
+    /// The robust mode for a robot with several axles: [`robust`](Self::robust) with the
+    /// heading loop's bandwidth lowered to ω_h = 2 rad/s. A skid-steer turns by scrubbing its
+    /// wheels sideways, against a Coulomb friction; at ω_h = 3 rad/s the loop's integral
+    /// hunts against it (a limit cycle of about 1 Hz on uniform cement, ±10 mrad of heading),
+    /// and the torque difference that hunting leaves is as large as a sand side's excess.
+    ///
+    /// ```text
+    /// ω_h = 2 rad/s,  ζ = 1   (kp = 2ζω_h = 4 rad/s per rad,  ki = ω_h² = 4 rad/s² per rad)
+    /// ```
+    ///
+    /// ```
+    /// use terrain_observer::DriveParams;
+    /// let p = DriveParams::<f64>::platform_default().robust_skid_steer();
+    /// assert_eq!(p.heading.map(|h| h.bandwidth), Some(2.0));
+    /// assert!(p.side.is_some() && p.validate().is_ok());
+    /// ```
+    pub fn robust_skid_steer(self) -> Self {
+        let robust = self.robust();
+        Self {
+            heading: robust.heading.map(|h| HeadingParams {
+                bandwidth: c(2.0),
+                ..h
+            }),
+            ..robust
         }
     }
 
@@ -310,7 +348,8 @@ impl<T: Real> DriveParams<T> {
     ///
     /// # Errors
     /// The first refusal, naming the field: `"sample_time"`, a geometry or motor field, an
-    /// observer, speed, terrain, torque or fault field, or `"correction_reference_speed"`.
+    /// observer, speed, terrain, torque, fault, baseline, heading, side-memory or slip-model
+    /// field, or `"correction_reference_speed"`.
     pub fn validate(&self) -> Result<(), Error> {
         positive(self.sample_time, "sample_time")?;
         self.geometry.validate()?;
@@ -337,6 +376,9 @@ impl<T: Real> DriveParams<T> {
         }
         if let Some(h) = &self.heading {
             h.validate()?;
+        }
+        if let Some(s) = &self.side {
+            s.validate()?;
         }
         if let Some(s) = &self.slip {
             s.validate()?;

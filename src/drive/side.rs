@@ -1,0 +1,320 @@
+//! Which side the ground changed under, named by the wheels of a side that disagree (several
+//! axles; beyond the paper).
+//!
+//! On a skid-steer robot the torque difference between the sides does not name the side that
+//! meets sand: the scrub's yaw moment holds the robot, the firm side pushes and drags the sand
+//! side, whose contacts then run at nearly the firm side's speed, at too little slip for the
+//! sand to give back its resistance, and the sand side's reaction torque can fall below the
+//! firm side's. A correction put on the side the difference names then confirms itself either
+//! way (speeding up either side makes that side's wheels pull more), so the side the
+//! difference points to while the excess first shows decides the outcome, and a heading loop
+//! hunting against the scrub makes that a coin flip. What a turn does not change is the
+//! agreement of one side's wheels among themselves: they share the side's rim speed and its
+//! contact speed, so they slip alike, and a wheel that meets sand while its neighbour is still
+//! on firm ground stands out from its side's mean whichever way the robot turns. Every side
+//! layout starts that way (the front wheel enters first), and so does a patch under one wheel.
+//!
+//! ```text
+//! standout:   d_ks = T̂_ks − T̄_s                          (wheel k of side s, over the side's mean)
+//! offset:     o_ks[k+1] = o_ks[k] + α_o (d_ks − o_ks[k]),  α_o = Ts/(τ_o + Ts)
+//!             (τ_o = offset_time; 2·filter_time while the baselines learn: the motors'
+//!              differences, and how they change with the speed, are not ground)
+//! deviation:  e_ks[k+1] = e_ks[k] + α_e (d_ks − o_ks[k] − e_ks[k]),  α_e = Ts/(τ_e + Ts)
+//! unevenness: u_s = max_k |e_ks|
+//! memory:     side s  if u_s > u_min and u_s > ρ·u_other;  otherwise unchanged (none at first)
+//! ```
+//!
+//! The controller (several axles, robust mode) then applies the excess S of the sides' sum
+//! whenever S is outside the noise band, on the side the memory holds (on the side the
+//! filtered difference points to until a side has stood out).
+
+use crate::error::{Error, positive};
+use crate::real::{Real, c};
+use crate::torque_diff::Side;
+
+/// Settings of the side memory (see the [module docs](self)).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct SideParams<T> {
+    /// The unevenness u_min a side must exceed to be named, N·m at the motor.
+    pub threshold: T,
+    /// The factor ρ ≥ 1 by which it must exceed the other side's.
+    pub dominance: T,
+    /// The deviations' low-pass time constant τ_e, s.
+    pub filter_time: T,
+    /// The offsets' time constant τ_o once the baselines have learned, s.
+    pub offset_time: T,
+}
+
+impl<T: Real> SideParams<T> {
+    /// The defaults: u_min = 2 mN·m, ρ = 2, τ_e = 0.1 s, τ_o = 2 s.
+    pub fn platform() -> Self {
+        Self {
+            threshold: c(2e-3),
+            dominance: c(2.0),
+            filter_time: c(0.1),
+            offset_time: c(2.0),
+        }
+    }
+
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] or [`Error::NonPositive`] naming `"threshold"`, `"filter_time"`
+    /// or `"offset_time"`; [`Error::OutOfRange`] naming `"dominance"` (below 1 or not
+    /// finite).
+    ///
+    /// ```
+    /// use terrain_observer::{Error, SideParams};
+    /// let p = SideParams { dominance: 0.5, ..SideParams::<f64>::platform() };
+    /// assert!(matches!(p.validate(), Err(Error::OutOfRange { name: "dominance", .. })));
+    /// ```
+    pub fn validate(&self) -> Result<(), Error> {
+        positive(self.threshold, "threshold")?;
+        positive(self.filter_time, "filter_time")?;
+        positive(self.offset_time, "offset_time")?;
+        if !(self.dominance.is_finite() && self.dominance >= T::one()) {
+            return Err(Error::OutOfRange {
+                name: "dominance",
+                expected: "finite and at least 1",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// One period of a [`SideMemory`], computed but not yet taken in.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SideStep<T, const N: usize> {
+    /// The offsets after this period, `[axle][side]`, N·m.
+    pub offset: [[T; 2]; N],
+    /// The filtered deviations after this period, `[axle][side]`, N·m.
+    pub deviation: [[T; 2]; N],
+    /// Each side's unevenness u_s, (left, right), N·m.
+    pub unevenness: [T; 2],
+    /// The side the memory holds after this period.
+    pub side: Option<Side>,
+}
+
+/// The side memory (see the [module docs](self)).
+///
+/// ```
+/// use terrain_observer::{Side, SideMemory, SideParams};
+/// let mut m = SideMemory::<f64, 2>::new(SideParams::platform(), 1e-3)?;
+/// // uniform ground: every wheel draws its side's mean
+/// for _ in 0..1000 {
+///     let s = m.compute(&[[0.01, 0.01], [0.01, 0.01]], false);
+///     m.commit(&s);
+/// }
+/// assert_eq!(m.side(), None);
+/// // the front-left wheel meets sand: it draws 8 mN·m less than the rear-left
+/// for _ in 0..300 {
+///     let s = m.compute(&[[0.006, 0.01], [0.014, 0.01]], false);
+///     m.commit(&s);
+/// }
+/// assert_eq!(m.side(), Some(Side::Left));
+/// # Ok::<(), terrain_observer::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SideMemory<T, const N: usize> {
+    params: SideParams<T>,
+    alpha_filter: T,
+    alpha_offset: T,
+    alpha_learning: T,
+    offset: [[T; 2]; N],
+    deviation: [[T; 2]; N],
+    side: Option<Side>,
+}
+
+impl<T: Real, const N: usize> SideMemory<T, N> {
+    /// Validates the settings at `sample_time` (s); no offsets, no side.
+    ///
+    /// # Errors
+    /// See [`SideParams::validate`]; [`Error::NonFinite`] or [`Error::NonPositive`] naming
+    /// `"sample_time"`.
+    pub fn new(params: SideParams<T>, sample_time: T) -> Result<Self, Error> {
+        params.validate()?;
+        let ts = positive(sample_time, "sample_time")?;
+        let two: T = c(2.0);
+        Ok(Self {
+            params,
+            alpha_filter: ts / (params.filter_time + ts),
+            alpha_offset: ts / (params.offset_time + ts),
+            alpha_learning: ts / (two * params.filter_time + ts),
+            offset: [[T::zero(); 2]; N],
+            deviation: [[T::zero(); 2]; N],
+            side: None,
+        })
+    }
+
+    /// One period from every wheel's reaction torque `torque` (`[axle][side]`, N·m);
+    /// `learning`: the baselines are still learning (the offsets then track faster).
+    #[inline(always)]
+    pub fn compute(&self, torque: &[[T; 2]; N], learning: bool) -> SideStep<T, N> {
+        let alpha_o = if learning {
+            self.alpha_learning
+        } else {
+            self.alpha_offset
+        };
+        let inv_n = T::one() / c::<T>(N.max(1) as f64);
+        let mut offset = self.offset;
+        let mut deviation = self.deviation;
+        let mut unevenness = [T::zero(); 2];
+        for s in 0..2 {
+            let mut mean = T::zero();
+            for axle in torque {
+                mean += axle[s];
+            }
+            mean *= inv_n;
+            for k in 0..N {
+                let d = torque[k][s] - mean;
+                let e = self.deviation[k][s]
+                    + self.alpha_filter * (d - self.offset[k][s] - self.deviation[k][s]);
+                deviation[k][s] = e;
+                offset[k][s] = self.offset[k][s] + alpha_o * (d - self.offset[k][s]);
+                if e.abs() > unevenness[s] {
+                    unevenness[s] = e.abs();
+                }
+            }
+        }
+        let (p, [l, r]) = (&self.params, unevenness);
+        let side = if l > p.threshold && l > p.dominance * r {
+            Some(Side::Left)
+        } else if r > p.threshold && r > p.dominance * l {
+            Some(Side::Right)
+        } else {
+            self.side
+        };
+        SideStep {
+            offset,
+            deviation,
+            unevenness,
+            side,
+        }
+    }
+
+    /// Takes in a period.
+    #[inline(always)]
+    pub fn commit(&mut self, step: &SideStep<T, N>) {
+        self.offset = step.offset;
+        self.deviation = step.deviation;
+        self.side = step.side;
+    }
+
+    /// The side the memory holds.
+    pub fn side(&self) -> Option<Side> {
+        self.side
+    }
+
+    /// Back to no offsets and no side.
+    pub fn reset(&mut self) {
+        self.offset = [[T::zero(); 2]; N];
+        self.deviation = [[T::zero(); 2]; N];
+        self.side = None;
+    }
+
+    /// The settings.
+    pub fn params(&self) -> &SideParams<T> {
+        &self.params
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run<T: Real>(m: &mut SideMemory<T, 2>, torque: [[f64; 2]; 2], periods: usize) {
+        learn(m, torque, periods, false);
+    }
+
+    fn learn<T: Real>(
+        m: &mut SideMemory<T, 2>,
+        torque: [[f64; 2]; 2],
+        periods: usize,
+        learning: bool,
+    ) {
+        let t = torque.map(|a| a.map(c::<T>));
+        for _ in 0..periods {
+            let s = m.compute(&t, learning);
+            m.commit(&s);
+        }
+    }
+
+    fn a_side_whose_wheels_disagree_is_named_and_kept_body<T: Real>() {
+        let mut m = SideMemory::<T, 2>::new(SideParams::platform(), c(1e-3)).unwrap();
+        // unequal motors: the rear-right wheel always draws 5 mN·m more than the front-right,
+        // which the offsets take in while the baselines learn
+        learn(&mut m, [[0.01, 0.0075], [0.01, 0.0125]], 1000, true);
+        run(&mut m, [[0.01, 0.0075], [0.01, 0.0125]], 20_000);
+        assert_eq!(m.side(), None);
+        // the right side pushes 10 mN·m harder than the left (a turn's scrub): no side named
+        run(&mut m, [[0.005, 0.0125], [0.005, 0.0175]], 2000);
+        assert_eq!(m.side(), None);
+        // the front-right wheel meets sand: named at once
+        run(&mut m, [[0.005, 0.0065], [0.005, 0.0175]], 300);
+        assert_eq!(m.side(), Some(Side::Right));
+        // both right wheels on sand, the sides equal again: kept
+        run(&mut m, [[0.01, 0.0075], [0.01, 0.0125]], 10_000);
+        assert_eq!(m.side(), Some(Side::Right));
+        m.reset();
+        assert_eq!(m.side(), None);
+    }
+
+    #[test]
+    fn a_side_whose_wheels_disagree_is_named_and_kept() {
+        a_side_whose_wheels_disagree_is_named_and_kept_body::<f32>();
+        a_side_whose_wheels_disagree_is_named_and_kept_body::<f64>();
+    }
+
+    #[test]
+    fn bad_settings_are_refused_by_name() {
+        let p = SideParams::<f64>::platform();
+        for (bad, name) in [
+            (
+                SideParams {
+                    threshold: 0.0,
+                    ..p
+                },
+                "threshold",
+            ),
+            (
+                SideParams {
+                    filter_time: -1.0,
+                    ..p
+                },
+                "filter_time",
+            ),
+            (
+                SideParams {
+                    offset_time: 0.0,
+                    ..p
+                },
+                "offset_time",
+            ),
+        ] {
+            assert_eq!(bad.validate(), Err(Error::NonPositive { name }));
+        }
+        let nan = SideParams {
+            threshold: f64::NAN,
+            ..p
+        };
+        assert_eq!(nan.validate(), Err(Error::NonFinite { name: "threshold" }));
+        assert!(matches!(
+            SideParams {
+                dominance: f64::NAN,
+                ..p
+            }
+            .validate(),
+            Err(Error::OutOfRange {
+                name: "dominance",
+                ..
+            })
+        ));
+        assert_eq!(
+            SideMemory::<f64, 2>::new(p, 0.0),
+            Err(Error::NonPositive {
+                name: "sample_time"
+            })
+        );
+    }
+}
