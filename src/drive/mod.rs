@@ -93,7 +93,7 @@ use crate::drive::calibration::{CalibrationState, OffsetCalibration};
 use crate::drive::fault::{FaultDetector, FaultSample, FaultState, FaultStatus};
 use crate::drive::heading::{HeadingHold, HeadingOutput, HeadingState, check_value};
 use crate::drive::params::DriveParams;
-use crate::drive::side::SideMemory;
+use crate::drive::side::{SideMemory, SideStep};
 use crate::drive::slip::SlipModel;
 use crate::error::{Error, finite};
 use crate::motor::MotorParams;
@@ -326,6 +326,9 @@ pub struct SkidSteerOutput<T, const N: usize> {
     pub baseline: Option<BaselineOutput<T>>,
     /// The heading loop's signals (robust mode).
     pub heading: Option<HeadingOutput<T>>,
+    /// Several axles, robust mode with the side memory: its period (the deviations and the
+    /// side it holds, see [`side`]); `None` otherwise.
+    pub side: Option<SideStep<T, N>>,
 }
 
 impl<T: Copy, const N: usize> SkidSteerOutput<T, N> {
@@ -1011,6 +1014,7 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             faults,
             baseline: baseline.map(|b| b.out),
             heading: heading.map(|(h, _)| h),
+            side: side_step,
         })
     }
 
@@ -1839,6 +1843,8 @@ mod tests {
                 "{t} {:?}",
                 out.faults
             );
+            // the output shows the memory's period exactly when it runs
+            assert_eq!(out.side.is_some(), side.is_some());
             heavier = out.torque.heavier;
         }
         heavier
