@@ -16,7 +16,7 @@
 //! let map = Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.5, 2.5);
 //! let sc = SkidScenario::<2>::platform();
 //! let without = SkidScenario { correction: false, ..sc }.run(&map, false)?;
-//! let robust = SkidScenario { controller: sc.controller.robust(), ..sc }.run(&map, false)?;
+//! let robust = SkidScenario { controller: sc.controller.robust_skid_steer(), ..sc }.run(&map, false)?;
 //! // both left wheels on sand: without the algorithm the robot turns toward it (+y)
 //! assert!(without.metrics.final_lateral_m > 0.05);
 //! assert!(robust.metrics.max_lateral_m < without.metrics.max_lateral_m / 2.0);
@@ -110,7 +110,8 @@ impl<const N: usize> SkidScenario<N> {
     /// The sand/cement experiment's settings on the skid-steer platform
     /// ([`SkidSteerParams::platform`] with 0.2 m between axles for four wheels and 0.15 m
     /// for six): 0.3 m/s for 3 m after a 0.5 s ramp, 1 kHz control with
-    /// [`skid_steer_controller`] (the paper's law; `.robust()` of it for the robust mode),
+    /// [`skid_steer_controller`] (the paper's law; `.robust_skid_steer()` of it for the
+    /// robust mode for several axles),
     /// one plant sub-step, default sensors, a 12 V supply, correction on.
     pub fn platform() -> Self {
         let pitch = if N >= 3 { 0.15 } else { 0.2 };
