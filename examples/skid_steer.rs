@@ -29,9 +29,10 @@
 //! Modes, all with `sim::skid_steer_controller` (the platform's tuning with each wheel's
 //! load from the robot's mass, what `SkidScenario::platform` uses): without the algorithm
 //! (correction off), the paper's law, the robust mode for several axles
-//! (`.robust_skid_steer()` of it: the side memory and ω_h = 2 rad/s), and the robust
-//! mode with the heading memory's slip lead through a lag of the slip estimate's own lag
-//! ("lagged lead", `HeadingParams::lead_lag` = `slip_lag`). It prints one table (max|y|, final y,
+//! (`.robust_skid_steer()` of it: the side memory, ω_h = 2 rad/s and the heading memory's
+//! slip lead through a lag of the slip estimate's own lag), and that mode with the lead
+//! unlagged ("unlagged lead", `HeadingParams::lead_lag` = 0, as in the two-wheel robust
+//! mode). It prints one table (max|y|, final y,
 //! whether the robot reached x = 3 m within the scenario's 30 s, the time, the reduction
 //! max|y| without / max|y| with, taken as 0 for a run that does not arrive, and the share of
 //! periods the torque controller was active) and the targets: the two-left-wheels case
@@ -76,15 +77,15 @@ type Mode = (&'static str, bool, DriveParams<f64>);
 
 fn modes<const N: usize>() -> [Mode; 4] {
     let p = SkidScenario::<N>::platform().controller;
-    let mut lagged = p.robust_skid_steer();
-    if let Some(h) = lagged.heading.as_mut() {
-        h.lead_lag = h.slip_lag;
+    let mut unlagged = p.robust_skid_steer();
+    if let Some(h) = unlagged.heading.as_mut() {
+        h.lead_lag = 0.0;
     }
     [
         ("without", false, p),
         ("paper's law", true, p),
         ("robust", true, p.robust_skid_steer()),
-        ("lagged lead", true, lagged),
+        ("unlagged lead", true, unlagged),
     ]
 }
 
@@ -234,7 +235,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "terrain-observer: skid-steer robots, 0.3 m/s for 3 m (at most 30 s), four wheels 0.2 m and six wheels 0.15 m between axles"
     );
     println!(
-        "{:<26} {:<12} {:>9} {:>9} {:>7} {:>7} {:>9} {:>7}",
+        "{:<26} {:<13} {:>9} {:>9} {:>7} {:>7} {:>9} {:>7}",
         "case", "mode", "max|y|_m", "y_final", "reached", "time_s", "reduction", "active"
     );
     for case in &cases {
@@ -248,7 +249,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             for run in runs {
                 let m = &run.metrics;
                 println!(
-                    "{:<26} {:<12} {:>9.4} {:>+9.4} {:>7} {:>7.2} {:>8.1}x {:>6.1}%",
+                    "{:<26} {:<13} {:>9.4} {:>+9.4} {:>7} {:>7.2} {:>8.1}x {:>6.1}%",
                     label,
                     run.mode,
                     m.max_lateral_m,
@@ -278,7 +279,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 && runs[k].metrics.max_lateral_m <= runs[0].metrics.max_lateral_m
         });
         println!(
-            "  {mode:<12} left wheels {}, front-left {}, cement {}",
+            "  {mode:<13} left wheels {}, front-left {}, cement {}",
             check(0, TARGET_SIDE),
             check(1, TARGET_WHEEL),
             if cement_ok {

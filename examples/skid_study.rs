@@ -19,7 +19,8 @@
 //!     path, centred at x = 1.2–1.8 m, tilted either way.
 //!
 //! The modes: no algorithm, the paper's law, and the robust mode for several axles
-//! (`DriveParams::robust_skid_steer`: the side memory and ω_h = 2 rad/s), all with
+//! (`DriveParams::robust_skid_steer`: the side memory, ω_h = 2 rad/s and the slip's lead
+//! through a lag of the slip estimate's own lag), all with
 //! [`skid_steer_controller`] (the platform's tuning with the wheel load from the robot's
 //! mass). Per layout and mode it prints the reduction of the largest lateral deviation
 //! (max|y| without the algorithm / max|y| with it; a run that never arrives counts as 0x) at
@@ -35,9 +36,9 @@
 //!
 //! `--ideal-motors`, `--ideal-drivers` and `--ideal-sensors` take that part exactly (the
 //! datasheet, exact drivers, the default 16384 counts and 5 mA) instead of drawing it, every
-//! other draw unchanged: which error holds a mode back. `--lead-lag` runs the robust mode
-//! with the heading memory's slip lead through a lag of the slip estimate's own lag
-//! (`HeadingParams::lead_lag` = `slip_lag`).
+//! other draw unchanged: which error holds a mode back. `--unlagged-lead` runs the robust
+//! mode with the heading memory's slip lead unlagged (`HeadingParams::lead_lag` = 0, as in
+//! the two-wheel robust mode).
 
 use std::f64::consts::PI;
 use std::time::Instant;
@@ -147,11 +148,11 @@ fn in_every_mode<const N: usize, M: TerrainMap>(
     sc: SkidScenario<N>,
     map: &M,
     cement: Ground,
-    lead_lag: bool,
+    unlagged: bool,
 ) -> Runs {
     let mut robust = sc.controller.robust_skid_steer();
-    if let (true, Some(h)) = (lead_lag, robust.heading.as_mut()) {
-        h.lead_lag = h.slip_lag;
+    if let (true, Some(h)) = (unlagged, robust.heading.as_mut()) {
+        h.lead_lag = 0.0;
     }
     let modes = [
         SkidScenario {
@@ -176,7 +177,7 @@ fn in_every_mode<const N: usize, M: TerrainMap>(
 
 /// One case: the three layouts in every mode, with the true slip of its sand over the slip
 /// the robust mode's traction model assumes for it (at the sand's resistance), and its speed.
-fn run_case(k: u64, ideal: Ideal, lead_lag: bool) -> ([Runs; 3], f64, f64) {
+fn run_case(k: u64, ideal: Ideal, unlagged: bool) -> ([Runs; 3], f64, f64) {
     let mut d = Draw::new(k);
     let f = d.sand.rolling_resistance;
     let slip_ratio = d.sand.slip_for(f).unwrap_or(1.0) / Ground::SAND.slip_for(f).unwrap_or(1.0);
@@ -192,7 +193,7 @@ fn run_case(k: u64, ideal: Ideal, lead_lag: bool) -> ([Runs; 3], f64, f64) {
     } else {
         Patch::right_strip(cement, sand, from, from + len)
     };
-    let side = in_every_mode(four, &strip, cement, lead_lag);
+    let side = in_every_mode(four, &strip, cement, unlagged);
     // one wheel: patches as long as the wheelbase, a wheelbase apart
     let four = d.scenario::<2>(ideal);
     let wheelbase = four.robot.axle_x[0] - four.robot.axle_x[1];
@@ -216,7 +217,7 @@ fn run_case(k: u64, ideal: Ideal, lead_lag: bool) -> ([Runs; 3], f64, f64) {
             patches,
         },
         cement,
-        lead_lag,
+        unlagged,
     );
     // diagonal: a six-wheel robot across a band
     let six = d.scenario::<3>(ideal);
@@ -232,7 +233,7 @@ fn run_case(k: u64, ideal: Ideal, lead_lag: bool) -> ([Runs; 3], f64, f64) {
             patches: vec![band],
         },
         cement,
-        lead_lag,
+        unlagged,
     );
     ([side, one, diagonal], slip_ratio, speed)
 }
@@ -246,7 +247,7 @@ fn main() {
             "--ideal-motors",
             "--ideal-drivers",
             "--ideal-sensors",
-            "--lead-lag",
+            "--unlagged-lead",
         ],
     );
     let ideal = Ideal {
@@ -256,7 +257,7 @@ fn main() {
     };
     print_exact(&["motors", "drivers", "sensors"], &given);
     if given[3] {
-        println!("robust mode: the slip's lead through a lag of slip_lag (--lead-lag)");
+        println!("robust mode: the slip's lead unlagged (--unlagged-lead)");
     }
     let t = Instant::now();
     let all: Vec<([Runs; 3], f64, f64)> = (first..first + cases)

@@ -13,13 +13,13 @@ fn three_modes<const N: usize, M: TerrainMap>(map: &M) -> [(f64, bool); 3] {
     [none, paper, robust]
 }
 
-/// [`three_modes`] and the robust mode with the slip's lead through a lag of `slip_lag` (the
-/// robust mode for several axles, `DriveParams::robust_skid_steer`, as the example runs it).
+/// [`three_modes`] (the robust mode for several axles, `DriveParams::robust_skid_steer`, as
+/// the example runs it) and that mode with the slip's lead unlagged.
 fn four_modes<const N: usize, M: TerrainMap>(map: &M) -> [(f64, bool); 4] {
     let sc = SkidScenario::<N>::platform();
-    let mut lagged = sc.controller.robust_skid_steer();
-    if let Some(h) = lagged.heading.as_mut() {
-        h.lead_lag = h.slip_lag;
+    let mut unlagged = sc.controller.robust_skid_steer();
+    if let Some(h) = unlagged.heading.as_mut() {
+        h.lead_lag = 0.0;
     }
     [
         SkidScenario {
@@ -32,7 +32,7 @@ fn four_modes<const N: usize, M: TerrainMap>(map: &M) -> [(f64, bool); 4] {
             ..sc
         },
         SkidScenario {
-            controller: lagged,
+            controller: unlagged,
             ..sc
         },
     ]
@@ -58,22 +58,29 @@ fn one_wheel_at_a_time() -> Patches {
 
 #[test]
 fn the_robust_mode_reduces_the_four_wheel_drifts_and_the_paper_law_runs_away() {
-    let [none, paper, robust, lagged] =
+    let [none, paper, robust, unlagged] =
         four_modes::<2, _>(&Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.8, 2.3));
     // both left wheels on sand: the robot turns toward it without the algorithm
     assert!(none.0 > 0.2 && none.1, "{none:?}");
-    // (the example's 5.7x, short of its 10x target; 5.2x with the lagged lead)
+    // (the example's 5.2x, short of its 10x target; 5.7x with the lead unlagged)
     assert!(robust.1 && none.0 / robust.0 > 5.0, "{robust:?}");
-    assert!(lagged.1 && none.0 / lagged.0 > 4.0, "{none:?} {lagged:?}");
+    assert!(
+        unlagged.1 && none.0 / unlagged.0 > 5.0,
+        "{none:?} {unlagged:?}"
+    );
     // the paper's law takes its own turn's scrub for terrain and never arrives
     assert!(!paper.1 && paper.0 > 0.5, "{paper:?}");
 
     // one left wheel on sand at a time: the side memory names the left side as each wheel
-    // meets the sand, whichever way the torque difference points (the example's 5.5x and
-    // 9.7x, its 5x target met; 2.2x and 2.7x on the side the difference names)
-    let [none, _, robust, lagged] = four_modes::<2, _>(&one_wheel_at_a_time());
-    assert!(robust.1 && none.0 / robust.0 > 5.0, "{none:?} {robust:?}");
-    assert!(lagged.1 && none.0 / lagged.0 > 5.0, "{none:?} {lagged:?}");
+    // meets the sand, whichever way the torque difference points (the example's 9.7x, and
+    // 5.5x with the lead unlagged, its 5x target met; 2.7x and 2.2x on the side the
+    // difference names)
+    let [none, _, robust, unlagged] = four_modes::<2, _>(&one_wheel_at_a_time());
+    assert!(robust.1 && none.0 / robust.0 > 8.0, "{none:?} {robust:?}");
+    assert!(
+        unlagged.1 && none.0 / unlagged.0 > 5.0,
+        "{none:?} {unlagged:?}"
+    );
 }
 
 #[test]

@@ -278,19 +278,26 @@ impl<T: Real> DriveParams<T> {
     }
 
     /// The robust mode for a robot with several axles: [`robust`](Self::robust) with the
-    /// heading loop's bandwidth lowered to ω_h = 2 rad/s. A skid-steer turns by scrubbing its
-    /// wheels sideways, against a Coulomb friction; at ω_h = 3 rad/s the loop's integral
+    /// heading loop's bandwidth lowered to ω_h = 2 rad/s and the slip's lead through a lag of
+    /// the slip estimate's own lag (`lead_lag` = `slip_lag`). A skid-steer turns by scrubbing
+    /// its wheels sideways, against a Coulomb friction; at ω_h = 3 rad/s the loop's integral
     /// hunts against it (a limit cycle of about 1 Hz on uniform cement, ±10 mrad of heading),
-    /// and the torque difference that hunting leaves is as large as a sand side's excess.
+    /// and the torque difference that hunting leaves is as large as a sand side's excess. As a
+    /// side's wheels meet and leave the sand one after the other, its slip estimate switches
+    /// between the mixed and the uniform model; the lagged lead turns each switch into a ramp
+    /// of ψ̂ instead of a jump.
     ///
     /// ```text
     /// ω_h = 2 rad/s,  ζ = 1   (kp = 2ζω_h = 4 rad/s per rad,  ki = ω_h² = 4 rad/s² per rad)
+    /// τ_λ = τ_s = 1/G + 1/G_d   (0.433 s with the platform's G = 10 rad/s, G_d = 3 rad/s)
     /// ```
     ///
     /// ```
     /// use terrain_observer::DriveParams;
     /// let p = DriveParams::<f64>::platform_default().robust_skid_steer();
-    /// assert_eq!(p.heading.map(|h| h.bandwidth), Some(2.0));
+    /// let h = p.heading.unwrap();
+    /// assert_eq!(h.bandwidth, 2.0);
+    /// approx::assert_relative_eq!(h.lead_lag, 0.1 + 1.0 / 3.0);
     /// assert!(p.side.is_some() && p.validate().is_ok());
     /// ```
     pub fn robust_skid_steer(self) -> Self {
@@ -298,6 +305,7 @@ impl<T: Real> DriveParams<T> {
         Self {
             heading: robust.heading.map(|h| HeadingParams {
                 bandwidth: c(2.0),
+                lead_lag: h.slip_lag,
                 ..h
             }),
             ..robust
