@@ -492,7 +492,7 @@ fn main() -> std::io::Result<()> {
         })
         .collect();
     println!(
-        "where no algorithm arrives ({} cases), better than none: {}",
+        "where the robot without the algorithm arrives ({} cases), better than none: {}",
         arrives.len(),
         parts.join(", ")
     );
