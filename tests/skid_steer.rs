@@ -107,6 +107,20 @@ fn a_diagonal_band_under_both_sides_is_the_case_the_robust_mode_makes_worse() {
     assert!(robust.0 > none.0, "{none:?} {robust:?}");
 }
 
+/// A two-wheel sample at `t` s: a 0.5 s ramp to 0.3 m/s, the left current swaying, the
+/// right speed wobbling.
+fn ramp_input(t: f64) -> DriveInput<f64> {
+    DriveInput {
+        speed_reference: 0.3 * (t / 0.5).min(1.0),
+        yaw_rate_reference: 0.0,
+        left_current: 0.2 + 0.1 * (t * 3.0).sin(),
+        right_current: 0.2,
+        left_speed: 60.0 * (t / 0.5).min(1.0),
+        right_speed: 60.0 * (t / 0.5).min(1.0) + 0.5 * (t * 7.0).cos(),
+        supply_voltage: 12.0,
+    }
+}
+
 #[test]
 fn the_two_wheel_drive_does_not_use_the_side_memory() {
     let p = DriveParams::<f64>::platform_default().robust();
@@ -115,15 +129,7 @@ fn the_two_wheel_drive_does_not_use_the_side_memory() {
     let mut without = DriveController::new(DriveParams { side: None, ..p }).unwrap();
     for k in 0..3000 {
         let t = f64::from(k) * 1e-3;
-        let input = DriveInput {
-            speed_reference: 0.3 * (t / 0.5).min(1.0),
-            yaw_rate_reference: 0.0,
-            left_current: 0.2 + 0.1 * (t * 3.0).sin(),
-            right_current: 0.2,
-            left_speed: 60.0 * (t / 0.5).min(1.0),
-            right_speed: 60.0 * (t / 0.5).min(1.0) + 0.5 * (t * 7.0).cos(),
-            supply_voltage: 12.0,
-        };
+        let input = ramp_input(t);
         assert_eq!(with.step(&input).unwrap(), without.step(&input).unwrap());
     }
 }
@@ -135,15 +141,7 @@ fn the_one_axle_drive_through_step_wheels_is_the_two_wheel_drive() {
     let mut b = DriveController::<f64, 1>::skid_steer(p).unwrap();
     for k in 0..3000 {
         let t = f64::from(k) * 1e-3;
-        let input = DriveInput {
-            speed_reference: 0.3 * (t / 0.5).min(1.0),
-            yaw_rate_reference: 0.0,
-            left_current: 0.2 + 0.1 * (t * 3.0).sin(),
-            right_current: 0.2,
-            left_speed: 60.0 * (t / 0.5).min(1.0),
-            right_speed: 60.0 * (t / 0.5).min(1.0) + 0.5 * (t * 7.0).cos(),
-            supply_voltage: 12.0,
-        };
+        let input = ramp_input(t);
         let x = a.step(&input).unwrap();
         let y = b.step_wheels(&SkidSteerInput::from(&input)).unwrap();
         assert_eq!(x.left, y.wheels[0][0]);

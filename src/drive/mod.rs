@@ -748,10 +748,6 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             None => None,
         };
         // several axles: the side memory, from the wheels of a side that disagree (see `side`)
-        #[allow(
-            clippy::manual_map,
-            reason = "Option::map's closure would be compiled out of line"
-        )]
         let side_step = match (&self.side_memory, &baseline) {
             (Some(m), Some(b)) => {
                 let mut torque = [[T::zero(); 2]; N];

@@ -16,7 +16,7 @@ use crate::drive::baseline::BaselineParams;
 use crate::drive::fault::FaultParams;
 use crate::drive::heading::HeadingParams;
 use crate::drive::side::SideParams;
-use crate::drive::slip::{self, SlipParams};
+use crate::drive::slip::SlipParams;
 use crate::error::{Error, non_negative, positive};
 use crate::friction::Friction;
 use crate::geometry::Geometry;
@@ -267,7 +267,7 @@ impl<T: Real> DriveParams<T> {
         Self {
             baseline: Some(self.baseline_default()),
             heading: Some(self.heading_default()),
-            slip: Some(slip::platform()),
+            slip: Some(SlipParams::preset()),
             side: Some(SideParams::platform()),
             fault: FaultParams {
                 speed_residual_fraction: c(0.05),
@@ -281,8 +281,8 @@ impl<T: Real> DriveParams<T> {
     /// heading loop's bandwidth lowered to ω_h = 2 rad/s and the slip's lead through a lag of
     /// the slip estimate's own lag (`lead_lag` = `slip_lag`). A skid-steer turns by scrubbing
     /// its wheels sideways, against a Coulomb friction; at ω_h = 3 rad/s the loop's integral
-    /// hunts against it (a limit cycle of about 1 Hz on uniform cement, ±10 mrad of heading),
-    /// and the torque difference that hunting leaves is as large as a sand side's excess. As a
+    /// hunts against it (a limit cycle on uniform cement), and the torque difference that
+    /// hunting leaves can be as large as a sand side's excess. As a
     /// side's wheels meet and leave the sand one after the other, its slip estimate switches
     /// between the mixed and the uniform model; the lagged lead turns each switch into a ramp
     /// of ψ̂ instead of a jump.

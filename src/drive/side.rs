@@ -28,7 +28,7 @@
 //! whenever S is outside the noise band, on the side the memory holds (on the side the
 //! filtered difference points to until a side has stood out).
 
-use crate::error::{Error, positive};
+use crate::error::{Error, finite, positive};
 use crate::real::{Real, c};
 use crate::torque_diff::Side;
 
@@ -61,8 +61,8 @@ impl<T: Real> SideParams<T> {
     ///
     /// # Errors
     /// [`Error::NonFinite`] or [`Error::NonPositive`] naming `"threshold"`, `"filter_time"`
-    /// or `"offset_time"`; [`Error::OutOfRange`] naming `"dominance"` (below 1 or not
-    /// finite).
+    /// or `"offset_time"`; [`Error::NonFinite`] or [`Error::OutOfRange`] naming
+    /// `"dominance"` (below 1).
     ///
     /// ```
     /// use terrain_observer::{Error, SideParams};
@@ -73,10 +73,10 @@ impl<T: Real> SideParams<T> {
         positive(self.threshold, "threshold")?;
         positive(self.filter_time, "filter_time")?;
         positive(self.offset_time, "offset_time")?;
-        if !(self.dominance.is_finite() && self.dominance >= T::one()) {
+        if finite(self.dominance, "dominance")? < T::one() {
             return Err(Error::OutOfRange {
                 name: "dominance",
-                expected: "finite and at least 1",
+                expected: "at least 1",
             });
         }
         Ok(())
@@ -121,6 +121,8 @@ pub struct SideMemory<T, const N: usize> {
     alpha_filter: T,
     alpha_offset: T,
     alpha_learning: T,
+    /// 1/N, for the sides' means
+    inv_axles: T,
     offset: [[T; 2]; N],
     deviation: [[T; 2]; N],
     side: Option<Side>,
@@ -141,6 +143,7 @@ impl<T: Real, const N: usize> SideMemory<T, N> {
             alpha_filter: ts / (params.filter_time + ts),
             alpha_offset: ts / (params.offset_time + ts),
             alpha_learning: ts / (two * params.filter_time + ts),
+            inv_axles: T::one() / c::<T>(N.max(1) as f64),
             offset: [[T::zero(); 2]; N],
             deviation: [[T::zero(); 2]; N],
             side: None,
@@ -156,7 +159,6 @@ impl<T: Real, const N: usize> SideMemory<T, N> {
         } else {
             self.alpha_offset
         };
-        let inv_n = T::one() / c::<T>(N.max(1) as f64);
         let mut offset = self.offset;
         let mut deviation = self.deviation;
         let mut unevenness = [T::zero(); 2];
@@ -165,7 +167,7 @@ impl<T: Real, const N: usize> SideMemory<T, N> {
             for axle in torque {
                 mean += axle[s];
             }
-            mean *= inv_n;
+            mean *= self.inv_axles;
             for k in 0..N {
                 let d = torque[k][s] - mean;
                 let e = self.deviation[k][s]
@@ -299,9 +301,17 @@ mod tests {
             ..p
         };
         assert_eq!(nan.validate(), Err(Error::NonFinite { name: "threshold" }));
-        assert!(matches!(
+        assert_eq!(
             SideParams {
                 dominance: f64::NAN,
+                ..p
+            }
+            .validate(),
+            Err(Error::NonFinite { name: "dominance" })
+        );
+        assert!(matches!(
+            SideParams {
+                dominance: 0.9,
                 ..p
             }
             .validate(),

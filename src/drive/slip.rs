@@ -309,23 +309,6 @@ impl<T: Real> SlipModel<T> {
     }
 }
 
-/// The simulator's sand and cement curves (`sim::Ground::SAND`, `CEMENT` without the decline
-/// c3), f_firm = 0.015, slips up to 0.5.
-pub(crate) fn platform<T: Real>() -> SlipParams<T> {
-    SlipParams {
-        loose: TractionCurve {
-            c1: c(0.56),
-            c2: c(4.0),
-        },
-        firm: TractionCurve {
-            c1: c(0.84),
-            c2: c(25.168),
-        },
-        firm_resistance: c(0.015),
-        max_slip: c(0.5),
-    }
-}
-
 impl<T: Real> SlipParams<T> {
     /// The settings of [`DriveParams::robust`](crate::DriveParams::robust): the loose curve is
     /// the simulator's preset sand (c1 0.56, c2 4), the firm curve its cement (c1 0.84,
@@ -338,7 +321,18 @@ impl<T: Real> SlipParams<T> {
     /// approx::assert_relative_eq!(p.loose.slip_for(0.25, p.max_slip), 0.1478, max_relative = 1e-3);
     /// ```
     pub fn preset() -> Self {
-        platform()
+        Self {
+            loose: TractionCurve {
+                c1: c(0.56),
+                c2: c(4.0),
+            },
+            firm: TractionCurve {
+                c1: c(0.84),
+                c2: c(25.168),
+            },
+            firm_resistance: c(0.015),
+            max_slip: c(0.5),
+        }
     }
 
     /// [`preset`](Self::preset) with a loose curve for a sand that is not known, only its
@@ -371,7 +365,7 @@ impl<T: Real> SlipParams<T> {
                 c1: c(0.56),
                 c2: c(6.0),
             },
-            ..platform()
+            ..Self::preset()
         }
     }
 }
@@ -404,7 +398,7 @@ mod tests {
     #[test]
     fn a_larger_torque_difference_asks_for_a_larger_speed_difference() {
         let m = SlipModel::new(
-            platform::<f64>(),
+            SlipParams::<f64>::preset(),
             &Wheel {
                 radius: 0.05,
                 gear_ratio: 10.0,
@@ -414,7 +408,7 @@ mod tests {
         .unwrap();
         // at no difference the heavier wheel is still taken to be on loose ground at f_firm
         // (the drive uses the model only outside the dead band)
-        let p = platform::<f64>();
+        let p = SlipParams::<f64>::preset();
         let zero = 60.0 * (p.loose.slip_for(0.015, 0.5) - m.firm_slip) / (1.0 - m.firm_slip);
         approx::assert_relative_eq!(m.speed_difference(0.0, 60.0), zero, max_relative = 1e-12);
         assert!(zero < 0.5, "{zero}");
@@ -439,10 +433,10 @@ mod tests {
 
     #[test]
     fn bad_curves_are_named() {
-        let mut p = platform::<f64>();
+        let mut p = SlipParams::<f64>::preset();
         p.loose.c2 = 0.0;
         assert_eq!(p.validate(), Err(Error::NonPositive { name: "c2" }));
-        let mut p = platform::<f64>();
+        let mut p = SlipParams::<f64>::preset();
         p.max_slip = 1.0;
         assert!(matches!(
             p.validate(),
