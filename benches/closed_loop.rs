@@ -11,17 +11,28 @@
 //! - `scenario/sand_with_3m`: a whole two-wheel scenario run, 3 m at 0.3 m/s with sand under
 //!   the left wheel (about 11.8 s simulated), no trace.
 //!
+//! - `drive_in_loop_f64/paper` and `/robust`: `DriveController::step` alone, in the paper's
+//!   mode and in the robust mode, over the measurements of its own closed loop (sand under
+//!   the left wheel from 0.5 m): each mode's loop is run and logged first, and every
+//!   iteration replays the 4096 periods from 2 s on from the controller's snapshot at 2 s, so
+//!   the drive computes exactly what it computed in the loop (checked, voltage for voltage,
+//!   before timing), its correction applied and acting as on the ground.
+//!
 //! Both closed-loop groups count one element per control period and run 1000 periods per
 //! iteration, from a snapshot taken after 2 s of driving.
 
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
+use terrain_observer::drive::slope::{ProbeParams, ProbePhase, SlopeProbe};
 use terrain_observer::sim::{
     Ground, Patch, Robot, Scenario, Sensors, SkidScenario, SkidSensors, SkidSteer,
 };
-use terrain_observer::{DriveController, DriveInput, SkidSteerInput};
+use terrain_observer::{DriveController, DriveInput, DriveParams, SkidSteerInput};
 
 const PERIODS: u64 = 1000;
+
+/// Periods the drive-alone group replays per iteration.
+const WINDOW: usize = 4096;
 
 fn benches(c: &mut Criterion) {
     let sc = Scenario::platform();
@@ -74,6 +85,7 @@ fn benches(c: &mut Criterion) {
     g.finish();
 
     six_wheels(c, &map);
+    drive_in_loop(c);
 
     let strip = Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.5, 2.5);
     let mut g = c.benchmark_group("scenario");
@@ -130,6 +142,130 @@ fn six_wheels(c: &mut Criterion, map: &Patch) {
             BatchSize::SmallInput,
         )
     });
+    g.finish();
+}
+
+/// A drive and, optionally, the slope probe around it.
+type Loop = (DriveController<f64>, Option<SlopeProbe<f64>>);
+
+/// One period of the drive as a user runs it (with the probe: its dither into the input, the
+/// drive's step, the probe's update, its command); the voltages.
+#[inline(always)]
+fn drive_period((d, probe): &mut Loop, input: &DriveInput<f64>) -> Option<(f64, f64)> {
+    match probe {
+        None => d.step(input).ok().map(|out| out.voltages()),
+        Some(p) => {
+            let mut input = *input;
+            p.apply(&mut input);
+            let out = d.step(&input).ok()?;
+            if let Ok(o) = p.update(&out, &input) {
+                let _ = o.command.apply_to(d);
+            }
+            Some(out.voltages())
+        }
+    }
+}
+
+/// The two-wheel closed loop of `params` (with the slope probe if `probe`) on `map`,
+/// logged: the drive at 2 s, and the measurements it consumed and the voltages it
+/// commanded over the next [`WINDOW`] periods.
+fn record(
+    sc: &Scenario,
+    params: DriveParams<f64>,
+    probe: bool,
+    map: &Patch,
+) -> (Loop, Vec<DriveInput<f64>>, Vec<(f64, f64)>) {
+    let ts = sc.controller.sample_time;
+    let h = ts / f64::from(sc.sub_steps);
+    let mut robot = Robot::new(sc.robot, h).unwrap();
+    let mut drive: Loop = (
+        DriveController::new(params).unwrap(),
+        probe.then(|| SlopeProbe::new(ProbeParams::platform_default(), &params).unwrap()),
+    );
+    let mut sensors = Sensors::new(sc.sensors).unwrap();
+    let (mut start, mut inputs, mut voltages) = (drive, Vec::new(), Vec::new());
+    for k in 0..2000 + WINDOW {
+        if k == 2000 {
+            start = drive;
+        }
+        let m = sensors.read(robot.state(), ts);
+        let input = DriveInput {
+            speed_reference: 0.3,
+            yaw_rate_reference: 0.0,
+            left_current: m.left_current,
+            right_current: m.right_current,
+            left_speed: m.left_speed,
+            right_speed: m.right_speed,
+            supply_voltage: 12.0,
+        };
+        let (vl, vr) = drive_period(&mut drive, &input).unwrap();
+        for _ in 0..sc.sub_steps {
+            robot.step(vl, vr, map).unwrap();
+        }
+        if k >= 2000 {
+            inputs.push(input);
+            voltages.push((vl, vr));
+        }
+    }
+    (start, inputs, voltages)
+}
+
+#[inline(never)]
+fn replay(d: &mut Loop, inputs: &[DriveInput<f64>]) -> f64 {
+    let mut cs = 0.0;
+    for input in inputs {
+        if let Some((vl, vr)) = drive_period(d, input) {
+            cs += vl + vr;
+        }
+    }
+    cs
+}
+
+/// `DriveController::step` alone over its own closed loop's measurements, per mode.
+fn drive_in_loop(c: &mut Criterion) {
+    let sc = Scenario::platform();
+    let strip = Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.5, 2.5);
+    let mut g = c.benchmark_group("drive_in_loop_f64");
+    g.throughput(Throughput::Elements(WINDOW as u64));
+    let robust = sc.controller.robust();
+    for (name, params, probe) in [
+        ("paper", sc.controller, false),
+        ("robust", robust, false),
+        ("robust_probe", robust, true),
+    ] {
+        let (start, inputs, voltages) = record(&sc, params, probe, &strip);
+        // the replay is the loop (the same voltages), its correction applied and acting
+        // (with the probe: probing on the sand wheel)
+        let (mut d, mut applied, mut acting) = (start, 0, 0);
+        for (input, v) in inputs.iter().zip(&voltages) {
+            let mut input = *input;
+            if let Some(p) = &d.1 {
+                p.apply(&mut input);
+            }
+            let out = d.0.step(&input).unwrap();
+            assert_eq!(out.voltages(), *v);
+            applied += usize::from(out.correction_enabled);
+            acting += usize::from(match &mut d.1 {
+                None => out.torque.active,
+                Some(p) => {
+                    let o = p.update(&out, &input).unwrap();
+                    o.command.apply_to(&mut d.0).unwrap();
+                    o.phase == ProbePhase::Probing
+                }
+            });
+        }
+        assert!(
+            applied == WINDOW && acting > WINDOW / 2,
+            "{name}: {applied} {acting}"
+        );
+        g.bench_function(name, |b| {
+            b.iter_batched_ref(
+                || start,
+                |d| black_box(replay(d, black_box(&inputs))),
+                BatchSize::SmallInput,
+            )
+        });
+    }
     g.finish();
 }
 

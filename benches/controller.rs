@@ -1,16 +1,22 @@
 //! `DriveController::step` (both wheels, one control period) beside a raw scalar baseline of
 //! the same arithmetic written by hand, in the same run. 4096 control periods per iteration
 //! with seeded measurements near an operating point; reported per control period.
+//!
+//! The measurements are not those of one motor driven by the voltages the drive commands:
+//! its fault detection finds the currents inconsistent with them and holds the correction
+//! back from the start (the fallback path, which the raw baseline computes as well). The
+//! drive's cost with its correction acting, in the paper's mode and in the robust mode (with
+//! and without the slope probe), is timed on its own closed loop's measurements in
+//! `closed_loop.rs` (`drive_in_loop_f64`).
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
-use terrain_observer::drive::slope::{ProbeParams, SlopeProbe};
 use terrain_observer::{DriveController, DriveInput, DriveParams, Real};
 
 mod common;
 use common::{BUF, uniform};
 
-/// Measurements like a robot's: a slow sway of the load (one wheel meets more resistance for
+/// Measurements near an operating point: a slow sway of the load (one wheel meets more resistance for
 /// part of the 4.1 s window, so the torque controller enters and leaves its dead band) plus
 /// sensor noise (±5 mA, ±0.5 rad/s uniform).
 fn inputs<T: Real>() -> Vec<DriveInput<T>> {
@@ -38,29 +44,6 @@ fn library<T: Real>(d: &mut DriveController<T>, inputs: &[DriveInput<T>]) -> T {
     let mut cs = T::zero();
     for input in inputs {
         if let Ok(out) = d.step(input) {
-            let (vl, vr) = out.voltages();
-            cs += vl + vr;
-        }
-    }
-    cs
-}
-
-/// The robust drive with the slope probe around it, per period as a user runs it: the
-/// probe's dither into the input, the drive's step, the probe's update, its command.
-#[inline(never)]
-fn library_probe<T: Real>(
-    d: &mut DriveController<T>,
-    probe: &mut SlopeProbe<T>,
-    inputs: &[DriveInput<T>],
-) -> T {
-    let mut cs = T::zero();
-    for input in inputs {
-        let mut input = *input;
-        probe.apply(&mut input);
-        if let Ok(out) = d.step(&input) {
-            if let Ok(o) = probe.update(&out, &input) {
-                let _ = o.command.apply_to(d);
-            }
             let (vl, vr) = out.voltages();
             cs += vl + vr;
         }
@@ -359,26 +342,6 @@ fn bench_type<T: Real>(c: &mut Criterion, name: &str) {
     });
     g.bench_function("raw_scalar", |b| {
         b.iter(|| black_box(raw(&mut r, black_box(&inputs))))
-    });
-    // the robust mode (baseline identification, heading loop, traction model) on the same
-    // inputs, from a state past its learning phase
-    let mut robust = DriveController::new(p.robust()).unwrap();
-    for _ in 0..2 {
-        library(&mut robust, &inputs);
-    }
-    g.bench_function("robust", |b| {
-        b.iter(|| black_box(library(&mut robust, black_box(&inputs))))
-    });
-    // and with the slope probe: the inputs' sway makes the left side heavier for part of
-    // each window, so the probe holds, probes and stops as on a strip
-    let rp = p.robust();
-    let mut probed = DriveController::new(rp).unwrap();
-    let mut probe = SlopeProbe::new(ProbeParams::platform_default(), &rp).unwrap();
-    for _ in 0..2 {
-        library_probe(&mut probed, &mut probe, &inputs);
-    }
-    g.bench_function("robust_probe", |b| {
-        b.iter(|| black_box(library_probe(&mut probed, &mut probe, black_box(&inputs))))
     });
     g.finish();
 }

@@ -473,16 +473,24 @@ impl<T: Real> SlopeEstimator<T> {
         let torque = finite(input.torque, "torque")?;
         let speed = finite(input.speed, "speed")?;
         let gain = clamp(finite(input.gain, "gain")?, T::zero(), T::one());
-        let mut run = self.run;
-        let ramp = if run.k >= self.settle_samples {
+        Ok(self.advance(torque, speed, gain))
+    }
+
+    /// [`step`](Self::step) with checked inputs (finite, `gain` in [0, 1]): in place, nothing
+    /// after the checks can fail.
+    #[inline(always)]
+    fn advance(&mut self, torque: T, speed: T, gain: T) -> SlopeOutput<T> {
+        let settle = self.settle_samples;
+        let run = &mut self.run;
+        let ramp = if run.k >= settle {
             T::one()
         } else {
-            c::<T>(f64::from(run.k)) / c::<T>(f64::from(self.settle_samples))
+            c::<T>(f64::from(run.k)) / c::<T>(f64::from(settle))
         };
         let amplitude = self.params.dither.amplitude * gain * ramp;
         let dither = (run.phase[0].im + run.phase[1].im) * amplitude;
         let mut finished = false;
-        if run.k >= self.settle_samples {
+        if run.k >= settle {
             let half: T = c(0.5);
             let h = half - half * run.window_phase.re;
             let w = &mut run.window;
@@ -496,30 +504,33 @@ impl<T: Real> SlopeEstimator<T> {
             w.speed_mean += h * speed;
             run.n += 1;
             run.window_phase = renormalised(run.window_phase.mul(self.window_step));
-            if run.n >= self.window_samples {
-                run.total = run.total.blend(self.params.dither.forgetting, &run.window);
-                run.estimate = self.finish(&run.total);
-                finished = true;
-                let (k, phase, total, estimate) = (run.k, run.phase, run.total, run.estimate);
-                run = SlopeRun {
-                    k,
-                    phase,
-                    total,
-                    estimate,
-                    ..self.fresh()
-                };
-            }
+            finished = run.n >= self.window_samples;
         }
+        if finished {
+            let total = self
+                .run
+                .total
+                .blend(self.params.dither.forgetting, &self.run.window);
+            let estimate = self.finish(&total);
+            let (k, phase) = (self.run.k, self.run.phase);
+            self.run = SlopeRun {
+                k,
+                phase,
+                total,
+                estimate,
+                ..self.fresh()
+            };
+        }
+        let run = &mut self.run;
         for (p, t) in run.phase.iter_mut().zip(&self.tones) {
             *p = renormalised(p.mul(t.step));
         }
         run.k = run.k.saturating_add(1);
-        self.run = run;
-        Ok(SlopeOutput {
+        SlopeOutput {
             dither,
             finished,
             estimate: run.estimate,
-        })
+        }
     }
 
     /// The result of the finished windows' sums.
@@ -1038,6 +1049,7 @@ impl<T: Real> SlopeProbe<T> {
     /// [`Error::NonFinite`] naming `"left_speed"`, `"right_speed"` or `"supply_voltage"` (of
     /// `input`), `"left_voltage"`, `"right_voltage"`, `"left_torque"` or `"right_torque"`
     /// (of `out`); no state changes then.
+    #[inline(always)]
     pub fn update(
         &mut self,
         out: &DriveOutput<T>,
@@ -1057,7 +1069,8 @@ impl<T: Real> SlopeProbe<T> {
             finite(out.right.observer.torque, "right_torque")?,
         ];
         let mut run = self.run;
-        let mut estimators = self.estimators;
+        // the estimator a probe starts on this period, reset when the period commits
+        let mut started = None;
         for (v, x) in run.voltage.iter_mut().zip(volts) {
             *v += self.voltage_alpha * (x.abs() - *v);
         }
@@ -1102,7 +1115,7 @@ impl<T: Real> SlopeProbe<T> {
                         run.gone = 0;
                         run.gain = T::one();
                         run.estimate = SlopeEstimate::default();
-                        estimators[w].reset();
+                        started = Some(w);
                     }
                 }
             }
@@ -1118,11 +1131,14 @@ impl<T: Real> SlopeProbe<T> {
             headroom = self.params.voltage_margin * limit - run.voltage[w];
             let target = clamp(headroom * self.inv_swing, T::zero(), T::one());
             run.gain += self.gain_alpha * (target - run.gain);
-            let o = estimators[w].step(&SlopeInput {
-                torque: torque[w],
-                speed: speed[w],
-                gain: run.gain,
-            })?;
+            // the estimator's own check of its input (the torque and speed are checked
+            // above); nothing fails after it, so the estimator steps in place
+            let gain = clamp(finite(run.gain, "gain")?, T::zero(), T::one());
+            let estimator = &mut self.estimators[w];
+            if started == Some(w) {
+                estimator.reset();
+            }
+            let o = estimator.advance(torque[w], speed[w], gain);
             run.dither = [T::zero(); 2];
             run.dither[w] = o.dither;
             run.estimate = o.estimate;
@@ -1143,7 +1159,6 @@ impl<T: Real> SlopeProbe<T> {
             }
         }
         self.run = run;
-        self.estimators = estimators;
         let (phase, wheel) = match (run.active, holding) {
             (Some(s), _) => (ProbePhase::Probing, Some(s)),
             (None, Some(s)) => (ProbePhase::Holding, Some(s)),
