@@ -11,12 +11,15 @@
 //! - `scenario/sand_with_3m`: a whole two-wheel scenario run, 3 m at 0.3 m/s with sand under
 //!   the left wheel (about 11.8 s simulated), no trace.
 //!
-//! - `drive_in_loop_f64/paper` and `/robust`: `DriveController::step` alone, in the paper's
-//!   mode and in the robust mode, over the measurements of its own closed loop (sand under
-//!   the left wheel from 0.5 m): each mode's loop is run and logged first, and every
-//!   iteration replays the 4096 periods from 2 s on from the controller's snapshot at 2 s, so
-//!   the drive computes exactly what it computed in the loop (checked, voltage for voltage,
-//!   before timing), its correction applied and acting as on the ground.
+//! - `drive_in_loop_{f64,f32}/paper`, `/robust` and `/robust_probe`: `DriveController::step`
+//!   alone (f64 or f32), in the paper's mode, in the robust mode, and in the robust mode with
+//!   `drive::slope::SlopeProbe` around it (per period its `apply`, the step, its `update`
+//!   and its command), over the measurements of its own closed loop (the f64 plant, sand
+//!   under the left wheel from 0.5 m): each mode's loop is run and logged first, and every
+//!   iteration replays the 4096 periods from 2 s on from the drive's snapshot at 2 s, so the
+//!   drive computes exactly what it computed in the loop (checked, voltage for voltage,
+//!   before timing), its correction applied throughout and acting (the probe probing) in
+//!   most periods.
 //!
 //! Both closed-loop groups count one element per control period and run 1000 periods per
 //! iteration, from a snapshot taken after 2 s of driving.
@@ -27,7 +30,7 @@ use terrain_observer::drive::slope::{ProbeParams, ProbePhase, SlopeProbe};
 use terrain_observer::sim::{
     Ground, Patch, Robot, Scenario, Sensors, SkidScenario, SkidSensors, SkidSteer,
 };
-use terrain_observer::{DriveController, DriveInput, DriveParams, SkidSteerInput};
+use terrain_observer::{DriveController, DriveInput, DriveParams, Real, SkidSteerInput};
 
 const PERIODS: u64 = 1000;
 
@@ -85,7 +88,8 @@ fn benches(c: &mut Criterion) {
     g.finish();
 
     six_wheels(c, &map);
-    drive_in_loop(c);
+    drive_in_loop::<f64>(c, "f64");
+    drive_in_loop::<f32>(c, "f32");
 
     let strip = Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.5, 2.5);
     let mut g = c.benchmark_group("scenario");
@@ -146,12 +150,12 @@ fn six_wheels(c: &mut Criterion, map: &Patch) {
 }
 
 /// A drive and, optionally, the slope probe around it.
-type Loop = (DriveController<f64>, Option<SlopeProbe<f64>>);
+type Loop<T> = (DriveController<T>, Option<SlopeProbe<T>>);
 
 /// One period of the drive as a user runs it (with the probe: its dither into the input, the
 /// drive's step, the probe's update, its command); the voltages.
 #[inline(always)]
-fn drive_period((d, probe): &mut Loop, input: &DriveInput<f64>) -> Option<(f64, f64)> {
+fn drive_period<T: Real>((d, probe): &mut Loop<T>, input: &DriveInput<T>) -> Option<(T, T)> {
     match probe {
         None => d.step(input).ok().map(|out| out.voltages()),
         Some(p) => {
@@ -166,19 +170,21 @@ fn drive_period((d, probe): &mut Loop, input: &DriveInput<f64>) -> Option<(f64, 
     }
 }
 
-/// The two-wheel closed loop of `params` (with the slope probe if `probe`) on `map`,
-/// logged: the drive at 2 s, and the measurements it consumed and the voltages it
-/// commanded over the next [`WINDOW`] periods.
-fn record(
+/// The two-wheel closed loop of `params` in `T` (with the slope probe if `probe`) on `map`
+/// (the plant in f64), logged: the drive at 2 s, and the measurements it consumed and the
+/// voltages it commanded over the next [`WINDOW`] periods.
+#[allow(clippy::type_complexity, reason = "the three parts of one log")]
+fn record<T: Real>(
     sc: &Scenario,
-    params: DriveParams<f64>,
+    params: DriveParams<T>,
     probe: bool,
     map: &Patch,
-) -> (Loop, Vec<DriveInput<f64>>, Vec<(f64, f64)>) {
+) -> (Loop<T>, Vec<DriveInput<T>>, Vec<(T, T)>) {
     let ts = sc.controller.sample_time;
     let h = ts / f64::from(sc.sub_steps);
+    let t = |x: f64| -> T { nalgebra::convert(x) };
     let mut robot = Robot::new(sc.robot, h).unwrap();
-    let mut drive: Loop = (
+    let mut drive: Loop<T> = (
         DriveController::new(params).unwrap(),
         probe.then(|| SlopeProbe::new(ProbeParams::platform_default(), &params).unwrap()),
     );
@@ -190,17 +196,18 @@ fn record(
         }
         let m = sensors.read(robot.state(), ts);
         let input = DriveInput {
-            speed_reference: 0.3,
-            yaw_rate_reference: 0.0,
-            left_current: m.left_current,
-            right_current: m.right_current,
-            left_speed: m.left_speed,
-            right_speed: m.right_speed,
-            supply_voltage: 12.0,
+            speed_reference: t(0.3),
+            yaw_rate_reference: T::zero(),
+            left_current: t(m.left_current),
+            right_current: t(m.right_current),
+            left_speed: t(m.left_speed),
+            right_speed: t(m.right_speed),
+            supply_voltage: t(12.0),
         };
         let (vl, vr) = drive_period(&mut drive, &input).unwrap();
+        let (vl64, vr64): (f64, f64) = (vl.to_subset().unwrap(), vr.to_subset().unwrap());
         for _ in 0..sc.sub_steps {
-            robot.step(vl, vr, map).unwrap();
+            robot.step(vl64, vr64, map).unwrap();
         }
         if k >= 2000 {
             inputs.push(input);
@@ -211,8 +218,8 @@ fn record(
 }
 
 #[inline(never)]
-fn replay(d: &mut Loop, inputs: &[DriveInput<f64>]) -> f64 {
-    let mut cs = 0.0;
+fn replay<T: Real>(d: &mut Loop<T>, inputs: &[DriveInput<T>]) -> T {
+    let mut cs = T::zero();
     for input in inputs {
         if let Some((vl, vr)) = drive_period(d, input) {
             cs += vl + vr;
@@ -221,17 +228,18 @@ fn replay(d: &mut Loop, inputs: &[DriveInput<f64>]) -> f64 {
     cs
 }
 
-/// `DriveController::step` alone over its own closed loop's measurements, per mode.
-fn drive_in_loop(c: &mut Criterion) {
+/// `DriveController::step` alone over its own closed loop's measurements, per mode, the
+/// drive in `T`.
+fn drive_in_loop<T: Real>(c: &mut Criterion, name: &str) {
     let sc = Scenario::platform();
     let strip = Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.5, 2.5);
-    let mut g = c.benchmark_group("drive_in_loop_f64");
+    let mut g = c.benchmark_group(format!("drive_in_loop_{name}"));
     g.throughput(Throughput::Elements(WINDOW as u64));
-    let robust = sc.controller.robust();
-    for (name, params, probe) in [
-        ("paper", sc.controller, false),
-        ("robust", robust, false),
-        ("robust_probe", robust, true),
+    let paper = DriveParams::<T>::platform_default();
+    for (mode, params, probe) in [
+        ("paper", paper, false),
+        ("robust", paper.robust(), false),
+        ("robust_probe", paper.robust(), true),
     ] {
         let (start, inputs, voltages) = record(&sc, params, probe, &strip);
         // the replay is the loop (the same voltages), its correction applied and acting
@@ -243,7 +251,7 @@ fn drive_in_loop(c: &mut Criterion) {
                 p.apply(&mut input);
             }
             let out = d.0.step(&input).unwrap();
-            assert_eq!(out.voltages(), *v);
+            assert!(out.voltages() == *v);
             applied += usize::from(out.correction_enabled);
             acting += usize::from(match &mut d.1 {
                 None => out.torque.active,
@@ -256,9 +264,9 @@ fn drive_in_loop(c: &mut Criterion) {
         }
         assert!(
             applied == WINDOW && acting > WINDOW / 2,
-            "{name}: {applied} {acting}"
+            "{name} {mode}: {applied} {acting}"
         );
-        g.bench_function(name, |b| {
+        g.bench_function(mode, |b| {
             b.iter_batched_ref(
                 || start,
                 |d| black_box(replay(d, black_box(&inputs))),
