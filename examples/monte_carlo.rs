@@ -30,6 +30,9 @@
 //! 10 % / 50 % / 90 %, the share of cases better than no algorithm, at least 5x and 10x, the
 //! runs that never arrive, and the same plant's drift on uniform cement (median and 90 % of
 //! max|y|, and the share of cases no worse than without the algorithm, within 1 mm).
+//! Every case's draws (sand, strip, speed, sensors) and its results in every mode (max|y| on
+//! the strip, whether it arrived, the reduction, max|y| on uniform cement) are written to
+//! `target/monte_carlo/cases.csv`, one row per case, for the cases behind any figure.
 //!
 //! ```sh
 //! cargo run --release --example monte_carlo               # 400 cases
@@ -254,6 +257,12 @@ pub fn with_mode(sc: Scenario, mode: Mode) -> Scenario {
 /// assumes for it, its speed, and in every mode (max|y| on the strip, whether it arrived,
 /// max|y| on cement).
 struct Outcome {
+    /// The case's index (its seed).
+    case: u64,
+    /// The strip: its side (`"left"` or `"right"`), start and length, m.
+    strip: (&'static str, f64, f64),
+    /// The encoder's counts per revolution and the current noise, A.
+    sensors: (u32, f64),
     /// Whether commissioning refused the case's log.
     refused: bool,
     slip_ratio: f64,
@@ -300,6 +309,13 @@ fn run_case(k: u64, ideal: Ideal) -> Outcome {
         })
         .collect();
     Outcome {
+        case: k,
+        strip: (
+            if strip.y_from >= 0.0 { "left" } else { "right" },
+            strip.x_from,
+            strip.x_to - strip.x_from,
+        ),
+        sensors: (sc.sensors.counts_per_rev, sc.sensors.current_noise),
         refused: identified(&sc).is_err(),
         slip_ratio,
         speed: sc.speed,
@@ -562,5 +578,66 @@ fn main() -> std::io::Result<()> {
             );
         }
     }
+    let path = write_cases(&out)?;
+    println!(
+        "every case's draws and results written to {}",
+        path.display()
+    );
     Ok(())
+}
+
+/// Writes one row per case to `target/monte_carlo/cases.csv`: the case's sand, strip, speed
+/// and sensors, and per mode its max|y| on the strip (m), whether it arrived, its reduction
+/// (0 for a run that never arrives) and its max|y| on uniform cement (m).
+fn write_cases(out: &[Outcome]) -> std::io::Result<std::path::PathBuf> {
+    use std::fmt::Write as _;
+    let dir = std::path::PathBuf::from("target/monte_carlo");
+    std::fs::create_dir_all(&dir)?;
+    let column = |label: &str| -> String {
+        let mut s = String::new();
+        for ch in label.chars() {
+            if ch.is_ascii_alphanumeric() {
+                s.push(ch.to_ascii_lowercase());
+            } else if ch != '\'' && !s.ends_with('_') {
+                s.push('_');
+            }
+        }
+        s.trim_end_matches('_').to_string()
+    };
+    let mut csv = String::from(
+        "case,sand_f,sand_c1,sand_c2,true_over_assumed_slip,speed_m_s,strip_side,strip_from_m,strip_length_m,counts_per_rev,current_noise_a",
+    );
+    for &(_, label) in &MODES {
+        let c = column(label);
+        let _ = write!(
+            csv,
+            ",{c}_max_y_m,{c}_arrived,{c}_reduction,{c}_cement_max_y_m"
+        );
+    }
+    csv.push('\n');
+    for o in out {
+        let _ = write!(
+            csv,
+            "{},{},{},{},{},{},{},{},{},{},{}",
+            o.case,
+            o.sand.rolling_resistance,
+            o.sand.c1,
+            o.sand.c2,
+            o.slip_ratio,
+            o.speed,
+            o.strip.0,
+            o.strip.1,
+            o.strip.2,
+            o.sensors.0,
+            o.sensors.1
+        );
+        for m in 0..MODES.len() {
+            let (y, arrived, cement) = o[m];
+            let _ = write!(csv, ",{y},{arrived},{},{cement}", o.reduction(m));
+        }
+        csv.push('\n');
+    }
+    let path = dir.join("cases.csv");
+    std::fs::write(&path, csv)?;
+    Ok(path)
 }
