@@ -9,8 +9,7 @@
 //!   `DriveController::<f64, 3>::step_wheels` and `SkidSteer::step` (six motors, contacts
 //!   with lateral scrub, planar body);
 //! - `scenario/sand_with_3m`: a whole two-wheel scenario run, 3 m at 0.3 m/s with sand under
-//!   the left wheel (about 11.8 s simulated), no trace.
-//!
+//!   the left wheel (about 11.8 s simulated), no trace;
 //! - `drive_in_loop_{f64,f32}/paper`, `/robust` and `/robust_probe`: `DriveController::step`
 //!   alone (f64 or f32), in the paper's mode, in the robust mode, and in the robust mode with
 //!   `drive::slope::SlopeProbe` around it (per period its `apply`, the step, its `update`
@@ -23,8 +22,14 @@
 //!
 //! Both closed-loop groups count one element per control period and run 1000 periods per
 //! iteration, from a snapshot taken after 2 s of driving.
+//!
+//! `cargo bench --bench closed_loop -- --count f64 robust` (or `f32`, and `paper` or
+//! `robust_probe`) runs one mode's replay ten times without criterion and prints its
+//! checksum, for an instruction count: under `valgrind --tool=callgrind
+//! --toggle-collect='*replay*'` on the bench binary, the count over 10 · 4096 is the
+//! instructions per control period.
 
-use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
+use criterion::{BatchSize, Criterion, Throughput, criterion_group};
 use std::hint::black_box;
 use terrain_observer::drive::slope::{ProbeParams, ProbePhase, SlopeProbe};
 use terrain_observer::sim::{
@@ -228,44 +233,60 @@ fn replay<T: Real>(d: &mut Loop<T>, inputs: &[DriveInput<T>]) -> T {
     cs
 }
 
-/// `DriveController::step` alone over its own closed loop's measurements, per mode, the
-/// drive in `T`.
-fn drive_in_loop<T: Real>(c: &mut Criterion, name: &str) {
-    let sc = Scenario::platform();
-    let strip = Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.5, 2.5);
-    let mut g = c.benchmark_group(format!("drive_in_loop_{name}"));
-    g.throughput(Throughput::Elements(WINDOW as u64));
+/// The modes the drive-alone group replays: name, settings, and whether the slope probe
+/// runs around the drive.
+fn loop_modes<T: Real>() -> [(&'static str, DriveParams<T>, bool); 3] {
     let paper = DriveParams::<T>::platform_default();
-    for (mode, params, probe) in [
+    [
         ("paper", paper, false),
         ("robust", paper.robust(), false),
         ("robust_probe", paper.robust(), true),
-    ] {
-        let (start, inputs, voltages) = record(&sc, params, probe, &strip);
-        // the replay is the loop (the same voltages), its correction applied and acting
-        // (with the probe: probing on the sand wheel)
-        let (mut d, mut applied, mut acting) = (start, 0, 0);
-        for (input, v) in inputs.iter().zip(&voltages) {
-            let mut input = *input;
-            if let Some(p) = &d.1 {
-                p.apply(&mut input);
-            }
-            let out = d.0.step(&input).unwrap();
-            assert!(out.voltages() == *v);
-            applied += usize::from(out.correction_enabled);
-            acting += usize::from(match &mut d.1 {
-                None => out.torque.active,
-                Some(p) => {
-                    let o = p.update(&out, &input).unwrap();
-                    o.command.apply_to(&mut d.0).unwrap();
-                    o.phase == ProbePhase::Probing
-                }
-            });
+    ]
+}
+
+/// A mode's logged loop, checked: the replay is the loop (the same voltages), its
+/// correction applied throughout and acting (with the probe: probing on the sand wheel) in
+/// most periods.
+fn logged<T: Real>(
+    mode: &str,
+    params: DriveParams<T>,
+    probe: bool,
+) -> (Loop<T>, Vec<DriveInput<T>>) {
+    let sc = Scenario::platform();
+    let strip = Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.5, 2.5);
+    let (start, inputs, voltages) = record(&sc, params, probe, &strip);
+    let (mut d, mut applied, mut acting) = (start, 0, 0);
+    for (input, v) in inputs.iter().zip(&voltages) {
+        let mut input = *input;
+        if let Some(p) = &d.1 {
+            p.apply(&mut input);
         }
-        assert!(
-            applied == WINDOW && acting > WINDOW / 2,
-            "{name} {mode}: {applied} {acting}"
-        );
+        let out = d.0.step(&input).unwrap();
+        assert!(out.voltages() == *v);
+        applied += usize::from(out.correction_enabled);
+        acting += usize::from(match &mut d.1 {
+            None => out.torque.active,
+            Some(p) => {
+                let o = p.update(&out, &input).unwrap();
+                o.command.apply_to(&mut d.0).unwrap();
+                o.phase == ProbePhase::Probing
+            }
+        });
+    }
+    assert!(
+        applied == WINDOW && acting > WINDOW / 2,
+        "{mode}: {applied} {acting}"
+    );
+    (start, inputs)
+}
+
+/// `DriveController::step` alone over its own closed loop's measurements, per mode, the
+/// drive in `T`.
+fn drive_in_loop<T: Real>(c: &mut Criterion, name: &str) {
+    let mut g = c.benchmark_group(format!("drive_in_loop_{name}"));
+    g.throughput(Throughput::Elements(WINDOW as u64));
+    for (mode, params, probe) in loop_modes::<T>() {
+        let (start, inputs) = logged(mode, params, probe);
         g.bench_function(mode, |b| {
             b.iter_batched_ref(
                 || start,
@@ -277,5 +298,32 @@ fn drive_in_loop<T: Real>(c: &mut Criterion, name: &str) {
     g.finish();
 }
 
+/// `--count T MODE`: one mode's replay ten times, its checksum printed.
+fn count<T: Real + std::fmt::Display>(mode: &str) {
+    let Some((_, params, probe)) = loop_modes::<T>().into_iter().find(|m| m.0 == mode) else {
+        panic!("--count f64|f32 paper|robust|robust_probe");
+    };
+    let (start, inputs) = logged(mode, params, probe);
+    let mut checksum = T::zero();
+    for _ in 0..10 {
+        let mut d = start;
+        checksum += replay(&mut d, black_box(&inputs));
+    }
+    println!("{mode}: 10 replays of {WINDOW} periods, checksum {checksum}");
+}
+
 criterion_group!(benches_group, benches);
-criterion_main!(benches_group);
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    if let Some(i) = args.iter().position(|a| a == "--count") {
+        let mode = args.get(i + 2).map_or("", String::as_str);
+        match args.get(i + 1).map(String::as_str) {
+            Some("f32") => count::<f32>(mode),
+            _ => count::<f64>(mode),
+        }
+        return;
+    }
+    benches_group();
+    Criterion::default().configure_from_args().final_summary();
+}
