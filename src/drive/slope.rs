@@ -129,14 +129,24 @@ pub struct DitherParams<T> {
 }
 
 impl<T: Real> DitherParams<T> {
-    /// The settings for the simulated platform: tones of 6 and 12 Hz at 10 motor rad/s each,
-    /// 1 s windows after 0.5 s of ramp-in, no forgetting, the mass fitted.
+    /// The settings for the simulated platform: tones of 6 and 12 Hz at 15 motor rad/s each,
+    /// 1 s windows after 0.1 s of ramp-in, no forgetting, the mass fitted.
+    ///
+    /// ```text
+    /// first answer:  hold + settle + window after a side reads heavier (0.3 + 0.1 + 1 s with
+    ///                the probe's hold): until then the slip model's assumed curve sets the
+    ///                correction, while the robot turns toward the loose side
+    /// dither at the  kp·2A·g volts, g ≤ 1 the probe's headroom gain: where the headroom is
+    /// wheel:         narrow (fast driving) g scales it down and A does not matter; where it is
+    ///                wide, A sets it, and with it the tones' share over the current noise
+    ///                in the lock-in's sums
+    /// ```
     pub fn platform_default() -> Self {
         Self {
             frequencies: [c(6.0), c(12.0)],
-            amplitude: c(10.0),
+            amplitude: c(15.0),
             window: T::one(),
-            settle: c(0.5),
+            settle: c(0.1),
             forgetting: T::one(),
             contact_mass: None,
         }
@@ -371,11 +381,11 @@ impl<T: Real> Sums<T> {
 /// };
 /// let mut est = SlopeEstimator::new(p)?;
 /// let input = SlopeInput { torque: 0.02, speed: 50.0, gain: 1.0 };
-/// // the dither ramps in over `settle`: at the 101st period 0.2 of 10 (sin θ1 + sin θ2)
+/// // the dither ramps in over `settle` (0.1 s): at the 51st period 0.5 of 15 (sin θ1 + sin θ2)
 /// let mut out = est.step(&input)?;
-/// for _ in 0..100 { out = est.step(&input)?; }
-/// let (t1, t2) = (2.0 * core::f64::consts::PI * 6.0 * 0.1, 2.0 * core::f64::consts::PI * 12.0 * 0.1);
-/// approx::assert_relative_eq!(out.dither, 2.0 * (t1.sin() + t2.sin()), max_relative = 1e-9);
+/// for _ in 0..50 { out = est.step(&input)?; }
+/// let (t1, t2) = (2.0 * core::f64::consts::PI * 6.0 * 0.05, 2.0 * core::f64::consts::PI * 12.0 * 0.05);
+/// approx::assert_relative_eq!(out.dither, 7.5 * (t1.sin() + t2.sin()), max_relative = 1e-9);
 /// assert_eq!(out.estimate.verdict, SlopeVerdict::Unresolved);
 /// # Ok::<(), terrain_observer::Error>(())
 /// ```
@@ -708,16 +718,16 @@ pub struct ProbeParams<T> {
 }
 
 impl<T: Real> ProbeParams<T> {
-    /// The settings for the simulated platform: tones of 6 and 12 Hz at 10 motor rad/s each,
-    /// 1 s windows after 0.5 s of ramp-in, no forgetting, the mass fitted, a hold of 0.3 s,
+    /// The settings for the simulated platform: tones of 6 and 12 Hz at 15 motor rad/s each,
+    /// 1 s windows after 0.1 s of ramp-in, no forgetting, the mass fitted, a hold of 0.3 s,
     /// 95 % of the voltage limit, |V| filtered over 1 s and a gain rate of 2 /s.
     ///
     /// ```
     /// use terrain_observer::drive::slope::ProbeParams;
     /// let p = ProbeParams::<f64>::platform_default();
     /// assert!(p.validate().is_ok());
-    /// // the dither's peak through the speed loop's Kp = 0.15 V·s/rad: 3 V at full gain
-    /// assert_eq!(0.15 * 2.0 * p.dither.amplitude, 3.0);
+    /// // the dither's peak through the speed loop's Kp = 0.15 V·s/rad: 4.5 V at full gain
+    /// approx::assert_relative_eq!(0.15 * 2.0 * p.dither.amplitude, 4.5, max_relative = 1e-12);
     /// ```
     pub fn platform_default() -> Self {
         Self {
@@ -1574,7 +1584,7 @@ mod tests {
             .unwrap();
         assert_eq!(o.phase, ProbePhase::Probing);
         assert_eq!(pr.wheel(), Some(Side::Right));
-        // past the ramp-in (0.5 s) the right wheel's dither is on, the left's never
+        // past the ramp-in (0.1 s) the right wheel's dither is on, the left's never
         let mut peak = T::zero();
         for _ in 0..800 {
             o = pr
@@ -1584,7 +1594,9 @@ mod tests {
             peak = peak.max(o.dither[1].abs());
             assert_eq!(o.command, SlopeCommand::Keep);
         }
-        assert!(peak > c(10.0) && peak <= c(20.0), "{peak:?}");
+        // two tones of amplitude A at full gain: a peak between A and 2A
+        let a = pr.params().dither.amplitude;
+        assert!(peak > a && peak <= a + a, "{peak:?}");
         // a period without the side changes nothing yet; another side held alone neither
         let o = pr.update(&drive_out(None, tq, v), &input).unwrap();
         assert_eq!((o.phase, o.wheel), (ProbePhase::Probing, Some(Side::Right)));
@@ -1640,7 +1652,7 @@ mod tests {
     }
 
     fn gain_follows_the_headroom<T: Real>() {
-        // |V| unfiltered (τ_v = Ts): room = 0.95·12 − 10.4 = 1 V, target 1/(0.15·2·10) = 1/3
+        // |V| unfiltered (τ_v = Ts): room = 0.95·12 − 10.4 = 1 V, target 1/(0.15·2·A)
         let mut pr = probe(ProbeParams {
             hold: T::zero(),
             voltage_time_constant: c(1e-3),
@@ -1654,9 +1666,11 @@ mod tests {
         for _ in 1..500 {
             o = pr.update(&out, &input).unwrap();
         }
-        // g = 1/3 + (1 − 1/3)(1 − 0.002)^500
-        let g = 1.0 / 3.0 + (2.0 / 3.0) * 0.998_f64.powi(500);
-        assert_relative_eq!(o.gain, c::<T>(g), max_relative = c::<T>(1e-4));
+        // g = g* + (1 − g*)(1 − 0.002)^500
+        let target = T::one() / (c::<T>(0.15 * 2.0) * pr.params().dither.amplitude);
+        assert!(target < T::one(), "{target:?}");
+        let g = target + (T::one() - target) * c::<T>(0.998_f64.powi(500));
+        assert_relative_eq!(o.gain, g, max_relative = c::<T>(1e-4));
         // a supply sagging below the loop's limit narrows the room: none left at 10 V
         let sag = DriveInput {
             supply_voltage: c(10.0),
