@@ -37,6 +37,13 @@ use crate::torque_diff::Side;
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct SideParams<T> {
     /// The unevenness u_min a side must exceed to be named, N·m at the motor.
+    ///
+    /// A wheel that meets weak sand while its neighbour is still on firm ground stands out by
+    /// only about 1.5–2 mN·m on the simulated platform (the firm wheel pushes it, so the two
+    /// draw less apart than the grounds' resistances do), while a side named late is the side
+    /// the difference points to, which the correction then confirms either way: too high a
+    /// u_min costs more than the standouts of start-up and cement it keeps out, which a later
+    /// entry renames.
     pub threshold: T,
     /// The factor ρ ≥ 1 by which it must exceed the other side's.
     pub dominance: T,
@@ -47,10 +54,16 @@ pub struct SideParams<T> {
 }
 
 impl<T: Real> SideParams<T> {
-    /// The defaults: u_min = 2 mN·m, ρ = 2, τ_e = 0.1 s, τ_o = 2 s.
+    /// The defaults: u_min = 1.6 mN·m, ρ = 2, τ_e = 0.1 s, τ_o = 2 s.
+    ///
+    /// ```text
+    /// u_min = 1.6 mN·m   (the skid-steer study, dev seeds 10000.. and 20000.., 400 cases each:
+    ///                     1.5 to 1.75 mN·m name the sand side over more of the correction's
+    ///                     periods than 2 mN·m; 1 mN·m and 3 mN·m fewer)
+    /// ```
     pub fn platform() -> Self {
         Self {
-            threshold: c(2e-3),
+            threshold: c(1.6e-3),
             dominance: c(2.0),
             filter_time: c(0.1),
             offset_time: c(2.0),
@@ -260,6 +273,29 @@ mod tests {
         assert_eq!(m.side(), Some(Side::Right));
         m.reset();
         assert_eq!(m.side(), None);
+    }
+
+    fn a_faint_standout_past_the_threshold_names_its_side_body<T: Real>() {
+        let mut m = SideMemory::<T, 2>::new(SideParams::platform(), c(1e-3)).unwrap();
+        run(&mut m, [[0.01, 0.01], [0.01, 0.01]], 5000);
+        assert_eq!(m.side(), None);
+        // the front-left wheel meets weak sand: it draws 4.2 mN·m less than the rear-left,
+        // 2.1 mN·m from its side's mean; the filtered deviation peaks at about 0.85 of that
+        // (τ_e = 0.1 s against the offset's τ_o = 2 s), 1.8 mN·m: above u_min = 1.6 mN·m,
+        // below 2 mN·m
+        run(&mut m, [[0.0079, 0.01], [0.0121, 0.01]], 400);
+        assert_eq!(m.side(), Some(Side::Left));
+        // 1.7 mN·m from the mean (a peak of about 1.45 mN·m) is not enough
+        let mut m = SideMemory::<T, 2>::new(SideParams::platform(), c(1e-3)).unwrap();
+        run(&mut m, [[0.01, 0.01], [0.01, 0.01]], 5000);
+        run(&mut m, [[0.0083, 0.01], [0.0117, 0.01]], 400);
+        assert_eq!(m.side(), None);
+    }
+
+    #[test]
+    fn a_faint_standout_past_the_threshold_names_its_side() {
+        a_faint_standout_past_the_threshold_names_its_side_body::<f32>();
+        a_faint_standout_past_the_threshold_names_its_side_body::<f64>();
     }
 
     #[test]
