@@ -57,9 +57,10 @@ impl<T: Real> SideParams<T> {
     /// The defaults: u_min = 1.6 mN·m, ρ = 2, τ_e = 0.1 s, τ_o = 2 s.
     ///
     /// ```text
-    /// u_min = 1.6 mN·m   (the skid-steer study, dev seeds 10000.. and 20000.., 400 cases each:
-    ///                     1.5 to 1.75 mN·m name the sand side over more of the correction's
-    ///                     periods than 2 mN·m; 1 mN·m and 3 mN·m fewer)
+    /// u_min = 1.6 mN·m   (below the 1.5–2 mN·m by which weak sand under one wheel of a side
+    ///                     stands out; in `examples/skid_study.rs` thresholds of 1.5–1.75 mN·m
+    ///                     put the correction on the sand side in more of its periods than
+    ///                     1, 2 or 3 mN·m)
     /// ```
     pub fn platform() -> Self {
         Self {
