@@ -57,8 +57,8 @@ impl<T: Real> SideParams<T> {
     /// The defaults: u_min = 1.6 mN·m, ρ = 2, τ_e = 0.1 s, τ_o = 2 s.
     ///
     /// ```text
-    /// u_min = 1.6 mN·m   (below the 1.5–2 mN·m by which weak sand under one wheel of a side
-    ///                     stands out; in `examples/skid_study.rs` thresholds of 1.5–1.75 mN·m
+    /// u_min = 1.6 mN·m   (weak sand under one wheel of a side stands out by 1.5–2 mN·m;
+    ///                     in `examples/skid_study.rs` thresholds of 1.5–1.75 mN·m
     ///                     put the correction on the sand side in more of its periods than
     ///                     1, 2 or 3 mN·m)
     /// ```
