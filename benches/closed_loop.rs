@@ -31,11 +31,13 @@
 
 use criterion::{BatchSize, Criterion, Throughput, criterion_group};
 use std::hint::black_box;
-use terrain_observer::drive::slope::{ProbeParams, ProbePhase, SlopeProbe};
+use terrain_observer::drive::slope::{ProbeOutput, ProbeParams, ProbePhase, SlopeProbe};
 use terrain_observer::sim::{
     Ground, Patch, Robot, Scenario, Sensors, SkidScenario, SkidSensors, SkidSteer,
 };
-use terrain_observer::{DriveController, DriveInput, DriveParams, Real, SkidSteerInput};
+use terrain_observer::{
+    DriveController, DriveInput, DriveOutput, DriveParams, Real, SkidSteerInput,
+};
 
 const PERIODS: u64 = 1000;
 
@@ -158,19 +160,23 @@ fn six_wheels(c: &mut Criterion, map: &Patch) {
 type Loop<T> = (DriveController<T>, Option<SlopeProbe<T>>);
 
 /// One period of the drive as a user runs it (with the probe: its dither into the input, the
-/// drive's step, the probe's update, its command); the voltages.
+/// drive's step, the probe's update, its command): the drive's output and the probe's.
 #[inline(always)]
-fn drive_period<T: Real>((d, probe): &mut Loop<T>, input: &DriveInput<T>) -> Option<(T, T)> {
+fn drive_period<T: Real>(
+    (d, probe): &mut Loop<T>,
+    input: &DriveInput<T>,
+) -> Option<(DriveOutput<T>, Option<ProbeOutput<T>>)> {
     match probe {
-        None => d.step(input).ok().map(|out| out.voltages()),
+        None => d.step(input).ok().map(|out| (out, None)),
         Some(p) => {
             let mut input = *input;
             p.apply(&mut input);
             let out = d.step(&input).ok()?;
-            if let Ok(o) = p.update(&out, &input) {
+            let o = p.update(&out, &input).ok();
+            if let Some(o) = &o {
                 let _ = o.command.apply_to(d);
             }
-            Some(out.voltages())
+            Some((out, o))
         }
     }
 }
@@ -209,7 +215,7 @@ fn record<T: Real>(
             right_speed: t(m.right_speed),
             supply_voltage: t(12.0),
         };
-        let (vl, vr) = drive_period(&mut drive, &input).unwrap();
+        let (vl, vr) = drive_period(&mut drive, &input).unwrap().0.voltages();
         let (vl64, vr64): (f64, f64) = (vl.to_subset().unwrap(), vr.to_subset().unwrap());
         for _ in 0..sc.sub_steps {
             robot.step(vl64, vr64, map).unwrap();
@@ -226,7 +232,8 @@ fn record<T: Real>(
 fn replay<T: Real>(d: &mut Loop<T>, inputs: &[DriveInput<T>]) -> T {
     let mut cs = T::zero();
     for input in inputs {
-        if let Some((vl, vr)) = drive_period(d, input) {
+        if let Some((out, _)) = drive_period(d, input) {
+            let (vl, vr) = out.voltages();
             cs += vl + vr;
         }
     }
@@ -257,20 +264,13 @@ fn logged<T: Real>(
     let (start, inputs, voltages) = record(&sc, params, probe, &strip);
     let (mut d, mut applied, mut acting) = (start, 0, 0);
     for (input, v) in inputs.iter().zip(&voltages) {
-        let mut input = *input;
-        if let Some(p) = &d.1 {
-            p.apply(&mut input);
-        }
-        let out = d.0.step(&input).unwrap();
+        let (out, o) = drive_period(&mut d, input).unwrap();
         assert!(out.voltages() == *v);
+        assert_eq!(o.is_some(), probe);
         applied += usize::from(out.correction_enabled);
-        acting += usize::from(match &mut d.1 {
+        acting += usize::from(match o {
             None => out.torque.active,
-            Some(p) => {
-                let o = p.update(&out, &input).unwrap();
-                o.command.apply_to(&mut d.0).unwrap();
-                o.phase == ProbePhase::Probing
-            }
+            Some(o) => o.phase == ProbePhase::Probing,
         });
     }
     assert!(

@@ -16,9 +16,9 @@ use terrain_observer::{DriveController, DriveInput, DriveParams, Real};
 mod common;
 use common::{BUF, uniform};
 
-/// Measurements near an operating point: a slow sway of the load (one wheel meets more resistance for
-/// part of the 4.1 s window, so the torque controller enters and leaves its dead band) plus
-/// sensor noise (±5 mA, ±0.5 rad/s uniform).
+/// Measurements near an operating point: a slow sway of the load (one wheel meets more
+/// resistance for part of the 4.1 s window, so the torque controller enters and leaves its
+/// dead band) plus sensor noise (±5 mA, ±0.5 rad/s uniform).
 fn inputs<T: Real>() -> Vec<DriveInput<T>> {
     let c = |x: f64| -> T { nalgebra::convert(x) };
     let n = |seed| uniform(BUF, -1.0, 1.0, seed);

@@ -39,11 +39,10 @@ pub struct SideParams<T> {
     /// The unevenness u_min a side must exceed to be named, N·m at the motor.
     ///
     /// A wheel that meets weak sand while its neighbour is still on firm ground stands out by
-    /// only about 1.5–2 mN·m on the simulated platform (the firm wheel pushes it, so the two
-    /// draw less apart than the grounds' resistances do), while a side named late is the side
-    /// the difference points to, which the correction then confirms either way: too high a
-    /// u_min costs more than the standouts of start-up and cement it keeps out, which a later
-    /// entry renames.
+    /// less than the grounds' resistances differ (the firm wheel pushes it), while a side
+    /// named late is the side the difference points to, which the correction then confirms
+    /// either way: too high a u_min costs more than the standouts of start-up and cement it
+    /// keeps out, which a later entry renames.
     pub threshold: T,
     /// The factor ρ ≥ 1 by which it must exceed the other side's.
     pub dominance: T,
@@ -57,10 +56,9 @@ impl<T: Real> SideParams<T> {
     /// The defaults: u_min = 1.6 mN·m, ρ = 2, τ_e = 0.1 s, τ_o = 2 s.
     ///
     /// ```text
-    /// u_min = 1.6 mN·m   (weak sand under one wheel of a side stands out by 1.5–2 mN·m;
-    ///                     in `examples/skid_study.rs` thresholds of 1.5–1.75 mN·m
-    ///                     put the correction on the sand side in more of its periods than
-    ///                     1, 2 or 3 mN·m)
+    /// u_min = 1.6 mN·m   (a wheel that falls 2.1 mN·m below its side's mean after a steady
+    ///                     start names its side within 0.4 s, one 1.7 mN·m below does not:
+    ///                     the unit test `a_faint_standout_past_the_threshold_names_its_side`)
     /// ```
     pub fn platform() -> Self {
         Self {
