@@ -9,7 +9,7 @@ extern crate std;
 
 // The floors, from the ground up (a module uses only the ones before it in this list):
 // real, error, friction, rls · discretise, geometry · motor · observer · ident, torque_diff,
-// speed, torque_pd, terrain · drive · sim
+// speed, torque_pd, terrain, gyro · drive · sim
 mod real;
 
 mod error;
@@ -26,6 +26,7 @@ pub mod observer;
 
 pub mod ident;
 
+pub mod gyro;
 pub mod speed;
 pub mod terrain;
 pub mod torque_diff;

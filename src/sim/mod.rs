@@ -9,6 +9,7 @@
 //! - [`robot`]: the plant, two geared motors and a planar body with longitudinal slip;
 //! - [`rig`]: the robot on a test stand, wheels lifted, for the commissioning manoeuvre;
 //! - [`sensors`]: encoder quantisation and current noise from a seeded RNG;
+//! - [`gyro`]: a MEMS yaw-rate gyro (bias, noise, scale, quantisation, delay, faults);
 //! - [`skid`]: a skid-steer plant on N axles (four, six wheels) with lateral scrub, and its
 //!   sensors;
 //! - [`scenario`]: the closed loop at the control period, metrics, traces and drive logs;
@@ -27,6 +28,7 @@
 //! ```
 
 pub mod ground;
+pub mod gyro;
 pub mod log;
 pub mod map;
 pub mod replay;

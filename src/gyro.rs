@@ -1,0 +1,599 @@
+//! A yaw-rate gyro's heading, calibrated at standstill, its bias tracked against odometry, its
+//! faults detected (beyond the paper: a MEMS gyro on the controller board measures the yaw
+//! rate that the wheels' slip hides from the encoders).
+//!
+//! ```text
+//! inputs per period k:   g[k]   the gyro's yaw rate, rad/s (counter-clockwise positive),
+//!                               reported d samples late (it measured the period k − d);
+//!                               None: no sample this period
+//!                        ω̂[k]   the encoders' yaw rate r/(2 n L)·(ω_R − ω_L), rad/s
+//!                        still  the robot is commanded at rest (the true yaw rate is 0)
+//!                        firm   odometry is trustworthy: both sides on firm ground and no
+//!                               correction acting (the caller decides, e.g. from the terrain
+//!                               estimate)
+//! reference rate:        ρ[k] = 0 while still,  ω̂[k − d] otherwise (odometry delayed like the gyro)
+//! standstill bias:       while still for the first still_time: b̂ = mean of g over it
+//! online bias (still, or firm after calibration):
+//!                        b̂[k] = b̂[k−1] + Ts/(τ_b + Ts) · (g[k] − ρ[k] − b̂[k−1])
+//! residual:              e[k] = g[k] − b̂ − ρ[k]  (while still or firm; else held)
+//!                        e_f[k] = e_f[k−1] + Ts/(τ_j + Ts) · (e[k] − e_f[k−1])
+//! heading:               ψ_g[k] = ψ_g[k−1] + Ts · (g[k] − b̂)     (gyro sample valid)
+//!                        ψ_g[k] = ψ_g[k−1] + Ts · ω̂[k − d]       (missing or saturated:
+//!                                                                  odometry coasts it)
+//!                        ψ̂[k]  = ψ_g[k] + Ts · Σ_{j=0}^{d−1} ω̂[k − j]
+//!                        (the d periods the gyro has not reported yet come from odometry)
+//! faults (latched until reset; the drive should fall back to its sensorless heading):
+//!   stuck:       the raw sample repeats exactly for stuck_samples periods in a row while
+//!                ρ moves over a range wider than stuck_rate (a steady turn read by a
+//!                noise-free gyro repeats its sample too, and is not a fault)
+//!   bias jump:   |e_f| > jump_threshold while still or firm
+//! per sample (not latched):  missing (None), saturated (|g| ≥ 0.999 · full_scale)
+//! ```
+//!
+//! During the standstill calibration ψ̂ stays 0 (the robot is at rest). A robot that moves
+//! before `still_time` has passed takes the mean of the still samples it had (none: b̂ = 0)
+//! and goes on; every later standstill refines b̂ through the online tracker. The gyro's scale
+//! error (±1–3 % on MEMS parts) is not estimated: it turns a heading change of Δψ into an
+//! error of about that share of Δψ, which a straight run keeps small.
+//!
+//! ```
+//! use terrain_observer::gyro::{GyroHeading, GyroInput, GyroParams, GyroStatus};
+//! let mut h = GyroHeading::new(GyroParams::<f64>::mems_default(), 1e-3)?;
+//! // 1 s at rest: a gyro with a 0.01 rad/s offset
+//! for _ in 0..1000 {
+//!     h.step(&GyroInput { rate: Some(0.01), odometry_rate: 0.0, still: true, firm: true })?;
+//! }
+//! // then 1 s turning at 0.2 rad/s; the gyro reports one period late, so its first
+//! // sample is still the standstill's: the offset is taken out, the delay filled in
+//! let mut out = h.step(&GyroInput { rate: Some(0.01), odometry_rate: 0.2, still: false, firm: false })?;
+//! for _ in 1..1000 {
+//!     out = h.step(&GyroInput { rate: Some(0.21), odometry_rate: 0.2, still: false, firm: false })?;
+//! }
+//! assert!((out.bias - 0.01).abs() < 1e-12);
+//! assert!((out.heading - 0.2).abs() < 1e-9);
+//! assert_eq!(out.status, GyroStatus::Ok);
+//! # Ok::<(), terrain_observer::Error>(())
+//! ```
+
+use crate::error::{Error, finite, positive};
+use crate::real::{Real, c, samples};
+
+/// The most samples of delay a [`GyroHeading`] compensates.
+pub const MAX_GYRO_DELAY: usize = 4;
+
+/// Settings of a [`GyroHeading`] (see the [module docs](self)).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct GyroParams<T> {
+    /// How long the robot stands still at the start for the bias, s (> 0).
+    pub still_time: T,
+    /// Time constant τ_b of the online bias tracker, s (> 0).
+    pub bias_time_constant: T,
+    /// Samples the gyro reports late d, `0..=MAX_GYRO_DELAY`.
+    pub delay: usize,
+    /// The gyro's full-scale range, rad/s (> 0).
+    pub full_scale: T,
+    /// Repeats of the same raw sample that make the gyro stuck, while ρ moves (> 0).
+    pub stuck_samples: u32,
+    /// How far the reference rate ρ must move over the repeats for a stuck gyro, rad/s (> 0).
+    pub stuck_rate: T,
+    /// Filtered residual |e_f| above which the bias has jumped, rad/s (> 0).
+    pub jump_threshold: T,
+    /// Time constant τ_j of the residual's low-pass, s (> 0).
+    pub jump_time: T,
+}
+
+impl<T: Real> GyroParams<T> {
+    /// Settings for a consumer MEMS gyro (±250 °/s, one sample late) at a 1 kHz control
+    /// period: 1 s of standstill, a 20 s bias tracker, stuck after 50 repeats while the
+    /// reference rate moves by more than 0.05 rad/s, a bias jump above 0.5 °/s (8.7 mrad/s)
+    /// over 0.5 s.
+    ///
+    /// ```text
+    /// the encoders' yaw rate at 4096 counts/rev, 1 ms, platform geometry:
+    ///   one count in one period: 2π/4096/1e-3 · r/(2 n L) = 1.534 · 0.025 = 0.038 rad/s,
+    ///   after the 0.5 s low-pass (√(Ts/2τ_j) of white noise): about 1.2 mrad/s ≪ 8.7
+    /// ```
+    ///
+    /// ```
+    /// use terrain_observer::gyro::GyroParams;
+    /// let p = GyroParams::<f64>::mems_default();
+    /// assert_eq!(p.delay, 1);
+    /// assert!((p.full_scale - 250.0_f64.to_radians()).abs() < 1e-12);
+    /// ```
+    pub fn mems_default() -> Self {
+        GyroParams {
+            still_time: T::one(),
+            bias_time_constant: c(20.0),
+            delay: 1,
+            full_scale: c(250.0_f64.to_radians()),
+            stuck_samples: 50,
+            stuck_rate: c(0.05),
+            jump_threshold: c(0.5_f64.to_radians()),
+            jump_time: c(0.5),
+        }
+    }
+
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] or [`Error::NonPositive`] naming the field; [`Error::OutOfRange`]
+    /// naming `"delay"` above [`MAX_GYRO_DELAY`].
+    pub fn validate(&self) -> Result<(), Error> {
+        positive(self.still_time, "still_time")?;
+        positive(self.bias_time_constant, "bias_time_constant")?;
+        if self.delay > MAX_GYRO_DELAY {
+            return Err(Error::OutOfRange {
+                name: "delay",
+                expected: "at most MAX_GYRO_DELAY (4) samples",
+            });
+        }
+        positive(self.full_scale, "full_scale")?;
+        if self.stuck_samples == 0 {
+            return Err(Error::NonPositive {
+                name: "stuck_samples",
+            });
+        }
+        positive(self.stuck_rate, "stuck_rate")?;
+        positive(self.jump_threshold, "jump_threshold")?;
+        positive(self.jump_time, "jump_time")?;
+        Ok(())
+    }
+}
+
+/// One period's measurements for [`GyroHeading::step`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GyroInput<T> {
+    /// The gyro's yaw rate g, rad/s (counter-clockwise positive); `None`: no sample.
+    pub rate: Option<T>,
+    /// The encoders' yaw rate ω̂ = r/(2 n L)·(ω_R − ω_L), rad/s.
+    pub odometry_rate: T,
+    /// The robot is commanded at rest.
+    pub still: bool,
+    /// Odometry is trustworthy (both sides on firm ground, no correction acting).
+    pub firm: bool,
+}
+
+/// How a [`GyroHeading`]'s period went.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum GyroStatus {
+    /// Standing still for the starting bias.
+    #[default]
+    Calibrating,
+    /// The sample was used.
+    Ok,
+    /// No sample this period: odometry coasted the heading.
+    Missing,
+    /// The sample was at full scale: odometry coasted the heading.
+    Saturated,
+    /// The gyro repeats one value while the robot turns (latched).
+    Stuck,
+    /// The residual against odometry left its band: the bias jumped (latched).
+    BiasJump,
+}
+
+impl GyroStatus {
+    /// A latched fault: the gyro's heading should no longer be used.
+    pub fn is_fault(self) -> bool {
+        matches!(self, GyroStatus::Stuck | GyroStatus::BiasJump)
+    }
+}
+
+/// Everything one [`GyroHeading::step`] computed.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct GyroOutput<T> {
+    /// The heading ψ̂ after this period, the delay filled in from odometry, rad.
+    pub heading: T,
+    /// The yaw rate ψ_g integrated this period, rad/s (g − b̂, or the delayed odometry's).
+    pub rate: T,
+    /// The bias estimate b̂ after this period, rad/s.
+    pub bias: T,
+    /// The reference rate ρ the residual compared against (0 at rest), rad/s.
+    pub reference_rate: T,
+    /// The residual e = g − b̂ − ρ (0 where it is not formed), rad/s.
+    pub residual: T,
+    /// Its low-pass e_f, rad/s.
+    pub filtered_residual: T,
+    /// How the period went (a latched fault stays until [`GyroHeading::reset`]).
+    pub status: GyroStatus,
+}
+
+/// The running state of a [`GyroHeading`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct GyroState<T> {
+    /// ψ_g, the gyro's integrated heading up to the period it reported, rad.
+    pub gyro_heading: T,
+    /// b̂, rad/s.
+    pub bias: T,
+    /// e_f, rad/s.
+    pub filtered_residual: T,
+    /// The sum and count of the still samples of the starting calibration.
+    pub still_sum: T,
+    /// Still samples taken so far (the calibration ends at `still_time`).
+    pub still_count: u32,
+    /// The starting calibration is over.
+    pub calibrated: bool,
+    /// The last raw sample and how often it repeated while the robot turned.
+    pub last_raw: Option<T>,
+    /// Periods `last_raw` has been read in a row.
+    pub repeats: u32,
+    /// The lowest and highest reference rate ρ over those periods, rad/s.
+    pub reference_range: [T; 2],
+    /// A latched fault ([`GyroStatus::Stuck`] or [`GyroStatus::BiasJump`]), if any.
+    pub fault: Option<GyroStatus>,
+    /// The last `MAX_GYRO_DELAY + 1` odometry rates, newest at `newest`, rad/s.
+    pub odometry: [T; MAX_GYRO_DELAY + 1],
+    /// Index of the newest odometry rate in `odometry`.
+    pub newest: usize,
+}
+
+/// A gyro heading with standstill calibration, online bias tracking, delay compensation and
+/// fault detection (see the [module docs](self)).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GyroHeading<T> {
+    params: GyroParams<T>,
+    sample_time: T,
+    still_samples: u32,
+    bias_gain: T,
+    residual_gain: T,
+    saturation: T,
+    state: GyroState<T>,
+}
+
+impl<T: Real> GyroHeading<T> {
+    /// A gyro heading at the control period `sample_time`, s.
+    ///
+    /// # Errors
+    /// As [`GyroParams::validate`]; [`Error::NonPositive`] naming `"sample_time"`.
+    pub fn new(params: GyroParams<T>, sample_time: T) -> Result<Self, Error> {
+        params.validate()?;
+        let ts = positive(sample_time, "sample_time")?;
+        Ok(GyroHeading {
+            params,
+            sample_time: ts,
+            still_samples: samples(params.still_time, ts).max(1),
+            bias_gain: ts / (params.bias_time_constant + ts),
+            residual_gain: ts / (params.jump_time + ts),
+            saturation: c::<T>(0.999) * params.full_scale,
+            state: GyroState::default(),
+        })
+    }
+
+    /// The settings.
+    pub fn params(&self) -> &GyroParams<T> {
+        &self.params
+    }
+
+    /// The running state.
+    pub fn state(&self) -> &GyroState<T> {
+        &self.state
+    }
+
+    /// Back to the state of a new gyro heading (heading 0, uncalibrated, no fault).
+    pub fn reset(&mut self) {
+        self.state = GyroState::default();
+    }
+
+    /// The odometry rate `j` periods ago (0: this period's, already stored).
+    #[inline(always)]
+    fn odometry_ago(state: &GyroState<T>, j: usize) -> T {
+        state.odometry[(state.newest + MAX_GYRO_DELAY + 1 - j) % (MAX_GYRO_DELAY + 1)]
+    }
+
+    /// One period: see the [module docs](self).
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] naming `"yaw_rate"` or `"odometry_rate"`; nothing changes then.
+    pub fn step(&mut self, input: &GyroInput<T>) -> Result<GyroOutput<T>, Error> {
+        if let Some(g) = input.rate {
+            finite(g, "yaw_rate")?;
+        }
+        finite(input.odometry_rate, "odometry_rate")?;
+        let p = &self.params;
+        let ts = self.sample_time;
+        let mut s = self.state;
+        s.newest = (s.newest + 1) % (MAX_GYRO_DELAY + 1);
+        s.odometry[s.newest] = input.odometry_rate;
+        let delayed = Self::odometry_ago(&s, p.delay);
+        let reference = if input.still { T::zero() } else { delayed };
+        let mut lead = T::zero();
+        for j in 0..p.delay {
+            lead += Self::odometry_ago(&s, j);
+        }
+
+        // the starting calibration: a mean over the still samples
+        if !s.calibrated {
+            if input.still && s.still_count < self.still_samples {
+                if let Some(g) = input.rate {
+                    s.still_sum += g;
+                    s.still_count += 1;
+                }
+                let done = s.still_count >= self.still_samples;
+                if done {
+                    s.bias = s.still_sum / c(f64::from(s.still_count));
+                    s.calibrated = true;
+                }
+                self.state = s;
+                return Ok(GyroOutput {
+                    heading: T::zero(),
+                    bias: s.bias,
+                    status: if done {
+                        GyroStatus::Ok
+                    } else {
+                        GyroStatus::Calibrating
+                    },
+                    ..GyroOutput::default()
+                });
+            }
+            if s.still_count > 0 {
+                s.bias = s.still_sum / c(f64::from(s.still_count));
+            }
+            s.calibrated = true;
+        }
+
+        let usable = input.rate.filter(|g| g.abs() < self.saturation);
+        let mut status = match (input.rate, usable) {
+            (None, _) => GyroStatus::Missing,
+            (Some(_), None) => GyroStatus::Saturated,
+            (Some(_), Some(_)) => GyroStatus::Ok,
+        };
+
+        // stuck: the same raw value again and again while the reference rate moves
+        if let Some(g) = input.rate {
+            if s.last_raw == Some(g) {
+                s.repeats = s.repeats.saturating_add(1);
+                s.reference_range[0] = s.reference_range[0].min(reference);
+                s.reference_range[1] = s.reference_range[1].max(reference);
+            } else {
+                s.repeats = 1;
+                s.reference_range = [reference, reference];
+            }
+            s.last_raw = Some(g);
+            let moved = s.reference_range[1] - s.reference_range[0] > p.stuck_rate;
+            if s.repeats >= p.stuck_samples && moved && s.fault.is_none() {
+                s.fault = Some(GyroStatus::Stuck);
+            }
+        }
+
+        // the residual against the reference, and the bias it tracks
+        let mut residual = T::zero();
+        if let Some(g) = usable {
+            if input.still || input.firm {
+                residual = g - s.bias - reference;
+                s.filtered_residual += self.residual_gain * (residual - s.filtered_residual);
+                if s.filtered_residual.abs() > p.jump_threshold && s.fault.is_none() {
+                    s.fault = Some(GyroStatus::BiasJump);
+                }
+                if s.fault.is_none() {
+                    s.bias += self.bias_gain * residual;
+                }
+            }
+        }
+
+        let rate = match usable {
+            Some(g) => g - s.bias,
+            None => delayed,
+        };
+        s.gyro_heading += ts * rate;
+        if let Some(f) = s.fault {
+            status = f;
+        }
+        let out = GyroOutput {
+            heading: s.gyro_heading + ts * lead,
+            rate,
+            bias: s.bias,
+            reference_rate: reference,
+            residual,
+            filtered_residual: s.filtered_residual,
+            status,
+        };
+        self.state = s;
+        Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    fn input<T: Real>(rate: Option<f64>, odo: f64, still: bool, firm: bool) -> GyroInput<T> {
+        GyroInput {
+            rate: rate.map(c),
+            odometry_rate: c(odo),
+            still,
+            firm,
+        }
+    }
+
+    fn calibrated<T: Real>(bias: f64) -> GyroHeading<T> {
+        let mut h = GyroHeading::new(GyroParams::<T>::mems_default(), c(1e-3)).unwrap();
+        for _ in 0..1000 {
+            h.step(&input(Some(bias), 0.0, true, true)).unwrap();
+        }
+        h
+    }
+
+    fn standstill_takes_the_mean_bias<T: Real>() {
+        let mut h = GyroHeading::new(GyroParams::<T>::mems_default(), c(1e-3)).unwrap();
+        let mut last = GyroOutput::default();
+        for k in 0..1000 {
+            let g = if k % 2 == 0 { 0.012 } else { 0.008 };
+            last = h.step(&input(Some(g), 0.0, true, true)).unwrap();
+            if k < 999 {
+                assert_eq!(last.status, GyroStatus::Calibrating);
+            }
+        }
+        assert_eq!(last.status, GyroStatus::Ok);
+        assert_relative_eq!(last.bias, c(0.01), epsilon = c(1e-6));
+        assert_eq!(last.heading, T::zero());
+    }
+
+    #[test]
+    fn a_standstill_takes_the_mean_of_the_gyro_as_its_bias() {
+        standstill_takes_the_mean_bias::<f32>();
+        standstill_takes_the_mean_bias::<f64>();
+    }
+
+    fn delay_is_filled_from_odometry<T: Real>() {
+        // the gyro reports one period late: after a step of the yaw rate the heading still
+        // follows it at once, through odometry
+        let mut h = calibrated::<T>(0.0);
+        let first = h.step(&input(Some(0.0), 0.5, false, false)).unwrap();
+        assert_relative_eq!(first.heading, c(0.5e-3), epsilon = c(1e-9));
+        let second = h.step(&input(Some(0.5), 0.5, false, false)).unwrap();
+        assert_relative_eq!(second.heading, c(1.0e-3), epsilon = c(1e-9));
+    }
+
+    #[test]
+    fn a_late_gyro_has_its_missing_periods_filled_from_odometry() {
+        delay_is_filled_from_odometry::<f32>();
+        delay_is_filled_from_odometry::<f64>();
+    }
+
+    fn slip_is_seen<T: Real>() {
+        // the encoders say straight, the gyro says the robot turns at 0.05 rad/s (slip):
+        // off firm ground the gyro's heading is kept, the bias is left alone
+        let mut h = calibrated::<T>(0.002);
+        let mut out = GyroOutput::default();
+        for _ in 0..2000 {
+            out = h.step(&input(Some(0.052), 0.0, false, false)).unwrap();
+        }
+        assert_relative_eq!(out.heading, c(0.1), epsilon = c(1e-4));
+        assert_relative_eq!(out.bias, c(0.002), epsilon = c(1e-7));
+        assert_eq!(out.status, GyroStatus::Ok);
+    }
+
+    #[test]
+    fn a_turn_the_encoders_cannot_see_reaches_the_heading() {
+        slip_is_seen::<f32>();
+        slip_is_seen::<f64>();
+    }
+
+    fn bias_tracks_on_firm_ground<T: Real>() {
+        // a drifted bias of 2 mrad/s on firm ground, below the jump threshold: tracked
+        let mut h = calibrated::<T>(0.0);
+        let mut out = GyroOutput::default();
+        for k in 0..100_000 {
+            // a living gyro: its noise changes the raw value every period
+            let g = if k % 2 == 0 { 0.103 } else { 0.101 };
+            out = h.step(&input(Some(g), 0.1, false, true)).unwrap();
+        }
+        // a first-order tracker: b̂ = 0.002·(1 − (1 − Ts/(τ_b + Ts))^k), 99.3 % after 5 τ_b
+        let a: f64 = 1e-3 / (20.0 + 1e-3);
+        let expected = 0.002 * (1.0 - (1.0 - a).powi(100_000));
+        assert_relative_eq!(out.bias, c(expected), epsilon = c(2e-7));
+        assert_eq!(out.status, GyroStatus::Ok);
+    }
+
+    #[test]
+    fn a_slow_drift_of_the_bias_is_tracked_on_firm_ground() {
+        bias_tracks_on_firm_ground::<f32>();
+        bias_tracks_on_firm_ground::<f64>();
+    }
+
+    fn jump_and_stuck_latch<T: Real>() {
+        let mut h = calibrated::<T>(0.0);
+        let mut out = GyroOutput::default();
+        for _ in 0..1000 {
+            out = h.step(&input(Some(0.05), 0.0, false, true)).unwrap();
+        }
+        assert_eq!(out.status, GyroStatus::BiasJump);
+        // latched, even once the residual is gone
+        out = h.step(&input(Some(0.0), 0.0, false, true)).unwrap();
+        assert!(out.status.is_fault());
+        h.reset();
+        assert_eq!(*h.state(), GyroState::default());
+        // a steady turn read without noise repeats its sample: no fault
+        let mut h = calibrated::<T>(0.0);
+        h.step(&input(Some(0.0), 0.3, false, false)).unwrap();
+        for _ in 0..500 {
+            out = h.step(&input(Some(0.3), 0.3, false, false)).unwrap();
+        }
+        assert_eq!(out.status, GyroStatus::Ok);
+        // the robot turns faster, the gyro does not follow: stuck as soon as ρ (one period
+        // late) has moved
+        out = h.step(&input(Some(0.3), 0.4, false, false)).unwrap();
+        assert_eq!(out.status, GyroStatus::Ok);
+        out = h.step(&input(Some(0.3), 0.4, false, false)).unwrap();
+        assert_eq!(out.status, GyroStatus::Stuck);
+        // a sample that moves starts a new count: 49 repeats while ρ moves are no fault
+        let mut h = calibrated::<T>(0.0);
+        h.step(&input(Some(0.1), 0.3, false, false)).unwrap();
+        for k in 0..48 {
+            out = h
+                .step(&input(Some(0.3), 0.3 + 0.01 * f64::from(k), false, false))
+                .unwrap();
+        }
+        assert_eq!(out.status, GyroStatus::Ok);
+        out = h.step(&input(Some(0.3), 0.8, false, false)).unwrap();
+        assert_eq!(out.status, GyroStatus::Ok);
+        out = h.step(&input(Some(0.3), 0.8, false, false)).unwrap();
+        assert_eq!(out.status, GyroStatus::Stuck);
+    }
+
+    #[test]
+    fn a_bias_jump_and_a_stuck_gyro_are_latched_faults() {
+        jump_and_stuck_latch::<f32>();
+        jump_and_stuck_latch::<f64>();
+    }
+
+    fn coasting<T: Real>() {
+        let mut h = calibrated::<T>(0.0);
+        h.step(&input(Some(0.0), 0.2, false, false)).unwrap();
+        let missing = h.step(&input(None, 0.2, false, false)).unwrap();
+        assert_eq!(missing.status, GyroStatus::Missing);
+        assert_relative_eq!(missing.rate, c(0.2), epsilon = c(1e-9));
+        let saturated = h.step(&input(Some(5.0), 0.2, false, false)).unwrap();
+        assert_eq!(saturated.status, GyroStatus::Saturated);
+        assert_relative_eq!(saturated.rate, c(0.2), epsilon = c(1e-9));
+    }
+
+    #[test]
+    fn a_missing_or_saturated_sample_coasts_on_odometry() {
+        coasting::<f32>();
+        coasting::<f64>();
+    }
+
+    fn refusals<T: Real>() {
+        let mut h = calibrated::<T>(0.0);
+        let before = h;
+        let bad = GyroInput {
+            rate: Some(c(f64::NAN)),
+            ..input::<T>(Some(0.0), 0.0, false, false)
+        };
+        assert_eq!(h.step(&bad), Err(Error::NonFinite { name: "yaw_rate" }));
+        let bad = GyroInput {
+            odometry_rate: T::max_value().unwrap() * c(2.0),
+            ..input::<T>(Some(0.0), 0.0, false, false)
+        };
+        assert_eq!(
+            h.step(&bad),
+            Err(Error::NonFinite {
+                name: "odometry_rate"
+            })
+        );
+        assert_eq!(h, before);
+        let mut p = GyroParams::<T>::mems_default();
+        p.delay = 5;
+        assert!(matches!(
+            GyroHeading::new(p, c(1e-3)),
+            Err(Error::OutOfRange { name: "delay", .. })
+        ));
+        p = GyroParams::mems_default();
+        p.stuck_samples = 0;
+        assert_eq!(
+            GyroHeading::new(p, c(1e-3)).unwrap_err(),
+            Error::NonPositive {
+                name: "stuck_samples"
+            }
+        );
+    }
+
+    #[test]
+    fn a_refused_sample_changes_nothing_and_bad_settings_are_named() {
+        refusals::<f32>();
+        refusals::<f64>();
+    }
+}
