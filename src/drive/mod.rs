@@ -80,6 +80,7 @@
 
 pub mod baseline;
 pub mod calibration;
+pub mod design;
 pub mod fault;
 pub mod heading;
 pub mod params;

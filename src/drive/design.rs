@@ -1,0 +1,289 @@
+//! The drive's closed loop as a linear model: the poles its settings give the speed loops and
+//! the heading loop around them, and their damping (for designing the loops, not for running
+//! them).
+//!
+//! ```text
+//! each wheel w ∈ {L, R}, its nominal motor (R, L_a, Kv, Kt, B, J) and PI (Kp, Ki):
+//!   L_a di_w/dt = V_w − R i_w − Kv ω_w
+//!   J dω_w/dt   = Kt i_w − B ω_w                     (load and Coulomb friction constant:
+//!                                                     they shift the operating point only)
+//!   dI_w/dt     = Ki (ω*_w − ω_w),   V_w = Kp (ω*_w − ω_w) + I_w
+//! heading loop (ω_h, ζ; HeadingParams), on firm ground where the encoders see the heading:
+//!   dψ/dt = r/(2 n L) (ω_R − ω_L),   dE/dt = ψ
+//!   ψ̇_c   = −2ζω_h ψ − ω_h² E,      ω*_R − ω*_L = (2 n L / r) ψ̇_c (split equally)
+//! state x = [i_L, ω_L, I_L, i_R, ω_R, I_R, ψ, E],  dx/dt = A x,  poles = eig(A)
+//! damping of a pole p: ζ_p = −Re p / |p|
+//! ```
+//!
+//! Left out: the voltage limits and the cross-coupled scaling (the model holds while no
+//! wheel saturates), the load feedforward (with exact nominal motors the observed load does
+//! not move with the reference), the body's inertia reflected to the motors (m r²/n² per
+//! wheel is 3.4·10⁻⁵ kg·m² on the platform, against J = 6.1·10⁻⁴), the slip model's path
+//! (on a strip ŝ moves with the torque difference) and the 1 ms period (a phase lag of
+//! ω·Ts/2, 0.3° at 10 rad/s).
+//!
+//! On the platform the model explains the robust mode's ringing: the paper's speed PI
+//! (Kp = 0.15 V·s/rad, Ki = 3 V/rad) alone has ζ = 0.40 at 8.7 rad/s on motor 1; the
+//! heading loop at ω_h = 3 rad/s, ζ = 1 around it moves one pair to ζ = 0.06 at 9.0 rad/s
+//! (1.43 Hz), the frequency at which the simulated robot's reference difference rings in
+//! the robust mode on uniform cement.
+//!
+//! ```
+//! use terrain_observer::DriveParams;
+//! use terrain_observer::drive::design::{LoopModel, damping, least_damped};
+//! let p = DriveParams::<f64>::platform_default();
+//! let speed = LoopModel::of(&p).speed_poles()?;
+//! let (z, pole) = least_damped(&speed);
+//! assert!((z - 0.40).abs() < 0.01 && (pole.norm() - 8.7).abs() < 0.05);
+//! let robust = LoopModel::of(&p.robust()).heading_poles()?;
+//! let (z, pole) = least_damped(&robust);
+//! assert!((z - 0.06).abs() < 0.01 && (pole.norm() - 8.96).abs() < 0.05);
+//! assert!((damping(pole) - z).abs() < 1e-12);
+//! # Ok::<(), terrain_observer::Error>(())
+//! ```
+
+use nalgebra::{Complex, SMatrix, Schur};
+
+use super::params::DriveParams;
+use crate::error::{Error, positive};
+use crate::geometry::Geometry;
+use crate::motor::MotorParams;
+use crate::real::{Real, c};
+
+/// The numbers the linear model takes (see the [module docs](self)).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoopModel<T> {
+    /// The nominal motors (left, right).
+    pub motors: [MotorParams<T>; 2],
+    /// The speed loops' proportional gain Kp, V/(rad/s).
+    pub speed_kp: T,
+    /// The speed loops' integral gain Ki, V/rad.
+    pub speed_ki: T,
+    /// The wheels and the track.
+    pub geometry: Geometry<T>,
+    /// The heading loop's bandwidth ω_h (rad/s) and damping ζ, if it is on.
+    pub heading: Option<(T, T)>,
+}
+
+impl<T: Real> LoopModel<T> {
+    /// The model of a drive's settings.
+    pub fn of(params: &DriveParams<T>) -> Self {
+        LoopModel {
+            motors: params.motors,
+            speed_kp: params.speed.kp,
+            speed_ki: params.speed.ki,
+            geometry: params.geometry,
+            heading: params.heading.map(|h| (h.bandwidth, h.damping)),
+        }
+    }
+
+    /// The system matrix A of the eight states (heading loop off: ψ and E still integrate,
+    /// nothing feeds them back).
+    fn system(&self) -> Result<SMatrix<T, 8, 8>, Error> {
+        let w = &self.geometry.wheel;
+        let n_l_r = w.gear_ratio * self.geometry.half_track / positive(w.radius, "radius")?;
+        let mut a = SMatrix::<T, 8, 8>::zeros();
+        let (kp, ki) = (self.speed_kp, self.speed_ki);
+        let (kh_p, kh_i) = match self.heading {
+            Some((wh, z)) => (c::<T>(2.0) * z * wh, wh * wh),
+            None => (T::zero(), T::zero()),
+        };
+        for (k, m) in self.motors.iter().enumerate() {
+            let la = positive(m.inductance, "inductance")?;
+            let j = positive(m.inertia, "inertia")?;
+            let (i, om, int) = (3 * k, 3 * k + 1, 3 * k + 2);
+            // ω*_w = ±(n L / r) ψ̇_c = ∓(n L / r)(kh_p ψ + kh_i E): right +, left −
+            let sign = if k == 1 { T::one() } else { -T::one() };
+            let ref_psi = -sign * n_l_r * kh_p;
+            let ref_e = -sign * n_l_r * kh_i;
+            // L_a di/dt = Kp (ω* − ω) + I − R i − Kv ω
+            a[(i, i)] = -m.resistance / la;
+            a[(i, om)] = -(kp + m.back_emf_constant) / la;
+            a[(i, int)] = T::one() / la;
+            a[(i, 6)] = kp * ref_psi / la;
+            a[(i, 7)] = kp * ref_e / la;
+            // J dω/dt = Kt i − B ω
+            a[(om, i)] = m.torque_constant / j;
+            a[(om, om)] = -m.viscous_friction / j;
+            // dI/dt = Ki (ω* − ω)
+            a[(int, om)] = -ki;
+            a[(int, 6)] = ki * ref_psi;
+            a[(int, 7)] = ki * ref_e;
+        }
+        let k = T::one() / (c::<T>(2.0) * n_l_r);
+        a[(6, 4)] = k;
+        a[(6, 1)] = -k;
+        a[(7, 6)] = T::one();
+        Ok(a)
+    }
+
+    /// The speed loops' poles alone: the three of each wheel (current, speed, integral).
+    ///
+    /// # Errors
+    /// [`Error::NonPositive`] naming `"inductance"`, `"inertia"` or `"radius"`;
+    /// [`Error::Singular`] naming `"A"` if the eigenvalues do not converge.
+    pub fn speed_poles(&self) -> Result<[Complex<T>; 6], Error> {
+        // without the heading loop ψ and E only integrate: two poles at the origin, which
+        // are the last two rows' and are dropped
+        let open = LoopModel {
+            heading: None,
+            ..*self
+        };
+        let mut a = open.system()?;
+        a[(6, 1)] = T::zero();
+        a[(6, 4)] = T::zero();
+        a[(7, 6)] = T::zero();
+        let eig = eigenvalues(a)?;
+        let mut out = [Complex::new(T::zero(), T::zero()); 6];
+        let mut k = 0;
+        for p in eig.iter() {
+            if modulus(*p) > T::zero() && k < 6 {
+                out[k] = *p;
+                k += 1;
+            }
+        }
+        Ok(out)
+    }
+
+    /// The poles of the whole loop: both speed loops and the heading loop around them.
+    ///
+    /// # Errors
+    /// As [`speed_poles`](Self::speed_poles); [`Error::OutOfRange`] naming `"heading"` if
+    /// the heading loop is off.
+    pub fn heading_poles(&self) -> Result<[Complex<T>; 8], Error> {
+        if self.heading.is_none() {
+            return Err(Error::OutOfRange {
+                name: "heading",
+                expected: "set (the heading loop on)",
+            });
+        }
+        let eig = eigenvalues(self.system()?)?;
+        let mut out = [Complex::new(T::zero(), T::zero()); 8];
+        out.copy_from_slice(eig.as_slice());
+        Ok(out)
+    }
+}
+
+/// The eigenvalues of the system matrix, by a Schur decomposition of bounded iterations.
+fn eigenvalues<T: Real>(m: SMatrix<T, 8, 8>) -> Result<nalgebra::SVector<Complex<T>, 8>, Error> {
+    Schur::try_new(m, T::default_epsilon(), 10_000)
+        .map(|s| s.complex_eigenvalues())
+        .ok_or(Error::Singular { name: "A" })
+}
+
+/// |p|.
+fn modulus<T: Real>(p: Complex<T>) -> T {
+    (p.re * p.re + p.im * p.im).sqrt()
+}
+
+/// The damping ζ = −Re p / |p| of a pole (1 for a real stable pole; 0 at the origin).
+pub fn damping<T: Real>(p: Complex<T>) -> T {
+    let r = modulus(p);
+    if r > T::zero() { -p.re / r } else { T::zero() }
+}
+
+/// The least damped pole of a set and its damping (poles at the origin left out).
+pub fn least_damped<T: Real>(poles: &[Complex<T>]) -> (T, Complex<T>) {
+    let mut best = (T::one(), Complex::new(T::zero(), T::zero()));
+    for &p in poles {
+        let z = damping(p);
+        if modulus(p) > T::zero() && z < best.0 {
+            best = (z, p);
+        }
+    }
+    best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    fn matches_hand_derived<T: Real>() {
+        // with L_a → 0 (here τ_e = 12 µs), equal motors and B = 0 the speed loop is
+        //   s² + (K²/(R J) + Kt Kp/(R J)) s + Kt Ki/(R J)
+        let mut m = MotorParams::<T>::platform_motor_1();
+        m.inductance = c(1e-4);
+        m.viscous_friction = T::zero();
+        let mut p = DriveParams::<T>::platform_default().robust();
+        p.motors = [m, m];
+        let model = LoopModel::of(&p);
+        let rj = m.resistance * m.inertia;
+        let b1 =
+            (m.back_emf_constant * m.torque_constant + m.torque_constant * model.speed_kp) / rj;
+        let b0 = m.torque_constant * model.speed_ki / rj;
+        let (z, pole) = least_damped(&model.speed_poles().unwrap());
+        let wn = b0.sqrt();
+        assert_relative_eq!(modulus(pole), wn, max_relative = c(2e-3));
+        assert_relative_eq!(z, b1 / (c::<T>(2.0) * wn), max_relative = c(2e-3));
+
+        // and the heading loop around it: s²·(s² + b1 s + b0) + (b1 − K²/(RJ)) … written
+        // out: the differential mode's characteristic polynomial
+        //   s⁴ + b1 s³ + (b0 + a kp kh_p) s² + (a kp kh_i + a ki kh_p) s + a ki kh_i
+        // with a = Kt/(R J)
+        let (wh, zh) = model.heading.unwrap();
+        let (khp, khi) = (c::<T>(2.0) * zh * wh, wh * wh);
+        let a = m.torque_constant / rj;
+        let (kp, ki) = (model.speed_kp, model.speed_ki);
+        let coeffs = [
+            b1,
+            b0 + a * kp * khp,
+            a * kp * khi + a * ki * khp,
+            a * ki * khi,
+        ];
+        let poles = model.heading_poles().unwrap();
+        // every differential-mode pole is a root of the quartic; count the roots found
+        let mut roots = 0;
+        for p in poles {
+            let s2 = p * p;
+            let val = s2 * s2
+                + p * s2 * coeffs[0]
+                + s2 * coeffs[1]
+                + p * coeffs[2]
+                + Complex::new(coeffs[3], T::zero());
+            let scale = modulus(p).powi(4) + coeffs[3];
+            if modulus(val) / scale < c(1e-3) {
+                roots += 1;
+            }
+        }
+        assert!(roots >= 4, "{roots} of the quartic's roots among {poles:?}");
+    }
+
+    #[test]
+    fn the_model_matches_the_hand_derived_characteristic_polynomials() {
+        matches_hand_derived::<f32>();
+        matches_hand_derived::<f64>();
+    }
+
+    fn slower_heading_loop_is_better_damped<T: Real>() {
+        let mut p = DriveParams::<T>::platform_default().robust();
+        let fast = least_damped(&LoopModel::of(&p).heading_poles().unwrap()).0;
+        p.heading.as_mut().unwrap().bandwidth = c(1.0);
+        let slow = least_damped(&LoopModel::of(&p).heading_poles().unwrap()).0;
+        assert!(slow > fast, "{slow} vs {fast}");
+    }
+
+    #[test]
+    fn a_slower_heading_loop_leaves_the_speed_loops_better_damped() {
+        slower_heading_loop_is_better_damped::<f32>();
+        slower_heading_loop_is_better_damped::<f64>();
+    }
+
+    #[test]
+    fn without_a_heading_loop_there_are_no_heading_poles() {
+        let p = DriveParams::<f64>::platform_default();
+        assert!(matches!(
+            LoopModel::of(&p).heading_poles(),
+            Err(Error::OutOfRange {
+                name: "heading",
+                ..
+            })
+        ));
+        let mut bad = LoopModel::of(&p);
+        bad.motors[0].inertia = 0.0;
+        assert_eq!(
+            bad.speed_poles().unwrap_err(),
+            Error::NonPositive { name: "inertia" }
+        );
+    }
+}
