@@ -39,7 +39,7 @@ pub const MAX_DELAY: usize = 4;
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct GyroModel {
-    /// Turn-on bias b[0], rad/s.
+    /// Turn-on bias b₀, rad/s.
     pub bias: f64,
     /// Bias random walk σ_b, rad/s/√s.
     pub bias_walk: f64,
