@@ -88,10 +88,12 @@ pub mod side;
 pub mod slip;
 pub mod slope;
 
-use crate::drive::baseline::{BaselineLearner, BaselineOutput, BaselinePhase, BaselineState};
+use crate::drive::baseline::{
+    BaselineEval, BaselineLearner, BaselineOutput, BaselinePhase, BaselineState,
+};
 use crate::drive::calibration::{CalibrationState, OffsetCalibration};
 use crate::drive::fault::{FaultDetector, FaultSample, FaultState, FaultStatus};
-use crate::drive::heading::{HeadingHold, HeadingOutput, HeadingState, check_value};
+use crate::drive::heading::{HeadingHold, HeadingOutput, HeadingState};
 use crate::drive::params::DriveParams;
 use crate::drive::side::{SideMemory, SideStep};
 use crate::drive::slip::SlipModel;
@@ -706,30 +708,68 @@ impl<T: Real, const N: usize> DriveController<T, N> {
         [mean(0), mean(1)]
     }
 
-    /// [`step_wheels`](Self::step_wheels) with (`ROBUST`) or without the robust mode's parts.
+    /// The robust mode's parts this period may use: none on the paper's path (`ROBUST` false).
+    #[inline(always)]
+    fn robust_parts<const ROBUST: bool>(&self) -> RobustParts<'_, T> {
+        if ROBUST {
+            RobustParts {
+                baseline: self.baseline.as_ref(),
+                heading: self.heading.as_ref(),
+                slip: self.slip.as_ref(),
+            }
+        } else {
+            RobustParts {
+                baseline: None,
+                heading: None,
+                slip: None,
+            }
+        }
+    }
+
+    /// Whether the reductions apply: the correction on, no fault, no calibration running
+    /// and no baseline learning.
+    #[inline(always)]
+    fn applies(&self, faults: &[FaultStatus<T>; N], learning: bool) -> bool {
+        self.correction && !any_fallback(faults) && !self.calibration.is_running() && !learning
+    }
+
+    /// [`step_wheels`](Self::step_wheels) with (`ROBUST`) or without the robust mode's parts:
+    /// the period's stages in order, then the one check and the commit.
     #[inline(always)]
     fn step_with<const ROBUST: bool, I: PeriodInput<T, N>>(
         &mut self,
         input: &I,
     ) -> Result<SkidSteerOutput<T, N>, Error> {
-        let (current, wheel_speed) = (input.currents(), input.speeds());
-        let (speed_reference, yaw_rate_reference) = input.references();
-        let supply_voltage = input.supply_voltage();
-        let (baseline_part, heading_part, slip_part) = if ROBUST {
-            (
-                self.baseline.as_ref(),
-                self.heading.as_ref(),
-                self.slip.as_ref(),
-            )
-        } else {
-            (None, None, None)
+        let period = Period {
+            current: input.currents(),
+            speed: input.speeds(),
+            speed_reference: input.references().0,
+            yaw_rate_reference: input.references().1,
+            supply_voltage: input.supply_voltage(),
         };
+        let parts = self.robust_parts::<ROBUST>();
+        let observed = self.observe(&period);
+        let compared = self.compare(&parts, &observed);
+        let corrected = self.correct::<ROBUST>(&parts, &period, &observed, &compared);
+        let steered = self.steer(&parts, &period, &observed, &corrected);
+        let sp = self.regulate(&period, &observed, &steered);
+        if !finite_fast(self.check_value(
+            &parts, &period, &observed, &compared, &corrected, &steered, &sp,
+        )) {
+            return Err(self.refusal(input));
+        }
+        Ok(self.commit::<ROBUST>(&period, observed, compared, corrected, steered, &sp))
+    }
+
+    /// Observe: every wheel's rolling torque observer, and the sides' mean torques and speeds.
+    #[inline(always)]
+    fn observe(&self, period: &Period<T, N>) -> Observed<T, N> {
         // (plain loops here, not closures: the compiler keeps large closures out of line)
         let mut obs = [[ObserverOutput::default(); 2]; N];
         for ((o, observer), (i, w)) in obs
             .iter_mut()
             .zip(&self.observers)
-            .zip(current.iter().zip(&wheel_speed))
+            .zip(period.current.iter().zip(&period.speed))
         {
             *o = [
                 observer[0].compute(i[0], w[0]),
@@ -737,21 +777,33 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             ];
         }
         let side_torque = self.side_mean(|k, s| obs[k][s].torque);
-        let speeds = self.side_mean(|k, s| wheel_speed[k][s]);
+        let speeds = self.side_mean(|k, s| period.speed[k][s]);
+        Observed {
+            obs,
+            side_torque,
+            speeds,
+        }
+    }
+
+    /// Compare: the torques the sides are compared by, the raw side means (paper) or the
+    /// residuals over the learned baselines (robust), with the side memory on several axles.
+    #[inline(always)]
+    fn compare(&self, parts: &RobustParts<'_, T>, observed: &Observed<T, N>) -> Compared<T, N> {
+        let (obs, side_torque) = (&observed.obs, observed.side_torque);
         // the robust mode compares the residuals over the learned baselines
         #[allow(
             clippy::manual_map,
             reason = "Option::map's closure would be compiled out of line"
         )]
-        let baseline = match baseline_part {
-            Some(b) => Some(b.compute(side_torque, speeds)),
+        let baseline = match parts.baseline {
+            Some(b) => Some(b.compute(side_torque, observed.speeds)),
             None => None,
         };
         // several axles: the side memory, from the wheels of a side that disagree (see `side`)
         let side_step = match (&self.side_memory, &baseline) {
             (Some(m), Some(b)) => {
                 let mut torque = [[T::zero(); 2]; N];
-                for (t, o) in torque.iter_mut().zip(&obs) {
+                for (t, o) in torque.iter_mut().zip(obs) {
                     *t = [o[0].torque, o[1].torque];
                 }
                 Some(m.compute(&torque, b.out.phase == BaselinePhase::Learning))
@@ -759,7 +811,7 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             _ => None,
         };
         // (the filtered difference, inside the noise dead band nothing)
-        let (tl, tr) = match &baseline {
+        let compared = match &baseline {
             // several axles with the side memory: the sides' excess whenever it is outside the
             // noise band, on the side the memory names (the filtered difference's until a
             // side has stood out): a turn's scrub moves the difference, not the excess
@@ -796,19 +848,40 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             Some(_) => (T::zero(), T::zero()),
             None => (side_torque[0], side_torque[1]),
         };
+        Compared {
+            baseline,
+            side_step,
+            compared,
+        }
+    }
+
+    /// Correct: the calibration, the torque-difference law, the fault status (before the
+    /// references in the robust mode) and, robust with a slip model, the correction from the
+    /// traction model in place of the PD gain.
+    #[inline(always)]
+    fn correct<const ROBUST: bool>(
+        &self,
+        parts: &RobustParts<'_, T>,
+        period: &Period<T, N>,
+        observed: &Observed<T, N>,
+        compared: &Compared<T, N>,
+    ) -> Corrected<T, N> {
+        let obs = &observed.obs;
+        let (tl, tr) = compared.compared;
         // the torque difference measured on uniform ground (calibration) is not terrain
         let uncalibrated = tl - tr;
         let (tl, tr) = self.calibration.corrected(tl, tr);
         let mut torque = self.torque.compute(tl, tr);
-        let learning = matches!(&baseline, Some(b) if b.out.phase == BaselinePhase::Learning);
+        let learning =
+            matches!(&compared.baseline, Some(b) if b.out.phase == BaselinePhase::Learning);
         // fault detection, per axle: the motors' electrical equation against the encoders,
         // and the plausibility of the estimates (the robust mode needs it before the
         // references)
         let mut samples = [FaultSample::default(); N];
         for (k, sample) in samples.iter_mut().enumerate() {
             *sample = FaultSample {
-                current: current[k],
-                speed: wheel_speed[k],
+                current: period.current[k],
+                speed: period.speed[k],
                 torque: [obs[k][0].torque, obs[k][1].torque],
                 voltage: self.last_voltage[k],
             };
@@ -818,69 +891,105 @@ impl<T: Real, const N: usize> DriveController<T, N> {
         } else {
             None
         };
-        let fallback = |f: &[FaultStatus<T>; N]| f.iter().any(|x| x.fallback);
         // the heading loop acts while the correction is on and no fault holds it back: the
         // robust mode switched off, or falling back, is plain speed control (a stuck or
         // count-dropping encoder would mislead the heading memory)
         let steer = early
             .as_ref()
-            .is_some_and(|f| self.correction && !fallback(f));
-        let applies = |f: &[FaultStatus<T>; N]| {
-            self.correction && !fallback(f) && !self.calibration.is_running() && !learning
-        };
+            .is_some_and(|f| self.correction && !any_fallback(f));
         // the robust mode's correction: the slips the traction model estimates from the
         // torque difference (the heavier side on loose ground), for the heading memory and
         // for the speed difference that cancels them; only where the correction applies
         let mut slips = [T::zero(); 2];
         if let (Some(m), true) = (
-            slip_part,
-            torque.active && early.as_ref().is_some_and(&applies),
+            parts.slip,
+            torque.active && early.as_ref().is_some_and(|f| self.applies(f, learning)),
         ) {
-            // several axles: a heavier side whose wheels differ among themselves by more than
-            // the sides differ (one wheel carries the excess, not all) is on mixed ground, and
-            // its firm wheels set its slip
-            let mixed = N > 1 && {
-                let side = match torque.heavier {
-                    Some(Side::Left) => 0,
-                    _ => 1,
-                };
-                let first = obs[0][side].torque;
-                let (lo, hi) = obs.iter().fold((first, first), |(lo, hi), a| {
-                    let t = a[side].torque;
-                    (if t < lo { t } else { lo }, if t > hi { t } else { hi })
-                });
-                hi - lo > torque.difference.abs()
-            };
-            let heavier_slope = match torque.heavier {
-                Some(Side::Left) => self.traction_slope[0],
-                _ => self.traction_slope[1],
-            };
-            let (heavy, light) = if mixed {
-                m.mixed_slips(torque.difference)
-            } else if let Some(d) = heavier_slope {
-                m.slips_with_slope(torque.difference, d)
-            } else {
-                m.slips(torque.difference)
-            };
-            slips = match torque.heavier {
-                Some(Side::Left) => [heavy, light],
-                _ => [light, heavy],
-            };
-            let speed = (speed_reference * self.motor_per_wheel).abs();
-            let u = clamp(
-                m.speed_difference_for((heavy, light), speed) * self.inv_split,
-                T::zero(),
-                self.params.torque.output_limit,
-            );
-            let (high, low) = (self.params.torque.k_high * u, self.params.torque.k_low * u);
-            torque.output = u;
-            (torque.left_reduction, torque.right_reduction) = match torque.heavier {
-                Some(Side::Left) => (low, high),
-                _ => (high, low),
-            };
+            slips = self.slip_correction(m, period.speed_reference, obs, &mut torque);
         }
+        Corrected {
+            uncalibrated,
+            torque,
+            learning,
+            samples,
+            early,
+            steer,
+            slips,
+        }
+    }
 
-        let yaw_rate = match heading_part {
+    /// The slip model's correction: the slips (left, right) it estimates from the torque
+    /// difference, and the reductions that cancel their speed difference written into
+    /// `torque`.
+    #[inline(always)]
+    fn slip_correction(
+        &self,
+        m: &SlipModel<T>,
+        speed_reference: T,
+        obs: &[[ObserverOutput<T>; 2]; N],
+        torque: &mut TorqueDiffOutput<T>,
+    ) -> [T; 2] {
+        // several axles: a heavier side whose wheels differ among themselves by more than
+        // the sides differ (one wheel carries the excess, not all) is on mixed ground, and
+        // its firm wheels set its slip
+        let mixed = N > 1 && {
+            let side = match torque.heavier {
+                Some(Side::Left) => 0,
+                _ => 1,
+            };
+            let first = obs[0][side].torque;
+            let (lo, hi) = obs.iter().fold((first, first), |(lo, hi), a| {
+                let t = a[side].torque;
+                (if t < lo { t } else { lo }, if t > hi { t } else { hi })
+            });
+            hi - lo > torque.difference.abs()
+        };
+        let heavier_slope = match torque.heavier {
+            Some(Side::Left) => self.traction_slope[0],
+            _ => self.traction_slope[1],
+        };
+        let (heavy, light) = if mixed {
+            m.mixed_slips(torque.difference)
+        } else if let Some(d) = heavier_slope {
+            m.slips_with_slope(torque.difference, d)
+        } else {
+            m.slips(torque.difference)
+        };
+        let slips = match torque.heavier {
+            Some(Side::Left) => [heavy, light],
+            _ => [light, heavy],
+        };
+        let speed = (speed_reference * self.motor_per_wheel).abs();
+        let u = clamp(
+            m.speed_difference_for((heavy, light), speed) * self.inv_split,
+            T::zero(),
+            self.params.torque.output_limit,
+        );
+        let (high, low) = (self.params.torque.k_high * u, self.params.torque.k_low * u);
+        torque.output = u;
+        (torque.left_reduction, torque.right_reduction) = match torque.heavier {
+            Some(Side::Left) => (low, high),
+            _ => (high, low),
+        };
+        slips
+    }
+
+    /// Steer: the path's side references (with the heading loop's yaw rate in the robust
+    /// mode), the fault status, the reductions where the correction applies, and the heading
+    /// loop's common scale at the voltage limit.
+    #[inline(always)]
+    fn steer(
+        &self,
+        parts: &RobustParts<'_, T>,
+        period: &Period<T, N>,
+        observed: &Observed<T, N>,
+        corrected: &Corrected<T, N>,
+    ) -> Steered<T, N> {
+        let (speed_reference, yaw_rate_reference) =
+            (period.speed_reference, period.yaw_rate_reference);
+        let torque = &corrected.torque;
+        let steer = corrected.steer;
+        let yaw_rate = match parts.heading {
             Some(h) if steer => yaw_rate_reference + h.yaw_rate(),
             _ => yaw_rate_reference,
         };
@@ -888,14 +997,14 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             self.params
                 .geometry
                 .references_with(self.motor_per_wheel, speed_reference, yaw_rate);
-        let faults = match early {
+        let faults = match corrected.early {
             Some(f) => f,
-            None => self.fault_status(&samples),
+            None => self.fault_status(&corrected.samples),
         };
-        let apply = applies(&faults);
+        let apply = self.applies(&faults, corrected.learning);
 
         let (ref_l, ref_r) = if apply {
-            let k = if self.inv_reference_speed > T::zero() && slip_part.is_none() {
+            let k = if self.inv_reference_speed > T::zero() && parts.slip.is_none() {
                 (speed_reference * self.motor_per_wheel).abs() * self.inv_reference_speed
             } else {
                 T::one()
@@ -909,32 +1018,57 @@ impl<T: Real, const N: usize> DriveController<T, N> {
         };
         // the heading loop: every reference scaled together at the voltage limit, and the
         // speed difference the correction commands left out of the encoder heading
-        let (ref_l, ref_r, heading) = match heading_part {
+        let (ref_l, ref_r, heading) = match parts.heading {
             Some(h) => {
                 let s = if steer {
-                    self.common_scale([ref_l, ref_r], &obs, supply_voltage)
+                    self.common_scale([ref_l, ref_r], &observed.obs, period.supply_voltage)
                 } else {
                     T::one()
                 };
                 // with a slip model ψ̂ counts the estimated slip; without one it leaves out
                 // the speed difference the correction commands
-                let commanded = if slip_part.is_some() {
+                let commanded = if parts.slip.is_some() {
                     T::zero()
                 } else {
                     ((ref_r - base_r) - (ref_l - base_l)) * s
                 };
-                let out = h.compute(yaw_rate_reference, speeds, slips, commanded, s, steer);
+                let out = h.compute(
+                    yaw_rate_reference,
+                    observed.speeds,
+                    corrected.slips,
+                    commanded,
+                    s,
+                    steer,
+                );
                 (ref_l * s, ref_r * s, Some((out, commanded)))
             }
             None => (ref_l, ref_r, None),
         };
-        let references = [ref_l, ref_r];
+        Steered {
+            base: [base_l, base_r],
+            references: [ref_l, ref_r],
+            faults,
+            apply,
+            heading,
+        }
+    }
+
+    /// Regulate: every wheel's speed loop toward its side's reference, its limits narrowed
+    /// to a measured supply.
+    #[inline(always)]
+    fn regulate(
+        &self,
+        period: &Period<T, N>,
+        observed: &Observed<T, N>,
+        steered: &Steered<T, N>,
+    ) -> [[SpeedOutput<T>; 2]; N] {
+        let references = steered.references;
         let mut sp = [[SpeedOutput::default(); 2]; N];
-        let vs = supply_voltage;
+        let vs = period.supply_voltage;
         for (k, axle) in sp.iter_mut().enumerate() {
             for (s, out) in axle.iter_mut().enumerate() {
                 let pi = &self.speed[k][s];
-                let (r, w, t) = (references[s], wheel_speed[k][s], obs[k][s].torque);
+                let (r, w, t) = (references[s], period.speed[k][s], observed.obs[k][s].torque);
                 *out = if vs > T::zero() {
                     let (lo, hi) = supply_limits(pi, vs);
                     pi.compute_within(r, w, t, lo, hi)
@@ -943,10 +1077,26 @@ impl<T: Real, const N: usize> DriveController<T, N> {
                 };
             }
         }
+        sp
+    }
 
-        // One test for the whole period: every input reaches one of these terms (currents and
-        // speeds through the torques, the references through the base speeds), and every
-        // state to commit is finite when they are. A sum that overflows refuses too.
+    /// Check: one test for the whole period. Every input reaches one of these terms
+    /// (currents and speeds through the torques, the references through the base speeds),
+    /// and every state to commit is finite when they are. A sum that overflows refuses too.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn check_value(
+        &self,
+        parts: &RobustParts<'_, T>,
+        period: &Period<T, N>,
+        observed: &Observed<T, N>,
+        compared: &Compared<T, N>,
+        corrected: &Corrected<T, N>,
+        steered: &Steered<T, N>,
+        sp: &[[SpeedOutput<T>; 2]; N],
+    ) -> T {
+        let (obs, faults, torque) = (&observed.obs, &steered.faults, &corrected.torque);
+        let [base_l, base_r] = steered.base;
         let mut wheel_terms = T::zero();
         for k in 0..N {
             wheel_terms += (obs[k][0].torque + obs[k][1].torque)
@@ -954,17 +1104,31 @@ impl<T: Real, const N: usize> DriveController<T, N> {
                     + (sp[k][1].error + sp[k][1].feedforward))
                 + (faults[k].residual[0] + faults[k].residual[1]);
         }
-        let check = wheel_terms
+        wheel_terms
             + ((torque.derivative + torque.proportional) + (base_l + base_r))
-            + supply_voltage
-            + match (&baseline, baseline_part) {
+            + period.supply_voltage
+            + match (&compared.baseline, parts.baseline) {
                 (Some(e), Some(b)) => b.check_value(e),
                 _ => T::zero(),
             }
-            + heading.map_or(T::zero(), |(h, _)| check_value(&h));
-        if !finite_fast(check) {
-            return Err(self.refusal(input));
-        }
+            + steered
+                .heading
+                .map_or(T::zero(), |(h, _)| heading::check_value(&h))
+    }
+
+    /// Commit: every part's state from the period's results (after the check passed), then
+    /// the terrain estimators, and the period's output.
+    #[inline(always)]
+    fn commit<const ROBUST: bool>(
+        &mut self,
+        period: &Period<T, N>,
+        observed: Observed<T, N>,
+        compared: Compared<T, N>,
+        corrected: Corrected<T, N>,
+        steered: Steered<T, N>,
+        sp: &[[SpeedOutput<T>; 2]; N],
+    ) -> SkidSteerOutput<T, N> {
+        let (obs, faults) = (&observed.obs, &steered.faults);
         for k in 0..N {
             for s in 0..2 {
                 self.observers[k][s].commit(&obs[k][s]);
@@ -973,20 +1137,20 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             self.faults[k].commit(&faults[k]);
             self.last_voltage[k] = [sp[k][0].voltage, sp[k][1].voltage];
         }
-        self.torque.commit(&torque);
-        self.calibration.step(uncalibrated);
+        self.torque.commit(&corrected.torque);
+        self.calibration.step(corrected.uncalibrated);
         if ROBUST {
-            if let (Some(b), Some(e)) = (&mut self.baseline, &baseline) {
+            if let (Some(b), Some(e)) = (&mut self.baseline, &compared.baseline) {
                 b.commit(e);
             }
-            if let (Some(h), Some((out, commanded))) = (&mut self.heading, &heading) {
+            if let (Some(h), Some((out, commanded))) = (&mut self.heading, &steered.heading) {
                 h.commit(*commanded, out);
             }
-            if let (Some(m), Some(step)) = (&mut self.side_memory, &side_step) {
+            if let (Some(m), Some(step)) = (&mut self.side_memory, &compared.side_step) {
                 m.commit(step);
             }
         }
-        let base = [base_l, base_r];
+        let (base, references) = (steered.base, steered.references);
         let mut wheels = [[WheelOutput::default(); 2]; N];
         let mut standout = [[T::zero(); 2]; N];
         for k in 0..N {
@@ -995,23 +1159,23 @@ impl<T: Real, const N: usize> DriveController<T, N> {
                     base_reference: base[s],
                     reference: references[s],
                     observer: obs[k][s],
-                    terrain: self.terrain[k][s].update(obs[k][s].torque, wheel_speed[k][s]),
+                    terrain: self.terrain[k][s].update(obs[k][s].torque, period.speed[k][s]),
                     speed: sp[k][s],
                 };
-                standout[k][s] = obs[k][s].torque - side_torque[s];
+                standout[k][s] = obs[k][s].torque - observed.side_torque[s];
             }
         }
-        Ok(SkidSteerOutput {
+        SkidSteerOutput {
             wheels,
-            side_torque,
+            side_torque: observed.side_torque,
             standout,
-            torque,
-            correction_enabled: apply,
-            faults,
-            baseline: baseline.map(|b| b.out),
-            heading: heading.map(|(h, _)| h),
-            side: side_step,
-        })
+            torque: corrected.torque,
+            correction_enabled: steered.apply,
+            faults: steered.faults,
+            baseline: compared.baseline.map(|b| b.out),
+            heading: steered.heading.map(|(h, _)| h),
+            side: compared.side_step,
+        }
     }
 
     /// The factor (≤ 1) every reference is scaled by so that no wheel needs more than the
@@ -1271,6 +1435,80 @@ const NAMES: [[[&str; 2]; 3]; MAX_AXLES + 1] = [
         ["left_voltage_3", "right_voltage_3"],
     ],
 ];
+
+/// Whether any axle falls back to plain speed control.
+#[inline(always)]
+fn any_fallback<T, const N: usize>(faults: &[FaultStatus<T>; N]) -> bool {
+    faults.iter().any(|x| x.fallback)
+}
+
+/// The robust mode's parts a period uses (all `None` on the paper's path).
+struct RobustParts<'a, T> {
+    baseline: Option<&'a BaselineLearner<T>>,
+    heading: Option<&'a HeadingHold<T>>,
+    slip: Option<&'a SlipModel<T>>,
+}
+
+/// A period's inputs, `[axle][side]` where per wheel.
+struct Period<T, const N: usize> {
+    current: [[T; 2]; N],
+    speed: [[T; 2]; N],
+    speed_reference: T,
+    yaw_rate_reference: T,
+    supply_voltage: T,
+}
+
+/// The observe stage's result.
+struct Observed<T, const N: usize> {
+    /// every wheel's observer terms
+    obs: [[ObserverOutput<T>; 2]; N],
+    /// the sides' mean torque estimates (left, right), N·m
+    side_torque: [T; 2],
+    /// the sides' mean speeds (left, right), rad/s
+    speeds: [T; 2],
+}
+
+/// The compare stage's result.
+struct Compared<T, const N: usize> {
+    /// the baselines' period (robust mode)
+    baseline: Option<BaselineEval<T>>,
+    /// the side memory's period (robust mode, several axles)
+    side_step: Option<SideStep<T, N>>,
+    /// the torques the sides are compared by (left, right), N·m, before the calibration
+    compared: (T, T),
+}
+
+/// The correct stage's result.
+struct Corrected<T, const N: usize> {
+    /// the compared difference before the calibration's offset
+    uncalibrated: T,
+    /// the torque-difference law's terms (the slip model's reductions in them, robust)
+    torque: TorqueDiffOutput<T>,
+    /// the baselines are learning
+    learning: bool,
+    /// the fault detection's samples, per axle
+    samples: [FaultSample<T>; N],
+    /// the fault status, computed here in the robust mode
+    early: Option<[FaultStatus<T>; N]>,
+    /// the heading loop acts
+    steer: bool,
+    /// the slip model's slips (left, right)
+    slips: [T; 2],
+}
+
+/// The steer stage's result.
+struct Steered<T, const N: usize> {
+    /// the path's side references (left, right), motor rad/s
+    base: [T; 2],
+    /// the references the speed loops follow (left, right), motor rad/s
+    references: [T; 2],
+    /// the fault status, per axle
+    faults: [FaultStatus<T>; N],
+    /// the reductions were applied
+    apply: bool,
+    /// the heading loop's period and the speed difference the correction commanded
+    heading: Option<(HeadingOutput<T>, T)>,
+}
 
 /// Builds one part per wheel from its motor, `[axle][side]` (N ≥ 1).
 fn each_wheel<T: Real, U: Copy, const N: usize>(
