@@ -1079,8 +1079,6 @@ impl<T: Real> SlopeProbe<T> {
             finite(out.right.observer.torque, "right_torque")?,
         ];
         let mut run = self.run;
-        // the estimator a probe starts on this period, reset when the period commits
-        let mut started = None;
         for (v, x) in run.voltage.iter_mut().zip(volts) {
             *v += self.voltage_alpha * (x.abs() - *v);
         }
@@ -1089,9 +1087,44 @@ impl<T: Real> SlopeProbe<T> {
         } else {
             None
         };
+        let gate = self.gate(&mut run, heavier);
+        let (command, headroom, finished) = self.probe(
+            &mut run,
+            gate.started,
+            gate.command,
+            (torque, speed),
+            supply,
+        )?;
+        let (held, holding) = (gate.held, gate.holding);
+        self.run = run;
+        let (phase, wheel) = match (run.active, holding) {
+            (Some(s), _) => (ProbePhase::Probing, Some(s)),
+            (None, Some(s)) => (ProbePhase::Holding, Some(s)),
+            (None, None) => (ProbePhase::Idle, None),
+        };
+        Ok(ProbeOutput {
+            phase,
+            wheel,
+            held,
+            voltage: run.voltage,
+            headroom,
+            gain: run.gain,
+            dither: run.dither,
+            finished,
+            estimate: run.estimate,
+            command,
+        })
+    }
+
+    /// The gating of one period on the drive's heavier side `heavier`: a probe starts after
+    /// `hold` s of one heavier side and ends after `hold` s without it (in `run`).
+    #[inline(always)]
+    fn gate(&self, run: &mut ProbeRun<T>, heavier: Option<Side>) -> Gate<T> {
         let mut command = SlopeCommand::Keep;
         let mut held = T::zero();
         let mut holding = None;
+        // the estimator a probe starts on this period, reset when the period commits
+        let mut started = None;
         match run.active {
             Some(side) => {
                 run.gone = if heavier == Some(side) {
@@ -1102,7 +1135,7 @@ impl<T: Real> SlopeProbe<T> {
                 held = c::<T>(f64::from(run.gone)) * self.sample_time;
                 if run.gone >= self.hold_samples {
                     command = SlopeCommand::Clear { side };
-                    run = ProbeRun {
+                    *run = ProbeRun {
                         voltage: run.voltage,
                         gain: T::one(),
                         ..ProbeRun::default()
@@ -1130,6 +1163,26 @@ impl<T: Real> SlopeProbe<T> {
                 }
             }
         }
+        Gate {
+            command,
+            held,
+            holding,
+            started,
+        }
+    }
+
+    /// The probed wheel's period (in `run`): the headroom gain, the estimator fed this
+    /// period's T̂ and ω (`started`: the estimator a probe starts on, reset first), and the
+    /// command its finished window gives (`command` otherwise); (command, headroom, finished).
+    #[inline(always)]
+    fn probe(
+        &mut self,
+        run: &mut ProbeRun<T>,
+        started: Option<usize>,
+        mut command: SlopeCommand<T>,
+        (torque, speed): ([T; 2], [T; 2]),
+        supply: T,
+    ) -> Result<(SlopeCommand<T>, T, bool), Error> {
         let mut headroom = T::zero();
         let mut finished = false;
         if let Some(side) = run.active {
@@ -1168,25 +1221,20 @@ impl<T: Real> SlopeProbe<T> {
                 };
             }
         }
-        self.run = run;
-        let (phase, wheel) = match (run.active, holding) {
-            (Some(s), _) => (ProbePhase::Probing, Some(s)),
-            (None, Some(s)) => (ProbePhase::Holding, Some(s)),
-            (None, None) => (ProbePhase::Idle, None),
-        };
-        Ok(ProbeOutput {
-            phase,
-            wheel,
-            held,
-            voltage: run.voltage,
-            headroom,
-            gain: run.gain,
-            dither: run.dither,
-            finished,
-            estimate: run.estimate,
-            command,
-        })
+        Ok((command, headroom, finished))
     }
+}
+
+/// The gating's result for one period.
+struct Gate<T> {
+    /// what to set on the drive (a probe that ended clears its side)
+    command: SlopeCommand<T>,
+    /// how long the side being held or probed has been (or not been) the heavier, s
+    held: T,
+    /// the side being held toward a probe, if any
+    holding: Option<Side>,
+    /// the wheel whose probe starts this period
+    started: Option<usize>,
 }
 
 /// The array index of a wheel: 0 left, 1 right.

@@ -4,11 +4,11 @@
 use super::log::LogRow;
 use super::map::TerrainMap;
 use super::replay::surface_name;
-use super::robot::{Robot, RobotParams};
-use super::sensors::{SensorParams, Sensors};
+use super::robot::{Contact, Robot, RobotParams, RobotState};
+use super::sensors::{Measurement, SensorParams, Sensors};
 use crate::drive::params::DriveParams;
 use crate::drive::slope::{ProbeParams, SlopeProbe};
-use crate::drive::{DriveController, DriveInput};
+use crate::drive::{DriveController, DriveInput, DriveOutput};
 use crate::error::{Error, finite, non_negative, positive};
 use crate::real::clamp;
 use crate::terrain::Surface;
@@ -259,21 +259,7 @@ impl Scenario {
                     calibrating = false;
                 }
             }
-            let meas = sensors.read(robot.state(), ts);
-            let v_ref = self.speed * (t / self.ramp_time).min(1.0);
-            let mut input = DriveInput {
-                speed_reference: v_ref,
-                yaw_rate_reference: 0.0,
-                left_current: meas.left_current,
-                right_current: meas.right_current,
-                left_speed: meas.left_speed,
-                right_speed: meas.right_speed,
-                supply_voltage: if self.supply.measured {
-                    self.supply.at(t)
-                } else {
-                    0.0
-                },
-            };
+            let mut input = self.drive_input(&sensors.read(robot.state(), ts), t);
             if let Some(p) = &probe {
                 p.apply(&mut input);
             }
@@ -283,22 +269,7 @@ impl Scenario {
             }
             let (vl, vr) = out.voltages();
             if trace {
-                let counts = sensors.counts();
-                log.push(LogRow {
-                    t_s: t,
-                    speed_reference_m_s: input.speed_reference,
-                    yaw_rate_reference_rad_s: input.yaw_rate_reference,
-                    supply_voltage_v: input.supply_voltage,
-                    left_voltage_v: vl,
-                    right_voltage_v: vr,
-                    left_current_a: input.left_current,
-                    right_current_a: input.right_current,
-                    left_speed_rad_s: input.left_speed,
-                    right_speed_rad_s: input.right_speed,
-                    left_encoder_count: Some(counts[0]),
-                    right_encoder_count: Some(counts[1]),
-                    calibrating,
-                });
+                log.push(log_row(t, &input, (vl, vr), sensors.counts(), calibrating));
             }
             let vs = self.supply.at(t);
             let (vl, vr) = (
@@ -338,36 +309,41 @@ impl Scenario {
                 m.fallback_fraction += 1.0;
             }
             if trace {
-                rows.push(TraceRow {
-                    t_s: t,
-                    x_m: s.x,
-                    y_m: s.y,
-                    heading_rad: s.heading,
-                    left_speed_rad_s: s.left.speed,
-                    right_speed_rad_s: s.right.speed,
-                    left_ref_rad_s: out.left.reference,
-                    right_ref_rad_s: out.right.reference,
-                    left_torque_est_nm: out.left.observer.torque,
-                    right_torque_est_nm: out.right.observer.torque,
-                    left_torque_true_nm: contacts[0].load_torque,
-                    right_torque_true_nm: contacts[1].load_torque,
-                    left_slip: contacts[0].slip,
-                    right_slip: contacts[1].slip,
-                    left_slip_est: out.heading.map_or(0.0, |h| h.slips[0]),
-                    right_slip_est: out.heading.map_or(0.0, |h| h.slips[1]),
-                    heading_est_rad: out.heading.map_or(0.0, |h| h.heading),
-                    left_voltage_v: vl,
-                    right_voltage_v: vr,
-                    torque_output_rad_s: out.torque.output,
-                    left_surface: out.left.terrain.surface,
-                    right_surface: out.right.terrain.surface,
-                    left_ground: contacts[0].ground,
-                    right_ground: contacts[1].ground,
-                });
+                rows.push(trace_row(t, &s, &out, &contacts, (vl, vr)));
             }
             k += 1;
         }
-        let s = robot.state();
+        self.finish(&mut m, robot.state(), k, (err2, err_n));
+        Ok(RunResult {
+            metrics: m,
+            trace: rows,
+            log,
+        })
+    }
+
+    /// The drive's input at time `t` (s) from the sensors' reading: the ramped speed
+    /// reference, straight, and the supply voltage if it is measured.
+    fn drive_input(&self, meas: &Measurement, t: f64) -> DriveInput<f64> {
+        let v_ref = self.speed * (t / self.ramp_time).min(1.0);
+        DriveInput {
+            speed_reference: v_ref,
+            yaw_rate_reference: 0.0,
+            left_current: meas.left_current,
+            right_current: meas.right_current,
+            left_speed: meas.left_speed,
+            right_speed: meas.right_speed,
+            supply_voltage: if self.supply.measured {
+                self.supply.at(t)
+            } else {
+                0.0
+            },
+        }
+    }
+
+    /// The run's last figures into `m`: after `k` periods at the final state `s`, the torque
+    /// errors' sums of squares and their count.
+    fn finish(&self, m: &mut Metrics, s: &RobotState, k: u64, (err2, err_n): ([f64; 2], usize)) {
+        let ts = self.controller.sample_time;
         m.time_s = k as f64 * ts;
         m.final_lateral_m = s.y;
         m.final_heading_rad = s.heading;
@@ -381,11 +357,69 @@ impl Scenario {
                 (err2[1] / err_n as f64).sqrt(),
             ];
         }
-        Ok(RunResult {
-            metrics: m,
-            trace: rows,
-            log,
-        })
+    }
+}
+
+/// One period's log row: what the controller consumed (`input`) and commanded (`vl`, `vr`),
+/// the encoders' counts and whether a calibration runs.
+fn log_row(
+    t: f64,
+    input: &DriveInput<f64>,
+    (vl, vr): (f64, f64),
+    counts: [i64; 2],
+    calibrating: bool,
+) -> LogRow {
+    LogRow {
+        t_s: t,
+        speed_reference_m_s: input.speed_reference,
+        yaw_rate_reference_rad_s: input.yaw_rate_reference,
+        supply_voltage_v: input.supply_voltage,
+        left_voltage_v: vl,
+        right_voltage_v: vr,
+        left_current_a: input.left_current,
+        right_current_a: input.right_current,
+        left_speed_rad_s: input.left_speed,
+        right_speed_rad_s: input.right_speed,
+        left_encoder_count: Some(counts[0]),
+        right_encoder_count: Some(counts[1]),
+        calibrating,
+    }
+}
+
+/// One period's trace row: the plant's state `s` after the period, the drive's output, the
+/// last sub-step's contacts and the voltages the motors received.
+fn trace_row(
+    t: f64,
+    s: &RobotState,
+    out: &DriveOutput<f64>,
+    contacts: &[Contact; 2],
+    (vl, vr): (f64, f64),
+) -> TraceRow {
+    TraceRow {
+        t_s: t,
+        x_m: s.x,
+        y_m: s.y,
+        heading_rad: s.heading,
+        left_speed_rad_s: s.left.speed,
+        right_speed_rad_s: s.right.speed,
+        left_ref_rad_s: out.left.reference,
+        right_ref_rad_s: out.right.reference,
+        left_torque_est_nm: out.left.observer.torque,
+        right_torque_est_nm: out.right.observer.torque,
+        left_torque_true_nm: contacts[0].load_torque,
+        right_torque_true_nm: contacts[1].load_torque,
+        left_slip: contacts[0].slip,
+        right_slip: contacts[1].slip,
+        left_slip_est: out.heading.map_or(0.0, |h| h.slips[0]),
+        right_slip_est: out.heading.map_or(0.0, |h| h.slips[1]),
+        heading_est_rad: out.heading.map_or(0.0, |h| h.heading),
+        left_voltage_v: vl,
+        right_voltage_v: vr,
+        torque_output_rad_s: out.torque.output,
+        left_surface: out.left.terrain.surface,
+        right_surface: out.right.terrain.surface,
+        left_ground: contacts[0].ground,
+        right_ground: contacts[1].ground,
     }
 }
 
