@@ -6,7 +6,7 @@
 //!   sub-step (two geared motors, Burckhardt contacts, planar body);
 //! - `closed_loop_six_wheel_f64/control_period`: the six-wheel skid-steer robot
 //!   (`SkidScenario::<3>::platform`); one control period = `SkidSensors::read`,
-//!   `DriveController::<f64, 3>::step_wheels` and `SkidSteer::step` (six motors, contacts
+//!   `DriveController::<f64, 3>::step` and `SkidSteer::step` (six motors, contacts
 //!   with lateral scrub, planar body);
 //! - `scenario/sand_with_3m`: a whole two-wheel scenario run, 3 m at 0.3 m/s with sand under
 //!   the left wheel (about 11.8 s simulated), no trace;
@@ -36,7 +36,7 @@ use terrain_observer::sim::{
     Ground, Patch, Robot, Scenario, Sensors, SkidScenario, SkidSensors, SkidSteer,
 };
 use terrain_observer::{
-    DriveController, DriveInput, DriveOutput, DriveParams, Real, SkidSteerInput,
+    DriveController, DriveInput, DriveParams, Real, TwoWheelInput, TwoWheelOutput,
 };
 
 const PERIODS: u64 = 1000;
@@ -54,7 +54,7 @@ fn benches(c: &mut Criterion) {
     let mut sensors = Sensors::new(sc.sensors).unwrap();
     let period = |robot: &mut Robot, drive: &mut DriveController<f64>, sensors: &mut Sensors| {
         let m = sensors.read(robot.state(), ts);
-        let input = DriveInput {
+        let input = TwoWheelInput {
             speed_reference: 0.3,
             yaw_rate_reference: 0.0,
             left_current: m.left_current,
@@ -63,8 +63,8 @@ fn benches(c: &mut Criterion) {
             right_speed: m.right_speed,
             supply_voltage: 12.0,
         };
-        if let Ok(out) = drive.step(&input) {
-            let (vl, vr) = out.voltages();
+        if let Ok(out) = drive.step(&input.into()) {
+            let [[vl, vr]] = out.voltages();
             for _ in 0..sc.sub_steps {
                 let _ = robot.step(vl, vr, &map);
             }
@@ -120,14 +120,14 @@ fn six_wheels(c: &mut Criterion, map: &Patch) {
                   drive: &mut DriveController<f64, 3>,
                   sensors: &mut SkidSensors<3>| {
         let m = sensors.read(robot.state(), ts);
-        let input = SkidSteerInput {
+        let input = DriveInput {
             speed_reference: sc.speed,
             yaw_rate_reference: 0.0,
             current: m.current,
             speed: m.speed,
             supply_voltage: vs,
         };
-        if let Ok(out) = drive.step_wheels(&input) {
+        if let Ok(out) = drive.step(&input) {
             let v = out.voltages().map(|a| a.map(|v| v.clamp(-vs, vs)));
             for _ in 0..sc.sub_steps {
                 let _ = robot.step(&v, map);
@@ -164,14 +164,14 @@ type Loop<T> = (DriveController<T>, Option<SlopeProbe<T>>);
 #[inline(always)]
 fn drive_period<T: Real>(
     (d, probe): &mut Loop<T>,
-    input: &DriveInput<T>,
-) -> Option<(DriveOutput<T>, Option<ProbeOutput<T>>)> {
+    input: &TwoWheelInput<T>,
+) -> Option<(TwoWheelOutput<T>, Option<ProbeOutput<T>>)> {
     match probe {
-        None => d.step(input).ok().map(|out| (out, None)),
+        None => d.step(&input.into()).ok().map(|out| (out.into(), None)),
         Some(p) => {
             let mut input = *input;
             p.apply(&mut input);
-            let out = d.step(&input).ok()?;
+            let out = TwoWheelOutput::from(d.step(&input.into()).ok()?);
             let o = p.update(&out, &input).ok();
             if let Some(o) = &o {
                 let _ = o.command.apply_to(d);
@@ -190,7 +190,7 @@ fn record<T: Real>(
     params: DriveParams<T>,
     probe: bool,
     map: &Patch,
-) -> (Loop<T>, Vec<DriveInput<T>>, Vec<(T, T)>) {
+) -> (Loop<T>, Vec<TwoWheelInput<T>>, Vec<(T, T)>) {
     let ts = sc.controller.sample_time;
     let h = ts / f64::from(sc.sub_steps);
     let t = |x: f64| -> T { nalgebra::convert(x) };
@@ -206,7 +206,7 @@ fn record<T: Real>(
             start = drive;
         }
         let m = sensors.read(robot.state(), ts);
-        let input = DriveInput {
+        let input = TwoWheelInput {
             speed_reference: t(0.3),
             yaw_rate_reference: T::zero(),
             left_current: t(m.left_current),
@@ -229,7 +229,7 @@ fn record<T: Real>(
 }
 
 #[inline(never)]
-fn replay<T: Real>(d: &mut Loop<T>, inputs: &[DriveInput<T>]) -> T {
+fn replay<T: Real>(d: &mut Loop<T>, inputs: &[TwoWheelInput<T>]) -> T {
     let mut cs = T::zero();
     for input in inputs {
         if let Some((out, _)) = drive_period(d, input) {
@@ -258,7 +258,7 @@ fn logged<T: Real>(
     mode: &str,
     params: DriveParams<T>,
     probe: bool,
-) -> (Loop<T>, Vec<DriveInput<T>>) {
+) -> (Loop<T>, Vec<TwoWheelInput<T>>) {
     let sc = Scenario::platform();
     let strip = Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.5, 2.5);
     let (start, inputs, voltages) = record(&sc, params, probe, &strip);

@@ -11,7 +11,7 @@
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
-use terrain_observer::{DriveController, DriveInput, DriveParams, Real};
+use terrain_observer::{DriveController, DriveParams, Real, TwoWheelInput};
 
 mod common;
 use common::{BUF, uniform};
@@ -19,14 +19,14 @@ use common::{BUF, uniform};
 /// Measurements near an operating point: a slow sway of the load (one wheel meets more
 /// resistance for part of the 4.1 s window, so the torque controller enters and leaves its
 /// dead band) plus sensor noise (±5 mA, ±0.5 rad/s uniform).
-fn inputs<T: Real>() -> Vec<DriveInput<T>> {
+fn inputs<T: Real>() -> Vec<TwoWheelInput<T>> {
     let c = |x: f64| -> T { nalgebra::convert(x) };
     let n = |seed| uniform(BUF, -1.0, 1.0, seed);
     let (nl, nr, sl, sr) = (n(1), n(2), n(3), n(4));
     (0..BUF)
         .map(|k| {
             let phase = 2.0 * core::f64::consts::PI * k as f64 / BUF as f64;
-            DriveInput {
+            TwoWheelInput {
                 speed_reference: c(0.2),
                 yaw_rate_reference: T::zero(),
                 left_current: c(0.3 + 0.1 * phase.sin().max(0.0) + 0.005 * nl[k]),
@@ -40,11 +40,11 @@ fn inputs<T: Real>() -> Vec<DriveInput<T>> {
 }
 
 #[inline(never)]
-fn library<T: Real>(d: &mut DriveController<T>, inputs: &[DriveInput<T>]) -> T {
+fn library<T: Real>(d: &mut DriveController<T>, inputs: &[TwoWheelInput<T>]) -> T {
     let mut cs = T::zero();
     for input in inputs {
-        if let Ok(out) = d.step(input) {
-            let (vl, vr) = out.voltages();
+        if let Ok(out) = d.step(&input.into()) {
+            let [[vl, vr]] = out.voltages();
             cs += vl + vr;
         }
     }
@@ -112,7 +112,7 @@ struct Raw<T> {
 
 impl<T: Real> Raw<T> {
     fn new(p: &DriveParams<T>) -> Self {
-        let d = DriveController::new(*p).unwrap();
+        let d = DriveController::<T>::new(*p).unwrap();
         let _ = d;
         let ts = p.sample_time;
         let (a, b0, b1) = terrain_observer::LowPass::new(p.observer.cutoff, ts, p.observer.method)
@@ -199,7 +199,7 @@ impl<T: Real> Raw<T> {
     }
 
     #[inline(always)]
-    fn step(&mut self, inp: &DriveInput<T>) -> (T, T) {
+    fn step(&mut self, inp: &TwoWheelInput<T>) -> (T, T) {
         let cur = [inp.left_current, inp.right_current];
         let spd = [inp.left_speed, inp.right_speed];
         let mut tq = [T::zero(); 2];
@@ -312,7 +312,7 @@ fn clamp<T: Real>(x: T, lo: T, hi: T) -> T {
 }
 
 #[inline(never)]
-fn raw<T: Real>(r: &mut Raw<T>, inputs: &[DriveInput<T>]) -> T {
+fn raw<T: Real>(r: &mut Raw<T>, inputs: &[TwoWheelInput<T>]) -> T {
     let mut cs = T::zero();
     for input in inputs {
         let (vl, vr) = r.step(input);
@@ -329,7 +329,7 @@ fn bench_type<T: Real>(c: &mut Criterion, name: &str) {
     // the two agree (same arithmetic) before timing
     let (mut d2, mut r2) = (d, r);
     for inp in &inputs[..64] {
-        let (a, b) = d2.step(inp).unwrap().voltages();
+        let [[a, b]] = d2.step(&inp.into()).unwrap().voltages();
         let (x, y) = r2.step(inp);
         assert!(
             (a - x).abs() <= nalgebra::convert(1e-6) && (b - y).abs() <= nalgebra::convert(1e-6)

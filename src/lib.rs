@@ -47,8 +47,8 @@ pub use drive::params::{DriveParams, ObserverTuning, SpeedTuning};
 pub use drive::side::{SideMemory, SideParams, SideStep};
 pub use drive::slip::{SlipModel, SlipParams, TractionCurve};
 pub use drive::{
-    DriveController, DriveInput, DriveOutput, DriveState, MAX_AXLES, SkidSteerInput,
-    SkidSteerOutput, SkidSteerState, WheelOutput,
+    AxleState, DriveController, DriveInput, DriveOutput, DriveState, MAX_AXLES, TwoWheelInput,
+    TwoWheelOutput, WheelOutput,
 };
 pub use error::Error;
 pub use friction::{Friction, FrictionCurve, SmoothSign, smooth_sign};

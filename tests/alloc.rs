@@ -6,10 +6,10 @@
 use allocation_counter::measure;
 use terrain_observer::{
     BaselineLearner, BaselinePhase, Discretisation, DisturbanceObserver, DisturbanceObserverBank,
-    DriveController, DriveInput, DriveParams, FaultDetector, FaultSample, HeadingHold, LowPass,
-    Motor, MotorParams, ObserverParams, OffsetCalibration, OnePole, Rls, RollingTorqueObserver,
-    Side, SpeedController, TerrainEstimator, TorqueDiffController, TorquePdController,
-    TorquePdParams, WheelPair,
+    DriveController, DriveParams, FaultDetector, FaultSample, HeadingHold, LowPass, Motor,
+    MotorParams, ObserverParams, OffsetCalibration, OnePole, Rls, RollingTorqueObserver, Side,
+    SpeedController, TerrainEstimator, TorqueDiffController, TorquePdController, TorquePdParams,
+    TwoWheelInput, WheelPair,
 };
 
 /// Samples that visit every path: ordinary, large, zero, NaN and infinite.
@@ -118,7 +118,7 @@ fn no_step_of_the_crate_allocates() {
                 voltage: [b, c],
             });
             calibration.step(a * 1e-3);
-            let input = DriveInput {
+            let input = TwoWheelInput {
                 speed_reference: 0.3,
                 yaw_rate_reference: 0.0,
                 left_current: a * 0.01,
@@ -127,8 +127,8 @@ fn no_step_of_the_crate_allocates() {
                 right_speed: a,
                 supply_voltage: b,
             };
-            let _ = drive.step(&input);
-            let _ = robust.step(&input);
+            let _ = drive.step(&input.into());
+            let _ = robust.step(&input.into());
             let _ = baseline.step([a * 1e-3, b * 1e-3], [c, a]);
             let _ = heading.step(a * 1e-3, [b, c], [a * 1e-3, c * 1e-3], b * 1e-2, a > 0.0);
             let _ = rls.step(&[a, b * 1e-2, c * 1e-2], c * 1e-3);
@@ -163,7 +163,7 @@ fn the_slope_probe_and_its_estimator_do_not_allocate_per_period() {
     assert_no_allocation("slope probe", || {
         for k in 0..20_000u32 {
             let (a, b) = (sample(k), sample(k + 3));
-            let mut input = DriveInput {
+            let mut input = TwoWheelInput {
                 speed_reference: 0.3,
                 yaw_rate_reference: 0.0,
                 left_current: if k > 5_000 { 0.6 } else { 0.3 },
@@ -173,8 +173,8 @@ fn the_slope_probe_and_its_estimator_do_not_allocate_per_period() {
                 supply_voltage: b,
             };
             probe.apply(&mut input);
-            if let Ok(out) = drive.step(&input) {
-                if let Ok(o) = probe.update(&out, &input) {
+            if let Ok(out) = drive.step(&input.into()) {
+                if let Ok(o) = probe.update(&out.into(), &input) {
                     let _ = o.command.apply_to(&mut drive);
                     finished += u32::from(o.finished);
                     probing |= o.phase == ProbePhase::Probing;
@@ -225,14 +225,14 @@ fn the_terramechanics_model_does_not_allocate_per_force() {
 
 #[test]
 fn the_six_wheel_drive_does_not_allocate_per_step() {
-    use terrain_observer::SkidSteerInput;
+    use terrain_observer::DriveInput;
     let dp = DriveParams::<f64>::platform_default();
-    let mut drive = DriveController::<f64, 3>::skid_steer(dp).unwrap();
-    let mut robust = DriveController::<f64, 3>::skid_steer(dp.robust()).unwrap();
+    let mut drive = DriveController::<f64, 3>::new(dp).unwrap();
+    let mut robust = DriveController::<f64, 3>::new(dp.robust()).unwrap();
     assert_no_allocation("six-wheel steps", || {
         for k in 0..20_000u32 {
             let (a, b, c) = (sample(k), sample(k + 3), sample(k + 7));
-            let input = SkidSteerInput {
+            let input = DriveInput {
                 speed_reference: 0.3,
                 yaw_rate_reference: 0.0,
                 current: [
@@ -243,14 +243,14 @@ fn the_six_wheel_drive_does_not_allocate_per_step() {
                 speed: [[c, a], [b, c], [a, b]],
                 supply_voltage: b,
             };
-            let _ = drive.step_wheels(&input);
-            let _ = robust.step_wheels(&input);
-            let _ = drive.set_wheel_voltages([[a, b], [b, c], [c, a]]);
+            let _ = drive.step(&input);
+            let _ = robust.step(&input);
+            let _ = drive.set_applied_voltages([[a, b], [b, c], [c, a]]);
         }
     });
     // the samples took the baseline past its learning: both phases ran inside
     assert_eq!(
-        robust.wheel_state().axles[2].baseline.map(|b| b.phase),
+        robust.state().baseline.map(|b| b.phase),
         Some(BaselinePhase::Ready)
     );
 }
@@ -258,7 +258,7 @@ fn the_six_wheel_drive_does_not_allocate_per_step() {
 #[cfg(feature = "sim")]
 #[test]
 fn a_closed_loop_period_of_the_six_wheel_robot_does_not_allocate() {
-    use terrain_observer::SkidSteerInput;
+    use terrain_observer::DriveInput;
     use terrain_observer::sim::{
         Ground, Patch, SensorParams, SkidSensors, SkidSteer, SkidSteerParams, skid_steer_controller,
     };
@@ -269,18 +269,18 @@ fn a_closed_loop_period_of_the_six_wheel_robot_does_not_allocate() {
     for controller in [dp, dp.robust()] {
         let mut robot = SkidSteer::new(params, ts).unwrap();
         let mut sensors = SkidSensors::<3>::new(SensorParams::default()).unwrap();
-        let mut drive = DriveController::<f64, 3>::skid_steer(controller).unwrap();
+        let mut drive = DriveController::<f64, 3>::new(controller).unwrap();
         assert_no_allocation("six-wheel closed loop", || {
             for k in 0..5_000u32 {
                 let m = sensors.read(robot.state(), ts);
-                let input = SkidSteerInput {
+                let input = DriveInput {
                     speed_reference: 0.3 * (f64::from(k) * ts / 0.5).min(1.0),
                     yaw_rate_reference: 0.0,
                     current: m.current,
                     speed: m.speed,
                     supply_voltage: 12.0,
                 };
-                let out = drive.step_wheels(&input).unwrap();
+                let out = drive.step(&input).unwrap();
                 robot.step(&out.voltages(), &map).unwrap();
             }
         });

@@ -4,8 +4,8 @@
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
 use terrain_observer::{
-    DriveController, DriveInput, DriveParams, Side, SpeedController, SpeedParams,
-    TorqueDiffController,
+    DriveController, DriveParams, Side, SpeedController, SpeedParams, TorqueDiffController,
+    TwoWheelInput, TwoWheelOutput,
 };
 
 fn config() -> Config {
@@ -25,9 +25,9 @@ fn sample() -> impl Strategy<Value = f64> {
     ]
 }
 
-fn drive_input() -> impl Strategy<Value = DriveInput<f64>> {
+fn drive_input() -> impl Strategy<Value = TwoWheelInput<f64>> {
     (sample(), sample(), sample(), sample(), sample(), sample()).prop_map(
-        |(v, w, il, ir, sl, sr)| DriveInput {
+        |(v, w, il, ir, sl, sr)| TwoWheelInput {
             speed_reference: v,
             yaw_rate_reference: w,
             left_current: il,
@@ -49,7 +49,7 @@ proptest! {
         d.set_correction(correction);
         for input in inputs {
             let before = d;
-            match d.step(&input) {
+            match d.step(&input.into()).map(TwoWheelOutput::from) {
                 Ok(out) => {
                     for (w, sp) in [(&out.left, p.speed_params(Side::Left)), (&out.right, p.speed_params(Side::Right))] {
                         prop_assert!(w.speed.voltage.is_finite());

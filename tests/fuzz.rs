@@ -10,11 +10,11 @@ use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
 use terrain_observer::{
     BaselineLearner, BaselineParams, Discretisation, DisturbanceObserver, DisturbanceObserverBank,
-    DriveController, DriveInput, DriveParams, Error, ErrorMode, FaultDetector, FaultParams,
-    FaultSample, Friction, HeadingHold, HeadingParams, LowPass, Motor, MotorParams, ObserverParams,
-    OnePole, Real, Rls, RlsParams, RollingTorqueObserver, Side, SpeedController, SpeedParams,
+    DriveController, DriveParams, Error, ErrorMode, FaultDetector, FaultParams, FaultSample,
+    Friction, HeadingHold, HeadingParams, LowPass, Motor, MotorParams, ObserverParams, OnePole,
+    Real, Rls, RlsParams, RollingTorqueObserver, Side, SpeedController, SpeedParams,
     TerrainEstimator, TerrainParams, TorqueDiffController, TorqueDiffParams, TorquePdController,
-    TorquePdParams, Wheel,
+    TorquePdParams, TwoWheelInput, Wheel,
 };
 
 fn config() -> Config {
@@ -410,7 +410,7 @@ fn robust_steps<T: Real>(samples: &[[T; 7]]) -> Result<(), TestCaseError> {
         "state",
     ];
     for &v in samples {
-        let input = DriveInput {
+        let input = TwoWheelInput {
             speed_reference: v[0],
             yaw_rate_reference: v[1],
             left_current: v[2],
@@ -421,9 +421,9 @@ fn robust_steps<T: Real>(samples: &[[T; 7]]) -> Result<(), TestCaseError> {
         };
         for drive in &mut drives {
             let (before, state) = (*drive, drive.state());
-            match drive.step(&input) {
+            match drive.step(&input.into()) {
                 Ok(o) => {
-                    let (vl, vr) = o.voltages();
+                    let [[vl, vr]] = o.voltages();
                     prop_assert!(vl >= v_min && vl <= v_max && vr >= v_min && vr <= v_max);
                     prop_assert!(
                         all_finite(&drive.state()),
@@ -525,7 +525,7 @@ fn a_baseline_learner_refuses_a_residual_difference_that_overflows() {
 #[test]
 fn the_robust_drive_keeps_a_finite_heading_reference_under_a_huge_yaw_rate_reference() {
     let mut d = DriveController::new(DriveParams::<f64>::platform_default().robust()).unwrap();
-    let mut input = DriveInput {
+    let mut input = TwoWheelInput {
         speed_reference: 0.2,
         yaw_rate_reference: 5e306,
         left_current: 0.2,
@@ -536,11 +536,11 @@ fn the_robust_drive_keeps_a_finite_heading_reference_under_a_huge_yaw_rate_refer
     };
     // ψ* grows by Ts·ψ̇* = 5e303 rad a period: past f64::MAX after 36 000 periods
     for _ in 0..40_000 {
-        let _ = d.step(&input);
+        let _ = d.step(&input.into());
         assert!(all_finite(&d.state()), "{:?}", d.state().heading);
     }
     input.yaw_rate_reference = 0.0;
-    let out = d.step(&input).unwrap();
+    let out = d.step(&input.into()).unwrap();
     assert!(out.heading.unwrap().yaw_rate.abs() < 1.0);
 }
 
@@ -614,7 +614,7 @@ proptest! {
 
 // The drives on several axles (four and six wheels) and the six-wheel plant.
 
-use terrain_observer::SkidSteerInput;
+use terrain_observer::DriveInput;
 
 /// The largest drive fuzzed: 3 + 4·3 values a period.
 const WHEEL_VALUES: usize = 15;
@@ -622,8 +622,8 @@ const WHEEL_VALUES: usize = 15;
 /// The input of one period of a drive on `N` axles from `[speed_reference,
 /// yaw_rate_reference, supply_voltage, current[0][0], current[0][1], current[1][0], …,
 /// speed[0][0], …]` (3 + 4N values used).
-fn wheel_input<T: Real, const N: usize>(v: &[T; WHEEL_VALUES]) -> SkidSteerInput<T, N> {
-    SkidSteerInput {
+fn wheel_input<T: Real, const N: usize>(v: &[T; WHEEL_VALUES]) -> DriveInput<T, N> {
+    DriveInput {
         speed_reference: v[0],
         yaw_rate_reference: v[1],
         supply_voltage: v[2],
@@ -635,7 +635,7 @@ fn wheel_input<T: Real, const N: usize>(v: &[T; WHEEL_VALUES]) -> SkidSteerInput
 /// The input a refusal of `input` must name: the first non-finite current (axle by axle,
 /// left before right), then speed, as `left_current_k`, `right_speed_k`, …; then the
 /// references and the supply; `None` if every input is finite.
-fn first_non_finite<T: Real, const N: usize>(input: &SkidSteerInput<T, N>) -> Option<String> {
+fn first_non_finite<T: Real, const N: usize>(input: &DriveInput<T, N>) -> Option<String> {
     let sides = ["left", "right"];
     for (quantity, values) in [("current", &input.current), ("speed", &input.speed)] {
         for (k, axle) in values.iter().enumerate() {
@@ -672,9 +672,9 @@ fn wheel_steps<T: Real, const N: usize>(
         ..dp.baseline_default()
     };
     let mut drives = [
-        DriveController::<T, N>::skid_steer(dp).unwrap(),
-        DriveController::<T, N>::skid_steer(dp.robust()).unwrap(),
-        DriveController::<T, N>::skid_steer(DriveParams {
+        DriveController::<T, N>::new(dp).unwrap(),
+        DriveController::<T, N>::new(dp.robust()).unwrap(),
+        DriveController::<T, N>::new(DriveParams {
             baseline: Some(ready),
             ..dp.robust()
         })
@@ -688,9 +688,9 @@ fn wheel_steps<T: Real, const N: usize>(
             if *applied {
                 let voltages: [[T; 2]; N] = core::array::from_fn(|k| [v[3 + 2 * k], v[4 + 2 * k]]);
                 let before = *drive;
-                match drive.set_wheel_voltages(voltages) {
+                match drive.set_applied_voltages(voltages) {
                     Ok(()) => {
-                        for (axle, given) in drive.wheel_state().axles.iter().zip(&voltages) {
+                        for (axle, given) in drive.state().axles.iter().zip(&voltages) {
                             prop_assert_eq!(axle.last_voltage, *given);
                         }
                     }
@@ -705,8 +705,8 @@ fn wheel_steps<T: Real, const N: usize>(
                     }
                 }
             }
-            let (before, state) = (*drive, drive.wheel_state());
-            match drive.step_wheels(&input) {
+            let (before, state) = (*drive, drive.state());
+            match drive.step(&input) {
                 Ok(o) => {
                     accepted += 1;
                     prop_assert!(expected.is_none(), "{:?} accepted", input);
@@ -718,17 +718,17 @@ fn wheel_steps<T: Real, const N: usize>(
                     prop_assert!(o.torque.output.is_finite());
                     prop_assert!(all_finite(&o), "{:?} -> {:?}", input, o);
                     prop_assert!(
-                        all_finite(&drive.wheel_state()),
+                        all_finite(&drive.state()),
                         "{:?} -> {:?}",
                         input,
-                        drive.wheel_state()
+                        drive.state()
                     );
                 }
                 Err(e) => {
                     refused += 1;
                     let name = name_of(e);
                     prop_assert_eq!(name, expected.as_deref().unwrap_or("state"), "{:?}", input);
-                    prop_assert_eq!(drive.wheel_state(), state);
+                    prop_assert_eq!(drive.state(), state);
                     prop_assert_eq!(*drive, before);
                 }
             }
@@ -828,11 +828,11 @@ proptest! {
 // The slope probe of the robust drive.
 
 use terrain_observer::drive::slope::{DitherParams, ProbeParams, SlopeCommand, SlopeProbe};
-use terrain_observer::{DriveOutput, TorqueDiffOutput, WheelOutput};
+use terrain_observer::{TorqueDiffOutput, TwoWheelOutput, WheelOutput};
 
 /// A drive's output from `[left torque, right torque, left voltage, right voltage]`, the
 /// heavier side the larger torque's (active unless they are equal or not comparable).
-fn probe_output<T: Real>(v: &[T; 7]) -> DriveOutput<T> {
+fn probe_output<T: Real>(v: &[T; 7]) -> TwoWheelOutput<T> {
     let wheel = |t: T, u: T| {
         let mut w = WheelOutput::<T>::default();
         w.observer.torque = t;
@@ -846,7 +846,7 @@ fn probe_output<T: Real>(v: &[T; 7]) -> DriveOutput<T> {
     } else {
         None
     };
-    DriveOutput {
+    TwoWheelOutput {
         left: wheel(v[0], v[2]),
         right: wheel(v[1], v[3]),
         torque: TorqueDiffOutput {
@@ -901,7 +901,7 @@ fn probe_steps<T: Real>(samples: &[[T; 7]]) -> Result<(), TestCaseError> {
         "right_torque",
     ];
     for v in samples {
-        let input = DriveInput {
+        let input = TwoWheelInput {
             speed_reference: nalgebra::convert(0.3),
             yaw_rate_reference: T::zero(),
             left_current: v[0],
@@ -920,8 +920,8 @@ fn probe_steps<T: Real>(samples: &[[T; 7]]) -> Result<(), TestCaseError> {
         }
         let mut input = input;
         probe.apply(&mut input);
-        if let Ok(out) = drive.step(&input) {
-            let o = probe.update(&out, &input);
+        if let Ok(out) = drive.step(&input.into()) {
+            let o = probe.update(&out.into(), &input);
             prop_assert!(o.is_ok(), "{:?} -> {:?}", input, o);
             let o = o.unwrap();
             prop_assert!(sound(&o), "{:?}", o);

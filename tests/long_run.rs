@@ -6,8 +6,8 @@
 //! `cargo test --release --test long_run -- --ignored`. `LONG_RUN_STEPS` overrides both.
 
 use terrain_observer::{
-    Discretisation, DisturbanceObserver, DriveController, DriveInput, DriveParams, MotorParams,
-    ObserverParams, RollingTorqueObserver,
+    Discretisation, DisturbanceObserver, DriveController, DriveParams, MotorParams, ObserverParams,
+    RollingTorqueObserver, TwoWheelInput, TwoWheelOutput,
 };
 
 fn steps(default: u64) -> u64 {
@@ -102,7 +102,7 @@ fn drive(n: u64, robust: bool) {
     for _ in 0..n {
         wl = (wl + rng.next()).clamp(-80.0, 80.0);
         wr = (wr + rng.next()).clamp(-80.0, 80.0);
-        let input = DriveInput {
+        let input = TwoWheelInput {
             speed_reference: 0.3,
             yaw_rate_reference: 0.0,
             left_current: rng.next(),
@@ -111,7 +111,7 @@ fn drive(n: u64, robust: bool) {
             right_speed: wr,
             supply_voltage: 12.0,
         };
-        let input32 = DriveInput {
+        let input32 = TwoWheelInput {
             speed_reference: 0.3_f32,
             yaw_rate_reference: 0.0,
             left_current: input.left_current as f32,
@@ -120,8 +120,8 @@ fn drive(n: u64, robust: bool) {
             right_speed: wr as f32,
             supply_voltage: 12.0,
         };
-        let a = d64.step(&input).unwrap();
-        let b = d32.step(&input32).unwrap();
+        let a = d64.step(&input.into()).map(TwoWheelOutput::from).unwrap();
+        let b = d32.step(&input32.into()).map(TwoWheelOutput::from).unwrap();
         for (w, x) in [(&a.left, &b.left), (&a.right, &b.right)] {
             assert!(w.speed.voltage.abs() <= 12.0 && x.speed.voltage.abs() <= 12.0);
             assert!(w.speed.integral.abs() <= 12.0 && x.speed.integral.abs() <= 12.0);
@@ -210,7 +210,7 @@ fn the_robust_drive_controller_stays_bounded_over_a_billion_steps() {
 ///   0.05 N·m (8.8e-3 seen). The figures seen are the same over 2·10^5 and 2·10^6 periods.
 #[cfg(feature = "sim")]
 fn four_wheels_on_cement(n: u64) {
-    use terrain_observer::SkidSteerInput;
+    use terrain_observer::DriveInput;
     use terrain_observer::sim::{
         Ground, SensorParams, SkidSensors, SkidSteer, SkidSteerParams, Uniform,
         skid_steer_controller,
@@ -221,7 +221,7 @@ fn four_wheels_on_cement(n: u64) {
     let ts = dp.sample_time;
     let mut robot = SkidSteer::new(params, ts).unwrap();
     let mut sensors = SkidSensors::<2>::new(SensorParams::default()).unwrap();
-    let mut drive = DriveController::<f64, 2>::skid_steer(dp).unwrap();
+    let mut drive = DriveController::<f64, 2>::new(dp).unwrap();
     // |y| over its bound 2 mm + 3.5e-4·x
     let (mut worst_y, mut worst_y_share, mut worst_heading) = (0.0_f64, 0.0_f64, 0.0_f64);
     let (mut worst_torque, mut worst_integral) = (0.0_f64, 0.0_f64);
@@ -230,14 +230,14 @@ fn four_wheels_on_cement(n: u64) {
     for k in 0..n {
         let t = k as f64 * ts;
         let m = sensors.read(robot.state(), ts);
-        let input = SkidSteerInput {
+        let input = DriveInput {
             speed_reference: 0.3 * (t / 0.5).min(1.0),
             yaw_rate_reference: 0.0,
             current: m.current,
             speed: m.speed,
             supply_voltage: 12.0,
         };
-        let out = drive.step_wheels(&input).unwrap();
+        let out = drive.step(&input).unwrap();
         robot.step(&out.voltages(), &map).unwrap();
         let s = robot.state();
         assert!(all_finite(s), "{k}: {s:?}");
@@ -264,11 +264,7 @@ fn four_wheels_on_cement(n: u64) {
         s.x,
         s.y
     );
-    assert!(
-        all_finite(&drive.wheel_state()),
-        "{:?}",
-        drive.wheel_state()
-    );
+    assert!(all_finite(&drive.state()), "{:?}", drive.state());
     assert!(worst_y_share < 1.0, "{worst_y_share}");
     assert!(worst_heading < 0.02, "{worst_heading}");
     assert!(worst_torque < 0.05, "{worst_torque}");

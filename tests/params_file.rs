@@ -50,7 +50,7 @@ fn a_file_with_a_bad_value_loads_but_does_not_validate() {
     json["motors"][1]["inductance"] = (-1e-3).into();
     let p: DriveParams<f64> = serde_json::from_value(json).unwrap();
     assert_eq!(p.validate(), Err(Error::NonPositive { name: "inductance" }));
-    assert!(DriveController::new(p).is_err());
+    assert!(DriveController::<f64>::new(p).is_err());
 }
 
 #[test]

@@ -14,7 +14,9 @@ mod monte_carlo;
 use approx::{assert_abs_diff_eq, assert_relative_eq};
 use monte_carlo::{Mode, case, with_mode};
 use terrain_observer::sim::{Ground, Metrics, Scenario, Uniform};
-use terrain_observer::{BaselinePhase, DriveController, DriveInput, DriveParams, Error};
+use terrain_observer::{
+    BaselinePhase, DriveController, DriveParams, Error, TwoWheelInput, TwoWheelOutput,
+};
 
 /// The platform's scenario with the robust mode on.
 fn robust(sc: Scenario) -> Scenario {
@@ -195,8 +197,8 @@ fn on_a_seeded_sample_the_cautious_curve_leaves_fewer_stiff_sands_worse_than_non
 
 /// A synthetic sample: constant currents (the left wheel 0.6 A, the right 0.2 A: about
 /// 48 mN·m more torque on the left) at the motor speed `w` on both wheels.
-fn sample(w: f64) -> DriveInput<f64> {
-    DriveInput {
+fn sample(w: f64) -> TwoWheelInput<f64> {
+    TwoWheelInput {
         speed_reference: 0.2,
         yaw_rate_reference: 0.0,
         left_current: 0.6,
@@ -208,8 +210,8 @@ fn sample(w: f64) -> DriveInput<f64> {
 }
 
 /// Every input in turn NaN, +∞ and −∞: refused by name, and nothing changes.
-fn assert_bad_samples_change_nothing(drive: &mut DriveController<f64>, good: DriveInput<f64>) {
-    type Field = fn(&mut DriveInput<f64>) -> &mut f64;
+fn assert_bad_samples_change_nothing(drive: &mut DriveController<f64>, good: TwoWheelInput<f64>) {
+    type Field = fn(&mut TwoWheelInput<f64>) -> &mut f64;
     let fields: [(&str, Field); 7] = [
         ("left_current", |i| &mut i.left_current),
         ("right_current", |i| &mut i.right_current),
@@ -226,7 +228,7 @@ fn assert_bad_samples_change_nothing(drive: &mut DriveController<f64>, good: Dri
             let mut bad = good;
             *field(&mut bad) = x;
             assert_eq!(
-                drive.step(&bad),
+                drive.step(&bad.into()),
                 Err(Error::NonFinite { name }),
                 "{name} = {x}"
             );
@@ -250,7 +252,7 @@ fn the_correction_is_withheld_while_the_baseline_learns_and_bad_samples_change_n
 
     // at rest (below min_speed = 5 rad/s) the robot is not driving: nothing is learned
     for _ in 0..300 {
-        let out = drive.step(&sample(0.0)).unwrap();
+        let out = drive.step(&sample(0.0).into()).unwrap();
         assert_eq!(out.baseline.unwrap().phase, BaselinePhase::Learning);
         assert!(!out.correction_enabled);
     }
@@ -261,7 +263,10 @@ fn the_correction_is_withheld_while_the_baseline_learns_and_bad_samples_change_n
     let samples = (learning_time / p.sample_time).round() as usize;
     let mut asked = 0;
     for k in 0..samples - 1 {
-        let out = drive.step(&sample(40.0)).unwrap();
+        let out = drive
+            .step(&sample(40.0).into())
+            .map(TwoWheelOutput::from)
+            .unwrap();
         let b = out.baseline.unwrap();
         assert_eq!(b.phase, BaselinePhase::Learning, "driving sample {k}");
         assert!(!out.correction_enabled, "driving sample {k}");
@@ -284,7 +289,7 @@ fn the_correction_is_withheld_while_the_baseline_learns_and_bad_samples_change_n
     assert!(asked > samples / 2, "{asked}");
 
     // the 1000th sample of driving (1 s) ends the learning; the correction may act
-    let out = drive.step(&sample(40.0)).unwrap();
+    let out = drive.step(&sample(40.0).into()).unwrap();
     assert_eq!(out.baseline.unwrap().phase, BaselinePhase::Ready);
     assert!(out.correction_enabled);
     assert_eq!(
@@ -292,7 +297,7 @@ fn the_correction_is_withheld_while_the_baseline_learns_and_bad_samples_change_n
         samples
     );
     for _ in 0..100 {
-        let out = drive.step(&sample(40.0)).unwrap();
+        let out = drive.step(&sample(40.0).into()).unwrap();
         assert_eq!(out.baseline.unwrap().phase, BaselinePhase::Ready);
         assert!(out.correction_enabled);
     }

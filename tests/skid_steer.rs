@@ -4,7 +4,7 @@
 #![cfg(feature = "sim")]
 
 use terrain_observer::sim::{Ground, Patch, Patches, Region, SkidScenario, TerrainMap, Uniform};
-use terrain_observer::{DriveController, DriveInput, DriveParams, SkidSteerInput};
+use terrain_observer::{DriveController, DriveInput, DriveParams, TwoWheelInput, TwoWheelOutput};
 
 /// max|y| and arrival of the robot with `N` axles over `map`: without the algorithm, with the
 /// paper's law, and in the robust mode.
@@ -109,8 +109,8 @@ fn a_diagonal_band_under_both_sides_is_the_case_the_robust_mode_makes_worse() {
 
 /// A two-wheel sample at `t` s: a 0.5 s ramp to 0.3 m/s, the left current swaying, the
 /// right speed wobbling.
-fn ramp_input(t: f64) -> DriveInput<f64> {
-    DriveInput {
+fn ramp_input(t: f64) -> TwoWheelInput<f64> {
+    TwoWheelInput {
         speed_reference: 0.3 * (t / 0.5).min(1.0),
         yaw_rate_reference: 0.0,
         left_current: 0.2 + 0.1 * (t * 3.0).sin(),
@@ -130,7 +130,10 @@ fn the_two_wheel_drive_does_not_use_the_side_memory() {
     for k in 0..3000 {
         let t = f64::from(k) * 1e-3;
         let input = ramp_input(t);
-        assert_eq!(with.step(&input).unwrap(), without.step(&input).unwrap());
+        assert_eq!(
+            with.step(&input.into()).unwrap(),
+            without.step(&input.into()).unwrap()
+        );
     }
 }
 
@@ -138,12 +141,12 @@ fn the_two_wheel_drive_does_not_use_the_side_memory() {
 fn the_one_axle_drive_through_step_wheels_is_the_two_wheel_drive() {
     let p = DriveParams::<f64>::platform_default().robust();
     let mut a = DriveController::new(p).unwrap();
-    let mut b = DriveController::<f64, 1>::skid_steer(p).unwrap();
+    let mut b = DriveController::<f64, 1>::new(p).unwrap();
     for k in 0..3000 {
         let t = f64::from(k) * 1e-3;
         let input = ramp_input(t);
-        let x = a.step(&input).unwrap();
-        let y = b.step_wheels(&SkidSteerInput::from(&input)).unwrap();
+        let x = a.step(&input.into()).map(TwoWheelOutput::from).unwrap();
+        let y = b.step(&DriveInput::from(&input)).unwrap();
         assert_eq!(x.left, y.wheels[0][0]);
         assert_eq!(x.right, y.wheels[0][1]);
         assert_eq!(

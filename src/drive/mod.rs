@@ -18,11 +18,11 @@
 //! `DriveController<T, 2>` a four-wheel and `DriveController<T, 3>` a six-wheel skid-steer
 //! robot, all one code. The comparison acts between the sides (the mean of each side's
 //! reaction torques), where the heading is made; each wheel's own reaction torque against
-//! its side's mean is reported as its standout ([`SkidSteerOutput::standout`]). The wheels of
+//! its side's mean is reported as its standout ([`DriveOutput::standout`]). The wheels of
 //! a rigid side slip alike, so on a side partly on loose ground the loose ground's weaker
 //! traction curve gives its wheel less thrust at that slip than the firm wheels get: the
 //! wheel on sand stands out *below* its side's mean
-//! ([`SkidSteerOutput::weakest_wheel`] names it). Every wheel of a side follows its side's reference: for a
+//! ([`DriveOutput::weakest_wheel`] names it). Every wheel of a side follows its side's reference: for a
 //! side whose wheels share one motor (chained), use that motor as the wheel of an N = 1 drive.
 //! The fault detection runs per axle (each motor's electrical equation against its encoder),
 //! and any wheel's fault withholds the correction.
@@ -113,14 +113,27 @@ use core::array::from_fn;
 /// ```
 /// use terrain_observer::{DriveController, DriveParams, Error, MAX_AXLES};
 /// assert_eq!(MAX_AXLES, 4);
-/// let five = DriveController::<f64, 5>::skid_steer(DriveParams::platform_default());
+/// let five = DriveController::<f64, 5>::new(DriveParams::platform_default());
 /// assert!(matches!(five, Err(Error::OutOfRange { name: "axles", .. })));
 /// ```
 pub const MAX_AXLES: usize = 4;
 
-/// One control period's measurements and path reference (two wheels).
+/// A two-wheel drive's period in named fields, for a caller that reads its sensors by
+/// side; it converts into the drive's [`DriveInput<T, 1>`](DriveInput).
+///
+/// ```text
+/// current = [[left_current, right_current]],  speed = [[left_speed, right_speed]]
+/// ```
+///
+/// ```
+/// use terrain_observer::{DriveInput, TwoWheelInput};
+/// let two = TwoWheelInput { left_current: 0.3, right_speed: 40.0, ..Default::default() };
+/// let input = DriveInput::from(&two);
+/// assert_eq!(input.current, [[0.3, 0.0]]);
+/// assert_eq!(input.speed, [[0.0, 40.0]]);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct DriveInput<T> {
+pub struct TwoWheelInput<T> {
     /// Forward speed reference v*, m/s.
     pub speed_reference: T,
     /// Yaw-rate reference ψ̇*, rad/s (0 for a straight line).
@@ -145,7 +158,7 @@ pub struct DriveInput<T> {
 /// current[k][s], speed[k][s]: axle k (0 = front), side s (0 = left, 1 = right); A, motor rad/s
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SkidSteerInput<T, const N: usize> {
+pub struct DriveInput<T, const N: usize = 1> {
     /// Forward speed reference v*, m/s.
     pub speed_reference: T,
     /// Yaw-rate reference ψ̇*, rad/s (0 for a straight line).
@@ -154,11 +167,11 @@ pub struct SkidSteerInput<T, const N: usize> {
     pub current: [[T; 2]; N],
     /// The motor speeds (encoders), rad/s, `[axle][side]`.
     pub speed: [[T; 2]; N],
-    /// The measured supply voltage, V, or 0 if unknown (see the field of [`DriveInput`]).
+    /// The measured supply voltage, V, or 0 if unknown (see the field of [`TwoWheelInput`]).
     pub supply_voltage: T,
 }
 
-impl<T: Real, const N: usize> Default for SkidSteerInput<T, N> {
+impl<T: Real, const N: usize> Default for DriveInput<T, N> {
     fn default() -> Self {
         Self {
             speed_reference: T::zero(),
@@ -170,9 +183,16 @@ impl<T: Real, const N: usize> Default for SkidSteerInput<T, N> {
     }
 }
 
-impl<T: Copy> From<&DriveInput<T>> for SkidSteerInput<T, 1> {
+impl<T: Copy> From<TwoWheelInput<T>> for DriveInput<T, 1> {
     #[inline(always)]
-    fn from(input: &DriveInput<T>) -> Self {
+    fn from(input: TwoWheelInput<T>) -> Self {
+        Self::from(&input)
+    }
+}
+
+impl<T: Copy> From<&TwoWheelInput<T>> for DriveInput<T, 1> {
+    #[inline(always)]
+    fn from(input: &TwoWheelInput<T>) -> Self {
         Self {
             speed_reference: input.speed_reference,
             yaw_rate_reference: input.yaw_rate_reference,
@@ -183,8 +203,7 @@ impl<T: Copy> From<&DriveInput<T>> for SkidSteerInput<T, 1> {
     }
 }
 
-/// A period's inputs as a step reads them: the two-wheel [`DriveInput`] (N = 1) or a
-/// [`SkidSteerInput`], read in place.
+/// A period's inputs as a step reads them.
 trait PeriodInput<T, const N: usize> {
     /// The currents, A, `[axle][side]`.
     fn currents(&self) -> [[T; 2]; N];
@@ -196,26 +215,7 @@ trait PeriodInput<T, const N: usize> {
     fn supply_voltage(&self) -> T;
 }
 
-impl<T: Copy> PeriodInput<T, 1> for DriveInput<T> {
-    #[inline(always)]
-    fn currents(&self) -> [[T; 2]; 1] {
-        [[self.left_current, self.right_current]]
-    }
-    #[inline(always)]
-    fn speeds(&self) -> [[T; 2]; 1] {
-        [[self.left_speed, self.right_speed]]
-    }
-    #[inline(always)]
-    fn references(&self) -> (T, T) {
-        (self.speed_reference, self.yaw_rate_reference)
-    }
-    #[inline(always)]
-    fn supply_voltage(&self) -> T {
-        self.supply_voltage
-    }
-}
-
-impl<T: Copy, const N: usize> PeriodInput<T, N> for SkidSteerInput<T, N> {
+impl<T: Copy, const N: usize> PeriodInput<T, N> for DriveInput<T, N> {
     #[inline(always)]
     fn currents(&self) -> [[T; 2]; N] {
         self.current
@@ -234,7 +234,7 @@ impl<T: Copy, const N: usize> PeriodInput<T, N> for SkidSteerInput<T, N> {
     }
 }
 
-/// One wheel's signals in a [`DriveOutput`].
+/// One wheel's signals in a [`TwoWheelOutput`].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct WheelOutput<T> {
     /// The path's reference for this wheel ω*, motor rad/s (in the robust mode with the
@@ -250,9 +250,20 @@ pub struct WheelOutput<T> {
     pub speed: SpeedOutput<T>,
 }
 
-/// Everything one [`DriveController::step`] computed, for control and logging.
+/// A two-wheel drive's period in named fields, converted from the drive's
+/// [`DriveOutput<T, 1>`](DriveOutput) (`left` = `wheels[0][0]`, `right` = `wheels[0][1]`).
+///
+/// ```
+/// use terrain_observer::{DriveController, DriveInput, DriveParams, TwoWheelOutput};
+/// let mut drive = DriveController::new(DriveParams::<f64>::platform_default())?;
+/// let out = drive.step(&DriveInput { speed_reference: 0.2, ..Default::default() })?;
+/// let two = TwoWheelOutput::from(out);
+/// assert_eq!(two.left.reference, 40.0);
+/// assert_eq!(two.voltages().0, out.wheels[0][0].speed.voltage);
+/// # Ok::<(), terrain_observer::Error>(())
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DriveOutput<T> {
+pub struct TwoWheelOutput<T> {
     /// The left wheel.
     pub left: WheelOutput<T>,
     /// The right wheel.
@@ -270,7 +281,7 @@ pub struct DriveOutput<T> {
     pub heading: Option<HeadingOutput<T>>,
 }
 
-impl<T> DriveOutput<T> {
+impl<T> TwoWheelOutput<T> {
     /// The voltages to apply, (left, right), V.
     pub fn voltages(&self) -> (T, T)
     where
@@ -288,9 +299,9 @@ impl<T> DriveOutput<T> {
     }
 }
 
-impl<T> From<SkidSteerOutput<T, 1>> for DriveOutput<T> {
+impl<T> From<DriveOutput<T, 1>> for TwoWheelOutput<T> {
     #[inline(always)]
-    fn from(out: SkidSteerOutput<T, 1>) -> Self {
+    fn from(out: DriveOutput<T, 1>) -> Self {
         let [[left, right]] = out.wheels;
         let [faults] = out.faults;
         Self {
@@ -305,13 +316,13 @@ impl<T> From<SkidSteerOutput<T, 1>> for DriveOutput<T> {
     }
 }
 
-/// Everything one [`DriveController::step_wheels`] computed.
+/// Everything one [`DriveController::step`] computed, for control and logging.
 ///
 /// ```text
 /// side_torque[s] = (1/N) Σ_k T̂_k,s        standout[k][s] = T̂_k,s − side_torque[s]   (N·m)
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SkidSteerOutput<T, const N: usize> {
+pub struct DriveOutput<T, const N: usize = 1> {
     /// Every wheel's signals, `[axle][side]`.
     pub wheels: [[WheelOutput<T>; 2]; N],
     /// Each side's mean reaction torque (left, right), N·m: what the sides' comparison uses.
@@ -333,13 +344,13 @@ pub struct SkidSteerOutput<T, const N: usize> {
     pub side: Option<SideStep<T, N>>,
 }
 
-impl<T: Copy, const N: usize> SkidSteerOutput<T, N> {
+impl<T: Copy, const N: usize> DriveOutput<T, N> {
     /// The voltages to apply, V, `[axle][side]`.
     ///
     /// ```
-    /// use terrain_observer::{DriveController, DriveParams, SkidSteerInput};
-    /// let mut drive = DriveController::<f64, 2>::skid_steer(DriveParams::platform_default())?;
-    /// let out = drive.step_wheels(&SkidSteerInput { speed_reference: 0.2, ..Default::default() })?;
+    /// use terrain_observer::{DriveController, DriveParams, DriveInput};
+    /// let mut drive = DriveController::<f64, 2>::new(DriveParams::platform_default())?;
+    /// let out = drive.step(&DriveInput { speed_reference: 0.2, ..Default::default() })?;
     /// // at rest, 40 rad/s short: Kp·e + Ki·Ts·e = (0.1 + 3e-3)·40 V on every wheel
     /// approx::assert_relative_eq!(out.voltages()[1][0], out.wheels[1][0].speed.voltage);
     /// assert_eq!(out.voltages()[0], out.voltages()[1]);
@@ -355,12 +366,12 @@ impl<T: Copy, const N: usize> SkidSteerOutput<T, N> {
     /// ground (see the [module docs](self)).
     ///
     /// ```
-    /// use terrain_observer::{DriveController, DriveParams, Side, SkidSteerInput};
-    /// let mut drive = DriveController::<f64, 2>::skid_steer(DriveParams::platform_default())?;
-    /// let mut input = SkidSteerInput { speed_reference: 0.2, ..Default::default() };
+    /// use terrain_observer::{DriveController, DriveParams, Side, DriveInput};
+    /// let mut drive = DriveController::<f64, 2>::new(DriveParams::platform_default())?;
+    /// let mut input = DriveInput { speed_reference: 0.2, ..Default::default() };
     /// input.current = [[0.1, 0.3], [0.3, 0.3]]; // the front-left draws 0.2 A less
-    /// let mut out = drive.step_wheels(&input)?;
-    /// for _ in 0..2000 { out = drive.step_wheels(&input)?; }
+    /// let mut out = drive.step(&input)?;
+    /// for _ in 0..2000 { out = drive.step(&input)?; }
     /// let (axle, side, x) = out.weakest_wheel(1e-3).unwrap();
     /// assert_eq!((axle, side), (0, Side::Left));
     /// // half of the 0.2 A · Kt difference below the left side's mean
@@ -386,25 +397,34 @@ impl<T: Copy, const N: usize> SkidSteerOutput<T, N> {
     }
 }
 
-/// The running state of a two-wheel [`DriveController`], (left, right) where there are two.
+/// The running state of one axle of a [`DriveController`]: its wheels' parts, (left, right).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-pub struct DriveState<T> {
+pub struct AxleState<T> {
     /// The observers' Q-filters.
     pub observers: [LowPassState<T>; 2],
     /// The terrain estimators.
     pub terrain: [TerrainState; 2],
     /// The speed loops.
     pub speed: [SpeedState<T>; 2],
-    /// The torque-difference controller.
-    pub torque: TorqueDiffState<T>,
-    /// The fault detector.
+    /// The axle's fault detector.
     pub faults: FaultState<T>,
-    /// The torque-difference calibration.
-    pub calibration: CalibrationState<T>,
     /// The voltages of the last period, V: those commanded, or those given to
     /// [`DriveController::set_applied_voltages`] since.
     pub last_voltage: [T; 2],
+}
+
+/// The running state of a [`DriveController`] with `N` axles: every axle's wheels, and the
+/// parts between the sides.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DriveState<T, const N: usize = 1> {
+    /// Per axle (0 = front): its observers, terrain estimators, speed loops, fault detector
+    /// and last voltages.
+    pub axles: [AxleState<T>; N],
+    /// The torque-difference controller.
+    pub torque: TorqueDiffState<T>,
+    /// The torque-difference calibration.
+    pub calibration: CalibrationState<T>,
     /// Whether the correction is switched on.
     pub correction: bool,
     /// The baseline identification (robust mode).
@@ -413,20 +433,15 @@ pub struct DriveState<T> {
     pub heading: Option<HeadingState<T>>,
 }
 
-/// The running state of a [`DriveController`] with `N` axles: one [`DriveState`] per axle,
-/// with that axle's wheels and the sides' parts (the same in every axle).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SkidSteerState<T, const N: usize> {
-    /// Per axle: its observers, terrain estimators, speed loops, fault detector and last
-    /// voltages (each axle's `torque`, `calibration`, `correction`, `baseline` and `heading`
-    /// are those of the drive, repeated).
-    pub axles: [DriveState<T>; N],
-}
-
-impl<T: Real, const N: usize> Default for SkidSteerState<T, N> {
+impl<T: Real, const N: usize> Default for DriveState<T, N> {
     fn default() -> Self {
         Self {
-            axles: [DriveState::default(); N],
+            axles: [AxleState::default(); N],
+            torque: TorqueDiffState::default(),
+            calibration: CalibrationState::default(),
+            correction: false,
+            baseline: None,
+            heading: None,
         }
     }
 }
@@ -435,24 +450,26 @@ impl<T: Real, const N: usize> Default for SkidSteerState<T, N> {
 ///
 /// ```
 /// use terrain_observer::{DriveController, DriveInput, DriveParams};
-/// let mut drive = DriveController::new(DriveParams::<f64>::platform_default())?;
+/// // two wheels: N = 1, the default
+/// let mut drive = DriveController::<f64>::new(DriveParams::platform_default())?;
 /// // starting from rest: no torque difference yet
 /// let input = DriveInput { speed_reference: 0.2, ..Default::default() };
 /// let out = drive.step(&input)?;
 /// // the reference n·v/r = 10 · 0.2 / 0.05 = 40 rad/s passes unchanged
-/// assert_eq!(out.left.reference, 40.0);
-/// assert_eq!(out.right.reference, 40.0);
-/// assert!(out.left.speed.voltage > 0.0);
+/// let [[left, right]] = out.wheels;
+/// assert_eq!(left.reference, 40.0);
+/// assert_eq!(right.reference, 40.0);
+/// assert!(left.speed.voltage > 0.0);
 /// # Ok::<(), terrain_observer::Error>(())
 /// ```
 ///
 /// A six-wheel robot, each wheel on its side's datasheet motor:
 ///
 /// ```
-/// use terrain_observer::{DriveController, DriveParams, SkidSteerInput};
-/// let mut drive = DriveController::<f64, 3>::skid_steer(DriveParams::platform_default())?;
-/// let input = SkidSteerInput { speed_reference: 0.2, ..Default::default() };
-/// let out = drive.step_wheels(&input)?;
+/// use terrain_observer::{DriveController, DriveParams, DriveInput};
+/// let mut drive = DriveController::<f64, 3>::new(DriveParams::platform_default())?;
+/// let input = DriveInput { speed_reference: 0.2, ..Default::default() };
+/// let out = drive.step(&input)?;
 /// assert_eq!(out.wheels[2][1].reference, 40.0);
 /// assert_eq!(out.voltages()[0], out.voltages()[2]);
 /// # Ok::<(), terrain_observer::Error>(())
@@ -488,79 +505,15 @@ pub struct DriveController<T, const N: usize = 1> {
     side_memory: Option<SideMemory<T, N>>,
 }
 
-impl<T: Real> DriveController<T> {
-    /// Validates the settings, builds every part at the one sample time, and starts at rest
-    /// with the correction on (two wheels: `params.motors` are the left and right motors).
-    ///
-    /// # Errors
-    /// See [`DriveParams::validate`]; the error of the first part that refuses its settings
-    /// at the sample time (e.g. [`Error::Unstable`] for a forward-Euler observer).
-    pub fn new(params: DriveParams<T>) -> Result<Self, Error> {
-        Self::with_wheel_motors(params, [params.motors])
-    }
-
-    /// One control period.
-    ///
-    /// # Errors
-    /// [`Error::NonFinite`] naming the input (`"left_current"`, `"right_speed"`,
-    /// `"speed_reference"`, …) or the overflowing quantity; no state changes.
-    #[inline(always)]
-    pub fn step(&mut self, input: &DriveInput<T>) -> Result<DriveOutput<T>, Error> {
-        // the two-wheel input read in place (a converted copy would be kept in memory for
-        // the refusal's sake)
-        let out = if self.robust {
-            self.step_with::<true, _>(input)
-        } else {
-            self.step_with::<false, _>(input)
-        };
-        out.map(DriveOutput::from)
-    }
-
-    /// Tells the controller the voltages the motors really received over the last period
-    /// (V, left and right), in place of the ones it commanded: the fault detection checks each
-    /// motor's electrical equation, V = R_n i + Kv_n ω, with them at the next step. For a
-    /// drive whose driver reports its terminal voltages, and for a replay of a log whose
-    /// commands were made by other settings (`sim::Replay` feeds the logged voltages).
-    ///
-    /// ```
-    /// use terrain_observer::{DriveController, DriveInput, DriveParams};
-    /// let mut drive = DriveController::new(DriveParams::<f64>::platform_default())?;
-    /// drive.step(&DriveInput { speed_reference: 0.2, ..Default::default() })?;
-    /// drive.set_applied_voltages([3.0, 2.5])?;
-    /// assert_eq!(drive.state().last_voltage, [3.0, 2.5]);
-    /// # Ok::<(), terrain_observer::Error>(())
-    /// ```
-    ///
-    /// # Errors
-    /// [`Error::NonFinite`] naming `"left_voltage"` or `"right_voltage"`; nothing changes then.
-    pub fn set_applied_voltages(&mut self, voltages: [T; 2]) -> Result<(), Error> {
-        self.set_wheel_voltages([voltages])
-    }
-
-    /// The running state of every part.
-    ///
-    /// ```
-    /// use terrain_observer::{DriveController, DriveInput, DriveParams};
-    /// let mut drive = DriveController::new(DriveParams::<f64>::platform_default())?;
-    /// drive.step(&DriveInput { speed_reference: 0.2, ..Default::default() })?;
-    /// // 40 rad/s short: the integrators took Ki·Ts·e = 3 · 1e-3 · 40 V
-    /// approx::assert_relative_eq!(drive.state().speed[0].integral, 0.12, max_relative = 1e-12);
-    /// # Ok::<(), terrain_observer::Error>(())
-    /// ```
-    pub fn state(&self) -> DriveState<T> {
-        let [axle] = self.wheel_state().axles;
-        axle
-    }
-}
-
 impl<T: Real, const N: usize> DriveController<T, N> {
-    /// A drive with `N` axles whose wheels all have their side's nominal motor
-    /// (`params.motors`: left, right), as a robot built from one motor type per side is
-    /// known from its datasheet.
+    /// Validates the settings, builds every part at the one sample time, and starts at rest
+    /// with the correction on; every wheel has its side's nominal motor (`params.motors`:
+    /// left, right), as a robot built from one motor type per side is known from its
+    /// datasheet (two wheels, N = 1: the left and right motors).
     ///
     /// # Errors
     /// See [`with_wheel_motors`](Self::with_wheel_motors).
-    pub fn skid_steer(params: DriveParams<T>) -> Result<Self, Error> {
+    pub fn new(params: DriveParams<T>) -> Result<Self, Error> {
         Self::with_wheel_motors(params, [params.motors; N])
     }
 
@@ -673,10 +626,7 @@ impl<T: Real, const N: usize> DriveController<T, N> {
     /// `"left_current_1"` for axle 1 of a longer one, `"speed_reference"`, …) or the
     /// overflowing quantity; no state changes.
     #[inline(always)]
-    pub fn step_wheels(
-        &mut self,
-        input: &SkidSteerInput<T, N>,
-    ) -> Result<SkidSteerOutput<T, N>, Error> {
+    pub fn step(&mut self, input: &DriveInput<T, N>) -> Result<DriveOutput<T, N>, Error> {
         // the paper's path has none of the robust mode's parts, compiled without them
         if self.robust {
             self.step_with::<true, _>(input)
@@ -733,13 +683,13 @@ impl<T: Real, const N: usize> DriveController<T, N> {
         self.correction && !any_fallback(faults) && !self.calibration.is_running() && !learning
     }
 
-    /// [`step_wheels`](Self::step_wheels) with (`ROBUST`) or without the robust mode's parts:
+    /// [`step`](Self::step) with (`ROBUST`) or without the robust mode's parts:
     /// the period's stages in order, then the one check and the commit.
     #[inline(always)]
     fn step_with<const ROBUST: bool, I: PeriodInput<T, N>>(
         &mut self,
         input: &I,
-    ) -> Result<SkidSteerOutput<T, N>, Error> {
+    ) -> Result<DriveOutput<T, N>, Error> {
         let period = Period {
             current: input.currents(),
             speed: input.speeds(),
@@ -1127,7 +1077,7 @@ impl<T: Real, const N: usize> DriveController<T, N> {
         corrected: Corrected<T, N>,
         steered: Steered<T, N>,
         sp: &[[SpeedOutput<T>; 2]; N],
-    ) -> SkidSteerOutput<T, N> {
+    ) -> DriveOutput<T, N> {
         let (obs, faults) = (&observed.obs, &steered.faults);
         for k in 0..N {
             for s in 0..2 {
@@ -1165,7 +1115,7 @@ impl<T: Real, const N: usize> DriveController<T, N> {
                 standout[k][s] = obs[k][s].torque - observed.side_torque[s];
             }
         }
-        SkidSteerOutput {
+        DriveOutput {
             wheels,
             side_torque: observed.side_torque,
             standout,
@@ -1291,7 +1241,7 @@ impl<T: Real, const N: usize> DriveController<T, N> {
     ///
     /// ```
     /// use terrain_observer::{DriveController, DriveParams, Error, Side};
-    /// let mut drive = DriveController::new(DriveParams::<f64>::platform_default().robust())?;
+    /// let mut drive = DriveController::<f64>::new(DriveParams::platform_default().robust())?;
     /// drive.set_traction_slope(Side::Left, Some(1.06))?;
     /// assert_eq!(drive.traction_slope(Side::Left), Some(1.06));
     /// assert_eq!(
@@ -1329,16 +1279,16 @@ impl<T: Real, const N: usize> DriveController<T, N> {
     ///
     /// ```
     /// use terrain_observer::{DriveController, DriveParams};
-    /// let mut drive = DriveController::<f64, 2>::skid_steer(DriveParams::platform_default())?;
-    /// drive.set_wheel_voltages([[3.0, 2.5], [3.1, 2.4]])?;
-    /// assert_eq!(drive.wheel_state().axles[1].last_voltage, [3.1, 2.4]);
+    /// let mut drive = DriveController::<f64, 2>::new(DriveParams::platform_default())?;
+    /// drive.set_applied_voltages([[3.0, 2.5], [3.1, 2.4]])?;
+    /// assert_eq!(drive.state().axles[1].last_voltage, [3.1, 2.4]);
     /// # Ok::<(), terrain_observer::Error>(())
     /// ```
     ///
     /// # Errors
     /// [`Error::NonFinite`] naming `"left_voltage"` or `"right_voltage"` (two wheels), or
     /// `"left_voltage_k"` / `"right_voltage_k"` for axle k; nothing changes then.
-    pub fn set_wheel_voltages(&mut self, voltages: [[T; 2]; N]) -> Result<(), Error> {
+    pub fn set_applied_voltages(&mut self, voltages: [[T; 2]; N]) -> Result<(), Error> {
         let names = if N == 1 { &NAMES[..1] } else { &NAMES[1..] };
         for (axle, name) in voltages.iter().zip(names) {
             finite(axle[0], name[2][0])?;
@@ -1375,28 +1325,28 @@ impl<T: Real, const N: usize> DriveController<T, N> {
     /// The running state of every part, per axle.
     ///
     /// ```
-    /// use terrain_observer::{DriveController, DriveParams, SkidSteerInput};
-    /// let mut drive = DriveController::<f64, 2>::skid_steer(DriveParams::platform_default())?;
-    /// drive.step_wheels(&SkidSteerInput { speed_reference: 0.2, ..Default::default() })?;
+    /// use terrain_observer::{DriveController, DriveParams, DriveInput};
+    /// let mut drive = DriveController::<f64, 2>::new(DriveParams::platform_default())?;
+    /// drive.step(&DriveInput { speed_reference: 0.2, ..Default::default() })?;
     /// // every wheel 40 rad/s short: Ki·Ts·e = 3 · 1e-3 · 40 V in each integrator
-    /// let s = drive.wheel_state();
+    /// let s = drive.state();
     /// approx::assert_relative_eq!(s.axles[1].speed[1].integral, 0.12, max_relative = 1e-12);
     /// # Ok::<(), terrain_observer::Error>(())
     /// ```
-    pub fn wheel_state(&self) -> SkidSteerState<T, N> {
-        SkidSteerState {
-            axles: from_fn(|k| DriveState {
+    pub fn state(&self) -> DriveState<T, N> {
+        DriveState {
+            axles: from_fn(|k| AxleState {
                 observers: [self.observers[k][0].state(), self.observers[k][1].state()],
                 terrain: [self.terrain[k][0].state(), self.terrain[k][1].state()],
                 speed: [self.speed[k][0].state(), self.speed[k][1].state()],
-                torque: self.torque.state(),
                 faults: self.faults[k].state(),
-                calibration: self.calibration.state(),
                 last_voltage: self.last_voltage[k],
-                correction: self.correction,
-                baseline: self.baseline.as_ref().map(BaselineLearner::state),
-                heading: self.heading.as_ref().map(HeadingHold::state),
             }),
+            torque: self.torque.state(),
+            calibration: self.calibration.state(),
+            correction: self.correction,
+            baseline: self.baseline.as_ref().map(BaselineLearner::state),
+            heading: self.heading.as_ref().map(HeadingHold::state),
         }
     }
 
@@ -1547,13 +1497,24 @@ fn reduce<T: Real>(base: T, reduction: T) -> T {
 
 #[cfg(test)]
 mod tests {
+    /// The two-wheel drive stepped with the input and output in named fields.
+    trait StepTwoWheels {
+        fn step2(&mut self, input: &TwoWheelInput<f64>) -> Result<TwoWheelOutput<f64>, Error>;
+    }
+
+    impl StepTwoWheels for DriveController<f64> {
+        fn step2(&mut self, input: &TwoWheelInput<f64>) -> Result<TwoWheelOutput<f64>, Error> {
+            self.step(&input.into()).map(TwoWheelOutput::from)
+        }
+    }
+
     use super::*;
     use crate::discretise::Discretisation;
     use crate::friction::smooth_sign;
     use crate::motor::{Motor, MotorParams};
 
-    fn input(il: f64, ir: f64) -> DriveInput<f64> {
-        DriveInput {
+    fn input(il: f64, ir: f64) -> TwoWheelInput<f64> {
+        TwoWheelInput {
             speed_reference: 0.2,
             yaw_rate_reference: 0.0,
             left_current: il,
@@ -1565,7 +1526,7 @@ mod tests {
     }
 
     /// Currents that give both wheels the same rolling torque `t` at 40 rad/s.
-    fn equal_torque_input(t: f64) -> DriveInput<f64> {
+    fn equal_torque_input(t: f64) -> TwoWheelInput<f64> {
         let cur = |m: MotorParams<f64>| {
             (t + m.viscous_friction * 40.0 + m.coulomb_friction * smooth_sign(40.0, 0.5))
                 / m.torque_constant
@@ -1577,7 +1538,7 @@ mod tests {
     }
 
     /// Currents that give the wheels the rolling torques `tl` and `tr` at 40 rad/s.
-    fn torque_input(tl: f64, tr: f64) -> DriveInput<f64> {
+    fn torque_input(tl: f64, tr: f64) -> TwoWheelInput<f64> {
         let cur = |m: MotorParams<f64>, t: f64| {
             (t + m.viscous_friction * 40.0 + m.coulomb_friction * smooth_sign(40.0, 0.5))
                 / m.torque_constant
@@ -1609,7 +1570,7 @@ mod tests {
             } else {
                 torque_input(0.03, 0.01)
             };
-            let (x, y, z) = (plain.step(&i), steep.step(&i), other.step(&i));
+            let (x, y, z) = (plain.step2(&i), steep.step2(&i), other.step2(&i));
             assert_eq!(x, z, "sample {k}");
             (a, b) = (Some(x.unwrap()), Some(y.unwrap()));
         }
@@ -1638,7 +1599,7 @@ mod tests {
     fn equal_torques_pass_the_reference_through() {
         let mut d = DriveController::new(DriveParams::platform_default()).unwrap();
         for k in 0..4000 {
-            let out = d.step(&equal_torque_input(0.01)).unwrap();
+            let out = d.step2(&equal_torque_input(0.01)).unwrap();
             if k >= 2500 {
                 // the observers' start-up transient from a zero estimate is over
                 approx::assert_relative_eq!(out.left.observer.torque, 0.01, max_relative = 1e-9);
@@ -1654,7 +1615,7 @@ mod tests {
         d.set_correction(false);
         for k in 0..2000 {
             let il = if k > 500 { 1.0 } else { 0.2 };
-            let out = d.step(&input(il, 0.2)).unwrap();
+            let out = d.step2(&input(il, 0.2)).unwrap();
             assert_eq!(out.left.reference, out.left.base_reference);
             assert_eq!(out.right.reference, out.right.base_reference);
             if k > 1500 {
@@ -1670,9 +1631,9 @@ mod tests {
         p.fault.speed_residual_limit = 0.0;
         p.fault.torque_limit = 0.0;
         let mut d = DriveController::new(p).unwrap();
-        let mut out = d.step(&input(0.2, 0.2)).unwrap();
+        let mut out = d.step2(&input(0.2, 0.2)).unwrap();
         for _ in 0..500 {
-            out = d.step(&input(0.6, 0.2)).unwrap();
+            out = d.step2(&input(0.6, 0.2)).unwrap();
         }
         assert!(out.torque.active);
         assert!(out.right.reference < out.left.reference);
@@ -1702,7 +1663,7 @@ mod tests {
         ];
         let mut run = |d: &mut DriveController<f64>, stuck: bool| {
             let (l, r) = (motors[0].state(), motors[1].state());
-            let input = DriveInput {
+            let input = TwoWheelInput {
                 speed_reference: 0.2,
                 yaw_rate_reference: 0.0,
                 left_current: l.current,
@@ -1711,7 +1672,7 @@ mod tests {
                 right_speed: r.speed,
                 supply_voltage: 12.0,
             };
-            let out = d.step(&input).unwrap();
+            let out = d.step2(&input).unwrap();
             let (vl, vr) = out.voltages();
             motors[0].step(vl, 0.03).unwrap();
             motors[1].step(vr, 0.03).unwrap();
@@ -1749,10 +1710,10 @@ mod tests {
         let mut p = DriveParams::<f64>::platform_default();
         p.fault.speed_residual_limit = 0.0;
         let mut d = DriveController::new(p).unwrap();
-        let mut out = d.step(&input(0.2, 0.2)).unwrap();
+        let mut out = d.step2(&input(0.2, 0.2)).unwrap();
         for _ in 0..2000 {
             // 3 A at standstill-free 40 rad/s: 0.36 N·m, beyond what any ground can push
-            out = d.step(&input(3.0, 0.2)).unwrap();
+            out = d.step2(&input(3.0, 0.2)).unwrap();
         }
         assert!(out.faults.implausible[0]);
         assert!(out.faults.fallback && !out.correction_enabled);
@@ -1768,21 +1729,21 @@ mod tests {
         assert!(d.finish_calibration().is_err());
         // a left wheel that reads 10 mN·m high on uniform ground
         let biased = equal_torque_input(0.01);
-        let biased = DriveInput {
+        let biased = TwoWheelInput {
             left_current: biased.left_current + 0.01 / 0.1196,
             ..biased
         };
         for _ in 0..3000 {
-            d.step(&biased).unwrap();
+            d.step2(&biased).unwrap();
         }
         d.start_calibration();
         for _ in 0..500 {
-            let out = d.step(&biased).unwrap();
+            let out = d.step2(&biased).unwrap();
             assert!(!out.correction_enabled);
         }
         let offset = d.finish_calibration().unwrap();
         approx::assert_relative_eq!(offset, 0.01, max_relative = 1e-6);
-        let out = d.step(&biased).unwrap();
+        let out = d.step2(&biased).unwrap();
         assert!(out.correction_enabled && !out.torque.active);
         assert_eq!(out.right.reference, out.right.base_reference);
     }
@@ -1797,23 +1758,23 @@ mod tests {
     #[test]
     fn a_bad_sample_changes_nothing_and_names_the_input() {
         let mut d = DriveController::new(DriveParams::platform_default()).unwrap();
-        d.step(&input(0.3, 0.3)).unwrap();
+        d.step2(&input(0.3, 0.3)).unwrap();
         let before = d;
         let mut bad = input(0.3, 0.3);
         bad.right_current = f64::NAN;
         assert_eq!(
-            d.step(&bad),
+            d.step2(&bad),
             Err(Error::NonFinite {
                 name: "right_current"
             })
         );
         let mut bad = input(0.3, 0.3);
         bad.left_speed = f64::INFINITY;
-        assert_eq!(d.step(&bad), Err(Error::NonFinite { name: "left_speed" }));
+        assert_eq!(d.step2(&bad), Err(Error::NonFinite { name: "left_speed" }));
         let mut bad = input(0.3, 0.3);
         bad.yaw_rate_reference = f64::NAN;
         assert_eq!(
-            d.step(&bad),
+            d.step2(&bad),
             Err(Error::NonFinite {
                 name: "yaw_rate_reference"
             })
@@ -1827,10 +1788,10 @@ mod tests {
         let mut p = DriveParams::<f64>::platform_default();
         p.observer.method = Discretisation::ForwardEuler;
         p.observer.cutoff = 1500.0;
-        assert!(DriveController::new(p).is_ok());
+        assert!(DriveController::<f64>::new(p).is_ok());
         p.sample_time = 2e-3;
         assert_eq!(
-            DriveController::new(p),
+            DriveController::<f64>::new(p),
             Err(Error::Unstable {
                 method: "forward Euler"
             })
@@ -1841,34 +1802,34 @@ mod tests {
     fn state_shows_every_part_and_reset_clears_it() {
         let mut d = DriveController::new(DriveParams::platform_default()).unwrap();
         let fresh = d.state();
-        let slow = DriveInput {
+        let slow = TwoWheelInput {
             left_speed: 30.0,
             ..input(0.3, 0.25)
         };
         for _ in 0..50 {
-            d.step(&slow).unwrap();
+            d.step2(&slow).unwrap();
         }
         let s = d.state();
-        assert!(s.speed[0].integral > 0.0);
-        assert!(s.observers[1].output != 0.0);
-        assert_ne!(s.last_voltage, [0.0; 2]);
+        assert!(s.axles[0].speed[0].integral > 0.0);
+        assert!(s.axles[0].observers[1].output != 0.0);
+        assert_ne!(s.axles[0].last_voltage, [0.0; 2]);
         d.reset();
         assert_eq!(d.state(), fresh);
     }
 
     /// The same input on every axle of an N-axle drive as on the two-wheel drive.
-    fn on_every_axle<const N: usize>(input: &DriveInput<f64>) -> SkidSteerInput<f64, N> {
-        let one = SkidSteerInput::<f64, 1>::from(input);
-        SkidSteerInput {
+    fn on_every_axle<const N: usize>(input: &TwoWheelInput<f64>) -> DriveInput<f64, N> {
+        let one = DriveInput::<f64, 1>::from(input);
+        DriveInput {
             current: [one.current[0]; N],
             speed: [one.speed[0]; N],
-            ..SkidSteerInput::default()
+            ..DriveInput::default()
         }
         .with_references(input)
     }
 
-    impl<const N: usize> SkidSteerInput<f64, N> {
-        fn with_references(self, input: &DriveInput<f64>) -> Self {
+    impl<const N: usize> DriveInput<f64, N> {
+        fn with_references(self, input: &TwoWheelInput<f64>) -> Self {
             Self {
                 speed_reference: input.speed_reference,
                 yaw_rate_reference: input.yaw_rate_reference,
@@ -1883,16 +1844,16 @@ mod tests {
     /// compares several axles' sides by their excess instead, see the module docs).
     fn equal_axles_match_the_two_wheel_drive<const N: usize>(params: DriveParams<f64>) {
         let mut two = DriveController::new(params).unwrap();
-        let mut many = DriveController::<f64, N>::skid_steer(params).unwrap();
+        let mut many = DriveController::<f64, N>::new(params).unwrap();
         for k in 0..3000 {
             let il = if k > 1000 { 0.6 } else { 0.25 };
-            let input = DriveInput {
+            let input = TwoWheelInput {
                 speed_reference: 0.2,
                 supply_voltage: 12.0,
                 ..input(il, 0.2)
             };
-            let a = two.step(&input).unwrap();
-            let b = many.step_wheels(&on_every_axle::<N>(&input)).unwrap();
+            let a = two.step2(&input).unwrap();
+            let b = many.step(&on_every_axle::<N>(&input)).unwrap();
             for axle in &b.wheels {
                 assert_eq!((axle[0], axle[1]), (a.left, a.right), "period {k}");
             }
@@ -1918,13 +1879,13 @@ mod tests {
         let mut p = DriveParams::<f64>::platform_default();
         p.fault.speed_residual_limit = 0.0;
         p.fault.torque_limit = 0.0;
-        let mut d = DriveController::<f64, 3>::skid_steer(p).unwrap();
+        let mut d = DriveController::<f64, 3>::new(p).unwrap();
         let mut input = on_every_axle::<3>(&input(0.2, 0.2));
         // the middle-left wheel draws 0.3 A more: 0.3 · Kt more reaction torque
         input.current[1][0] += 0.3;
-        let mut out = d.step_wheels(&input).unwrap();
+        let mut out = d.step(&input).unwrap();
         for _ in 0..3000 {
-            out = d.step_wheels(&input).unwrap();
+            out = d.step(&input).unwrap();
         }
         let kt = MotorParams::<f64>::platform_motor_1().torque_constant;
         let excess = out.wheels[1][0].observer.torque - out.wheels[0][0].observer.torque;
@@ -1949,14 +1910,14 @@ mod tests {
 
     #[test]
     fn a_bad_wheel_sample_names_its_axle_and_changes_nothing() {
-        let mut d = DriveController::<f64, 3>::skid_steer(DriveParams::platform_default()).unwrap();
+        let mut d = DriveController::<f64, 3>::new(DriveParams::platform_default()).unwrap();
         let good = on_every_axle::<3>(&input(0.3, 0.3));
-        d.step_wheels(&good).unwrap();
+        d.step(&good).unwrap();
         let before = d;
         let mut bad = good;
         bad.current[1][0] = f64::NAN;
         assert_eq!(
-            d.step_wheels(&bad),
+            d.step(&bad),
             Err(Error::NonFinite {
                 name: "left_current_1"
             })
@@ -1964,14 +1925,14 @@ mod tests {
         let mut bad = good;
         bad.speed[2][1] = f64::INFINITY;
         assert_eq!(
-            d.step_wheels(&bad),
+            d.step(&bad),
             Err(Error::NonFinite {
                 name: "right_speed_2"
             })
         );
         assert_eq!(d, before);
         assert_eq!(
-            d.set_wheel_voltages([[1.0, 1.0], [1.0, f64::NAN], [1.0, 1.0]]),
+            d.set_applied_voltages([[1.0, 1.0], [1.0, f64::NAN], [1.0, 1.0]]),
             Err(Error::NonFinite {
                 name: "right_voltage_1"
             })
@@ -1983,13 +1944,13 @@ mod tests {
     fn a_fault_on_any_axle_withholds_the_correction() {
         let mut p = DriveParams::<f64>::platform_default();
         p.fault.speed_residual_limit = 0.0;
-        let mut d = DriveController::<f64, 2>::skid_steer(p).unwrap();
+        let mut d = DriveController::<f64, 2>::new(p).unwrap();
         let mut input = on_every_axle::<2>(&input(0.2, 0.2));
         // 3 A on the rear-right wheel at 40 rad/s: beyond what any ground can push
         input.current[1][1] = 3.0;
-        let mut out = d.step_wheels(&input).unwrap();
+        let mut out = d.step(&input).unwrap();
         for _ in 0..2000 {
-            out = d.step_wheels(&input).unwrap();
+            out = d.step(&input).unwrap();
         }
         assert!(out.faults[1].implausible[1] && !out.faults[0].implausible[1]);
         assert!(!out.correction_enabled);
@@ -2003,14 +1964,8 @@ mod tests {
             name: "axles",
             expected: "1 to 4 axles",
         };
-        assert_eq!(
-            DriveController::<f64, 5>::skid_steer(p).err(),
-            Some(too_many)
-        );
-        assert_eq!(
-            DriveController::<f64, 0>::skid_steer(p).err(),
-            Some(too_many)
-        );
+        assert_eq!(DriveController::<f64, 5>::new(p).err(), Some(too_many));
+        assert_eq!(DriveController::<f64, 0>::new(p).err(), Some(too_many));
         let mut odd = p.motors[0];
         odd.resistance = -1.0;
         assert!(
@@ -2025,9 +1980,9 @@ mod tests {
                 .unwrap();
         let mut input = on_every_axle::<2>(&input(0.3, 0.3));
         input.speed = [[0.0; 2]; 2];
-        d.step_wheels(&input).unwrap();
+        d.step(&input).unwrap();
         input.speed = [[10.0; 2]; 2];
-        let out = d.step_wheels(&input).unwrap();
+        let out = d.step(&input).unwrap();
         assert!(out.wheels[1][0].observer.torque < out.wheels[0][0].observer.torque);
     }
 
@@ -2043,7 +1998,7 @@ mod tests {
             side,
             ..DriveParams::<f64>::platform_default().robust()
         };
-        let mut d = DriveController::<f64, 2>::skid_steer(p).unwrap();
+        let mut d = DriveController::<f64, 2>::new(p).unwrap();
         let motors: [MotorParams<f64>; 2] = [
             MotorParams::platform_motor_1(),
             MotorParams::platform_motor_2(),
@@ -2062,9 +2017,9 @@ mod tests {
             let v = current.map(|a| {
                 [0, 1].map(|s| motors[s].resistance * a[s] + motors[s].back_emf_constant * w)
             });
-            d.set_wheel_voltages(v).unwrap();
+            d.set_applied_voltages(v).unwrap();
             let out = d
-                .step_wheels(&SkidSteerInput {
+                .step(&DriveInput {
                     speed_reference: 0.2 * (t / 0.5).min(1.0),
                     yaw_rate_reference: 0.0,
                     current,

@@ -61,7 +61,7 @@
 
 use crate::drive::params::{DriveParams, ObserverTuning};
 use crate::drive::slip::slip_from_slope;
-use crate::drive::{DriveController, DriveInput, DriveOutput};
+use crate::drive::{DriveController, TwoWheelInput, TwoWheelOutput};
 use crate::error::{Error, finite, non_negative, positive, within};
 use crate::geometry::Wheel;
 use crate::motor::MotorParams;
@@ -896,25 +896,25 @@ struct ProbeRun<T> {
 ///
 /// ```
 /// use terrain_observer::drive::slope::{ProbeParams, ProbePhase, SlopeProbe};
-/// use terrain_observer::{DriveController, DriveInput, DriveParams, Side};
+/// use terrain_observer::{DriveController, TwoWheelInput, DriveParams, Side};
 /// let p = DriveParams::<f64>::platform_default().robust();
 /// let mut drive = DriveController::new(p)?;
 /// let mut probe = SlopeProbe::new(ProbeParams::platform_default(), &p)?;
 /// let (mut holding, mut probing) = (None, None);
 /// for k in 0..1000 {
 ///     // from 0.5 s the left wheel takes more current: its side reads heavier
-///     let mut input = DriveInput {
+///     let mut input = TwoWheelInput {
 ///         speed_reference: 0.3,
 ///         left_current: if k > 500 { 0.6 } else { 0.3 },
 ///         right_current: 0.3,
 ///         left_speed: 60.0,
 ///         right_speed: 60.0,
 ///         supply_voltage: 12.0,
-///         ..DriveInput::default()
+///         ..TwoWheelInput::default()
 ///     };
 ///     probe.apply(&mut input);
-///     let out = drive.step(&input)?;
-///     let o = probe.update(&out, &input)?;
+///     let out = drive.step(&input.into())?;
+///     let o = probe.update(&out.into(), &input)?;
 ///     o.command.apply_to(&mut drive)?;
 ///     match o.phase {
 ///         ProbePhase::Holding => { holding.get_or_insert(k); }
@@ -1031,15 +1031,15 @@ impl<T: Real> SlopeProbe<T> {
     ///
     /// ```
     /// use terrain_observer::drive::slope::{ProbeParams, SlopeProbe};
-    /// use terrain_observer::{DriveInput, DriveParams};
+    /// use terrain_observer::{TwoWheelInput, DriveParams};
     /// let p = DriveParams::<f64>::platform_default().robust();
     /// let probe = SlopeProbe::new(ProbeParams::platform_default(), &p)?;
-    /// let mut input = DriveInput { speed_reference: 0.3, ..DriveInput::default() };
+    /// let mut input = TwoWheelInput { speed_reference: 0.3, ..TwoWheelInput::default() };
     /// probe.apply(&mut input);
     /// assert_eq!(input.speed_reference, 0.3);
     /// # Ok::<(), terrain_observer::Error>(())
     /// ```
-    pub fn apply(&self, input: &mut DriveInput<T>) {
+    pub fn apply(&self, input: &mut TwoWheelInput<T>) {
         let [dl, dr] = self.run.dither;
         if dl == T::zero() && dr == T::zero() {
             return;
@@ -1062,8 +1062,8 @@ impl<T: Real> SlopeProbe<T> {
     #[inline(always)]
     pub fn update(
         &mut self,
-        out: &DriveOutput<T>,
-        input: &DriveInput<T>,
+        out: &TwoWheelOutput<T>,
+        input: &TwoWheelInput<T>,
     ) -> Result<ProbeOutput<T>, Error> {
         let speed = [
             finite(input.left_speed, "left_speed")?,
@@ -1573,14 +1573,18 @@ mod tests {
 
     /// A drive's output with `heavier` shown (active), the observers' torques and the
     /// voltages.
-    fn drive_out<T: Real>(heavier: Option<Side>, torque: [T; 2], volts: [T; 2]) -> DriveOutput<T> {
+    fn drive_out<T: Real>(
+        heavier: Option<Side>,
+        torque: [T; 2],
+        volts: [T; 2],
+    ) -> TwoWheelOutput<T> {
         let wheel = |t: T, v: T| {
             let mut w = WheelOutput::<T>::default();
             w.observer.torque = t;
             w.speed.voltage = v;
             w
         };
-        DriveOutput {
+        TwoWheelOutput {
             left: wheel(torque[0], volts[0]),
             right: wheel(torque[1], volts[1]),
             torque: TorqueDiffOutput {
@@ -1595,13 +1599,13 @@ mod tests {
         }
     }
 
-    fn drive_in<T: Real>(speed: [T; 2]) -> DriveInput<T> {
-        DriveInput {
+    fn drive_in<T: Real>(speed: [T; 2]) -> TwoWheelInput<T> {
+        TwoWheelInput {
             speed_reference: c(0.3),
             left_speed: speed[0],
             right_speed: speed[1],
             supply_voltage: c(12.0),
-            ..DriveInput::default()
+            ..TwoWheelInput::default()
         }
     }
 
@@ -1720,7 +1724,7 @@ mod tests {
         let g = target + (T::one() - target) * c::<T>(0.998_f64.powi(500));
         assert_relative_eq!(o.gain, g, max_relative = c::<T>(1e-4));
         // a supply sagging below the loop's limit narrows the room: none left at 10 V
-        let sag = DriveInput {
+        let sag = TwoWheelInput {
             supply_voltage: c(10.0),
             ..input
         };
@@ -1856,14 +1860,14 @@ mod tests {
         );
         for (bad, name) in [
             (
-                DriveInput {
+                TwoWheelInput {
                     left_speed: nan,
                     ..input
                 },
                 "left_speed",
             ),
             (
-                DriveInput {
+                TwoWheelInput {
                     supply_voltage: nan,
                     ..input
                 },

@@ -25,7 +25,7 @@ use std::io::Read;
 use serde::Serialize;
 
 use super::log::{LogError, LogErrorKind, LogReader, LogRow};
-use crate::drive::{DriveController, DriveInput, DriveOutput};
+use crate::drive::{DriveController, TwoWheelInput, TwoWheelOutput};
 use crate::error::Error;
 use crate::terrain::Surface;
 
@@ -65,11 +65,11 @@ impl Replay {
     /// [`DriveController::finish_calibration`], or [`Error::NonFinite`] naming
     /// `"left_voltage"` or `"right_voltage"` for a logged voltage that is not finite; no state
     /// changes then.
-    pub fn step(&mut self, row: &LogRow) -> Result<DriveOutput<f64>, Error> {
+    pub fn step(&mut self, row: &LogRow) -> Result<TwoWheelOutput<f64>, Error> {
         // the row's voltages are the next row's applied ones: refuse them with this row
         crate::error::finite(row.left_voltage_v, "left_voltage")?;
         crate::error::finite(row.right_voltage_v, "right_voltage")?;
-        let input = DriveInput {
+        let input = TwoWheelInput {
             speed_reference: row.speed_reference_m_s,
             yaw_rate_reference: row.yaw_rate_reference_rad_s,
             left_current: row.left_current_a,
@@ -82,14 +82,14 @@ impl Replay {
         let mut drive = self.drive;
         // the fault check sees the voltages the logged motors received over the last period
         if let Some(v) = self.applied {
-            drive.set_applied_voltages(v)?;
+            drive.set_applied_voltages([v])?;
         }
         if row.calibrating && !self.calibrating {
             drive.start_calibration();
         } else if !row.calibrating && self.calibrating {
             drive.finish_calibration()?;
         }
-        let out = drive.step(&input)?;
+        let out = TwoWheelOutput::from(drive.step(&input.into())?);
         self.drive = drive;
         self.calibrating = row.calibrating;
         self.applied = Some([row.left_voltage_v, row.right_voltage_v]);
@@ -154,7 +154,7 @@ impl ReplayRow {
     /// assert_eq!(row.left_surface, Surface::Unknown);
     /// # Ok::<(), terrain_observer::Error>(())
     /// ```
-    pub fn new(t_s: f64, out: &DriveOutput<f64>) -> Self {
+    pub fn new(t_s: f64, out: &TwoWheelOutput<f64>) -> Self {
         let (vl, vr) = out.voltages();
         Self {
             t_s,

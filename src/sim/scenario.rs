@@ -8,7 +8,7 @@ use super::robot::{Contact, Robot, RobotParams, RobotState};
 use super::sensors::{Measurement, SensorParams, Sensors};
 use crate::drive::params::DriveParams;
 use crate::drive::slope::{ProbeParams, SlopeProbe};
-use crate::drive::{DriveController, DriveInput, DriveOutput};
+use crate::drive::{DriveController, TwoWheelInput, TwoWheelOutput};
 use crate::error::{Error, finite, non_negative, positive};
 use crate::real::clamp;
 use crate::terrain::Surface;
@@ -263,7 +263,7 @@ impl Scenario {
             if let Some(p) = &probe {
                 p.apply(&mut input);
             }
-            let out = drive.step(&input)?;
+            let out = TwoWheelOutput::from(drive.step(&input.into())?);
             if let Some(p) = &mut probe {
                 p.update(&out, &input)?.command.apply_to(&mut drive)?;
             }
@@ -323,9 +323,9 @@ impl Scenario {
 
     /// The drive's input at time `t` (s) from the sensors' reading: the ramped speed
     /// reference, straight, and the supply voltage if it is measured.
-    fn drive_input(&self, meas: &Measurement, t: f64) -> DriveInput<f64> {
+    fn drive_input(&self, meas: &Measurement, t: f64) -> TwoWheelInput<f64> {
         let v_ref = self.speed * (t / self.ramp_time).min(1.0);
-        DriveInput {
+        TwoWheelInput {
             speed_reference: v_ref,
             yaw_rate_reference: 0.0,
             left_current: meas.left_current,
@@ -364,7 +364,7 @@ impl Scenario {
 /// the encoders' counts and whether a calibration runs.
 fn log_row(
     t: f64,
-    input: &DriveInput<f64>,
+    input: &TwoWheelInput<f64>,
     (vl, vr): (f64, f64),
     counts: [i64; 2],
     calibrating: bool,
@@ -391,7 +391,7 @@ fn log_row(
 fn trace_row(
     t: f64,
     s: &RobotState,
-    out: &DriveOutput<f64>,
+    out: &TwoWheelOutput<f64>,
     contacts: &[Contact; 2],
     (vl, vr): (f64, f64),
 ) -> TraceRow {

@@ -4,7 +4,7 @@
 //! ```text
 //! every period Ts:  (î, ω̂)[k][s] = sensors(plant)          (k: axle, s: side)
 //!                   v* = v·min(t / t_ramp, 1),  ψ̇* = 0
-//!                   V[k][s] = clamp(driver_k,s(drive.step_wheels(v*, ψ̇*, î, ω̂, V_supply)), ±V_supply)
+//!                   V[k][s] = clamp(driver_k,s(drive.step(v*, ψ̇*, î, ω̂, V_supply)), ±V_supply)
 //!                   plant: `sub_steps` sub-steps with V held
 //! metrics:          max|y|, final y and heading, path, energy Σ V·i·h, the share of
 //!                   periods the torque controller is outside its dead band, and the RMS
@@ -33,7 +33,7 @@ use super::scenario::{Driver, Metrics};
 use super::sensors::SensorParams;
 use super::skid::{SkidSensors, SkidSteer, SkidSteerParams};
 use crate::drive::params::DriveParams;
-use crate::drive::{DriveController, SkidSteerInput};
+use crate::drive::{DriveController, DriveInput};
 use crate::error::{Error, non_negative, positive};
 use crate::motor::MotorParams;
 use crate::real::clamp;
@@ -192,14 +192,14 @@ impl<const N: usize> SkidScenario<N> {
         while k < steps && robot.state().x < self.distance {
             let t = k as f64 * ts;
             let meas = sensors.read(robot.state(), ts);
-            let input = SkidSteerInput {
+            let input = DriveInput {
                 speed_reference: self.speed * (t / self.ramp_time).min(1.0),
                 yaw_rate_reference: 0.0,
                 current: meas.current,
                 speed: meas.speed,
                 supply_voltage: vs,
             };
-            let out = drive.step_wheels(&input)?;
+            let out = drive.step(&input)?;
             let commanded = out.voltages();
             let voltage: [[f64; 2]; N] = core::array::from_fn(|a| {
                 core::array::from_fn(|w| clamp(self.drivers[a].apply(w, commanded[a][w]), -vs, vs))
