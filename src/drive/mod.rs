@@ -18,11 +18,11 @@
 //! `DriveController<T, 2>` a four-wheel and `DriveController<T, 3>` a six-wheel skid-steer
 //! robot, all one code. The comparison acts between the sides (the mean of each side's
 //! reaction torques), where the heading is made; each wheel's own reaction torque against
-//! its side's mean is reported as its standout ([`SkidSteerOutput::standout`]). The wheels of
+//! its side's mean is reported as its standout ([`DriveOutput::standout`]). The wheels of
 //! a rigid side slip alike, so on a side partly on loose ground the loose ground's weaker
 //! traction curve gives its wheel less thrust at that slip than the firm wheels get: the
 //! wheel on sand stands out *below* its side's mean
-//! ([`SkidSteerOutput::weakest_wheel`] names it). Every wheel of a side follows its side's reference: for a
+//! ([`DriveOutput::weakest_wheel`] names it). Every wheel of a side follows its side's reference: for a
 //! side whose wheels share one motor (chained), use that motor as the wheel of an N = 1 drive.
 //! The fault detection runs per axle (each motor's electrical equation against its encoder),
 //! and any wheel's fault withholds the correction.
@@ -89,10 +89,12 @@ pub mod side;
 pub mod slip;
 pub mod slope;
 
-use crate::drive::baseline::{BaselineLearner, BaselineOutput, BaselinePhase, BaselineState};
+use crate::drive::baseline::{
+    BaselineEval, BaselineLearner, BaselineOutput, BaselinePhase, BaselineState,
+};
 use crate::drive::calibration::{CalibrationState, OffsetCalibration};
 use crate::drive::fault::{FaultDetector, FaultSample, FaultState, FaultStatus};
-use crate::drive::heading::{HeadingHold, HeadingOutput, HeadingState, check_value};
+use crate::drive::heading::{HeadingHold, HeadingOutput, HeadingState};
 use crate::drive::params::DriveParams;
 use crate::drive::side::{SideMemory, SideStep};
 use crate::drive::slip::SlipModel;
@@ -112,14 +114,27 @@ use core::array::from_fn;
 /// ```
 /// use terrain_observer::{DriveController, DriveParams, Error, MAX_AXLES};
 /// assert_eq!(MAX_AXLES, 4);
-/// let five = DriveController::<f64, 5>::skid_steer(DriveParams::platform_default());
+/// let five = DriveController::<f64, 5>::new(DriveParams::platform_default());
 /// assert!(matches!(five, Err(Error::OutOfRange { name: "axles", .. })));
 /// ```
 pub const MAX_AXLES: usize = 4;
 
-/// One control period's measurements and path reference (two wheels).
+/// A two-wheel drive's period in named fields, for a caller that reads its sensors by
+/// side; it converts into the drive's [`DriveInput<T, 1>`](DriveInput).
+///
+/// ```text
+/// current = [[left_current, right_current]],  speed = [[left_speed, right_speed]]
+/// ```
+///
+/// ```
+/// use terrain_observer::{DriveInput, TwoWheelInput};
+/// let two = TwoWheelInput { left_current: 0.3, right_speed: 40.0, ..Default::default() };
+/// let input = DriveInput::from(&two);
+/// assert_eq!(input.current, [[0.3, 0.0]]);
+/// assert_eq!(input.speed, [[0.0, 40.0]]);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct DriveInput<T> {
+pub struct TwoWheelInput<T> {
     /// Forward speed reference v*, m/s.
     pub speed_reference: T,
     /// Yaw-rate reference ψ̇*, rad/s (0 for a straight line).
@@ -144,7 +159,7 @@ pub struct DriveInput<T> {
 /// current[k][s], speed[k][s]: axle k (0 = front), side s (0 = left, 1 = right); A, motor rad/s
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SkidSteerInput<T, const N: usize> {
+pub struct DriveInput<T, const N: usize = 1> {
     /// Forward speed reference v*, m/s.
     pub speed_reference: T,
     /// Yaw-rate reference ψ̇*, rad/s (0 for a straight line).
@@ -153,11 +168,11 @@ pub struct SkidSteerInput<T, const N: usize> {
     pub current: [[T; 2]; N],
     /// The motor speeds (encoders), rad/s, `[axle][side]`.
     pub speed: [[T; 2]; N],
-    /// The measured supply voltage, V, or 0 if unknown (see the field of [`DriveInput`]).
+    /// The measured supply voltage, V, or 0 if unknown (see the field of [`TwoWheelInput`]).
     pub supply_voltage: T,
 }
 
-impl<T: Real, const N: usize> Default for SkidSteerInput<T, N> {
+impl<T: Real, const N: usize> Default for DriveInput<T, N> {
     fn default() -> Self {
         Self {
             speed_reference: T::zero(),
@@ -169,9 +184,16 @@ impl<T: Real, const N: usize> Default for SkidSteerInput<T, N> {
     }
 }
 
-impl<T: Copy> From<&DriveInput<T>> for SkidSteerInput<T, 1> {
+impl<T: Copy> From<TwoWheelInput<T>> for DriveInput<T, 1> {
     #[inline(always)]
-    fn from(input: &DriveInput<T>) -> Self {
+    fn from(input: TwoWheelInput<T>) -> Self {
+        Self::from(&input)
+    }
+}
+
+impl<T: Copy> From<&TwoWheelInput<T>> for DriveInput<T, 1> {
+    #[inline(always)]
+    fn from(input: &TwoWheelInput<T>) -> Self {
         Self {
             speed_reference: input.speed_reference,
             yaw_rate_reference: input.yaw_rate_reference,
@@ -182,8 +204,7 @@ impl<T: Copy> From<&DriveInput<T>> for SkidSteerInput<T, 1> {
     }
 }
 
-/// A period's inputs as a step reads them: the two-wheel [`DriveInput`] (N = 1) or a
-/// [`SkidSteerInput`], read in place.
+/// A period's inputs as a step reads them.
 trait PeriodInput<T, const N: usize> {
     /// The currents, A, `[axle][side]`.
     fn currents(&self) -> [[T; 2]; N];
@@ -195,26 +216,7 @@ trait PeriodInput<T, const N: usize> {
     fn supply_voltage(&self) -> T;
 }
 
-impl<T: Copy> PeriodInput<T, 1> for DriveInput<T> {
-    #[inline(always)]
-    fn currents(&self) -> [[T; 2]; 1] {
-        [[self.left_current, self.right_current]]
-    }
-    #[inline(always)]
-    fn speeds(&self) -> [[T; 2]; 1] {
-        [[self.left_speed, self.right_speed]]
-    }
-    #[inline(always)]
-    fn references(&self) -> (T, T) {
-        (self.speed_reference, self.yaw_rate_reference)
-    }
-    #[inline(always)]
-    fn supply_voltage(&self) -> T {
-        self.supply_voltage
-    }
-}
-
-impl<T: Copy, const N: usize> PeriodInput<T, N> for SkidSteerInput<T, N> {
+impl<T: Copy, const N: usize> PeriodInput<T, N> for DriveInput<T, N> {
     #[inline(always)]
     fn currents(&self) -> [[T; 2]; N] {
         self.current
@@ -233,7 +235,7 @@ impl<T: Copy, const N: usize> PeriodInput<T, N> for SkidSteerInput<T, N> {
     }
 }
 
-/// One wheel's signals in a [`DriveOutput`].
+/// One wheel's signals in a [`TwoWheelOutput`].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct WheelOutput<T> {
     /// The path's reference for this wheel ω*, motor rad/s (in the robust mode with the
@@ -249,9 +251,20 @@ pub struct WheelOutput<T> {
     pub speed: SpeedOutput<T>,
 }
 
-/// Everything one [`DriveController::step`] computed, for control and logging.
+/// A two-wheel drive's period in named fields, converted from the drive's
+/// [`DriveOutput<T, 1>`](DriveOutput) (`left` = `wheels[0][0]`, `right` = `wheels[0][1]`).
+///
+/// ```
+/// use terrain_observer::{DriveController, DriveInput, DriveParams, TwoWheelOutput};
+/// let mut drive = DriveController::new(DriveParams::<f64>::platform_default())?;
+/// let out = drive.step(&DriveInput { speed_reference: 0.2, ..Default::default() })?;
+/// let two = TwoWheelOutput::from(out);
+/// assert_eq!(two.left.reference, 40.0);
+/// assert_eq!(two.voltages().0, out.wheels[0][0].speed.voltage);
+/// # Ok::<(), terrain_observer::Error>(())
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DriveOutput<T> {
+pub struct TwoWheelOutput<T> {
     /// The left wheel.
     pub left: WheelOutput<T>,
     /// The right wheel.
@@ -269,7 +282,7 @@ pub struct DriveOutput<T> {
     pub heading: Option<HeadingOutput<T>>,
 }
 
-impl<T> DriveOutput<T> {
+impl<T> TwoWheelOutput<T> {
     /// The voltages to apply, (left, right), V.
     pub fn voltages(&self) -> (T, T)
     where
@@ -287,9 +300,9 @@ impl<T> DriveOutput<T> {
     }
 }
 
-impl<T> From<SkidSteerOutput<T, 1>> for DriveOutput<T> {
+impl<T> From<DriveOutput<T, 1>> for TwoWheelOutput<T> {
     #[inline(always)]
-    fn from(out: SkidSteerOutput<T, 1>) -> Self {
+    fn from(out: DriveOutput<T, 1>) -> Self {
         let [[left, right]] = out.wheels;
         let [faults] = out.faults;
         Self {
@@ -304,13 +317,13 @@ impl<T> From<SkidSteerOutput<T, 1>> for DriveOutput<T> {
     }
 }
 
-/// Everything one [`DriveController::step_wheels`] computed.
+/// Everything one [`DriveController::step`] computed, for control and logging.
 ///
 /// ```text
 /// side_torque[s] = (1/N) Σ_k T̂_k,s        standout[k][s] = T̂_k,s − side_torque[s]   (N·m)
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SkidSteerOutput<T, const N: usize> {
+pub struct DriveOutput<T, const N: usize = 1> {
     /// Every wheel's signals, `[axle][side]`.
     pub wheels: [[WheelOutput<T>; 2]; N],
     /// Each side's mean reaction torque (left, right), N·m: what the sides' comparison uses.
@@ -332,13 +345,13 @@ pub struct SkidSteerOutput<T, const N: usize> {
     pub side: Option<SideStep<T, N>>,
 }
 
-impl<T: Copy, const N: usize> SkidSteerOutput<T, N> {
+impl<T: Copy, const N: usize> DriveOutput<T, N> {
     /// The voltages to apply, V, `[axle][side]`.
     ///
     /// ```
-    /// use terrain_observer::{DriveController, DriveParams, SkidSteerInput};
-    /// let mut drive = DriveController::<f64, 2>::skid_steer(DriveParams::platform_default())?;
-    /// let out = drive.step_wheels(&SkidSteerInput { speed_reference: 0.2, ..Default::default() })?;
+    /// use terrain_observer::{DriveController, DriveParams, DriveInput};
+    /// let mut drive = DriveController::<f64, 2>::new(DriveParams::platform_default())?;
+    /// let out = drive.step(&DriveInput { speed_reference: 0.2, ..Default::default() })?;
     /// // at rest, 40 rad/s short: Kp·e + Ki·Ts·e = (0.1 + 3e-3)·40 V on every wheel
     /// approx::assert_relative_eq!(out.voltages()[1][0], out.wheels[1][0].speed.voltage);
     /// assert_eq!(out.voltages()[0], out.voltages()[1]);
@@ -354,12 +367,12 @@ impl<T: Copy, const N: usize> SkidSteerOutput<T, N> {
     /// ground (see the [module docs](self)).
     ///
     /// ```
-    /// use terrain_observer::{DriveController, DriveParams, Side, SkidSteerInput};
-    /// let mut drive = DriveController::<f64, 2>::skid_steer(DriveParams::platform_default())?;
-    /// let mut input = SkidSteerInput { speed_reference: 0.2, ..Default::default() };
+    /// use terrain_observer::{DriveController, DriveParams, Side, DriveInput};
+    /// let mut drive = DriveController::<f64, 2>::new(DriveParams::platform_default())?;
+    /// let mut input = DriveInput { speed_reference: 0.2, ..Default::default() };
     /// input.current = [[0.1, 0.3], [0.3, 0.3]]; // the front-left draws 0.2 A less
-    /// let mut out = drive.step_wheels(&input)?;
-    /// for _ in 0..2000 { out = drive.step_wheels(&input)?; }
+    /// let mut out = drive.step(&input)?;
+    /// for _ in 0..2000 { out = drive.step(&input)?; }
     /// let (axle, side, x) = out.weakest_wheel(1e-3).unwrap();
     /// assert_eq!((axle, side), (0, Side::Left));
     /// // half of the 0.2 A · Kt difference below the left side's mean
@@ -385,25 +398,34 @@ impl<T: Copy, const N: usize> SkidSteerOutput<T, N> {
     }
 }
 
-/// The running state of a two-wheel [`DriveController`], (left, right) where there are two.
+/// The running state of one axle of a [`DriveController`]: its wheels' parts, (left, right).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-pub struct DriveState<T> {
+pub struct AxleState<T> {
     /// The observers' Q-filters.
     pub observers: [LowPassState<T>; 2],
     /// The terrain estimators.
     pub terrain: [TerrainState; 2],
     /// The speed loops.
     pub speed: [SpeedState<T>; 2],
-    /// The torque-difference controller.
-    pub torque: TorqueDiffState<T>,
-    /// The fault detector.
+    /// The axle's fault detector.
     pub faults: FaultState<T>,
-    /// The torque-difference calibration.
-    pub calibration: CalibrationState<T>,
     /// The voltages of the last period, V: those commanded, or those given to
     /// [`DriveController::set_applied_voltages`] since.
     pub last_voltage: [T; 2],
+}
+
+/// The running state of a [`DriveController`] with `N` axles: every axle's wheels, and the
+/// parts between the sides.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DriveState<T, const N: usize = 1> {
+    /// Per axle (0 = front): its observers, terrain estimators, speed loops, fault detector
+    /// and last voltages.
+    pub axles: [AxleState<T>; N],
+    /// The torque-difference controller.
+    pub torque: TorqueDiffState<T>,
+    /// The torque-difference calibration.
+    pub calibration: CalibrationState<T>,
     /// Whether the correction is switched on.
     pub correction: bool,
     /// The baseline identification (robust mode).
@@ -412,20 +434,15 @@ pub struct DriveState<T> {
     pub heading: Option<HeadingState<T>>,
 }
 
-/// The running state of a [`DriveController`] with `N` axles: one [`DriveState`] per axle,
-/// with that axle's wheels and the sides' parts (the same in every axle).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SkidSteerState<T, const N: usize> {
-    /// Per axle: its observers, terrain estimators, speed loops, fault detector and last
-    /// voltages (each axle's `torque`, `calibration`, `correction`, `baseline` and `heading`
-    /// are those of the drive, repeated).
-    pub axles: [DriveState<T>; N],
-}
-
-impl<T: Real, const N: usize> Default for SkidSteerState<T, N> {
+impl<T: Real, const N: usize> Default for DriveState<T, N> {
     fn default() -> Self {
         Self {
-            axles: [DriveState::default(); N],
+            axles: [AxleState::default(); N],
+            torque: TorqueDiffState::default(),
+            calibration: CalibrationState::default(),
+            correction: false,
+            baseline: None,
+            heading: None,
         }
     }
 }
@@ -434,24 +451,26 @@ impl<T: Real, const N: usize> Default for SkidSteerState<T, N> {
 ///
 /// ```
 /// use terrain_observer::{DriveController, DriveInput, DriveParams};
-/// let mut drive = DriveController::new(DriveParams::<f64>::platform_default())?;
+/// // two wheels: N = 1, the default
+/// let mut drive = DriveController::<f64>::new(DriveParams::platform_default())?;
 /// // starting from rest: no torque difference yet
 /// let input = DriveInput { speed_reference: 0.2, ..Default::default() };
 /// let out = drive.step(&input)?;
 /// // the reference n·v/r = 10 · 0.2 / 0.05 = 40 rad/s passes unchanged
-/// assert_eq!(out.left.reference, 40.0);
-/// assert_eq!(out.right.reference, 40.0);
-/// assert!(out.left.speed.voltage > 0.0);
+/// let [[left, right]] = out.wheels;
+/// assert_eq!(left.reference, 40.0);
+/// assert_eq!(right.reference, 40.0);
+/// assert!(left.speed.voltage > 0.0);
 /// # Ok::<(), terrain_observer::Error>(())
 /// ```
 ///
 /// A six-wheel robot, each wheel on its side's datasheet motor:
 ///
 /// ```
-/// use terrain_observer::{DriveController, DriveParams, SkidSteerInput};
-/// let mut drive = DriveController::<f64, 3>::skid_steer(DriveParams::platform_default())?;
-/// let input = SkidSteerInput { speed_reference: 0.2, ..Default::default() };
-/// let out = drive.step_wheels(&input)?;
+/// use terrain_observer::{DriveController, DriveParams, DriveInput};
+/// let mut drive = DriveController::<f64, 3>::new(DriveParams::platform_default())?;
+/// let input = DriveInput { speed_reference: 0.2, ..Default::default() };
+/// let out = drive.step(&input)?;
 /// assert_eq!(out.wheels[2][1].reference, 40.0);
 /// assert_eq!(out.voltages()[0], out.voltages()[2]);
 /// # Ok::<(), terrain_observer::Error>(())
@@ -487,79 +506,15 @@ pub struct DriveController<T, const N: usize = 1> {
     side_memory: Option<SideMemory<T, N>>,
 }
 
-impl<T: Real> DriveController<T> {
-    /// Validates the settings, builds every part at the one sample time, and starts at rest
-    /// with the correction on (two wheels: `params.motors` are the left and right motors).
-    ///
-    /// # Errors
-    /// See [`DriveParams::validate`]; the error of the first part that refuses its settings
-    /// at the sample time (e.g. [`Error::Unstable`] for a forward-Euler observer).
-    pub fn new(params: DriveParams<T>) -> Result<Self, Error> {
-        Self::with_wheel_motors(params, [params.motors])
-    }
-
-    /// One control period.
-    ///
-    /// # Errors
-    /// [`Error::NonFinite`] naming the input (`"left_current"`, `"right_speed"`,
-    /// `"speed_reference"`, …) or the overflowing quantity; no state changes.
-    #[inline(always)]
-    pub fn step(&mut self, input: &DriveInput<T>) -> Result<DriveOutput<T>, Error> {
-        // the two-wheel input read in place (a converted copy would be kept in memory for
-        // the refusal's sake)
-        let out = if self.robust {
-            self.step_with::<true, _>(input)
-        } else {
-            self.step_with::<false, _>(input)
-        };
-        out.map(DriveOutput::from)
-    }
-
-    /// Tells the controller the voltages the motors really received over the last period
-    /// (V, left and right), in place of the ones it commanded: the fault detection checks each
-    /// motor's electrical equation, V = R_n i + Kv_n ω, with them at the next step. For a
-    /// drive whose driver reports its terminal voltages, and for a replay of a log whose
-    /// commands were made by other settings (`sim::Replay` feeds the logged voltages).
-    ///
-    /// ```
-    /// use terrain_observer::{DriveController, DriveInput, DriveParams};
-    /// let mut drive = DriveController::new(DriveParams::<f64>::platform_default())?;
-    /// drive.step(&DriveInput { speed_reference: 0.2, ..Default::default() })?;
-    /// drive.set_applied_voltages([3.0, 2.5])?;
-    /// assert_eq!(drive.state().last_voltage, [3.0, 2.5]);
-    /// # Ok::<(), terrain_observer::Error>(())
-    /// ```
-    ///
-    /// # Errors
-    /// [`Error::NonFinite`] naming `"left_voltage"` or `"right_voltage"`; nothing changes then.
-    pub fn set_applied_voltages(&mut self, voltages: [T; 2]) -> Result<(), Error> {
-        self.set_wheel_voltages([voltages])
-    }
-
-    /// The running state of every part.
-    ///
-    /// ```
-    /// use terrain_observer::{DriveController, DriveInput, DriveParams};
-    /// let mut drive = DriveController::new(DriveParams::<f64>::platform_default())?;
-    /// drive.step(&DriveInput { speed_reference: 0.2, ..Default::default() })?;
-    /// // 40 rad/s short: the integrators took Ki·Ts·e = 3 · 1e-3 · 40 V
-    /// approx::assert_relative_eq!(drive.state().speed[0].integral, 0.12, max_relative = 1e-12);
-    /// # Ok::<(), terrain_observer::Error>(())
-    /// ```
-    pub fn state(&self) -> DriveState<T> {
-        let [axle] = self.wheel_state().axles;
-        axle
-    }
-}
-
 impl<T: Real, const N: usize> DriveController<T, N> {
-    /// A drive with `N` axles whose wheels all have their side's nominal motor
-    /// (`params.motors`: left, right), as a robot built from one motor type per side is
-    /// known from its datasheet.
+    /// Validates the settings, builds every part at the one sample time, and starts at rest
+    /// with the correction on; every wheel has its side's nominal motor (`params.motors`:
+    /// left, right), as a robot built from one motor type per side is known from its
+    /// datasheet (two wheels, N = 1: the left and right motors).
     ///
     /// # Errors
     /// See [`with_wheel_motors`](Self::with_wheel_motors).
-    pub fn skid_steer(params: DriveParams<T>) -> Result<Self, Error> {
+    pub fn new(params: DriveParams<T>) -> Result<Self, Error> {
         Self::with_wheel_motors(params, [params.motors; N])
     }
 
@@ -672,10 +627,7 @@ impl<T: Real, const N: usize> DriveController<T, N> {
     /// `"left_current_1"` for axle 1 of a longer one, `"speed_reference"`, …) or the
     /// overflowing quantity; no state changes.
     #[inline(always)]
-    pub fn step_wheels(
-        &mut self,
-        input: &SkidSteerInput<T, N>,
-    ) -> Result<SkidSteerOutput<T, N>, Error> {
+    pub fn step(&mut self, input: &DriveInput<T, N>) -> Result<DriveOutput<T, N>, Error> {
         // the paper's path has none of the robust mode's parts, compiled without them
         if self.robust {
             self.step_with::<true, _>(input)
@@ -707,30 +659,68 @@ impl<T: Real, const N: usize> DriveController<T, N> {
         [mean(0), mean(1)]
     }
 
-    /// [`step_wheels`](Self::step_wheels) with (`ROBUST`) or without the robust mode's parts.
+    /// The robust mode's parts this period may use: none on the paper's path (`ROBUST` false).
+    #[inline(always)]
+    fn robust_parts<const ROBUST: bool>(&self) -> RobustParts<'_, T> {
+        if ROBUST {
+            RobustParts {
+                baseline: self.baseline.as_ref(),
+                heading: self.heading.as_ref(),
+                slip: self.slip.as_ref(),
+            }
+        } else {
+            RobustParts {
+                baseline: None,
+                heading: None,
+                slip: None,
+            }
+        }
+    }
+
+    /// Whether the reductions apply: the correction on, no fault, no calibration running
+    /// and no baseline learning.
+    #[inline(always)]
+    fn applies(&self, faults: &[FaultStatus<T>; N], learning: bool) -> bool {
+        self.correction && !any_fallback(faults) && !self.calibration.is_running() && !learning
+    }
+
+    /// [`step`](Self::step) with (`ROBUST`) or without the robust mode's parts:
+    /// the period's stages in order, then the one check and the commit.
     #[inline(always)]
     fn step_with<const ROBUST: bool, I: PeriodInput<T, N>>(
         &mut self,
         input: &I,
-    ) -> Result<SkidSteerOutput<T, N>, Error> {
-        let (current, wheel_speed) = (input.currents(), input.speeds());
-        let (speed_reference, yaw_rate_reference) = input.references();
-        let supply_voltage = input.supply_voltage();
-        let (baseline_part, heading_part, slip_part) = if ROBUST {
-            (
-                self.baseline.as_ref(),
-                self.heading.as_ref(),
-                self.slip.as_ref(),
-            )
-        } else {
-            (None, None, None)
+    ) -> Result<DriveOutput<T, N>, Error> {
+        let period = Period {
+            current: input.currents(),
+            speed: input.speeds(),
+            speed_reference: input.references().0,
+            yaw_rate_reference: input.references().1,
+            supply_voltage: input.supply_voltage(),
         };
+        let parts = self.robust_parts::<ROBUST>();
+        let observed = self.observe(&period);
+        let compared = self.compare(&parts, &observed);
+        let corrected = self.correct::<ROBUST>(&parts, &period, &observed, &compared);
+        let steered = self.steer(&parts, &period, &observed, &corrected);
+        let sp = self.regulate(&period, &observed, &steered);
+        if !finite_fast(self.check_value(
+            &parts, &period, &observed, &compared, &corrected, &steered, &sp,
+        )) {
+            return Err(self.refusal(input));
+        }
+        Ok(self.commit::<ROBUST>(&period, observed, compared, corrected, steered, &sp))
+    }
+
+    /// Observe: every wheel's rolling torque observer, and the sides' mean torques and speeds.
+    #[inline(always)]
+    fn observe(&self, period: &Period<T, N>) -> Observed<T, N> {
         // (plain loops here, not closures: the compiler keeps large closures out of line)
         let mut obs = [[ObserverOutput::default(); 2]; N];
         for ((o, observer), (i, w)) in obs
             .iter_mut()
             .zip(&self.observers)
-            .zip(current.iter().zip(&wheel_speed))
+            .zip(period.current.iter().zip(&period.speed))
         {
             *o = [
                 observer[0].compute(i[0], w[0]),
@@ -738,21 +728,33 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             ];
         }
         let side_torque = self.side_mean(|k, s| obs[k][s].torque);
-        let speeds = self.side_mean(|k, s| wheel_speed[k][s]);
+        let speeds = self.side_mean(|k, s| period.speed[k][s]);
+        Observed {
+            obs,
+            side_torque,
+            speeds,
+        }
+    }
+
+    /// Compare: the torques the sides are compared by, the raw side means (paper) or the
+    /// residuals over the learned baselines (robust), with the side memory on several axles.
+    #[inline(always)]
+    fn compare(&self, parts: &RobustParts<'_, T>, observed: &Observed<T, N>) -> Compared<T, N> {
+        let (obs, side_torque) = (&observed.obs, observed.side_torque);
         // the robust mode compares the residuals over the learned baselines
         #[allow(
             clippy::manual_map,
             reason = "Option::map's closure would be compiled out of line"
         )]
-        let baseline = match baseline_part {
-            Some(b) => Some(b.compute(side_torque, speeds)),
+        let baseline = match parts.baseline {
+            Some(b) => Some(b.compute(side_torque, observed.speeds)),
             None => None,
         };
         // several axles: the side memory, from the wheels of a side that disagree (see `side`)
         let side_step = match (&self.side_memory, &baseline) {
             (Some(m), Some(b)) => {
                 let mut torque = [[T::zero(); 2]; N];
-                for (t, o) in torque.iter_mut().zip(&obs) {
+                for (t, o) in torque.iter_mut().zip(obs) {
                     *t = [o[0].torque, o[1].torque];
                 }
                 Some(m.compute(&torque, b.out.phase == BaselinePhase::Learning))
@@ -760,7 +762,7 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             _ => None,
         };
         // (the filtered difference, inside the noise dead band nothing)
-        let (tl, tr) = match &baseline {
+        let compared = match &baseline {
             // several axles with the side memory: the sides' excess whenever it is outside the
             // noise band, on the side the memory names (the filtered difference's until a
             // side has stood out): a turn's scrub moves the difference, not the excess
@@ -797,19 +799,40 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             Some(_) => (T::zero(), T::zero()),
             None => (side_torque[0], side_torque[1]),
         };
+        Compared {
+            baseline,
+            side_step,
+            compared,
+        }
+    }
+
+    /// Correct: the calibration, the torque-difference law, the fault status (before the
+    /// references in the robust mode) and, robust with a slip model, the correction from the
+    /// traction model in place of the PD gain.
+    #[inline(always)]
+    fn correct<const ROBUST: bool>(
+        &self,
+        parts: &RobustParts<'_, T>,
+        period: &Period<T, N>,
+        observed: &Observed<T, N>,
+        compared: &Compared<T, N>,
+    ) -> Corrected<T, N> {
+        let obs = &observed.obs;
+        let (tl, tr) = compared.compared;
         // the torque difference measured on uniform ground (calibration) is not terrain
         let uncalibrated = tl - tr;
         let (tl, tr) = self.calibration.corrected(tl, tr);
         let mut torque = self.torque.compute(tl, tr);
-        let learning = matches!(&baseline, Some(b) if b.out.phase == BaselinePhase::Learning);
+        let learning =
+            matches!(&compared.baseline, Some(b) if b.out.phase == BaselinePhase::Learning);
         // fault detection, per axle: the motors' electrical equation against the encoders,
         // and the plausibility of the estimates (the robust mode needs it before the
         // references)
         let mut samples = [FaultSample::default(); N];
         for (k, sample) in samples.iter_mut().enumerate() {
             *sample = FaultSample {
-                current: current[k],
-                speed: wheel_speed[k],
+                current: period.current[k],
+                speed: period.speed[k],
                 torque: [obs[k][0].torque, obs[k][1].torque],
                 voltage: self.last_voltage[k],
             };
@@ -819,69 +842,105 @@ impl<T: Real, const N: usize> DriveController<T, N> {
         } else {
             None
         };
-        let fallback = |f: &[FaultStatus<T>; N]| f.iter().any(|x| x.fallback);
         // the heading loop acts while the correction is on and no fault holds it back: the
         // robust mode switched off, or falling back, is plain speed control (a stuck or
         // count-dropping encoder would mislead the heading memory)
         let steer = early
             .as_ref()
-            .is_some_and(|f| self.correction && !fallback(f));
-        let applies = |f: &[FaultStatus<T>; N]| {
-            self.correction && !fallback(f) && !self.calibration.is_running() && !learning
-        };
+            .is_some_and(|f| self.correction && !any_fallback(f));
         // the robust mode's correction: the slips the traction model estimates from the
         // torque difference (the heavier side on loose ground), for the heading memory and
         // for the speed difference that cancels them; only where the correction applies
         let mut slips = [T::zero(); 2];
         if let (Some(m), true) = (
-            slip_part,
-            torque.active && early.as_ref().is_some_and(&applies),
+            parts.slip,
+            torque.active && early.as_ref().is_some_and(|f| self.applies(f, learning)),
         ) {
-            // several axles: a heavier side whose wheels differ among themselves by more than
-            // the sides differ (one wheel carries the excess, not all) is on mixed ground, and
-            // its firm wheels set its slip
-            let mixed = N > 1 && {
-                let side = match torque.heavier {
-                    Some(Side::Left) => 0,
-                    _ => 1,
-                };
-                let first = obs[0][side].torque;
-                let (lo, hi) = obs.iter().fold((first, first), |(lo, hi), a| {
-                    let t = a[side].torque;
-                    (if t < lo { t } else { lo }, if t > hi { t } else { hi })
-                });
-                hi - lo > torque.difference.abs()
-            };
-            let heavier_slope = match torque.heavier {
-                Some(Side::Left) => self.traction_slope[0],
-                _ => self.traction_slope[1],
-            };
-            let (heavy, light) = if mixed {
-                m.mixed_slips(torque.difference)
-            } else if let Some(d) = heavier_slope {
-                m.slips_with_slope(torque.difference, d)
-            } else {
-                m.slips(torque.difference)
-            };
-            slips = match torque.heavier {
-                Some(Side::Left) => [heavy, light],
-                _ => [light, heavy],
-            };
-            let speed = (speed_reference * self.motor_per_wheel).abs();
-            let u = clamp(
-                m.speed_difference_for((heavy, light), speed) * self.inv_split,
-                T::zero(),
-                self.params.torque.output_limit,
-            );
-            let (high, low) = (self.params.torque.k_high * u, self.params.torque.k_low * u);
-            torque.output = u;
-            (torque.left_reduction, torque.right_reduction) = match torque.heavier {
-                Some(Side::Left) => (low, high),
-                _ => (high, low),
-            };
+            slips = self.slip_correction(m, period.speed_reference, obs, &mut torque);
         }
+        Corrected {
+            uncalibrated,
+            torque,
+            learning,
+            samples,
+            early,
+            steer,
+            slips,
+        }
+    }
 
-        let yaw_rate = match heading_part {
+    /// The slip model's correction: the slips (left, right) it estimates from the torque
+    /// difference, and the reductions that cancel their speed difference written into
+    /// `torque`.
+    #[inline(always)]
+    fn slip_correction(
+        &self,
+        m: &SlipModel<T>,
+        speed_reference: T,
+        obs: &[[ObserverOutput<T>; 2]; N],
+        torque: &mut TorqueDiffOutput<T>,
+    ) -> [T; 2] {
+        // several axles: a heavier side whose wheels differ among themselves by more than
+        // the sides differ (one wheel carries the excess, not all) is on mixed ground, and
+        // its firm wheels set its slip
+        let mixed = N > 1 && {
+            let side = match torque.heavier {
+                Some(Side::Left) => 0,
+                _ => 1,
+            };
+            let first = obs[0][side].torque;
+            let (lo, hi) = obs.iter().fold((first, first), |(lo, hi), a| {
+                let t = a[side].torque;
+                (if t < lo { t } else { lo }, if t > hi { t } else { hi })
+            });
+            hi - lo > torque.difference.abs()
+        };
+        let heavier_slope = match torque.heavier {
+            Some(Side::Left) => self.traction_slope[0],
+            _ => self.traction_slope[1],
+        };
+        let (heavy, light) = if mixed {
+            m.mixed_slips(torque.difference)
+        } else if let Some(d) = heavier_slope {
+            m.slips_with_slope(torque.difference, d)
+        } else {
+            m.slips(torque.difference)
+        };
+        let slips = match torque.heavier {
+            Some(Side::Left) => [heavy, light],
+            _ => [light, heavy],
+        };
+        let speed = (speed_reference * self.motor_per_wheel).abs();
+        let u = clamp(
+            m.speed_difference_for((heavy, light), speed) * self.inv_split,
+            T::zero(),
+            self.params.torque.output_limit,
+        );
+        let (high, low) = (self.params.torque.k_high * u, self.params.torque.k_low * u);
+        torque.output = u;
+        (torque.left_reduction, torque.right_reduction) = match torque.heavier {
+            Some(Side::Left) => (low, high),
+            _ => (high, low),
+        };
+        slips
+    }
+
+    /// Steer: the path's side references (with the heading loop's yaw rate in the robust
+    /// mode), the fault status, the reductions where the correction applies, and the heading
+    /// loop's common scale at the voltage limit.
+    #[inline(always)]
+    fn steer(
+        &self,
+        parts: &RobustParts<'_, T>,
+        period: &Period<T, N>,
+        observed: &Observed<T, N>,
+        corrected: &Corrected<T, N>,
+    ) -> Steered<T, N> {
+        let (speed_reference, yaw_rate_reference) =
+            (period.speed_reference, period.yaw_rate_reference);
+        let torque = &corrected.torque;
+        let steer = corrected.steer;
+        let yaw_rate = match parts.heading {
             Some(h) if steer => yaw_rate_reference + h.yaw_rate(),
             _ => yaw_rate_reference,
         };
@@ -889,14 +948,14 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             self.params
                 .geometry
                 .references_with(self.motor_per_wheel, speed_reference, yaw_rate);
-        let faults = match early {
+        let faults = match corrected.early {
             Some(f) => f,
-            None => self.fault_status(&samples),
+            None => self.fault_status(&corrected.samples),
         };
-        let apply = applies(&faults);
+        let apply = self.applies(&faults, corrected.learning);
 
         let (ref_l, ref_r) = if apply {
-            let k = if self.inv_reference_speed > T::zero() && slip_part.is_none() {
+            let k = if self.inv_reference_speed > T::zero() && parts.slip.is_none() {
                 (speed_reference * self.motor_per_wheel).abs() * self.inv_reference_speed
             } else {
                 T::one()
@@ -910,32 +969,57 @@ impl<T: Real, const N: usize> DriveController<T, N> {
         };
         // the heading loop: every reference scaled together at the voltage limit, and the
         // speed difference the correction commands left out of the encoder heading
-        let (ref_l, ref_r, heading) = match heading_part {
+        let (ref_l, ref_r, heading) = match parts.heading {
             Some(h) => {
                 let s = if steer {
-                    self.common_scale([ref_l, ref_r], &obs, supply_voltage)
+                    self.common_scale([ref_l, ref_r], &observed.obs, period.supply_voltage)
                 } else {
                     T::one()
                 };
                 // with a slip model ψ̂ counts the estimated slip; without one it leaves out
                 // the speed difference the correction commands
-                let commanded = if slip_part.is_some() {
+                let commanded = if parts.slip.is_some() {
                     T::zero()
                 } else {
                     ((ref_r - base_r) - (ref_l - base_l)) * s
                 };
-                let out = h.compute(yaw_rate_reference, speeds, slips, commanded, s, steer);
+                let out = h.compute(
+                    yaw_rate_reference,
+                    observed.speeds,
+                    corrected.slips,
+                    commanded,
+                    s,
+                    steer,
+                );
                 (ref_l * s, ref_r * s, Some((out, commanded)))
             }
             None => (ref_l, ref_r, None),
         };
-        let references = [ref_l, ref_r];
+        Steered {
+            base: [base_l, base_r],
+            references: [ref_l, ref_r],
+            faults,
+            apply,
+            heading,
+        }
+    }
+
+    /// Regulate: every wheel's speed loop toward its side's reference, its limits narrowed
+    /// to a measured supply.
+    #[inline(always)]
+    fn regulate(
+        &self,
+        period: &Period<T, N>,
+        observed: &Observed<T, N>,
+        steered: &Steered<T, N>,
+    ) -> [[SpeedOutput<T>; 2]; N] {
+        let references = steered.references;
         let mut sp = [[SpeedOutput::default(); 2]; N];
-        let vs = supply_voltage;
+        let vs = period.supply_voltage;
         for (k, axle) in sp.iter_mut().enumerate() {
             for (s, out) in axle.iter_mut().enumerate() {
                 let pi = &self.speed[k][s];
-                let (r, w, t) = (references[s], wheel_speed[k][s], obs[k][s].torque);
+                let (r, w, t) = (references[s], period.speed[k][s], observed.obs[k][s].torque);
                 *out = if vs > T::zero() {
                     let (lo, hi) = supply_limits(pi, vs);
                     pi.compute_within(r, w, t, lo, hi)
@@ -944,10 +1028,26 @@ impl<T: Real, const N: usize> DriveController<T, N> {
                 };
             }
         }
+        sp
+    }
 
-        // One test for the whole period: every input reaches one of these terms (currents and
-        // speeds through the torques, the references through the base speeds), and every
-        // state to commit is finite when they are. A sum that overflows refuses too.
+    /// Check: one test for the whole period. Every input reaches one of these terms
+    /// (currents and speeds through the torques, the references through the base speeds),
+    /// and every state to commit is finite when they are. A sum that overflows refuses too.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn check_value(
+        &self,
+        parts: &RobustParts<'_, T>,
+        period: &Period<T, N>,
+        observed: &Observed<T, N>,
+        compared: &Compared<T, N>,
+        corrected: &Corrected<T, N>,
+        steered: &Steered<T, N>,
+        sp: &[[SpeedOutput<T>; 2]; N],
+    ) -> T {
+        let (obs, faults, torque) = (&observed.obs, &steered.faults, &corrected.torque);
+        let [base_l, base_r] = steered.base;
         let mut wheel_terms = T::zero();
         for k in 0..N {
             wheel_terms += (obs[k][0].torque + obs[k][1].torque)
@@ -955,17 +1055,31 @@ impl<T: Real, const N: usize> DriveController<T, N> {
                     + (sp[k][1].error + sp[k][1].feedforward))
                 + (faults[k].residual[0] + faults[k].residual[1]);
         }
-        let check = wheel_terms
+        wheel_terms
             + ((torque.derivative + torque.proportional) + (base_l + base_r))
-            + supply_voltage
-            + match (&baseline, baseline_part) {
+            + period.supply_voltage
+            + match (&compared.baseline, parts.baseline) {
                 (Some(e), Some(b)) => b.check_value(e),
                 _ => T::zero(),
             }
-            + heading.map_or(T::zero(), |(h, _)| check_value(&h));
-        if !finite_fast(check) {
-            return Err(self.refusal(input));
-        }
+            + steered
+                .heading
+                .map_or(T::zero(), |(h, _)| heading::check_value(&h))
+    }
+
+    /// Commit: every part's state from the period's results (after the check passed), then
+    /// the terrain estimators, and the period's output.
+    #[inline(always)]
+    fn commit<const ROBUST: bool>(
+        &mut self,
+        period: &Period<T, N>,
+        observed: Observed<T, N>,
+        compared: Compared<T, N>,
+        corrected: Corrected<T, N>,
+        steered: Steered<T, N>,
+        sp: &[[SpeedOutput<T>; 2]; N],
+    ) -> DriveOutput<T, N> {
+        let (obs, faults) = (&observed.obs, &steered.faults);
         for k in 0..N {
             for s in 0..2 {
                 self.observers[k][s].commit(&obs[k][s]);
@@ -974,20 +1088,20 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             self.faults[k].commit(&faults[k]);
             self.last_voltage[k] = [sp[k][0].voltage, sp[k][1].voltage];
         }
-        self.torque.commit(&torque);
-        self.calibration.step(uncalibrated);
+        self.torque.commit(&corrected.torque);
+        self.calibration.step(corrected.uncalibrated);
         if ROBUST {
-            if let (Some(b), Some(e)) = (&mut self.baseline, &baseline) {
+            if let (Some(b), Some(e)) = (&mut self.baseline, &compared.baseline) {
                 b.commit(e);
             }
-            if let (Some(h), Some((out, commanded))) = (&mut self.heading, &heading) {
+            if let (Some(h), Some((out, commanded))) = (&mut self.heading, &steered.heading) {
                 h.commit(*commanded, out);
             }
-            if let (Some(m), Some(step)) = (&mut self.side_memory, &side_step) {
+            if let (Some(m), Some(step)) = (&mut self.side_memory, &compared.side_step) {
                 m.commit(step);
             }
         }
-        let base = [base_l, base_r];
+        let (base, references) = (steered.base, steered.references);
         let mut wheels = [[WheelOutput::default(); 2]; N];
         let mut standout = [[T::zero(); 2]; N];
         for k in 0..N {
@@ -996,23 +1110,23 @@ impl<T: Real, const N: usize> DriveController<T, N> {
                     base_reference: base[s],
                     reference: references[s],
                     observer: obs[k][s],
-                    terrain: self.terrain[k][s].update(obs[k][s].torque, wheel_speed[k][s]),
+                    terrain: self.terrain[k][s].update(obs[k][s].torque, period.speed[k][s]),
                     speed: sp[k][s],
                 };
-                standout[k][s] = obs[k][s].torque - side_torque[s];
+                standout[k][s] = obs[k][s].torque - observed.side_torque[s];
             }
         }
-        Ok(SkidSteerOutput {
+        DriveOutput {
             wheels,
-            side_torque,
+            side_torque: observed.side_torque,
             standout,
-            torque,
-            correction_enabled: apply,
-            faults,
-            baseline: baseline.map(|b| b.out),
-            heading: heading.map(|(h, _)| h),
-            side: side_step,
-        })
+            torque: corrected.torque,
+            correction_enabled: steered.apply,
+            faults: steered.faults,
+            baseline: compared.baseline.map(|b| b.out),
+            heading: steered.heading.map(|(h, _)| h),
+            side: compared.side_step,
+        }
     }
 
     /// The factor (≤ 1) every reference is scaled by so that no wheel needs more than the
@@ -1128,7 +1242,7 @@ impl<T: Real, const N: usize> DriveController<T, N> {
     ///
     /// ```
     /// use terrain_observer::{DriveController, DriveParams, Error, Side};
-    /// let mut drive = DriveController::new(DriveParams::<f64>::platform_default().robust())?;
+    /// let mut drive = DriveController::<f64>::new(DriveParams::platform_default().robust())?;
     /// drive.set_traction_slope(Side::Left, Some(1.06))?;
     /// assert_eq!(drive.traction_slope(Side::Left), Some(1.06));
     /// assert_eq!(
@@ -1166,16 +1280,16 @@ impl<T: Real, const N: usize> DriveController<T, N> {
     ///
     /// ```
     /// use terrain_observer::{DriveController, DriveParams};
-    /// let mut drive = DriveController::<f64, 2>::skid_steer(DriveParams::platform_default())?;
-    /// drive.set_wheel_voltages([[3.0, 2.5], [3.1, 2.4]])?;
-    /// assert_eq!(drive.wheel_state().axles[1].last_voltage, [3.1, 2.4]);
+    /// let mut drive = DriveController::<f64, 2>::new(DriveParams::platform_default())?;
+    /// drive.set_applied_voltages([[3.0, 2.5], [3.1, 2.4]])?;
+    /// assert_eq!(drive.state().axles[1].last_voltage, [3.1, 2.4]);
     /// # Ok::<(), terrain_observer::Error>(())
     /// ```
     ///
     /// # Errors
     /// [`Error::NonFinite`] naming `"left_voltage"` or `"right_voltage"` (two wheels), or
     /// `"left_voltage_k"` / `"right_voltage_k"` for axle k; nothing changes then.
-    pub fn set_wheel_voltages(&mut self, voltages: [[T; 2]; N]) -> Result<(), Error> {
+    pub fn set_applied_voltages(&mut self, voltages: [[T; 2]; N]) -> Result<(), Error> {
         let names = if N == 1 { &NAMES[..1] } else { &NAMES[1..] };
         for (axle, name) in voltages.iter().zip(names) {
             finite(axle[0], name[2][0])?;
@@ -1212,28 +1326,28 @@ impl<T: Real, const N: usize> DriveController<T, N> {
     /// The running state of every part, per axle.
     ///
     /// ```
-    /// use terrain_observer::{DriveController, DriveParams, SkidSteerInput};
-    /// let mut drive = DriveController::<f64, 2>::skid_steer(DriveParams::platform_default())?;
-    /// drive.step_wheels(&SkidSteerInput { speed_reference: 0.2, ..Default::default() })?;
+    /// use terrain_observer::{DriveController, DriveParams, DriveInput};
+    /// let mut drive = DriveController::<f64, 2>::new(DriveParams::platform_default())?;
+    /// drive.step(&DriveInput { speed_reference: 0.2, ..Default::default() })?;
     /// // every wheel 40 rad/s short: Ki·Ts·e = 3 · 1e-3 · 40 V in each integrator
-    /// let s = drive.wheel_state();
+    /// let s = drive.state();
     /// approx::assert_relative_eq!(s.axles[1].speed[1].integral, 0.12, max_relative = 1e-12);
     /// # Ok::<(), terrain_observer::Error>(())
     /// ```
-    pub fn wheel_state(&self) -> SkidSteerState<T, N> {
-        SkidSteerState {
-            axles: from_fn(|k| DriveState {
+    pub fn state(&self) -> DriveState<T, N> {
+        DriveState {
+            axles: from_fn(|k| AxleState {
                 observers: [self.observers[k][0].state(), self.observers[k][1].state()],
                 terrain: [self.terrain[k][0].state(), self.terrain[k][1].state()],
                 speed: [self.speed[k][0].state(), self.speed[k][1].state()],
-                torque: self.torque.state(),
                 faults: self.faults[k].state(),
-                calibration: self.calibration.state(),
                 last_voltage: self.last_voltage[k],
-                correction: self.correction,
-                baseline: self.baseline.as_ref().map(BaselineLearner::state),
-                heading: self.heading.as_ref().map(HeadingHold::state),
             }),
+            torque: self.torque.state(),
+            calibration: self.calibration.state(),
+            correction: self.correction,
+            baseline: self.baseline.as_ref().map(BaselineLearner::state),
+            heading: self.heading.as_ref().map(HeadingHold::state),
         }
     }
 
@@ -1273,6 +1387,80 @@ const NAMES: [[[&str; 2]; 3]; MAX_AXLES + 1] = [
     ],
 ];
 
+/// Whether any axle falls back to plain speed control.
+#[inline(always)]
+fn any_fallback<T, const N: usize>(faults: &[FaultStatus<T>; N]) -> bool {
+    faults.iter().any(|x| x.fallback)
+}
+
+/// The robust mode's parts a period uses (all `None` on the paper's path).
+struct RobustParts<'a, T> {
+    baseline: Option<&'a BaselineLearner<T>>,
+    heading: Option<&'a HeadingHold<T>>,
+    slip: Option<&'a SlipModel<T>>,
+}
+
+/// A period's inputs, `[axle][side]` where per wheel.
+struct Period<T, const N: usize> {
+    current: [[T; 2]; N],
+    speed: [[T; 2]; N],
+    speed_reference: T,
+    yaw_rate_reference: T,
+    supply_voltage: T,
+}
+
+/// The observe stage's result.
+struct Observed<T, const N: usize> {
+    /// every wheel's observer terms
+    obs: [[ObserverOutput<T>; 2]; N],
+    /// the sides' mean torque estimates (left, right), N·m
+    side_torque: [T; 2],
+    /// the sides' mean speeds (left, right), rad/s
+    speeds: [T; 2],
+}
+
+/// The compare stage's result.
+struct Compared<T, const N: usize> {
+    /// the baselines' period (robust mode)
+    baseline: Option<BaselineEval<T>>,
+    /// the side memory's period (robust mode, several axles)
+    side_step: Option<SideStep<T, N>>,
+    /// the torques the sides are compared by (left, right), N·m, before the calibration
+    compared: (T, T),
+}
+
+/// The correct stage's result.
+struct Corrected<T, const N: usize> {
+    /// the compared difference before the calibration's offset
+    uncalibrated: T,
+    /// the torque-difference law's terms (the slip model's reductions in them, robust)
+    torque: TorqueDiffOutput<T>,
+    /// the baselines are learning
+    learning: bool,
+    /// the fault detection's samples, per axle
+    samples: [FaultSample<T>; N],
+    /// the fault status, computed here in the robust mode
+    early: Option<[FaultStatus<T>; N]>,
+    /// the heading loop acts
+    steer: bool,
+    /// the slip model's slips (left, right)
+    slips: [T; 2],
+}
+
+/// The steer stage's result.
+struct Steered<T, const N: usize> {
+    /// the path's side references (left, right), motor rad/s
+    base: [T; 2],
+    /// the references the speed loops follow (left, right), motor rad/s
+    references: [T; 2],
+    /// the fault status, per axle
+    faults: [FaultStatus<T>; N],
+    /// the reductions were applied
+    apply: bool,
+    /// the heading loop's period and the speed difference the correction commanded
+    heading: Option<(HeadingOutput<T>, T)>,
+}
+
 /// Builds one part per wheel from its motor, `[axle][side]` (N ≥ 1).
 fn each_wheel<T: Real, U: Copy, const N: usize>(
     motors: &[[MotorParams<T>; 2]; N],
@@ -1310,13 +1498,24 @@ fn reduce<T: Real>(base: T, reduction: T) -> T {
 
 #[cfg(test)]
 mod tests {
+    /// The two-wheel drive stepped with the input and output in named fields.
+    trait StepTwoWheels {
+        fn step2(&mut self, input: &TwoWheelInput<f64>) -> Result<TwoWheelOutput<f64>, Error>;
+    }
+
+    impl StepTwoWheels for DriveController<f64> {
+        fn step2(&mut self, input: &TwoWheelInput<f64>) -> Result<TwoWheelOutput<f64>, Error> {
+            self.step(&input.into()).map(TwoWheelOutput::from)
+        }
+    }
+
     use super::*;
     use crate::discretise::Discretisation;
     use crate::friction::smooth_sign;
     use crate::motor::{Motor, MotorParams};
 
-    fn input(il: f64, ir: f64) -> DriveInput<f64> {
-        DriveInput {
+    fn input(il: f64, ir: f64) -> TwoWheelInput<f64> {
+        TwoWheelInput {
             speed_reference: 0.2,
             yaw_rate_reference: 0.0,
             left_current: il,
@@ -1328,7 +1527,7 @@ mod tests {
     }
 
     /// Currents that give both wheels the same rolling torque `t` at 40 rad/s.
-    fn equal_torque_input(t: f64) -> DriveInput<f64> {
+    fn equal_torque_input(t: f64) -> TwoWheelInput<f64> {
         let cur = |m: MotorParams<f64>| {
             (t + m.viscous_friction * 40.0 + m.coulomb_friction * smooth_sign(40.0, 0.5))
                 / m.torque_constant
@@ -1340,7 +1539,7 @@ mod tests {
     }
 
     /// Currents that give the wheels the rolling torques `tl` and `tr` at 40 rad/s.
-    fn torque_input(tl: f64, tr: f64) -> DriveInput<f64> {
+    fn torque_input(tl: f64, tr: f64) -> TwoWheelInput<f64> {
         let cur = |m: MotorParams<f64>, t: f64| {
             (t + m.viscous_friction * 40.0 + m.coulomb_friction * smooth_sign(40.0, 0.5))
                 / m.torque_constant
@@ -1372,7 +1571,7 @@ mod tests {
             } else {
                 torque_input(0.03, 0.01)
             };
-            let (x, y, z) = (plain.step(&i), steep.step(&i), other.step(&i));
+            let (x, y, z) = (plain.step2(&i), steep.step2(&i), other.step2(&i));
             assert_eq!(x, z, "sample {k}");
             (a, b) = (Some(x.unwrap()), Some(y.unwrap()));
         }
@@ -1401,7 +1600,7 @@ mod tests {
     fn equal_torques_pass_the_reference_through() {
         let mut d = DriveController::new(DriveParams::platform_default()).unwrap();
         for k in 0..4000 {
-            let out = d.step(&equal_torque_input(0.01)).unwrap();
+            let out = d.step2(&equal_torque_input(0.01)).unwrap();
             if k >= 2500 {
                 // the observers' start-up transient from a zero estimate is over
                 approx::assert_relative_eq!(out.left.observer.torque, 0.01, max_relative = 1e-9);
@@ -1417,7 +1616,7 @@ mod tests {
         d.set_correction(false);
         for k in 0..2000 {
             let il = if k > 500 { 1.0 } else { 0.2 };
-            let out = d.step(&input(il, 0.2)).unwrap();
+            let out = d.step2(&input(il, 0.2)).unwrap();
             assert_eq!(out.left.reference, out.left.base_reference);
             assert_eq!(out.right.reference, out.right.base_reference);
             if k > 1500 {
@@ -1433,9 +1632,9 @@ mod tests {
         p.fault.speed_residual_limit = 0.0;
         p.fault.torque_limit = 0.0;
         let mut d = DriveController::new(p).unwrap();
-        let mut out = d.step(&input(0.2, 0.2)).unwrap();
+        let mut out = d.step2(&input(0.2, 0.2)).unwrap();
         for _ in 0..500 {
-            out = d.step(&input(0.6, 0.2)).unwrap();
+            out = d.step2(&input(0.6, 0.2)).unwrap();
         }
         assert!(out.torque.active);
         assert!(out.right.reference < out.left.reference);
@@ -1465,7 +1664,7 @@ mod tests {
         ];
         let mut run = |d: &mut DriveController<f64>, stuck: bool| {
             let (l, r) = (motors[0].state(), motors[1].state());
-            let input = DriveInput {
+            let input = TwoWheelInput {
                 speed_reference: 0.2,
                 yaw_rate_reference: 0.0,
                 left_current: l.current,
@@ -1474,7 +1673,7 @@ mod tests {
                 right_speed: r.speed,
                 supply_voltage: 12.0,
             };
-            let out = d.step(&input).unwrap();
+            let out = d.step2(&input).unwrap();
             let (vl, vr) = out.voltages();
             motors[0].step(vl, 0.03).unwrap();
             motors[1].step(vr, 0.03).unwrap();
@@ -1512,10 +1711,10 @@ mod tests {
         let mut p = DriveParams::<f64>::platform_default();
         p.fault.speed_residual_limit = 0.0;
         let mut d = DriveController::new(p).unwrap();
-        let mut out = d.step(&input(0.2, 0.2)).unwrap();
+        let mut out = d.step2(&input(0.2, 0.2)).unwrap();
         for _ in 0..2000 {
             // 3 A at standstill-free 40 rad/s: 0.36 N·m, beyond what any ground can push
-            out = d.step(&input(3.0, 0.2)).unwrap();
+            out = d.step2(&input(3.0, 0.2)).unwrap();
         }
         assert!(out.faults.implausible[0]);
         assert!(out.faults.fallback && !out.correction_enabled);
@@ -1531,21 +1730,21 @@ mod tests {
         assert!(d.finish_calibration().is_err());
         // a left wheel that reads 10 mN·m high on uniform ground
         let biased = equal_torque_input(0.01);
-        let biased = DriveInput {
+        let biased = TwoWheelInput {
             left_current: biased.left_current + 0.01 / 0.1196,
             ..biased
         };
         for _ in 0..3000 {
-            d.step(&biased).unwrap();
+            d.step2(&biased).unwrap();
         }
         d.start_calibration();
         for _ in 0..500 {
-            let out = d.step(&biased).unwrap();
+            let out = d.step2(&biased).unwrap();
             assert!(!out.correction_enabled);
         }
         let offset = d.finish_calibration().unwrap();
         approx::assert_relative_eq!(offset, 0.01, max_relative = 1e-6);
-        let out = d.step(&biased).unwrap();
+        let out = d.step2(&biased).unwrap();
         assert!(out.correction_enabled && !out.torque.active);
         assert_eq!(out.right.reference, out.right.base_reference);
     }
@@ -1560,23 +1759,23 @@ mod tests {
     #[test]
     fn a_bad_sample_changes_nothing_and_names_the_input() {
         let mut d = DriveController::new(DriveParams::platform_default()).unwrap();
-        d.step(&input(0.3, 0.3)).unwrap();
+        d.step2(&input(0.3, 0.3)).unwrap();
         let before = d;
         let mut bad = input(0.3, 0.3);
         bad.right_current = f64::NAN;
         assert_eq!(
-            d.step(&bad),
+            d.step2(&bad),
             Err(Error::NonFinite {
                 name: "right_current"
             })
         );
         let mut bad = input(0.3, 0.3);
         bad.left_speed = f64::INFINITY;
-        assert_eq!(d.step(&bad), Err(Error::NonFinite { name: "left_speed" }));
+        assert_eq!(d.step2(&bad), Err(Error::NonFinite { name: "left_speed" }));
         let mut bad = input(0.3, 0.3);
         bad.yaw_rate_reference = f64::NAN;
         assert_eq!(
-            d.step(&bad),
+            d.step2(&bad),
             Err(Error::NonFinite {
                 name: "yaw_rate_reference"
             })
@@ -1590,10 +1789,10 @@ mod tests {
         let mut p = DriveParams::<f64>::platform_default();
         p.observer.method = Discretisation::ForwardEuler;
         p.observer.cutoff = 1500.0;
-        assert!(DriveController::new(p).is_ok());
+        assert!(DriveController::<f64>::new(p).is_ok());
         p.sample_time = 2e-3;
         assert_eq!(
-            DriveController::new(p),
+            DriveController::<f64>::new(p),
             Err(Error::Unstable {
                 method: "forward Euler"
             })
@@ -1604,34 +1803,34 @@ mod tests {
     fn state_shows_every_part_and_reset_clears_it() {
         let mut d = DriveController::new(DriveParams::platform_default()).unwrap();
         let fresh = d.state();
-        let slow = DriveInput {
+        let slow = TwoWheelInput {
             left_speed: 30.0,
             ..input(0.3, 0.25)
         };
         for _ in 0..50 {
-            d.step(&slow).unwrap();
+            d.step2(&slow).unwrap();
         }
         let s = d.state();
-        assert!(s.speed[0].integral > 0.0);
-        assert!(s.observers[1].output != 0.0);
-        assert_ne!(s.last_voltage, [0.0; 2]);
+        assert!(s.axles[0].speed[0].integral > 0.0);
+        assert!(s.axles[0].observers[1].output != 0.0);
+        assert_ne!(s.axles[0].last_voltage, [0.0; 2]);
         d.reset();
         assert_eq!(d.state(), fresh);
     }
 
     /// The same input on every axle of an N-axle drive as on the two-wheel drive.
-    fn on_every_axle<const N: usize>(input: &DriveInput<f64>) -> SkidSteerInput<f64, N> {
-        let one = SkidSteerInput::<f64, 1>::from(input);
-        SkidSteerInput {
+    fn on_every_axle<const N: usize>(input: &TwoWheelInput<f64>) -> DriveInput<f64, N> {
+        let one = DriveInput::<f64, 1>::from(input);
+        DriveInput {
             current: [one.current[0]; N],
             speed: [one.speed[0]; N],
-            ..SkidSteerInput::default()
+            ..DriveInput::default()
         }
         .with_references(input)
     }
 
-    impl<const N: usize> SkidSteerInput<f64, N> {
-        fn with_references(self, input: &DriveInput<f64>) -> Self {
+    impl<const N: usize> DriveInput<f64, N> {
+        fn with_references(self, input: &TwoWheelInput<f64>) -> Self {
             Self {
                 speed_reference: input.speed_reference,
                 yaw_rate_reference: input.yaw_rate_reference,
@@ -1646,16 +1845,16 @@ mod tests {
     /// compares several axles' sides by their excess instead, see the module docs).
     fn equal_axles_match_the_two_wheel_drive<const N: usize>(params: DriveParams<f64>) {
         let mut two = DriveController::new(params).unwrap();
-        let mut many = DriveController::<f64, N>::skid_steer(params).unwrap();
+        let mut many = DriveController::<f64, N>::new(params).unwrap();
         for k in 0..3000 {
             let il = if k > 1000 { 0.6 } else { 0.25 };
-            let input = DriveInput {
+            let input = TwoWheelInput {
                 speed_reference: 0.2,
                 supply_voltage: 12.0,
                 ..input(il, 0.2)
             };
-            let a = two.step(&input).unwrap();
-            let b = many.step_wheels(&on_every_axle::<N>(&input)).unwrap();
+            let a = two.step2(&input).unwrap();
+            let b = many.step(&on_every_axle::<N>(&input)).unwrap();
             for axle in &b.wheels {
                 assert_eq!((axle[0], axle[1]), (a.left, a.right), "period {k}");
             }
@@ -1681,13 +1880,13 @@ mod tests {
         let mut p = DriveParams::<f64>::platform_default();
         p.fault.speed_residual_limit = 0.0;
         p.fault.torque_limit = 0.0;
-        let mut d = DriveController::<f64, 3>::skid_steer(p).unwrap();
+        let mut d = DriveController::<f64, 3>::new(p).unwrap();
         let mut input = on_every_axle::<3>(&input(0.2, 0.2));
         // the middle-left wheel draws 0.3 A more: 0.3 · Kt more reaction torque
         input.current[1][0] += 0.3;
-        let mut out = d.step_wheels(&input).unwrap();
+        let mut out = d.step(&input).unwrap();
         for _ in 0..3000 {
-            out = d.step_wheels(&input).unwrap();
+            out = d.step(&input).unwrap();
         }
         let kt = MotorParams::<f64>::platform_motor_1().torque_constant;
         let excess = out.wheels[1][0].observer.torque - out.wheels[0][0].observer.torque;
@@ -1712,14 +1911,14 @@ mod tests {
 
     #[test]
     fn a_bad_wheel_sample_names_its_axle_and_changes_nothing() {
-        let mut d = DriveController::<f64, 3>::skid_steer(DriveParams::platform_default()).unwrap();
+        let mut d = DriveController::<f64, 3>::new(DriveParams::platform_default()).unwrap();
         let good = on_every_axle::<3>(&input(0.3, 0.3));
-        d.step_wheels(&good).unwrap();
+        d.step(&good).unwrap();
         let before = d;
         let mut bad = good;
         bad.current[1][0] = f64::NAN;
         assert_eq!(
-            d.step_wheels(&bad),
+            d.step(&bad),
             Err(Error::NonFinite {
                 name: "left_current_1"
             })
@@ -1727,14 +1926,14 @@ mod tests {
         let mut bad = good;
         bad.speed[2][1] = f64::INFINITY;
         assert_eq!(
-            d.step_wheels(&bad),
+            d.step(&bad),
             Err(Error::NonFinite {
                 name: "right_speed_2"
             })
         );
         assert_eq!(d, before);
         assert_eq!(
-            d.set_wheel_voltages([[1.0, 1.0], [1.0, f64::NAN], [1.0, 1.0]]),
+            d.set_applied_voltages([[1.0, 1.0], [1.0, f64::NAN], [1.0, 1.0]]),
             Err(Error::NonFinite {
                 name: "right_voltage_1"
             })
@@ -1746,13 +1945,13 @@ mod tests {
     fn a_fault_on_any_axle_withholds_the_correction() {
         let mut p = DriveParams::<f64>::platform_default();
         p.fault.speed_residual_limit = 0.0;
-        let mut d = DriveController::<f64, 2>::skid_steer(p).unwrap();
+        let mut d = DriveController::<f64, 2>::new(p).unwrap();
         let mut input = on_every_axle::<2>(&input(0.2, 0.2));
         // 3 A on the rear-right wheel at 40 rad/s: beyond what any ground can push
         input.current[1][1] = 3.0;
-        let mut out = d.step_wheels(&input).unwrap();
+        let mut out = d.step(&input).unwrap();
         for _ in 0..2000 {
-            out = d.step_wheels(&input).unwrap();
+            out = d.step(&input).unwrap();
         }
         assert!(out.faults[1].implausible[1] && !out.faults[0].implausible[1]);
         assert!(!out.correction_enabled);
@@ -1766,14 +1965,8 @@ mod tests {
             name: "axles",
             expected: "1 to 4 axles",
         };
-        assert_eq!(
-            DriveController::<f64, 5>::skid_steer(p).err(),
-            Some(too_many)
-        );
-        assert_eq!(
-            DriveController::<f64, 0>::skid_steer(p).err(),
-            Some(too_many)
-        );
+        assert_eq!(DriveController::<f64, 5>::new(p).err(), Some(too_many));
+        assert_eq!(DriveController::<f64, 0>::new(p).err(), Some(too_many));
         let mut odd = p.motors[0];
         odd.resistance = -1.0;
         assert!(
@@ -1788,9 +1981,9 @@ mod tests {
                 .unwrap();
         let mut input = on_every_axle::<2>(&input(0.3, 0.3));
         input.speed = [[0.0; 2]; 2];
-        d.step_wheels(&input).unwrap();
+        d.step(&input).unwrap();
         input.speed = [[10.0; 2]; 2];
-        let out = d.step_wheels(&input).unwrap();
+        let out = d.step(&input).unwrap();
         assert!(out.wheels[1][0].observer.torque < out.wheels[0][0].observer.torque);
     }
 
@@ -1806,7 +1999,7 @@ mod tests {
             side,
             ..DriveParams::<f64>::platform_default().robust()
         };
-        let mut d = DriveController::<f64, 2>::skid_steer(p).unwrap();
+        let mut d = DriveController::<f64, 2>::new(p).unwrap();
         let motors: [MotorParams<f64>; 2] = [
             MotorParams::platform_motor_1(),
             MotorParams::platform_motor_2(),
@@ -1825,9 +2018,9 @@ mod tests {
             let v = current.map(|a| {
                 [0, 1].map(|s| motors[s].resistance * a[s] + motors[s].back_emf_constant * w)
             });
-            d.set_wheel_voltages(v).unwrap();
+            d.set_applied_voltages(v).unwrap();
             let out = d
-                .step_wheels(&SkidSteerInput {
+                .step(&DriveInput {
                     speed_reference: 0.2 * (t / 0.5).min(1.0),
                     yaw_rate_reference: 0.0,
                     current,

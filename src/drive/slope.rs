@@ -61,7 +61,7 @@
 
 use crate::drive::params::{DriveParams, ObserverTuning};
 use crate::drive::slip::slip_from_slope;
-use crate::drive::{DriveController, DriveInput, DriveOutput};
+use crate::drive::{DriveController, TwoWheelInput, TwoWheelOutput};
 use crate::error::{Error, finite, non_negative, positive, within};
 use crate::geometry::Wheel;
 use crate::motor::MotorParams;
@@ -896,25 +896,25 @@ struct ProbeRun<T> {
 ///
 /// ```
 /// use terrain_observer::drive::slope::{ProbeParams, ProbePhase, SlopeProbe};
-/// use terrain_observer::{DriveController, DriveInput, DriveParams, Side};
+/// use terrain_observer::{DriveController, TwoWheelInput, DriveParams, Side};
 /// let p = DriveParams::<f64>::platform_default().robust();
 /// let mut drive = DriveController::new(p)?;
 /// let mut probe = SlopeProbe::new(ProbeParams::platform_default(), &p)?;
 /// let (mut holding, mut probing) = (None, None);
 /// for k in 0..1000 {
 ///     // from 0.5 s the left wheel takes more current: its side reads heavier
-///     let mut input = DriveInput {
+///     let mut input = TwoWheelInput {
 ///         speed_reference: 0.3,
 ///         left_current: if k > 500 { 0.6 } else { 0.3 },
 ///         right_current: 0.3,
 ///         left_speed: 60.0,
 ///         right_speed: 60.0,
 ///         supply_voltage: 12.0,
-///         ..DriveInput::default()
+///         ..TwoWheelInput::default()
 ///     };
 ///     probe.apply(&mut input);
-///     let out = drive.step(&input)?;
-///     let o = probe.update(&out, &input)?;
+///     let out = drive.step(&input.into())?;
+///     let o = probe.update(&out.into(), &input)?;
 ///     o.command.apply_to(&mut drive)?;
 ///     match o.phase {
 ///         ProbePhase::Holding => { holding.get_or_insert(k); }
@@ -1031,15 +1031,15 @@ impl<T: Real> SlopeProbe<T> {
     ///
     /// ```
     /// use terrain_observer::drive::slope::{ProbeParams, SlopeProbe};
-    /// use terrain_observer::{DriveInput, DriveParams};
+    /// use terrain_observer::{TwoWheelInput, DriveParams};
     /// let p = DriveParams::<f64>::platform_default().robust();
     /// let probe = SlopeProbe::new(ProbeParams::platform_default(), &p)?;
-    /// let mut input = DriveInput { speed_reference: 0.3, ..DriveInput::default() };
+    /// let mut input = TwoWheelInput { speed_reference: 0.3, ..TwoWheelInput::default() };
     /// probe.apply(&mut input);
     /// assert_eq!(input.speed_reference, 0.3);
     /// # Ok::<(), terrain_observer::Error>(())
     /// ```
-    pub fn apply(&self, input: &mut DriveInput<T>) {
+    pub fn apply(&self, input: &mut TwoWheelInput<T>) {
         let [dl, dr] = self.run.dither;
         if dl == T::zero() && dr == T::zero() {
             return;
@@ -1062,8 +1062,8 @@ impl<T: Real> SlopeProbe<T> {
     #[inline(always)]
     pub fn update(
         &mut self,
-        out: &DriveOutput<T>,
-        input: &DriveInput<T>,
+        out: &TwoWheelOutput<T>,
+        input: &TwoWheelInput<T>,
     ) -> Result<ProbeOutput<T>, Error> {
         let speed = [
             finite(input.left_speed, "left_speed")?,
@@ -1079,8 +1079,6 @@ impl<T: Real> SlopeProbe<T> {
             finite(out.right.observer.torque, "right_torque")?,
         ];
         let mut run = self.run;
-        // the estimator a probe starts on this period, reset when the period commits
-        let mut started = None;
         for (v, x) in run.voltage.iter_mut().zip(volts) {
             *v += self.voltage_alpha * (x.abs() - *v);
         }
@@ -1089,9 +1087,44 @@ impl<T: Real> SlopeProbe<T> {
         } else {
             None
         };
+        let gate = self.gate(&mut run, heavier);
+        let (command, headroom, finished) = self.probe(
+            &mut run,
+            gate.started,
+            gate.command,
+            (torque, speed),
+            supply,
+        )?;
+        let (held, holding) = (gate.held, gate.holding);
+        self.run = run;
+        let (phase, wheel) = match (run.active, holding) {
+            (Some(s), _) => (ProbePhase::Probing, Some(s)),
+            (None, Some(s)) => (ProbePhase::Holding, Some(s)),
+            (None, None) => (ProbePhase::Idle, None),
+        };
+        Ok(ProbeOutput {
+            phase,
+            wheel,
+            held,
+            voltage: run.voltage,
+            headroom,
+            gain: run.gain,
+            dither: run.dither,
+            finished,
+            estimate: run.estimate,
+            command,
+        })
+    }
+
+    /// The gating of one period on the drive's heavier side `heavier`: a probe starts after
+    /// `hold` s of one heavier side and ends after `hold` s without it (in `run`).
+    #[inline(always)]
+    fn gate(&self, run: &mut ProbeRun<T>, heavier: Option<Side>) -> Gate<T> {
         let mut command = SlopeCommand::Keep;
         let mut held = T::zero();
         let mut holding = None;
+        // the estimator a probe starts on this period, reset when the period commits
+        let mut started = None;
         match run.active {
             Some(side) => {
                 run.gone = if heavier == Some(side) {
@@ -1102,7 +1135,7 @@ impl<T: Real> SlopeProbe<T> {
                 held = c::<T>(f64::from(run.gone)) * self.sample_time;
                 if run.gone >= self.hold_samples {
                     command = SlopeCommand::Clear { side };
-                    run = ProbeRun {
+                    *run = ProbeRun {
                         voltage: run.voltage,
                         gain: T::one(),
                         ..ProbeRun::default()
@@ -1130,6 +1163,26 @@ impl<T: Real> SlopeProbe<T> {
                 }
             }
         }
+        Gate {
+            command,
+            held,
+            holding,
+            started,
+        }
+    }
+
+    /// The probed wheel's period (in `run`): the headroom gain, the estimator fed this
+    /// period's T̂ and ω (`started`: the estimator a probe starts on, reset first), and the
+    /// command its finished window gives (`command` otherwise); (command, headroom, finished).
+    #[inline(always)]
+    fn probe(
+        &mut self,
+        run: &mut ProbeRun<T>,
+        started: Option<usize>,
+        mut command: SlopeCommand<T>,
+        (torque, speed): ([T; 2], [T; 2]),
+        supply: T,
+    ) -> Result<(SlopeCommand<T>, T, bool), Error> {
         let mut headroom = T::zero();
         let mut finished = false;
         if let Some(side) = run.active {
@@ -1168,25 +1221,20 @@ impl<T: Real> SlopeProbe<T> {
                 };
             }
         }
-        self.run = run;
-        let (phase, wheel) = match (run.active, holding) {
-            (Some(s), _) => (ProbePhase::Probing, Some(s)),
-            (None, Some(s)) => (ProbePhase::Holding, Some(s)),
-            (None, None) => (ProbePhase::Idle, None),
-        };
-        Ok(ProbeOutput {
-            phase,
-            wheel,
-            held,
-            voltage: run.voltage,
-            headroom,
-            gain: run.gain,
-            dither: run.dither,
-            finished,
-            estimate: run.estimate,
-            command,
-        })
+        Ok((command, headroom, finished))
     }
+}
+
+/// The gating's result for one period.
+struct Gate<T> {
+    /// what to set on the drive (a probe that ended clears its side)
+    command: SlopeCommand<T>,
+    /// how long the side being held or probed has been (or not been) the heavier, s
+    held: T,
+    /// the side being held toward a probe, if any
+    holding: Option<Side>,
+    /// the wheel whose probe starts this period
+    started: Option<usize>,
 }
 
 /// The array index of a wheel: 0 left, 1 right.
@@ -1525,14 +1573,18 @@ mod tests {
 
     /// A drive's output with `heavier` shown (active), the observers' torques and the
     /// voltages.
-    fn drive_out<T: Real>(heavier: Option<Side>, torque: [T; 2], volts: [T; 2]) -> DriveOutput<T> {
+    fn drive_out<T: Real>(
+        heavier: Option<Side>,
+        torque: [T; 2],
+        volts: [T; 2],
+    ) -> TwoWheelOutput<T> {
         let wheel = |t: T, v: T| {
             let mut w = WheelOutput::<T>::default();
             w.observer.torque = t;
             w.speed.voltage = v;
             w
         };
-        DriveOutput {
+        TwoWheelOutput {
             left: wheel(torque[0], volts[0]),
             right: wheel(torque[1], volts[1]),
             torque: TorqueDiffOutput {
@@ -1547,13 +1599,13 @@ mod tests {
         }
     }
 
-    fn drive_in<T: Real>(speed: [T; 2]) -> DriveInput<T> {
-        DriveInput {
+    fn drive_in<T: Real>(speed: [T; 2]) -> TwoWheelInput<T> {
+        TwoWheelInput {
             speed_reference: c(0.3),
             left_speed: speed[0],
             right_speed: speed[1],
             supply_voltage: c(12.0),
-            ..DriveInput::default()
+            ..TwoWheelInput::default()
         }
     }
 
@@ -1672,7 +1724,7 @@ mod tests {
         let g = target + (T::one() - target) * c::<T>(0.998_f64.powi(500));
         assert_relative_eq!(o.gain, g, max_relative = c::<T>(1e-4));
         // a supply sagging below the loop's limit narrows the room: none left at 10 V
-        let sag = DriveInput {
+        let sag = TwoWheelInput {
             supply_voltage: c(10.0),
             ..input
         };
@@ -1808,14 +1860,14 @@ mod tests {
         );
         for (bad, name) in [
             (
-                DriveInput {
+                TwoWheelInput {
                     left_speed: nan,
                     ..input
                 },
                 "left_speed",
             ),
             (
-                DriveInput {
+                TwoWheelInput {
                     supply_voltage: nan,
                     ..input
                 },
