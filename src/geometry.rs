@@ -73,9 +73,16 @@ pub struct Geometry<T> {
 }
 
 impl<T: Real> Geometry<T> {
-    /// The simulated platform: wheels of 0.05 m radius behind 10:1 gearboxes, half track
-    /// 0.1 m, and 13 N on each driven wheel (the simulated robot puts 13.24 N there; a user
-    /// would know it to a few percent).
+    /// The simulated platform as its user knows it: wheels of 0.05 m radius behind 10:1
+    /// gearboxes, half track 0.1 m, and 13.0 N on each driven wheel. The simulated robot puts
+    /// 13.24 N there (`sim::RobotParams::normal_load`: 3 kg, 90 % of it on the driven
+    /// wheels); the difference is deliberate: a user knows the load to a few percent, and the
+    /// controller of every example and study gets what a user would know, not the plant. The
+    /// normal load enters the terrain estimate f̂ = n·T̂/(r·N) and the robust mode's slip
+    /// model. Given 13.24 N instead (a parameters file with `"normal_load": 13.24`, see
+    /// `docs/sand-cement.md`), the sand/cement example's paper's-law and cement runs stay the
+    /// same and its robust runs on sand end 0.028 m and 0.119 m off instead of 0.032 m and
+    /// 0.062 m.
     ///
     /// ```
     /// use terrain_observer::Geometry;

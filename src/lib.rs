@@ -68,3 +68,26 @@ pub use torque_diff::{
     TorqueDiffState, WheelPair,
 };
 pub use torque_pd::{TorquePdController, TorquePdOutput, TorquePdParams, TorquePdState};
+
+// The pages of `docs/`, compiled and run as doctests like the README above (a block that
+// needs the simulator is gated on the `sim` feature in the page itself). Only the doctest
+// build sees them; the rustdoc stays the API reference.
+#[cfg(doctest)]
+mod docs_pages {
+    #[doc = include_str!("../docs/sand-cement.md")]
+    struct SandCement;
+    #[doc = include_str!("../docs/robustness.md")]
+    struct Robustness;
+    #[doc = include_str!("../docs/skid-steer.md")]
+    struct SkidSteer;
+    #[doc = include_str!("../docs/identification.md")]
+    struct Identification;
+    #[doc = include_str!("../docs/tuning.md")]
+    struct Tuning;
+    #[doc = include_str!("../docs/reliability.md")]
+    struct Reliability;
+    #[doc = include_str!("../docs/speed.md")]
+    struct Speed;
+    #[doc = include_str!("../docs/models.md")]
+    struct Models;
+}

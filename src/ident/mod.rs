@@ -33,7 +33,7 @@
 //!   and κ ≈ 2/(G·Ts) counts the samples that are independent. Those of J, B and C add the
 //!   share of Kt's: Var θ_j += (θ_j at Kt = 1)²·Var Kv. They hold for white measurement
 //!   noise; quantisation and model error are not white, so read them as a measure of how well
-//!   the log excites each parameter (the README's table gives the errors measured in the
+//!   the log excites each parameter (`docs/identification.md` gives the errors measured in the
 //!   simulator).
 //!
 //! [`Manoeuvre`] is a voltage sequence that excites every parameter.

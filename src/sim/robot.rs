@@ -100,7 +100,23 @@ impl RobotParams {
         }
     }
 
-    /// The normal load on each driven wheel, N.
+    /// The normal load on each driven wheel, N: the plant's, 13.24 N for
+    /// [`platform`](Self::platform).
+    ///
+    /// ```text
+    /// N = ½ · m · g · driven_weight_fraction
+    /// ```
+    ///
+    /// The simulated controller is not told this value: [`Geometry::platform`] gives it
+    /// 13.0 N, a user's few-percent knowledge of the load, deliberately (its docs give the
+    /// sand/cement example's sensitivity to the difference).
+    ///
+    /// ```
+    /// use terrain_observer::sim::RobotParams;
+    /// let n = RobotParams::platform().normal_load();
+    /// approx::assert_relative_eq!(n, 0.5 * 3.0 * 9.80665 * 0.9);
+    /// assert!((n - 13.24).abs() < 0.005);
+    /// ```
     pub fn normal_load(&self) -> f64 {
         0.5 * self.mass * GRAVITY * self.driven_weight_fraction
     }

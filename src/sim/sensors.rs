@@ -7,7 +7,8 @@
 //! ```
 //!
 //! Faults for the reliability studies: an encoder that sticks (its count freezes) or drops a
-//! share of its counts from a given time, and per-wheel current offset, gain error and
+//! share of its counts from a given time (whole counts, each period's fraction dropped: see
+//! [`EncoderFault::DropCounts`]), and per-wheel current offset, gain error and
 //! saturation.
 
 use rand::SeedableRng;
@@ -33,7 +34,44 @@ pub enum EncoderFault {
         /// From this time, s.
         from_s: f64,
     },
-    /// Only the share `keep` of the counts arrives (the speed reads `keep`·ω).
+    /// Only a share `keep` of the counts arrives, in whole counts: from `from_s` on, each
+    /// period's true counts Δ are reported as ⌊keep·Δ⌋, and the fraction is dropped in every
+    /// period, not carried to the next:
+    ///
+    /// ```text
+    /// reported[k] = reported[k−1] + ⌊keep · Δ[k]⌋,   Δ[k] = count[k] − count[k−1]   (counts)
+    /// ω̂[k] = ⌊keep · Δ[k]⌋ · 2π / (CPR · Ts)                                        (rad/s)
+    /// ```
+    ///
+    /// So the speed reads keep·ω less up to one count per period when the shaft turns
+    /// forward, and up to one count more in magnitude when it turns backward (⌊·⌋ rounds
+    /// towards −∞): with keep = 0.99 at 10 counts a period it reads 9 counts, 0.90·ω (and −10
+    /// counts, 1.0·ω, at −10). The fewer counts a period, the further below keep·ω it reads.
+    /// `keep` = 1 reports every count; `keep` = 0 reads as a stuck encoder.
+    ///
+    /// ```
+    /// use terrain_observer::Side;
+    /// use terrain_observer::sim::{EncoderFault, RobotState, SensorParams, Sensors};
+    /// let fault = EncoderFault::DropCounts { side: Side::Left, from_s: 0.0, keep: 0.99 };
+    /// let mut s = Sensors::new(SensorParams { encoder_fault: fault, ..SensorParams::default() })?;
+    /// let per_count = 2.0 * core::f64::consts::PI / 16384.0; // rad
+    /// let mut state = RobotState::default();
+    /// let mut read = |counts: f64| {
+    ///     // both shafts half a count past `counts`
+    ///     state.left_angle = (counts + 0.5) * per_count;
+    ///     state.right_angle = state.left_angle;
+    ///     s.read(&state, 1e-3)
+    /// };
+    /// for k in 1..=3 {
+    ///     let m = read(10.0 * k as f64); // 10 counts a period
+    ///     // 0.99 · 10 = 9.9 counts, floored to 9: 0.90 ω, not 0.99 ω
+    ///     approx::assert_relative_eq!(m.left_speed, 0.9 * m.right_speed, max_relative = 1e-12);
+    /// }
+    /// let m = read(20.0); // 10 counts back: ⌊−9.9⌋ = −10, the whole speed
+    /// approx::assert_relative_eq!(m.left_speed, m.right_speed, max_relative = 1e-12);
+    /// assert_eq!(s.counts(), [17, 20]);
+    /// # Ok::<(), terrain_observer::Error>(())
+    /// ```
     DropCounts {
         /// The wheel.
         side: Side,
