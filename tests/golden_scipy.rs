@@ -73,7 +73,7 @@ fn every_method_matches_scipy_cont2discrete_to_1e_12() {
             }
         }
     }
-    // the figure quoted in the README
+    // the figure quoted in docs/models.md
     assert!(worst < 1e-12, "worst relative difference {worst:e}");
 }
 

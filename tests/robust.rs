@@ -3,8 +3,8 @@
 //! samples (fixed seeds throughout).
 //!
 //! The robustness study's sample here is seeds 5000..5016 (5000..5040 for the cautious
-//! curve), and 10000..10020 for the slope probe: not the README's report (0..400) and not
-//! the cases the robust mode was tuned on (100000..).
+//! curve), and 10000..10020 for the slope probe: not the study's report (0..400,
+//! docs/robustness.md) and not the cases the robust mode was tuned on (100000..).
 #![cfg(feature = "sim")]
 
 #[path = "../examples/monte_carlo.rs"]

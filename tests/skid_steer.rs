@@ -1,5 +1,5 @@
 //! The skid-steer robots of `examples/skid_steer.rs` in closed loop: what the drive with
-//! several axles does on the example's preset grounds, each claim of the README checked.
+//! several axles does on the example's preset grounds, each claim of docs/skid-steer.md checked.
 
 #![cfg(feature = "sim")]
 
@@ -96,8 +96,8 @@ fn on_uniform_cement_the_robust_mode_drifts_less_than_no_algorithm() {
 #[test]
 fn a_diagonal_band_under_both_sides_is_the_case_the_robust_mode_makes_worse() {
     // the assumption of the several-axle comparison (only one side meets extra resistance)
-    // does not hold here; the README reports this case as failing, and this test keeps it
-    // honest: when it stops failing, the README's table must change
+    // does not hold here; docs/skid-steer.md reports this case as failing, and this test keeps it
+    // honest: when it stops failing, that page's table must change
     let band = Region::band(Ground::SAND, (1.5, 0.0), 0.6, std::f64::consts::FRAC_PI_4).unwrap();
     let [none, _, robust] = three_modes::<3, _>(&Patches {
         base: Ground::CEMENT,
