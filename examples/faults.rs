@@ -7,6 +7,14 @@
 //! cargo run --release --example faults
 //! cargo run --release --example faults -- --robust   # the same faults in the robust mode
 //! ```
+//!
+//! Besides the printout it writes the table into the output folder (`--out DIR`, default
+//! `target/faults`): `summary.csv` (`summary_robust.csv` with `--robust`), one row per fault:
+//! max|y| and the final y (m) without the algorithm, with it and with it but detection off,
+//! and the share of the run the detection held the correction back.
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
 
 use terrain_observer::Side;
 use terrain_observer::sim::{EncoderFault, Ground, Metrics, Patch, Scenario, SensorParams, Supply};
@@ -112,6 +120,21 @@ pub fn cases() -> Vec<(&'static str, Scenario)> {
     ]
 }
 
+/// Sensor and actuator faults in the sand experiment: each fault without the algorithm, with
+/// it and with it but fault detection off.
+#[derive(clap::Parser)]
+#[command(name = "faults", version)]
+struct Args {
+    /// Run the controller in the robust mode instead of the paper's law
+    #[arg(long)]
+    robust: bool,
+    /// Where summary.csv (summary_robust.csv with --robust) goes
+    #[arg(long, value_name = "DIR", default_value = "target/faults")]
+    out: PathBuf,
+}
+
+mod cli;
+
 /// `sc` with its controller in the robust mode (`DriveParams::robust`), its motors kept.
 pub fn robust(sc: Scenario) -> Scenario {
     Scenario {
@@ -120,8 +143,9 @@ pub fn robust(sc: Scenario) -> Scenario {
     }
 }
 
-fn main() -> Result<(), terrain_observer::Error> {
-    let in_robust_mode = std::env::args().skip(1).any(|a| a == "--robust");
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Args = cli::parse();
+    let in_robust_mode = args.robust;
     let mode = |sc: Scenario| if in_robust_mode { robust(sc) } else { sc };
     let map = Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.5, 2.5);
     let free = mode(Scenario::platform()).run(&map, false)?.metrics;
@@ -137,6 +161,9 @@ fn main() -> Result<(), terrain_observer::Error> {
     println!(
         "{:<34} {:>18} {:>18} {:>18} {:>9}",
         "fault", "without", "with (detection)", "with, no detection", "fallback"
+    );
+    let mut csv = String::from(
+        "fault,without_max_y_m,without_final_y_m,with_max_y_m,with_final_y_m,no_detection_max_y_m,no_detection_final_y_m,fallback_fraction\n",
     );
     let show = |m: &Metrics| format!("{:.3} ({:+.3})", m.max_lateral_m, m.final_lateral_m);
     for (name, sc) in cases() {
@@ -160,6 +187,26 @@ fn main() -> Result<(), terrain_observer::Error> {
             show(&blind),
             100.0 * with.fallback_fraction
         );
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{},{},{}",
+            cli::csv_field(name),
+            without.max_lateral_m,
+            without.final_lateral_m,
+            with.max_lateral_m,
+            with.final_lateral_m,
+            blind.max_lateral_m,
+            blind.final_lateral_m,
+            with.fallback_fraction
+        );
     }
+    std::fs::create_dir_all(&args.out)?;
+    let path = args.out.join(if in_robust_mode {
+        "summary_robust.csv"
+    } else {
+        "summary.csv"
+    });
+    std::fs::write(&path, csv)?;
+    eprintln!("table written to {}", path.display());
     Ok(())
 }

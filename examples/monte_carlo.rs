@@ -40,7 +40,16 @@
 //! cargo run --release --example monte_carlo -- --ideal-motors --ideal-drivers --ideal-sensors
 //! cargo run --release --example monte_carlo -- --ideal-ground
 //! cargo run --release --example monte_carlo -- --trace 140
+//! cargo run --release --example monte_carlo -- --out docs/figures/monte_carlo
 //! ```
+//!
+//! Beside `cases.csv` the output folder (`--out DIR`, default `target/monte_carlo`) receives
+//! the summary table as `summary.csv` (one row per mode: the reduction at 10 % / 50 % /
+//! 90 %, the shares in %, the lost runs, cement max|y| median and 90 % in m, the cement share
+//! in %), the breakdown by true/assumed slip as `by_slip.csv` (`mode,from,to,median,cases`)
+//! and two figures: `reductions.png`, the distribution (CDF) of the reduction per mode, and
+//! `by_slip.png`, each case's reduction against its sand's true/assumed slip in the robust
+//! mode, with the slope probe and with the cautious curve, with the bands' medians.
 //!
 //! `--trace K` runs case K alone in every mode, on its strip and on uniform cement, prints
 //! each run's metrics and writes their traces (the columns of `sim::TraceRow`, one row per
@@ -55,10 +64,15 @@
 //! cement's curve its firm curve (`Ground::CEMENT` without the decline c3) and the cement's f
 //! its `firm_resistance` (0.015).
 
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+mod cli;
 mod shared;
-use shared::{Conditions, by_bands, print_exact, quantile, study_args_from};
+use shared::{Conditions, by_bands, print_exact, quantile};
+
+use plotters::prelude::*;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -68,6 +82,40 @@ use terrain_observer::ident::{IdentParams, Manoeuvre, identify};
 use terrain_observer::sim::rig::{perturbed, record};
 use terrain_observer::sim::{Driver, Ground, Patch, Scenario, SensorParams, Uniform};
 use terrain_observer::{DriveParams, Error, MotorParams, SlipParams};
+
+/// The robustness study: the sand scenario under what a real robot gets wrong, every case
+/// run in every mode (the example's documentation lists the draws and the modes).
+#[derive(clap::Parser)]
+#[command(name = "monte_carlo", version)]
+struct Args {
+    /// The number of cases
+    #[arg(long, value_name = "N", default_value_t = 400,
+          value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    cases: u64,
+    /// The first case (its seed); the cases are K, K+1, …
+    #[arg(long, value_name = "K", default_value_t = 0,
+          value_parser = clap::value_parser!(u64).range(..=u64::from(u32::MAX)))]
+    first: u64,
+    /// Run case K alone in every mode, print each run's metrics and write the traces to
+    /// DIR/case_K/
+    #[arg(long, value_name = "K")]
+    trace: Option<u64>,
+    /// Take the motors as their datasheet instead of drawing them
+    #[arg(long)]
+    ideal_motors: bool,
+    /// Take the drivers as exact instead of drawing them
+    #[arg(long)]
+    ideal_drivers: bool,
+    /// Take the default sensors (16384 counts/rev, 5 mA) instead of drawing them
+    #[arg(long)]
+    ideal_sensors: bool,
+    /// Make the grounds those the robust mode's slip model assumes (the sand's f drawn)
+    #[arg(long)]
+    ideal_ground: bool,
+    /// Where cases.csv, summary.csv, by_slip.csv, the figures and the traces go
+    #[arg(long, value_name = "DIR", default_value = "target/monte_carlo")]
+    out: PathBuf,
+}
 
 /// How the controller runs.
 #[derive(Debug, Clone, Copy)]
@@ -340,10 +388,10 @@ fn median_of(out: &[Outcome], m: usize, keep: impl Fn(&Outcome) -> bool) -> (f64
 }
 
 /// Runs case `k` in every mode with traces: prints each run's metrics and writes the traces
-/// to `target/monte_carlo/case_K/`.
-fn trace_case(k: u64, ideal: Ideal) -> std::io::Result<()> {
+/// to `out/case_K/`.
+fn trace_case(k: u64, ideal: Ideal, out: &Path) -> std::io::Result<()> {
     let (sc, strip, cement, sand) = case_with(k, ideal);
-    let dir = std::path::PathBuf::from(format!("target/monte_carlo/case_{k}"));
+    let dir = out.join(format!("case_{k}"));
     std::fs::create_dir_all(&dir)?;
     println!(
         "case {k}: {:.3} m/s; sand f {:.3}, c1 {:.3}, c2 {:.2} (slip at its resistance {:.3}; the slip model assumes {:.3}); {} counts/rev, {:.1} mA",
@@ -391,29 +439,15 @@ fn trace_case(k: u64, ideal: Ideal) -> std::io::Result<()> {
     Ok(())
 }
 
-fn main() -> std::io::Result<()> {
-    // `--trace K` is taken out before the study's own arguments
-    let mut args: Vec<String> = std::env::args().collect();
-    let trace = args.iter().position(|a| a == "--trace").map(|i| {
-        let k = args
-            .get(i + 1)
-            .and_then(|s| s.parse::<u64>().ok())
-            .expect("--trace K");
-        args.drain(i..i + 2);
-        k
-    });
-    let (cases, first, given) = study_args_from(
-        args,
-        "monte_carlo",
-        400,
-        0,
-        &[
-            "--ideal-motors",
-            "--ideal-drivers",
-            "--ideal-sensors",
-            "--ideal-ground",
-        ],
-    );
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Args = cli::parse();
+    let (cases, first, trace) = (args.cases, args.first, args.trace);
+    let given = [
+        args.ideal_motors,
+        args.ideal_drivers,
+        args.ideal_sensors,
+        args.ideal_ground,
+    ];
     let ideal = Ideal {
         motors: given[0],
         drivers: given[1],
@@ -422,15 +456,21 @@ fn main() -> std::io::Result<()> {
     };
     print_exact(&["motors", "drivers", "sensors", "ground"], &given);
     if let Some(k) = trace {
-        return trace_case(k, ideal);
+        return Ok(trace_case(k, ideal, &args.out)?);
     }
     let runs = cases * 2 * MODES.len() as u64;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let t = Instant::now();
+    let bar = cli::progress(cases, "cases");
     let out: Vec<Outcome> = (first..first + cases)
         .into_par_iter()
-        .map(|k| run_case(k, ideal))
+        .map(|k| {
+            let o = run_case(k, ideal);
+            bar.inc(1);
+            o
+        })
         .collect();
+    bar.finish_and_clear();
     let secs = t.elapsed().as_secs_f64();
     println!(
         "{cases} cases, {runs} runs in {secs:.2} s on {cores} threads ({:.0} runs/s)",
@@ -448,6 +488,9 @@ fn main() -> std::io::Result<()> {
         "lost",
         "cement med/90",
         "cement ok"
+    );
+    let mut summary = String::from(
+        "mode,reduction_p10,reduction_median,reduction_p90,better_pct,at_least_5x_pct,at_least_10x_pct,lost,cement_max_y_median_m,cement_max_y_p90_m,cement_ok_pct\n",
     );
     for (m, &(_, label)) in MODES.iter().enumerate().skip(1) {
         // a run that never arrives counts as 0x (the plain run's max|y| is its baseline
@@ -474,6 +517,19 @@ fn main() -> std::io::Result<()> {
             quantile(&cement, 0.5),
             quantile(&cement, 0.9),
             ok
+        );
+        let _ = writeln!(
+            summary,
+            "{},{},{},{},{},{},{},{lost},{},{},{ok}",
+            cli::csv_field(label),
+            quantile(&r, 0.1),
+            quantile(&r, 0.5),
+            quantile(&r, 0.9),
+            share(&|x| x > 1.0),
+            share(&|x| x >= 5.0),
+            share(&|x| x >= 10.0),
+            quantile(&cement, 0.5),
+            quantile(&cement, 0.9),
         );
     }
     println!(
@@ -527,13 +583,25 @@ fn main() -> std::io::Result<()> {
         .iter()
         .position(|(m, _)| matches!(m, Mode::RobustCautious))
         .unwrap_or(MODES.len() - 1);
+    let mut by_slip = String::from("mode,from,to,median,cases\n");
     for (m, name) in [
         (robust, "robust mode"),
         (probe, "robust + slope probe"),
         (cautious, "cautious curve (bands of the preset sand)"),
     ] {
         let parts = by_bands(&bands, 1, "", |lo, hi| {
-            median_of(&out, m, |c| c.slip_ratio >= lo && c.slip_ratio < hi)
+            let (median, n) = median_of(&out, m, |c| c.slip_ratio >= lo && c.slip_ratio < hi);
+            let _ = writeln!(
+                by_slip,
+                "{},{lo},{hi},{},{n}",
+                cli::csv_field(MODES[m].1),
+                if n == 0 {
+                    String::new()
+                } else {
+                    median.to_string()
+                }
+            );
+            (median, n)
         });
         println!("{name} by true/assumed slip: median (cases) {parts}");
     }
@@ -578,21 +646,104 @@ fn main() -> std::io::Result<()> {
             );
         }
     }
-    let path = write_cases(&out)?;
+    let path = write_cases(&out, &args.out)?;
     println!(
         "every case's draws and results written to {}",
         path.display()
     );
+    std::fs::write(args.out.join("summary.csv"), summary)?;
+    std::fs::write(args.out.join("by_slip.csv"), by_slip)?;
+    shared::register_font()?;
+    plot_reductions(&args.out.join("reductions.png"), &out)?;
+    plot_by_slip(
+        &args.out.join("by_slip.png"),
+        &out,
+        &[robust, probe, cautious],
+        &bands,
+    )?;
+    eprintln!(
+        "summary.csv, by_slip.csv, reductions.png and by_slip.png written to {}",
+        args.out.display()
+    );
     Ok(())
 }
 
-/// Writes one row per case to `target/monte_carlo/cases.csv`: the case's sand, strip, speed
+/// The figure of the reductions: their distribution (CDF) in every mode with the algorithm,
+/// the paper's variants in one panel and the robust ones in the other.
+fn plot_reductions(path: &Path, out: &[Outcome]) -> shared::Plot {
+    let root = BitMapBackend::new(path, (1300, 1000)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (top, bottom) = root.split_vertically(500);
+    let series = |modes: &[usize]| -> Vec<(&str, Vec<f64>, RGBColor)> {
+        modes
+            .iter()
+            .enumerate()
+            .map(|(j, &m)| {
+                (
+                    MODES[m].1,
+                    out.iter().map(|c| c.reduction(m)).collect(),
+                    shared::PALETTE[j],
+                )
+            })
+            .collect()
+    };
+    let n = out.len();
+    let hi = shared::decade_above(
+        out.iter()
+            .flat_map(|c| (1..MODES.len()).map(|m| c.reduction(m))),
+    );
+    shared::cdf_panel(
+        &top,
+        &format!("Reduction of max|y| over {n} cases: the paper's law"),
+        hi,
+        &series(&[1, 2, 3]),
+    )?;
+    shared::cdf_panel(
+        &bottom,
+        &format!("Reduction of max|y| over {n} cases: the robust mode"),
+        hi,
+        &series(&(4..MODES.len()).collect::<Vec<_>>()),
+    )?;
+    root.present()?;
+    Ok(())
+}
+
+/// The figure of the breakdown: each case's reduction against its sand's true/assumed slip,
+/// one panel per mode of `modes`, with the medians of `bands`.
+fn plot_by_slip(
+    path: &Path,
+    out: &[Outcome],
+    modes: &[usize],
+    bands: &[(f64, f64)],
+) -> shared::Plot {
+    let root = BitMapBackend::new(path, (1500, 520)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let panels = root.split_evenly((1, modes.len()));
+    let x_hi = out.iter().map(|c| 1.05 * c.slip_ratio).fold(1.5, f64::max);
+    let hi = shared::decade_above(
+        out.iter()
+            .flat_map(|c| modes.iter().map(|&m| c.reduction(m))),
+    );
+    for (j, (&m, panel)) in modes.iter().zip(&panels).enumerate() {
+        let cases: Vec<(f64, f64)> = out.iter().map(|c| (c.slip_ratio, c.reduction(m))).collect();
+        shared::slip_panel(
+            panel,
+            MODES[m].1,
+            (x_hi, hi),
+            &cases,
+            bands,
+            shared::PALETTE[j],
+        )?;
+    }
+    root.present()?;
+    Ok(())
+}
+
+/// Writes one row per case to `dir/cases.csv`: the case's sand, strip, speed
 /// and sensors, and per mode its max|y| on the strip (m), whether it arrived, its reduction
 /// (0 for a run that never arrives) and its max|y| on uniform cement (m).
-fn write_cases(out: &[Outcome]) -> std::io::Result<std::path::PathBuf> {
-    use std::fmt::Write as _;
-    let dir = std::path::PathBuf::from("target/monte_carlo");
-    std::fs::create_dir_all(&dir)?;
+fn write_cases(out: &[Outcome], dir: &Path) -> std::io::Result<std::path::PathBuf> {
+    std::fs::create_dir_all(dir)?;
     let column = |label: &str| -> String {
         let mut s = String::new();
         for ch in label.chars() {

@@ -7,7 +7,16 @@
 
 use terrain_observer::{Discretisation, Motor, MotorParams};
 
+mod cli;
+
+/// Step response of Motor 1 of the paper's Table 1 (as printed): 12 V and a 0.05 N·m load from
+/// rest, zero-order hold at 10 kHz, printed every 10 ms with the closed-form steady state.
+#[derive(clap::Parser)]
+#[command(name = "motor_step", version)]
+struct Args {}
+
 fn main() -> Result<(), terrain_observer::Error> {
+    let Args {} = cli::parse();
     let params = MotorParams::<f64>::paper_motor_1();
     let ts = 1e-4;
     let (v, load) = (12.0, 0.05);

@@ -39,12 +39,27 @@ use terrain_observer::sim::{
 };
 use terrain_observer::{DriveController, DriveParams, Surface};
 
-const USAGE: &str = "usage: replay [LOG.csv] [--params FILE] [--out DIR] [--cpr N]   (no LOG: a simulated sand/cement log; default out: target/replay)";
+mod cli;
 
+/// Log replay: runs the observers, the terrain estimators and the drive controller offline
+/// over a drive log and shows what they estimated and what the controller would have
+/// commanded.
+#[derive(clap::Parser)]
+#[command(name = "replay", version)]
 struct Args {
+    /// The drive log (CSV); without it a simulated sand/cement run's log, written to
+    /// OUT/log.csv
+    #[arg(value_name = "LOG.csv")]
     log: Option<PathBuf>,
+    /// Replay with the controller settings of a parameters file (DriveParams<f64> as JSON)
+    #[arg(long, value_name = "FILE")]
     params: Option<PathBuf>,
+    /// Where replay.csv, replay.png (and the simulated log.csv) go
+    #[arg(long, value_name = "DIR", default_value = "target/replay")]
     out: PathBuf,
+    /// Encoder counts per motor revolution, for a log without speed columns
+    #[arg(long = "cpr", value_name = "N", default_value_t = 16384,
+          value_parser = clap::value_parser!(u32).range(1..))]
     counts_per_rev: u32,
 }
 
@@ -56,7 +71,7 @@ fn main() {
 }
 
 fn run() -> Result<(), Box<dyn std::error::Error>> {
-    let args = parse_args()?;
+    let args: Args = cli::parse();
     fs::create_dir_all(&args.out)?;
     let params = match &args.params {
         Some(path) => load_params(path)?,
@@ -200,37 +215,6 @@ fn summary(
             live.trace.len()
         );
     }
-}
-
-fn parse_args() -> Result<Args, String> {
-    let mut args = std::env::args().skip(1);
-    let mut parsed = Args {
-        log: None,
-        params: None,
-        out: PathBuf::from("target/replay"),
-        counts_per_rev: 16384,
-    };
-    while let Some(a) = args.next() {
-        match a.as_str() {
-            "--out" => parsed.out = args.next().ok_or("--out needs a folder")?.into(),
-            "--params" => parsed.params = Some(args.next().ok_or("--params needs a file")?.into()),
-            "--cpr" => {
-                let n = args.next().ok_or("--cpr needs a number")?;
-                parsed.counts_per_rev = n
-                    .parse()
-                    .map_err(|_| format!("--cpr {n:?}: not a number of counts"))?;
-            }
-            "-h" | "--help" => {
-                println!("{USAGE}");
-                std::process::exit(0);
-            }
-            other if other.starts_with("--") || parsed.log.is_some() => {
-                return Err(format!("unexpected argument {other:?}; {USAGE}"));
-            }
-            log => parsed.log = Some(log.into()),
-        }
-    }
-    Ok(parsed)
 }
 
 type Plot = Result<(), Box<dyn std::error::Error>>;

@@ -74,16 +74,29 @@ struct Run {
     robust: bool,
 }
 
-/// The command line.
+mod cli;
+
+/// The paper's sand/cement experiment in simulation: the runs' metrics, CSV traces and
+/// figures.
+#[derive(clap::Parser)]
+#[command(name = "sand_cement", version)]
 struct Args {
+    /// Where the CSV traces and figures go
+    #[arg(long, value_name = "DIR", default_value = "target/sand_cement")]
     out: PathBuf,
+    /// Run every controller with the settings of a parameters file (DriveParams<f64> as JSON)
+    #[arg(long, value_name = "FILE")]
     params: Option<PathBuf>,
+    /// Write the default controller settings to FILE (a template for --params) and exit
+    #[arg(long, value_name = "FILE")]
     save_params: Option<PathBuf>,
+    /// Make the plant's motors those of the commissioning example's robot of seed K
+    #[arg(long, value_name = "K")]
     plant_seed: Option<u64>,
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let args = parse_args()?;
+    let args: Args = cli::parse();
     if let Some(path) = &args.save_params {
         let template = DriveParams::<f64>::platform_default();
         fs::write(path, serde_json::to_string_pretty(&template)? + "\n")?;
@@ -272,42 +285,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     )?;
     println!("figures and CSV traces written to {}", out.display());
     Ok(())
-}
-
-const USAGE: &str = "usage: sand_cement [--out DIR] [--params FILE] [--plant-seed K] [--save-params FILE]   (default out: target/sand_cement)";
-
-fn parse_args() -> Result<Args, String> {
-    let mut args = std::env::args().skip(1);
-    let mut parsed = Args {
-        out: PathBuf::from("target/sand_cement"),
-        params: None,
-        save_params: None,
-        plant_seed: None,
-    };
-    while let Some(a) = args.next() {
-        match a.as_str() {
-            "--out" => parsed.out = args.next().ok_or("--out needs a folder")?.into(),
-            "--params" => {
-                parsed.params = Some(args.next().ok_or("--params needs a file")?.into());
-            }
-            "--plant-seed" => {
-                let k = args.next().ok_or("--plant-seed needs a number")?;
-                parsed.plant_seed = Some(
-                    k.parse()
-                        .map_err(|_| format!("--plant-seed {k:?}: not a number"))?,
-                );
-            }
-            "--save-params" => {
-                parsed.save_params = Some(args.next().ok_or("--save-params needs a file")?.into());
-            }
-            "-h" | "--help" => {
-                println!("{USAGE}");
-                std::process::exit(0);
-            }
-            other => return Err(format!("unknown argument {other:?}; {USAGE}")),
-        }
-    }
-    Ok(parsed)
 }
 
 /// The robust mode of loaded settings: the file's robust-mode parts, their defaults where it

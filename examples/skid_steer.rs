@@ -149,8 +149,20 @@ fn reduction(without: &Metrics, with: &Metrics) -> f64 {
     }
 }
 
+mod cli;
+
+/// The sand/cement experiment on four- and six-wheel skid-steer robots: the table, the
+/// targets and the figures.
+#[derive(clap::Parser)]
+#[command(name = "skid_steer", version)]
+struct Args {
+    /// Where the figures go
+    #[arg(long, value_name = "DIR", default_value = "target/skid_steer")]
+    out: PathBuf,
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let out = parse_args()?;
+    let Args { out } = cli::parse();
     fs::create_dir_all(&out)?;
     register_font()?;
 
@@ -295,24 +307,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     plot_torques(&out.join("torques.png"), &torque_trace)?;
     println!("figures written to {}", out.display());
     Ok(())
-}
-
-const USAGE: &str = "usage: skid_steer [--out DIR]   (default out: target/skid_steer)";
-
-fn parse_args() -> Result<PathBuf, String> {
-    let mut args = std::env::args().skip(1);
-    let mut out = PathBuf::from("target/skid_steer");
-    while let Some(a) = args.next() {
-        match a.as_str() {
-            "--out" => out = args.next().ok_or("--out needs a folder")?.into(),
-            "-h" | "--help" => {
-                println!("{USAGE}");
-                std::process::exit(0);
-            }
-            other => return Err(format!("unknown argument {other:?}; {USAGE}")),
-        }
-    }
-    Ok(out)
 }
 
 type Plot = Result<(), Box<dyn std::error::Error>>;

@@ -32,7 +32,15 @@
 //! cargo run --release --example skid_study               # 200 cases
 //! cargo run --release --example skid_study -- --cases 1000 --first 5000
 //! cargo run --release --example skid_study -- --ideal-motors --ideal-drivers --ideal-sensors
+//! cargo run --release --example skid_study -- --out docs/figures/skid_study
 //! ```
+//!
+//! Into the output folder (`--out DIR`, default `target/skid_study`) it writes the summary
+//! table as `summary.csv` (per layout and mode the reduction at 10 % / 50 % / 90 %, the
+//! shares in %, the lost runs, max|y| median and 90 % in m on the layout and on cement, the
+//! cement share in %; the no-algorithm rows without reductions), the side layout's breakdown
+//! as `by_slip.csv` and `by_speed.csv` (`from,to,median,cases`), and `reductions.png`, the
+//! distribution (CDF) of the reduction per layout and mode.
 //!
 //! `--ideal-motors`, `--ideal-drivers` and `--ideal-sensors` take that part exactly (the
 //! datasheet, exact drivers, the default 16384 counts and 5 mA) instead of drawing it, every
@@ -41,10 +49,15 @@
 //! the two-wheel robust mode).
 
 use std::f64::consts::PI;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+mod cli;
 mod shared;
-use shared::{Conditions, by_bands, print_exact, quantile, study_args};
+use shared::{Conditions, by_bands, print_exact, quantile};
+
+use plotters::prelude::*;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -54,6 +67,36 @@ use terrain_observer::sim::{
     Driver, Ground, Patch, Patches, Region, SensorParams, SkidScenario, TerrainMap, Uniform,
     skid_steer_controller,
 };
+
+/// The skid-steer robustness study: four- and six-wheel robots under what a real robot gets
+/// wrong, three layouts, every case run in every mode.
+#[derive(clap::Parser)]
+#[command(name = "skid_study", version)]
+struct Args {
+    /// The number of cases
+    #[arg(long, value_name = "N", default_value_t = 200,
+          value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    cases: u64,
+    /// The first case (its seed); the cases are K, K+1, …
+    #[arg(long, value_name = "K", default_value_t = 0,
+          value_parser = clap::value_parser!(u64).range(..=u64::from(u32::MAX)))]
+    first: u64,
+    /// Take every motor as its datasheet instead of drawing it
+    #[arg(long)]
+    ideal_motors: bool,
+    /// Take every driver as exact instead of drawing it
+    #[arg(long)]
+    ideal_drivers: bool,
+    /// Take the default sensors (16384 counts/rev, 5 mA) instead of drawing them
+    #[arg(long)]
+    ideal_sensors: bool,
+    /// Run the robust mode with the heading memory's slip lead unlagged (lead_lag = 0)
+    #[arg(long)]
+    unlagged_lead: bool,
+    /// Where summary.csv, by_slip.csv, by_speed.csv and reductions.png go
+    #[arg(long, value_name = "DIR", default_value = "target/skid_study")]
+    out: PathBuf,
+}
 
 /// The modes, in the order of every row.
 const MODES: [&str; 3] = ["no algorithm", "paper's law", "robust"];
@@ -238,18 +281,15 @@ fn run_case(k: u64, ideal: Ideal, unlagged: bool) -> ([Runs; 3], f64, f64) {
     ([side, one, diagonal], slip_ratio, speed)
 }
 
-fn main() {
-    let (cases, first, given) = study_args(
-        "skid_study",
-        200,
-        0,
-        &[
-            "--ideal-motors",
-            "--ideal-drivers",
-            "--ideal-sensors",
-            "--unlagged-lead",
-        ],
-    );
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Args = cli::parse();
+    let (cases, first) = (args.cases, args.first);
+    let given = [
+        args.ideal_motors,
+        args.ideal_drivers,
+        args.ideal_sensors,
+        args.unlagged_lead,
+    ];
     let ideal = Ideal {
         motors: given[0],
         drivers: given[1],
@@ -260,10 +300,16 @@ fn main() {
         println!("robust mode: the slip's lead unlagged (--unlagged-lead)");
     }
     let t = Instant::now();
+    let bar = cli::progress(cases, "cases");
     let all: Vec<([Runs; 3], f64, f64)> = (first..first + cases)
         .into_par_iter()
-        .map(|k| run_case(k, ideal, given[3]))
+        .map(|k| {
+            let c = run_case(k, ideal, given[3]);
+            bar.inc(1);
+            c
+        })
         .collect();
+    bar.finish_and_clear();
     let out: Vec<[Runs; 3]> = all.iter().map(|c| c.0).collect();
     let runs = cases * 3 * 3 * 2;
     println!(
@@ -284,6 +330,9 @@ fn main() {
         "lost",
         "cement med/90",
         "cement ok"
+    );
+    let mut summary = String::from(
+        "layout,mode,reduction_p10,reduction_median,reduction_p90,better_pct,at_least_5x_pct,at_least_10x_pct,lost,max_y_median_m,max_y_p90_m,cement_max_y_median_m,cement_max_y_p90_m,cement_ok_pct\n",
     );
     for (l, layout) in LAYOUTS.iter().enumerate() {
         for (m, mode) in MODES.iter().enumerate().skip(1) {
@@ -320,6 +369,24 @@ fn main() {
                 quantile(&flat, 0.9),
                 ok
             );
+            let mut with: Vec<f64> = out.iter().map(|c| c[l][m].0).collect();
+            with.sort_by(f64::total_cmp);
+            let _ = writeln!(
+                summary,
+                "{},{},{},{},{},{},{},{},{lost},{},{},{},{},{ok}",
+                cli::csv_field(layout),
+                cli::csv_field(mode),
+                quantile(&r, 0.1),
+                quantile(&r, 0.5),
+                quantile(&r, 0.9),
+                share(&|x| x > 1.0),
+                share(&|x| x >= 5.0),
+                share(&|x| x >= 10.0),
+                quantile(&with, 0.5),
+                quantile(&with, 0.9),
+                quantile(&flat, 0.5),
+                quantile(&flat, 0.9),
+            );
         }
         let mut none: Vec<f64> = out.iter().map(|c| c[l][0].0).collect();
         none.sort_by(f64::total_cmp);
@@ -332,6 +399,17 @@ fn main() {
             quantile(&none, 0.9),
             quantile(&flat, 0.5),
             quantile(&flat, 0.9)
+        );
+        let lost = out.iter().filter(|c| !c[l][0].1).count();
+        let _ = writeln!(
+            summary,
+            "{},{},,,,,,,{lost},{},{},{},{},",
+            cli::csv_field(layout),
+            cli::csv_field(MODES[0]),
+            quantile(&none, 0.5),
+            quantile(&none, 0.9),
+            quantile(&flat, 0.5),
+            quantile(&flat, 0.9),
         );
     }
     // where it holds and where it does not: the robust mode on the side layout by how far
@@ -357,15 +435,73 @@ fn main() {
         }
     };
     let bands = [(0.0, 0.6), (0.6, 0.8), (0.8, 1.2), (1.2, 9.0)];
+    let row = |csv: &mut String, lo: f64, hi: f64, (m, n): (f64, usize)| {
+        let median = if n == 0 { String::new() } else { m.to_string() };
+        let _ = writeln!(csv, "{lo},{hi},{median},{n}");
+        (m, n)
+    };
+    let mut by_slip = String::from("from,to,median,cases\n");
     let parts = by_bands(&bands, 1, "", |lo, hi| {
-        median(&|ratio, _| ratio >= lo && ratio < hi)
+        row(
+            &mut by_slip,
+            lo,
+            hi,
+            median(&|ratio, _| ratio >= lo && ratio < hi),
+        )
     });
     println!("side layout, robust mode by true/assumed slip: median (cases) {parts}");
+    let mut by_speed = String::from("from,to,median,cases\n");
     let parts = by_bands(
         &[(0.15, 0.2), (0.2, 0.25), (0.25, 0.3)],
         2,
         " m/s",
-        |lo, hi| median(&|_, v| v >= lo && v < hi),
+        |lo, hi| row(&mut by_speed, lo, hi, median(&|_, v| v >= lo && v < hi)),
     );
     println!("side layout, robust mode by speed: median (cases) {parts}");
+    std::fs::create_dir_all(&args.out)?;
+    std::fs::write(args.out.join("summary.csv"), summary)?;
+    std::fs::write(args.out.join("by_slip.csv"), by_slip)?;
+    std::fs::write(args.out.join("by_speed.csv"), by_speed)?;
+    shared::register_font()?;
+    plot_reductions(&args.out.join("reductions.png"), &out)?;
+    eprintln!(
+        "summary.csv, by_slip.csv, by_speed.csv and reductions.png written to {}",
+        args.out.display()
+    );
+    Ok(())
+}
+
+/// The figure: per layout the distribution (CDF) of the reduction in the paper's law and
+/// the robust mode.
+fn plot_reductions(path: &Path, out: &[[Runs; 3]]) -> shared::Plot {
+    let root = BitMapBackend::new(path, (1300, 1200)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let panels = root.split_evenly((LAYOUTS.len(), 1));
+    let reduction = |c: &[Runs; 3], l: usize, m: usize| {
+        let (with, arrived, _) = c[l][m];
+        if arrived {
+            c[l][0].0 / with.max(1e-9)
+        } else {
+            0.0
+        }
+    };
+    let hi = shared::decade_above(out.iter().flat_map(|c| {
+        (0..LAYOUTS.len()).flat_map(move |l| (1..MODES.len()).map(move |m| reduction(c, l, m)))
+    }));
+    for (l, (layout, panel)) in LAYOUTS.iter().zip(&panels).enumerate() {
+        let series: Vec<(&str, Vec<f64>, RGBColor)> = (1..MODES.len())
+            .map(|m| {
+                let r = out.iter().map(|c| reduction(c, l, m)).collect();
+                (MODES[m], r, shared::PALETTE[m - 1])
+            })
+            .collect();
+        shared::cdf_panel(
+            panel,
+            &format!("{layout}: reduction of max|y| over {} cases", out.len()),
+            hi,
+            &series,
+        )?;
+    }
+    root.present()?;
+    Ok(())
 }

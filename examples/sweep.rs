@@ -9,11 +9,34 @@
 //!
 //! ```sh
 //! cargo run --release --example sweep
+//! cargo run --release --example sweep -- --out DIR
 //! ```
+//!
+//! Besides the printout it writes into the output folder (default `target/sweep`):
+//! `cases.csv`, one row per case (its strip, sand, speed, nominal model and sensors, max|y|
+//! without and with the algorithm, the reduction, the time with over without and the share
+//! of the run the fault detection withheld the correction), and `summary.csv`, the medians
+//! and minima of the reduction by each dimension (`dimension,level,median,min`).
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
 
 use terrain_observer::sim::{Ground, Patch, Scenario, SensorParams};
 
-fn main() -> Result<(), terrain_observer::Error> {
+mod cli;
+
+/// Sweep of the sand experiment over strip lengths, sands, speeds, a wrong nominal motor
+/// model and sensor noise, each case with and without the algorithm.
+#[derive(clap::Parser)]
+#[command(name = "sweep", version)]
+struct Args {
+    /// Where cases.csv and summary.csv go
+    #[arg(long, value_name = "DIR", default_value = "target/sweep")]
+    out: PathBuf,
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Args = cli::parse();
     // the sands: the preset, a stiffer one (it slips less for more resistance: c2 = 8,
     // f = 0.2) and a softer one (c2 = 2, f = 0.3)
     let sands: [(&str, Ground); 3] = [
@@ -76,6 +99,10 @@ fn main() -> Result<(), terrain_observer::Error> {
             },
         ),
     ];
+    let bar = cli::progress(
+        (sands.len() * 4 * speeds.len() * mismatches.len() * noises.len()) as u64,
+        "sweep",
+    );
     let mut cases = Vec::new();
     for (gi, &(_, sand)) in sands.iter().enumerate() {
         for (si, (_, map)) in strips(sand).iter().enumerate() {
@@ -107,11 +134,13 @@ fn main() -> Result<(), terrain_observer::Error> {
                             with.time_s / without.time_s,
                             with.fallback_fraction,
                         ));
+                        bar.inc(1);
                     }
                 }
             }
         }
     }
+    bar.finish_and_clear();
     let mut ratios: Vec<f64> = cases.iter().map(|c| c.1).collect();
     ratios.sort_by(f64::total_cmp);
     let q = |p: f64| ratios[((ratios.len() - 1) as f64 * p).round() as usize];
@@ -135,6 +164,7 @@ fn main() -> Result<(), terrain_observer::Error> {
         ("nominal model", vec!["x0.8", "x1.0", "x1.2"]),
         ("sensors", noises.iter().map(|n| n.0).collect()),
     ];
+    let mut summary = String::from("dimension,level,median,min\n");
     for (d, (title, labels)) in dims.iter().enumerate() {
         let parts: Vec<String> = labels
             .iter()
@@ -142,6 +172,14 @@ fn main() -> Result<(), terrain_observer::Error> {
             .map(|(i, label)| {
                 let mut r: Vec<f64> = cases.iter().filter(|c| c.0[d] == i).map(|c| c.1).collect();
                 r.sort_by(f64::total_cmp);
+                let _ = writeln!(
+                    summary,
+                    "{},{},{},{}",
+                    cli::csv_field(title),
+                    cli::csv_field(label),
+                    r[r.len() / 2],
+                    r[0]
+                );
                 format!("{label}: median {:.1}x (min {:.1}x)", r[r.len() / 2], r[0])
             })
             .collect();
@@ -197,5 +235,46 @@ fn main() -> Result<(), terrain_observer::Error> {
             c.4
         );
     }
+    write_tables(&args.out, &cases, &dims, &speeds, &mismatches, &summary)?;
+    Ok(())
+}
+
+/// One case: its indices (strip, sand, speed, model, sensors), the reduction, max|y|
+/// without and with, the time with over without and the share withheld.
+type Case = ([usize; 5], f64, f64, f64, f64, f64);
+
+/// Writes `cases.csv` (one row per case) and `summary.csv` into `dir`.
+fn write_tables(
+    dir: &std::path::Path,
+    cases: &[Case],
+    dims: &[(&str, Vec<&str>); 5],
+    speeds: &[f64],
+    mismatches: &[f64],
+    summary: &str,
+) -> std::io::Result<()> {
+    std::fs::create_dir_all(dir)?;
+    let mut csv = String::from(
+        "strip,sand,speed_m_s,nominal_model_scale,sensors,without_max_y_m,with_max_y_m,reduction,time_ratio,withheld_fraction\n",
+    );
+    for c in cases {
+        let [si, gi, vi, mi, ni] = c.0;
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{},{},{},{},{}",
+            dims[0].1[si],
+            dims[1].1[gi],
+            speeds[vi],
+            mismatches[mi],
+            dims[4].1[ni],
+            c.2,
+            c.3,
+            c.1,
+            c.4,
+            c.5
+        );
+    }
+    std::fs::write(dir.join("cases.csv"), csv)?;
+    std::fs::write(dir.join("summary.csv"), summary)?;
+    eprintln!("cases.csv and summary.csv written to {}", dir.display());
     Ok(())
 }

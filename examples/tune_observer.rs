@@ -22,11 +22,29 @@
 //! ```
 //!
 //! Run with `cargo run --release --example tune_observer`; it fails if the rule's RMS error
-//! is more than 10 % above the best G's for any sensor quality.
+//! is more than 10 % above the best G's for any sensor quality. Besides the printout it
+//! writes into the output folder (`--out DIR`, default `target/tune_observer`): `search.csv`
+//! (per sensor quality and cut-off the measured and predicted RMS error, N·m, the rule's G
+//! marked), `summary.csv` (the first table) and `dead_band.csv` (the second).
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
 
 use terrain_observer::observer::{CutoffTuning, CutoffTuningParams};
 use terrain_observer::sim::{Ground, Patch, Scenario, SensorParams, Uniform};
 use terrain_observer::{Discretisation, Error};
+
+mod cli;
+
+/// The observers' tuning rule against a brute-force search over the cut-off G in the
+/// simulator, for four sensor qualities, and its dead band on uniform cement.
+#[derive(clap::Parser)]
+#[command(name = "tune_observer", version)]
+struct Args {
+    /// Where search.csv, summary.csv and dead_band.csv go
+    #[arg(long, value_name = "DIR", default_value = "target/tune_observer")]
+    out: PathBuf,
+}
 
 /// (counts per revolution, current noise σ_i in A)
 const QUALITIES: [(u32, f64); 4] = [(1024, 50e-3), (4096, 20e-3), (16384, 5e-3), (65536, 1e-3)];
@@ -107,7 +125,8 @@ fn band_check(cpr: u32, sigma: f64, tuned: &CutoffTuning<f64>) -> Result<(f64, f
     Ok(((s2 / n - mean * mean).sqrt(), out / n))
 }
 
-fn main() -> Result<(), Error> {
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Args = cli::parse();
     assert_eq!(
         Scenario::platform().controller.observer.method,
         Discretisation::Tustin
@@ -123,45 +142,68 @@ fn main() -> Result<(), Error> {
         r0.torque_step * 1e3,
         r0.step_interval
     );
+    let bar = cli::progress((QUALITIES.len() * (grid.len() + 2)) as u64, "tune_observer");
+    let mut search = String::from(
+        "counts_per_rev,current_noise_a,cutoff_rad_s,rms_measured_nm,rms_predicted_nm,rule\n",
+    );
     let mut summary = Vec::new();
     for (cpr, sigma) in QUALITIES {
         let p = rule(cpr, sigma);
         let tuned = p.tune()?;
         let g_rule = tuned.observer.cutoff;
-        println!("\nCPR {cpr}, σ_i = {} mA", sigma * 1e3);
-        println!("  G (rad/s)   RMS measured (mN·m)   RMS predicted (mN·m)");
+        bar.suspend(|| {
+            println!("\nCPR {cpr}, σ_i = {} mA", sigma * 1e3);
+            println!("  G (rad/s)   RMS measured (mN·m)   RMS predicted (mN·m)");
+        });
         let mut best = (f64::NAN, f64::INFINITY);
         for &g in &grid {
             let rms = search_rms(cpr, sigma, g, &maps)?;
+            bar.inc(1);
             if rms < best.1 {
                 best = (g, rms);
             }
-            println!(
-                "  {g:9.2}   {:19.3}   {:20.3}",
-                rms * 1e3,
-                p.predict(g)?.rms_error * 1e3
-            );
+            let predicted = p.predict(g)?.rms_error;
+            let _ = writeln!(search, "{cpr},{sigma},{g},{rms},{predicted},false");
+            bar.suspend(|| println!("  {g:9.2}   {:19.3}   {:20.3}", rms * 1e3, predicted * 1e3));
         }
         let rule_rms = search_rms(cpr, sigma, g_rule, &maps)?;
-        println!(
-            "  {g_rule:9.2}   {:19.3}   {:20.3}   (the rule)",
-            rule_rms * 1e3,
-            tuned.prediction.rms_error * 1e3
+        bar.inc(1);
+        let _ = writeln!(
+            search,
+            "{cpr},{sigma},{g_rule},{rule_rms},{},true",
+            tuned.prediction.rms_error
         );
+        bar.suspend(|| {
+            println!(
+                "  {g_rule:9.2}   {:19.3}   {:20.3}   (the rule)",
+                rule_rms * 1e3,
+                tuned.prediction.rms_error * 1e3
+            )
+        });
         let (sd, outside) = band_check(cpr, sigma, &tuned)?;
+        bar.inc(1);
         summary.push((cpr, sigma, tuned, best, rule_rms, sd, outside));
     }
+    bar.finish_and_clear();
 
     println!(
         "\n| CPR | σ_i (mA) | best G (rad/s) | best RMS (mN·m) | rule's G (rad/s) | \
          rule's RMS (mN·m) | ratio | within 10 % | predicted RMS (mN·m) |"
     );
     println!("|---|---|---|---|---|---|---|---|---|");
+    let mut table = String::from(
+        "counts_per_rev,current_noise_a,best_cutoff_rad_s,best_rms_nm,rule_cutoff_rad_s,rule_rms_nm,ratio,within_10_percent,predicted_rms_nm\n",
+    );
     let mut all_within = true;
     for (cpr, sigma, tuned, best, rule_rms, _, _) in &summary {
         let ratio = rule_rms / best.1;
         let within = ratio <= 1.1;
         all_within &= within;
+        let _ = writeln!(
+            table,
+            "{cpr},{sigma},{},{},{},{rule_rms},{ratio},{within},{}",
+            best.0, best.1, tuned.observer.cutoff, tuned.prediction.rms_error
+        );
         println!(
             "| {cpr} | {} | {:.2} | {:.3} | {:.2} | {:.3} | {ratio:.3} | {} | {:.3} |",
             sigma * 1e3,
@@ -178,7 +220,18 @@ fn main() -> Result<(), Error> {
          σ_Δ on cement (mN·m) | δ = 3σ_Δ (mN·m) | share outside ±δ |"
     );
     println!("|---|---|---|---|---|---|---|---|");
+    let mut band = String::from(
+        "counts_per_rev,current_noise_a,rule_cutoff_rad_s,settling_time_s,difference_noise_predicted_nm,difference_noise_on_cement_nm,dead_band_nm,share_outside\n",
+    );
     for (cpr, sigma, tuned, _, _, sd, outside) in &summary {
+        let _ = writeln!(
+            band,
+            "{cpr},{sigma},{},{},{},{sd},{},{outside}",
+            tuned.observer.cutoff,
+            tuned.prediction.settling_time,
+            tuned.prediction.difference_noise,
+            tuned.dead_band
+        );
         println!(
             "| {cpr} | {} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {:.2} % |",
             sigma * 1e3,
@@ -206,6 +259,14 @@ fn main() -> Result<(), Error> {
             m.torque_rms_error_nm[1] * 1e3
         );
     }
+    std::fs::create_dir_all(&args.out)?;
+    std::fs::write(args.out.join("search.csv"), search)?;
+    std::fs::write(args.out.join("summary.csv"), table)?;
+    std::fs::write(args.out.join("dead_band.csv"), band)?;
+    eprintln!(
+        "search.csv, summary.csv and dead_band.csv written to {}",
+        args.out.display()
+    );
     assert!(
         all_within,
         "the rule's RMS error is more than 10 % above the best G's"

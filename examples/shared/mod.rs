@@ -7,6 +7,8 @@
 use std::fs;
 use std::path::Path;
 
+use plotters::coord::Shift;
+use plotters::prelude::*;
 use plotters::style::FontStyle;
 use rand::Rng;
 use terrain_observer::DriveParams;
@@ -37,7 +39,7 @@ pub fn by_bands(
     bands: &[(f64, f64)],
     decimals: usize,
     unit: &str,
-    median: impl Fn(f64, f64) -> (f64, usize),
+    mut median: impl FnMut(f64, f64) -> (f64, usize),
 ) -> String {
     bands
         .iter()
@@ -51,36 +53,6 @@ pub fn by_bands(
         })
         .collect::<Vec<_>>()
         .join(", ")
-}
-
-/// A study's `--cases N` and `--first K` (defaults given) and which of the switches `flags`
-/// were given, or a usage error naming `name`.
-pub fn study_args(name: &str, cases: u64, first: u64, flags: &[&str]) -> (u64, u64, Vec<bool>) {
-    study_args_from(std::env::args().collect(), name, cases, first, flags)
-}
-
-/// [`study_args`] from `args` (the program's name first).
-pub fn study_args_from(
-    args: Vec<String>,
-    name: &str,
-    cases: u64,
-    first: u64,
-    flags: &[&str],
-) -> (u64, u64, Vec<bool>) {
-    let mut args = args.into_iter().skip(1);
-    let (mut cases, mut first) = (cases, first);
-    let mut given = vec![false; flags.len()];
-    while let Some(a) = args.next() {
-        match a.as_str() {
-            "--cases" => cases = args.next().and_then(|s| s.parse().ok()).expect("--cases N"),
-            "--first" => first = args.next().and_then(|s| s.parse().ok()).expect("--first K"),
-            flag => match flags.iter().position(|f| *f == flag) {
-                Some(i) => given[i] = true,
-                None => panic!("usage: {name} [--cases N] [--first K] {}", flags.join(" ")),
-            },
-        }
-    }
-    (cases, first, given)
 }
 
 /// What a robustness study draws for a case besides the robot: the speed, the sensors and
@@ -150,4 +122,171 @@ pub fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) = values.fold((f64::MAX, f64::MIN), |(lo, hi), v| (lo.min(v), hi.max(v)));
     let pad = 0.05 * (hi - lo).max(1e-9);
     (lo - pad, hi + pad)
+}
+
+/// The studies' figures: plotters' result.
+pub type Plot = Result<(), Box<dyn std::error::Error>>;
+
+/// A panel of a study's figure.
+pub type Panel<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
+
+/// Eight colours told apart in print and by most colour-blind readers (Okabe–Ito, with a
+/// grey and a dark red beside them).
+pub const PALETTE: [RGBColor; 10] = [
+    RGBColor(0, 114, 178),
+    RGBColor(213, 94, 0),
+    RGBColor(0, 158, 115),
+    RGBColor(204, 121, 167),
+    RGBColor(230, 159, 0),
+    RGBColor(86, 180, 233),
+    RGBColor(120, 120, 120),
+    RGBColor(0, 0, 0),
+    RGBColor(160, 20, 40),
+    RGBColor(140, 200, 60),
+];
+
+/// The smallest reduction the figures show: a run that never arrives (0x) sits there.
+pub const FLOOR: f64 = 0.1;
+
+/// The top of a log axis over `values`: the next power of ten above the largest.
+pub fn decade_above(values: impl Iterator<Item = f64>) -> f64 {
+    let hi = values.fold(1.0_f64, f64::max);
+    10f64.powf(hi.log10().ceil().max(1.0))
+}
+
+/// Draws on `area` the empirical distribution (CDF) of each series' reductions: x the
+/// reduction (log scale from [`FLOOR`], where the runs that never arrive sit, to `hi`), y
+/// the share of cases with at most that reduction, a dashed line at 1x (no better than
+/// without the algorithm).
+pub fn cdf_panel(
+    area: &Panel,
+    caption: &str,
+    hi: f64,
+    series: &[(&str, Vec<f64>, RGBColor)],
+) -> Plot {
+    let mut c = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", 22))
+        .margin(12)
+        .margin_right(36)
+        .x_label_area_size(48)
+        .y_label_area_size(64)
+        .build_cartesian_2d((FLOOR..hi).log_scale(), 0.0..100.0)?;
+    c.configure_mesh()
+        .x_desc("reduction of max|y| = max|y| without / with the algorithm (log scale; a run that never arrives: 0.1x)")
+        .y_desc("cases with at most this reduction [%]")
+        .x_label_formatter(&|x| format!("{x}x"))
+        .y_label_formatter(&|y| format!("{y:.0}"))
+        .label_style(("sans-serif", 16))
+        .axis_desc_style(("sans-serif", 16))
+        .draw()?;
+    c.draw_series(DashedLineSeries::new(
+        [(1.0, 0.0), (1.0, 100.0)],
+        6,
+        4,
+        BLACK.stroke_width(1).into(),
+    ))?;
+    for (label, values, color) in series {
+        let mut v: Vec<f64> = values.iter().map(|&x| x.clamp(FLOOR, hi)).collect();
+        v.sort_by(f64::total_cmp);
+        let n = v.len().max(1) as f64;
+        let mut points = vec![(FLOOR, 0.0)];
+        for (i, &x) in v.iter().enumerate() {
+            points.push((x, 100.0 * i as f64 / n));
+            points.push((x, 100.0 * (i + 1) as f64 / n));
+        }
+        points.push((hi, 100.0));
+        let color = *color;
+        c.draw_series(LineSeries::new(points, color.stroke_width(3)))?
+            .label(*label)
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(3))
+            });
+    }
+    c.configure_series_labels()
+        .position(SeriesLabelPosition::LowerRight)
+        .label_font(("sans-serif", 16))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()?;
+    Ok(())
+}
+
+/// Draws on `area` each case's reduction (log scale from [`FLOOR`] to `hi`, a run that never
+/// arrives at [`FLOOR`] as a cross) against the true slip of its sand over the slip the
+/// traction model assumes (from 0 to `x_hi`), and per band [lo, hi) of that ratio its median
+/// as a horizontal bar labelled with the median and the band's cases.
+pub fn slip_panel(
+    area: &Panel,
+    caption: &str,
+    (x_hi, hi): (f64, f64),
+    cases: &[(f64, f64)],
+    bands: &[(f64, f64)],
+    color: RGBColor,
+) -> Plot {
+    let x_lo = 0.0;
+    let mut c = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(44)
+        .y_label_area_size(64)
+        .build_cartesian_2d(x_lo..x_hi, (FLOOR..hi).log_scale())?;
+    c.configure_mesh()
+        .x_desc("true slip / slip the model assumes")
+        .y_desc("reduction of max|y| (log)")
+        .y_label_formatter(&|y| format!("{y}x"))
+        .x_label_formatter(&|x| format!("{x:.1}"))
+        .label_style(("sans-serif", 16))
+        .axis_desc_style(("sans-serif", 16))
+        .draw()?;
+    c.draw_series(DashedLineSeries::new(
+        [(x_lo, 1.0), (x_hi, 1.0)],
+        6,
+        4,
+        BLACK.stroke_width(1).into(),
+    ))?;
+    for &(lo, _) in bands.iter().skip(1) {
+        c.draw_series(std::iter::once(PathElement::new(
+            vec![(lo, FLOOR), (lo, hi)],
+            RGBColor(180, 180, 180).stroke_width(1),
+        )))?;
+    }
+    c.draw_series(
+        cases
+            .iter()
+            .filter(|c| c.1 >= FLOOR)
+            .map(|&(x, y)| Circle::new((x, y.min(hi)), 3, color.mix(0.55).filled())),
+    )?;
+    c.draw_series(
+        cases
+            .iter()
+            .filter(|c| c.1 < FLOOR)
+            .map(|&(x, _)| Cross::new((x, FLOOR), 5, BLACK.stroke_width(2))),
+    )?;
+    for &(lo, band_hi) in bands {
+        let mut r: Vec<f64> = cases
+            .iter()
+            .filter(|c| c.0 >= lo && c.0 < band_hi)
+            .map(|c| c.1)
+            .collect();
+        if r.is_empty() {
+            continue;
+        }
+        r.sort_by(f64::total_cmp);
+        let median = quantile(&r, 0.5);
+        let m = median.clamp(FLOOR, hi);
+        let (a, b) = (lo.max(x_lo), band_hi.min(x_hi));
+        c.draw_series(std::iter::once(PathElement::new(
+            vec![(a, m), (b, m)],
+            BLACK.stroke_width(3),
+        )))?;
+        c.draw_series(std::iter::once(
+            EmptyElement::at((a, m))
+                + Text::new(
+                    format!("{median:.1}x ({})", r.len()),
+                    (4, -20),
+                    ("sans-serif", 16).into_font(),
+                ),
+        ))?;
+    }
+    Ok(())
 }
