@@ -346,8 +346,9 @@ fn study(first: u64, robots: u64, out: &Path) -> Result<(), Box<dyn std::error::
 /// 90 % (the top of the bar), in %, on a log scale.
 fn plot_errors(path: &Path, robots: u64, errors: &[(String, Vec<(f64, f64)>)]) -> shared::Plot {
     shared::register_font()?;
-    let root = BitMapBackend::new(path, (1100, 600)).into_drawing_area();
+    let root = BitMapBackend::new(path, (1200, 600)).into_drawing_area();
     root.fill(&WHITE)?;
+    let (root, key) = root.split_horizontally(960);
     let values = errors
         .iter()
         .flat_map(|(_, s)| s.iter().flat_map(|&(m, p)| [m, p]))
@@ -361,8 +362,10 @@ fn plot_errors(path: &Path, robots: u64, errors: &[(String, Vec<(f64, f64)>)]) -
     let n = FIELDS.len();
     let mut c = ChartBuilder::on(&root)
         .caption(
-            format!("Identification error against the plant, {robots} robots x 2 motors: median (dot) to 90 % (bar top)"),
-            ("sans-serif", 22),
+            format!(
+                "Identification error against the plant, {robots} robots × 2 motors: median (dot) to 90 % (bar top)"
+            ),
+            ("sans-serif", 20),
         )
         .margin(12)
         .x_label_area_size(44)
@@ -401,16 +404,19 @@ fn plot_errors(path: &Path, robots: u64, errors: &[(String, Vec<(f64, f64)>)]) -
             shown
                 .iter()
                 .map(|&(i, m, _)| Circle::new((x(i), m), 5, color.filled())),
-        )?
-        .label(label.as_str())
-        .legend(move |(x, y)| Circle::new((x + 10, y), 5, color.filled()));
+        )?;
+        key.draw(&Circle::new((16, 60 + 28 * j as i32), 6, color.filled()))?;
+        key.draw(&Text::new(
+            label.as_str(),
+            (30, 51 + 28 * j as i32),
+            ("sans-serif", 17).into_font(),
+        ))?;
     }
-    c.configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .label_font(("sans-serif", 16))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()?;
+    key.draw(&Text::new(
+        "counts/rev, noise",
+        (8, 20),
+        ("sans-serif", 17).into_font(),
+    ))?;
     root.present()?;
     Ok(())
 }

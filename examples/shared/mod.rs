@@ -183,7 +183,7 @@ pub fn cdf_panel(
         [(1.0, 0.0), (1.0, 100.0)],
         6,
         4,
-        BLACK.stroke_width(1).into(),
+        BLACK.stroke_width(1),
     ))?;
     for (label, values, color) in series {
         let mut v: Vec<f64> = values.iter().map(|&x| x.clamp(FLOOR, hi)).collect();
@@ -214,7 +214,7 @@ pub fn cdf_panel(
 /// Draws on `area` each case's reduction (log scale from [`FLOOR`] to `hi`, a run that never
 /// arrives at [`FLOOR`] as a cross) against the true slip of its sand over the slip the
 /// traction model assumes (from 0 to `x_hi`), and per band [lo, hi) of that ratio its median
-/// as a horizontal bar labelled with the median and the band's cases.
+/// as a horizontal bar, listed with the band's cases in the upper right corner.
 pub fn slip_panel(
     area: &Panel,
     caption: &str,
@@ -231,7 +231,7 @@ pub fn slip_panel(
         .y_label_area_size(64)
         .build_cartesian_2d(x_lo..x_hi, (FLOOR..hi).log_scale())?;
     c.configure_mesh()
-        .x_desc("true slip / slip the model assumes")
+        .x_desc("true slip / slip the preset sand's curve assumes")
         .y_desc("reduction of max|y| (log)")
         .y_label_formatter(&|y| format!("{y}x"))
         .x_label_formatter(&|x| format!("{x:.1}"))
@@ -242,7 +242,7 @@ pub fn slip_panel(
         [(x_lo, 1.0), (x_hi, 1.0)],
         6,
         4,
-        BLACK.stroke_width(1).into(),
+        BLACK.stroke_width(1),
     ))?;
     for &(lo, _) in bands.iter().skip(1) {
         c.draw_series(std::iter::once(PathElement::new(
@@ -262,6 +262,7 @@ pub fn slip_panel(
             .filter(|c| c.1 < FLOOR)
             .map(|&(x, _)| Cross::new((x, FLOOR), 5, BLACK.stroke_width(2))),
     )?;
+    let mut lines = vec!["band: median (cases)".to_string()];
     for &(lo, band_hi) in bands {
         let mut r: Vec<f64> = cases
             .iter()
@@ -279,14 +280,29 @@ pub fn slip_panel(
             vec![(a, m), (b, m)],
             BLACK.stroke_width(3),
         )))?;
-        c.draw_series(std::iter::once(
-            EmptyElement::at((a, m))
-                + Text::new(
-                    format!("{median:.1}x ({})", r.len()),
-                    (4, -20),
-                    ("sans-serif", 16).into_font(),
-                ),
-        ))?;
+        let band = if band_hi >= x_hi {
+            format!("≥ {lo:.1}")
+        } else {
+            format!("{lo:.1}-{band_hi:.1}")
+        };
+        lines.push(format!("{band}: {median:.1}x ({})", r.len()));
     }
+    lines.push("×: never arrives".to_string());
+    let corner = (x_lo + 0.6 * (x_hi - x_lo), hi);
+    c.draw_series(std::iter::once(
+        EmptyElement::at(corner)
+            + Rectangle::new(
+                [(-6, 4), (170, 12 + 20 * lines.len() as i32)],
+                WHITE.mix(0.85).filled(),
+            ),
+    ))?;
+    c.draw_series(lines.iter().enumerate().map(|(i, line)| {
+        EmptyElement::at(corner)
+            + Text::new(
+                line.clone(),
+                (0, 8 + 20 * i as i32),
+                ("sans-serif", 16).into_font(),
+            )
+    }))?;
     Ok(())
 }
