@@ -9,7 +9,7 @@ extern crate std;
 
 // The floors, from the ground up (a module uses only the ones before it in this list):
 // real, error, friction, rls · discretise, geometry · motor · observer · ident, torque_diff,
-// speed, torque_pd, terrain · drive · sim
+// speed, torque_pd, terrain::paper · drive · terrain::monitor (on drive::baseline) · sim
 mod real;
 
 mod error;

@@ -1,4 +1,4 @@
-//! Terrain estimation from a wheel's rolling torque (paper section 2).
+//! The paper's terrain estimation from a wheel's rolling torque (paper section 2).
 //!
 //! ```text
 //! rolling-resistance force at the contact:  F_r = n · T̂_roll / r         (N)

@@ -1,0 +1,30 @@
+//! Terrain estimation from a wheel's rolling torque.
+//!
+//! Two estimators:
+//! - [`paper`]: the paper's per-wheel classifier ([`TerrainEstimator`]): f̂ from the raw
+//!   rolling torque, two thresholds with hysteresis and a dwell time. Kept unchanged as the
+//!   baseline the terrain study compares against.
+//! - [`monitor`]: the [`TerrainMonitor`] of N axles × 2 sides: f̂ with its standard error
+//!   ([`noise`]), the body's own acceleration taken out, the reference it stands on
+//!   (identified motors, the learned baseline on the start ground, or the datasheet), a
+//!   sequential CUSUM test ([`detector`]) between a user-set list of classes ([`classes`]),
+//!   and a confidence.
+//!
+//! ```text
+//! f̂ = n·T/(r·N)      T: the rolling torque at the motor shaft (N·m), n: gear ratio,
+//!                    r: wheel radius (m), N: normal load on the wheel (N)
+//! ```
+
+pub mod classes;
+pub mod detector;
+pub mod monitor;
+pub mod noise;
+pub mod paper;
+
+pub use classes::{ClassRange, MAX_CLASSES, TerrainClasses};
+pub use detector::{BoundaryTest, CusumDetector, CusumState};
+pub use monitor::{
+    Hold, MonitorInput, MonitorOutput, MonitorParams, Reference, TerrainMonitor, WheelTerrain,
+};
+pub use noise::{EstimateNoise, SensorNoise};
+pub use paper::{Surface, TerrainEstimator, TerrainOutput, TerrainParams, TerrainState};

@@ -1,0 +1,927 @@
+//! The terrain monitor: per wheel of N axles × 2 sides, f̂ with its standard error, a class
+//! from a sequential test, a confidence, and the reference the estimate stands on.
+//!
+//! ```text
+//! per wheel, each period (s = n/(r·N), N·m at the motor shaft → f):
+//! 1. the body's own acceleration taken out: the wheel carries the mass m_w = N/g the
+//!    geometry implies (g = 9.81 m/s²), so accelerating it takes a force m_w·a at the
+//!    contact, a = r·ω̇/n, and a torque at the motor
+//!        T_body = m_w·a·r/n = J_b·ω̇,     J_b = (N/g)·(r/n)²
+//!    ω̇ is the reference's acceleration when the input gives it, else the measured speed's
+//!    filtered derivative Q ω̇ = G (ω − Q ω) (the observer's own Q, so T_body has the lag the
+//!    observer gives the same torque):   T_c = T̂ − J_b·Q ω̇
+//!    What stays unknown is the error of J_n (and of J_b): δJ·|ω̇| with δJ =
+//!    inertia_uncertainty·(J_n + J_b). Verdicts are withheld while s·δJ·|ω̇| exceeds
+//!    acceleration_share·min_shift (Hold::Accelerating).
+//! 2. the reference:
+//!    Identified  f̂ = s·T_c                            (an observer built on identified motors)
+//!    Datasheet   f̂ = s·T_c                            (the datasheet's friction: biased by
+//!                                                       ±s·tol·(B_n|ω| + C_n); always ambiguous)
+//!    Relative    f̂ = f₀ + s·(T_c − φᵀθ) + a          (φᵀθ: the baseline learned on the start
+//!                                                       ground, f₀ its f from the user; a: the
+//!                                                       anchor, see 5.) Until the baseline is
+//!                                                       ready: f̂ = s·T_c, Datasheet, withheld.
+//! 3. the estimate f̄ = S f̂, S = G_f/(s + G_f) (ZOH), and its standard error
+//!        σ̂² = σ_f̄² + σ_m²     (σ_f̄ from the noise model, see `noise`; σ_m = model_uncertainty;
+//!                              on the datasheet σ_m² + (tol·s·(B_n|ω| + C_n))²/3)
+//! 4. the class: the first verdict is the class nearest f̄ once the wheel has been driving,
+//!    unwithheld, for settle_time; then the CUSUM tests of `detector` on f̂ move it.
+//!    confidence = P(f ∈ class range | f ~ N(f̄, σ̂²)), at most confidence_cap while the
+//!    start is ambiguous.
+//! 5. a start the datasheet cannot resolve (Relative): when the baseline becomes ready, the
+//!    datasheet's f̄ ± tol·s·(B_n|ω| + C_n) is compared with the classes; if it reaches any
+//!    class but the start's, the start is ambiguous. It is resolved by the first change of
+//!    ground: up out of the start class (the start was the start ground), or f̄ + 3σ̂ below
+//!    `floor` (no ground reads that: the start was higher, and the wheel is now on the
+//!    start ground: a ← a + f₀ − f̄).
+//! ```
+//!
+//! The relative baseline is [`BaselineLearner`] (one per axle, its two wheels), learning for
+//! `baseline.learning_time` of driving and frozen once ready (`learn_band` 0 in
+//! [`MonitorParams::from_drive`]: the start ground's f is what it is measured against).
+
+use crate::discretise::Discretisation;
+use crate::drive::baseline::{BaselineLearner, BaselineParams, BaselinePhase};
+use crate::drive::params::DriveParams;
+use crate::error::{Error, finite, non_negative, positive};
+use crate::geometry::Wheel;
+use crate::ident::regressor::FilteredDerivative;
+use crate::motor::MotorParams;
+use crate::observer::lowpass::LowPass;
+use crate::observer::torque::ObserverParams;
+use crate::real::{Real, c, samples};
+use crate::rls::RlsParams;
+use crate::terrain::classes::TerrainClasses;
+use crate::terrain::detector::CusumDetector;
+use crate::terrain::noise::{EstimateNoise, SensorNoise};
+
+/// Standard gravity, m/s².
+const GRAVITY: f64 = 9.81;
+
+/// What an estimate stands on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum Reference {
+    /// The motors are identified (absolute f).
+    Identified,
+    /// Relative to the ground the robot started on (learned baselines, the start's f from
+    /// the user).
+    #[default]
+    Relative,
+    /// The datasheet's friction (biased by the motors' tolerance).
+    Datasheet,
+}
+
+/// Why a wheel's verdict is held.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Hold {
+    /// Not held: the detector took this sample.
+    #[default]
+    None,
+    /// The wheel turns slower than `min_speed`.
+    Slow,
+    /// The relative baseline is still learning.
+    Learning,
+    /// The unknown part of the inertia torque could move f̂ by more than its share.
+    Accelerating,
+    /// Waiting `settle_time` before the first verdict.
+    Settling,
+}
+
+/// Settings of a [`TerrainMonitor`] (see the [module docs](self)).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct MonitorParams<T> {
+    /// The control period Ts, s.
+    pub sample_time: T,
+    /// Each wheel's radius, gear ratio and load.
+    pub wheel: Wheel<T>,
+    /// The motors the observers believe, (left, right): Kt_n, J_n, B_n and C_n.
+    pub motors: [MotorParams<T>; 2],
+    /// The observers' cut-off G, rad/s.
+    pub observer_cutoff: T,
+    /// The observers' discretisation.
+    pub observer_method: Discretisation,
+    /// The smooth sign's half-width ε of the observers and the baseline, rad/s.
+    pub friction_epsilon: T,
+    /// The sensors.
+    pub sensors: SensorNoise<T>,
+    /// The classes.
+    pub classes: TerrainClasses<T>,
+    /// What f̂ stands on.
+    pub reference: Reference,
+    /// f₀: the start ground's coefficient (Relative), default 0.015 (firm).
+    pub start_coefficient: T,
+    /// The relative baseline's identification.
+    pub baseline: BaselineParams<T>,
+    /// G_f of the reported estimate's smoothing, rad/s.
+    pub smoothing_cutoff: T,
+    /// The least design shift of the CUSUM tests, f.
+    pub min_shift: T,
+    /// The CUSUM tests' mean time between false alarms, s.
+    pub false_alarm_time: T,
+    /// Motor speed below which no verdict is taken, rad/s.
+    pub min_speed: T,
+    /// The relative error of J_n + J_b left after the reference, δJ/(J_n + J_b).
+    pub inertia_uncertainty: T,
+    /// Verdicts are withheld while s·δJ·|ω̇| > acceleration_share·min_shift.
+    pub acceleration_share: T,
+    /// σ_m: the model's own uncertainty in f (load, efficiency, what the reference misses).
+    pub model_uncertainty: T,
+    /// The datasheet's relative tolerance of B_n and C_n (the ambiguity interval).
+    pub datasheet_tolerance: T,
+    /// How long a wheel drives unwithheld before its first verdict, s.
+    pub settle_time: T,
+    /// The lowest f any ground reads (Relative: an f̄ + 3σ̂ below it re-anchors).
+    pub floor: T,
+    /// The highest confidence an ambiguous estimate reports.
+    pub confidence_cap: T,
+}
+
+impl<T: Real> MonitorParams<T> {
+    /// Settings that match a drive `drive` (its geometry, nominal motors, observer filter and
+    /// period) read through `sensors`, on `reference`, with the classes
+    /// [`TerrainClasses::paper`] and these defaults:
+    ///
+    /// | knob | default |
+    /// |---|---|
+    /// | start ground f₀ | 0.015 (firm) |
+    /// | baseline | the drive's [`baseline_default`](DriveParams::baseline_default) (1 s of driving) with P0 = trace P ≤ 100 (the θ are N·m: a weak prior), frozen once ready |
+    /// | smoothing G_f | 20 rad/s |
+    /// | CUSUM | Δ_min = 0.02, ARL₀ = 3600 s |
+    /// | verdicts | above 5 rad/s, after 0.1 s, withheld while s·δJ·\|ω̇\| > 0.5·Δ_min, δJ = 10 % (datasheet, relative) or 3 % (identified) |
+    /// | σ_m | 0.006 identified, 0.01 relative, 0.01 datasheet |
+    /// | datasheet tolerance | 30 % of B_n, C_n |
+    /// | floor | 0, confidence cap 0.5 |
+    ///
+    /// ```
+    /// use terrain_observer::DriveParams;
+    /// use terrain_observer::terrain::{MonitorParams, Reference, SensorNoise};
+    /// let sensors = SensorNoise { counts_per_rev: 16384, encoder_ratio: 1.0, current_noise: 5e-3 };
+    /// let p = MonitorParams::from_drive(&DriveParams::<f64>::platform_default(), sensors, Reference::Relative);
+    /// assert!(p.validate().is_ok());
+    /// assert_eq!(p.start_coefficient, 0.015);
+    /// ```
+    pub fn from_drive(
+        drive: &DriveParams<T>,
+        sensors: SensorNoise<T>,
+        reference: Reference,
+    ) -> Self {
+        let identified = reference == Reference::Identified;
+        Self {
+            sample_time: drive.sample_time,
+            wheel: drive.geometry.wheel,
+            motors: drive.motors,
+            observer_cutoff: drive.observer.cutoff,
+            observer_method: drive.observer.method,
+            friction_epsilon: drive.observer.friction_epsilon,
+            sensors,
+            classes: TerrainClasses::paper(),
+            reference,
+            start_coefficient: c(0.015),
+            baseline: BaselineParams {
+                rls: RlsParams {
+                    initial_covariance: c(100.0),
+                    max_covariance: c(100.0),
+                    ..drive.baseline_default().rls
+                },
+                learn_band: T::zero(),
+                ..drive.baseline_default()
+            },
+            smoothing_cutoff: c(20.0),
+            min_shift: c(0.02),
+            false_alarm_time: c(3600.0),
+            min_speed: c(5.0),
+            inertia_uncertainty: c(if identified { 0.03 } else { 0.1 }),
+            acceleration_share: c(0.5),
+            model_uncertainty: c(if identified { 0.006 } else { 0.01 }),
+            datasheet_tolerance: c(0.3),
+            settle_time: c(0.1),
+            floor: T::zero(),
+            confidence_cap: c(0.5),
+        }
+    }
+
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// The part's error (wheel, motors, sensors, baseline), or [`Error::NonPositive`],
+    /// [`Error::Negative`] or [`Error::NonFinite`] naming the field; [`Error::OutOfRange`]
+    /// naming `"confidence_cap"` outside [0, 1].
+    pub fn validate(&self) -> Result<(), Error> {
+        positive(self.sample_time, "sample_time")?;
+        self.wheel.validate()?;
+        self.motors[0].validate()?;
+        self.motors[1].validate()?;
+        positive(self.observer_cutoff, "observer_cutoff")?;
+        non_negative(self.friction_epsilon, "friction_epsilon")?;
+        self.sensors.validate()?;
+        finite(self.start_coefficient, "start_coefficient")?;
+        self.baseline.validate()?;
+        positive(self.smoothing_cutoff, "smoothing_cutoff")?;
+        positive(self.min_shift, "min_shift")?;
+        positive(self.false_alarm_time, "false_alarm_time")?;
+        non_negative(self.min_speed, "min_speed")?;
+        non_negative(self.inertia_uncertainty, "inertia_uncertainty")?;
+        non_negative(self.acceleration_share, "acceleration_share")?;
+        non_negative(self.model_uncertainty, "model_uncertainty")?;
+        non_negative(self.datasheet_tolerance, "datasheet_tolerance")?;
+        non_negative(self.settle_time, "settle_time")?;
+        finite(self.floor, "floor")?;
+        if !(self.confidence_cap >= T::zero() && self.confidence_cap <= T::one()) {
+            return Err(Error::OutOfRange {
+                name: "confidence_cap",
+                expected: "in [0, 1]",
+            });
+        }
+        Ok(())
+    }
+
+    /// The observer of side `side` (0 left, 1 right).
+    fn observer(&self, side: usize) -> ObserverParams<T> {
+        ObserverParams::from_motor(
+            &self.motors[side],
+            self.observer_cutoff,
+            self.observer_method,
+        )
+    }
+}
+
+/// One period's measurements of N axles × 2 sides ([axle][0 left, 1 right]), as the drive
+/// outputs them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MonitorInput<T, const N: usize> {
+    /// The rolling torque observers' T̂, N·m at the motor shaft.
+    pub torque: [[T; 2]; N],
+    /// The measured motor speeds ω, rad/s.
+    pub speed: [[T; 2]; N],
+    /// The reference's motor acceleration ω̇*, rad/s² (`None`: the measured speed's filtered
+    /// derivative).
+    pub acceleration: Option<[[T; 2]; N]>,
+}
+
+/// One wheel's terrain estimate and its terms.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct WheelTerrain<T> {
+    /// The acceleration taken out, Q ω̇ (or Q ω̇*), rad/s².
+    pub acceleration: T,
+    /// The body's inertia torque J_b·ω̇, N·m.
+    pub body_torque: T,
+    /// The baseline subtracted (Relative, ready), N·m; 0 otherwise.
+    pub baseline: T,
+    /// This sample's f̂.
+    pub raw: T,
+    /// The estimate f̄ (smoothed).
+    pub coefficient: T,
+    /// Its standard error σ̂.
+    pub standard_error: T,
+    /// The class (index into the classes; `None`: no verdict yet).
+    pub class: Option<u8>,
+    /// P(f in the class's range), capped while ambiguous; 0 without a class.
+    pub confidence: T,
+    /// What f̂ stands on this period.
+    pub reference: Reference,
+    /// Why the detector did not take this sample.
+    pub hold: Hold,
+    /// Whether the start under this wheel is not resolved (or the reference is the
+    /// datasheet).
+    pub ambiguous: bool,
+    /// The detector's largest statistic over its threshold (a change is taken at 1).
+    pub evidence: T,
+    /// Whether the class changed at this period.
+    pub changed: bool,
+}
+
+/// Everything one [`TerrainMonitor::step`] computed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MonitorOutput<T, const N: usize> {
+    /// Per wheel, [axle][0 left, 1 right].
+    pub wheels: [[WheelTerrain<T>; 2]; N],
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct WheelRun<T> {
+    acceleration: FilteredDerivative<T>,
+    reference_filter: LowPass<T>,
+    smoothing: LowPass<T>,
+    detector: CusumDetector<T>,
+    /// consecutive samples driving, unwithheld
+    settled: u32,
+    anchor: T,
+    /// consecutive samples with f̄ + 3σ̂ below the floor
+    below: u32,
+    ambiguous: bool,
+    was_ready: bool,
+}
+
+/// The terrain monitor of N axles × 2 sides (see the [module docs](self)).
+///
+/// ```
+/// use terrain_observer::DriveParams;
+/// use terrain_observer::terrain::{MonitorInput, MonitorParams, Reference, SensorNoise, TerrainMonitor};
+/// let sensors = SensorNoise { counts_per_rev: 65536, encoder_ratio: 1.0, current_noise: 1e-3 };
+/// let p = MonitorParams::from_drive(&DriveParams::<f64>::platform_default(), sensors, Reference::Identified);
+/// let mut m = TerrainMonitor::<f64, 1>::new(p)?;
+/// // left on cement (f 0.015), right on sand (0.25): T = f·N·r/n at 60 rad/s
+/// let t = |f: f64| f * 13.0 * 0.05 / 10.0;
+/// let input = MonitorInput { torque: [[t(0.015), t(0.25)]], speed: [[60.0, 60.0]], acceleration: None };
+/// let mut out = m.step(&input)?;
+/// for _ in 0..1000 { out = m.step(&input)?; }
+/// let [[l, r]] = out.wheels;
+/// assert_eq!((l.class, r.class), (Some(0), Some(1)));
+/// approx::assert_relative_eq!(r.coefficient, 0.25, max_relative = 1e-6);
+/// assert!(r.confidence > 0.99 && r.standard_error < 0.01);
+/// # Ok::<(), terrain_observer::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TerrainMonitor<T, const N: usize> {
+    params: MonitorParams<T>,
+    scale: T,
+    body_inertia: T,
+    /// s·δJ per side
+    inertia_error: [T; 2],
+    /// s·tol·B_n, s·tol·C_n per side
+    datasheet_bias: [[T; 2]; 2],
+    noise: [EstimateNoise<T>; 2],
+    settle_samples: u32,
+    /// 3/G + 3/G_f in samples: how long f̄ stays below the floor before it re-anchors
+    anchor_samples: u32,
+    baselines: [BaselineLearner<T>; N],
+    wheels: [[WheelRun<T>; 2]; N],
+}
+
+/// Φ(x), the standard normal distribution (Abramowitz and Stegun 7.1.26, |error| < 1.5e-7).
+fn normal_cdf<T: Real>(x: T) -> T {
+    let z = x.abs() / c::<T>(core::f64::consts::SQRT_2);
+    let t = T::one() / (T::one() + c::<T>(0.327_591_1) * z);
+    let poly = t
+        * (c::<T>(0.254_829_592)
+            + t * (c::<T>(-0.284_496_736)
+                + t * (c::<T>(1.421_413_741)
+                    + t * (c::<T>(-1.453_152_027) + t * c::<T>(1.061_405_429)))));
+    let erf = T::one() - poly * (-z * z).exp();
+    let half: T = c(0.5);
+    if x >= T::zero() {
+        half + half * erf
+    } else {
+        half - half * erf
+    }
+}
+
+impl<T: Real, const N: usize> TerrainMonitor<T, N> {
+    /// Validates `params` and starts every wheel without a verdict.
+    ///
+    /// # Errors
+    /// See [`MonitorParams::validate`], [`EstimateNoise::new`], [`CusumDetector::new`] and
+    /// [`BaselineLearner::new`]; [`Error::OutOfRange`] naming `"axles"` for N = 0.
+    pub fn new(params: MonitorParams<T>) -> Result<Self, Error> {
+        params.validate()?;
+        if N == 0 {
+            return Err(Error::OutOfRange {
+                name: "axles",
+                expected: "at least one",
+            });
+        }
+        let ts = params.sample_time;
+        let w = &params.wheel;
+        let scale = finite(w.gear_ratio / (w.radius * w.normal_load), "normal_load")?;
+        let ratio = w.radius / w.gear_ratio;
+        let body_inertia = w.normal_load / c(GRAVITY) * ratio * ratio;
+        let mut noise = [EstimateNoise::default(); 2];
+        let mut runs = [None, None];
+        let mut inertia_error = [T::zero(); 2];
+        let mut datasheet_bias = [[T::zero(); 2]; 2];
+        for side in 0..2 {
+            let obs = params.observer(side);
+            let m = &params.motors[side];
+            noise[side] = EstimateNoise::new(
+                &obs,
+                m.viscous_friction,
+                &params.sensors,
+                scale,
+                params.smoothing_cutoff,
+                ts,
+            )?;
+            let q = obs.filter(ts)?;
+            let detector = CusumDetector::new(
+                &params.classes,
+                &noise[side],
+                params.min_shift,
+                params.false_alarm_time,
+                ts,
+            )?;
+            runs[side] = Some(WheelRun {
+                acceleration: FilteredDerivative::new(q, params.observer_cutoff),
+                reference_filter: q,
+                smoothing: LowPass::new(
+                    params.smoothing_cutoff,
+                    ts,
+                    Discretisation::ZeroOrderHold,
+                )?,
+                detector,
+                settled: 0,
+                anchor: T::zero(),
+                below: 0,
+                ambiguous: params.reference == Reference::Datasheet,
+                was_ready: false,
+            });
+            inertia_error[side] = scale * params.inertia_uncertainty * (m.inertia + body_inertia);
+            datasheet_bias[side] = [
+                scale * params.datasheet_tolerance * m.viscous_friction,
+                scale * params.datasheet_tolerance * m.coulomb_friction,
+            ];
+        }
+        let (Some(left), Some(right)) = (runs[0], runs[1]) else {
+            return Err(Error::NonFinite { name: "noise" });
+        };
+        let baseline = BaselineLearner::new(
+            params.baseline,
+            &params.observer(0),
+            params.friction_epsilon,
+            ts,
+        )?;
+        Ok(Self {
+            params,
+            scale,
+            body_inertia,
+            inertia_error,
+            datasheet_bias,
+            noise,
+            settle_samples: samples(params.settle_time, ts),
+            anchor_samples: samples(
+                c::<T>(3.0) / params.observer_cutoff + c::<T>(3.0) / params.smoothing_cutoff,
+                ts,
+            ),
+            baselines: [baseline; N],
+            wheels: [[left, right]; N],
+        })
+    }
+
+    /// The settings.
+    pub fn params(&self) -> &MonitorParams<T> {
+        &self.params
+    }
+
+    /// The noise model of side `side` (0 left, 1 right).
+    pub fn noise(&self, side: usize) -> &EstimateNoise<T> {
+        &self.noise[side.min(1)]
+    }
+
+    /// The detector of axle `axle`, side `side` (its tests give the false-alarm times and
+    /// delays).
+    pub fn detector(&self, axle: usize, side: usize) -> &CusumDetector<T> {
+        &self.wheels[axle.min(N - 1)][side.min(1)].detector
+    }
+
+    /// J_b = (N/g)(r/n)², kg·m² at the motor shaft.
+    pub fn body_inertia(&self) -> T {
+        self.body_inertia
+    }
+
+    /// One period (see the [module docs](self)).
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] naming `"torque"`, `"speed"` or `"acceleration"` for a
+    /// non-finite input, `"sample"` when the arithmetic overflows; the state is then
+    /// unchanged.
+    pub fn step(&mut self, input: &MonitorInput<T, N>) -> Result<MonitorOutput<T, N>, Error> {
+        let all = |a: &[[T; 2]; N]| a.iter().all(|w| w[0].is_finite() && w[1].is_finite());
+        if !all(&input.torque) {
+            return Err(Error::NonFinite { name: "torque" });
+        }
+        if !all(&input.speed) {
+            return Err(Error::NonFinite { name: "speed" });
+        }
+        if let Some(a) = &input.acceleration {
+            if !all(a) {
+                return Err(Error::NonFinite {
+                    name: "acceleration",
+                });
+            }
+        }
+        let mut next = *self;
+        let out = next.advance(input)?;
+        *self = next;
+        Ok(out)
+    }
+
+    fn advance(&mut self, input: &MonitorInput<T, N>) -> Result<MonitorOutput<T, N>, Error> {
+        let p = self.params;
+        let mut out = MonitorOutput {
+            wheels: [[WheelTerrain::default(); 2]; N],
+        };
+        let mut check = T::zero();
+        for axle in 0..N {
+            // 1. the body's acceleration
+            let mut compensated = [T::zero(); 2];
+            for side in 0..2 {
+                let run = &mut self.wheels[axle][side];
+                let w = input.speed[axle][side];
+                let s = run.acceleration.peek(w);
+                run.acceleration.commit(&s);
+                let acc = match &input.acceleration {
+                    Some(a) => {
+                        let u = a[axle][side];
+                        let y = run.reference_filter.peek(u);
+                        run.reference_filter.commit(u, y);
+                        y
+                    }
+                    None => s.derivative,
+                };
+                let o = &mut out.wheels[axle][side];
+                o.acceleration = acc;
+                o.body_torque = self.body_inertia * acc;
+                compensated[side] = input.torque[axle][side] - o.body_torque;
+            }
+            // 2. the reference
+            let relative = p.reference == Reference::Relative;
+            let (ready, residual) = if relative {
+                let b = self.baselines[axle].step(compensated, input.speed[axle])?;
+                (b.phase == BaselinePhase::Ready, b.residual)
+            } else {
+                (true, compensated)
+            };
+            for side in 0..2 {
+                let run = &mut self.wheels[axle][side];
+                let o = &mut out.wheels[axle][side];
+                let w = input.speed[axle][side];
+                let [bias_b, bias_c] = self.datasheet_bias[side];
+                let datasheet_spread = bias_b * w.abs() + bias_c;
+                let datasheet_f = self.scale * compensated[side];
+                let just_ready = relative && ready && !run.was_ready;
+                if just_ready {
+                    // the datasheet's f̄ against the classes: is the start resolved?
+                    let f_ds = run.smoothing.output();
+                    let start = p.classes.nearest(p.start_coefficient);
+                    let (lo, hi) = (f_ds - datasheet_spread, f_ds + datasheet_spread);
+                    run.ambiguous = p
+                        .classes
+                        .ranges()
+                        .iter()
+                        .enumerate()
+                        .any(|(k, r)| k != start && r.low < hi && r.high > lo)
+                        || !(p.classes.range(start).low < hi && p.classes.range(start).high > lo);
+                    run.was_ready = true;
+                }
+                let (raw, reference) = match p.reference {
+                    Reference::Relative if ready => (
+                        p.start_coefficient + self.scale * residual[side] + run.anchor,
+                        Reference::Relative,
+                    ),
+                    Reference::Identified => (datasheet_f, Reference::Identified),
+                    _ => (datasheet_f, Reference::Datasheet),
+                };
+                o.raw = raw;
+                o.reference = reference;
+                o.baseline = if reference == Reference::Relative {
+                    compensated[side] - residual[side]
+                } else {
+                    T::zero()
+                };
+                if just_ready {
+                    // the start ground reads f₀ by construction: the verdict goes on from it
+                    run.smoothing.set_output(raw)?;
+                    run.detector
+                        .start(p.classes.nearest(p.start_coefficient) as u8);
+                }
+                // 3. the estimate and its standard error
+                let f_bar = run.smoothing.peek(raw);
+                run.smoothing.commit(raw, f_bar);
+                let sm = self.noise[side].smoothed;
+                let model = p.model_uncertainty;
+                let mut var = sm * sm + model * model;
+                if reference == Reference::Datasheet {
+                    var += datasheet_spread * datasheet_spread / c(3.0);
+                }
+                let sigma = var.sqrt();
+                // 4. the class
+                let moving = w.abs() >= p.min_speed;
+                let accelerating = self.inertia_error[side] * o.acceleration.abs()
+                    > p.acceleration_share * p.min_shift;
+                let mut hold = if !moving {
+                    Hold::Slow
+                } else if relative && !ready {
+                    Hold::Learning
+                } else if accelerating {
+                    Hold::Accelerating
+                } else {
+                    Hold::None
+                };
+                let before = run.detector.state().class.or(if hold == Hold::Learning {
+                    Some(p.classes.nearest(p.start_coefficient) as u8)
+                } else {
+                    None
+                });
+                if hold == Hold::None {
+                    run.settled = run.settled.saturating_add(1);
+                    if before.is_none() {
+                        if run.settled >= self.settle_samples {
+                            run.detector.start(p.classes.nearest(f_bar) as u8);
+                        } else {
+                            hold = Hold::Settling;
+                        }
+                    } else {
+                        let up = run.detector.update(raw);
+                        let after = run.detector.state().class;
+                        if up && relative && after > before {
+                            // up out of the start class: the start was the start ground
+                            run.ambiguous = false;
+                        }
+                    }
+                    // 5. below every ground: the start was higher, the wheel is now on it
+                    //    (once the filters have settled on the new ground: 3/G + 3/G_f)
+                    if relative && f_bar + c::<T>(3.0) * sigma < p.floor {
+                        run.below = run.below.saturating_add(1);
+                    } else {
+                        run.below = 0;
+                    }
+                    if run.below >= self.anchor_samples {
+                        run.below = 0;
+                        let shift = p.start_coefficient - f_bar;
+                        run.anchor += shift;
+                        run.smoothing.set_output(p.start_coefficient)?;
+                        run.detector
+                            .start(p.classes.nearest(p.start_coefficient) as u8);
+                        run.ambiguous = false;
+                        o.raw = raw + shift;
+                    }
+                } else if hold != Hold::Slow {
+                    run.settled = 0;
+                }
+                let f_now = run.smoothing.output();
+                // while the baseline learns, the class is the start ground's, as assumed
+                let learning = hold == Hold::Learning;
+                let start = p.classes.nearest(p.start_coefficient) as u8;
+                let class =
+                    run.detector
+                        .state()
+                        .class
+                        .or(if learning { Some(start) } else { None });
+                run.ambiguous |= learning;
+                o.coefficient = f_now;
+                o.standard_error = sigma;
+                o.class = class;
+                o.hold = hold;
+                o.ambiguous = run.ambiguous;
+                o.evidence = run.detector.evidence();
+                o.changed = class != before;
+                o.confidence = match class {
+                    Some(k) => {
+                        let r = p.classes.range(usize::from(k));
+                        let pk = normal_cdf((r.high - f_now) / sigma)
+                            - normal_cdf((r.low - f_now) / sigma);
+                        if run.ambiguous {
+                            pk.min(p.confidence_cap)
+                        } else {
+                            pk
+                        }
+                    }
+                    None => T::zero(),
+                };
+                check += o.raw + o.coefficient + o.evidence + o.body_torque + o.baseline;
+            }
+        }
+        if !check.is_finite() {
+            return Err(Error::NonFinite { name: "sample" });
+        }
+        Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    fn params<T: Real>(reference: Reference) -> MonitorParams<T> {
+        let sensors = SensorNoise {
+            counts_per_rev: 16384,
+            encoder_ratio: T::one(),
+            current_noise: c(5e-3),
+        };
+        MonitorParams::from_drive(&DriveParams::platform_default(), sensors, reference)
+    }
+
+    fn torque<T: Real>(f: f64) -> T {
+        c(f * 13.0 * 0.05 / 10.0)
+    }
+
+    /// The body's inertia torque J_b·Q ω̇ a rolling torque observer (G = 10 rad/s, Tustin)
+    /// shows while the wheel's speed changes.
+    struct Body {
+        q: LowPass<f64>,
+        sign: LowPass<f64>,
+        jb: f64,
+    }
+
+    impl Body {
+        fn new() -> Self {
+            Self {
+                q: LowPass::new(10.0, 1e-3, Discretisation::Tustin).unwrap(),
+                sign: LowPass::new(10.0, 1e-3, Discretisation::Tustin).unwrap(),
+                jb: 13.0 / 9.81 * 2.5e-5,
+            }
+        }
+
+        fn torque(&mut self, w: f64) -> f64 {
+            let y = self.q.step(w).unwrap();
+            self.jb * 10.0 * (w - y)
+        }
+
+        /// Q sgn_ε(ω): how a Coulomb error enters the observer's estimate.
+        fn coulomb(&mut self, w: f64) -> f64 {
+            let s = crate::friction::SmoothSign::new(0.5).at(w);
+            self.sign.step(s).unwrap()
+        }
+    }
+
+    fn input<T: Real>(fl: f64, fr: f64, w: f64) -> MonitorInput<T, 1> {
+        MonitorInput {
+            torque: [[torque(fl), torque(fr)]],
+            speed: [[c(w), c(w)]],
+            acceleration: None,
+        }
+    }
+
+    fn identified_wheels_read_their_ground<T: Real>() {
+        let mut m = TerrainMonitor::<T, 1>::new(params(Reference::Identified)).unwrap();
+        let mut out = m.step(&input(0.015, 0.015, 60.0)).unwrap();
+        for _ in 0..2000 {
+            out = m.step(&input(0.015, 0.015, 60.0)).unwrap();
+        }
+        assert_eq!(out.wheels[0][0].class, Some(0));
+        assert_relative_eq!(
+            out.wheels[0][0].coefficient,
+            c::<T>(0.015),
+            max_relative = c::<T>(1e-4)
+        );
+        let mut at = None;
+        for k in 0..1000 {
+            out = m.step(&input(0.015, 0.25, 60.0)).unwrap();
+            if out.wheels[0][1].changed && at.is_none() {
+                at = Some(k);
+            }
+        }
+        let [[l, r]] = out.wheels;
+        assert_eq!((l.class, r.class), (Some(0), Some(1)));
+        assert!(at.unwrap() < 100, "{at:?}");
+        assert_eq!(r.reference, Reference::Identified);
+    }
+
+    #[test]
+    fn identified_wheels_read_their_ground_in_both_precisions() {
+        identified_wheels_read_their_ground::<f64>();
+        identified_wheels_read_their_ground::<f32>();
+    }
+
+    #[test]
+    fn the_body_inertia_is_the_mass_the_load_implies() {
+        let m = TerrainMonitor::<f64, 1>::new(params(Reference::Identified)).unwrap();
+        // (13/9.81)·(0.005)²
+        assert_relative_eq!(m.body_inertia(), 13.0 / 9.81 * 2.5e-5, max_relative = 1e-12);
+    }
+
+    #[test]
+    fn a_ramp_of_the_body_alone_reads_as_the_ground_under_it() {
+        // the observer sees the cement plus the body's inertia torque during a 0.5 s ramp
+        let mut m = TerrainMonitor::<f64, 1>::new(params(Reference::Identified)).unwrap();
+        let mut body = Body::new();
+        let mut worst: f64 = 0.0;
+        for k in 0..1500 {
+            let t = k as f64 * 1e-3;
+            let (w, a) = if t < 0.5 {
+                (120.0 * t, 120.0)
+            } else {
+                (60.0, 0.0)
+            };
+            let tau = torque::<f64>(0.015) + body.torque(w);
+            // the reference's acceleration: the monitor passes it through the observer's Q
+            let out = m
+                .step(&MonitorInput {
+                    torque: [[tau, tau]],
+                    speed: [[w, w]],
+                    acceleration: Some([[a, a]]),
+                })
+                .unwrap();
+            if t > 0.2 {
+                worst = worst.max((out.wheels[0][0].coefficient - 0.015).abs());
+            }
+        }
+        // uncompensated it would read 0.015 + s·J_b·120 = 0.076
+        assert!(worst < 0.01, "{worst}");
+    }
+
+    #[test]
+    fn a_refused_sample_changes_nothing() {
+        let mut m = TerrainMonitor::<f64, 2>::new(params(Reference::Relative)).unwrap();
+        let good = MonitorInput {
+            torque: [[0.01; 2]; 2],
+            speed: [[50.0; 2]; 2],
+            acceleration: None,
+        };
+        for _ in 0..10 {
+            m.step(&good).unwrap();
+        }
+        let before = m;
+        let mut bad = good;
+        bad.speed[1][0] = f64::NAN;
+        assert_eq!(m.step(&bad), Err(Error::NonFinite { name: "speed" }));
+        bad = good;
+        bad.torque[0][1] = f64::INFINITY;
+        assert_eq!(m.step(&bad), Err(Error::NonFinite { name: "torque" }));
+        bad = good;
+        bad.acceleration = Some([[0.0, f64::NAN], [0.0, 0.0]]);
+        assert_eq!(
+            m.step(&bad),
+            Err(Error::NonFinite {
+                name: "acceleration"
+            })
+        );
+        bad = good;
+        bad.torque[0][0] = 1e308;
+        assert_eq!(m.step(&bad), Err(Error::NonFinite { name: "sample" }));
+        assert_eq!(m, before);
+    }
+
+    /// The observer of a motor with more friction than its datasheet reads it on the start
+    /// cement as `bias` more; the relative reference takes it out.
+    fn drive_relative(bias: [f64; 2], start: [f64; 2], then: [f64; 2]) -> MonitorOutput<f64, 1> {
+        let mut m = TerrainMonitor::<f64, 1>::new(params(Reference::Relative)).unwrap();
+        let mut body = Body::new();
+        let mut out = m.step(&input(0.0, 0.0, 0.0)).unwrap();
+        for k in 0..6000 {
+            let t = k as f64 * 1e-3;
+            let w = 120.0 * t.min(0.5);
+            let f = if t < 3.0 { start } else { then };
+            // every constant torque enters the estimate as Q sgn_ε(ω) does
+            let q = body.coulomb(w);
+            let mut i = input(f[0] * q, f[1] * q, w);
+            let b = body.torque(w);
+            i.torque[0][0] += bias[0] * q + b;
+            i.torque[0][1] += bias[1] * q + b;
+            out = m.step(&i).unwrap();
+        }
+        out
+    }
+
+    #[test]
+    fn the_relative_reference_takes_out_the_motors_bias() {
+        // 12 mN·m of friction error on the left: +0.18 in f on the datasheet
+        let out = drive_relative([0.012, -0.005], [0.015, 0.015], [0.015, 0.25]);
+        let [[l, r]] = out.wheels;
+        assert_eq!(l.reference, Reference::Relative);
+        assert_eq!((l.class, r.class), (Some(0), Some(1)));
+        assert!((l.coefficient - 0.015).abs() < 0.005, "{}", l.coefficient);
+        assert!((r.coefficient - 0.25).abs() < 0.01, "{}", r.coefficient);
+        // the right wheel went up out of the start class: resolved
+        assert!(!r.ambiguous);
+    }
+
+    #[test]
+    fn a_start_on_sand_is_ambiguous_until_the_wheel_leaves_it() {
+        // the left wheel starts on sand, reads as the start ground, then meets cement
+        let mut m = TerrainMonitor::<f64, 1>::new(params(Reference::Relative)).unwrap();
+        let mut seen_ambiguous = false;
+        let mut body = Body::new();
+        let mut out = m.step(&input(0.0, 0.0, 0.0)).unwrap();
+        for k in 0..6000 {
+            let t = k as f64 * 1e-3;
+            let w = 120.0 * t.min(0.5);
+            let fl = if t < 3.0 { 0.25 } else { 0.015 };
+            let q = body.coulomb(w);
+            let mut i = input(fl * q, 0.015 * q, w);
+            let b = body.torque(w);
+            i.torque[0][0] += b;
+            i.torque[0][1] += b;
+            out = m.step(&i).unwrap();
+            let l = out.wheels[0][0];
+            if t > 1.0 && t < 3.0 {
+                seen_ambiguous |= l.ambiguous;
+                // never confidently wrong
+                assert!(l.class != Some(0) || l.confidence <= 0.5, "{l:?}");
+            }
+        }
+        assert!(seen_ambiguous);
+        let l = out.wheels[0][0];
+        assert_eq!(l.class, Some(0));
+        assert!(!l.ambiguous);
+        assert!((l.coefficient - 0.015).abs() < 0.01, "{}", l.coefficient);
+    }
+
+    #[test]
+    fn no_verdict_is_taken_near_standstill() {
+        let mut m = TerrainMonitor::<f64, 1>::new(params(Reference::Identified)).unwrap();
+        for _ in 0..1000 {
+            let out = m.step(&input(0.25, 0.25, 1.0)).unwrap();
+            assert_eq!(out.wheels[0][0].hold, Hold::Slow);
+            assert_eq!(out.wheels[0][0].class, None);
+        }
+    }
+
+    #[test]
+    fn the_normal_distribution_is_right_to_its_approximation() {
+        assert_relative_eq!(normal_cdf(0.0_f64), 0.5, epsilon = 1e-7);
+        assert_relative_eq!(normal_cdf(1.959_964_f64), 0.975, epsilon = 1e-6);
+        assert_relative_eq!(normal_cdf(-1.0_f64), 0.158_655_25, epsilon = 1e-6);
+    }
+}
