@@ -13,7 +13,8 @@
 //! slipping wheel's contact moves slower than its rim, and the robot turns toward the sand.
 //! The motor feels the traction as its load, `T_load = r·F / n` at the shaft.
 //!
-//! Presets (sources, and what they rest on):
+//! Presets (sources, and what they rest on; [`Ground::GRASS`], the medium ground, is
+//! documented at its constant):
 //! - cement: Burckhardt's dry-concrete coefficients (c1 = 1.1973, c2 = 25.168, c3 = 0.5373;
 //!   Burckhardt, *Fahrwerktechnik: Radschlupf-Regelsysteme*, 1993, as tabulated by Kiencke &
 //!   Nielsen, *Automotive Control Systems*) scaled by 0.7 for a small rubber wheel
@@ -94,6 +95,27 @@ impl Ground {
         c2: 4.0,
         c3: 0.0,
         rolling_resistance: 0.25,
+    };
+
+    /// Short grass or loose gravel, the medium ground between cement and sand: rolling
+    /// resistance f = 0.075, the middle of the engineering tables' 0.05–0.1 for short grass
+    /// and loose gravel; a traction curve between the two presets' (c1 = 0.65, c2 = 10,
+    /// c3 = 0.1: the project's design values, softer than the cement, stiffer than the sand).
+    ///
+    /// ```
+    /// use terrain_observer::sim::Ground;
+    /// assert!(Ground::GRASS.validate().is_ok());
+    /// let s = Ground::GRASS.slip_for(0.075).unwrap();
+    /// // it pulls its own resistance with less slip than sand needs for its own
+    /// assert!(s < Ground::SAND.slip_for(0.25).unwrap());
+    /// approx::assert_relative_eq!(Ground::GRASS.traction(s), 0.075, max_relative = 1e-9);
+    /// ```
+    pub const GRASS: Ground = Ground {
+        name: "grass",
+        c1: 0.65,
+        c2: 10.0,
+        c3: 0.1,
+        rolling_resistance: 0.075,
     };
 
     /// Checks every coefficient.
