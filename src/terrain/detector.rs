@@ -18,7 +18,10 @@
 //! D, from the noise model (`noise`): the larger of the current noise's D = s² Kt_n² σ_i² Ts
 //! and the raw sample's σ_raw²·Ts (the samples taken as white: the encoder's part is
 //! high-pass, so this is the conservative side), and at least 4 Δ B_q / h, so the encoder's
-//! bounded ∫δf̂ dt (B_q) moves S by at most h/4.
+//! bounded ∫δf̂ dt (B_q) moves S by at most h/4. What the noise model leaves out (the
+//! loop's own torque ripple, the ground's own variation) can be added as D_m
+//! ([`CusumDetector::with_model`]; the monitor takes 2σ_m²/G_f: a variation of σ_m with the
+//! estimate's correlation time 1/G_f).
 //! ```
 
 use crate::error::{Error, positive};
@@ -139,6 +142,31 @@ impl<T: Real> CusumDetector<T> {
         false_alarm_time: T,
         sample_time: T,
     ) -> Result<Self, Error> {
+        Self::with_model(
+            classes,
+            noise,
+            T::zero(),
+            min_shift,
+            false_alarm_time,
+            sample_time,
+        )
+    }
+
+    /// [`new`](Self::new) with the model's own variation added to D: `model_rate` D_m
+    /// (f²·s; the monitor passes 2σ_m²/G_f, a variation of σ_m over the estimate's memory).
+    ///
+    /// # Errors
+    /// See [`new`](Self::new); [`Error::Negative`] or [`Error::NonFinite`] naming
+    /// `"model_rate"`.
+    pub fn with_model(
+        classes: &TerrainClasses<T>,
+        noise: &EstimateNoise<T>,
+        model_rate: T,
+        min_shift: T,
+        false_alarm_time: T,
+        sample_time: T,
+    ) -> Result<Self, Error> {
+        crate::error::non_negative(model_rate, "model_rate")?;
         positive(min_shift, "min_shift")?;
         positive(false_alarm_time, "false_alarm_time")?;
         let ts = positive(sample_time, "sample_time")?;
@@ -147,7 +175,8 @@ impl<T: Real> CusumDetector<T> {
         // D at least the white-sample floor; a floor of its own for noiseless sensors
         let floor = (noise.raw * noise.raw * ts)
             .max(noise.current_rate)
-            .max(min_shift * min_shift * ts * c(1e-6));
+            .max(min_shift * min_shift * ts * c(1e-6))
+            + model_rate;
         for (j, t) in tests.iter_mut().enumerate().take(boundaries) {
             let shift = classes.gap(j).max(min_shift);
             let mut d = floor;

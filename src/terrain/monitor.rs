@@ -26,6 +26,7 @@
 //!                              on the datasheet σ_m² + (tol·s·(B_n|ω| + C_n))²/3)
 //! 4. the class: the first verdict is the class nearest f̄ once the wheel has been driving,
 //!    unwithheld, for settle_time; then the CUSUM tests of `detector` on f̂ move it.
+//!    The tests' D carries the model's own variation 2σ_m²/G_f besides the sensors' noise.
 //!    confidence = P(f ∈ class range | f ~ N(f̄, σ̂²)), at most confidence_cap while the
 //!    start is ambiguous.
 //! 5. a start the datasheet cannot resolve (Relative): when the baseline becomes ready, the
@@ -148,8 +149,8 @@ impl<T: Real> MonitorParams<T> {
     /// | start ground f₀ | 0.015 (firm) |
     /// | baseline | the drive's [`baseline_default`](DriveParams::baseline_default) (1 s of driving) with P0 = trace P ≤ 100 (the θ are N·m: a weak prior), frozen once ready |
     /// | smoothing G_f | 20 rad/s |
-    /// | CUSUM | Δ_min = 0.02, ARL₀ = 3600 s |
-    /// | verdicts | above 5 rad/s, after 0.1 s, withheld while s·δJ·\|ω̇\| > 0.5·Δ_min, δJ = 10 % (datasheet, relative) or 3 % (identified) |
+    /// | CUSUM | Δ_min = 0.04, ARL₀ = 36000 s (10 h) |
+    /// | verdicts | above 5 rad/s, after 0.1 s, withheld while s·δJ·\|ω̇\| > 0.5·Δ_min, δJ = 3 % (identified; relative, whose baseline has an inertia term) or 10 % (datasheet) |
     /// | σ_m | 0.006 identified, 0.01 relative, 0.01 datasheet |
     /// | datasheet tolerance | 30 % of B_n, C_n |
     /// | floor | 0, confidence cap 0.5 |
@@ -189,10 +190,14 @@ impl<T: Real> MonitorParams<T> {
                 ..drive.baseline_default()
             },
             smoothing_cutoff: c(20.0),
-            min_shift: c(0.02),
-            false_alarm_time: c(3600.0),
+            min_shift: c(0.04),
+            false_alarm_time: c(36000.0),
             min_speed: c(5.0),
-            inertia_uncertainty: c(if identified { 0.03 } else { 0.1 }),
+            inertia_uncertainty: c(if reference == Reference::Datasheet {
+                0.1
+            } else {
+                0.03
+            }),
             acceleration_share: c(0.5),
             model_uncertainty: c(if identified { 0.006 } else { 0.01 }),
             datasheet_tolerance: c(0.3),
@@ -403,9 +408,11 @@ impl<T: Real, const N: usize> TerrainMonitor<T, N> {
                 ts,
             )?;
             let q = obs.filter(ts)?;
-            let detector = CusumDetector::new(
+            let model = params.model_uncertainty;
+            let detector = CusumDetector::with_model(
                 &params.classes,
                 &noise[side],
+                model * model / params.smoothing_cutoff,
                 params.min_shift,
                 params.false_alarm_time,
                 ts,
@@ -623,14 +630,20 @@ impl<T: Real, const N: usize> TerrainMonitor<T, N> {
                     } else {
                         let up = run.detector.update(raw);
                         let after = run.detector.state().class;
-                        if up && relative && after > before {
-                            // up out of the start class: the start was the start ground
+                        let top = Some((p.classes.len() - 1) as u8);
+                        if up && relative && after == top && before != top {
+                            // up into the top class: the start was not that high
                             run.ambiguous = false;
                         }
                     }
-                    // 5. below every ground: the start was higher, the wheel is now on it
-                    //    (once the filters have settled on the new ground: 3/G + 3/G_f)
-                    if relative && f_bar + c::<T>(3.0) * sigma < p.floor {
+                } else if hold != Hold::Slow {
+                    run.settled = 0;
+                }
+                // 5. below every ground: the start was higher, the wheel is now on it (counted
+                //    while driving with the baseline ready, accelerating or not, once the
+                //    filters have settled on the new ground: 3/G + 3/G_f)
+                if relative && ready && moving {
+                    if f_bar + c::<T>(3.0) * sigma < p.floor {
                         run.below = run.below.saturating_add(1);
                     } else {
                         run.below = 0;
@@ -645,8 +658,6 @@ impl<T: Real, const N: usize> TerrainMonitor<T, N> {
                         run.ambiguous = false;
                         o.raw = raw + shift;
                     }
-                } else if hold != Hold::Slow {
-                    run.settled = 0;
                 }
                 let f_now = run.smoothing.output();
                 // while the baseline learns, the class is the start ground's, as assumed
