@@ -632,16 +632,26 @@ fn plot_confusion(path: &Path, out: &[Outcome]) -> Plot {
             .margin(16)
             .x_label_area_size(50)
             .y_label_area_size(70)
-            .build_cartesian_2d(0..4usize, 0..3usize)?;
+            .build_cartesian_2d(0.0..4.0, 0.0..3.0)?;
+        // the names at the cells' middles (k + 0.5), nothing at their edges
+        let name = |names: &[&str], v: f64| {
+            let k = v.floor();
+            if (v - k - 0.5).abs() < 1e-6 {
+                names.get(k as usize).copied().unwrap_or("").to_string()
+            } else {
+                String::new()
+            }
+        };
         chart
             .configure_mesh()
             .disable_mesh()
-            .x_labels(4)
-            .y_labels(3)
-            .x_label_formatter(&|x| cols.get(*x).copied().unwrap_or("").to_string())
-            .y_label_formatter(&|y| GROUNDS.get(*y).copied().unwrap_or("").to_string())
+            .x_labels(9)
+            .y_labels(7)
+            .x_label_formatter(&|x| name(&cols, *x))
+            .y_label_formatter(&|y| name(&GROUNDS, *y))
             .x_desc("verdict")
             .y_desc("true ground")
+            .label_style(("sans-serif", 16))
             .draw()?;
         for (g, row) in m.iter().enumerate() {
             let total: usize = row.iter().sum();
@@ -652,8 +662,9 @@ fn plot_confusion(path: &Path, out: &[Outcome]) -> Plot {
                     v as f64 / total as f64
                 };
                 let shade = (255.0 * (1.0 - share)) as u8;
+                let (x, y) = (k as f64, g as f64);
                 chart.draw_series(std::iter::once(Rectangle::new(
-                    [(k, g), (k + 1, g + 1)],
+                    [(x, y), (x + 1.0, y + 1.0)],
                     RGBColor(shade, shade, 255).filled(),
                 )))?;
                 let label = if total == 0 {
@@ -661,12 +672,11 @@ fn plot_confusion(path: &Path, out: &[Outcome]) -> Plot {
                 } else {
                     format!("{:.1} %", 100.0 * share)
                 };
+                let color = if share > 0.6 { &WHITE } else { &BLACK };
                 chart.draw_series(std::iter::once(Text::new(
                     label,
-                    (k, g),
-                    ("sans-serif", 18)
-                        .into_font()
-                        .color(if share > 0.6 { &WHITE } else { &BLACK }),
+                    (x + 0.22, y + 0.58),
+                    ("sans-serif", 18).into_font().color(color),
                 )))?;
             }
         }
