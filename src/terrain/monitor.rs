@@ -689,7 +689,8 @@ impl<T: Real, const N: usize> TerrainMonitor<T, N> {
                     }
                     None => T::zero(),
                 };
-                check += o.raw + o.coefficient + o.evidence + o.body_torque + o.baseline;
+                check += (o.raw + o.coefficient + o.evidence + o.body_torque + o.baseline)
+                    + (o.standard_error + o.confidence);
             }
         }
         if !check.is_finite() {

@@ -1,0 +1,52 @@
+//! Zero heap allocation in the terrain monitor's step (with the counting allocator of
+//! `allocation-counter`): `cargo test --features count-allocations --test terrain_alloc`.
+#![cfg(feature = "count-allocations")]
+
+use allocation_counter::measure;
+use terrain_observer::DriveParams;
+use terrain_observer::terrain::{
+    MonitorInput, MonitorParams, Reference, SensorNoise, TerrainMonitor,
+};
+
+#[test]
+fn the_monitor_step_does_not_allocate() {
+    let sensors = SensorNoise {
+        counts_per_rev: 4096,
+        encoder_ratio: 1.0,
+        current_noise: 5e-3,
+    };
+    for reference in [
+        Reference::Identified,
+        Reference::Relative,
+        Reference::Datasheet,
+    ] {
+        let p =
+            MonitorParams::from_drive(&DriveParams::<f64>::platform_default(), sensors, reference);
+        let mut m = TerrainMonitor::<f64, 2>::new(p).unwrap();
+        let info = measure(|| {
+            for k in 0..3000u32 {
+                let x = f64::from(k);
+                let w = if k % 97 == 0 {
+                    f64::NAN
+                } else {
+                    (x * 1e-3).min(0.5) * 120.0
+                };
+                let input = MonitorInput {
+                    torque: [[1e-3 * (x * 0.37).sin(), 0.016]; 2],
+                    speed: [[w, w]; 2],
+                    acceleration: if k % 2 == 0 {
+                        None
+                    } else {
+                        Some([[1.0, -1.0]; 2])
+                    },
+                };
+                let _ = std::hint::black_box(m.step(&input));
+            }
+        });
+        assert_eq!(
+            info.count_total, 0,
+            "{reference:?} allocated {} times",
+            info.count_total
+        );
+    }
+}
