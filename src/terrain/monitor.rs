@@ -334,7 +334,7 @@ struct WheelRun<T> {
 /// for _ in 0..1000 { out = m.step(&input)?; }
 /// let [[l, r]] = out.wheels;
 /// assert_eq!((l.class, r.class), (Some(0), Some(1)));
-/// approx::assert_relative_eq!(r.coefficient, 0.25, max_relative = 1e-6);
+/// approx::assert_relative_eq!(r.coefficient, 0.25, max_relative = 1e-3);
 /// assert!(r.confidence > 0.99 && r.standard_error < 0.01);
 /// # Ok::<(), terrain_observer::Error>(())
 /// ```

@@ -65,7 +65,7 @@ impl<T: Real> SensorNoise<T> {
 /// ```
 /// use terrain_observer::{Discretisation, ObserverParams};
 /// use terrain_observer::terrain::{EstimateNoise, SensorNoise};
-/// let obs = ObserverParams { torque_constant: 0.1196, inertia: 6.1016e-4, cutoff: 10.0, method: Discretisation::Tustin };
+/// let obs = ObserverParams { torque_constant: 0.1196_f64, inertia: 6.1016e-4, cutoff: 10.0, method: Discretisation::Tustin };
 /// let sensors = SensorNoise { counts_per_rev: 4096, encoder_ratio: 1.0, current_noise: 0.0 };
 /// // s = n/(rN) = 10/(0.05·13)
 /// let n = EstimateNoise::new(&obs, 0.0, &sensors, 10.0 / 0.65, 20.0, 1e-3)?;
