@@ -289,6 +289,8 @@ struct Score {
     /// sand stretches ≥ 1 s, and those never read sand
     sand_stretches: usize,
     missed_sand: usize,
+    /// of those, stretches that begin at the start (a start on sand)
+    missed_sand_at_start: usize,
     /// latencies from entering a ground to its class, s; entries never classed
     latencies: Vec<f64>,
     never: usize,
@@ -354,6 +356,7 @@ fn score(traces: &[WheelTrace; 2], case: &Case, paper: bool) -> Score {
                 s.sand_stretches += 1;
                 if !tr.readings[a..b].iter().any(|r| r.class == Some(2)) {
                     s.missed_sand += 1;
+                    s.missed_sand_at_start += usize::from(a == 0);
                 }
             }
             // latency after a change (not the start), where this estimator has the class
@@ -541,14 +544,18 @@ fn row(cases: &[&Outcome], e: usize) -> Vec<(String, String)> {
         (
             "missed_sand_stretches".into(),
             format!(
-                "{} of {}",
+                "{} of {} ({} from the start)",
                 sum(&|s| s.missed_sand),
-                sum(&|s| s.sand_stretches)
+                sum(&|s| s.sand_stretches),
+                sum(&|s| s.missed_sand_at_start)
             ),
         ),
         ("latency_median_s".into(), format!("{l50:.3}")),
         ("latency_90_s".into(), format!("{l90:.3}")),
-        ("never_classed".into(), format!("{}", sum(&|s| s.never))),
+        (
+            "entries_never_classed".into(),
+            format!("{} of {}", sum(&|s| s.never), sum(&|s| s.never) + lat.len()),
+        ),
         ("err_cement".into(), format!("{e0:.4}")),
         ("err_grass".into(), format!("{e1:.4}")),
         ("err_sand".into(), format!("{e2:.4}")),
@@ -733,6 +740,52 @@ fn plot_f(path: &Path, out: &[Outcome]) -> Plot {
     Ok(())
 }
 
+/// The CUSUM tests' design figures of the monitor on the platform's datasheet (left wheel,
+/// three classes) for the study's encoders and current noises: D, h, the false-alarm time and
+/// the delays at the design shift and for a step to f = 0.075 (grass, across b = 0.04) and to
+/// f = 0.25 (sand, across b = 0.125).
+fn print_design() {
+    println!(
+        "the CUSUM tests by sensors (monitor, identified; firm|medium at b = 0.04, medium|loose at b = 0.125, Δ = 0.04):"
+    );
+    println!(
+        "| counts/rev | σ_i mA | σ_raw | σ_f̄ | D f²·s | h | ARL₀ s | delay at b + Δ/2 s | delay to 0.075 s | delay to 0.25 s |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    let drive = DriveParams::<f64>::platform_default();
+    for cpr in [4096u32, 16384, 65536] {
+        for sigma in [1e-3, 5e-3, 20e-3] {
+            let sensors = SensorNoise {
+                counts_per_rev: cpr,
+                encoder_ratio: 1.0,
+                current_noise: sigma,
+            };
+            let p = MonitorParams {
+                classes: TerrainClasses::with_medium(),
+                ..MonitorParams::from_drive(&drive, sensors, Reference::Identified)
+            };
+            let Ok(m) = TerrainMonitor::<f64, 1>::new(p) else {
+                continue;
+            };
+            let (t0, t1) = (m.detector(0, 0).test(0), m.detector(0, 0).test(1));
+            let n = m.noise(0);
+            println!(
+                "| {cpr} | {:.0} | {:.4} | {:.4} | {:.2e} | {:.1} | {:.0} | {:.3} | {:.3} | {:.3} |",
+                1e3 * sigma,
+                n.raw,
+                n.smoothed,
+                t0.noise_rate,
+                t0.threshold,
+                t0.false_alarm_time,
+                t0.delay,
+                t0.delay_at(0.075 - t0.boundary),
+                t1.delay_at(0.25 - t1.boundary),
+            );
+        }
+    }
+    println!();
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let argv: Vec<String> = std::env::args().skip(1).collect();
     let args = match parse_args(&argv) {
@@ -746,6 +799,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     register_font()?;
     fs::create_dir_all(&args.out)?;
+    print_design();
     let t0 = std::time::Instant::now();
     let results: Vec<Result<Outcome, Error>> = (args.first..args.first + args.cases)
         .into_par_iter()
