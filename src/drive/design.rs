@@ -44,7 +44,7 @@
 
 use nalgebra::{Complex, SMatrix, Schur};
 
-use super::params::DriveParams;
+use super::params::{DriveParams, SpeedTuning};
 use crate::error::{Error, positive};
 use crate::geometry::Geometry;
 use crate::motor::MotorParams;
@@ -164,6 +164,51 @@ impl<T: Real> LoopModel<T> {
     }
 }
 
+/// PI gains that place each speed loop's two slow poles at `bandwidth` ω_s (rad/s) with
+/// `damping` ζ_s, from the mean of the drive's two nominal motors (its voltage limits and
+/// feedforward switch kept):
+///
+/// ```text
+/// with L_a neglected:  s² + (B/J + Kt (Kv + Kp)/(R J)) s + Kt Ki/(R J) = s² + 2ζ_s ω_s s + ω_s²
+///   Kp = (2 ζ_s ω_s − B/J) · R J/Kt − Kv   (floored at 0),   Ki = ω_s² · R J/Kt
+/// ```
+///
+/// On the platform ω_s = 7 rad/s, ζ_s = 1 gives Kp = 0.425 V·s/rad and Ki = 2.02 V/rad, and
+/// with them the heading loop at its default ω_h = 3 rad/s, ζ = 1 has no mode below
+/// ζ = 0.55 (against 0.06 with the paper's gains). Run the sand/cement example with them
+/// (`sand_cement -- --save-params FILE`, set `speed.kp` and `speed.ki` in FILE, then
+/// `sand_cement -- --params FILE`) and the robust runs' references no longer swing, on cement
+/// after the start nor on the sand strip. They are not the default: the studies' figures are
+/// those of the paper's gains.
+///
+/// ```
+/// use terrain_observer::DriveParams;
+/// use terrain_observer::drive::design::{LoopModel, least_damped, speed_tuning};
+/// let mut p = DriveParams::<f64>::platform_default().robust();
+/// p.speed = speed_tuning(&p, 7.0, 1.0);
+/// assert!((p.speed.kp - 0.425).abs() < 0.001 && (p.speed.ki - 2.02).abs() < 0.001);
+/// let (z, _) = least_damped(&LoopModel::of(&p).heading_poles()?);
+/// assert!(z > 0.55);
+/// # Ok::<(), terrain_observer::Error>(())
+/// ```
+pub fn speed_tuning<T: Real>(params: &DriveParams<T>, bandwidth: T, damping: T) -> SpeedTuning<T> {
+    let half = c::<T>(0.5);
+    let [a, b] = params.motors;
+    let mean = |x: T, y: T| (x + y) * half;
+    let r = mean(a.resistance, b.resistance);
+    let j = mean(a.inertia, b.inertia);
+    let kt = mean(a.torque_constant, b.torque_constant);
+    let kv = mean(a.back_emf_constant, b.back_emf_constant);
+    let friction = mean(a.viscous_friction, b.viscous_friction);
+    let rj_kt = r * j / kt;
+    let kp = (c::<T>(2.0) * damping * bandwidth - friction / j) * rj_kt - kv;
+    SpeedTuning {
+        kp: if kp > T::zero() { kp } else { T::zero() },
+        ki: bandwidth * bandwidth * rj_kt,
+        ..params.speed
+    }
+}
+
 /// The eigenvalues of the system matrix, by a Schur decomposition of bounded iterations.
 fn eigenvalues<T: Real>(m: SMatrix<T, 8, 8>) -> Result<nalgebra::SVector<Complex<T>, 8>, Error> {
     Schur::try_new(m, T::default_epsilon(), 10_000)
@@ -267,6 +312,32 @@ mod tests {
     fn a_slower_heading_loop_leaves_the_speed_loops_better_damped() {
         slower_heading_loop_is_better_damped::<f32>();
         slower_heading_loop_is_better_damped::<f64>();
+    }
+
+    fn designed_gains_place_the_poles<T: Real>() {
+        let mut p = DriveParams::<T>::platform_default();
+        p.speed = speed_tuning(&p, c(7.0), T::one());
+        // per wheel s² + 2ζω s + ω² = (s − p1)(s − p2): with both wheels the four slow poles
+        // sum to −2·2ζω and multiply to ω⁴ (a double root splits under the inductance the
+        // design neglects and the motors' difference, its sum and product do not move much)
+        let slow: std::vec::Vec<_> = LoopModel::of(&p)
+            .speed_poles()
+            .unwrap()
+            .into_iter()
+            .filter(|&x| modulus(x) < c(50.0))
+            .collect();
+        assert_eq!(slow.len(), 4);
+        let sum = slow.iter().fold(T::zero(), |a, x| a + x.re);
+        let product = slow.iter().fold(T::one(), |a, &x| a * modulus(x));
+        assert_relative_eq!(sum, c(-28.0), max_relative = c(0.1));
+        assert_relative_eq!(product, c(2401.0), max_relative = c(0.1));
+        assert!(slow.iter().all(|&x| damping(x) > c(0.9)));
+    }
+
+    #[test]
+    fn designed_speed_gains_place_the_speed_loops_poles_where_asked() {
+        designed_gains_place_the_poles::<f32>();
+        designed_gains_place_the_poles::<f64>();
     }
 
     #[test]
