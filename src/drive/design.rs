@@ -314,24 +314,34 @@ mod tests {
         slower_heading_loop_is_better_damped::<f64>();
     }
 
-    fn designed_gains_place_the_poles<T: Real>() {
-        let mut p = DriveParams::<T>::platform_default();
-        p.speed = speed_tuning(&p, c(7.0), T::one());
-        // per wheel s² + 2ζω s + ω² = (s − p1)(s − p2): with both wheels the four slow poles
-        // sum to −2·2ζω and multiply to ω⁴ (a double root splits under the inductance the
-        // design neglects and the motors' difference, its sum and product do not move much)
-        let slow: std::vec::Vec<_> = LoopModel::of(&p)
+    fn slow_speed_poles<T: Real>(p: &DriveParams<T>) -> std::vec::Vec<Complex<T>> {
+        LoopModel::of(p)
             .speed_poles()
             .unwrap()
             .into_iter()
             .filter(|&x| modulus(x) < c(50.0))
-            .collect();
+            .collect()
+    }
+
+    fn designed_gains_place_the_poles<T: Real>() {
+        // where the design's model holds (equal motors, L_a → 0) each wheel's loop is
+        // s² + 2ζω s + ω² = (s − p1)(s − p2): both wheels' four slow poles sum to −2·2ζω and
+        // multiply to ω⁴ (a double root splits under rounding, its sum and product do not)
+        let mut m = MotorParams::<T>::platform_motor_1();
+        m.inductance = c(1e-4);
+        let mut p = DriveParams::<T>::platform_default();
+        p.motors = [m, m];
+        p.speed = speed_tuning(&p, c(7.0), T::one());
+        let slow = slow_speed_poles(&p);
         assert_eq!(slow.len(), 4);
         let sum = slow.iter().fold(T::zero(), |a, x| a + x.re);
         let product = slow.iter().fold(T::one(), |a, &x| a * modulus(x));
-        assert_relative_eq!(sum, c(-28.0), max_relative = c(0.1));
-        assert_relative_eq!(product, c(2401.0), max_relative = c(0.1));
-        assert!(slow.iter().all(|&x| damping(x) > c(0.9)));
+        assert_relative_eq!(sum, c(-28.0), max_relative = c(0.02));
+        assert_relative_eq!(product, c(2401.0), max_relative = c(0.02));
+        // on the platform's own motors (6.3 ms windings, unequal frictions) they stay real
+        let mut p = DriveParams::<T>::platform_default();
+        p.speed = speed_tuning(&p, c(7.0), T::one());
+        assert!(slow_speed_poles(&p).iter().all(|&x| damping(x) > c(0.9)));
     }
 
     #[test]
