@@ -51,7 +51,8 @@ struct Args {
           value_parser = clap::value_parser!(u32).range(1..))]
     cpr: u32,
     /// The current sensors' noise (standard deviation), A
-    #[arg(long, value_name = "A", default_value_t = 5e-3, value_parser = cli::non_negative)]
+    #[arg(long, value_name = "A", default_value_t = 5e-3, value_parser = cli::non_negative,
+          allow_negative_numbers = true)]
     noise: f64,
     /// The parameters file to write [default: target/commission/params.json]; with --study
     /// the folder of its table and figure [default: target/commission]
@@ -190,11 +191,14 @@ fn single(seed: u64, cpr: u32, noise: f64, out: PathBuf) -> std::io::Result<()> 
     }
     let params = DriveParams::new(Geometry::platform(), motors[0], motors[1], 1e-3)
         .expect("identified motors are valid");
+    let cannot = |e: std::io::Error| {
+        std::io::Error::new(e.kind(), format!("cannot write {}: {e}", out.display()))
+    };
     if let Some(dir) = out.parent() {
-        std::fs::create_dir_all(dir)?;
+        std::fs::create_dir_all(dir).map_err(cannot)?;
     }
     let json = serde_json::to_string_pretty(&params).map_err(std::io::Error::other)?;
-    std::fs::write(&out, json)?;
+    std::fs::write(&out, json).map_err(cannot)?;
     println!(
         "\nwrote {} (DriveParams<f64> with the identified motors)",
         out.display()

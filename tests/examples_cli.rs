@@ -143,6 +143,11 @@ fn every_example_refuses_an_unknown_flag_in_one_line_with_status_2() {
 }
 
 #[test]
+fn a_misspelt_flag_is_answered_with_the_flag_it_resembles() {
+    assert_refused("skid_study", &["--ideal-motor"], "'--ideal-motors'");
+}
+
+#[test]
 fn a_bad_value_is_refused_in_one_line_with_status_2() {
     assert_refused("monte_carlo", &["--cases", "many"], "many");
     assert_refused("monte_carlo", &["--cases", "0"], "0");
@@ -150,6 +155,7 @@ fn a_bad_value_is_refused_in_one_line_with_status_2() {
     assert_refused("skid_study", &["--first", "-1"], "-1");
     assert_refused("commission", &["--seed", "x"], "x");
     assert_refused("commission", &["--robots"], "--robots");
+    assert_refused("commission", &["--noise", "-1"], "-1");
     assert_refused("sand_cement", &["--plant-seed", "1.5"], "1.5");
     assert_refused("replay", &["--cpr", "lots"], "lots");
     assert_refused("replay", &["a.csv", "b.csv"], "b.csv");

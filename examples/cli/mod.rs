@@ -17,10 +17,17 @@ pub fn parse<T: Parser>() -> T {
         // help and version
         Err(e) if !e.use_stderr() => e.exit(),
         Err(e) => {
+            // clap's message and its tip (a similar flag), on one line
             let text = e.render().to_string();
-            let line = text.lines().next().unwrap_or("error: bad arguments");
+            let mut parts = text.lines().take(1).map(str::to_string).collect::<Vec<_>>();
+            parts.extend(
+                text.lines()
+                    .map(str::trim)
+                    .filter(|l| l.starts_with("tip: a similar"))
+                    .map(str::to_string),
+            );
             let name = T::command().get_name().to_string();
-            eprintln!("{name}: {line} (see {name} --help)");
+            eprintln!("{name}: {} (see {name} --help)", parts.join("; "));
             std::process::exit(2);
         }
     }
