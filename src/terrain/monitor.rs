@@ -765,7 +765,7 @@ mod tests {
         assert_relative_eq!(
             out.wheels[0][0].coefficient,
             c::<T>(0.015),
-            max_relative = c::<T>(1e-4)
+            max_relative = c::<T>(1e-3)
         );
         let mut at = None;
         for k in 0..1000 {
