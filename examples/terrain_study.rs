@@ -40,6 +40,7 @@ use std::fs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+mod cli;
 mod shared;
 use shared::{Conditions, quantile, register_font};
 
@@ -451,30 +452,23 @@ fn run_case(k: u64) -> Result<Outcome, Error> {
     })
 }
 
-/// The study's arguments: `--cases N --first K --out DIR`.
+/// The terrain study: every wheel's class and f̂ over 400 robots drawn as the robustness
+/// study draws them, for the paper's estimator and the terrain monitor on the datasheet and
+/// on identified motors.
+#[derive(clap::Parser)]
+#[command(name = "terrain_study", version)]
 struct Args {
+    /// The number of cases
+    #[arg(long, value_name = "N", default_value_t = 400,
+          value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
     cases: u64,
+    /// The first case (its seed); the cases are K, K+1, …
+    #[arg(long, value_name = "K", default_value_t = 0,
+          value_parser = clap::value_parser!(u64).range(..=u64::from(u32::MAX)))]
     first: u64,
+    /// Where table.csv, splits.csv, cases.csv, confusion.png and f_vs_truth.png go
+    #[arg(long, value_name = "DIR", default_value = "target/terrain_study")]
     out: PathBuf,
-}
-
-fn parse_args(args: &[String]) -> Result<Args, String> {
-    let mut a = Args {
-        cases: 400,
-        first: 0,
-        out: PathBuf::from("target/terrain_study"),
-    };
-    let mut it = args.iter();
-    while let Some(flag) = it.next() {
-        let mut value = || it.next().ok_or(format!("{flag} needs a value"));
-        match flag.as_str() {
-            "--cases" => a.cases = value()?.parse().map_err(|_| "--cases N: a count")?,
-            "--first" => a.first = value()?.parse().map_err(|_| "--first K: a seed")?,
-            "--out" => a.out = PathBuf::from(value()?),
-            other => return Err(format!("unknown argument {other}")),
-        }
-    }
-    Ok(a)
 }
 
 fn median(v: &mut [f64]) -> f64 {
@@ -787,24 +781,21 @@ fn print_design() {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let argv: Vec<String> = std::env::args().skip(1).collect();
-    let args = match parse_args(&argv) {
-        Ok(a) => a,
-        Err(e) => {
-            eprintln!(
-                "terrain_study: {e}\nusage: terrain_study [--cases N] [--first K] [--out DIR]"
-            );
-            std::process::exit(2);
-        }
-    };
+    let args: Args = cli::parse();
     register_font()?;
     fs::create_dir_all(&args.out)?;
     print_design();
     let t0 = std::time::Instant::now();
+    let bar = cli::progress(args.cases, "cases");
     let results: Vec<Result<Outcome, Error>> = (args.first..args.first + args.cases)
         .into_par_iter()
-        .map(run_case)
+        .map(|k| {
+            let r = run_case(k);
+            bar.inc(1);
+            r
+        })
         .collect();
+    bar.finish_and_clear();
     let mut out = Vec::new();
     for r in results {
         match r {

@@ -11,7 +11,7 @@ use std::process::{Command, Output};
 use std::sync::OnceLock;
 
 /// Every example of the crate.
-const EXAMPLES: [&str; 10] = [
+const EXAMPLES: [&str; 11] = [
     "commission",
     "faults",
     "monte_carlo",
@@ -21,6 +21,7 @@ const EXAMPLES: [&str; 10] = [
     "skid_steer",
     "skid_study",
     "sweep",
+    "terrain_study",
     "tune_observer",
 ];
 
