@@ -91,4 +91,8 @@ mod docs_pages {
     struct Speed;
     #[doc = include_str!("../docs/models.md")]
     struct Models;
+    #[doc = include_str!("../docs/terrain.md")]
+    struct Terrain;
+    #[doc = include_str!("../docs/command-line.md")]
+    struct CommandLine;
 }
