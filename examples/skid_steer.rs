@@ -79,7 +79,7 @@ fn modes<const N: usize>() -> [Mode; 4] {
     let p = SkidScenario::<N>::platform().controller;
     let mut unlagged = p.robust_skid_steer();
     if let Some(h) = unlagged.heading.as_mut() {
-        h.lead_lag = 0.0;
+        h.lead_lag = None;
     }
     [
         ("without", false, p),

@@ -152,7 +152,7 @@ fn in_every_mode<const N: usize, M: TerrainMap>(
 ) -> Runs {
     let mut robust = sc.controller.robust_skid_steer();
     if let (true, Some(h)) = (unlagged, robust.heading.as_mut()) {
-        h.lead_lag = 0.0;
+        h.lead_lag = None;
     }
     let modes = [
         SkidScenario {

@@ -6,10 +6,10 @@
 use allocation_counter::measure;
 use terrain_observer::{
     BaselineLearner, BaselinePhase, Discretisation, DisturbanceObserver, DisturbanceObserverBank,
-    DriveController, DriveParams, FaultDetector, FaultSample, HeadingHold, LowPass, Motor,
-    MotorParams, ObserverParams, OffsetCalibration, OnePole, Rls, RollingTorqueObserver, Side,
-    SpeedController, TerrainEstimator, TorqueDiffController, TorquePdController, TorquePdParams,
-    TwoWheelInput, WheelPair,
+    DriveController, DriveParams, FaultDetector, FaultSample, HeadingHold, HeadingLag,
+    HeadingParams, LowPass, Motor, MotorParams, ObserverParams, OffsetCalibration, OnePole, Rls,
+    RollingTorqueObserver, Side, SideParams, SpeedController, TerrainEstimator,
+    TorqueDiffController, TorquePdController, TorquePdParams, TwoWheelInput, WheelPair,
 };
 
 /// Samples that visit every path: ordinary, large, zero, NaN and infinite.
@@ -68,7 +68,11 @@ fn no_step_of_the_crate_allocates() {
         ts,
     )
     .unwrap();
-    let mut heading = HeadingHold::new(dp.heading_default(), &dp.geometry, ts).unwrap();
+    let alone = HeadingParams {
+        slip_lag: HeadingLag::Seconds(dp.slip_estimate_lag()),
+        ..dp.heading_default()
+    };
+    let mut heading = HeadingHold::new(alone, &dp.geometry, ts).unwrap();
     let mut rls = Rls::<f64, 3>::new(bp.rls).unwrap();
     // the parts of a user's own loop
     let mut given = Motor::from_discrete(*motor.model()).unwrap();
@@ -228,7 +232,12 @@ fn the_six_wheel_drive_does_not_allocate_per_step() {
     use terrain_observer::DriveInput;
     let dp = DriveParams::<f64>::platform_default();
     let mut drive = DriveController::<f64, 3>::new(dp).unwrap();
-    let mut robust = DriveController::<f64, 3>::new(dp.robust()).unwrap();
+    let side = Some(SideParams::platform());
+    let mut robust = DriveController::<f64, 3>::new(DriveParams {
+        side,
+        ..dp.robust()
+    })
+    .unwrap();
     assert_no_allocation("six-wheel steps", || {
         for k in 0..20_000u32 {
             let (a, b, c) = (sample(k), sample(k + 3), sample(k + 7));

@@ -11,10 +11,10 @@ use proptest::test_runner::{Config, RngSeed};
 use terrain_observer::{
     BaselineLearner, BaselineParams, Discretisation, DisturbanceObserver, DisturbanceObserverBank,
     DriveController, DriveParams, Error, ErrorMode, FaultDetector, FaultParams, FaultSample,
-    Friction, HeadingHold, HeadingParams, LowPass, Motor, MotorParams, ObserverParams, OnePole,
-    Real, Rls, RlsParams, RollingTorqueObserver, Side, SpeedController, SpeedParams,
-    TerrainEstimator, TerrainParams, TorqueDiffController, TorqueDiffParams, TorquePdController,
-    TorquePdParams, TwoWheelInput, Wheel,
+    Friction, HeadingHold, HeadingLag, HeadingParams, LowPass, Motor, MotorParams, ObserverParams,
+    OnePole, Real, Rls, RlsParams, RollingTorqueObserver, Side, SideParams, SpeedController,
+    SpeedParams, TerrainEstimator, TerrainParams, TorqueDiffController, TorqueDiffParams,
+    TorquePdController, TorquePdParams, TwoWheelInput, Wheel,
 };
 
 fn config() -> Config {
@@ -386,7 +386,8 @@ fn robust_steps<T: Real>(samples: &[[T; 7]]) -> Result<(), TestCaseError> {
     let mut baselines = [learner(bp), learner(ready)];
     // the heading loop alone with its slip lead lagged (the drives run it unlagged)
     let lagged = HeadingParams {
-        lead_lag: dp.heading_default().slip_lag,
+        slip_lag: HeadingLag::Seconds(dp.slip_estimate_lag()),
+        lead_lag: Some(HeadingLag::SlipEstimate),
         ..dp.heading_default()
     };
     let mut heading = HeadingHold::new(lagged, &dp.geometry, dp.sample_time).unwrap();
@@ -487,7 +488,11 @@ fn robust_steps<T: Real>(samples: &[[T; 7]]) -> Result<(), TestCaseError> {
 #[test]
 fn a_heading_hold_refuses_a_non_finite_yaw_rate_reference_at_its_limit() {
     let p = DriveParams::<f64>::platform_default();
-    let mut h = HeadingHold::new(p.heading_default(), &p.geometry, p.sample_time).unwrap();
+    let alone = HeadingParams {
+        slip_lag: HeadingLag::Seconds(p.slip_estimate_lag()),
+        ..p.heading_default()
+    };
+    let mut h = HeadingHold::new(alone, &p.geometry, p.sample_time).unwrap();
     // the right wheel 10^5 rad/s faster for one period: 2.5 rad, the command at its limit
     h.step(0.0, [0.0, 1e5], [0.0; 2], 0.0, true).unwrap();
     assert_eq!(h.yaw_rate(), -1.0);
@@ -673,9 +678,14 @@ fn wheel_steps<T: Real, const N: usize>(
     };
     let mut drives = [
         DriveController::<T, N>::new(dp).unwrap(),
-        DriveController::<T, N>::new(dp.robust()).unwrap(),
+        DriveController::<T, N>::new(DriveParams {
+            side: Some(SideParams::platform()),
+            ..dp.robust()
+        })
+        .unwrap(),
         DriveController::<T, N>::new(DriveParams {
             baseline: Some(ready),
+            side: Some(SideParams::platform()),
             ..dp.robust()
         })
         .unwrap(),

@@ -7,7 +7,7 @@
 
 use terrain_observer::{
     Discretisation, DisturbanceObserver, DriveController, DriveParams, MotorParams, ObserverParams,
-    RollingTorqueObserver, TwoWheelInput, TwoWheelOutput,
+    RollingTorqueObserver, SideParams, TwoWheelInput, TwoWheelOutput,
 };
 
 fn steps(default: u64) -> u64 {
@@ -217,7 +217,11 @@ fn four_wheels_on_cement(n: u64) {
     };
     let map = Uniform(Ground::CEMENT);
     let params = SkidSteerParams::<2>::platform(0.2);
-    let dp = skid_steer_controller(&params).robust();
+    let robust = skid_steer_controller(&params).robust();
+    let dp = DriveParams {
+        side: Some(SideParams::platform()),
+        ..robust
+    };
     let ts = dp.sample_time;
     let mut robot = SkidSteer::new(params, ts).unwrap();
     let mut sensors = SkidSensors::<2>::new(SensorParams::default()).unwrap();

@@ -4,7 +4,9 @@
 #![cfg(feature = "sim")]
 
 use terrain_observer::sim::{Ground, Patch, Patches, Region, SkidScenario, TerrainMap, Uniform};
-use terrain_observer::{DriveController, DriveInput, DriveParams, TwoWheelInput, TwoWheelOutput};
+use terrain_observer::{
+    DriveController, DriveInput, DriveParams, Error, SideParams, TwoWheelInput, TwoWheelOutput,
+};
 
 /// max|y| and arrival of the robot with `N` axles over `map`: without the algorithm, with the
 /// paper's law, and in the robust mode.
@@ -19,7 +21,7 @@ fn four_modes<const N: usize, M: TerrainMap>(map: &M) -> [(f64, bool); 4] {
     let sc = SkidScenario::<N>::platform();
     let mut unlagged = sc.controller.robust_skid_steer();
     if let Some(h) = unlagged.heading.as_mut() {
-        h.lead_lag = 0.0;
+        h.lead_lag = None;
     }
     [
         SkidScenario {
@@ -122,39 +124,49 @@ fn ramp_input(t: f64) -> TwoWheelInput<f64> {
 }
 
 #[test]
-fn the_two_wheel_drive_does_not_use_the_side_memory() {
+fn a_side_memory_that_would_do_nothing_is_refused_by_name() {
     let p = DriveParams::<f64>::platform_default().robust();
-    assert!(p.side.is_some());
-    let mut with = DriveController::new(p).unwrap();
-    let mut without = DriveController::new(DriveParams { side: None, ..p }).unwrap();
-    for k in 0..3000 {
-        let t = f64::from(k) * 1e-3;
-        let input = ramp_input(t);
-        assert_eq!(
-            with.step(&input.into()).unwrap(),
-            without.step(&input.into()).unwrap()
-        );
-    }
+    assert!(p.side.is_none());
+    let with_side = DriveParams {
+        side: Some(SideParams::platform()),
+        ..p
+    };
+    // two wheels: a side has one wheel, there is nothing to compare
+    assert!(matches!(
+        DriveController::<f64>::new(with_side),
+        Err(Error::OutOfRange { name: "side", .. })
+    ));
+    assert!(DriveController::<f64, 2>::new(with_side).is_ok());
+    // without a baseline there are no residuals to read
+    let no_baseline = DriveParams {
+        baseline: None,
+        ..with_side
+    };
+    assert!(matches!(
+        no_baseline.validate(),
+        Err(Error::OutOfRange { name: "side", .. })
+    ));
 }
 
 #[test]
-fn the_one_axle_drive_through_step_wheels_is_the_two_wheel_drive() {
+fn the_two_wheel_forms_are_the_one_axle_input_and_output_by_side() {
     let p = DriveParams::<f64>::platform_default().robust();
-    let mut a = DriveController::new(p).unwrap();
-    let mut b = DriveController::<f64, 1>::new(p).unwrap();
+    let mut drive = DriveController::<f64>::new(p).unwrap();
     for k in 0..3000 {
         let t = f64::from(k) * 1e-3;
         let input = ramp_input(t);
-        let x = a.step(&input.into()).map(TwoWheelOutput::from).unwrap();
-        let y = b.step(&DriveInput::from(&input)).unwrap();
-        assert_eq!(x.left, y.wheels[0][0]);
-        assert_eq!(x.right, y.wheels[0][1]);
+        let one = DriveInput::from(&input);
+        assert_eq!(one.current, [[input.left_current, input.right_current]]);
+        assert_eq!(one.speed, [[input.left_speed, input.right_speed]]);
+        let y = drive.step(&one).unwrap();
+        let x = TwoWheelOutput::from(y);
+        assert_eq!((x.left, x.right), (y.wheels[0][0], y.wheels[0][1]));
+        assert_eq!(x.faults, y.faults[0]);
         assert_eq!(
             (x.torque, x.heading, x.baseline),
             (y.torque, y.heading, y.baseline)
         );
     }
-    assert_eq!(a, b);
 }
 
 #[test]

@@ -49,6 +49,40 @@ pub(crate) fn check_value<T: Real>(out: &HeadingOutput<T>) -> T {
     (out.heading + out.integral) + (out.error + out.reference) + out.correction_difference
 }
 
+/// A lag of the heading loop's, s: a number, or the slip estimate's own lag τ_s, which a
+/// drive derives when it is built from its settings
+/// ([`DriveParams::slip_estimate_lag`](crate::DriveParams::slip_estimate_lag)).
+///
+/// ```text
+/// SlipEstimate:  τ_s = 1/G + 1/G_d   (the observers' cut-off, the baseline's difference filter)
+/// ```
+///
+/// ```
+/// use terrain_observer::{DriveParams, HeadingLag};
+/// let p = DriveParams::<f64>::platform_default().robust();
+/// assert_eq!(p.heading.unwrap().slip_lag, HeadingLag::SlipEstimate);
+/// // G = 10 rad/s, G_d = 3 rad/s
+/// approx::assert_relative_eq!(p.slip_estimate_lag(), 0.1 + 1.0 / 3.0);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum HeadingLag<T> {
+    /// The slip estimate's own lag, derived when the drive is built.
+    SlipEstimate,
+    /// A lag of this many seconds.
+    Seconds(T),
+}
+
+impl<T: Real> HeadingLag<T> {
+    /// The lag in seconds, with `slip_estimate` (s) for [`SlipEstimate`](Self::SlipEstimate).
+    pub fn seconds(self, slip_estimate: T) -> T {
+        match self {
+            Self::SlipEstimate => slip_estimate,
+            Self::Seconds(x) => x,
+        }
+    }
+}
+
 /// Settings of the heading loop (see the [module docs](self)).
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -64,10 +98,12 @@ pub struct HeadingParams<T> {
     /// Share of a wheel's voltage limit above which both references are scaled, in (0, 1].
     pub voltage_margin: T,
     /// The lag τ_s of the slip estimate (the observers' 1/G, plus 1/G_d of the difference
-    /// filter when the estimate comes through it), s.
-    pub slip_lag: T,
-    /// The lag τ_λ the slip's lead passes through, s (0: none).
-    pub lead_lag: T,
+    /// filter when the estimate comes through it), s; [`HeadingLag::SlipEstimate`] (the
+    /// default) derives it when the drive is built, which a [`HeadingHold`] built alone
+    /// cannot.
+    pub slip_lag: HeadingLag<T>,
+    /// The lag τ_λ the slip's lead passes through (`None`: none; `SlipEstimate`: τ_s).
+    pub lead_lag: Option<HeadingLag<T>>,
 }
 
 impl<T: Real> HeadingParams<T> {
@@ -82,8 +118,12 @@ impl<T: Real> HeadingParams<T> {
         non_negative(self.damping, "damping")?;
         non_negative(self.yaw_rate_limit, "yaw_rate_limit")?;
         positive(self.speed_loop_lag, "speed_loop_lag")?;
-        non_negative(self.slip_lag, "slip_lag")?;
-        non_negative(self.lead_lag, "lead_lag")?;
+        if let HeadingLag::Seconds(x) = self.slip_lag {
+            non_negative(x, "slip_lag")?;
+        }
+        if let Some(HeadingLag::Seconds(x)) = self.lead_lag {
+            non_negative(x, "lead_lag")?;
+        }
         let m = positive(self.voltage_margin, "voltage_margin")?;
         within(m, T::zero(), T::one(), "voltage_margin", "in (0, 1]")?;
         Ok(())
@@ -133,8 +173,8 @@ pub struct HeadingState<T> {
 /// The heading memory and its loop (see the [module docs](self)).
 ///
 /// ```
-/// use terrain_observer::{Geometry, HeadingHold, HeadingParams};
-/// let p = HeadingParams { bandwidth: 3.0_f64, damping: 1.0, yaw_rate_limit: 1.0, speed_loop_lag: 0.05, voltage_margin: 0.95, slip_lag: 0.1, lead_lag: 0.0 };
+/// use terrain_observer::{Geometry, HeadingHold, HeadingLag, HeadingParams};
+/// let p = HeadingParams { bandwidth: 3.0_f64, damping: 1.0, yaw_rate_limit: 1.0, speed_loop_lag: 0.05, voltage_margin: 0.95, slip_lag: HeadingLag::Seconds(0.1), lead_lag: None };
 /// let mut h = HeadingHold::new(p, &Geometry::platform(), 1e-3)?;
 /// // the right wheel runs 1 rad/s faster for 0.1 s: the robot turned left by
 /// // r/(2nL)·1·0.1 = 0.0025 rad, and the loop asks to turn right
@@ -160,6 +200,8 @@ pub struct HeadingHold<T> {
     lead: T,
     /// Ts / (τ_λ + Ts)
     lead_alpha: T,
+    /// τ_λ, s (0: none)
+    lead_lag: T,
     reference: T,
     integral: T,
 }
@@ -169,7 +211,9 @@ impl<T: Real> HeadingHold<T> {
     ///
     /// # Errors
     /// See [`HeadingParams::validate`] and [`Geometry::validate`]; [`Error::NonPositive`] or
-    /// [`Error::NonFinite`] naming `"sample_time"`.
+    /// [`Error::NonFinite`] naming `"sample_time"`.; [`Error::OutOfRange`] naming `"slip_lag"` for
+    /// [`HeadingLag::SlipEstimate`] (a drive resolves it; alone it has no estimate to
+    /// derive it from).
     pub fn new(
         params: HeadingParams<T>,
         geometry: &Geometry<T>,
@@ -178,6 +222,16 @@ impl<T: Real> HeadingHold<T> {
         params.validate()?;
         geometry.validate()?;
         let ts = positive(sample_time, "sample_time")?;
+        let slip_lag = match params.slip_lag {
+            HeadingLag::Seconds(x) => x,
+            HeadingLag::SlipEstimate => {
+                return Err(Error::OutOfRange {
+                    name: "slip_lag",
+                    expected: "a lag in s (a drive derives the slip estimate's when it is built)",
+                });
+            }
+        };
+        let lead_lag = params.lead_lag.map_or(T::zero(), |l| l.seconds(slip_lag));
         let w = &geometry.wheel;
         let two: T = c(2.0);
         Ok(Self {
@@ -188,7 +242,7 @@ impl<T: Real> HeadingHold<T> {
                 "half_track",
             )?,
             lead_per_speed: finite(
-                params.slip_lag * w.radius / (two * w.gear_ratio * geometry.half_track),
+                slip_lag * w.radius / (two * w.gear_ratio * geometry.half_track),
                 "slip_lag",
             )?,
             kp: two * params.damping * params.bandwidth,
@@ -201,7 +255,8 @@ impl<T: Real> HeadingHold<T> {
             .map_err(|e| e.renamed("cutoff", "speed_loop_lag"))?,
             heading: T::zero(),
             lead: T::zero(),
-            lead_alpha: ts / (params.lead_lag + ts),
+            lead_alpha: ts / (lead_lag + ts),
+            lead_lag,
             reference: T::zero(),
             integral: T::zero(),
         })
@@ -265,7 +320,7 @@ impl<T: Real> HeadingHold<T> {
         let heading = self.heading + self.heading_per_speed * ((contact[1] - contact[0]) - d);
         let lead = -self.lead_per_speed * (speed[1] * slip[1] - speed[0] * slip[0]);
         // without a lag the lead is taken as computed (exactly, not through α = 1)
-        let lead = if self.params.lead_lag > T::zero() {
+        let lead = if self.lead_lag > T::zero() {
             self.lead + self.lead_alpha * (lead - self.lead)
         } else {
             lead
@@ -342,8 +397,8 @@ mod tests {
     /// The platform's heading loop with a slip lag of 0.3 s and the lead's lag `lead_lag`.
     fn params<T: Real>(lead_lag: f64) -> HeadingParams<T> {
         HeadingParams {
-            slip_lag: c(0.3),
-            lead_lag: c(lead_lag),
+            slip_lag: HeadingLag::Seconds(c(0.3)),
+            lead_lag: Some(HeadingLag::Seconds(c(lead_lag))),
             ..crate::DriveParams::<T>::platform_default().heading_default()
         }
     }
@@ -417,7 +472,7 @@ mod tests {
             (f64::NAN, Error::NonFinite { name }),
         ] {
             let mut p = params::<f64>(0.0);
-            p.lead_lag = bad;
+            p.lead_lag = Some(HeadingLag::Seconds(bad));
             assert_eq!(HeadingHold::new(p, &Geometry::platform(), 1e-3), Err(error));
         }
     }

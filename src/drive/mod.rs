@@ -93,7 +93,7 @@ use crate::drive::baseline::{
 };
 use crate::drive::calibration::{CalibrationState, OffsetCalibration};
 use crate::drive::fault::{FaultDetector, FaultSample, FaultState, FaultStatus};
-use crate::drive::heading::{HeadingHold, HeadingOutput, HeadingState};
+use crate::drive::heading::{HeadingHold, HeadingLag, HeadingOutput, HeadingParams, HeadingState};
 use crate::drive::params::DriveParams;
 use crate::drive::side::{SideMemory, SideStep};
 use crate::drive::slip::SlipModel;
@@ -576,8 +576,22 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             )?),
             None => None,
         };
+        if N == 1 && params.side.is_some() {
+            return Err(Error::OutOfRange {
+                name: "side",
+                expected: "None on a two-wheel drive (the side memory compares the wheels of a side)",
+            });
+        }
+        // the heading loop's lags that follow the other settings, derived now
+        let slip_estimate_lag = params.slip_estimate_lag();
         let heading = match params.heading {
-            Some(h) => Some(HeadingHold::new(h, &params.geometry, ts)?),
+            Some(h) => {
+                let derived = HeadingParams {
+                    slip_lag: HeadingLag::Seconds(h.slip_lag.seconds(slip_estimate_lag)),
+                    ..h
+                };
+                Some(HeadingHold::new(derived, &params.geometry, ts)?)
+            }
             None => None,
         };
         Ok(Self {
@@ -612,9 +626,9 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             back_emf: motors.map(|a| a.map(|m| m.back_emf_constant)),
             // N ≤ 4 is exact in f32 and f64 (1/3 is rounded)
             inv_axles: T::one() / c::<T>(N as f64),
-            side_memory: match (params.side, N > 1 && params.baseline.is_some()) {
-                (Some(p), true) => Some(SideMemory::new(p, ts)?),
-                _ => None,
+            side_memory: match params.side {
+                Some(p) => Some(SideMemory::new(p, ts)?),
+                None => None,
             },
         })
     }

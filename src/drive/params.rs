@@ -14,7 +14,7 @@
 use crate::discretise::Discretisation;
 use crate::drive::baseline::BaselineParams;
 use crate::drive::fault::FaultParams;
-use crate::drive::heading::HeadingParams;
+use crate::drive::heading::{HeadingLag, HeadingParams};
 use crate::drive::side::SideParams;
 use crate::drive::slip::SlipParams;
 use crate::error::{Error, non_negative, positive};
@@ -154,8 +154,9 @@ pub struct DriveParams<T> {
     pub slip: Option<SlipParams<T>>,
     /// Several axles, robust mode: the side memory that names the side the ground changed
     /// under from the wheels of a side that disagree ([`side`](crate::drive::side); `None`:
-    /// the side the filtered difference points to, outside its noise band). Two wheels: not
-    /// used. A file without it loads as `None`.
+    /// the side the filtered difference points to, outside its noise band). It needs a
+    /// baseline ([`validate`](Self::validate) refuses it without one) and several axles (a
+    /// two-wheel drive refuses it when built). A file without it loads as `None`.
     #[cfg_attr(feature = "serde", serde(default))]
     pub side: Option<SideParams<T>>,
 }
@@ -250,8 +251,7 @@ impl<T: Real> DriveParams<T> {
     /// the traction-model correction on, at their defaults
     /// ([`baseline_default`](Self::baseline_default),
     /// [`heading_default`](Self::heading_default), the simulator's sand and cement curves for
-    /// the slip model), the side memory for several axles ([`SideParams::platform`]; a
-    /// two-wheel drive does not use it), and the fault check's speed residual allowed to grow
+    /// the slip model), and the fault check's speed residual allowed to grow
     /// by 5 % of the speed (`FaultParams::speed_residual_fraction`: a datasheet-level Kv or
     /// driver error, not a sensor fault). The paper's dead band and split stay the same inside
     /// it.
@@ -268,7 +268,6 @@ impl<T: Real> DriveParams<T> {
             baseline: Some(self.baseline_default()),
             heading: Some(self.heading_default()),
             slip: Some(SlipParams::preset()),
-            side: Some(SideParams::platform()),
             fault: FaultParams {
                 speed_residual_fraction: c(0.05),
                 ..self.fault
@@ -293,11 +292,12 @@ impl<T: Real> DriveParams<T> {
     /// ```
     ///
     /// ```
-    /// use terrain_observer::DriveParams;
+    /// use terrain_observer::{DriveParams, HeadingLag};
     /// let p = DriveParams::<f64>::platform_default().robust_skid_steer();
     /// let h = p.heading.unwrap();
     /// assert_eq!(h.bandwidth, 2.0);
-    /// approx::assert_relative_eq!(h.lead_lag, 0.1 + 1.0 / 3.0);
+    /// assert_eq!(h.lead_lag, Some(HeadingLag::SlipEstimate));
+    /// approx::assert_relative_eq!(p.slip_estimate_lag(), 0.1 + 1.0 / 3.0);
     /// assert!(p.side.is_some() && p.validate().is_ok());
     /// ```
     pub fn robust_skid_steer(self) -> Self {
@@ -305,9 +305,10 @@ impl<T: Real> DriveParams<T> {
         Self {
             heading: robust.heading.map(|h| HeadingParams {
                 bandwidth: c(2.0),
-                lead_lag: h.slip_lag,
+                lead_lag: Some(HeadingLag::SlipEstimate),
                 ..h
             }),
+            side: Some(SideParams::platform()),
             ..robust
         }
     }
@@ -336,8 +337,8 @@ impl<T: Real> DriveParams<T> {
 
     /// The heading loop's defaults: ω_h = 3 rad/s, ζ = 1, |ψ̇_c| ≤ 1 rad/s, speed-loop lag
     /// 50 ms, references scaled together above 95 % of a wheel's voltage limit, the slip
-    /// estimate's lag that of the observers and the difference filter, 1/G + 1/G_d, and no
-    /// lag on the slip's lead.
+    /// estimate's lag that of the observers and the difference filter, 1/G + 1/G_d (derived
+    /// when the drive is built: [`HeadingLag::SlipEstimate`]), and no lag on the slip's lead.
     pub fn heading_default(&self) -> HeadingParams<T> {
         HeadingParams {
             bandwidth: c(3.0),
@@ -345,10 +346,32 @@ impl<T: Real> DriveParams<T> {
             yaw_rate_limit: c(1.0),
             speed_loop_lag: c(0.05),
             voltage_margin: c(0.95),
-            slip_lag: T::one() / self.observer.cutoff
-                + T::one() / self.baseline_default().difference_cutoff,
-            lead_lag: T::zero(),
+            slip_lag: HeadingLag::SlipEstimate,
+            lead_lag: None,
         }
+    }
+
+    /// The slip estimate's lag τ_s these settings give, s: the observers' 1/G plus the
+    /// baseline's difference filter's 1/G_d (the default baseline's G_d = 3 rad/s without a
+    /// baseline). What [`HeadingLag::SlipEstimate`] stands for, derived when the drive is
+    /// built, so a cut-off changed after [`robust`](Self::robust) is followed.
+    ///
+    /// ```text
+    /// τ_s = 1/G + 1/G_d
+    /// ```
+    ///
+    /// ```
+    /// use terrain_observer::DriveParams;
+    /// let mut p = DriveParams::<f64>::platform_default().robust();
+    /// p.observer.cutoff = 20.0;
+    /// approx::assert_relative_eq!(p.slip_estimate_lag(), 0.05 + 1.0 / 3.0);
+    /// ```
+    pub fn slip_estimate_lag(&self) -> T {
+        let difference_cutoff = match &self.baseline {
+            Some(b) => b.difference_cutoff,
+            None => self.baseline_default().difference_cutoff,
+        };
+        T::one() / self.observer.cutoff + T::one() / difference_cutoff
     }
 
     /// Checks every field (the combinations with the sample time are checked again when the
@@ -387,6 +410,12 @@ impl<T: Real> DriveParams<T> {
         }
         if let Some(s) = &self.side {
             s.validate()?;
+            if self.baseline.is_none() {
+                return Err(Error::OutOfRange {
+                    name: "side",
+                    expected: "None without a baseline (the side memory reads the baselines' residuals)",
+                });
+            }
         }
         if let Some(s) = &self.slip {
             s.validate()?;
