@@ -13,6 +13,35 @@
 use crate::error::{Error, positive};
 use crate::real::{Real, c};
 
+/// Left or right: a wheel of a two-wheel robot, or a side of a skid-steer one.
+///
+/// ```text
+/// index: Left → 0, Right → 1   (the order of every [left, right] pair in the crate)
+/// ```
+///
+/// ```
+/// use terrain_observer::Side;
+/// assert_eq!([Side::Left.index(), Side::Right.index()], [0, 1]);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum Side {
+    /// The left wheel.
+    Left,
+    /// The right wheel.
+    Right,
+}
+
+impl Side {
+    /// The side's index in a `[left, right]` pair: 0 left, 1 right.
+    pub const fn index(self) -> usize {
+        match self {
+            Side::Left => 0,
+            Side::Right => 1,
+        }
+    }
+}
+
 /// One driven wheel: its radius, its gearbox and the load it carries.
 ///
 /// ```

@@ -52,7 +52,7 @@ pub use drive::{
 };
 pub use error::Error;
 pub use friction::{Friction, FrictionCurve, SmoothSign, smooth_sign};
-pub use geometry::{Geometry, Wheel};
+pub use geometry::{Geometry, Side, Wheel};
 pub use motor::{Motor, MotorParams, MotorState};
 pub use observer::{
     AnyForm, DisturbanceObserver, DisturbanceObserverBank, FilterForm, FrictionModel, LowPass,
@@ -64,7 +64,7 @@ pub use rls::{Rls, RlsOutput, RlsParams, RlsState};
 pub use speed::{SpeedController, SpeedOutput, SpeedParams, SpeedState};
 pub use terrain::{Surface, TerrainEstimator, TerrainOutput, TerrainParams, TerrainState};
 pub use torque_diff::{
-    ErrorMode, PairOutput, Side, TorqueDiffController, TorqueDiffOutput, TorqueDiffParams,
+    ErrorMode, PairOutput, TorqueDiffController, TorqueDiffOutput, TorqueDiffParams,
     TorqueDiffState, WheelPair,
 };
 pub use torque_pd::{TorquePdController, TorquePdOutput, TorquePdParams, TorquePdState};

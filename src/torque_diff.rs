@@ -25,17 +25,8 @@
 //! edge), at the price of a weaker response just outside it.
 
 use crate::error::{Error, finite, non_negative, positive, within};
+use crate::geometry::Side;
 use crate::real::{Real, clamp, finite_fast};
-
-/// Left or right wheel.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-pub enum Side {
-    /// The left wheel.
-    Left,
-    /// The right wheel.
-    Right,
-}
 
 /// The two wheels' rolling torques compared (what the torque-difference controller consumes).
 #[derive(Debug, Clone, Copy, PartialEq)]

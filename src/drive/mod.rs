@@ -98,6 +98,7 @@ use crate::drive::params::DriveParams;
 use crate::drive::side::{SideMemory, SideStep};
 use crate::drive::slip::SlipModel;
 use crate::error::{Error, finite};
+use crate::geometry::Side;
 use crate::motor::MotorParams;
 use crate::observer::lowpass::LowPassState;
 use crate::observer::rolling::RollingTorqueObserver;
@@ -105,7 +106,7 @@ use crate::observer::torque::ObserverOutput;
 use crate::real::{Real, c, clamp, finite_fast};
 use crate::speed::{SpeedController, SpeedOutput, SpeedState};
 use crate::terrain::{TerrainEstimator, TerrainOutput, TerrainState};
-use crate::torque_diff::{Side, TorqueDiffController, TorqueDiffOutput, TorqueDiffState};
+use crate::torque_diff::{TorqueDiffController, TorqueDiffOutput, TorqueDiffState};
 use core::array::from_fn;
 
 /// The most axles a [`DriveController`] takes (eight wheels).
@@ -1272,20 +1273,14 @@ impl<T: Real, const N: usize> DriveController<T, N> {
         if let Some(d) = slope {
             crate::error::positive(d, "traction_slope")?;
         }
-        self.traction_slope[match side {
-            Side::Left => 0,
-            Side::Right => 1,
-        }] = slope;
+        self.traction_slope[side.index()] = slope;
         Ok(())
     }
 
     /// The traction slope set for side `side`'s wheel
     /// ([`set_traction_slope`](Self::set_traction_slope)).
     pub fn traction_slope(&self, side: Side) -> Option<T> {
-        self.traction_slope[match side {
-            Side::Left => 0,
-            Side::Right => 1,
-        }]
+        self.traction_slope[side.index()]
     }
 
     /// Tells the controller the voltages every motor really received over the last period,

@@ -20,13 +20,14 @@ use crate::drive::slip::SlipParams;
 use crate::error::{Error, non_negative, positive};
 use crate::friction::Friction;
 use crate::geometry::Geometry;
+use crate::geometry::Side;
 use crate::motor::MotorParams;
 use crate::observer::torque::ObserverParams;
 use crate::real::{Real, c};
 use crate::rls::RlsParams;
 use crate::speed::SpeedParams;
 use crate::terrain::TerrainParams;
-use crate::torque_diff::{ErrorMode, Side, TorqueDiffParams};
+use crate::torque_diff::{ErrorMode, TorqueDiffParams};
 
 /// The rolling torque observers' tuning (the same on both wheels).
 ///
@@ -431,7 +432,7 @@ impl<T: Real> DriveParams<T> {
 
     /// The nominal motor of one wheel.
     pub fn motor(&self, side: Side) -> &MotorParams<T> {
-        &self.motors[index(side)]
+        &self.motors[side.index()]
     }
 
     /// The rolling torque observer's settings of one wheel: Kt_n and J_n of its motor.
@@ -484,14 +485,6 @@ impl<T: Real> DriveParams<T> {
             voltage_min: s.voltage_min,
             voltage_max: s.voltage_max,
         }
-    }
-}
-
-/// The array index of a wheel: 0 left, 1 right.
-fn index(side: Side) -> usize {
-    match side {
-        Side::Left => 0,
-        Side::Right => 1,
     }
 }
 

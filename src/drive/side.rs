@@ -29,8 +29,8 @@
 //! filtered difference points to until a side has stood out).
 
 use crate::error::{Error, finite, positive};
+use crate::geometry::Side;
 use crate::real::{Real, c};
-use crate::torque_diff::Side;
 
 /// Settings of the side memory (see the [module docs](self)).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -63,11 +63,11 @@ use crate::drive::params::{DriveParams, ObserverTuning};
 use crate::drive::slip::slip_from_slope;
 use crate::drive::{DriveController, TwoWheelInput, TwoWheelOutput};
 use crate::error::{Error, finite, non_negative, positive, within};
+use crate::geometry::Side;
 use crate::geometry::Wheel;
 use crate::motor::MotorParams;
 use crate::observer::lowpass::LowPass;
 use crate::real::{Real, c, clamp, samples};
-use crate::torque_diff::Side;
 
 /// A complex number (private arithmetic of the lock-in).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -1186,7 +1186,7 @@ impl<T: Real> SlopeProbe<T> {
         let mut headroom = T::zero();
         let mut finished = false;
         if let Some(side) = run.active {
-            let w = index(side);
+            let w = side.index();
             let mut limit = self.loop_limit;
             if supply > T::zero() {
                 limit = limit.min(supply);
@@ -1235,14 +1235,6 @@ struct Gate<T> {
     holding: Option<Side>,
     /// the wheel whose probe starts this period
     started: Option<usize>,
-}
-
-/// The array index of a wheel: 0 left, 1 right.
-fn index(side: Side) -> usize {
-    match side {
-        Side::Left => 0,
-        Side::Right => 1,
-    }
 }
 
 #[cfg(test)]

@@ -16,8 +16,8 @@ use rand_distr::{Distribution, Normal};
 
 use super::robot::RobotState;
 use crate::error::{Error, finite, non_negative, within};
+use crate::geometry::Side;
 use crate::real::clamp;
-use crate::torque_diff::Side;
 
 /// An encoder fault on one wheel from time `from_s` on.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

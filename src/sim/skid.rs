@@ -1012,7 +1012,7 @@ mod tests {
     fn encoder_faults_are_refused_by_the_skid_sensors() {
         let p = SensorParams {
             encoder_fault: EncoderFault::Stuck {
-                side: crate::torque_diff::Side::Left,
+                side: crate::geometry::Side::Left,
                 from_s: 1.0,
             },
             ..SensorParams::default()
