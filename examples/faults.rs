@@ -149,8 +149,8 @@ fn main() -> Result<(), terrain_observer::Error> {
         .metrics;
         let with = sc.run(&map, false)?.metrics;
         let mut blind = sc;
-        blind.controller.fault.speed_residual_limit = 0.0;
-        blind.controller.fault.torque_limit = 0.0;
+        blind.controller.fault.speed_residual_limit = None;
+        blind.controller.fault.torque_limit = None;
         let blind = blind.run(&map, false)?.metrics;
         println!(
             "{:<34} {:>18} {:>18} {:>18} {:>8.1}%",

@@ -180,10 +180,10 @@ fn constructors<T: Real>(v: [T; 10], m: u8) -> Result<(), TestCaseError> {
         );
     }
     let fp = FaultParams {
-        speed_residual_limit: v[0],
+        speed_residual_limit: Some(v[0]),
         speed_residual_fraction: v[8],
         residual_cutoff: v[1],
-        torque_limit: v[2],
+        torque_limit: Some(v[2]),
         hold_time: v[3],
     };
     if let Err(e) = FaultDetector::new(fp, &[motor, motor], v[7]) {

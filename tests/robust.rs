@@ -245,8 +245,8 @@ fn the_correction_is_withheld_while_the_baseline_learns_and_bad_samples_change_n
     assert_eq!(learning_time, 1.0);
     // synthetic samples do not obey the motors' electrical equation: without the fault
     // checks only the learning can withhold the correction
-    p.fault.speed_residual_limit = 0.0;
-    p.fault.torque_limit = 0.0;
+    p.fault.speed_residual_limit = None;
+    p.fault.torque_limit = None;
     let mut drive = DriveController::new(p).unwrap();
     assert_bad_samples_change_nothing(&mut drive, sample(0.0));
 

@@ -30,14 +30,14 @@ use crate::real::{Real, finite_fast, samples};
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct FaultParams<T> {
-    /// Largest filtered speed residual r_max, rad/s (0: no consistency check).
-    pub speed_residual_limit: T,
+    /// Largest filtered speed residual r_max, rad/s (`None`: no consistency check).
+    pub speed_residual_limit: Option<T>,
     /// The part ρ of the encoder speed |ω| added to r_max (≥ 0, dimensionless).
     pub speed_residual_fraction: T,
     /// Cut-off G_r of the residual's low-pass, rad/s.
     pub residual_cutoff: T,
-    /// Largest plausible rolling torque T_max, N·m (0: no plausibility check).
-    pub torque_limit: T,
+    /// Largest plausible rolling torque T_max, N·m (`None`: no plausibility check).
+    pub torque_limit: Option<T>,
     /// How long the fall-back lasts after the last faulty sample, s.
     pub hold_time: T,
 }
@@ -48,10 +48,14 @@ impl<T: Real> FaultParams<T> {
     /// # Errors
     /// [`Error::NonFinite`], [`Error::Negative`] or [`Error::NonPositive`] naming the field.
     pub fn validate(&self) -> Result<(), Error> {
-        non_negative(self.speed_residual_limit, "speed_residual_limit")?;
+        if let Some(r) = self.speed_residual_limit {
+            positive(r, "speed_residual_limit")?;
+        }
         non_negative(self.speed_residual_fraction, "speed_residual_fraction")?;
         positive(self.residual_cutoff, "residual_cutoff")?;
-        non_negative(self.torque_limit, "torque_limit")?;
+        if let Some(t) = self.torque_limit {
+            positive(t, "torque_limit")?;
+        }
         non_negative(self.hold_time, "hold_time")?;
         Ok(())
     }
@@ -102,7 +106,7 @@ pub struct FaultState<T> {
 /// ```
 /// use terrain_observer::{FaultDetector, FaultParams, FaultSample, MotorParams};
 /// let motors = [MotorParams::<f64>::platform_motor_1(), MotorParams::platform_motor_2()];
-/// let p = FaultParams { speed_residual_limit: 6.0, speed_residual_fraction: 0.0, residual_cutoff: 5.0, torque_limit: 0.1, hold_time: 0.5 };
+/// let p = FaultParams { speed_residual_limit: Some(6.0), speed_residual_fraction: 0.0, residual_cutoff: 5.0, torque_limit: Some(0.1), hold_time: 0.5 };
 /// let mut faults = FaultDetector::new(p, &motors, 1e-3)?;
 /// // 6 V applied, no current, encoder reads 0: the EMF says 50 rad/s, the encoder 0
 /// let s = FaultSample { voltage: [6.0, 0.0], ..Default::default() };
@@ -190,11 +194,16 @@ impl<T: Real> FaultDetector<T> {
                 (sample.voltage[k] - self.resistance[k] * sample.current[k]) * self.inv_back_emf[k];
             out.raw_residual[k] = emf_speed - sample.speed[k];
             out.residual[k] = self.filters[k].peek(out.raw_residual[k]);
-            out.inconsistent[k] = p.speed_residual_limit > T::zero()
-                && out.residual[k].abs()
-                    > p.speed_residual_limit + p.speed_residual_fraction * sample.speed[k].abs();
-            out.implausible[k] =
-                p.torque_limit > T::zero() && sample.torque[k].abs() > p.torque_limit;
+            out.inconsistent[k] = match p.speed_residual_limit {
+                Some(r) => {
+                    out.residual[k].abs() > r + p.speed_residual_fraction * sample.speed[k].abs()
+                }
+                None => false,
+            };
+            out.implausible[k] = match p.torque_limit {
+                Some(t) => sample.torque[k].abs() > t,
+                None => false,
+            };
         }
         out.detected =
             out.inconsistent[0] || out.inconsistent[1] || out.implausible[0] || out.implausible[1];
@@ -245,10 +254,10 @@ mod tests {
             MotorParams::platform_motor_2(),
         ];
         let p = FaultParams {
-            speed_residual_limit: 6.0,
+            speed_residual_limit: Some(6.0),
             speed_residual_fraction: 0.0,
             residual_cutoff: 5.0,
-            torque_limit: 0.1,
+            torque_limit: Some(0.1),
             hold_time,
         };
         FaultDetector::new(p, &motors, 1e-3).unwrap()
@@ -367,20 +376,32 @@ mod tests {
     fn bad_limits_are_named() {
         let motors = [MotorParams::<f64>::platform_motor_1(); 2];
         let p = FaultParams {
-            speed_residual_limit: -1.0,
+            speed_residual_limit: Some(-1.0),
             speed_residual_fraction: 0.0,
             residual_cutoff: 5.0,
-            torque_limit: 0.1,
+            torque_limit: Some(0.1),
             hold_time: 0.5,
         };
         assert_eq!(
             FaultDetector::new(p, &motors, 1e-3),
-            Err(Error::Negative {
+            Err(Error::NonPositive {
                 name: "speed_residual_limit"
             })
         );
+        // a limit of 0 is not "off" (that is None): every residual would be a fault
+        let zero = FaultParams {
+            torque_limit: Some(0.0),
+            speed_residual_limit: None,
+            ..p
+        };
+        assert_eq!(
+            FaultDetector::new(zero, &motors, 1e-3),
+            Err(Error::NonPositive {
+                name: "torque_limit"
+            })
+        );
         let p = FaultParams {
-            speed_residual_limit: 1.0,
+            speed_residual_limit: Some(1.0),
             residual_cutoff: 0.0,
             ..p
         };

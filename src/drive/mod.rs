@@ -1563,8 +1563,8 @@ mod tests {
     {
         let mut p = DriveParams::<f64>::platform_default().robust();
         // synthetic samples do not obey the motors' electrical equation
-        p.fault.speed_residual_limit = 0.0;
-        p.fault.torque_limit = 0.0;
+        p.fault.speed_residual_limit = None;
+        p.fault.torque_limit = None;
         let mut plain = DriveController::new(p).unwrap();
         let (mut steep, mut other) = (plain, plain);
         steep.set_traction_slope(Side::Left, Some(2.0)).unwrap();
@@ -1637,8 +1637,8 @@ mod tests {
     fn a_heavier_left_wheel_slows_the_right_wheel_more() {
         // synthetic samples do not obey the motor's electrical equation: no fault checks
         let mut p = DriveParams::platform_default();
-        p.fault.speed_residual_limit = 0.0;
-        p.fault.torque_limit = 0.0;
+        p.fault.speed_residual_limit = None;
+        p.fault.torque_limit = None;
         let mut d = DriveController::new(p).unwrap();
         let mut out = d.step2(&input(0.2, 0.2)).unwrap();
         for _ in 0..500 {
@@ -1717,7 +1717,7 @@ mod tests {
     #[test]
     fn an_implausible_torque_withholds_the_correction() {
         let mut p = DriveParams::<f64>::platform_default();
-        p.fault.speed_residual_limit = 0.0;
+        p.fault.speed_residual_limit = None;
         let mut d = DriveController::new(p).unwrap();
         let mut out = d.step2(&input(0.2, 0.2)).unwrap();
         for _ in 0..2000 {
@@ -1732,8 +1732,8 @@ mod tests {
     #[test]
     fn calibration_removes_a_constant_torque_difference() {
         let mut p = DriveParams::<f64>::platform_default();
-        p.fault.speed_residual_limit = 0.0;
-        p.fault.torque_limit = 0.0;
+        p.fault.speed_residual_limit = None;
+        p.fault.torque_limit = None;
         let mut d = DriveController::new(p).unwrap();
         assert!(d.finish_calibration().is_err());
         // a left wheel that reads 10 mN·m high on uniform ground
@@ -1877,8 +1877,8 @@ mod tests {
     #[test]
     fn a_four_and_an_eight_wheel_drive_with_equal_axles_act_as_the_two_wheel_one() {
         let mut p = DriveParams::<f64>::platform_default();
-        p.fault.speed_residual_limit = 0.0;
-        p.fault.torque_limit = 0.0;
+        p.fault.speed_residual_limit = None;
+        p.fault.torque_limit = None;
         equal_axles_match_the_two_wheel_drive::<2>(p);
         equal_axles_match_the_two_wheel_drive::<4>(p);
     }
@@ -1886,8 +1886,8 @@ mod tests {
     #[test]
     fn one_heavy_wheel_stands_out_of_its_side_and_moves_the_side_by_its_share() {
         let mut p = DriveParams::<f64>::platform_default();
-        p.fault.speed_residual_limit = 0.0;
-        p.fault.torque_limit = 0.0;
+        p.fault.speed_residual_limit = None;
+        p.fault.torque_limit = None;
         let mut d = DriveController::<f64, 3>::new(p).unwrap();
         let mut input = on_every_axle::<3>(&input(0.2, 0.2));
         // the middle-left wheel draws 0.3 A more: 0.3 · Kt more reaction torque
@@ -1952,7 +1952,7 @@ mod tests {
     #[test]
     fn a_fault_on_any_axle_withholds_the_correction() {
         let mut p = DriveParams::<f64>::platform_default();
-        p.fault.speed_residual_limit = 0.0;
+        p.fault.speed_residual_limit = None;
         let mut d = DriveController::<f64, 2>::new(p).unwrap();
         let mut input = on_every_axle::<2>(&input(0.2, 0.2));
         // 3 A on the rear-right wheel at 40 rad/s: beyond what any ground can push

@@ -235,10 +235,10 @@ impl<T: Real> DriveParams<T> {
             },
             correction_reference_speed: c(60.0),
             fault: FaultParams {
-                speed_residual_limit: c(6.0),
+                speed_residual_limit: Some(c(6.0)),
                 speed_residual_fraction: T::zero(),
                 residual_cutoff: c(5.0),
-                torque_limit: c(0.1),
+                torque_limit: Some(c(0.1)),
                 hold_time: c(0.5),
             },
             baseline: None,
