@@ -150,7 +150,9 @@ impl<T: Real> Raw<T> {
             m_prev: T::zero(),
             gain: wheel.gear_ratio / wheel.radius,
             half_track: p.geometry.half_track,
-            inv_w0: T::one() / p.correction_reference_speed,
+            inv_w0: p
+                .correction_reference_speed
+                .map_or(T::zero(), |w0| T::one() / w0),
             pkp: [p.speed.kp, p.speed.kp],
             kits: [p.speed.ki * ts, p.speed.ki * ts],
             ff: [

@@ -605,10 +605,9 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             faults,
             calibration: OffsetCalibration::new(),
             correction: true,
-            inv_reference_speed: if reference_speed > T::zero() {
-                finite(T::one() / reference_speed, "correction_reference_speed")?
-            } else {
-                T::zero()
+            inv_reference_speed: match reference_speed {
+                Some(w0) => finite(T::one() / w0, "correction_reference_speed")?,
+                None => T::zero(),
             },
             last_voltage: [[T::zero(); 2]; N],
             baseline,

@@ -139,10 +139,10 @@ pub struct DriveParams<T> {
     /// The torque-difference controller.
     pub torque: TorqueDiffParams<T>,
     /// Speed scheduling of the correction: the motor speed ω₀ (rad/s) at which the torque
-    /// controller's gains were tuned, or 0 for none (the paper). The reductions are scaled
+    /// controller's gains were tuned, or `None` for none (the paper). The reductions are scaled
     /// by |v*|·n/r / ω₀, because the speed difference that cancels a slip s is s·ω: a fixed
     /// gain tuned at one speed over-corrects below it and under-corrects above it.
-    pub correction_reference_speed: T,
+    pub correction_reference_speed: Option<T>,
     /// Sensor-fault detection and the fall-back to plain speed control.
     pub fault: FaultParams<T>,
     /// Online identification of each wheel's torque baseline (beyond the paper; `None`: the
@@ -233,7 +233,7 @@ impl<T: Real> DriveParams<T> {
                 k_low: c(0.15),
                 mode: ErrorMode::Paper,
             },
-            correction_reference_speed: c(60.0),
+            correction_reference_speed: Some(c(60.0)),
             fault: FaultParams {
                 speed_residual_limit: Some(c(6.0)),
                 speed_residual_fraction: T::zero(),
@@ -398,10 +398,9 @@ impl<T: Real> DriveParams<T> {
         }
         self.terrain.validate()?;
         self.torque.validate()?;
-        non_negative(
-            self.correction_reference_speed,
-            "correction_reference_speed",
-        )?;
+        if let Some(w0) = self.correction_reference_speed {
+            positive(w0, "correction_reference_speed")?;
+        }
         self.fault.validate()?;
         if let Some(b) = &self.baseline {
             b.validate()?;
@@ -551,12 +550,15 @@ mod tests {
             })
         );
         let mut p = DriveParams::<f64>::platform_default();
-        p.correction_reference_speed = -1.0;
-        assert_eq!(
-            p.validate(),
-            Err(Error::Negative {
-                name: "correction_reference_speed"
-            })
-        );
+        // 0 is not "no scheduling" (that is None): refused by name
+        for bad in [-1.0, 0.0] {
+            p.correction_reference_speed = Some(bad);
+            assert_eq!(
+                p.validate(),
+                Err(Error::NonPositive {
+                    name: "correction_reference_speed"
+                })
+            );
+        }
     }
 }
