@@ -150,7 +150,9 @@ impl<T: Real> Raw<T> {
             m_prev: T::zero(),
             gain: wheel.gear_ratio / wheel.radius,
             half_track: p.geometry.half_track,
-            inv_w0: T::one() / p.correction_reference_speed,
+            inv_w0: p
+                .correction_reference_speed
+                .map_or(T::zero(), |w0| T::one() / w0),
             pkp: [p.speed.kp, p.speed.kp],
             kits: [p.speed.ki * ts, p.speed.ki * ts],
             ff: [
@@ -183,8 +185,8 @@ impl<T: Real> Raw<T> {
             .1,
             res: [T::zero(); 2],
             last_v: [T::zero(); 2],
-            rlim: p.fault.speed_residual_limit,
-            tlim: p.fault.torque_limit,
+            rlim: p.fault.speed_residual_limit.unwrap_or(T::zero()),
+            tlim: p.fault.torque_limit.unwrap_or(T::zero()),
             hold_n: 500,
             hold: 0,
             to_f: wheel.gear_ratio / (wheel.radius * wheel.normal_load),

@@ -43,7 +43,7 @@ pub use drive::baseline::{
 };
 pub use drive::calibration::{CalibrationState, OffsetCalibration};
 pub use drive::fault::{FaultDetector, FaultParams, FaultSample, FaultState, FaultStatus};
-pub use drive::heading::{HeadingHold, HeadingOutput, HeadingParams, HeadingState};
+pub use drive::heading::{HeadingHold, HeadingLag, HeadingOutput, HeadingParams, HeadingState};
 pub use drive::params::{DriveParams, ObserverTuning, SpeedTuning};
 pub use drive::side::{SideMemory, SideParams, SideStep};
 pub use drive::slip::{SlipModel, SlipParams, TractionCurve};
@@ -53,7 +53,7 @@ pub use drive::{
 };
 pub use error::Error;
 pub use friction::{Friction, FrictionCurve, SmoothSign, smooth_sign};
-pub use geometry::{Geometry, Wheel};
+pub use geometry::{Geometry, Side, Wheel};
 pub use motor::{Motor, MotorParams, MotorState};
 pub use observer::{
     AnyForm, DisturbanceObserver, DisturbanceObserverBank, FilterForm, FrictionModel, LowPass,
@@ -65,7 +65,7 @@ pub use rls::{Rls, RlsOutput, RlsParams, RlsState};
 pub use speed::{SpeedController, SpeedOutput, SpeedParams, SpeedState};
 pub use terrain::{Surface, TerrainEstimator, TerrainOutput, TerrainParams, TerrainState};
 pub use torque_diff::{
-    ErrorMode, PairOutput, Side, TorqueDiffController, TorqueDiffOutput, TorqueDiffParams,
+    ErrorMode, PairOutput, TorqueDiffController, TorqueDiffOutput, TorqueDiffParams,
     TorqueDiffState, WheelPair,
 };
 pub use torque_pd::{TorquePdController, TorquePdOutput, TorquePdParams, TorquePdState};

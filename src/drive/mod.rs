@@ -94,11 +94,12 @@ use crate::drive::baseline::{
 };
 use crate::drive::calibration::{CalibrationState, OffsetCalibration};
 use crate::drive::fault::{FaultDetector, FaultSample, FaultState, FaultStatus};
-use crate::drive::heading::{HeadingHold, HeadingOutput, HeadingState};
+use crate::drive::heading::{HeadingHold, HeadingLag, HeadingOutput, HeadingParams, HeadingState};
 use crate::drive::params::DriveParams;
 use crate::drive::side::{SideMemory, SideStep};
 use crate::drive::slip::SlipModel;
 use crate::error::{Error, finite};
+use crate::geometry::Side;
 use crate::motor::MotorParams;
 use crate::observer::lowpass::LowPassState;
 use crate::observer::rolling::RollingTorqueObserver;
@@ -106,7 +107,7 @@ use crate::observer::torque::ObserverOutput;
 use crate::real::{Real, c, clamp, finite_fast};
 use crate::speed::{SpeedController, SpeedOutput, SpeedState};
 use crate::terrain::{TerrainEstimator, TerrainOutput, TerrainState};
-use crate::torque_diff::{Side, TorqueDiffController, TorqueDiffOutput, TorqueDiffState};
+use crate::torque_diff::{TorqueDiffController, TorqueDiffOutput, TorqueDiffState};
 use core::array::from_fn;
 
 /// The most axles a [`DriveController`] takes (eight wheels).
@@ -577,8 +578,22 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             )?),
             None => None,
         };
+        if N == 1 && params.side.is_some() {
+            return Err(Error::OutOfRange {
+                name: "side",
+                expected: "None on a two-wheel drive (the side memory compares the wheels of a side)",
+            });
+        }
+        // the heading loop's lags that follow the other settings, derived now
+        let slip_estimate_lag = params.slip_estimate_lag();
         let heading = match params.heading {
-            Some(h) => Some(HeadingHold::new(h, &params.geometry, ts)?),
+            Some(h) => {
+                let derived = HeadingParams {
+                    slip_lag: HeadingLag::Seconds(h.slip_lag.seconds(slip_estimate_lag)),
+                    ..h
+                };
+                Some(HeadingHold::new(derived, &params.geometry, ts)?)
+            }
             None => None,
         };
         Ok(Self {
@@ -591,10 +606,9 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             faults,
             calibration: OffsetCalibration::new(),
             correction: true,
-            inv_reference_speed: if reference_speed > T::zero() {
-                finite(T::one() / reference_speed, "correction_reference_speed")?
-            } else {
-                T::zero()
+            inv_reference_speed: match reference_speed {
+                Some(w0) => finite(T::one() / w0, "correction_reference_speed")?,
+                None => T::zero(),
             },
             last_voltage: [[T::zero(); 2]; N],
             baseline,
@@ -613,9 +627,9 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             back_emf: motors.map(|a| a.map(|m| m.back_emf_constant)),
             // N ≤ 4 is exact in f32 and f64 (1/3 is rounded)
             inv_axles: T::one() / c::<T>(N as f64),
-            side_memory: match (params.side, N > 1 && params.baseline.is_some()) {
-                (Some(p), true) => Some(SideMemory::new(p, ts)?),
-                _ => None,
+            side_memory: match params.side {
+                Some(p) => Some(SideMemory::new(p, ts)?),
+                None => None,
             },
         })
     }
@@ -1259,20 +1273,14 @@ impl<T: Real, const N: usize> DriveController<T, N> {
         if let Some(d) = slope {
             crate::error::positive(d, "traction_slope")?;
         }
-        self.traction_slope[match side {
-            Side::Left => 0,
-            Side::Right => 1,
-        }] = slope;
+        self.traction_slope[side.index()] = slope;
         Ok(())
     }
 
     /// The traction slope set for side `side`'s wheel
     /// ([`set_traction_slope`](Self::set_traction_slope)).
     pub fn traction_slope(&self, side: Side) -> Option<T> {
-        self.traction_slope[match side {
-            Side::Left => 0,
-            Side::Right => 1,
-        }]
+        self.traction_slope[side.index()]
     }
 
     /// Tells the controller the voltages every motor really received over the last period,
@@ -1555,8 +1563,8 @@ mod tests {
     {
         let mut p = DriveParams::<f64>::platform_default().robust();
         // synthetic samples do not obey the motors' electrical equation
-        p.fault.speed_residual_limit = 0.0;
-        p.fault.torque_limit = 0.0;
+        p.fault.speed_residual_limit = None;
+        p.fault.torque_limit = None;
         let mut plain = DriveController::new(p).unwrap();
         let (mut steep, mut other) = (plain, plain);
         steep.set_traction_slope(Side::Left, Some(2.0)).unwrap();
@@ -1629,8 +1637,8 @@ mod tests {
     fn a_heavier_left_wheel_slows_the_right_wheel_more() {
         // synthetic samples do not obey the motor's electrical equation: no fault checks
         let mut p = DriveParams::platform_default();
-        p.fault.speed_residual_limit = 0.0;
-        p.fault.torque_limit = 0.0;
+        p.fault.speed_residual_limit = None;
+        p.fault.torque_limit = None;
         let mut d = DriveController::new(p).unwrap();
         let mut out = d.step2(&input(0.2, 0.2)).unwrap();
         for _ in 0..500 {
@@ -1709,7 +1717,7 @@ mod tests {
     #[test]
     fn an_implausible_torque_withholds_the_correction() {
         let mut p = DriveParams::<f64>::platform_default();
-        p.fault.speed_residual_limit = 0.0;
+        p.fault.speed_residual_limit = None;
         let mut d = DriveController::new(p).unwrap();
         let mut out = d.step2(&input(0.2, 0.2)).unwrap();
         for _ in 0..2000 {
@@ -1724,8 +1732,8 @@ mod tests {
     #[test]
     fn calibration_removes_a_constant_torque_difference() {
         let mut p = DriveParams::<f64>::platform_default();
-        p.fault.speed_residual_limit = 0.0;
-        p.fault.torque_limit = 0.0;
+        p.fault.speed_residual_limit = None;
+        p.fault.torque_limit = None;
         let mut d = DriveController::new(p).unwrap();
         assert!(d.finish_calibration().is_err());
         // a left wheel that reads 10 mN·m high on uniform ground
@@ -1869,8 +1877,8 @@ mod tests {
     #[test]
     fn a_four_and_an_eight_wheel_drive_with_equal_axles_act_as_the_two_wheel_one() {
         let mut p = DriveParams::<f64>::platform_default();
-        p.fault.speed_residual_limit = 0.0;
-        p.fault.torque_limit = 0.0;
+        p.fault.speed_residual_limit = None;
+        p.fault.torque_limit = None;
         equal_axles_match_the_two_wheel_drive::<2>(p);
         equal_axles_match_the_two_wheel_drive::<4>(p);
     }
@@ -1878,8 +1886,8 @@ mod tests {
     #[test]
     fn one_heavy_wheel_stands_out_of_its_side_and_moves_the_side_by_its_share() {
         let mut p = DriveParams::<f64>::platform_default();
-        p.fault.speed_residual_limit = 0.0;
-        p.fault.torque_limit = 0.0;
+        p.fault.speed_residual_limit = None;
+        p.fault.torque_limit = None;
         let mut d = DriveController::<f64, 3>::new(p).unwrap();
         let mut input = on_every_axle::<3>(&input(0.2, 0.2));
         // the middle-left wheel draws 0.3 A more: 0.3 · Kt more reaction torque
@@ -1944,7 +1952,7 @@ mod tests {
     #[test]
     fn a_fault_on_any_axle_withholds_the_correction() {
         let mut p = DriveParams::<f64>::platform_default();
-        p.fault.speed_residual_limit = 0.0;
+        p.fault.speed_residual_limit = None;
         let mut d = DriveController::<f64, 2>::new(p).unwrap();
         let mut input = on_every_axle::<2>(&input(0.2, 0.2));
         // 3 A on the rear-right wheel at 40 rad/s: beyond what any ground can push
