@@ -33,6 +33,8 @@ pub(crate) struct Solution<T> {
     pub(crate) unit_variance: Vector3<T>,
     /// VIF of each regressor (1 past p).
     pub(crate) inflation: Vector3<T>,
+    /// (R11ᵀ R11)⁻¹ = (AᵀA)⁻¹ (zero past p).
+    pub(crate) inverse: Matrix3<T>,
     /// ‖y − A θ‖².
     pub(crate) residual: T,
     /// n − p.
@@ -92,6 +94,23 @@ impl<T: Real, const N: usize> LeastSquares<T, N> {
         s.sqrt()
     }
 
+    /// The triangle of the columns `Σ_i column_i·w[i][m]` (m < M) of the same rows: the
+    /// fit of combined regressors without the log (A W = Q (R W), re-triangularised).
+    pub(crate) fn combine<const M: usize>(&self, w: &[[T; M]; N]) -> LeastSquares<T, M> {
+        let mut out = LeastSquares::<T, M>::new();
+        for row in &self.r {
+            let mut x = [T::zero(); M];
+            for (m, xm) in x.iter_mut().enumerate() {
+                for (i, &ri) in row.iter().enumerate() {
+                    *xm += ri * w[i][m];
+                }
+            }
+            out.push(&x);
+        }
+        out.rows = self.rows;
+        out
+    }
+
     /// The fit of `p` ≤ 3 regressors (columns 0..p) to y = Σ_m c_m·(column p + m), the
     /// weights `c` (length N − p). `None` if p is out of range, a column is all zeros, or the
     /// SVD fails; a rank-deficient fit gives an infinite VIF.
@@ -125,6 +144,7 @@ impl<T: Real, const N: usize> LeastSquares<T, N> {
         let mut theta = Vector3::zeros();
         let mut unit_variance = Vector3::zeros();
         let mut inflation = Vector3::zeros();
+        let mut inverse = Matrix3::zeros();
         for k in 0..3 {
             let usable = s[k] > floor;
             for j in 0..3 {
@@ -132,8 +152,18 @@ impl<T: Real, const N: usize> LeastSquares<T, N> {
                 if usable {
                     theta[j] += vjk * ub[k] / s[k];
                     inflation[j] += (vjk / s[k]) * (vjk / s[k]);
+                    for i in 0..p {
+                        inverse[(i, j)] += v_t[(k, i)] * vjk / (s[k] * s[k] * d[i] * d[j]);
+                    }
                 } else if vjk != T::zero() {
                     inflation[j] = c(f64::INFINITY);
+                }
+            }
+        }
+        for i in 0..3 {
+            for j in 0..3 {
+                if i >= p || j >= p {
+                    inverse[(i, j)] = T::zero();
                 }
             }
         }
@@ -158,6 +188,7 @@ impl<T: Real, const N: usize> LeastSquares<T, N> {
             theta,
             unit_variance,
             inflation,
+            inverse,
             residual,
             dof: self.rows.saturating_sub(p as u32),
         })
@@ -187,6 +218,25 @@ mod tests {
         assert_eq!(s.dof, 47);
         // the column norms are those of the data
         assert_relative_eq!(ls.column_norm(2), c::<T>(50.0).sqrt(), max_relative = eps);
+        // the same fit from combined columns: regressors a, b + c, c; y1 − 4 y2
+        let one = T::one();
+        let z = T::zero();
+        let w = [
+            [one, z, z, z],
+            [z, one, z, z],
+            [z, one, one, z],
+            [z, z, z, one],
+            [z, z, z, c(-4.0)],
+        ];
+        let k = ls.combine(&w).solve(3, &[one]).unwrap();
+        // −2 a − 3 b + 0.5 c = −2 a − 3 (b + c) + 3.5 c
+        assert_relative_eq!(k.theta[1], c(-3.0), max_relative = eps);
+        assert_relative_eq!(k.theta[2], c(3.5), max_relative = eps);
+        assert_eq!(k.dof, 47);
+        // (AᵀA)⁻¹'s diagonal is the unit variance
+        for j in 0..3 {
+            assert_relative_eq!(s.inverse[(j, j)], s.unit_variance[j], max_relative = eps);
+        }
     }
 
     #[test]

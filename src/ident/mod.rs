@@ -3,41 +3,70 @@
 //! squares to a log of voltage, current and encoder speed, with a standard error per
 //! parameter, and a named error when the log does not excite what a parameter needs.
 //!
-//! Both sides of each equation pass through the Q-filter G/(s+G) of the observers (the
-//! regressors of the online baseline identification, [`drive::baseline`](crate::drive::baseline),
-//! built by the same code), so neither the current nor the speed is ever differentiated:
+//! **The sampled model.** The log holds, per period k (from sample k−1 to sample k), the
+//! voltage V̄ held over it (zero-order hold), the currents i[k−1] and i[k] at its ends and the
+//! encoder's mean speed ω̄ over it. Integrating L di/dt = V − R i − Kv ω over the period, with
+//! the current's exact response to the held voltage and a back-EMF that changes linearly over
+//! the period, gives an equation that holds for any ratio of τe = L/R to Ts:
 //!
 //! ```text
-//! electrical   Q V = R · Q i + L · Q di/dt + Kv · Q ω                 Q di/dt = G (i − Q i)
-//! mechanical   Kt · Q i − Q T_load = J · Q ω̇ + B · Q ω + C · Q sgn_ε(ω)   Q ω̇ = G (ω − Q ω)
-//! Kt = Kv                    (a PMDC motor in SI units: the fit takes Kt from the electrical Kv)
+//! a = e^(−Ts/τe),  ρ = a/(1 − a),  Δ[k] = i[k−1] − i[k],  Ts ω̇[k] ≈ ω̄[k] − ω̄[k−1]
+//! electrical   V̄ = R·i[k] − (R ρ)·Δ[k] + Kv·(ω̄ + γ Ts ω̇)          (linear in R, Rρ, Kv)
+//! mean current ī = i[k] + w·Δ[k] + (Kv/R)·γ Ts ω̇                    (the exact mean over the period)
+//! w = τe/Ts − ρ ∈ [0, ½],   γ = (1 + 2ρ)/2 − τe/Ts ∈ (0, ½],   τe/Ts = 1/ln(1 + 1/ρ)
+//! mechanical   Kt·ī − T_load = J ω̇ + B ω + C sgn(ω)       (between the centres of two periods)
+//! Kt = Kv     (a PMDC motor in SI units: the fit takes Kt from the electrical Kv)
 //! ```
 //!
-//! - L is estimated ([`IdentParams::inductance`] `None`) or given (`Some(L)`, its term then
-//!   moves to the left-hand side).
+//! When τe ≫ Ts, w → ½ and γ → Ts/(12 τe): the mean current is the trapezoid of the samples.
+//! When τe ≪ Ts, a → 0: w → 0, γ → ½ (the current follows the back-EMF, and i[k] is the
+//! current of the speed at sample k, half a period past the period's mean). γ and w depend on
+//! ρ, which the fit estimates: the electrical fit is solved again with the new γ until it
+//! settles (four passes), and J takes back the share Kt·Kv·γ·Ts/R that the mean current's
+//! back-EMF term moves into the acceleration's column.
+//!
+//! **What each regime identifies.** R and Kv hold at any τe/Ts (the steady part of the
+//! current). L is Rρ's share: it is identified while a = e^(−Ts/τe) stands out from its
+//! standard error, about τe ≳ Ts/5 with the platform's manoeuvre at 1 kHz; for a faster winding
+//! (a coreless motor, τe ≈ 0.03 ms) the log holds no trace of L at this sample time, and the
+//! fit refuses L alone ([`Identified::refused`]) and keeps the rest. J, B and C come from the
+//! mechanical equation and hold at any τe/Ts; they need the accelerations, a range of speeds
+//! and a reversal.
+//!
+//! **Filtering.** Both sides of each equation pass through the Q-filter G/(s+G) of the
+//! observers, column by column, so no regressor is a differentiated signal: the acceleration's
+//! column is a difference of mean speeds, and its filtered sum telescopes.
+//!
+//! **Near zero speed** the friction of a real motor is not C·sgn(ω): it sticks (up to the
+//! static friction) and follows a Stribeck curve above it ([`friction::Stribeck`]). The
+//! mechanical equation's rows whose two mean speeds are not both beyond
+//! [`IdentParams::low_speed_band`] on the same side are left out (multiplied by 0 before the
+//! filter, which keeps the filtered equation exact), so C is the kinetic level the observers
+//! use, and B the slope above the band.
+//!
+//! - L is estimated ([`IdentParams::inductance`] `None`) or given (`Some(L)`: ρ then follows
+//!   from the fitted R).
 //! - T_load is the known load of each sample ([`Sample::load`]): 0 with the wheels lifted, or
 //!   the rolling torque of a known uniform ground.
-//! - Each period's equation is written for the means over the period that ends at sample k
-//!   (V̄: the voltage applied from sample k−1 on; ī: the mean of the currents at k−1 and k;
-//!   ω̄: the encoder's speed at k, counts over the period). With the Tustin filter the
-//!   filtered equations then hold to second order in the sample time:
-//!
-//! ```text
-//! V̄[k] = V[k−1],   ī[k] = (i[k−1] + i[k]) / 2,   ω̄[k] = ω_enc[k]
-//! ```
 //! - The filters start from zero: the first [`IdentParams::warm_up`] seconds only feed them
 //!   (a log that starts at rest needs little; one that starts in motion about 5/G).
-//! - Standard errors are σ̂·√(κ·((AᵀA)⁻¹)_jj) from the residual σ̂² = ‖y − Aθ‖²/(n − p), with
-//!   κ = 1/Σ h_k² (h: the discrete Q-filter's impulse response) the long-run over the sample
-//!   variance of white noise through Q: the filtered residuals are correlated over about 1/G,
-//!   and κ ≈ 2/(G·Ts) counts the samples that are independent. Those of J, B and C add the
-//!   share of Kt's: Var θ_j += (θ_j at Kt = 1)²·Var Kv. They hold for white measurement
-//!   noise; quantisation and model error are not white, so read them as a measure of how well
-//!   the log excites each parameter (the README's table gives the errors measured in the
-//!   simulator).
+//! - Standard errors are heteroscedasticity- and autocorrelation-consistent: the sandwich
+//!   (AᵀA)⁻¹ Ŝ (AᵀA)⁻¹ with Ŝ from the scores Σ a_k e_k of 16 to 32 consecutive blocks of the
+//!   log, at least 2/(G·Ts) samples each, with a Bartlett weight of ½ between neighbours. The
+//!   filtered residuals are correlated over 1/G by the filter and over longer spans by
+//!   quantisation and whatever the model leaves out; the block sums carry both, so the standard
+//!   error stands for the error a fit makes, not for white noise. Those of J, B and C add the
+//!   share of Kt's: Var θ_j += (θ_j at Kt = 1)²·Var Kv. The refusals by
+//!   [`IdentParams::max_relative_error`] and [`IdentParams::max_inductance_error`] compare
+//!   these standard errors with the value.
 //!
-//! [`Manoeuvre`] is a voltage sequence that excites every parameter.
+//! [`Manoeuvre`] is a voltage sequence that excites every parameter, for any motor
+//! ([`Manoeuvre::for_motor`]).
+//!
+//! [`friction::Stribeck`]: crate::friction::Stribeck
 
+mod fit;
+mod hac;
 mod lsq;
 mod manoeuvre;
 pub(crate) mod regressor;
@@ -49,12 +78,9 @@ use crate::error::{Error, finite, positive};
 use crate::friction::SmoothSign;
 use crate::motor::MotorParams;
 use crate::observer::lowpass::LowPass;
-use crate::real::{Real, c, finite_fast, is_nan, samples};
+use crate::real::{Real, c, finite_fast, samples};
+use hac::BlockScores;
 use lsq::LeastSquares;
-use regressor::{FilteredDerivative, MotionRegressor};
-
-/// A regressor whose variance inflation is above this is not told apart from the others.
-const MAX_INFLATION: f64 = 1e6;
 
 /// The fewest samples a fit takes after the warm-up.
 const MIN_SAMPLES: u32 = 100;
@@ -64,7 +90,7 @@ const MIN_SAMPLES: u32 = 100;
 /// ```
 /// use terrain_observer::ident::IdentParams;
 /// let p = IdentParams::<f64>::new(1e-3);
-/// assert_eq!((p.cutoff, p.reversal_speed), (5.0, 5.0));
+/// assert_eq!((p.cutoff, p.reversal_speed, p.low_speed_band), (5.0, 5.0, 5.0));
 /// assert!(p.validate().is_ok());
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -74,11 +100,12 @@ pub struct IdentParams<T> {
     pub sample_time: T,
     /// Cut-off G of the Q-filter, rad/s.
     pub cutoff: T,
-    /// How G/(s+G) is discretised (Tustin keeps the filtered equations second-order exact).
+    /// How G/(s+G) is discretised.
     pub method: Discretisation,
     /// The samples of the first `warm_up` seconds only feed the filters, s.
     pub warm_up: T,
-    /// Half-width ε of the Coulomb term's smooth sign, rad/s.
+    /// Half-width ε of the Coulomb term's smooth sign, rad/s (it matters only below
+    /// `low_speed_band`, where the mechanical rows are left out).
     pub friction_epsilon: T,
     /// The inductance L, H: `None` to estimate it, `Some(L)` to take it as known.
     pub inductance: Option<T>,
@@ -91,12 +118,19 @@ pub struct IdentParams<T> {
     /// R, Kv, J, B and C are refused if their standard error is above this share of their
     /// value.
     pub max_relative_error: T,
+    /// L alone is refused if its standard error is above this share of its value (or ρ does
+    /// not stand out from twice its standard error).
+    pub max_inductance_error: T,
+    /// The mechanical equation leaves out the periods whose mean speeds are within ± this,
+    /// rad/s (stiction and the Stribeck curve live there); a few Stribeck speeds.
+    pub low_speed_band: T,
 }
 
 impl<T: Real> IdentParams<T> {
     /// The defaults at sample time `sample_time` (s): G = 5 rad/s, Tustin, a warm-up of
-    /// 0.5 s (the manoeuvre's rest), ε = 0.5 rad/s, L estimated, a speed range of 20 rad/s, a reversal beyond ±5 rad/s, a
-    /// peak acceleration of 20 rad/s², standard errors within 25 %.
+    /// 0.5 s (the manoeuvre's rest), ε = 0.5 rad/s, L estimated, a speed range of 20 rad/s, a
+    /// reversal beyond ±5 rad/s, a peak acceleration of 20 rad/s², standard errors within
+    /// 25 % (L: 10 %), a low-speed band of ±5 rad/s.
     pub fn new(sample_time: T) -> Self {
         Self {
             sample_time,
@@ -109,14 +143,16 @@ impl<T: Real> IdentParams<T> {
             reversal_speed: c(5.0),
             min_acceleration: c(20.0),
             max_relative_error: c(0.25),
+            max_inductance_error: c(0.1),
+            low_speed_band: c(5.0),
         }
     }
 
     /// Checks every field.
     ///
     /// # Errors
-    /// [`Error::NonFinite`] or [`Error::NonPositive`] naming the field (`"friction_epsilon"`
-    /// and the thresholds may be 0 but not negative: [`Error::Negative`]).
+    /// [`Error::NonFinite`] or [`Error::NonPositive`] naming the field (`"friction_epsilon"`,
+    /// `"low_speed_band"` and the thresholds may be 0 but not negative: [`Error::Negative`]).
     pub fn validate(&self) -> Result<(), Error> {
         positive(self.sample_time, "sample_time")?;
         positive(self.cutoff, "cutoff")?;
@@ -129,6 +165,8 @@ impl<T: Real> IdentParams<T> {
         crate::error::non_negative(self.reversal_speed, "reversal_speed")?;
         crate::error::non_negative(self.min_acceleration, "min_acceleration")?;
         positive(self.max_relative_error, "max_relative_error")?;
+        positive(self.max_inductance_error, "max_inductance_error")?;
+        crate::error::non_negative(self.low_speed_band, "low_speed_band")?;
         Ok(())
     }
 }
@@ -164,6 +202,8 @@ pub struct Sample<T> {
 ///
 /// ```text
 /// motor.f ± std_error.f      for every field f of MotorParams (Kt = Kv; L ± 0 when given)
+/// refused = Some(NotExcited { parameter: "inductance", .. }): the log does not resolve L;
+///           motor.inductance (= std_error.inductance) is then the largest L it allows
 /// residual_rms = √(‖y − Aθ‖² / n) of each filtered equation
 /// ```
 ///
@@ -184,14 +224,16 @@ pub struct Sample<T> {
 /// let fit = identify(IdentParams::new(man.sample_time), log)?;
 /// // 10.5 s at 1 kHz less the first sample and the 0.5 s warm-up
 /// assert_eq!(fit.samples, 9_999);
-/// // a noiseless log: the standard errors are tiny
+/// // a noiseless log: the standard errors are tiny, and L (τe = 5.6 ms) is resolved
 /// assert!(fit.std_error.inertia < 1e-3 * fit.motor.inertia);
+/// assert_eq!(fit.refused, None);
 /// # Ok::<(), terrain_observer::Error>(())
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Identified<T> {
-    /// The identified motor (Kt = Kv; L as given when it is not estimated).
+    /// The identified motor (Kt = Kv; L as given when it is not estimated, the largest L the
+    /// log allows when it is refused).
     pub motor: MotorParams<T>,
     /// The standard error of each field, in its unit (0 for a given L).
     pub std_error: MotorParams<T>,
@@ -199,11 +241,15 @@ pub struct Identified<T> {
     pub residual_rms: [T; 2],
     /// The samples fitted (after the warm-up).
     pub samples: u32,
+    /// The parameter the log does not identify while the rest of the fit holds (only L is
+    /// refused alone: [`Error::NotExcited`] naming `"inductance"`), or `None`.
+    #[cfg_attr(feature = "serde", serde(skip))]
+    pub refused: Option<Error>,
 }
 
 /// The batch identification of one motor (see the [module docs](self)): take in a log with
 /// [`push`](Self::push), then [`fit`](Self::fit). Allocation-free: it keeps two small QR
-/// triangles, not the log.
+/// triangles and the moments of up to 32 blocks of each equation, not the log.
 ///
 /// ```
 /// use terrain_observer::{Discretisation, Motor, MotorParams};
@@ -231,19 +277,23 @@ pub struct Identified<T> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MotorIdentifier<T> {
     params: IdentParams<T>,
-    motion: MotionRegressor<T>,
-    current: FilteredDerivative<T>,
-    voltage: LowPass<T>,
-    load: LowPass<T>,
-    /// [Q ī, Q ω, Q dī/dt | Q V̄]
-    electrical: LeastSquares<T, 4>,
-    /// [Q ω̇, Q ω, Q sgn_ε ω | Q ī, Q T_load]
-    mechanical: LeastSquares<T, 5>,
+    sign: SmoothSign<T>,
+    /// Q of [i[k], Δ[k], ω̄[k], ω̄[k] − ω̄[k−1] | V̄[k]]
+    electrical_filters: [LowPass<T>; 5],
+    /// Q of m·[Ts ω̇/Ts, ω, sgn ω | i, Δ, T_load] between the centres of periods k−1 and k
+    /// (m = 0 within the low-speed band)
+    mechanical_filters: [LowPass<T>; 6],
+    electrical: LeastSquares<T, 5>,
+    mechanical: LeastSquares<T, 6>,
+    electrical_scores: BlockScores<T, 5>,
+    mechanical_scores: BlockScores<T, 6>,
     previous: Option<Sample<T>>,
-    /// κ = 1/Σ h_k²
-    long_run: T,
+    /// Δ[k−1]
+    previous_step: T,
     warm_up: u32,
     seen: u32,
+    /// the mechanical rows beyond the low-speed band, after the warm-up
+    moving: u32,
     /// min and max of Q ω, and the peak |Q ω̇|, after the warm-up
     speed_range: (T, T),
     peak_acceleration: T,
@@ -257,29 +307,22 @@ impl<T: Real> MotorIdentifier<T> {
     pub fn new(params: IdentParams<T>) -> Result<Self, Error> {
         params.validate()?;
         let f = LowPass::new(params.cutoff, params.sample_time, params.method)?;
-        // h_0 = b0, h_k = (a·b0 + b1)·a^(k−1): Σ h² = b0² + (a·b0 + b1)²/(1 − a²)
-        let (a, b0, b1) = f.coefficients();
-        let tail = a * b0 + b1;
-        let long_run = finite(
-            T::one() / (b0 * b0 + tail * tail / (T::one() - a * a)),
-            "cutoff",
-        )?;
+        // blocks of at least 2/(G·Ts) samples: twice the filter's memory
+        let block = samples(c::<T>(2.0) / params.cutoff, params.sample_time).max(1);
         Ok(Self {
             params,
-            motion: MotionRegressor::new(
-                f,
-                params.cutoff,
-                SmoothSign::new(params.friction_epsilon),
-            ),
-            current: FilteredDerivative::new(f, params.cutoff),
-            voltage: f,
-            load: f,
+            sign: SmoothSign::new(params.friction_epsilon),
+            electrical_filters: [f; 5],
+            mechanical_filters: [f; 6],
             electrical: LeastSquares::new(),
             mechanical: LeastSquares::new(),
+            electrical_scores: BlockScores::new(block),
+            mechanical_scores: BlockScores::new(block),
             previous: None,
-            long_run,
+            previous_step: T::zero(),
             warm_up: samples(params.warm_up, params.sample_time),
             seen: 0,
+            moving: 0,
             speed_range: (T::zero(), T::zero()),
             peak_acceleration: T::zero(),
         })
@@ -302,6 +345,30 @@ impl<T: Real> MotorIdentifier<T> {
         }
     }
 
+    /// The raw (unfiltered) rows of period k: electrical, mechanical.
+    fn rows(&self, prev: &Sample<T>, s: &Sample<T>, step: T) -> ([T; 5], [T; 6]) {
+        let half: T = c(0.5);
+        let dw = s.speed - prev.speed;
+        let band = self.params.low_speed_band;
+        let moving = s.speed.abs() >= band
+            && prev.speed.abs() >= band
+            && (s.speed > T::zero()) == (prev.speed > T::zero())
+            && s.speed != T::zero();
+        let m = if moving { T::one() } else { T::zero() };
+        let sign = half * (self.sign.at(s.speed) + self.sign.at(prev.speed));
+        (
+            [s.current, step, s.speed, dw, prev.voltage],
+            [
+                m * dw / self.params.sample_time,
+                m * half * (s.speed + prev.speed),
+                m * sign,
+                m * half * (s.current + prev.current),
+                m * half * (step + self.previous_step),
+                m * half * (s.load + prev.load),
+            ],
+        )
+    }
+
     /// Takes in the next sample of the log.
     ///
     /// # Errors
@@ -316,174 +383,54 @@ impl<T: Real> MotorIdentifier<T> {
             self.previous = Some(sample);
             return Ok(());
         };
-        let half: T = c(0.5);
-        let m = self.motion.peek(sample.speed);
-        let i = self.current.peek(half * (prev.current + sample.current));
-        let v = self.voltage.peek(prev.voltage);
-        let l = self.load.peek(sample.load);
-        let w = m.speed;
-        if !finite_fast(
-            (w.value + w.derivative + m.filtered_sign) + (i.value + i.derivative) + (v + l),
-        ) {
+        let step = prev.current - sample.current;
+        let (re, rm) = self.rows(&prev, &sample, step);
+        let fe: [T; 5] = core::array::from_fn(|j| self.electrical_filters[j].peek(re[j]));
+        let fm: [T; 6] = core::array::from_fn(|j| self.mechanical_filters[j].peek(rm[j]));
+        let sum = (re.iter().chain(rm.iter()))
+            .chain(fe.iter().chain(fm.iter()))
+            .fold(T::zero(), |a, &x| a + x.abs());
+        if !finite_fast(sum) {
             return Err(Error::NonFinite { name: "sample" });
         }
         let fitted = self.seen >= self.warm_up;
         let (mut el, mut me) = (self.electrical, self.mechanical);
-        if fitted
-            && !(el.push(&[i.value, w.value, i.derivative, v])
-                && me.push(&[w.derivative, w.value, m.filtered_sign, i.value, l]))
-        {
-            return Err(Error::NonFinite { name: "sample" });
+        let mut scores = None;
+        if fitted {
+            let es = self.electrical_scores.peek(&fe);
+            let ms = self.mechanical_scores.peek(&fm);
+            match (es, ms, el.push(&fe) && me.push(&fm)) {
+                (Some(es), Some(ms), true) => scores = Some((es, ms)),
+                _ => return Err(Error::NonFinite { name: "sample" }),
+            }
         }
         self.electrical = el;
         self.mechanical = me;
-        self.motion.commit(&m);
-        self.current.commit(&i);
-        self.voltage.commit(prev.voltage, v);
-        self.load.commit(sample.load, l);
-        if fitted {
+        for j in 0..5 {
+            self.electrical_filters[j].commit(re[j], fe[j]);
+        }
+        for j in 0..6 {
+            self.mechanical_filters[j].commit(rm[j], fm[j]);
+        }
+        if let Some((es, ms)) = scores {
+            self.electrical_scores.commit(es);
+            self.mechanical_scores.commit(ms);
+            let (w, acc) = (fe[2], fe[3] / self.params.sample_time);
             let (lo, hi) = self.speed_range;
             self.speed_range = if el.rows() == 1 {
-                (w.value, w.value)
+                (w, w)
             } else {
-                (lo.min(w.value), hi.max(w.value))
+                (lo.min(w), hi.max(w))
             };
-            self.peak_acceleration = self.peak_acceleration.max(w.derivative.abs());
+            self.peak_acceleration = self.peak_acceleration.max(acc.abs());
+            if rm[1] != T::zero() {
+                self.moving = self.moving.saturating_add(1);
+            }
         }
         self.seen = self.seen.saturating_add(1);
         self.previous = Some(sample);
+        self.previous_step = step;
         Ok(())
-    }
-
-    /// The fit of the samples taken in so far.
-    ///
-    /// # Errors
-    /// - [`Error::OutOfRange`] naming `"samples"`: fewer than 100 after the warm-up;
-    /// - [`Error::NotExcited`] naming `"back_emf_constant"` (Q ω spans less than
-    ///   `min_speed_range`), `"coulomb_friction"` (no reversal beyond ±`reversal_speed`),
-    ///   `"inertia"` (|Q ω̇| never reaches `min_acceleration`), or any parameter that the log
-    ///   does not tell apart from the others (a variance inflation above 10⁶) or whose
-    ///   standard error is above `max_relative_error` of its value (L only if it is
-    ///   estimated and comes out not positive);
-    /// - [`MotorParams::validate`]'s error for a fit that is not physical.
-    pub fn fit(&self) -> Result<Identified<T>, Error> {
-        let p = &self.params;
-        let n = self.electrical.rows();
-        if n < MIN_SAMPLES {
-            return Err(Error::OutOfRange {
-                name: "samples",
-                expected: "at least 100 after the warm-up",
-            });
-        }
-        let (lo, hi) = self.speed_range;
-        if hi - lo < p.min_speed_range {
-            return Err(Error::NotExcited {
-                parameter: "back_emf_constant",
-                lacks: "a range of speeds (`min_speed_range`)",
-            });
-        }
-        if !(hi > p.reversal_speed && lo < -p.reversal_speed) {
-            return Err(Error::NotExcited {
-                parameter: "coulomb_friction",
-                lacks: "a reversal of the speed (beyond ±`reversal_speed`)",
-            });
-        }
-        if self.peak_acceleration < p.min_acceleration {
-            return Err(Error::NotExcited {
-                parameter: "inertia",
-                lacks: "an acceleration (|Q ω̇| above `min_acceleration`)",
-            });
-        }
-        let not_told_apart = |parameter| Error::NotExcited {
-            parameter,
-            lacks: "an excitation that tells it from the other terms",
-        };
-        let unconfident = |parameter| Error::NotExcited {
-            parameter,
-            lacks: "enough excitation for a standard error within `max_relative_error`",
-        };
-        // electrical: θ = [R, Kv, L]
-        let one = T::one();
-        let e = match p.inductance {
-            None => self.electrical.solve(3, &[one]),
-            Some(l) => self.electrical.solve(2, &[-l, one]),
-        }
-        .ok_or(not_told_apart("resistance"))?;
-        let e_names = ["resistance", "back_emf_constant", "inductance"];
-        let e_var = self.long_run * e.residual / c(f64::from(e.dof.max(1)));
-        let limit: T = c(MAX_INFLATION);
-        for (j, name) in e_names.iter().enumerate() {
-            if e.inflation[j] > limit || is_nan(e.inflation[j]) {
-                return Err(not_told_apart(name));
-            }
-        }
-        let e_se = e.unit_variance.map(|u| (u * e_var).sqrt());
-        let kt = e.theta[1];
-        // mechanical: θ = [J, B, C] at Kt, and at Kt = 1 without the load for Kt's share
-        let m = self
-            .mechanical
-            .solve(3, &[kt, -one])
-            .ok_or(not_told_apart("inertia"))?;
-        let m1 = self
-            .mechanical
-            .solve(3, &[one, T::zero()])
-            .ok_or(not_told_apart("inertia"))?;
-        let m_names = ["inertia", "viscous_friction", "coulomb_friction"];
-        for (j, name) in m_names.iter().enumerate() {
-            if m.inflation[j] > limit || is_nan(m.inflation[j]) {
-                return Err(not_told_apart(name));
-            }
-        }
-        let m_var = self.long_run * m.residual / c(f64::from(m.dof.max(1)));
-        let kv_var = e_se[1] * e_se[1];
-        let m_se: [T; 3] = core::array::from_fn(|j| {
-            (m.unit_variance[j] * m_var + m1.theta[j] * m1.theta[j] * kv_var).sqrt()
-        });
-        let confident = |x: T, se: T| se <= p.max_relative_error * x.abs();
-        for (j, name) in e_names.iter().take(2).enumerate() {
-            if !confident(e.theta[j], e_se[j]) {
-                return Err(unconfident(name));
-            }
-        }
-        for (j, name) in m_names.iter().enumerate() {
-            if !confident(m.theta[j], m_se[j]) {
-                return Err(unconfident(name));
-            }
-        }
-        let (inductance, inductance_se) = match p.inductance {
-            None => {
-                if e.theta[2] <= T::zero() || is_nan(e.theta[2]) {
-                    return Err(unconfident("inductance"));
-                }
-                (e.theta[2], e_se[2])
-            }
-            Some(l) => (l, T::zero()),
-        };
-        let motor = MotorParams {
-            resistance: e.theta[0],
-            inductance,
-            back_emf_constant: kt,
-            torque_constant: kt,
-            viscous_friction: m.theta[1],
-            coulomb_friction: m.theta[2],
-            inertia: m.theta[0],
-        };
-        motor.validate()?;
-        let nf: T = c(f64::from(n));
-        Ok(Identified {
-            motor,
-            std_error: MotorParams {
-                resistance: e_se[0],
-                inductance: inductance_se,
-                back_emf_constant: e_se[1],
-                torque_constant: e_se[1],
-                viscous_friction: m_se[1],
-                coulomb_friction: m_se[2],
-                inertia: m_se[0],
-            },
-            residual_rms: [(e.residual / nf).sqrt(), (m.residual / nf).sqrt()],
-            samples: n,
-        })
     }
 }
 
@@ -719,7 +666,11 @@ mod tests {
             let t = k as f64 * 1e-3;
             9.0 - 18.0 * (1.0 - ((t - 20.0) / 20.0).abs())
         });
-        let e = identify(IdentParams::new(1e-3), log(truth, v, 74.0, |_| 0.0)).unwrap_err();
+        // starting at the steady speed of +9 V
+        let m = truth;
+        let start = (m.torque_constant * 9.0 - m.resistance * m.coulomb_friction)
+            / (m.resistance * m.viscous_friction + m.torque_constant * m.back_emf_constant);
+        let e = identify(IdentParams::new(1e-3), log(truth, v, start, |_| 0.0)).unwrap_err();
         assert!(
             matches!(
                 e,

@@ -1,0 +1,206 @@
+//! Standard errors that hold for correlated residuals: a heteroscedasticity- and
+//! autocorrelation-consistent (HAC) covariance from the scores of consecutive blocks of the
+//! log, kept as the moment matrix of each block so a log of any length needs a fixed memory.
+//!
+//! ```text
+//! rows z_k (N columns: the filtered regressors and right-hand sides of one equation)
+//! a fit: regressors a_k = W_regᵀ z_k, residual e_k = z_kᵀ c,  c = W·[−θ; 1]
+//! block b (consecutive samples):  M_b = Σ_{k∈b} z_k z_kᵀ,   s_b = Σ_{k∈b} a_k e_k = W_regᵀ M_b c
+//! Ŝ = B/(B − 1) · [ Σ_b s_b s_bᵀ + ½ Σ_b (s_b s_{b+1}ᵀ + s_{b+1} s_bᵀ) ]   (Bartlett, one block lag)
+//! Cov θ = (AᵀA)⁻¹ Ŝ (AᵀA)⁻¹
+//! ```
+//!
+//! Blocks start `length` samples long (at least the filter's memory, a few 1/(G·Ts)); when
+//! [`MAX_BLOCKS`] are full, neighbours merge in pairs and the length doubles, so a log always
+//! has between `MAX_BLOCKS / 2` and `MAX_BLOCKS` blocks once it is long enough. The residuals of
+//! the filtered equations are correlated over about 1/G by the filter, and further by
+//! quantisation and whatever the model leaves out; the block sums carry every correlation
+//! shorter than a block, the one-block lag those that straddle a boundary.
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::real::{Real, c, finite_fast};
+
+/// The most blocks kept.
+pub(crate) const MAX_BLOCKS: usize = 32;
+
+/// The block moments of one equation (see the [module docs](self)).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct BlockScores<T, const N: usize> {
+    blocks: [[[T; N]; N]; MAX_BLOCKS],
+    full: usize,
+    current: [[T; N]; N],
+    in_current: u32,
+    length: u32,
+}
+
+impl<T: Real, const N: usize> BlockScores<T, N> {
+    /// No samples yet; blocks of `length` (≥ 1) samples to start with.
+    pub(crate) fn new(length: u32) -> Self {
+        Self {
+            blocks: [[[T::zero(); N]; N]; MAX_BLOCKS],
+            full: 0,
+            current: [[T::zero(); N]; N],
+            in_current: 0,
+            length: length.max(1),
+        }
+    }
+
+    /// The block being filled after `z` is added, or `None` if it would not be finite.
+    pub(crate) fn peek(&self, z: &[T; N]) -> Option<[[T; N]; N]> {
+        let mut m = self.current;
+        let mut check = T::zero();
+        for i in 0..N {
+            for j in 0..N {
+                m[i][j] += z[i] * z[j];
+            }
+            check += m[i][i];
+        }
+        finite_fast(check).then_some(m)
+    }
+
+    /// Takes in the block computed by [`peek`](Self::peek).
+    pub(crate) fn commit(&mut self, m: [[T; N]; N]) {
+        self.current = m;
+        self.in_current += 1;
+        if self.in_current < self.length {
+            return;
+        }
+        if self.full == MAX_BLOCKS {
+            for b in 0..MAX_BLOCKS / 2 {
+                let (x, y) = (self.blocks[2 * b], self.blocks[2 * b + 1]);
+                for i in 0..N {
+                    for j in 0..N {
+                        self.blocks[b][i][j] = x[i][j] + y[i][j];
+                    }
+                }
+            }
+            self.full = MAX_BLOCKS / 2;
+            self.length = self.length.saturating_mul(2);
+            if self.in_current < self.length {
+                return;
+            }
+        }
+        self.blocks[self.full] = self.current;
+        self.full += 1;
+        self.current = [[T::zero(); N]; N];
+        self.in_current = 0;
+    }
+
+    /// The blocks so far (the one being filled counts if it holds half a block).
+    pub(crate) fn count(&self) -> usize {
+        self.full + usize::from(2 * self.in_current >= self.length)
+    }
+
+    fn block(&self, b: usize) -> &[[T; N]; N] {
+        if b < self.full {
+            &self.blocks[b]
+        } else {
+            &self.current
+        }
+    }
+
+    /// The HAC covariance of a fit of `p` ≤ 3 regressors: regressor j is `Σ_i z_i·w[i][j]`
+    /// (j < p), the right-hand side `Σ_i z_i·w[i][p]`, the solution `theta`, and `inverse` =
+    /// (AᵀA)⁻¹. `None` with fewer than two blocks.
+    pub(crate) fn covariance<const M: usize>(
+        &self,
+        w: &[[T; M]; N],
+        p: usize,
+        theta: &Vector3<T>,
+        inverse: &Matrix3<T>,
+    ) -> Option<Matrix3<T>> {
+        let blocks = self.count();
+        if blocks < 2 || p == 0 || p > 3 || p >= M {
+            return None;
+        }
+        // c = W·[−θ; 1]
+        let mut cv = [T::zero(); N];
+        for (i, ci) in cv.iter_mut().enumerate() {
+            *ci = w[i][p];
+            for j in 0..p {
+                *ci -= w[i][j] * theta[j];
+            }
+        }
+        let score = |b: usize| {
+            let m = self.block(b);
+            let mut mc = [T::zero(); N];
+            for (i, x) in mc.iter_mut().enumerate() {
+                for (k, &ck) in cv.iter().enumerate() {
+                    *x += m[i][k] * ck;
+                }
+            }
+            let mut s = Vector3::zeros();
+            for j in 0..p {
+                for (i, &x) in mc.iter().enumerate() {
+                    s[j] += w[i][j] * x;
+                }
+            }
+            s
+        };
+        let half: T = c(0.5);
+        let mut meat = Matrix3::zeros();
+        let mut last: Option<Vector3<T>> = None;
+        for b in 0..blocks {
+            let s = score(b);
+            meat += s * s.transpose();
+            if let Some(l) = last {
+                meat += (s * l.transpose() + l * s.transpose()) * half;
+            }
+            last = Some(s);
+        }
+        let nb: T = c(blocks as f64);
+        meat *= nb / (nb - T::one());
+        Some(inverse * meat * inverse)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn blocks_merge_in_pairs_and_keep_every_sample() {
+        let mut s = BlockScores::<f64, 2>::new(3);
+        for _ in 0..(3 * MAX_BLOCKS as u32 + 5) {
+            let m = s.peek(&[1.0, 2.0]).unwrap();
+            s.commit(m);
+        }
+        // 101 samples: 32 blocks of 3 merged into 16 of 6, and 5 in the one being filled
+        assert_eq!((s.full, s.length, s.in_current), (16, 6, 5));
+        let total: f64 = (0..s.count()).map(|b| s.block(b)[0][0]).sum();
+        assert_eq!(total, 101.0);
+        assert_eq!(s.peek(&[f64::NAN, 0.0]), None);
+    }
+
+    #[test]
+    fn the_covariance_of_white_noise_about_a_mean_is_its_variance_over_n() {
+        // y = 2 + e, e = ±1 alternating in pairs: Var of the mean from blocks ≈ 1/n or less
+        let mut s = BlockScores::<f64, 2>::new(50);
+        let n = 4000;
+        for k in 0..n {
+            let e = if (k / 2) % 2 == 0 { 1.0 } else { -1.0 };
+            let m = s.peek(&[1.0, 2.0 + e]).unwrap();
+            s.commit(m);
+        }
+        let w = [[1.0, 0.0], [0.0, 1.0]];
+        let mut inv = Matrix3::zeros();
+        inv[(0, 0)] = 1.0 / n as f64;
+        let cov = s
+            .covariance(&w, 1, &Vector3::new(2.0, 0.0, 0.0), &inv)
+            .unwrap();
+        // a pattern that cancels within each block has (almost) no long-run variance
+        assert!(cov[(0, 0)] < 1e-3 / n as f64, "{}", cov[(0, 0)]);
+        // a constant error is all long-run variance: one block's worth of it per block
+        let mut s = BlockScores::<f64, 2>::new(50);
+        for k in 0..n {
+            let e = if (k / 500) % 2 == 0 { 1.0 } else { -1.0 };
+            let m = s.peek(&[1.0, 2.0 + e]).unwrap();
+            s.commit(m);
+        }
+        let cov = s
+            .covariance(&w, 1, &Vector3::new(2.0, 0.0, 0.0), &inv)
+            .unwrap();
+        assert!(cov[(0, 0)] > 10.0 / n as f64, "{}", cov[(0, 0)]);
+    }
+}
