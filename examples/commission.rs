@@ -11,15 +11,17 @@
 //! ```sh
 //! cargo run --release --example commission                          # seed 0, writes target/commission/params.json
 //! cargo run --release --example commission -- --seed 3 --out my.json
-//! cargo run --release --example commission -- --study               # the accuracy table over 100 robots
-//! cargo run --release --example commission -- --study --robots 100 --first 100000
+//! cargo run --release --example commission -- --study               # the identification study: 100 robots per motor class
+//! cargo run --release --example commission -- --study --robots 20 --first 10000
 //! ```
 
 use std::path::PathBuf;
 
+#[path = "shared/ident_study.rs"]
+mod ident_study;
+
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rayon::prelude::*;
 use terrain_observer::ident::{IdentParams, Identified, Manoeuvre, identify};
 use terrain_observer::sim::rig::{perturbed_platform, record};
 use terrain_observer::sim::{Driver, RobotParams, SensorParams};
@@ -66,9 +68,6 @@ fn commission(
 
 /// One field of a motor.
 type Field = fn(&MotorParams<f64>) -> f64;
-
-/// A plant's motor and its fit.
-type Fitted = (MotorParams<f64>, Result<Identified<f64>, Error>);
 
 /// (label, field) of every fitted parameter.
 const FIELDS: [(&str, Field); 7] = [
@@ -156,99 +155,6 @@ fn single(seed: u64, cpr: u32, noise: f64, out: PathBuf) {
     );
 }
 
-fn quantile(sorted: &[f64], p: f64) -> f64 {
-    sorted[((sorted.len() - 1) as f64 * p).round() as usize]
-}
-
-fn study(first: u64, robots: u64) {
-    // (counts/rev, current noise, whether the drivers err as in the robustness study)
-    let conditions: [(u32, f64, bool); 6] = [
-        (16384, 5e-3, false),
-        (65536, 1e-3, false),
-        (4096, 5e-3, false),
-        (16384, 20e-3, false),
-        (4096, 20e-3, false),
-        (16384, 5e-3, true),
-    ];
-    println!(
-        "identification accuracy: {robots} robots (seeds {first} to {}), both motors each, wheels lifted, the platform manoeuvre",
-        first + robots - 1
-    );
-    println!("|error| of each parameter against the plant's: median / 90 %, in %\n");
-    let mut header = "| counts/rev, noise | fits |".to_string();
-    let mut rule = "|---|---|".to_string();
-    for (label, _) in FIELDS {
-        header += &format!(" {label} |");
-        rule += "---|";
-    }
-    println!("{header}\n{rule}");
-    let mut ratios = Vec::new();
-    for (cpr, noise, drivers) in conditions {
-        let results: Vec<Fitted> = (first..first + robots)
-            .into_par_iter()
-            .flat_map_iter(|k| {
-                let (r, d) = robot_and_driver(k);
-                let d = if drivers { d } else { Driver::IDEAL };
-                let [a, b] = commission(&r, &d, cpr, noise, k);
-                [(r.left_motor, a), (r.right_motor, b)]
-            })
-            .collect();
-        let ok: Vec<(MotorParams<f64>, Identified<f64>)> = results
-            .iter()
-            .filter_map(|(t, f)| f.as_ref().ok().map(|f| (*t, *f)))
-            .collect();
-        let failed: Vec<String> = results
-            .iter()
-            .filter_map(|(_, f)| f.as_ref().err().map(|e| e.to_string()))
-            .collect();
-        let mut row = format!(
-            "| {cpr}, {:.0} mA{} | {}/{} |",
-            noise * 1e3,
-            if drivers { ", drivers off" } else { "" },
-            ok.len(),
-            results.len()
-        );
-        for (_, f) in FIELDS {
-            let mut e: Vec<f64> = ok
-                .iter()
-                .map(|(t, fit)| 100.0 * (f(&fit.motor) / f(t) - 1.0).abs())
-                .collect();
-            e.sort_by(f64::total_cmp);
-            if e.is_empty() {
-                row += " - |";
-            } else {
-                row += &format!(" {:.2} / {:.2} |", quantile(&e, 0.5), quantile(&e, 0.9));
-            }
-        }
-        println!("{row}");
-        // how the standard errors compare with the errors (median of |error| / std err)
-        let mut ratio = String::new();
-        for (label, f) in FIELDS {
-            let mut r: Vec<f64> = ok
-                .iter()
-                .filter(|(_, fit)| f(&fit.std_error) > 0.0)
-                .map(|(t, fit)| (f(&fit.motor) - f(t)).abs() / f(&fit.std_error))
-                .collect();
-            r.sort_by(f64::total_cmp);
-            if !r.is_empty() {
-                ratio += &format!(" {label} {:.2}", quantile(&r, 0.5));
-            }
-        }
-        ratios.push(format!(
-            "{cpr}, {:.0} mA{}:{ratio}",
-            noise * 1e3,
-            if drivers { ", drivers off" } else { "" }
-        ));
-        for f in failed.iter().take(3) {
-            eprintln!("  refused: {f}");
-        }
-    }
-    println!("\n|error| / standard error, median:");
-    for r in ratios {
-        println!("  {r}");
-    }
-}
-
 fn main() {
     let mut args = std::env::args().skip(1);
     let (mut seed, mut cpr, mut noise) = (0u64, 16384u32, 5e-3);
@@ -269,7 +175,7 @@ fn main() {
         }
     }
     if run_study {
-        study(first, robots);
+        ident_study::run(first, robots);
     } else {
         single(seed, cpr, noise, out);
     }

@@ -174,6 +174,78 @@ impl<T: Real> FrictionCurve<T> {
     }
 }
 
+/// Coulomb friction with static (breakaway) friction and a Stribeck curve between them
+/// (Canudas de Wit et al., 1995), the friction of a real brushed motor near zero speed.
+///
+/// ```text
+/// turning (ω ≠ 0):  T_s(ω) = sgn(ω)·(C + (C_s − C)·exp(−(ω/v_s)²))
+/// stuck (ω = 0):    T = clamp(τ, −C_s, C_s)   the friction holds a driving torque τ up to C_s,
+///                                             and the shaft breaks away beyond it
+/// C: kinetic (Coulomb) level, N·m;  C_s ≥ C: static level, N·m;  v_s > 0: Stribeck speed, rad/s
+/// ```
+///
+/// Same sign convention as [`Friction`]. Small brushed gearmotors have C_s about 1.1–1.5 C and
+/// v_s well below their running speed. Above a few v_s the curve is C: the kinetic level is
+/// what an observer's `C·sgn_ε(ω)` stands for.
+///
+/// ```
+/// use terrain_observer::friction::Stribeck;
+/// let f = Stribeck { coulomb: 0.02_f64, static_friction: 0.03, stribeck_speed: 1.0 };
+/// assert_eq!(f.torque(0.0), 0.0);
+/// approx::assert_relative_eq!(f.torque(1e-9), 0.03, max_relative = 1e-9);
+/// approx::assert_relative_eq!(f.torque(-5.0), -0.02, max_relative = 1e-9);
+/// // stuck: holds 25 mN·m, breaks away at 30 mN·m
+/// assert_eq!(f.holding(0.025), Some(0.025));
+/// assert_eq!(f.holding(-0.031), None);
+/// # assert!(f.validate().is_ok());
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct Stribeck<T> {
+    /// The kinetic (Coulomb) level C, N·m.
+    pub coulomb: T,
+    /// The static (breakaway) level C_s ≥ C, N·m.
+    pub static_friction: T,
+    /// The Stribeck speed v_s, rad/s.
+    pub stribeck_speed: T,
+}
+
+impl<T: Real> Stribeck<T> {
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] / [`Error::Negative`] naming `"coulomb"`, [`Error::OutOfRange`]
+    /// naming `"static_friction"` below C, [`Error::NonPositive`] naming `"stribeck_speed"`.
+    pub fn validate(&self) -> Result<(), Error> {
+        non_negative(self.coulomb, "coulomb")?;
+        crate::error::finite(self.static_friction, "static_friction")?;
+        if !(self.static_friction >= self.coulomb) {
+            return Err(Error::OutOfRange {
+                name: "static_friction",
+                expected: "at least the kinetic level `coulomb`",
+            });
+        }
+        crate::error::positive(self.stribeck_speed, "stribeck_speed")?;
+        Ok(())
+    }
+
+    /// The friction while the shaft turns at `speed` (rad/s), N·m (0 at 0).
+    pub fn torque(&self, speed: T) -> T {
+        if speed == T::zero() {
+            return T::zero();
+        }
+        let x = speed / self.stribeck_speed;
+        let level = self.coulomb + (self.static_friction - self.coulomb) * (-(x * x)).exp();
+        if speed > T::zero() { level } else { -level }
+    }
+
+    /// The friction of a stuck shaft under the driving torque `driving` (N·m): `Some(driving)`
+    /// while |driving| ≤ C_s (it stays stuck), `None` beyond (it breaks away).
+    pub fn holding(&self, driving: T) -> Option<T> {
+        (driving.abs() <= self.static_friction).then_some(driving)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

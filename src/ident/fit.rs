@@ -2,7 +2,7 @@
 //! its sampled-model factors, the mechanical fit at the electrical Kt, and their standard
 //! errors (see the [module docs](super)).
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix4, Vector4};
 
 use super::{Identified, MIN_SAMPLES, MotorIdentifier};
 use crate::error::Error;
@@ -36,22 +36,28 @@ pub(crate) fn factors<T: Real>(rho: T) -> (T, T, T) {
     (tau, tau - rho, half + rho - tau)
 }
 
-/// The electrical fit: R, Kv with their covariance, and the winding's ρ.
+/// The electrical fit: R, Kv with their standard errors, and the winding's factors.
 struct Electrical<T> {
     resistance: T,
     back_emf: T,
     /// standard errors of R and Kv
     se: [T; 2],
+    /// ρ = a/(1 − a) and its standard error (from the fit of all four terms)
     rho: T,
     rho_se: T,
+    /// γ and its standard error (0 when it follows from ρ)
+    gamma: T,
+    gamma_se: T,
+    /// whether ρ stands out from twice its standard error (τe from ρ, else from γ)
+    resolved: bool,
     residual: T,
 }
 
 /// The mechanical fit at the electrical Kt.
 struct Mechanical<T> {
     /// J, B, C
-    theta: Vector3<T>,
-    se: Vector3<T>,
+    theta: Vector4<T>,
+    se: Vector4<T>,
     residual: T,
 }
 
@@ -69,7 +75,7 @@ fn unconfident(parameter: &'static str) -> Error {
     }
 }
 
-fn check_inflation<T: Real>(inflation: &Vector3<T>, names: &[&'static str]) -> Result<(), Error> {
+fn check_inflation<T: Real>(inflation: &Vector4<T>, names: &[&'static str]) -> Result<(), Error> {
     let limit: T = c(MAX_INFLATION);
     for (j, name) in names.iter().enumerate() {
         if inflation[j] > limit || is_nan(inflation[j]) {
@@ -79,8 +85,8 @@ fn check_inflation<T: Real>(inflation: &Vector3<T>, names: &[&'static str]) -> R
     Ok(())
 }
 
-fn diagonal_se<T: Real>(cov: &Matrix3<T>) -> Vector3<T> {
-    Vector3::from_fn(|j, _| cov[(j, j)].max(T::zero()).sqrt())
+fn diagonal_se<T: Real>(cov: &Matrix4<T>) -> Vector4<T> {
+    Vector4::from_fn(|j, _| cov[(j, j)].max(T::zero()).sqrt())
 }
 
 impl<T: Real> MotorIdentifier<T> {
@@ -166,22 +172,91 @@ impl<T: Real> MotorIdentifier<T> {
         Ok(())
     }
 
-    /// The electrical fit: θ = [R, Rρ, Kv] (L estimated) or [R, Kv] (L given), solved again
-    /// with the γ (and, for a given L, the ρ) of the last pass.
+    /// A fit of the electrical columns combined by `w` (p regressors, then V̄) and its HAC
+    /// covariance.
+    fn electrical_solve(
+        &self,
+        w: &[[T; 5]; 5],
+        p: usize,
+    ) -> Result<(super::lsq::Solution<T>, Matrix4<T>), Error> {
+        let (one, z) = (T::one(), T::zero());
+        let weights = [one, z, z, z];
+        let s = self
+            .electrical
+            .combine(w)
+            .solve(p, &weights[..5 - p])
+            .ok_or(not_told_apart("resistance"))?;
+        let cov = self
+            .electrical_scores
+            .covariance(w, p, &s.theta, &s.inverse)
+            .ok_or(not_told_apart("resistance"))?;
+        Ok((s, cov))
+    }
+
+    /// The electrical fit. L estimated: first all four terms, θ = [R, −Rρ, Kv, Kv γ]; where ρ
+    /// stands out from twice its standard error, again with γ = γ(ρ) (four passes, ρ from
+    /// the last); else ρ = 0 and γ free. L given: θ = [R, Kv] with ρ and γ from L and the R of
+    /// the last pass.
     fn fit_electrical(&self) -> Result<Electrical<T>, Error> {
         let (one, z) = (T::one(), T::zero());
+        let two: T = c(2.0);
         let ts = self.params.sample_time;
+        let e = |i: usize, j: usize| if i == j { one } else { z };
+        let full: [[T; 5]; 5] = core::array::from_fn(|i| core::array::from_fn(|j| e(i, j)));
+        let (s, cov) = self.electrical_solve(&full, 4)?;
+        check_inflation(
+            &s.inflation,
+            &["resistance", "inductance", "back_emf_constant"][..],
+        )?;
+        let r = s.theta[0];
+        let (g0, g1) = (s.theta[1] / (r * r), -one / r);
+        let rho_var = g0 * g0 * cov[(0, 0)] + two * g0 * g1 * cov[(0, 1)] + g1 * g1 * cov[(1, 1)];
+        let (mut rho, rho_se) = (-s.theta[1] / r, rho_var.max(z).sqrt());
+        let resolved = self.params.inductance.is_none() && rho > two * rho_se;
+        let mut out = Electrical {
+            resistance: r,
+            back_emf: s.theta[2],
+            se: [z, z],
+            rho,
+            rho_se,
+            gamma: z,
+            gamma_se: z,
+            resolved,
+            residual: s.residual,
+        };
+        if self.params.inductance.is_none() && !resolved {
+            // ρ = 0: [R, Kv, Kv γ]
+            let w = [
+                [one, z, z, z, z],
+                [z, z, z, z, z],
+                [z, one, z, z, z],
+                [z, z, one, z, z],
+                [z, z, z, one, z],
+            ];
+            let (s, cov) = self.electrical_solve(&w, 3)?;
+            check_inflation(
+                &s.inflation,
+                &["resistance", "back_emf_constant", "inductance"][..],
+            )?;
+            let se = diagonal_se(&cov);
+            let (kv, kg) = (s.theta[1], s.theta[2]);
+            // γ = (Kv γ)/Kv: gradient [−Kvγ/Kv², 1/Kv]
+            let (h0, h1) = (-kg / (kv * kv), one / kv);
+            let g_var = h0 * h0 * cov[(1, 1)] + two * h0 * h1 * cov[(1, 2)] + h1 * h1 * cov[(2, 2)];
+            out.resistance = s.theta[0];
+            out.back_emf = kv;
+            out.se = [se[0], se[1]];
+            out.rho = z;
+            out.gamma = kg / kv;
+            out.gamma_se = g_var.max(z).sqrt();
+            out.residual = s.residual;
+            return self.confident_electrical(out);
+        }
         let p = if self.params.inductance.is_none() {
             3
         } else {
             2
         };
-        let names: &[&'static str] = if p == 3 {
-            &["resistance", "inductance", "back_emf_constant"]
-        } else {
-            &["resistance", "back_emf_constant"]
-        };
-        let mut rho = z;
         let mut last = None;
         for _ in 0..PASSES {
             if let (Some(l), Some((s, _))) = (self.params.inductance, &last) {
@@ -192,54 +267,41 @@ impl<T: Real> MotorIdentifier<T> {
             let gamma = factors(rho).2;
             let w = if p == 3 {
                 [
-                    [one, z, z, z],
-                    [z, one, z, z],
-                    [z, z, one, z],
-                    [z, z, gamma, z],
-                    [z, z, z, one],
+                    [one, z, z, z, z],
+                    [z, one, z, z, z],
+                    [z, z, one, z, z],
+                    [z, z, gamma, z, z],
+                    [z, z, z, one, z],
                 ]
             } else {
                 [
-                    [one, z, z, z],
-                    [-rho, z, z, z],
-                    [z, one, z, z],
-                    [z, gamma, z, z],
-                    [z, z, one, z],
+                    [one, z, z, z, z],
+                    [-rho, z, z, z, z],
+                    [z, one, z, z, z],
+                    [z, gamma, z, z, z],
+                    [z, z, one, z, z],
                 ]
             };
-            let s = self
-                .electrical
-                .combine(&w)
-                .solve(p, &[one, z][..4 - p])
-                .ok_or(not_told_apart("resistance"))?;
-            check_inflation(&s.inflation, names)?;
+            let (s, cov) = self.electrical_solve(&w, p)?;
+            check_inflation(
+                &s.inflation,
+                &["resistance", "inductance", "back_emf_constant"][..p],
+            )?;
             if p == 3 {
                 rho = -s.theta[1] / s.theta[0];
             }
-            last = Some((s, w));
+            last = Some((s, cov));
         }
-        let (s, w) = last.ok_or(not_told_apart("resistance"))?;
-        let cov = self
-            .electrical_scores
-            .covariance(&w, p, &s.theta, &s.inverse)
-            .ok_or(not_told_apart("resistance"))?;
+        let (s, cov) = last.ok_or(not_told_apart("resistance"))?;
         let se = diagonal_se(&cov);
-        let (r, kv) = (s.theta[0], p - 1);
-        // ρ = −(Rρ)/R: gradient [Rρ/R², −1/R]
-        let rho_var = if p == 3 {
-            let (g0, g1) = (s.theta[1] / (r * r), -one / r);
-            g0 * g0 * cov[(0, 0)] + c::<T>(2.0) * g0 * g1 * cov[(0, 1)] + g1 * g1 * cov[(1, 1)]
-        } else {
-            z
-        };
-        self.confident_electrical(Electrical {
-            resistance: r,
-            back_emf: s.theta[kv],
-            se: [se[0], se[kv]],
-            rho,
-            rho_se: rho_var.max(z).sqrt(),
-            residual: s.residual,
-        })
+        let kv = p - 1;
+        out.resistance = s.theta[0];
+        out.back_emf = s.theta[kv];
+        out.se = [se[0], se[kv]];
+        out.rho = rho;
+        out.gamma = factors(rho).2;
+        out.residual = s.residual;
+        self.confident_electrical(out)
     }
 
     fn confident_electrical(&self, e: Electrical<T>) -> Result<Electrical<T>, Error> {
@@ -257,7 +319,8 @@ impl<T: Real> MotorIdentifier<T> {
     /// share Kt·Kv·γ·Ts/R of the mean current's back-EMF term.
     fn fit_mechanical(&self, e: &Electrical<T>) -> Result<Mechanical<T>, Error> {
         let (one, z) = (T::one(), T::zero());
-        let (_, w, gamma) = factors(e.rho);
+        let gamma = e.gamma;
+        let w = c::<T>(0.5) - gamma;
         let kt = e.back_emf;
         let map = |k: T, load: T| {
             [
@@ -270,9 +333,19 @@ impl<T: Real> MotorIdentifier<T> {
             ]
         };
         let (wm, w1) = (map(kt, -one), map(one, z));
+        // the fit of Kt·Δ alone: how θ moves with w
+        let wd = [
+            [one, z, z, z],
+            [z, one, z, z],
+            [z, z, one, z],
+            [z, z, z, z],
+            [z, z, z, kt],
+            [z, z, z, z],
+        ];
         let m = self.mechanical.combine(&wm).solve(3, &[one]);
         let m1 = self.mechanical.combine(&w1).solve(3, &[one]);
-        let (m, m1) = m.zip(m1).ok_or(not_told_apart("inertia"))?;
+        let md = self.mechanical.combine(&wd).solve(3, &[one]);
+        let ((m, m1), md) = m.zip(m1).zip(md).ok_or(not_told_apart("inertia"))?;
         let names = ["inertia", "viscous_friction", "coulomb_friction"];
         check_inflation(&m.inflation, &names)?;
         let cov = self
@@ -280,11 +353,16 @@ impl<T: Real> MotorIdentifier<T> {
             .covariance(&wm, 3, &m.theta, &m.inverse)
             .ok_or(not_told_apart("inertia"))?;
         let kv_var = e.se[1] * e.se[1];
-        let se = Vector3::from_fn(|j, _| {
-            (cov[(j, j)].max(z) + m1.theta[j] * m1.theta[j] * kv_var).sqrt()
+        let g_var = e.gamma_se * e.gamma_se;
+        // J's share of the mean current's back-EMF term, and its slope in γ
+        let share = kt * e.back_emf * self.params.sample_time / e.resistance;
+        let se = Vector4::from_fn(|j, _| {
+            // dθ_j/dγ = −(θ_j of Kt·Δ) (w = ½ − γ), plus J's share
+            let slope = if j == 0 { share } else { z } - md.theta[j];
+            (cov[(j, j)].max(z) + m1.theta[j] * m1.theta[j] * kv_var + slope * slope * g_var).sqrt()
         });
         let mut theta = m.theta;
-        theta[0] += kt * e.back_emf * gamma * self.params.sample_time / e.resistance;
+        theta[0] += share * gamma;
         let limit = self.params.max_relative_error;
         for (j, name) in names.iter().enumerate() {
             if !(se[j] <= limit * theta[j].abs()) {
@@ -298,36 +376,44 @@ impl<T: Real> MotorIdentifier<T> {
         })
     }
 
-    /// L, its standard error and the refusal: L = R Ts / ln(1 + 1/ρ) where ρ stands out
-    /// from twice its standard error and L's is within `max_inductance_error`; otherwise the
-    /// largest L the log allows (ρ + 2σ_ρ) and the refusal.
+    /// L, its standard error and the refusal. Where ρ is resolved, L = R Ts / ln(1 + 1/ρ);
+    /// else (a winding faster than Ts/5 or so) the current's lag behind the back-EMF,
+    /// τe/Ts = ½ − γ. Either is refused if its standard error is above
+    /// `max_inductance_error` of it (or it is not above twice its standard error); L is then
+    /// the largest value the log allows (ρ + 2σ_ρ, or ½ − γ + 2σ_γ if smaller).
     fn inductance(&self, e: &Electrical<T>) -> (T, T, Option<Error>) {
         if let Some(l) = self.params.inductance {
             return (l, T::zero(), None);
         }
-        let ts = self.params.sample_time;
-        let two: T = c(2.0);
-        let of = |rho: T| e.resistance * ts * factors(rho).0;
-        let l = of(e.rho);
-        // dL/dρ = R Ts / (ln(1 + 1/ρ))² / (ρ (1 + ρ))
-        let tau = factors(e.rho).0;
-        let slope = e.resistance * ts * tau * tau / (e.rho * (T::one() + e.rho));
-        let l_se = (slope * e.rho_se).abs();
-        if e.rho > two * e.rho_se && l_se <= self.params.max_inductance_error * l && l > T::zero() {
+        let rts = e.resistance * self.params.sample_time;
+        let (two, half): (T, T) = (c(2.0), c(0.5));
+        let max = self.params.max_inductance_error;
+        let of = |rho: T| rts * factors(rho).0;
+        let (l, l_se) = if e.resolved {
+            // dL/dρ = R Ts / (ln(1 + 1/ρ))² / (ρ (1 + ρ))
+            let tau = factors(e.rho).0;
+            let slope = rts * tau * tau / (e.rho * (T::one() + e.rho));
+            (of(e.rho), (slope * e.rho_se).abs())
+        } else {
+            (rts * (half - e.gamma), rts * e.gamma_se)
+        };
+        if l > two * l_se && l_se <= max * l {
             return (l, l_se, None);
         }
-        let bound = of(e.rho.max(T::zero()) + two * e.rho_se);
-        let bound = if bound > T::zero() {
-            bound
+        let by_rho = of(e.rho.max(T::zero()) + two * e.rho_se);
+        let by_gamma = rts * (half - e.gamma + two * e.gamma_se);
+        let bound = if by_gamma > T::zero() && !e.resolved {
+            by_rho.min(by_gamma)
         } else {
-            e.resistance * ts
+            by_rho
         };
+        let bound = if bound > T::zero() { bound } else { rts };
         (
             bound,
             bound,
             Some(Error::NotExcited {
                 parameter: "inductance",
-                lacks: "a winding slow enough to show at the sample time (ρ = a/(1 − a) within its error of 0)",
+                lacks: "a winding slow enough to show at the sample time (its standard error within `max_inductance_error`)",
             }),
         )
     }

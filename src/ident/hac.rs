@@ -17,7 +17,7 @@
 //! quantisation and whatever the model leaves out; the block sums carry every correlation
 //! shorter than a block, the one-block lag those that straddle a boundary.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix4, Vector4};
 
 use crate::real::{Real, c, finite_fast};
 
@@ -100,18 +100,18 @@ impl<T: Real, const N: usize> BlockScores<T, N> {
         }
     }
 
-    /// The HAC covariance of a fit of `p` ≤ 3 regressors: regressor j is `Σ_i z_i·w[i][j]`
+    /// The HAC covariance of a fit of `p` ≤ 4 regressors: regressor j is `Σ_i z_i·w[i][j]`
     /// (j < p), the right-hand side `Σ_i z_i·w[i][p]`, the solution `theta`, and `inverse` =
     /// (AᵀA)⁻¹. `None` with fewer than two blocks.
     pub(crate) fn covariance<const M: usize>(
         &self,
         w: &[[T; M]; N],
         p: usize,
-        theta: &Vector3<T>,
-        inverse: &Matrix3<T>,
-    ) -> Option<Matrix3<T>> {
+        theta: &Vector4<T>,
+        inverse: &Matrix4<T>,
+    ) -> Option<Matrix4<T>> {
         let blocks = self.count();
-        if blocks < 2 || p == 0 || p > 3 || p >= M {
+        if blocks < 2 || p == 0 || p > 4 || p >= M {
             return None;
         }
         // c = W·[−θ; 1]
@@ -130,7 +130,7 @@ impl<T: Real, const N: usize> BlockScores<T, N> {
                     *x += m[i][k] * ck;
                 }
             }
-            let mut s = Vector3::zeros();
+            let mut s = Vector4::zeros();
             for j in 0..p {
                 for (i, &x) in mc.iter().enumerate() {
                     s[j] += w[i][j] * x;
@@ -139,8 +139,8 @@ impl<T: Real, const N: usize> BlockScores<T, N> {
             s
         };
         let half: T = c(0.5);
-        let mut meat = Matrix3::zeros();
-        let mut last: Option<Vector3<T>> = None;
+        let mut meat = Matrix4::zeros();
+        let mut last: Option<Vector4<T>> = None;
         for b in 0..blocks {
             let s = score(b);
             meat += s * s.transpose();
@@ -184,10 +184,10 @@ mod tests {
             s.commit(m);
         }
         let w = [[1.0, 0.0], [0.0, 1.0]];
-        let mut inv = Matrix3::zeros();
+        let mut inv = Matrix4::zeros();
         inv[(0, 0)] = 1.0 / n as f64;
         let cov = s
-            .covariance(&w, 1, &Vector3::new(2.0, 0.0, 0.0), &inv)
+            .covariance(&w, 1, &Vector4::new(2.0, 0.0, 0.0, 0.0), &inv)
             .unwrap();
         // a pattern that cancels within each block has (almost) no long-run variance
         assert!(cov[(0, 0)] < 1e-3 / n as f64, "{}", cov[(0, 0)]);
@@ -199,7 +199,7 @@ mod tests {
             s.commit(m);
         }
         let cov = s
-            .covariance(&w, 1, &Vector3::new(2.0, 0.0, 0.0), &inv)
+            .covariance(&w, 1, &Vector4::new(2.0, 0.0, 0.0, 0.0), &inv)
             .unwrap();
         assert!(cov[(0, 0)] > 10.0 / n as f64, "{}", cov[(0, 0)]);
     }

@@ -13,7 +13,7 @@
 //! each parameter's variance inflation VIF_j = Σ_k V_jk² / σ_k², which is 1 for a regressor
 //! orthogonal to the others and grows without bound as it becomes a combination of them.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix4, Vector4};
 
 use crate::real::{Real, c, finite_fast};
 
@@ -24,17 +24,17 @@ pub(crate) struct LeastSquares<T, const N: usize> {
     rows: u32,
 }
 
-/// A solved fit of up to three regressors.
+/// A solved fit of up to four regressors.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Solution<T> {
     /// θ (entries past p are 0).
-    pub(crate) theta: Vector3<T>,
+    pub(crate) theta: Vector4<T>,
     /// (R11ᵀ R11)⁻¹'s diagonal: the variance of each θ_j per unit σ̂².
-    pub(crate) unit_variance: Vector3<T>,
+    pub(crate) unit_variance: Vector4<T>,
     /// VIF of each regressor (1 past p).
-    pub(crate) inflation: Vector3<T>,
+    pub(crate) inflation: Vector4<T>,
     /// (R11ᵀ R11)⁻¹ = (AᵀA)⁻¹ (zero past p).
-    pub(crate) inverse: Matrix3<T>,
+    pub(crate) inverse: Matrix4<T>,
     /// ‖y − A θ‖².
     pub(crate) residual: T,
     /// n − p.
@@ -111,14 +111,14 @@ impl<T: Real, const N: usize> LeastSquares<T, N> {
         out
     }
 
-    /// The fit of `p` ≤ 3 regressors (columns 0..p) to y = Σ_m c_m·(column p + m), the
+    /// The fit of `p` ≤ 4 regressors (columns 0..p) to y = Σ_m c_m·(column p + m), the
     /// weights `c` (length N − p). `None` if p is out of range, a column is all zeros, or the
     /// SVD fails; a rank-deficient fit gives an infinite VIF.
     pub(crate) fn solve(&self, p: usize, weights: &[T]) -> Option<Solution<T>> {
-        if p == 0 || p > 3 || p >= N || weights.len() != N - p {
+        if p == 0 || p > 4 || p >= N || weights.len() != N - p {
             return None;
         }
-        let mut d = Vector3::from_element(T::one());
+        let mut d = Vector4::from_element(T::one());
         for j in 0..p {
             d[j] = self.column_norm(j);
             if d[j] == T::zero() {
@@ -126,8 +126,8 @@ impl<T: Real, const N: usize> LeastSquares<T, N> {
             }
         }
         // R̃11 (padded with the identity past p) and b = R12 c
-        let mut m = Matrix3::identity();
-        let mut b = Vector3::zeros();
+        let mut m = Matrix4::identity();
+        let mut b = Vector4::zeros();
         for i in 0..p {
             for j in i..p {
                 m[(i, j)] = self.r[i][j] / d[j];
@@ -141,13 +141,13 @@ impl<T: Real, const N: usize> LeastSquares<T, N> {
         let s = svd.singular_values;
         let floor = s.max() * c::<T>(1e3) * T::default_epsilon();
         let ub = u.transpose() * b;
-        let mut theta = Vector3::zeros();
-        let mut unit_variance = Vector3::zeros();
-        let mut inflation = Vector3::zeros();
-        let mut inverse = Matrix3::zeros();
-        for k in 0..3 {
+        let mut theta = Vector4::zeros();
+        let mut unit_variance = Vector4::zeros();
+        let mut inflation = Vector4::zeros();
+        let mut inverse = Matrix4::zeros();
+        for k in 0..4 {
             let usable = s[k] > floor;
-            for j in 0..3 {
+            for j in 0..4 {
                 let vjk = v_t[(k, j)];
                 if usable {
                     theta[j] += vjk * ub[k] / s[k];
@@ -160,14 +160,14 @@ impl<T: Real, const N: usize> LeastSquares<T, N> {
                 }
             }
         }
-        for i in 0..3 {
-            for j in 0..3 {
+        for i in 0..4 {
+            for j in 0..4 {
                 if i >= p || j >= p {
                     inverse[(i, j)] = T::zero();
                 }
             }
         }
-        for j in 0..3 {
+        for j in 0..4 {
             theta[j] /= d[j];
             unit_variance[j] = inflation[j] / (d[j] * d[j]);
             if j >= p {

@@ -2,6 +2,7 @@
 //! identification fits.
 
 use crate::error::{Error, positive};
+use crate::motor::MotorParams;
 use crate::real::{Real, c, is_nan, samples};
 
 /// The voltage levels (in units of the amplitude A) and durations of the manoeuvre's
@@ -33,11 +34,13 @@ const SEGMENTS: [(f64, f64, Option<f64>); 9] = [
 /// duration = 7.5 S + T_r;  A: amplitude (V), S: step time (s), T_r: ramp time (s)
 /// ```
 ///
-/// Choose A so the motor reaches a good share of its working speed (about 75 % of the
-/// supply) and S at least three mechanical time constants J/(B + Kt Kv/R) so each step
-/// settles. The largest current is about 2A/(3R) at the reversal step. For the platform
-/// motors (J/(B + Kt Kv/R) ≈ 0.28 s): A = 9 V, S = 1 s, T_r = 3 s, 10.5 s in all, up to
-/// about 75 rad/s.
+/// [`for_motor`](Self::for_motor) chooses A, S and T_r from a motor's rated voltage, rated
+/// speed and current limit: A reaches a good share of the working speed (75 % of the rated
+/// voltage) within the current limit (the largest current is about 2A/(3R), at the reversal
+/// step), and S is at least 3.5 mechanical time constants J/(B + Kt Kv/R) so each step
+/// settles. [`platform`](Self::platform) is its instance for the platform motors
+/// (J/(B + Kt Kv/R) ≈ 0.28 s, 12 V): A = 9 V, S = 1 s, T_r = 3 s, 10.5 s in all; at 9 V
+/// motor 1 settles at (Kt A − R C)/(R B + Kt Kv) ≈ 53 rad/s.
 ///
 /// ```
 /// use terrain_observer::ident::Manoeuvre;
@@ -48,6 +51,11 @@ const SEGMENTS: [(f64, f64, Option<f64>); 9] = [
 /// assert_eq!(m.voltage_at(5.0), 0.0); // halfway down the ramp from +9 V to −9 V
 /// assert_eq!(m.voltage(8_000), -3.0);
 /// # assert!(m.validate().is_ok());
+/// // the speed motor 1 settles at on the top step
+/// let p = terrain_observer::MotorParams::<f64>::platform_motor_1();
+/// let top = (p.torque_constant * m.amplitude - p.resistance * p.coulomb_friction)
+///     / (p.resistance * p.viscous_friction + p.torque_constant * p.back_emf_constant);
+/// assert!((top - 53.4).abs() < 0.1, "{top}");
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -63,7 +71,71 @@ pub struct Manoeuvre<T> {
 }
 
 impl<T: Real> Manoeuvre<T> {
-    /// The platform motors' manoeuvre: A = 9 V, S = 1 s, T_r = 3 s, at 1 kHz.
+    /// The manoeuvre for a motor of datasheet `motor`, rated voltage `rated_voltage` (V),
+    /// rated speed `rated_speed` (rad/s, the speed it runs at at its rated voltage without
+    /// load) and current limit `current_limit` (A), sampled at `sample_time` (s):
+    ///
+    /// ```text
+    /// A   = min(¾·V_rated, ¾·V(ω_rated), 1.5·R·I_max)   V(ω) = (ω (R B + Kt Kv) + R C)/Kt
+    /// S   = max(1 s, 3.5 τm rounded up to 0.1 s)        τm = J/(B + Kt Kv/R)
+    /// T_r = 3 S
+    /// ```
+    ///
+    /// S is at least 1 s so that even a fast motor's log holds about 10 s of samples (the
+    /// standard errors come from blocks of it).
+    ///
+    /// ```
+    /// use terrain_observer::MotorParams;
+    /// use terrain_observer::ident::Manoeuvre;
+    /// // the platform's motor: its instance
+    /// let m = Manoeuvre::for_motor(&MotorParams::<f64>::platform_motor_1(), 12.0, 75.0, 2.0, 1e-3)?;
+    /// assert_eq!(m, Manoeuvre::platform());
+    /// // a 6 V motor of 2 Ω limited to 1 A: A = 1.5·2·1 = 3 V
+    /// let small = MotorParams { resistance: 2.0, ..MotorParams::<f64>::platform_motor_1() };
+    /// assert_eq!(Manoeuvre::for_motor(&small, 6.0, 200.0, 1.0, 1e-3)?.amplitude, 3.0);
+    /// # Ok::<(), terrain_observer::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`MotorParams::validate`]'s; [`Error::NonPositive`] naming `"rated_voltage"`,
+    /// `"rated_speed"`, `"current_limit"` or `"sample_time"`.
+    pub fn for_motor(
+        motor: &MotorParams<T>,
+        rated_voltage: T,
+        rated_speed: T,
+        current_limit: T,
+        sample_time: T,
+    ) -> Result<Self, Error> {
+        motor.validate()?;
+        positive(rated_voltage, "rated_voltage")?;
+        positive(rated_speed, "rated_speed")?;
+        positive(current_limit, "current_limit")?;
+        positive(sample_time, "sample_time")?;
+        let m = motor;
+        let three_quarters: T = c(0.75);
+        let at_speed = (rated_speed
+            * (m.resistance * m.viscous_friction + m.torque_constant * m.back_emf_constant)
+            + m.resistance * m.coulomb_friction)
+            / m.torque_constant;
+        let amplitude = (three_quarters * rated_voltage)
+            .min(three_quarters * at_speed)
+            .min(c::<T>(1.5) * m.resistance * current_limit);
+        let tau = m.inertia
+            / (m.viscous_friction + m.torque_constant * m.back_emf_constant / m.resistance);
+        let tenths = (c::<T>(35.0) * tau).ceil() / c(10.0);
+        let step_time = tenths.max(T::one());
+        let out = Self {
+            amplitude,
+            step_time,
+            ramp_time: c::<T>(3.0) * step_time,
+            sample_time,
+        };
+        out.validate()?;
+        Ok(out)
+    }
+
+    /// The platform motors' manoeuvre: A = 9 V, S = 1 s, T_r = 3 s, at 1 kHz (the
+    /// [`for_motor`](Self::for_motor) of platform motor 1: 12 V, 75 rad/s, 2 A).
     pub fn platform() -> Self {
         Self {
             amplitude: c(9.0),

@@ -82,6 +82,10 @@ use crate::real::{Real, c, finite_fast, samples};
 use hac::BlockScores;
 use lsq::LeastSquares;
 
+/// A change of the held voltage beyond this (V) between two periods is a step: the electrical
+/// row of the period on either side of it takes its acceleration from the side away from it.
+const STEP: f64 = 0.05;
+
 /// The fewest samples a fit takes after the warm-up.
 const MIN_SAMPLES: u32 = 100;
 
@@ -222,8 +226,9 @@ pub struct Sample<T> {
 ///     sample
 /// }).collect();
 /// let fit = identify(IdentParams::new(man.sample_time), log)?;
-/// // 10.5 s at 1 kHz less the first sample and the 0.5 s warm-up
-/// assert_eq!(fit.samples, 9_999);
+/// // 10.5 s at 1 kHz less the 0.5 s warm-up and the first and last samples (each period's
+/// // equation takes the mean speeds on either side of it)
+/// assert_eq!(fit.samples, 9_998);
 /// // a noiseless log: the standard errors are tiny, and L (τe = 5.6 ms) is resolved
 /// assert!(fit.std_error.inertia < 1e-3 * fit.motor.inertia);
 /// assert_eq!(fit.refused, None);
@@ -288,6 +293,9 @@ pub struct MotorIdentifier<T> {
     electrical_scores: BlockScores<T, 5>,
     mechanical_scores: BlockScores<T, 6>,
     previous: Option<Sample<T>>,
+    /// the sample before `previous`, and the voltage of the one before it
+    older: Option<Sample<T>>,
+    oldest_voltage: T,
     /// Δ[k−1]
     previous_step: T,
     warm_up: u32,
@@ -307,8 +315,8 @@ impl<T: Real> MotorIdentifier<T> {
     pub fn new(params: IdentParams<T>) -> Result<Self, Error> {
         params.validate()?;
         let f = LowPass::new(params.cutoff, params.sample_time, params.method)?;
-        // blocks of at least 2/(G·Ts) samples: twice the filter's memory
-        let block = samples(c::<T>(2.0) / params.cutoff, params.sample_time).max(1);
+        // blocks of at least 4/(G·Ts) samples: four times the filter's memory
+        let block = samples(c::<T>(4.0) / params.cutoff, params.sample_time).max(1);
         Ok(Self {
             params,
             sign: SmoothSign::new(params.friction_epsilon),
@@ -319,6 +327,8 @@ impl<T: Real> MotorIdentifier<T> {
             electrical_scores: BlockScores::new(block),
             mechanical_scores: BlockScores::new(block),
             previous: None,
+            older: None,
+            oldest_voltage: T::zero(),
             previous_step: T::zero(),
             warm_up: samples(params.warm_up, params.sample_time),
             seen: 0,
@@ -345,8 +355,9 @@ impl<T: Real> MotorIdentifier<T> {
         }
     }
 
-    /// The raw (unfiltered) rows of period k: electrical, mechanical.
-    fn rows(&self, prev: &Sample<T>, s: &Sample<T>, step: T) -> ([T; 5], [T; 6]) {
+    /// The raw (unfiltered) mechanical row between the centres of periods k−1 and k (the
+    /// samples `prev` = k−1 and `s` = k; `step` = Δ[k]).
+    fn mechanical_row(&self, prev: &Sample<T>, s: &Sample<T>, step: T) -> [T; 6] {
         let half: T = c(0.5);
         let dw = s.speed - prev.speed;
         let band = self.params.low_speed_band;
@@ -356,17 +367,36 @@ impl<T: Real> MotorIdentifier<T> {
             && s.speed != T::zero();
         let m = if moving { T::one() } else { T::zero() };
         let sign = half * (self.sign.at(s.speed) + self.sign.at(prev.speed));
-        (
-            [s.current, step, s.speed, dw, prev.voltage],
-            [
-                m * dw / self.params.sample_time,
-                m * half * (s.speed + prev.speed),
-                m * sign,
-                m * half * (s.current + prev.current),
-                m * half * (step + self.previous_step),
-                m * half * (s.load + prev.load),
-            ],
-        )
+        [
+            m * dw / self.params.sample_time,
+            m * half * (s.speed + prev.speed),
+            m * sign,
+            m * half * (s.current + prev.current),
+            m * half * (step + self.previous_step),
+            m * half * (s.load + prev.load),
+        ]
+    }
+
+    /// The raw electrical row of period k (samples `older` = k−1 and `prev` = k), taken when
+    /// sample `next` = k + 1 arrives: Ts ω̇ of period k is the centred difference of the mean
+    /// speeds, or the one-sided difference away from a voltage step (where the acceleration
+    /// jumps when the winding is fast).
+    fn electrical_row(&self, older: &Sample<T>, prev: &Sample<T>, next: &Sample<T>) -> [T; 5] {
+        let step: T = c(STEP);
+        let before = (older.voltage - self.oldest_voltage).abs() > step;
+        let after = (prev.voltage - older.voltage).abs() > step;
+        let dw = match (before, after) {
+            (true, false) => next.speed - prev.speed,
+            (false, true) => prev.speed - older.speed,
+            _ => c::<T>(0.5) * (next.speed - older.speed),
+        };
+        [
+            prev.current,
+            older.current - prev.current,
+            prev.speed,
+            dw,
+            older.voltage,
+        ]
     }
 
     /// Takes in the next sample of the log.
@@ -384,38 +414,51 @@ impl<T: Real> MotorIdentifier<T> {
             return Ok(());
         };
         let step = prev.current - sample.current;
-        let (re, rm) = self.rows(&prev, &sample, step);
-        let fe: [T; 5] = core::array::from_fn(|j| self.electrical_filters[j].peek(re[j]));
+        let rm = self.mechanical_row(&prev, &sample, step);
         let fm: [T; 6] = core::array::from_fn(|j| self.mechanical_filters[j].peek(rm[j]));
-        let sum = (re.iter().chain(rm.iter()))
-            .chain(fe.iter().chain(fm.iter()))
+        let re = self.older.map(|o| self.electrical_row(&o, &prev, &sample));
+        let fe: Option<[T; 5]> =
+            re.map(|r| core::array::from_fn(|j| self.electrical_filters[j].peek(r[j])));
+        let sum = (rm.iter().chain(fm.iter()))
+            .chain(re.iter().flatten().chain(fe.iter().flatten()))
             .fold(T::zero(), |a, &x| a + x.abs());
         if !finite_fast(sum) {
             return Err(Error::NonFinite { name: "sample" });
         }
         let fitted = self.seen >= self.warm_up;
         let (mut el, mut me) = (self.electrical, self.mechanical);
-        let mut scores = None;
+        let (mut es, mut ms) = (None, None);
         if fitted {
-            let es = self.electrical_scores.peek(&fe);
-            let ms = self.mechanical_scores.peek(&fm);
-            match (es, ms, el.push(&fe) && me.push(&fm)) {
-                (Some(es), Some(ms), true) => scores = Some((es, ms)),
-                _ => return Err(Error::NonFinite { name: "sample" }),
+            ms = self.mechanical_scores.peek(&fm);
+            let ok = me.push(&fm) && ms.is_some();
+            let ok = ok
+                && fe.is_none_or(|f| {
+                    es = self.electrical_scores.peek(&f);
+                    el.push(&f) && es.is_some()
+                });
+            if !ok {
+                return Err(Error::NonFinite { name: "sample" });
             }
         }
         self.electrical = el;
         self.mechanical = me;
-        for j in 0..5 {
-            self.electrical_filters[j].commit(re[j], fe[j]);
-        }
         for j in 0..6 {
             self.mechanical_filters[j].commit(rm[j], fm[j]);
         }
-        if let Some((es, ms)) = scores {
-            self.electrical_scores.commit(es);
-            self.mechanical_scores.commit(ms);
-            let (w, acc) = (fe[2], fe[3] / self.params.sample_time);
+        if let (Some(r), Some(f)) = (re, fe) {
+            for j in 0..5 {
+                self.electrical_filters[j].commit(r[j], f[j]);
+            }
+        }
+        if let Some(m) = ms {
+            self.mechanical_scores.commit(m);
+            if rm[1] != T::zero() {
+                self.moving = self.moving.saturating_add(1);
+            }
+        }
+        if let (Some(e), Some(f)) = (es, fe) {
+            self.electrical_scores.commit(e);
+            let (w, acc) = (f[2], f[3] / self.params.sample_time);
             let (lo, hi) = self.speed_range;
             self.speed_range = if el.rows() == 1 {
                 (w, w)
@@ -423,11 +466,12 @@ impl<T: Real> MotorIdentifier<T> {
                 (lo.min(w), hi.max(w))
             };
             self.peak_acceleration = self.peak_acceleration.max(acc.abs());
-            if rm[1] != T::zero() {
-                self.moving = self.moving.saturating_add(1);
-            }
         }
         self.seen = self.seen.saturating_add(1);
+        if let Some(o) = self.older {
+            self.oldest_voltage = o.voltage;
+        }
+        self.older = Some(prev);
         self.previous = Some(sample);
         self.previous_step = step;
         Ok(())

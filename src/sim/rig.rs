@@ -15,7 +15,7 @@ use super::scenario::Driver;
 use super::sensors::{SensorParams, Sensors};
 use crate::discretise::Discretisation;
 use crate::error::{Error, finite, positive};
-use crate::friction::SmoothSign;
+use crate::friction::{SmoothSign, Stribeck};
 use crate::ident::{Manoeuvre, Sample};
 use crate::motor::{Motor, MotorParams};
 
@@ -83,6 +83,8 @@ pub struct Rig {
     sign: SmoothSign<f64>,
     state: RobotState,
     sub_step: f64,
+    /// static friction and the Stribeck curve in place of `C sgn_ε(ω)`, with each motor's Kt
+    stiction: [Option<(Stribeck<f64>, f64)>; 2],
 }
 
 impl Rig {
@@ -105,7 +107,37 @@ impl Rig {
             sign: SmoothSign::new(robot.coulomb_epsilon),
             state: RobotState::default(),
             sub_step: h,
+            stiction: [None, None],
         })
+    }
+
+    /// The rig with each motor's friction (left, right) stuck at zero speed up to its static
+    /// level and on its Stribeck curve while it turns, in place of `C sgn_ε(ω)` (Karnopp's
+    /// stick-slip: a shaft whose speed crosses zero within a sub-step stops there; a stopped
+    /// one stays stopped while Kt i is within ±C_s, and breaks away against C_s beyond).
+    ///
+    /// ```
+    /// use terrain_observer::friction::Stribeck;
+    /// use terrain_observer::sim::{RobotParams, rig::Rig};
+    /// let p = RobotParams::platform();
+    /// let c = p.left_motor.coulomb_friction;
+    /// let f = Stribeck { coulomb: c, static_friction: 1.3 * c, stribeck_speed: 1.0 };
+    /// let mut rig = Rig::new(&p, 1e-4)?.with_stiction([f, f])?;
+    /// // 0.5 V drives Kt·V/R ≈ 7 mN·m, within the 25 mN·m that holds the shaft
+    /// for _ in 0..5000 { rig.step(0.5, 0.5)?; }
+    /// assert_eq!(rig.state().left.speed, 0.0);
+    /// # Ok::<(), terrain_observer::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    /// The error of [`Stribeck::validate`].
+    pub fn with_stiction(mut self, friction: [Stribeck<f64>; 2]) -> Result<Self, Error> {
+        for (w, f) in friction.iter().enumerate() {
+            f.validate()?;
+            let kt = self.motors[w].params().map_or(0.0, |p| p.torque_constant);
+            self.stiction[w] = Some((*f, kt));
+        }
+        Ok(self)
     }
 
     /// One sub-step with the motor voltages (V) held.
@@ -122,8 +154,17 @@ impl Rig {
             self.coulomb[1] * self.sign.at(s.right.speed),
         ];
         let mut motors = self.motors;
-        let l = motors[0].step(left_voltage, load[0])?;
-        let r = motors[1].step(right_voltage, load[1])?;
+        let (l, r) = if self.stiction == [None, None] {
+            (
+                motors[0].step(left_voltage, load[0])?,
+                motors[1].step(right_voltage, load[1])?,
+            )
+        } else {
+            (
+                stick_slip(&mut motors[0], self.stiction[0], left_voltage, load[0])?,
+                stick_slip(&mut motors[1], self.stiction[1], right_voltage, load[1])?,
+            )
+        };
         self.motors = motors;
         let h = self.sub_step;
         let st = &mut self.state;
@@ -144,6 +185,35 @@ impl Rig {
         self.motors.iter_mut().for_each(Motor::reset);
         self.state = RobotState::default();
     }
+}
+
+/// One sub-step of a motor with Karnopp's stick-slip friction (see [`Rig::with_stiction`]), or
+/// with the load `coulomb` when it has none.
+fn stick_slip(
+    motor: &mut Motor<f64>,
+    stiction: Option<(Stribeck<f64>, f64)>,
+    voltage: f64,
+    coulomb: f64,
+) -> Result<crate::motor::MotorState<f64>, Error> {
+    let Some((f, kt)) = stiction else {
+        return motor.step(voltage, coulomb);
+    };
+    let s = motor.state();
+    let (load, stuck) = if s.speed == 0.0 {
+        let driving = kt * s.current;
+        match f.holding(driving) {
+            Some(t) => (t, true),
+            None => (f.static_friction.copysign(driving), false),
+        }
+    } else {
+        (f.torque(s.speed), false)
+    };
+    let mut next = motor.step(voltage, load)?;
+    if stuck || (s.speed != 0.0 && next.speed.signum() != s.speed.signum()) {
+        next.speed = 0.0;
+        motor.set_state(next)?;
+    }
+    Ok(next)
 }
 
 /// Runs `manoeuvre` on both motors of `robot` with its wheels lifted and returns each motor's
@@ -174,6 +244,38 @@ pub fn record(
     driver: &Driver,
     sub_steps: u32,
 ) -> Result<[Vec<Sample<f64>>; 2], Error> {
+    record_with(robot, None, manoeuvre, sensors, driver, sub_steps)
+}
+
+/// [`record`] with each motor's stick-slip friction (left, right; see [`Rig::with_stiction`])
+/// when `stiction` is `Some`, `record` itself when it is `None`.
+///
+/// ```
+/// use terrain_observer::friction::Stribeck;
+/// use terrain_observer::ident::{IdentParams, Manoeuvre, identify};
+/// use terrain_observer::sim::{Driver, RobotParams, SensorParams, rig::record_with};
+/// let robot = RobotParams::platform();
+/// let c = robot.left_motor.coulomb_friction;
+/// let f = Stribeck { coulomb: c, static_friction: 1.4 * c, stribeck_speed: 1.0 };
+/// let man = Manoeuvre::platform();
+/// let [left, _] = record_with(&robot, Some([f, f]), &man, SensorParams::default(), &Driver::IDEAL, 10)?;
+/// let fit = identify(IdentParams::new(man.sample_time), left)?;
+/// // C is the kinetic level
+/// let err = fit.motor.coulomb_friction / c - 1.0;
+/// assert!(err.abs() < 0.1, "{err}");
+/// # Ok::<(), terrain_observer::Error>(())
+/// ```
+///
+/// # Errors
+/// Those of [`record`] and [`Rig::with_stiction`].
+pub fn record_with(
+    robot: &RobotParams,
+    stiction: Option<[Stribeck<f64>; 2]>,
+    manoeuvre: &Manoeuvre<f64>,
+    sensors: SensorParams,
+    driver: &Driver,
+    sub_steps: u32,
+) -> Result<[Vec<Sample<f64>>; 2], Error> {
     manoeuvre.validate()?;
     driver.validate()?;
     if sub_steps == 0 {
@@ -181,6 +283,9 @@ pub fn record(
     }
     let ts = manoeuvre.sample_time;
     let mut rig = Rig::new(robot, ts / f64::from(sub_steps))?;
+    if let Some(f) = stiction {
+        rig = rig.with_stiction(f)?;
+    }
     let mut sensors = Sensors::new(sensors)?;
     let n = manoeuvre.len() as usize;
     let mut log = [Vec::with_capacity(n), Vec::with_capacity(n)];
