@@ -219,7 +219,8 @@ impl<T: Real> Stribeck<T> {
     pub fn validate(&self) -> Result<(), Error> {
         non_negative(self.coulomb, "coulomb")?;
         crate::error::finite(self.static_friction, "static_friction")?;
-        if !(self.static_friction >= self.coulomb) {
+        let above = self.static_friction >= self.coulomb;
+        if !above {
             return Err(Error::OutOfRange {
                 name: "static_friction",
                 expected: "at least the kinetic level `coulomb`",

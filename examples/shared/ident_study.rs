@@ -135,13 +135,16 @@ fn draw(class: &Class, k: u64) -> Draw {
     }
 }
 
+/// A plant's motor and its fit.
+type Fitted = (MotorParams<f64>, Result<Identified<f64>, Error>);
+
 /// Both plant motors of `d` identified through their manoeuvre.
 fn fit_both(
     d: &Draw,
     with_stiction: bool,
     (cpr, noise, drivers): (u32, f64, bool),
     seed: u64,
-) -> [(MotorParams<f64>, Result<Identified<f64>, Error>); 2] {
+) -> [Fitted; 2] {
     let robot = RobotParams {
         left_motor: d.plant[0],
         right_motor: d.plant[1],
@@ -171,7 +174,7 @@ fn median(mut v: Vec<f64>) -> Option<f64> {
 }
 
 /// One row of the table: `fits` of one class, stiction setting and sensor quality.
-fn row(label: &str, fits: &[(MotorParams<f64>, Result<Identified<f64>, Error>)]) -> String {
+fn row(label: &str, fits: &[Fitted]) -> String {
     let ok: Vec<(&MotorParams<f64>, &Identified<f64>)> = fits
         .iter()
         .filter_map(|(t, f)| f.as_ref().ok().map(|f| (t, f)))

@@ -23,7 +23,8 @@ const PASSES: usize = 4;
 /// ```
 pub(crate) fn factors<T: Real>(rho: T) -> (T, T, T) {
     let half: T = c(0.5);
-    if !(rho > T::zero()) {
+    let positive = rho > T::zero();
+    if !positive {
         return (T::zero(), T::zero(), half);
     }
     let x = T::one() / rho;
@@ -71,7 +72,7 @@ fn not_told_apart(parameter: &'static str) -> Error {
 fn unconfident(parameter: &'static str) -> Error {
     Error::NotExcited {
         parameter,
-        lacks: "enough excitation for a standard error within `max_relative_error`",
+        lacks: "the excitation (or a log the model fits) for a standard error within `max_relative_error`",
     }
 }
 
@@ -83,6 +84,11 @@ fn check_inflation<T: Real>(inflation: &Vector4<T>, names: &[&'static str]) -> R
         }
     }
     Ok(())
+}
+
+/// Whether a standard error `se` is within `limit` of the value `x` (false for NaN).
+fn within<T: Real>(se: T, limit: T, x: T) -> bool {
+    se <= limit * x.abs()
 }
 
 fn diagonal_se<T: Real>(cov: &Matrix4<T>) -> Vector4<T> {
@@ -306,10 +312,10 @@ impl<T: Real> MotorIdentifier<T> {
 
     fn confident_electrical(&self, e: Electrical<T>) -> Result<Electrical<T>, Error> {
         let limit = self.params.max_relative_error;
-        if !(e.se[0] <= limit * e.resistance.abs()) {
+        if !within(e.se[0], limit, e.resistance) {
             return Err(unconfident("resistance"));
         }
-        if !(e.se[1] <= limit * e.back_emf.abs()) {
+        if !within(e.se[1], limit, e.back_emf) {
             return Err(unconfident("back_emf_constant"));
         }
         Ok(e)
@@ -365,7 +371,7 @@ impl<T: Real> MotorIdentifier<T> {
         theta[0] += share * gamma;
         let limit = self.params.max_relative_error;
         for (j, name) in names.iter().enumerate() {
-            if !(se[j] <= limit * theta[j].abs()) {
+            if !within(se[j], limit, theta[j]) {
                 return Err(unconfident(name));
             }
         }

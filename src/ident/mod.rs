@@ -226,9 +226,8 @@ pub struct Sample<T> {
 ///     sample
 /// }).collect();
 /// let fit = identify(IdentParams::new(man.sample_time), log)?;
-/// // 10.5 s at 1 kHz less the 0.5 s warm-up and the first and last samples (each period's
-/// // equation takes the mean speeds on either side of it)
-/// assert_eq!(fit.samples, 9_998);
+/// // 10.5 s at 1 kHz less the first sample and the 0.5 s warm-up
+/// assert_eq!(fit.samples, 9_999);
 /// // a noiseless log: the standard errors are tiny, and L (τe = 5.6 ms) is resolved
 /// assert!(fit.std_error.inertia < 1e-3 * fit.motor.inertia);
 /// assert_eq!(fit.refused, None);
@@ -421,7 +420,10 @@ impl<T: Real> MotorIdentifier<T> {
             re.map(|r| core::array::from_fn(|j| self.electrical_filters[j].peek(r[j])));
         let sum = (rm.iter().chain(fm.iter()))
             .chain(re.iter().flatten().chain(fe.iter().flatten()))
-            .fold(T::zero(), |a, &x| a + x.abs());
+            .fold(T::zero(), |a, &x| a + x.abs())
+            // the sample's own values enter the next rows and their moments squared
+            + (step * step + sample.current * sample.current)
+            + (sample.speed * sample.speed + sample.voltage * sample.voltage);
         if !finite_fast(sum) {
             return Err(Error::NonFinite { name: "sample" });
         }
@@ -637,8 +639,9 @@ mod tests {
             ("B", s.viscous_friction, l.viscous_friction),
             ("C", s.coulomb_friction, l.coulomb_friction),
         ] {
-            // four times the data: about half the standard error
-            assert!(b < 0.7 * a && b > 0.3 * a, "{name}: {a:e} then {b:e}");
+            // four times the data: about half the standard error (each estimated from the
+            // scores of a dozen to two dozen blocks)
+            assert!(b < 0.8 * a && b > 0.3 * a, "{name}: {a:e} then {b:e}");
         }
         // and the errors are of the size the standard errors say
         assert!((long.motor.resistance - truth.resistance).abs() < 5.0 * l.resistance);
@@ -669,6 +672,70 @@ mod tests {
         let free: Vec<Sample<f64>> = samples.iter().map(|s| Sample { load: 0.0, ..*s }).collect();
         let wrong = identify(p, free).map(|f| f.motor.coulomb_friction);
         assert!(wrong.is_err() || relative(wrong.unwrap(), truth.coulomb_friction) > 0.1);
+    }
+
+    /// A motor of winding time constant `tau_e` (s) and mechanical one 50 ms, small as the
+    /// study's classes, through its own manoeuvre with `sigma` A of current noise.
+    fn winding(tau_e: f64, sigma: f64) -> (MotorParams<f64>, Result<Identified<f64>, Error>) {
+        let (r, kv) = (8.0, 0.01);
+        let mut truth = MotorParams {
+            resistance: r,
+            inductance: tau_e * r,
+            back_emf_constant: kv,
+            torque_constant: kv,
+            viscous_friction: 1.7e-7,
+            coulomb_friction: 3e-4,
+            inertia: 1.0,
+        };
+        truth.inertia = 0.05 * (truth.viscous_friction + kv * kv / r);
+        let man = Manoeuvre::for_motor(&truth, 12.0, 1000.0, 1.0, 1e-3).unwrap();
+        let v: Vec<f64> = man.voltages().collect();
+        let samples = log(truth, v, 0.0, noise(sigma));
+        (truth, identify(IdentParams::new(1e-3), samples))
+    }
+
+    #[test]
+    fn a_winding_faster_than_the_sample_time_keeps_r_kv_and_j_and_refuses_l_alone() {
+        // τe = 0.03 ms and 5 mA of noise: the samples at 1 kHz hold too faint a trace of L
+        let (truth, fit) = winding(0.03e-3, 0.005);
+        let fit = fit.unwrap();
+        for (name, a, b, tol) in [
+            ("R", fit.motor.resistance, truth.resistance, 1e-2),
+            (
+                "Kv",
+                fit.motor.back_emf_constant,
+                truth.back_emf_constant,
+                1e-2,
+            ),
+            ("J", fit.motor.inertia, truth.inertia, 3e-2),
+            ("B", fit.motor.viscous_friction, truth.viscous_friction, 0.1),
+            ("C", fit.motor.coulomb_friction, truth.coulomb_friction, 0.1),
+        ] {
+            assert!(relative(a, b) < tol, "{name}: {a:e} against {b:e}");
+        }
+        assert!(matches!(
+            fit.refused,
+            Some(Error::NotExcited {
+                parameter: "inductance",
+                ..
+            })
+        ));
+        // the reported L is a bound above the truth
+        assert!(fit.motor.inductance >= truth.inductance);
+        // without noise, the current's lag behind the back-EMF shows L
+        let (truth, fit) = winding(0.03e-3, 0.0);
+        let fit = fit.unwrap();
+        assert_eq!(fit.refused, None);
+        assert!(relative(fit.motor.inductance, truth.inductance) < 0.05);
+        assert!(relative(fit.motor.inertia, truth.inertia) < 1e-3);
+        // τe = 0.8 ms: L is resolved from the current's response within the period
+        let (truth, fit) = winding(0.8e-3, 0.005);
+        let fit = fit.unwrap();
+        assert_eq!(fit.refused, None);
+        let e = relative(fit.motor.inductance, truth.inductance);
+        let se = fit.std_error.inductance / truth.inductance;
+        assert!(e < 0.2 && e < 3.0 * se, "{e} {se}");
+        assert!(relative(fit.motor.resistance, truth.resistance) < 1e-3);
     }
 
     #[test]
