@@ -12,6 +12,12 @@ use crate::real::{Real, c, is_nan};
 /// A regressor whose variance inflation is above this is not told apart from the others.
 const MAX_INFLATION: f64 = 1e6;
 
+/// The smallest ρ = a/(1 − a) the fit takes L from: a = e^(−2), τe = Ts/2. Below it a step's
+/// response has died within the period to less than a seventh, and the sampled model's
+/// approximations, not the noise, set the error of ρ: on the study's dev seeds, windings of
+/// τe = 0.03 ms showed ρ up to 0.1 with a standard error a tenth of that.
+const MIN_RHO: f64 = 0.157;
+
 /// The passes of the electrical fit over its sampled-model factors.
 const PASSES: usize = 4;
 
@@ -194,7 +200,11 @@ impl<T: Real> MotorIdentifier<T> {
             .ok_or(not_told_apart("resistance"))?;
         let cov = self
             .electrical_scores
-            .covariance(w, p, &s.theta, &s.inverse)
+            .jackknife(w, p)
+            .or_else(|| {
+                self.electrical_scores
+                    .covariance(w, p, &s.theta, &s.inverse)
+            })
             .ok_or(not_told_apart("resistance"))?;
         Ok((s, cov))
     }
@@ -218,7 +228,7 @@ impl<T: Real> MotorIdentifier<T> {
         let (g0, g1) = (s.theta[1] / (r * r), -one / r);
         let rho_var = g0 * g0 * cov[(0, 0)] + two * g0 * g1 * cov[(0, 1)] + g1 * g1 * cov[(1, 1)];
         let (mut rho, rho_se) = (-s.theta[1] / r, rho_var.max(z).sqrt());
-        let resolved = self.params.inductance.is_none() && rho > two * rho_se;
+        let resolved = self.params.inductance.is_none() && rho > two * rho_se && rho > c(MIN_RHO);
         let mut out = Electrical {
             resistance: r,
             back_emf: s.theta[2],
@@ -306,6 +316,9 @@ impl<T: Real> MotorIdentifier<T> {
         out.se = [se[0], se[kv]];
         out.rho = rho;
         out.gamma = factors(rho).2;
+        // γ's standard error through ρ's (the secant over ±σ_ρ)
+        let (lo, hi) = (factors(rho - rho_se).2, factors(rho + rho_se).2);
+        out.gamma_se = (hi - lo).abs() / two;
         out.residual = s.residual;
         self.confident_electrical(out)
     }
@@ -356,7 +369,11 @@ impl<T: Real> MotorIdentifier<T> {
         check_inflation(&m.inflation, &names)?;
         let cov = self
             .mechanical_scores
-            .covariance(&wm, 3, &m.theta, &m.inverse)
+            .jackknife(&wm, 3)
+            .or_else(|| {
+                self.mechanical_scores
+                    .covariance(&wm, 3, &m.theta, &m.inverse)
+            })
             .ok_or(not_told_apart("inertia"))?;
         let kv_var = e.se[1] * e.se[1];
         let g_var = e.gamma_se * e.gamma_se;
@@ -382,37 +399,29 @@ impl<T: Real> MotorIdentifier<T> {
         })
     }
 
-    /// L, its standard error and the refusal. Where ρ is resolved, L = R Ts / ln(1 + 1/ρ);
-    /// else (a winding faster than Ts/5 or so) the current's lag behind the back-EMF,
-    /// τe/Ts = ½ − γ. Either is refused if its standard error is above
-    /// `max_inductance_error` of it (or it is not above twice its standard error); L is then
-    /// the largest value the log allows (ρ + 2σ_ρ, or ½ − γ + 2σ_γ if smaller).
+    /// L, its standard error and the refusal. Where ρ is resolved (above twice its standard
+    /// error and `MIN_RHO`), L = R Ts / ln(1 + 1/ρ), refused if its standard error is above
+    /// `max_inductance_error` of it. A faster winding is refused (the current's lag behind
+    /// the back-EMF, τe/Ts = ½ − γ, is fitted, but its error is set by the sampled model's
+    /// approximations): L is then the largest value the log allows, at ρ + 2σ_ρ.
     fn inductance(&self, e: &Electrical<T>) -> (T, T, Option<Error>) {
         if let Some(l) = self.params.inductance {
             return (l, T::zero(), None);
         }
         let rts = e.resistance * self.params.sample_time;
-        let (two, half): (T, T) = (c(2.0), c(0.5));
+        let two: T = c(2.0);
         let max = self.params.max_inductance_error;
         let of = |rho: T| rts * factors(rho).0;
-        let (l, l_se) = if e.resolved {
+        if e.resolved {
             // dL/dρ = R Ts / (ln(1 + 1/ρ))² / (ρ (1 + ρ))
             let tau = factors(e.rho).0;
             let slope = rts * tau * tau / (e.rho * (T::one() + e.rho));
-            (of(e.rho), (slope * e.rho_se).abs())
-        } else {
-            (rts * (half - e.gamma), rts * e.gamma_se)
-        };
-        if l > two * l_se && l_se <= max * l {
-            return (l, l_se, None);
+            let (l, l_se) = (of(e.rho), (slope * e.rho_se).abs());
+            if l > two * l_se && l_se <= max * l {
+                return (l, l_se, None);
+            }
         }
-        let by_rho = of(e.rho.max(T::zero()) + two * e.rho_se);
-        let by_gamma = rts * (half - e.gamma + two * e.gamma_se);
-        let bound = if by_gamma > T::zero() && !e.resolved {
-            by_rho.min(by_gamma)
-        } else {
-            by_rho
-        };
+        let bound = of(e.rho.max(T::zero()) + two * e.rho_se);
         let bound = if bound > T::zero() { bound } else { rts };
         (
             bound,

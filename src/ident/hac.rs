@@ -1,6 +1,12 @@
-//! Standard errors that hold for correlated residuals: a heteroscedasticity- and
-//! autocorrelation-consistent (HAC) covariance from the scores of consecutive blocks of the
-//! log, kept as the moment matrix of each block so a log of any length needs a fixed memory.
+//! Standard errors that hold for correlated residuals, from consecutive blocks of the log,
+//! each kept as its moment matrix so a log of any length needs a fixed memory: the
+//! delete-one-block jackknife, and a heteroscedasticity- and autocorrelation-consistent (HAC)
+//! sandwich from the blocks' scores where the jackknife cannot be formed.
+//!
+//! ```text
+//! jackknife: θ_(−b) = the fit of the moments without block b,  θ̄ = mean of θ_(−b)
+//!            Cov θ = (B − 1)/B · Σ_b (θ_(−b) − θ̄)(θ_(−b) − θ̄)ᵀ
+//! ```
 //!
 //! ```text
 //! rows z_k (N columns: the filtered regressors and right-hand sides of one equation)
@@ -153,6 +159,88 @@ impl<T: Real, const N: usize> BlockScores<T, N> {
         meat *= nb / (nb - T::one());
         Some(inverse * meat * inverse)
     }
+
+    /// The delete-one-block jackknife covariance of the same fit: θ_(−b) solved from the
+    /// moments without block b, Cov θ = (B − 1)/B · Σ_b (θ_(−b) − θ̄)(θ_(−b) − θ̄)ᵀ. It weighs
+    /// a block by how much the fit leans on it, which the sandwich does not when a few
+    /// blocks (the steps of a manoeuvre) carry a parameter. `None` with fewer than three
+    /// blocks or a singular fit.
+    pub(crate) fn jackknife<const M: usize>(
+        &self,
+        w: &[[T; M]; N],
+        p: usize,
+    ) -> Option<Matrix4<T>> {
+        let blocks = self.count();
+        if blocks < 3 || p == 0 || p > 4 || p >= M {
+            return None;
+        }
+        // the combined moments Wᵀ M W of a block, as (A, g): regressors, cross with the rhs
+        let combined = |m: &[[T; N]; N]| {
+            let mut a = Matrix4::zeros();
+            let mut g = Vector4::zeros();
+            for r in 0..p {
+                for q in 0..=p {
+                    let mut x = T::zero();
+                    for i in 0..N {
+                        for k in 0..N {
+                            x += w[i][r] * m[i][k] * w[k][q];
+                        }
+                    }
+                    if q < p {
+                        a[(r, q)] = x;
+                    } else {
+                        g[r] = x;
+                    }
+                }
+            }
+            (a, g)
+        };
+        let parts: [(Matrix4<T>, Vector4<T>); MAX_BLOCKS + 1] = core::array::from_fn(|b| {
+            if b < blocks {
+                combined(self.block(b))
+            } else {
+                (Matrix4::zeros(), Vector4::zeros())
+            }
+        });
+        let (mut at, mut gt) = (Matrix4::zeros(), Vector4::zeros());
+        for (a, g) in parts.iter().take(blocks) {
+            at += a;
+            gt += g;
+        }
+        // the fit without block b, with the columns scaled to unit diagonal
+        let solve = |a: Matrix4<T>, g: Vector4<T>| {
+            let mut d = Vector4::from_element(T::one());
+            for j in 0..p {
+                d[j] = a[(j, j)].sqrt();
+                let usable = d[j] > T::zero();
+                if !usable {
+                    return None;
+                }
+            }
+            let mut s = Matrix4::identity();
+            for r in 0..p {
+                for q in 0..p {
+                    s[(r, q)] = a[(r, q)] / (d[r] * d[q]);
+                }
+            }
+            let y = s.try_inverse()? * g.component_div(&d);
+            Some(y.component_div(&d))
+        };
+        let mut thetas = [Vector4::zeros(); MAX_BLOCKS + 1];
+        let mut mean = Vector4::zeros();
+        for b in 0..blocks {
+            thetas[b] = solve(at - parts[b].0, gt - parts[b].1)?;
+            mean += thetas[b];
+        }
+        let nb: T = c(blocks as f64);
+        mean /= nb;
+        let mut cov = Matrix4::zeros();
+        for t in thetas.iter().take(blocks) {
+            let e = t - mean;
+            cov += e * e.transpose();
+        }
+        Some(cov * ((nb - T::one()) / nb))
+    }
 }
 
 #[cfg(test)]
@@ -171,6 +259,26 @@ mod tests {
         let total: f64 = (0..s.count()).map(|b| s.block(b)[0][0]).sum();
         assert_eq!(total, 101.0);
         assert_eq!(s.peek(&[f64::NAN, 0.0]), None);
+    }
+
+    #[test]
+    fn the_jackknife_of_a_mean_of_independent_noise_is_its_variance_over_n() {
+        // y = 2 + e, e uniform in ±√3 (variance 1) from an LCG
+        let mut s = BlockScores::<f64, 2>::new(100);
+        let n = 3200;
+        let mut x: u64 = 12345;
+        for _ in 0..n {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let e = ((x >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0 * 3.0_f64.sqrt();
+            let m = s.peek(&[1.0, 2.0 + e]).unwrap();
+            s.commit(m);
+        }
+        let w = [[1.0, 0.0], [0.0, 1.0]];
+        let v = s.jackknife(&w, 1).unwrap()[(0, 0)] * n as f64;
+        // 32 blocks: the estimate scatters by about ±25 % (χ² of 31 degrees of freedom)
+        assert!(v > 0.5 && v < 1.7, "{v}");
     }
 
     #[test]

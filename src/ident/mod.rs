@@ -20,16 +20,19 @@
 //!
 //! When τe ≫ Ts, w → ½ and γ → Ts/(12 τe): the mean current is the trapezoid of the samples.
 //! When τe ≪ Ts, a → 0: w → 0, γ → ½ (the current follows the back-EMF, and i[k] is the
-//! current of the speed at sample k, half a period past the period's mean). γ and w depend on
-//! ρ, which the fit estimates: the electrical fit is solved again with the new γ until it
-//! settles (four passes), and J takes back the share Kt·Kv·γ·Ts/R that the mean current's
-//! back-EMF term moves into the acceleration's column.
+//! current of the speed at sample k, half a period past the period's mean). The fit first
+//! takes all four terms [R, −Rρ, Kv, Kv γ]. Where ρ is resolved (see below), γ and w follow
+//! from it: the electrical fit is solved again with γ(ρ) (four passes). Elsewhere ρ = 0 and
+//! γ stays a fitted term. w = ½ − γ in either case; J takes back the share Kt·Kv·γ·Ts/R that
+//! the mean current's back-EMF term moves into the acceleration's column, and the standard
+//! errors of J, B and C carry γ's.
 //!
 //! **What each regime identifies.** R and Kv hold at any τe/Ts (the steady part of the
-//! current). L is Rρ's share: it is identified while a = e^(−Ts/τe) stands out from its
-//! standard error, about τe ≳ Ts/5 with the platform's manoeuvre at 1 kHz; for a faster winding
-//! (a coreless motor, τe ≈ 0.03 ms) the log holds no trace of L at this sample time, and the
-//! fit refuses L alone ([`Identified::refused`]) and keeps the rest. J, B and C come from the
+//! current). L is Rρ's share: it is identified where τe ≥ Ts/2 (ρ ≥ 0.157) and ρ stands
+//! out from twice its standard error; for a faster winding (a coreless motor, τe ≈ 0.03 ms,
+//! a ≈ e^(−33)) the samples hold no usable trace of L, and the fit refuses L alone
+//! ([`Identified::refused`]) and keeps the rest. There R, Kv and J rest on the current's lag
+//! behind the back-EMF, γ = ½ − τe/Ts, fitted as its own term Kv·γ. J, B and C come from the
 //! mechanical equation and hold at any τe/Ts; they need the accelerations, a range of speeds
 //! and a reversal.
 //!
@@ -50,13 +53,13 @@
 //!   the rolling torque of a known uniform ground.
 //! - The filters start from zero: the first [`IdentParams::warm_up`] seconds only feed them
 //!   (a log that starts at rest needs little; one that starts in motion about 5/G).
-//! - Standard errors are heteroscedasticity- and autocorrelation-consistent: the sandwich
-//!   (AᵀA)⁻¹ Ŝ (AᵀA)⁻¹ with Ŝ from the scores Σ a_k e_k of 16 to 32 consecutive blocks of the
-//!   log, at least 2/(G·Ts) samples each, with a Bartlett weight of ½ between neighbours. The
-//!   filtered residuals are correlated over 1/G by the filter and over longer spans by
-//!   quantisation and whatever the model leaves out; the block sums carry both, so the standard
-//!   error stands for the error a fit makes, not for white noise. Those of J, B and C add the
-//!   share of Kt's: Var θ_j += (θ_j at Kt = 1)²·Var Kv. The refusals by
+//! - Standard errors come from 16 to 32 consecutive blocks of the log, at least 4/(G·Ts)
+//!   samples each: the delete-one-block jackknife of the fit (the sandwich (AᵀA)⁻¹ Ŝ (AᵀA)⁻¹
+//!   of the blocks' scores where it cannot be formed). The filtered residuals are correlated
+//!   over 1/G by the filter and over longer spans by quantisation and whatever the model
+//!   leaves out; a block carries both, and the jackknife weighs each block by how much the
+//!   fit leans on it (the few steps that carry J). Those of J, B and C add the shares of Kt's
+//!   and γ's: Var θ_j += (θ_j at Kt = 1)²·Var Kv + (∂θ_j/∂γ)²·Var γ. The refusals by
 //!   [`IdentParams::max_relative_error`] and [`IdentParams::max_inductance_error`] compare
 //!   these standard errors with the value.
 //!
@@ -722,12 +725,12 @@ mod tests {
         ));
         // the reported L is a bound above the truth
         assert!(fit.motor.inductance >= truth.inductance);
-        // without noise, the current's lag behind the back-EMF shows L
+        // without noise too, and R and J then hold to a few parts in ten thousand
         let (truth, fit) = winding(0.03e-3, 0.0);
         let fit = fit.unwrap();
-        assert_eq!(fit.refused, None);
-        assert!(relative(fit.motor.inductance, truth.inductance) < 0.05);
-        assert!(relative(fit.motor.inertia, truth.inertia) < 1e-3);
+        assert!(fit.refused.is_some());
+        assert!(relative(fit.motor.resistance, truth.resistance) < 3e-4);
+        assert!(relative(fit.motor.inertia, truth.inertia) < 3e-4);
         // τe = 0.8 ms: L is resolved from the current's response within the period
         let (truth, fit) = winding(0.8e-3, 0.005);
         let fit = fit.unwrap();
