@@ -135,8 +135,36 @@ fn draw(class: &Class, k: u64) -> Draw {
     }
 }
 
-/// A plant's motor and its fit.
-type Fitted = (MotorParams<f64>, Result<Identified<f64>, Error>);
+/// A plant's motor, its fit, and for a refused fit whether the refused parameter's
+/// unrefused estimate (the fit with no standard-error limit) was within its target.
+type Fitted = (
+    MotorParams<f64>,
+    Result<Identified<f64>, Error>,
+    Option<bool>,
+);
+
+/// Whether the fit of `log` without standard-error limits puts `parameter` within its target.
+fn unrefused_within(
+    params: IdentParams<f64>,
+    log: &[terrain_observer::ident::Sample<f64>],
+    truth: &MotorParams<f64>,
+    parameter: &str,
+) -> Option<bool> {
+    let relaxed = IdentParams {
+        max_relative_error: f64::INFINITY,
+        ..params
+    };
+    let fit = identify(relaxed, log.iter().copied()).ok()?;
+    let (_, f, target) = FIELDS.iter().find(|(n, _, _)| match parameter {
+        "resistance" => *n == "R",
+        "back_emf_constant" => *n == "Kv",
+        "inertia" => *n == "J",
+        "viscous_friction" => *n == "B",
+        "coulomb_friction" => *n == "C",
+        _ => false,
+    })?;
+    Some((f(&fit.motor) / f(truth) - 1.0).abs() <= *target)
+}
 
 /// Both plant motors of `d` identified through their manoeuvre.
 fn fit_both(
@@ -160,11 +188,17 @@ fn fit_both(
     let stiction = with_stiction.then_some(d.stiction);
     let params = IdentParams::new(d.manoeuvre.sample_time);
     match record_with(&robot, stiction, &d.manoeuvre, sensors, &driver, 10) {
-        Ok([l, r]) => [
-            (d.plant[0], identify(params, l)),
-            (d.plant[1], identify(params, r)),
-        ],
-        Err(e) => [(d.plant[0], Err(e)), (d.plant[1], Err(e))],
+        Ok(logs) => core::array::from_fn(|w| {
+            let fit = identify(params, logs[w].iter().copied());
+            let within = match fit {
+                Err(Error::NotExcited { parameter, .. }) => {
+                    unrefused_within(params, &logs[w], &d.plant[w], parameter)
+                }
+                _ => None,
+            };
+            (d.plant[w], fit, within)
+        }),
+        Err(e) => [(d.plant[0], Err(e), None), (d.plant[1], Err(e), None)],
     }
 }
 
@@ -177,7 +211,7 @@ fn median(mut v: Vec<f64>) -> Option<f64> {
 fn row(label: &str, fits: &[Fitted]) -> String {
     let ok: Vec<(&MotorParams<f64>, &Identified<f64>)> = fits
         .iter()
-        .filter_map(|(t, f)| f.as_ref().ok().map(|f| (t, f)))
+        .filter_map(|(t, f, _)| f.as_ref().ok().map(|f| (t, f)))
         .collect();
     let l_refused = ok.iter().filter(|(_, f)| f.refused.is_some()).count();
     let mut out = format!("| {label} | {}/{} | {l_refused} |", ok.len(), fits.len());
@@ -218,7 +252,7 @@ pub fn run(first: u64, robots: u64) {
     );
     println!("| class, stiction, counts/rev, noise | fits | L refused | R | L | Kv | J | B | C |");
     println!("|---|---|---|---|---|---|---|---|---|");
-    let mut refusals: Vec<String> = Vec::new();
+    let mut refusals: Vec<(String, String, usize, usize)> = Vec::new();
     for class in classes() {
         let draws: Vec<Draw> = (first..first + robots).map(|k| draw(&class, k)).collect();
         let top = draws
@@ -227,7 +261,7 @@ pub fn run(first: u64, robots: u64) {
             .fold(0.0_f64, f64::max);
         for with_stiction in [false, true] {
             for sensors in SENSORS {
-                let fits: Vec<_> = draws
+                let fits: Vec<Fitted> = draws
                     .par_iter()
                     .enumerate()
                     .flat_map_iter(|(j, d)| fit_both(d, with_stiction, sensors, first + j as u64))
@@ -241,9 +275,18 @@ pub fn run(first: u64, robots: u64) {
                     if drivers { ", drivers off" } else { "" }
                 );
                 println!("{}", row(&label, &fits));
-                for (_, f) in &fits {
+                // refusals grouped by what they name: (count, of which the unrefused
+                // estimate was within its target)
+                for (_, f, within) in &fits {
                     if let Err(e) = f {
-                        refusals.push(format!("{label}: {e}"));
+                        let e = e.to_string();
+                        let i = refusals.iter().position(|r| r.0 == label && r.1 == e);
+                        let i = i.unwrap_or_else(|| {
+                            refusals.push((label.clone(), e, 0, 0));
+                            refusals.len() - 1
+                        });
+                        refusals[i].2 += 1;
+                        refusals[i].3 += usize::from(*within == Some(true));
                     }
                 }
             }
@@ -253,8 +296,11 @@ pub fn run(first: u64, robots: u64) {
             class.name
         );
     }
-    println!("\nrefused fits: {}", refusals.len());
-    for r in refusals.iter().take(20) {
-        println!("  {r}");
+    let total: usize = refusals.iter().map(|r| r.2).sum();
+    println!(
+        "\nrefused fits: {total} (count, of which the refused parameter's unrefused estimate was within its target)"
+    );
+    for (label, e, n, within) in &refusals {
+        println!("  {label}: {n} ({within}): {e}");
     }
 }
