@@ -241,32 +241,7 @@ impl<T: Real> MotorIdentifier<T> {
             residual: s.residual,
         };
         if self.params.inductance.is_none() && !resolved {
-            // ρ = 0: [R, Kv, Kv γ]
-            let w = [
-                [one, z, z, z, z],
-                [z, z, z, z, z],
-                [z, one, z, z, z],
-                [z, z, one, z, z],
-                [z, z, z, one, z],
-            ];
-            let (s, cov) = self.electrical_solve(&w, 3)?;
-            check_inflation(
-                &s.inflation,
-                &["resistance", "back_emf_constant", "inductance"][..],
-            )?;
-            let se = diagonal_se(&cov);
-            let (kv, kg) = (s.theta[1], s.theta[2]);
-            // γ = (Kv γ)/Kv: gradient [−Kvγ/Kv², 1/Kv]
-            let (h0, h1) = (-kg / (kv * kv), one / kv);
-            let g_var = h0 * h0 * cov[(1, 1)] + two * h0 * h1 * cov[(1, 2)] + h1 * h1 * cov[(2, 2)];
-            out.resistance = s.theta[0];
-            out.back_emf = kv;
-            out.se = [se[0], se[1]];
-            out.rho = z;
-            out.gamma = kg / kv;
-            out.gamma_se = g_var.max(z).sqrt();
-            out.residual = s.residual;
-            return self.confident_electrical(out);
+            return self.fit_fast_winding(out);
         }
         let p = if self.params.inductance.is_none() {
             3
@@ -319,6 +294,37 @@ impl<T: Real> MotorIdentifier<T> {
         // γ's standard error through ρ's (the secant over ±σ_ρ)
         let (lo, hi) = (factors(rho - rho_se).2, factors(rho + rho_se).2);
         out.gamma_se = (hi - lo).abs() / two;
+        out.residual = s.residual;
+        self.confident_electrical(out)
+    }
+
+    /// The electrical fit of a winding faster than the sample time: ρ = 0, θ = [R, Kv, Kv γ].
+    fn fit_fast_winding(&self, mut out: Electrical<T>) -> Result<Electrical<T>, Error> {
+        let (one, z) = (T::one(), T::zero());
+        let two: T = c(2.0);
+        let w = [
+            [one, z, z, z, z],
+            [z, z, z, z, z],
+            [z, one, z, z, z],
+            [z, z, one, z, z],
+            [z, z, z, one, z],
+        ];
+        let (s, cov) = self.electrical_solve(&w, 3)?;
+        check_inflation(
+            &s.inflation,
+            &["resistance", "back_emf_constant", "inductance"][..],
+        )?;
+        let se = diagonal_se(&cov);
+        let (kv, kg) = (s.theta[1], s.theta[2]);
+        // γ = (Kv γ)/Kv: gradient [−Kvγ/Kv², 1/Kv]
+        let (h0, h1) = (-kg / (kv * kv), one / kv);
+        let g_var = h0 * h0 * cov[(1, 1)] + two * h0 * h1 * cov[(1, 2)] + h1 * h1 * cov[(2, 2)];
+        out.resistance = s.theta[0];
+        out.back_emf = kv;
+        out.se = [se[0], se[1]];
+        out.rho = z;
+        out.gamma = kg / kv;
+        out.gamma_se = g_var.max(z).sqrt();
         out.residual = s.residual;
         self.confident_electrical(out)
     }

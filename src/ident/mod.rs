@@ -4,7 +4,7 @@
 //! parameter, and a named error when the log does not excite what a parameter needs.
 //!
 //! **The sampled model.** The log holds, per period k (from sample k−1 to sample k), the
-//! voltage V̄ held over it (zero-order hold), the currents i[k−1] and i[k] at its ends and the
+//! voltage V̄ held over it (zero-order hold), the currents i\[k−1\] and i\[k\] at its ends and the
 //! encoder's mean speed ω̄ over it. Integrating L di/dt = V − R i − Kv ω over the period, with
 //! the current's exact response to the held voltage and a back-EMF that changes linearly over
 //! the period, gives an equation that holds for any ratio of τe = L/R to Ts:
@@ -19,7 +19,7 @@
 //! ```
 //!
 //! When τe ≫ Ts, w → ½ and γ → Ts/(12 τe): the mean current is the trapezoid of the samples.
-//! When τe ≪ Ts, a → 0: w → 0, γ → ½ (the current follows the back-EMF, and i[k] is the
+//! When τe ≪ Ts, a → 0: w → 0, γ → ½ (the current follows the back-EMF, and i\[k\] is the
 //! current of the speed at sample k, half a period past the period's mean). The fit first
 //! takes all four terms [R, −Rρ, Kv, Kv γ]. Where ρ is resolved (see below), γ and w follow
 //! from it: the electrical fit is solved again with γ(ρ) (four passes). Elsewhere ρ = 0 and
