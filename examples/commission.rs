@@ -141,6 +141,9 @@ fn single(seed: u64, cpr: u32, noise: f64, out: PathBuf) {
                 100.0 * s / i.abs()
             );
         }
+        if let Some(e) = fit.refused {
+            println!("L: {e} (the value shown is the largest the log allows)");
+        }
     }
     let params = DriveParams::new(Geometry::platform(), motors[0], motors[1], 1e-3)
         .expect("identified motors are valid");

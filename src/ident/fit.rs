@@ -407,9 +407,10 @@ impl<T: Real> MotorIdentifier<T> {
 
     /// L, its standard error and the refusal. Where ρ is resolved (above twice its standard
     /// error and `MIN_RHO`), L = R Ts / ln(1 + 1/ρ), refused if its standard error is above
-    /// `max_inductance_error` of it. A faster winding is refused (the current's lag behind
-    /// the back-EMF, τe/Ts = ½ − γ, is fitted, but its error is set by the sampled model's
-    /// approximations): L is then the largest value the log allows, at ρ + 2σ_ρ.
+    /// `max_inductance_error` of it (L and its standard error are then still the estimate's).
+    /// A faster winding is refused (the current's lag behind the back-EMF, τe/Ts = ½ − γ, is
+    /// fitted, but its error is set by the sampled model's approximations): L is then the
+    /// largest value the log allows, at ρ + 2σ_ρ.
     fn inductance(&self, e: &Electrical<T>) -> (T, T, Option<Error>) {
         if let Some(l) = self.params.inductance {
             return (l, T::zero(), None);
@@ -418,25 +419,21 @@ impl<T: Real> MotorIdentifier<T> {
         let two: T = c(2.0);
         let max = self.params.max_inductance_error;
         let of = |rho: T| rts * factors(rho).0;
+        let refusal = Error::NotExcited {
+            parameter: "inductance",
+            lacks: "a winding slow enough to show at the sample time (its standard error within `max_inductance_error`)",
+        };
         if e.resolved {
             // dL/dρ = R Ts / (ln(1 + 1/ρ))² / (ρ (1 + ρ))
             let tau = factors(e.rho).0;
             let slope = rts * tau * tau / (e.rho * (T::one() + e.rho));
             let (l, l_se) = (of(e.rho), (slope * e.rho_se).abs());
-            if l > two * l_se && l_se <= max * l {
-                return (l, l_se, None);
-            }
+            let taken = l > two * l_se && l_se <= max * l;
+            return (l, l_se, (!taken).then_some(refusal));
         }
         let bound = of(e.rho.max(T::zero()) + two * e.rho_se);
         let bound = if bound > T::zero() { bound } else { rts };
-        (
-            bound,
-            bound,
-            Some(Error::NotExcited {
-                parameter: "inductance",
-                lacks: "a winding slow enough to show at the sample time (its standard error within `max_inductance_error`)",
-            }),
-        )
+        (bound, bound, Some(refusal))
     }
 }
 

@@ -210,7 +210,8 @@ pub struct Sample<T> {
 /// ```text
 /// motor.f ± std_error.f      for every field f of MotorParams (Kt = Kv; L ± 0 when given)
 /// refused = Some(NotExcited { parameter: "inductance", .. }): the log does not resolve L;
-///           motor.inductance (= std_error.inductance) is then the largest L it allows
+///           for a winding faster than Ts/2, motor.inductance (= std_error.inductance) is
+///           then the largest L it allows, else the estimate with its standard error
 /// residual_rms = √(‖y − Aθ‖² / n) of each filtered equation
 /// ```
 ///
@@ -239,8 +240,8 @@ pub struct Sample<T> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Identified<T> {
-    /// The identified motor (Kt = Kv; L as given when it is not estimated, the largest L the
-    /// log allows when it is refused).
+    /// The identified motor (Kt = Kv; L as given when it is not estimated; when it is refused,
+    /// the largest L the log allows for a winding faster than Ts/2, else the estimate).
     pub motor: MotorParams<T>,
     /// The standard error of each field, in its unit (0 for a given L).
     pub std_error: MotorParams<T>,
