@@ -210,8 +210,8 @@ impl<T: Real> MotorIdentifier<T> {
     }
 
     /// The electrical fit. L estimated: first all four terms, θ = [R, −Rρ, Kv, Kv γ]; where ρ
-    /// stands out from twice its standard error, again with γ = γ(ρ) (four passes, ρ from
-    /// the last); else ρ = 0 and γ free. L given: θ = [R, Kv] with ρ and γ from L and the R of
+    /// is above `MIN_RHO` (a winding slower than Ts/2), again with γ = γ(ρ) (four passes, ρ
+    /// from the last); else ρ = 0 and γ free. L given: θ = [R, Kv] with ρ and γ from L and the R of
     /// the last pass.
     fn fit_electrical(&self) -> Result<Electrical<T>, Error> {
         let (one, z) = (T::one(), T::zero());
@@ -228,7 +228,10 @@ impl<T: Real> MotorIdentifier<T> {
         let (g0, g1) = (s.theta[1] / (r * r), -one / r);
         let rho_var = g0 * g0 * cov[(0, 0)] + two * g0 * g1 * cov[(0, 1)] + g1 * g1 * cov[(1, 1)];
         let (mut rho, rho_se) = (-s.theta[1] / r, rho_var.max(z).sqrt());
-        let resolved = self.params.inductance.is_none() && rho > two * rho_se && rho > c(MIN_RHO);
+        // a winding slower than Ts/2 keeps ρ in the fit even where ρ is uncertain (forcing
+        // ρ = 0 there would be a model error); L is taken only where ρ is resolved
+        let slow = self.params.inductance.is_none() && rho > c(MIN_RHO);
+        let resolved = slow && rho > two * rho_se;
         let mut out = Electrical {
             resistance: r,
             back_emf: s.theta[2],
@@ -240,7 +243,7 @@ impl<T: Real> MotorIdentifier<T> {
             resolved,
             residual: s.residual,
         };
-        if self.params.inductance.is_none() && !resolved {
+        if self.params.inductance.is_none() && !slow {
             return self.fit_fast_winding(out);
         }
         let p = if self.params.inductance.is_none() {
