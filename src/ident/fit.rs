@@ -426,7 +426,7 @@ impl<T: Real> MotorIdentifier<T> {
             parameter: "inductance",
             lacks: "a winding slow enough to show at the sample time (its standard error within `max_inductance_error`)",
         };
-        if e.resolved {
+        if e.resolved && e.rho > T::zero() {
             // dL/dρ = R Ts / (ln(1 + 1/ρ))² / (ρ (1 + ρ))
             let tau = factors(e.rho).0;
             let slope = rts * tau * tau / (e.rho * (T::one() + e.rho));
