@@ -11,24 +11,20 @@
 //! ```sh
 //! cargo run --release --example commission                          # seed 0, writes target/commission/params.json
 //! cargo run --release --example commission -- --seed 3 --out my.json
-//! cargo run --release --example commission -- --study               # the accuracy table over 100 robots
-//! cargo run --release --example commission -- --study --robots 100 --first 100000
-//! cargo run --release --example commission -- --study --out docs/figures/commission
+//! cargo run --release --example commission -- --study               # the identification study: 100 robots per motor class
+//! cargo run --release --example commission -- --study --robots 20 --first 10000
 //! ```
 //!
 //! With `--study`, `--out DIR` is the folder (default `target/commission`) that receives
-//! `accuracy.csv` (per condition and parameter: the fits, the median and 90 % of |error| in %,
-//! the median of |error| / standard error) and `errors.png` (the same medians and 90 % per
-//! parameter, one colour per condition).
+//! `accuracy.csv`: the printed table's cells, one row per motor class, friction and sensors.
 
-use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use plotters::prelude::*;
+#[path = "shared/ident_study.rs"]
+mod ident_study;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rayon::prelude::*;
 use terrain_observer::ident::{IdentParams, Identified, Manoeuvre, identify};
 use terrain_observer::sim::rig::{perturbed_platform, record};
 use terrain_observer::sim::{Driver, RobotParams, SensorParams};
@@ -113,9 +109,6 @@ fn commission(
 /// One field of a motor.
 type Field = fn(&MotorParams<f64>) -> f64;
 
-/// A plant's motor and its fit.
-type Fitted = (MotorParams<f64>, Result<Identified<f64>, Error>);
-
 /// (label, field) of every fitted parameter.
 const FIELDS: [(&str, Field); 7] = [
     ("R", |m| m.resistance),
@@ -188,6 +181,9 @@ fn single(seed: u64, cpr: u32, noise: f64, out: PathBuf) -> std::io::Result<()> 
                 100.0 * s / i.abs()
             );
         }
+        if let Some(e) = fit.refused {
+            println!("L: {e} (the value shown is the largest the log allows)");
+        }
     }
     let params = DriveParams::new(Geometry::platform(), motors[0], motors[1], 1e-3)
         .expect("identified motors are valid");
@@ -206,237 +202,18 @@ fn single(seed: u64, cpr: u32, noise: f64, out: PathBuf) -> std::io::Result<()> 
     Ok(())
 }
 
-fn quantile(sorted: &[f64], p: f64) -> f64 {
-    sorted[((sorted.len() - 1) as f64 * p).round() as usize]
-}
-
-fn study(first: u64, robots: u64, out: &Path) -> Result<(), Box<dyn std::error::Error>> {
-    // (counts/rev, current noise, whether the drivers err as in the robustness study)
-    let conditions: [(u32, f64, bool); 6] = [
-        (16384, 5e-3, false),
-        (65536, 1e-3, false),
-        (4096, 5e-3, false),
-        (16384, 20e-3, false),
-        (4096, 20e-3, false),
-        (16384, 5e-3, true),
-    ];
-    println!(
-        "identification accuracy: {robots} robots (seeds {first} to {}), both motors each, wheels lifted, the platform manoeuvre",
-        first + robots - 1
-    );
-    println!("|error| of each parameter against the plant's: median / 90 %, in %\n");
-    let mut header = "| counts/rev, noise | fits |".to_string();
-    let mut rule = "|---|---|".to_string();
-    for (label, _) in FIELDS {
-        header += &format!(" {label} |");
-        rule += "---|";
-    }
-    println!("{header}\n{rule}");
-    let mut ratios = Vec::new();
-    let bar = cli::progress(conditions.len() as u64 * robots, "robots");
-    let mut csv = String::from(
-        "counts_per_rev,current_noise_a,drivers_off,fits,motors,parameter,median_abs_error_pct,p90_abs_error_pct,median_error_over_std_err\n",
-    );
-    let mut errors: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
-    for (cpr, noise, drivers) in conditions {
-        let results: Vec<Fitted> = (first..first + robots)
-            .into_par_iter()
-            .flat_map_iter(|k| {
-                let (r, d) = robot_and_driver(k);
-                let d = if drivers { d } else { Driver::IDEAL };
-                let [a, b] = commission(&r, &d, cpr, noise, k);
-                bar.inc(1);
-                [(r.left_motor, a), (r.right_motor, b)]
-            })
-            .collect();
-        let ok: Vec<(MotorParams<f64>, Identified<f64>)> = results
-            .iter()
-            .filter_map(|(t, f)| f.as_ref().ok().map(|f| (*t, *f)))
-            .collect();
-        let failed: Vec<String> = results
-            .iter()
-            .filter_map(|(_, f)| f.as_ref().err().map(|e| e.to_string()))
-            .collect();
-        let mut row = format!(
-            "| {cpr}, {:.0} mA{} | {}/{} |",
-            noise * 1e3,
-            if drivers { ", drivers off" } else { "" },
-            ok.len(),
-            results.len()
-        );
-        let mut spread = Vec::new();
-        for (label, f) in FIELDS {
-            let mut e: Vec<f64> = ok
-                .iter()
-                .map(|(t, fit)| 100.0 * (f(&fit.motor) / f(t) - 1.0).abs())
-                .collect();
-            e.sort_by(f64::total_cmp);
-            if e.is_empty() {
-                row += " - |";
-                spread.push((f64::NAN, f64::NAN));
-            } else {
-                row += &format!(" {:.2} / {:.2} |", quantile(&e, 0.5), quantile(&e, 0.9));
-                spread.push((quantile(&e, 0.5), quantile(&e, 0.9)));
-            }
-            let mut r: Vec<f64> = ok
-                .iter()
-                .filter(|(_, fit)| f(&fit.std_error) > 0.0)
-                .map(|(t, fit)| (f(&fit.motor) - f(t)).abs() / f(&fit.std_error))
-                .collect();
-            r.sort_by(f64::total_cmp);
-            let or_empty = |v: &[f64], p: f64| {
-                if v.is_empty() {
-                    String::new()
-                } else {
-                    quantile(v, p).to_string()
-                }
-            };
-            let _ = writeln!(
-                csv,
-                "{cpr},{noise},{drivers},{},{},{label},{},{},{}",
-                ok.len(),
-                results.len(),
-                or_empty(&e, 0.5),
-                or_empty(&e, 0.9),
-                or_empty(&r, 0.5)
-            );
-        }
-        errors.push((
-            format!(
-                "{cpr}, {:.0} mA{}",
-                noise * 1e3,
-                if drivers { ", drivers off" } else { "" }
-            ),
-            spread,
-        ));
-        bar.suspend(|| println!("{row}"));
-        // how the standard errors compare with the errors (median of |error| / std err)
-        let mut ratio = String::new();
-        for (label, f) in FIELDS {
-            let mut r: Vec<f64> = ok
-                .iter()
-                .filter(|(_, fit)| f(&fit.std_error) > 0.0)
-                .map(|(t, fit)| (f(&fit.motor) - f(t)).abs() / f(&fit.std_error))
-                .collect();
-            r.sort_by(f64::total_cmp);
-            if !r.is_empty() {
-                ratio += &format!(" {label} {:.2}", quantile(&r, 0.5));
-            }
-        }
-        ratios.push(format!(
-            "{cpr}, {:.0} mA{}:{ratio}",
-            noise * 1e3,
-            if drivers { ", drivers off" } else { "" }
-        ));
-        bar.suspend(|| {
-            for f in failed.iter().take(3) {
-                eprintln!("  refused: {f}");
-            }
-        });
-    }
-    bar.finish_and_clear();
-    println!("\n|error| / standard error, median:");
-    for r in ratios {
-        println!("  {r}");
-    }
-    std::fs::create_dir_all(out)?;
-    std::fs::write(out.join("accuracy.csv"), csv)?;
-    plot_errors(&out.join("errors.png"), robots, &errors)?;
-    eprintln!("accuracy.csv and errors.png written to {}", out.display());
-    Ok(())
-}
-
-/// The figure of the study: per parameter and condition the median |error| (a dot) and its
-/// 90 % (the top of the bar), in %, on a log scale.
-fn plot_errors(path: &Path, robots: u64, errors: &[(String, Vec<(f64, f64)>)]) -> shared::Plot {
-    shared::register_font()?;
-    let root = BitMapBackend::new(path, (1200, 600)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let (root, key) = root.split_horizontally(960);
-    let values = errors
-        .iter()
-        .flat_map(|(_, s)| s.iter().flat_map(|&(m, p)| [m, p]))
-        .filter(|x| x.is_finite() && *x > 0.0);
-    let lo = values.clone().fold(f64::INFINITY, f64::min).max(1e-3);
-    let hi = values.fold(0.0, f64::max).max(lo * 10.0);
-    let (lo, hi) = (
-        10f64.powf(lo.log10().floor()),
-        10f64.powf(hi.log10().ceil()),
-    );
-    let n = FIELDS.len();
-    let mut c = ChartBuilder::on(&root)
-        .caption(
-            format!(
-                "Identification error against the plant, {robots} robots × 2 motors: median (dot) to 90 % (bar top)"
-            ),
-            ("sans-serif", 20),
-        )
-        .margin(12)
-        .x_label_area_size(44)
-        .y_label_area_size(72)
-        .build_cartesian_2d(-0.5..n as f64 - 0.5, (lo..hi).log_scale())?;
-    c.configure_mesh()
-        .disable_x_mesh()
-        .x_labels(n)
-        .x_label_formatter(&|x| {
-            let i = x.round();
-            if (x - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < n {
-                FIELDS[i as usize].0.to_string()
-            } else {
-                String::new()
-            }
-        })
-        .y_label_formatter(&|y| format!("{y} %"))
-        .x_desc("parameter")
-        .y_desc("|error| [%] (log scale)")
-        .label_style(("sans-serif", 18))
-        .draw()?;
-    let width = 0.8 / errors.len().max(1) as f64;
-    for (j, (label, spread)) in errors.iter().enumerate() {
-        let color = shared::PALETTE[j % shared::PALETTE.len()];
-        let x = |i: usize| i as f64 - 0.4 + width * (j as f64 + 0.5);
-        let shown: Vec<(usize, f64, f64)> = spread
-            .iter()
-            .enumerate()
-            .filter(|(_, (m, p))| m.is_finite() && p.is_finite())
-            .map(|(i, &(m, p))| (i, m.max(lo), p.max(lo)))
-            .collect();
-        c.draw_series(shown.iter().map(|&(i, m, p)| {
-            PathElement::new(vec![(x(i), m), (x(i), p)], color.stroke_width(5))
-        }))?;
-        c.draw_series(
-            shown
-                .iter()
-                .map(|&(i, m, _)| Circle::new((x(i), m), 5, color.filled())),
-        )?;
-        key.draw(&Circle::new((16, 60 + 28 * j as i32), 6, color.filled()))?;
-        key.draw(&Text::new(
-            label.as_str(),
-            (30, 51 + 28 * j as i32),
-            ("sans-serif", 17).into_font(),
-        ))?;
-    }
-    key.draw(&Text::new(
-        "counts/rev, noise",
-        (8, 20),
-        ("sans-serif", 17).into_font(),
-    ))?;
-    root.present()?;
-    Ok(())
-}
-
 fn main() {
     let args: Args = cli::parse();
     let done = if args.study {
         let out = args
             .out
             .unwrap_or_else(|| PathBuf::from("target/commission"));
-        study(args.first, args.robots, &out)
+        ident_study::run(args.first, args.robots, &out)
     } else {
         let out = args
             .out
             .unwrap_or_else(|| PathBuf::from("target/commission/params.json"));
-        single(args.seed, args.cpr, args.noise, out).map_err(Into::into)
+        single(args.seed, args.cpr, args.noise, out)
     };
     if let Err(e) = done {
         eprintln!("commission: {e}");

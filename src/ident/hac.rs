@@ -1,0 +1,314 @@
+//! Standard errors that hold for correlated residuals, from consecutive blocks of the log,
+//! each kept as its moment matrix so a log of any length needs a fixed memory: the
+//! delete-one-block jackknife, and a heteroscedasticity- and autocorrelation-consistent (HAC)
+//! sandwich from the blocks' scores where the jackknife cannot be formed.
+//!
+//! ```text
+//! jackknife: θ_(−b) = the fit of the moments without block b,  θ̄ = mean of θ_(−b)
+//!            Cov θ = (B − 1)/B · Σ_b (θ_(−b) − θ̄)(θ_(−b) − θ̄)ᵀ
+//! ```
+//!
+//! ```text
+//! rows z_k (N columns: the filtered regressors and right-hand sides of one equation)
+//! a fit: regressors a_k = W_regᵀ z_k, residual e_k = z_kᵀ c,  c = W·[−θ; 1]
+//! block b (consecutive samples):  M_b = Σ_{k∈b} z_k z_kᵀ,   s_b = Σ_{k∈b} a_k e_k = W_regᵀ M_b c
+//! Ŝ = B/(B − 1) · [ Σ_b s_b s_bᵀ + ½ Σ_b (s_b s_{b+1}ᵀ + s_{b+1} s_bᵀ) ]   (Bartlett, one block lag)
+//! Cov θ = (AᵀA)⁻¹ Ŝ (AᵀA)⁻¹
+//! ```
+//!
+//! Blocks start `length` samples long (at least the filter's memory, a few 1/(G·Ts)); when
+//! [`MAX_BLOCKS`] are full, neighbours merge in pairs and the length doubles, so a log always
+//! has between `MAX_BLOCKS / 2` and `MAX_BLOCKS` blocks once it is long enough. The residuals of
+//! the filtered equations are correlated over about 1/G by the filter, and further by
+//! quantisation and whatever the model leaves out; the block sums carry every correlation
+//! shorter than a block, the one-block lag those that straddle a boundary.
+
+use nalgebra::{Matrix4, Vector4};
+
+use crate::real::{Real, c, finite_fast};
+
+/// The most blocks kept.
+pub(crate) const MAX_BLOCKS: usize = 32;
+
+/// The block moments of one equation (see the [module docs](self)).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct BlockScores<T, const N: usize> {
+    blocks: [[[T; N]; N]; MAX_BLOCKS],
+    full: usize,
+    current: [[T; N]; N],
+    in_current: u32,
+    length: u32,
+}
+
+impl<T: Real, const N: usize> BlockScores<T, N> {
+    /// No samples yet; blocks of `length` (≥ 1) samples to start with.
+    pub(crate) fn new(length: u32) -> Self {
+        Self {
+            blocks: [[[T::zero(); N]; N]; MAX_BLOCKS],
+            full: 0,
+            current: [[T::zero(); N]; N],
+            in_current: 0,
+            length: length.max(1),
+        }
+    }
+
+    /// The block being filled after `z` is added, or `None` if it would not be finite.
+    pub(crate) fn peek(&self, z: &[T; N]) -> Option<[[T; N]; N]> {
+        let mut m = self.current;
+        let mut check = T::zero();
+        for i in 0..N {
+            for j in 0..N {
+                m[i][j] += z[i] * z[j];
+            }
+            check += m[i][i];
+        }
+        finite_fast(check).then_some(m)
+    }
+
+    /// Takes in the block computed by [`peek`](Self::peek).
+    pub(crate) fn commit(&mut self, m: [[T; N]; N]) {
+        self.current = m;
+        self.in_current += 1;
+        if self.in_current < self.length {
+            return;
+        }
+        if self.full == MAX_BLOCKS {
+            for b in 0..MAX_BLOCKS / 2 {
+                let (x, y) = (self.blocks[2 * b], self.blocks[2 * b + 1]);
+                for i in 0..N {
+                    for j in 0..N {
+                        self.blocks[b][i][j] = x[i][j] + y[i][j];
+                    }
+                }
+            }
+            self.full = MAX_BLOCKS / 2;
+            self.length = self.length.saturating_mul(2);
+            if self.in_current < self.length {
+                return;
+            }
+        }
+        self.blocks[self.full] = self.current;
+        self.full += 1;
+        self.current = [[T::zero(); N]; N];
+        self.in_current = 0;
+    }
+
+    /// The blocks so far (the one being filled counts if it holds half a block).
+    pub(crate) fn count(&self) -> usize {
+        self.full + usize::from(2 * self.in_current >= self.length)
+    }
+
+    fn block(&self, b: usize) -> &[[T; N]; N] {
+        if b < self.full {
+            &self.blocks[b]
+        } else {
+            &self.current
+        }
+    }
+
+    /// The HAC covariance of a fit of `p` ≤ 4 regressors: regressor j is `Σ_i z_i·w[i][j]`
+    /// (j < p), the right-hand side `Σ_i z_i·w[i][p]`, the solution `theta`, and `inverse` =
+    /// (AᵀA)⁻¹. `None` with fewer than two blocks.
+    pub(crate) fn covariance<const M: usize>(
+        &self,
+        w: &[[T; M]; N],
+        p: usize,
+        theta: &Vector4<T>,
+        inverse: &Matrix4<T>,
+    ) -> Option<Matrix4<T>> {
+        let blocks = self.count();
+        if blocks < 2 || p == 0 || p > 4 || p >= M {
+            return None;
+        }
+        // c = W·[−θ; 1]
+        let mut cv = [T::zero(); N];
+        for (i, ci) in cv.iter_mut().enumerate() {
+            *ci = w[i][p];
+            for j in 0..p {
+                *ci -= w[i][j] * theta[j];
+            }
+        }
+        let score = |b: usize| {
+            let m = self.block(b);
+            let mut mc = [T::zero(); N];
+            for (i, x) in mc.iter_mut().enumerate() {
+                for (k, &ck) in cv.iter().enumerate() {
+                    *x += m[i][k] * ck;
+                }
+            }
+            let mut s = Vector4::zeros();
+            for j in 0..p {
+                for (i, &x) in mc.iter().enumerate() {
+                    s[j] += w[i][j] * x;
+                }
+            }
+            s
+        };
+        let half: T = c(0.5);
+        let mut meat = Matrix4::zeros();
+        let mut last: Option<Vector4<T>> = None;
+        for b in 0..blocks {
+            let s = score(b);
+            meat += s * s.transpose();
+            if let Some(l) = last {
+                meat += (s * l.transpose() + l * s.transpose()) * half;
+            }
+            last = Some(s);
+        }
+        let nb: T = c(blocks as f64);
+        meat *= nb / (nb - T::one());
+        Some(inverse * meat * inverse)
+    }
+
+    /// The delete-one-block jackknife covariance of the same fit: θ_(−b) solved from the
+    /// moments without block b, Cov θ = (B − 1)/B · Σ_b (θ_(−b) − θ̄)(θ_(−b) − θ̄)ᵀ. It weighs
+    /// a block by how much the fit leans on it, which the sandwich does not when a few
+    /// blocks (the steps of a manoeuvre) carry a parameter. `None` with fewer than three
+    /// blocks or a singular fit.
+    pub(crate) fn jackknife<const M: usize>(
+        &self,
+        w: &[[T; M]; N],
+        p: usize,
+    ) -> Option<Matrix4<T>> {
+        let blocks = self.count();
+        if blocks < 3 || p == 0 || p > 4 || p >= M {
+            return None;
+        }
+        // the combined moments Wᵀ M W of a block, as (A, g): regressors, cross with the rhs
+        let combined = |m: &[[T; N]; N]| {
+            let mut a = Matrix4::zeros();
+            let mut g = Vector4::zeros();
+            for r in 0..p {
+                for q in 0..=p {
+                    let mut x = T::zero();
+                    for i in 0..N {
+                        for k in 0..N {
+                            x += w[i][r] * m[i][k] * w[k][q];
+                        }
+                    }
+                    if q < p {
+                        a[(r, q)] = x;
+                    } else {
+                        g[r] = x;
+                    }
+                }
+            }
+            (a, g)
+        };
+        let parts: [(Matrix4<T>, Vector4<T>); MAX_BLOCKS + 1] = core::array::from_fn(|b| {
+            if b < blocks {
+                combined(self.block(b))
+            } else {
+                (Matrix4::zeros(), Vector4::zeros())
+            }
+        });
+        let (mut at, mut gt) = (Matrix4::zeros(), Vector4::zeros());
+        for (a, g) in parts.iter().take(blocks) {
+            at += a;
+            gt += g;
+        }
+        // the fit without block b, with the columns scaled to unit diagonal
+        let solve = |a: Matrix4<T>, g: Vector4<T>| {
+            let mut d = Vector4::from_element(T::one());
+            for j in 0..p {
+                d[j] = a[(j, j)].sqrt();
+                let usable = d[j] > T::zero();
+                if !usable {
+                    return None;
+                }
+            }
+            let mut s = Matrix4::identity();
+            for r in 0..p {
+                for q in 0..p {
+                    s[(r, q)] = a[(r, q)] / (d[r] * d[q]);
+                }
+            }
+            let y = s.try_inverse()? * g.component_div(&d);
+            Some(y.component_div(&d))
+        };
+        let mut thetas = [Vector4::zeros(); MAX_BLOCKS + 1];
+        let mut mean = Vector4::zeros();
+        for b in 0..blocks {
+            thetas[b] = solve(at - parts[b].0, gt - parts[b].1)?;
+            mean += thetas[b];
+        }
+        let nb: T = c(blocks as f64);
+        mean /= nb;
+        let mut cov = Matrix4::zeros();
+        for t in thetas.iter().take(blocks) {
+            let e = t - mean;
+            cov += e * e.transpose();
+        }
+        Some(cov * ((nb - T::one()) / nb))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn blocks_merge_in_pairs_and_keep_every_sample() {
+        let mut s = BlockScores::<f64, 2>::new(3);
+        for _ in 0..(3 * MAX_BLOCKS as u32 + 5) {
+            let m = s.peek(&[1.0, 2.0]).unwrap();
+            s.commit(m);
+        }
+        // 101 samples: 32 blocks of 3 merged into 16 of 6, and 5 in the one being filled
+        assert_eq!((s.full, s.length, s.in_current), (16, 6, 5));
+        let total: f64 = (0..s.count()).map(|b| s.block(b)[0][0]).sum();
+        assert_eq!(total, 101.0);
+        assert_eq!(s.peek(&[f64::NAN, 0.0]), None);
+    }
+
+    #[test]
+    fn the_jackknife_of_a_mean_of_independent_noise_is_its_variance_over_n() {
+        // y = 2 + e, e uniform in ±√3 (variance 1) from an LCG
+        let mut s = BlockScores::<f64, 2>::new(100);
+        let n = 3200;
+        let mut x: u64 = 12345;
+        for _ in 0..n {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let e = ((x >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0 * 3.0_f64.sqrt();
+            let m = s.peek(&[1.0, 2.0 + e]).unwrap();
+            s.commit(m);
+        }
+        let w = [[1.0, 0.0], [0.0, 1.0]];
+        let v = s.jackknife(&w, 1).unwrap()[(0, 0)] * n as f64;
+        // 32 blocks: the estimate scatters by about ±25 % (χ² of 31 degrees of freedom)
+        assert!(v > 0.5 && v < 1.7, "{v}");
+    }
+
+    #[test]
+    fn the_covariance_of_white_noise_about_a_mean_is_its_variance_over_n() {
+        // y = 2 + e, e = ±1 alternating in pairs: Var of the mean from blocks ≈ 1/n or less
+        let mut s = BlockScores::<f64, 2>::new(50);
+        let n = 4000;
+        for k in 0..n {
+            let e = if (k / 2) % 2 == 0 { 1.0 } else { -1.0 };
+            let m = s.peek(&[1.0, 2.0 + e]).unwrap();
+            s.commit(m);
+        }
+        let w = [[1.0, 0.0], [0.0, 1.0]];
+        let mut inv = Matrix4::zeros();
+        inv[(0, 0)] = 1.0 / n as f64;
+        let cov = s
+            .covariance(&w, 1, &Vector4::new(2.0, 0.0, 0.0, 0.0), &inv)
+            .unwrap();
+        // a pattern that cancels within each block has (almost) no long-run variance
+        assert!(cov[(0, 0)] < 1e-3 / n as f64, "{}", cov[(0, 0)]);
+        // a constant error is all long-run variance: one block's worth of it per block
+        let mut s = BlockScores::<f64, 2>::new(50);
+        for k in 0..n {
+            let e = if (k / 500) % 2 == 0 { 1.0 } else { -1.0 };
+            let m = s.peek(&[1.0, 2.0 + e]).unwrap();
+            s.commit(m);
+        }
+        let cov = s
+            .covariance(&w, 1, &Vector4::new(2.0, 0.0, 0.0, 0.0), &inv)
+            .unwrap();
+        assert!(cov[(0, 0)] > 10.0 / n as f64, "{}", cov[(0, 0)]);
+    }
+}
