@@ -93,6 +93,8 @@ mod docs_pages {
     struct Models;
     #[doc = include_str!("../docs/terrain.md")]
     struct Terrain;
+    #[doc = include_str!("../docs/commissioning.md")]
+    struct Commissioning;
     #[doc = include_str!("../docs/command-line.md")]
     struct CommandLine;
 }
