@@ -62,6 +62,7 @@ fn benches(c: &mut Criterion) {
             left_speed: m.left_speed,
             right_speed: m.right_speed,
             supply_voltage: 12.0,
+            yaw_rate: None,
         };
         if let Ok(out) = drive.step(&input.into()) {
             let [[vl, vr]] = out.voltages();
@@ -126,6 +127,7 @@ fn six_wheels(c: &mut Criterion, map: &Patch) {
             current: m.current,
             speed: m.speed,
             supply_voltage: vs,
+            yaw_rate: None,
         };
         if let Ok(out) = drive.step(&input) {
             let v = out.voltages().map(|a| a.map(|v| v.clamp(-vs, vs)));
@@ -214,6 +216,7 @@ fn record<T: Real>(
             left_speed: t(m.left_speed),
             right_speed: t(m.right_speed),
             supply_voltage: t(12.0),
+            yaw_rate: None,
         };
         let (vl, vr) = drive_period(&mut drive, &input).unwrap().0.voltages();
         let (vl64, vr64): (f64, f64) = (vl.to_subset().unwrap(), vr.to_subset().unwrap());

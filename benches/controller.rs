@@ -34,6 +34,7 @@ fn inputs<T: Real>() -> Vec<TwoWheelInput<T>> {
                 left_speed: c(40.0 - 3.0 * phase.sin().max(0.0) + 0.5 * sl[k]),
                 right_speed: c(40.0 + 0.5 * sr[k]),
                 supply_voltage: T::zero(),
+                yaw_rate: None,
             }
         })
         .collect()

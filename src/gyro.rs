@@ -290,6 +290,15 @@ impl<T: Real> GyroHeading<T> {
             finite(g, "yaw_rate")?;
         }
         finite(input.odometry_rate, "odometry_rate")?;
+        let (out, state) = self.compute(input);
+        self.state = state;
+        Ok(out)
+    }
+
+    /// The period's arithmetic without the input check: the output and the state to commit
+    /// with [`commit`](Self::commit).
+    #[inline]
+    pub(crate) fn compute(&self, input: &GyroInput<T>) -> (GyroOutput<T>, GyroState<T>) {
         let p = &self.params;
         let ts = self.sample_time;
         let mut s = self.state;
@@ -314,8 +323,7 @@ impl<T: Real> GyroHeading<T> {
                     s.bias = s.still_sum / c(f64::from(s.still_count));
                     s.calibrated = true;
                 }
-                self.state = s;
-                return Ok(GyroOutput {
+                let out = GyroOutput {
                     heading: T::zero(),
                     bias: s.bias,
                     status: if done {
@@ -324,7 +332,8 @@ impl<T: Real> GyroHeading<T> {
                         GyroStatus::Calibrating
                     },
                     ..GyroOutput::default()
-                });
+                };
+                return (out, s);
             }
             if s.still_count > 0 {
                 s.bias = s.still_sum / c(f64::from(s.still_count));
@@ -388,8 +397,13 @@ impl<T: Real> GyroHeading<T> {
             filtered_residual: s.filtered_residual,
             status,
         };
-        self.state = s;
-        Ok(out)
+        (out, s)
+    }
+
+    /// Takes in a period's state from [`compute`](Self::compute).
+    #[inline]
+    pub(crate) fn commit(&mut self, state: GyroState<T>) {
+        self.state = state;
     }
 }
 

@@ -126,6 +126,7 @@ fn no_step_of_the_crate_allocates() {
                 left_speed: c,
                 right_speed: a,
                 supply_voltage: b,
+                yaw_rate: None,
             };
             let _ = drive.step(&input.into());
             let _ = robust.step(&input.into());
@@ -171,6 +172,7 @@ fn the_slope_probe_and_its_estimator_do_not_allocate_per_period() {
                 left_speed: 60.0 + if a.is_finite() { a * 0.01 } else { 0.0 },
                 right_speed: 60.0,
                 supply_voltage: b,
+                yaw_rate: None,
             };
             probe.apply(&mut input);
             if let Ok(out) = drive.step(&input.into()) {
@@ -242,6 +244,7 @@ fn the_six_wheel_drive_does_not_allocate_per_step() {
                 ],
                 speed: [[c, a], [b, c], [a, b]],
                 supply_voltage: b,
+                yaw_rate: None,
             };
             let _ = drive.step(&input);
             let _ = robust.step(&input);
@@ -279,6 +282,7 @@ fn a_closed_loop_period_of_the_six_wheel_robot_does_not_allocate() {
                     current: m.current,
                     speed: m.speed,
                     supply_voltage: 12.0,
+                    yaw_rate: None,
                 };
                 let out = drive.step(&input).unwrap();
                 robot.step(&out.voltages(), &map).unwrap();

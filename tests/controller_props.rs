@@ -35,6 +35,7 @@ fn drive_input() -> impl Strategy<Value = TwoWheelInput<f64>> {
             left_speed: sl,
             right_speed: sr,
             supply_voltage: 0.0,
+            yaw_rate: None,
         },
     )
 }

@@ -418,6 +418,7 @@ fn robust_steps<T: Real>(samples: &[[T; 7]]) -> Result<(), TestCaseError> {
             left_speed: v[4],
             right_speed: v[5],
             supply_voltage: v[6],
+            yaw_rate: None,
         };
         for drive in &mut drives {
             let (before, state) = (*drive, drive.state());
@@ -533,6 +534,7 @@ fn the_robust_drive_keeps_a_finite_heading_reference_under_a_huge_yaw_rate_refer
         left_speed: 40.0,
         right_speed: 40.0,
         supply_voltage: 12.0,
+        yaw_rate: None,
     };
     // ψ* grows by Ts·ψ̇* = 5e303 rad a period: past f64::MAX after 36 000 periods
     for _ in 0..40_000 {
@@ -629,6 +631,7 @@ fn wheel_input<T: Real, const N: usize>(v: &[T; WHEEL_VALUES]) -> DriveInput<T, 
         supply_voltage: v[2],
         current: core::array::from_fn(|k| core::array::from_fn(|s| v[3 + 2 * k + s])),
         speed: core::array::from_fn(|k| core::array::from_fn(|s| v[3 + 2 * N + 2 * k + s])),
+        yaw_rate: None,
     }
 }
 
@@ -858,6 +861,7 @@ fn probe_output<T: Real>(v: &[T; 7]) -> TwoWheelOutput<T> {
         faults: Default::default(),
         baseline: None,
         heading: None,
+        gyro: None,
     }
 }
 
@@ -909,6 +913,7 @@ fn probe_steps<T: Real>(samples: &[[T; 7]]) -> Result<(), TestCaseError> {
             left_speed: v[4],
             right_speed: v[5],
             supply_voltage: v[6],
+            yaw_rate: None,
         };
         let before = alone;
         match alone.update(&probe_output(v), &input) {

@@ -110,6 +110,7 @@ fn drive(n: u64, robust: bool) {
             left_speed: wl,
             right_speed: wr,
             supply_voltage: 12.0,
+            yaw_rate: None,
         };
         let input32 = TwoWheelInput {
             speed_reference: 0.3_f32,
@@ -119,6 +120,7 @@ fn drive(n: u64, robust: bool) {
             left_speed: wl as f32,
             right_speed: wr as f32,
             supply_voltage: 12.0,
+            yaw_rate: None,
         };
         let a = d64.step(&input.into()).map(TwoWheelOutput::from).unwrap();
         let b = d32.step(&input32.into()).map(TwoWheelOutput::from).unwrap();
@@ -236,6 +238,7 @@ fn four_wheels_on_cement(n: u64) {
             current: m.current,
             speed: m.speed,
             supply_voltage: 12.0,
+            yaw_rate: None,
         };
         let out = drive.step(&input).unwrap();
         robot.step(&out.voltages(), &map).unwrap();

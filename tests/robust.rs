@@ -206,6 +206,7 @@ fn sample(w: f64) -> TwoWheelInput<f64> {
         left_speed: w,
         right_speed: w,
         supply_voltage: 12.0,
+        yaw_rate: None,
     }
 }
 

@@ -20,8 +20,12 @@
 //!                   (a step of ŝ that did not come through the lag, such as a switch
 //!                    between two slip models, then reaches ψ̂_s as a ramp instead of a jump;
 //!                    once ŝ has settled λ_f = λ; the onset of real slip reaches ψ̂_s later too)
+//! with a gyro:      ψ_u = ψ_g (the gyro's heading, see `gyro`), and the offset o = ψ_g − ψ̂_s
+//!                   kept; once the gyro is gone (a latched fault) ψ_u = ψ̂_s + o with the last
+//!                   o, so the switch moves ψ_u by no more than one period's ψ̂_s;
+//!                   without one ψ_u = ψ̂_s
 //! reference:        ψ*[k] = ψ*[k−1] + Ts · ψ̇*
-//! error:            e = ψ̂_s − ψ*,   E[k] = E[k−1] + Ts · e      (E·v is the lateral offset)
+//! error:            e = ψ_u − ψ*,   E[k] = E[k−1] + Ts · e      (E·v is the lateral offset)
 //! yaw-rate command: ψ̇_c = clamp(−2ζω_h e − ω_h² E, ±ψ̇_max)   (PI; E frozen while clamped)
 //! ```
 //!
@@ -46,7 +50,9 @@ use crate::real::{Real, c, clamp, finite_fast};
 /// The sum that is finite exactly when a period's output may be committed.
 #[inline(always)]
 pub(crate) fn check_value<T: Real>(out: &HeadingOutput<T>) -> T {
-    (out.heading + out.integral) + (out.error + out.reference) + out.correction_difference
+    (out.heading + out.integral)
+        + (out.error + out.reference)
+        + (out.correction_difference + out.sensorless_heading)
 }
 
 /// Settings of the heading loop (see the [module docs](self)).
@@ -95,8 +101,13 @@ impl<T: Real> HeadingParams<T> {
 pub struct HeadingOutput<T> {
     /// The yaw-rate command ψ̇_c this period used (from the state before it), rad/s.
     pub yaw_rate: T,
-    /// The heading ψ̂_s after this period (the slip estimate's lag undone), rad.
+    /// The heading ψ_u the error is formed from after this period, rad: the gyro's, or
+    /// ψ̂_s (plus the offset of the last gyro heading once the gyro is gone).
     pub heading: T,
+    /// The encoders' heading ψ̂_s after this period (the slip estimate's lag undone), rad.
+    pub sensorless_heading: T,
+    /// The offset o = ψ_u − ψ̂_s, rad (`None`: no gyro heading was ever given).
+    pub offset: Option<T>,
     /// The reference ψ* after this period, rad.
     pub reference: T,
     /// The heading error e = ψ̂ − ψ* after this period, rad.
@@ -128,6 +139,8 @@ pub struct HeadingState<T> {
     pub integral: T,
     /// d_f, motor rad/s.
     pub correction_difference: T,
+    /// o = ψ_u − ψ̂_s, rad (`None`: no gyro heading so far).
+    pub offset: Option<T>,
 }
 
 /// The heading memory and its loop (see the [module docs](self)).
@@ -162,6 +175,8 @@ pub struct HeadingHold<T> {
     lead_alpha: T,
     reference: T,
     integral: T,
+    /// o = ψ_u − ψ̂_s (`None`: no gyro heading so far)
+    offset: Option<T>,
 }
 
 impl<T: Real> HeadingHold<T> {
@@ -204,13 +219,19 @@ impl<T: Real> HeadingHold<T> {
             lead_alpha: ts / (params.lead_lag + ts),
             reference: T::zero(),
             integral: T::zero(),
+            offset: None,
         })
     }
 
     /// The yaw-rate command ψ̇_c for the next period (from the present state), rad/s.
     #[inline(always)]
     pub fn yaw_rate(&self) -> T {
-        let e = self.heading + self.lead - self.reference;
+        let heading = self.heading + self.lead;
+        let heading = match self.offset {
+            Some(o) => heading + o,
+            None => heading,
+        };
+        let e = heading - self.reference;
         let lim = self.params.yaw_rate_limit;
         clamp(-(self.kp * e + self.ki * self.integral), -lim, lim)
     }
@@ -238,6 +259,7 @@ impl<T: Real> HeadingHold<T> {
             correction_difference,
             T::one(),
             active,
+            None,
         );
         if !finite_fast(check_value(&out)) {
             return Err(Error::NonFinite { name: "sample" });
@@ -247,7 +269,8 @@ impl<T: Real> HeadingHold<T> {
     }
 
     /// The period's arithmetic without the check (`scale`: the factor the references were
-    /// scaled by, reported only; `active`: see [`step`](Self::step)).
+    /// scaled by, reported only; `active`: see [`step`](Self::step); `gyro`: the gyro's
+    /// heading ψ_g this period, `None` without one or once it is gone).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn compute(
@@ -258,6 +281,7 @@ impl<T: Real> HeadingHold<T> {
         correction_difference: T,
         scale: T,
         active: bool,
+        gyro: Option<T>,
     ) -> HeadingOutput<T> {
         let yaw_rate = if active { self.yaw_rate() } else { T::zero() };
         let d = self.lag.peek(correction_difference);
@@ -270,13 +294,19 @@ impl<T: Real> HeadingHold<T> {
         } else {
             lead
         };
+        let sensorless = heading + lead;
+        let (used, offset) = match (gyro, self.offset) {
+            (Some(g), _) => (g, Some(g - sensorless)),
+            (None, Some(o)) => (sensorless + o, Some(o)),
+            (None, None) => (sensorless, None),
+        };
         // inactive, the reference follows the heading: the loop resumes without a bump
         let reference = if active {
             self.reference + self.sample_time * yaw_rate_reference
         } else {
-            heading + lead
+            used
         };
-        let error = heading + lead - reference;
+        let error = used - reference;
         // conditional integration: hold E while the command is at its limit (or inactive)
         let lim = self.params.yaw_rate_limit;
         let saturated = yaw_rate >= lim || yaw_rate <= -lim;
@@ -287,7 +317,9 @@ impl<T: Real> HeadingHold<T> {
         };
         HeadingOutput {
             yaw_rate,
-            heading: heading + lead,
+            heading: used,
+            sensorless_heading: sensorless,
+            offset,
             reference,
             error,
             integral,
@@ -304,7 +336,8 @@ impl<T: Real> HeadingHold<T> {
         self.lag
             .commit(correction_difference, out.correction_difference);
         self.lead = out.lead;
-        self.heading = out.heading - out.lead;
+        self.heading = out.sensorless_heading - out.lead;
+        self.offset = out.offset;
         self.reference = out.reference;
         self.integral = out.integral;
     }
@@ -316,6 +349,7 @@ impl<T: Real> HeadingHold<T> {
         self.lead = T::zero();
         self.reference = T::zero();
         self.integral = T::zero();
+        self.offset = None;
     }
 
     /// The running state.
@@ -326,6 +360,7 @@ impl<T: Real> HeadingHold<T> {
             reference: self.reference,
             integral: self.integral,
             correction_difference: self.lag.output(),
+            offset: self.offset,
         }
     }
 

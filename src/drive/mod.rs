@@ -99,6 +99,7 @@ use crate::drive::params::DriveParams;
 use crate::drive::side::{SideMemory, SideStep};
 use crate::drive::slip::SlipModel;
 use crate::error::{Error, finite};
+use crate::gyro::{GyroHeading, GyroInput, GyroOutput, GyroState};
 use crate::motor::MotorParams;
 use crate::observer::lowpass::LowPassState;
 use crate::observer::rolling::RollingTorqueObserver;
@@ -118,6 +119,19 @@ use core::array::from_fn;
 /// assert!(matches!(five, Err(Error::OutOfRange { name: "axles", .. })));
 /// ```
 pub const MAX_AXLES: usize = 4;
+
+/// The largest estimated slip at which a drive with a gyro still takes odometry as the
+/// reference of the gyro's bias (its `firm` flag, see [`gyro`](crate::gyro)).
+///
+/// ```text
+/// firm = |ΔT| ≤ δ (the torque-difference law inactive)  and  |ŝ_L|, |ŝ_R| ≤ FIRM_SLIP
+///        and no encoder fault on any axle
+/// ```
+///
+/// ```
+/// assert_eq!(terrain_observer::drive::FIRM_SLIP, 0.01);
+/// ```
+pub const FIRM_SLIP: f64 = 0.01;
 
 /// A two-wheel drive's period in named fields, for a caller that reads its sensors by
 /// side; it converts into the drive's [`DriveInput<T, 1>`](DriveInput).
@@ -151,6 +165,9 @@ pub struct TwoWheelInput<T> {
     /// are limited to ±it as well as to the speed loops' limits, so a sagging supply is
     /// neither wound up by the integrators nor taken for a sensor fault.
     pub supply_voltage: T,
+    /// The gyro's measured yaw rate, rad/s (counter-clockwise positive), as it reports it;
+    /// `None`: no sample this period, or no gyro (see [`DriveParams::gyro`]).
+    pub yaw_rate: Option<T>,
 }
 
 /// One control period's measurements and path reference of a drive with `N` axles.
@@ -170,6 +187,8 @@ pub struct DriveInput<T, const N: usize = 1> {
     pub speed: [[T; 2]; N],
     /// The measured supply voltage, V, or 0 if unknown (see the field of [`TwoWheelInput`]).
     pub supply_voltage: T,
+    /// The gyro's measured yaw rate, rad/s, or `None` (see the field of [`TwoWheelInput`]).
+    pub yaw_rate: Option<T>,
 }
 
 impl<T: Real, const N: usize> Default for DriveInput<T, N> {
@@ -180,6 +199,7 @@ impl<T: Real, const N: usize> Default for DriveInput<T, N> {
             current: [[T::zero(); 2]; N],
             speed: [[T::zero(); 2]; N],
             supply_voltage: T::zero(),
+            yaw_rate: None,
         }
     }
 }
@@ -200,6 +220,7 @@ impl<T: Copy> From<&TwoWheelInput<T>> for DriveInput<T, 1> {
             current: [[input.left_current, input.right_current]],
             speed: [[input.left_speed, input.right_speed]],
             supply_voltage: input.supply_voltage,
+            yaw_rate: input.yaw_rate,
         }
     }
 }
@@ -214,6 +235,8 @@ trait PeriodInput<T, const N: usize> {
     fn references(&self) -> (T, T);
     /// The measured supply, V (0 if unknown).
     fn supply_voltage(&self) -> T;
+    /// The gyro's yaw rate, rad/s, if it sent one.
+    fn yaw_rate(&self) -> Option<T>;
 }
 
 impl<T: Copy, const N: usize> PeriodInput<T, N> for DriveInput<T, N> {
@@ -232,6 +255,10 @@ impl<T: Copy, const N: usize> PeriodInput<T, N> for DriveInput<T, N> {
     #[inline(always)]
     fn supply_voltage(&self) -> T {
         self.supply_voltage
+    }
+    #[inline(always)]
+    fn yaw_rate(&self) -> Option<T> {
+        self.yaw_rate
     }
 }
 
@@ -280,6 +307,8 @@ pub struct TwoWheelOutput<T> {
     pub baseline: Option<BaselineOutput<T>>,
     /// The heading loop's signals (robust mode).
     pub heading: Option<HeadingOutput<T>>,
+    /// The gyro heading's signals (with [`DriveParams::gyro`]).
+    pub gyro: Option<GyroOutput<T>>,
 }
 
 impl<T> TwoWheelOutput<T> {
@@ -313,6 +342,7 @@ impl<T> From<DriveOutput<T, 1>> for TwoWheelOutput<T> {
             faults,
             baseline: out.baseline,
             heading: out.heading,
+            gyro: out.gyro,
         }
     }
 }
@@ -340,6 +370,8 @@ pub struct DriveOutput<T, const N: usize = 1> {
     pub baseline: Option<BaselineOutput<T>>,
     /// The heading loop's signals (robust mode).
     pub heading: Option<HeadingOutput<T>>,
+    /// The gyro heading's signals (with [`DriveParams::gyro`]; see [`DriveController::step`]).
+    pub gyro: Option<GyroOutput<T>>,
     /// Several axles, robust mode with the side memory: its period (the deviations and the
     /// side it holds, see [`side`]); `None` otherwise.
     pub side: Option<SideStep<T, N>>,
@@ -432,6 +464,8 @@ pub struct DriveState<T, const N: usize = 1> {
     pub baseline: Option<BaselineState<T>>,
     /// The heading loop (robust mode).
     pub heading: Option<HeadingState<T>>,
+    /// The gyro heading (with [`DriveParams::gyro`]).
+    pub gyro: Option<GyroState<T>>,
 }
 
 impl<T: Real, const N: usize> Default for DriveState<T, N> {
@@ -443,6 +477,7 @@ impl<T: Real, const N: usize> Default for DriveState<T, N> {
             correction: false,
             baseline: None,
             heading: None,
+            gyro: None,
         }
     }
 }
@@ -491,6 +526,10 @@ pub struct DriveController<T, const N: usize = 1> {
     last_voltage: [[T; 2]; N],
     baseline: Option<BaselineLearner<T>>,
     heading: Option<HeadingHold<T>>,
+    /// the gyro heading (with a heading loop only)
+    gyro: Option<GyroHeading<T>>,
+    /// r / (2 n L): the robot's yaw rate per motor rad/s of speed difference
+    yaw_per_speed: T,
     slip: Option<SlipModel<T>>,
     /// the measured traction slope of each side's wheel (left, right), if set
     traction_slope: [Option<T>; 2],
@@ -599,6 +638,12 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             last_voltage: [[T::zero(); 2]; N],
             baseline,
             heading,
+            gyro: match params.gyro {
+                Some(g) => Some(GyroHeading::new(g, ts)?),
+                None => None,
+            },
+            yaw_per_speed: wheel.radius
+                / (c::<T>(2.0) * wheel.gear_ratio * params.geometry.half_track),
             slip: match params.slip {
                 Some(s) => Some(SlipModel::new(s, wheel)?),
                 None => None,
@@ -697,6 +742,7 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             speed_reference: input.references().0,
             yaw_rate_reference: input.references().1,
             supply_voltage: input.supply_voltage(),
+            yaw_rate: input.yaw_rate(),
         };
         let parts = self.robust_parts::<ROBUST>();
         let observed = self.observe(&period);
@@ -953,6 +999,7 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             None => self.fault_status(&corrected.samples),
         };
         let apply = self.applies(&faults, corrected.learning);
+        let gyro = self.gyro_heading(parts, period, observed, corrected, &faults);
 
         let (ref_l, ref_r) = if apply {
             let k = if self.inv_reference_speed > T::zero() && parts.slip.is_none() {
@@ -990,6 +1037,7 @@ impl<T: Real, const N: usize> DriveController<T, N> {
                     commanded,
                     s,
                     steer,
+                    gyro.and_then(|(g, _)| (!g.status.is_fault()).then_some(g.heading)),
                 );
                 (ref_l * s, ref_r * s, Some((out, commanded)))
             }
@@ -1001,7 +1049,41 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             faults,
             apply,
             heading,
+            gyro,
         }
+    }
+
+    /// The gyro heading's period (with a gyro and a heading loop): the encoders' yaw rate
+    /// ω̂ = r/(2 n L)·(ω_R − ω_L) of the sides' mean speeds; `still` while both references are
+    /// 0 (v* = 0 and ψ̇* = 0); `firm` while no correction acts and odometry can be trusted:
+    /// the torque-difference law inactive (|ΔT| ≤ δ), both estimated slips at most
+    /// [`FIRM_SLIP`], and no encoder fault on any axle.
+    #[inline(always)]
+    fn gyro_heading(
+        &self,
+        parts: &RobustParts<'_, T>,
+        period: &Period<T, N>,
+        observed: &Observed<T, N>,
+        corrected: &Corrected<T, N>,
+        faults: &[FaultStatus<T>; N],
+    ) -> Option<(GyroOutput<T>, GyroState<T>)> {
+        let g = match (parts.heading, &self.gyro) {
+            (Some(_), Some(g)) => g,
+            _ => return None,
+        };
+        let [ws_l, ws_r] = observed.speeds;
+        let slip: T = c(FIRM_SLIP);
+        let [s_l, s_r] = corrected.slips;
+        let input = GyroInput {
+            rate: period.yaw_rate,
+            odometry_rate: self.yaw_per_speed * (ws_r - ws_l),
+            still: period.speed_reference == T::zero() && period.yaw_rate_reference == T::zero(),
+            firm: !corrected.torque.active
+                && s_l.abs() <= slip
+                && s_r.abs() <= slip
+                && !any_fallback(faults),
+        };
+        Some(g.compute(&input))
     }
 
     /// Regulate: every wheel's speed loop toward its side's reference, its limits narrowed
@@ -1065,6 +1147,10 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             + steered
                 .heading
                 .map_or(T::zero(), |(h, _)| heading::check_value(&h))
+            + period.yaw_rate.unwrap_or(T::zero())
+            + steered.gyro.map_or(T::zero(), |(g, _)| {
+                (g.heading + g.bias) + g.filtered_residual
+            })
     }
 
     /// Commit: every part's state from the period's results (after the check passed), then
@@ -1097,6 +1183,9 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             if let (Some(h), Some((out, commanded))) = (&mut self.heading, &steered.heading) {
                 h.commit(*commanded, out);
             }
+            if let (Some(g), Some((_, state))) = (&mut self.gyro, &steered.gyro) {
+                g.commit(*state);
+            }
             if let (Some(m), Some(step)) = (&mut self.side_memory, &compared.side_step) {
                 m.commit(step);
             }
@@ -1125,6 +1214,7 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             faults: steered.faults,
             baseline: compared.baseline.map(|b| b.out),
             heading: steered.heading.map(|(h, _)| h),
+            gyro: steered.gyro.map(|(g, _)| g),
             side: compared.side_step,
         }
     }
@@ -1179,6 +1269,7 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             (speed_reference, "speed_reference"),
             (yaw_rate_reference, "yaw_rate_reference"),
             (input.supply_voltage(), "supply_voltage"),
+            (input.yaw_rate().unwrap_or(T::zero()), "yaw_rate"),
         ];
         named
             .iter()
@@ -1318,6 +1409,9 @@ impl<T: Real, const N: usize> DriveController<T, N> {
         if let Some(h) = &mut self.heading {
             h.reset();
         }
+        if let Some(g) = &mut self.gyro {
+            g.reset();
+        }
         if let Some(m) = &mut self.side_memory {
             m.reset();
         }
@@ -1348,6 +1442,7 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             correction: self.correction,
             baseline: self.baseline.as_ref().map(BaselineLearner::state),
             heading: self.heading.as_ref().map(HeadingHold::state),
+            gyro: self.gyro.as_ref().map(|g| *g.state()),
         }
     }
 
@@ -1407,6 +1502,7 @@ struct Period<T, const N: usize> {
     speed_reference: T,
     yaw_rate_reference: T,
     supply_voltage: T,
+    yaw_rate: Option<T>,
 }
 
 /// The observe stage's result.
@@ -1459,6 +1555,8 @@ struct Steered<T, const N: usize> {
     apply: bool,
     /// the heading loop's period and the speed difference the correction commanded
     heading: Option<(HeadingOutput<T>, T)>,
+    /// the gyro heading's period and the state to commit
+    gyro: Option<(GyroOutput<T>, GyroState<T>)>,
 }
 
 /// Builds one part per wheel from its motor, `[axle][side]` (N ≥ 1).
@@ -1523,6 +1621,7 @@ mod tests {
             left_speed: 40.0,
             right_speed: 40.0,
             supply_voltage: 0.0,
+            yaw_rate: None,
         }
     }
 
@@ -1672,6 +1771,7 @@ mod tests {
                 left_speed: if stuck { 0.0 } else { l.speed },
                 right_speed: r.speed,
                 supply_voltage: 12.0,
+                yaw_rate: None,
             };
             let out = d.step2(&input).unwrap();
             let (vl, vr) = out.voltages();
@@ -2026,6 +2126,7 @@ mod tests {
                     current,
                     speed: [[w; 2]; 2],
                     supply_voltage: 0.0,
+                    yaw_rate: None,
                 })
                 .unwrap();
             assert!(
@@ -2049,5 +2150,175 @@ mod tests {
             heavier_after_a_left_entry(Some(crate::drive::side::SideParams::platform())),
             Some(Side::Left)
         );
+    }
+
+    /// The robust mode without the baselines (the torque difference is the sides' from the
+    /// first period), its fault checks off (open-loop inputs), with the default MEMS gyro.
+    fn gyro_drive<T: Real>() -> DriveController<T> {
+        let mut p = DriveParams::<T>::platform_default().robust();
+        p.baseline = None;
+        p.fault.speed_residual_limit = T::zero();
+        p.fault.torque_limit = T::zero();
+        p.gyro = Some(crate::gyro::GyroParams::mems_default());
+        DriveController::new(p).unwrap()
+    }
+
+    /// A period at v* = `v` (m/s), the wheels' rolling torques `t` (N·m) at the motor
+    /// speeds `w` (rad/s), and the gyro's sample `g` (rad/s).
+    fn gyro_input<T: Real>(v: f64, t: [f64; 2], w: [f64; 2], g: Option<f64>) -> DriveInput<T> {
+        let cur = |m: MotorParams<f64>, t: f64, w: f64| {
+            if w == 0.0 {
+                0.0
+            } else {
+                (t + m.viscous_friction * w + m.coulomb_friction * smooth_sign(w, 0.5))
+                    / m.torque_constant
+            }
+        };
+        let (m1, m2) = (
+            MotorParams::platform_motor_1(),
+            MotorParams::platform_motor_2(),
+        );
+        DriveInput {
+            speed_reference: c(v),
+            current: [[c(cur(m1, t[0], w[0])), c(cur(m2, t[1], w[1]))]],
+            speed: [[c(w[0]), c(w[1])]],
+            yaw_rate: g.map(c),
+            ..Default::default()
+        }
+    }
+
+    /// 1 s at rest (the gyro's standstill calibration with a 0.01 rad/s offset), then
+    /// `periods` periods at 0.2 m/s with the left wheel 20 mN·m heavier (on sand: the
+    /// correction acts, odometry is not firm) and the robot turning left at 0.05 rad/s that
+    /// the encoders (both 40 rad/s) do not see.
+    fn slip_run<T: Real>(d: &mut DriveController<T>, periods: usize) -> DriveOutput<T> {
+        let mut out = d
+            .step(&gyro_input(0.0, [0.0; 2], [0.0; 2], Some(0.01)))
+            .unwrap();
+        for _ in 1..1000 {
+            out = d
+                .step(&gyro_input(0.0, [0.0; 2], [0.0; 2], Some(0.01)))
+                .unwrap();
+        }
+        for _ in 0..periods {
+            out = d
+                .step(&gyro_input(0.2, [0.03, 0.01], [40.0; 2], Some(0.06)))
+                .unwrap();
+        }
+        out
+    }
+
+    fn a_slip_the_encoders_cannot_see_reaches_the_heading_loop_through_the_gyro_body<T: Real>() {
+        let mut d = gyro_drive::<T>();
+        let out = slip_run(&mut d, 1000);
+        let (g, h) = (out.gyro.unwrap(), out.heading.unwrap());
+        assert_eq!(g.status, crate::gyro::GyroStatus::Ok);
+        // (the observers' first 0.1 s on the sand show no torque difference yet: firm, the
+        // tracker takes a little of the turn for bias)
+        approx::assert_relative_eq!(g.bias, c(0.01), max_relative = c(1e-2));
+        // 1 s at 0.05 rad/s, the first moving period's sample still the standstill's
+        approx::assert_relative_eq!(g.heading, c(0.05 * 0.999), max_relative = c(1e-3));
+        assert_eq!(h.heading, g.heading);
+        assert!(out.torque.active && h.slips[0] > T::zero());
+        // the encoders' heading (minus the slip model's) is another one, and the loop steers
+        // right against the gyro's heading
+        assert!((h.sensorless_heading - h.heading).abs() > c(0.01));
+        assert!(out.wheels[0][0].reference > out.wheels[0][1].reference);
+        // the same periods without a gyro sample: the sensorless heading alone
+        let mut plain = DriveController::<T>::new(DriveParams {
+            gyro: None,
+            ..*d.params()
+        })
+        .unwrap();
+        let without = slip_run(&mut plain, 1000);
+        assert!(without.gyro.is_none());
+        let hw = without.heading.unwrap();
+        assert_eq!(hw.offset, None);
+        approx::assert_relative_eq!(hw.heading, h.sensorless_heading, max_relative = c(1e-3));
+    }
+
+    #[test]
+    fn a_slip_the_encoders_cannot_see_reaches_the_heading_loop_through_the_gyro() {
+        a_slip_the_encoders_cannot_see_reaches_the_heading_loop_through_the_gyro_body::<f32>();
+        a_slip_the_encoders_cannot_see_reaches_the_heading_loop_through_the_gyro_body::<f64>();
+    }
+
+    fn a_bias_jump_falls_back_to_the_sensorless_heading_without_a_bump_body<T: Real>() {
+        let mut d = gyro_drive::<T>();
+        let mut last = slip_run(&mut d, 1000).heading.unwrap();
+        // off the sand (equal torques, odometry firm) the gyro still reads 0.05 rad/s more
+        // than the encoders: its bias jumped
+        let mut fault_at = None;
+        for k in 0..2000 {
+            let out = d
+                .step(&gyro_input(0.2, [0.01, 0.01], [40.0; 2], Some(0.06)))
+                .unwrap();
+            let h = out.heading.unwrap();
+            // never more than a period's turn at the loop's limit of 1 rad/s
+            assert!((h.heading - last.heading).abs() < c(1.1e-3), "bump at {k}");
+            if fault_at.is_none() && out.gyro.unwrap().status.is_fault() {
+                fault_at = Some(k);
+                assert_eq!(out.gyro.unwrap().status, crate::gyro::GyroStatus::BiasJump);
+                // the offset of the last gyro heading carried over
+                assert_eq!(h.offset, last.offset);
+                assert_eq!(h.heading, h.sensorless_heading + h.offset.unwrap());
+            }
+            last = h;
+        }
+        // the observers' torque difference decays over about 0.2 s, then odometry is firm and
+        // e_f = 0.05 (1 − e^(−t/0.5 s)) passes 8.7 mrad/s after about 0.1 s more
+        let k = fault_at.expect("no fault");
+        assert!((150..500).contains(&k), "latched after {k} ms");
+    }
+
+    #[test]
+    fn a_bias_jump_falls_back_to_the_sensorless_heading_without_a_bump() {
+        a_bias_jump_falls_back_to_the_sensorless_heading_without_a_bump_body::<f32>();
+        a_bias_jump_falls_back_to_the_sensorless_heading_without_a_bump_body::<f64>();
+    }
+
+    fn a_missing_gyro_sample_coasts_on_odometry_body<T: Real>() {
+        let mut d = gyro_drive::<T>();
+        let before = slip_run(&mut d, 100);
+        // the right wheel 1 rad/s faster: ω̂ = r/(2nL) · 1 = 0.025 rad/s
+        let mut out = d
+            .step(&gyro_input(0.2, [0.03, 0.01], [40.0, 41.0], None))
+            .unwrap();
+        let g = out.gyro.unwrap();
+        assert_eq!(g.status, crate::gyro::GyroStatus::Missing);
+        // the late gyro's period comes from odometry a period back (the robot did not turn
+        // on the encoders then), and this period's too
+        assert_eq!(g.rate, T::zero());
+        let turned = g.heading - before.gyro.unwrap().heading;
+        approx::assert_relative_eq!(turned, c(1e-3 * 0.025), max_relative = c(1e-3));
+        out = d
+            .step(&gyro_input(0.2, [0.03, 0.01], [40.0, 41.0], None))
+            .unwrap();
+        approx::assert_relative_eq!(out.gyro.unwrap().rate, c(0.025), max_relative = c(1e-3));
+        assert_eq!(out.heading.unwrap().heading, out.gyro.unwrap().heading);
+    }
+
+    #[test]
+    fn a_missing_gyro_sample_coasts_on_odometry() {
+        a_missing_gyro_sample_coasts_on_odometry_body::<f32>();
+        a_missing_gyro_sample_coasts_on_odometry_body::<f64>();
+    }
+
+    #[test]
+    fn a_gyro_without_a_heading_loop_and_a_nan_yaw_rate_are_refused_by_name() {
+        let p = DriveParams::<f64> {
+            gyro: Some(crate::gyro::GyroParams::mems_default()),
+            ..DriveParams::platform_default()
+        };
+        assert!(matches!(
+            DriveController::<f64>::new(p),
+            Err(Error::OutOfRange { name: "gyro", .. })
+        ));
+        let mut d = gyro_drive::<f64>();
+        slip_run(&mut d, 10);
+        let before = d;
+        let bad = gyro_input(0.2, [0.03, 0.01], [40.0; 2], Some(f64::NAN));
+        assert_eq!(d.step(&bad), Err(Error::NonFinite { name: "yaw_rate" }));
+        assert_eq!(d, before);
     }
 }

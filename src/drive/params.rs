@@ -20,6 +20,7 @@ use crate::drive::slip::SlipParams;
 use crate::error::{Error, non_negative, positive};
 use crate::friction::Friction;
 use crate::geometry::Geometry;
+use crate::gyro::GyroParams;
 use crate::motor::MotorParams;
 use crate::observer::torque::ObserverParams;
 use crate::real::{Real, c};
@@ -158,6 +159,11 @@ pub struct DriveParams<T> {
     /// used. A file without it loads as `None`.
     #[cfg_attr(feature = "serde", serde(default))]
     pub side: Option<SideParams<T>>,
+    /// A yaw-rate gyro's heading for the heading loop's memory in place of the encoders'
+    /// ([`gyro`](crate::gyro); needs `heading`; `None`: no gyro, the sensorless heading). A
+    /// file without it loads as `None`.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub gyro: Option<GyroParams<T>>,
 }
 
 impl<T: Real> DriveParams<T> {
@@ -243,6 +249,7 @@ impl<T: Real> DriveParams<T> {
             heading: None,
             slip: None,
             side: None,
+            gyro: None,
         }
     }
 
@@ -356,8 +363,8 @@ impl<T: Real> DriveParams<T> {
     ///
     /// # Errors
     /// The first refusal, naming the field: `"sample_time"`, a geometry or motor field, an
-    /// observer, speed, terrain, torque, fault, baseline, heading, side-memory or slip-model
-    /// field, or `"correction_reference_speed"`.
+    /// observer, speed, terrain, torque, fault, baseline, heading, side-memory, gyro or
+    /// slip-model field, `"gyro"` for a gyro without a heading loop, or `"correction_reference_speed"`.
     pub fn validate(&self) -> Result<(), Error> {
         positive(self.sample_time, "sample_time")?;
         self.geometry.validate()?;
@@ -387,6 +394,15 @@ impl<T: Real> DriveParams<T> {
         }
         if let Some(s) = &self.side {
             s.validate()?;
+        }
+        if let Some(g) = &self.gyro {
+            g.validate()?;
+            if self.heading.is_none() {
+                return Err(Error::OutOfRange {
+                    name: "gyro",
+                    expected: "used only with a heading loop (`heading`)",
+                });
+            }
         }
         if let Some(s) = &self.slip {
             s.validate()?;

@@ -1596,6 +1596,7 @@ mod tests {
             faults: Default::default(),
             baseline: None,
             heading: None,
+            gyro: None,
         }
     }
 

@@ -77,6 +77,7 @@ impl Replay {
             left_speed: row.left_speed_rad_s,
             right_speed: row.right_speed_rad_s,
             supply_voltage: row.supply_voltage_v,
+            yaw_rate: None,
         };
         // the step refuses what the calibration would take: try it on a copy first
         let mut drive = self.drive;

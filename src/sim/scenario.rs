@@ -337,6 +337,7 @@ impl Scenario {
             } else {
                 0.0
             },
+            yaw_rate: None,
         }
     }
 

@@ -198,6 +198,7 @@ impl<const N: usize> SkidScenario<N> {
                 current: meas.current,
                 speed: meas.speed,
                 supply_voltage: vs,
+                yaw_rate: None,
             };
             let out = drive.step(&input)?;
             let commanded = out.voltages();
