@@ -87,12 +87,14 @@ impl<T: Real> GyroParams<T> {
     /// Settings for a consumer MEMS gyro (±250 °/s, one sample late) at a 1 kHz control
     /// period: 1 s of standstill, a 20 s bias tracker, stuck after 50 repeats while the
     /// reference rate moves by more than 0.05 rad/s, a bias jump above 0.5 °/s (8.7 mrad/s)
-    /// over 0.5 s.
+    /// over 5 s (a wheel that meets sand turns the robot before the torque difference
+    /// shows it: about 0.1 s of a residual of up to 0.25 rad/s, which a 5 s low-pass keeps
+    /// below the threshold).
     ///
     /// ```text
     /// the encoders' yaw rate at 4096 counts/rev, 1 ms, platform geometry:
     ///   one count in one period: 2π/4096/1e-3 · r/(2 n L) = 1.534 · 0.025 = 0.038 rad/s,
-    ///   after the 0.5 s low-pass (√(Ts/2τ_j) of white noise): about 1.2 mrad/s ≪ 8.7
+    ///   after the 5 s low-pass (√(Ts/2τ_j) of white noise): about 0.4 mrad/s ≪ 8.7
     /// ```
     ///
     /// ```
@@ -110,7 +112,7 @@ impl<T: Real> GyroParams<T> {
             stuck_samples: 50,
             stuck_rate: c(0.05),
             jump_threshold: c(0.5_f64.to_radians()),
-            jump_time: c(0.5),
+            jump_time: c(5.0),
         }
     }
 

@@ -106,7 +106,7 @@ use crate::observer::rolling::RollingTorqueObserver;
 use crate::observer::torque::ObserverOutput;
 use crate::real::{Real, c, clamp, finite_fast};
 use crate::speed::{SpeedController, SpeedOutput, SpeedState};
-use crate::terrain::{TerrainEstimator, TerrainOutput, TerrainState};
+use crate::terrain::{Surface, TerrainEstimator, TerrainOutput, TerrainState};
 use crate::torque_diff::{Side, TorqueDiffController, TorqueDiffOutput, TorqueDiffState};
 use core::array::from_fn;
 
@@ -124,7 +124,8 @@ pub const MAX_AXLES: usize = 4;
 /// reference of the gyro's bias (its `firm` flag, see [`gyro`](crate::gyro)).
 ///
 /// ```text
-/// firm = |ΔT| ≤ δ (the torque-difference law inactive)  and  |ŝ_L|, |ŝ_R| ≤ FIRM_SLIP
+/// firm = every wheel's terrain estimate Surface::Firm (the verdict before this period)
+///        and |ΔT| ≤ δ (the torque-difference law inactive)  and  |ŝ_L|, |ŝ_R| ≤ FIRM_SLIP
 ///        and no encoder fault on any axle
 /// ```
 ///
@@ -1053,11 +1054,15 @@ impl<T: Real, const N: usize> DriveController<T, N> {
         }
     }
 
-    /// The gyro heading's period (with a gyro and a heading loop): the encoders' yaw rate
-    /// ω̂ = r/(2 n L)·(ω_R − ω_L) of the sides' mean speeds; `still` while both references are
+    /// The gyro heading's period (with a gyro and a heading loop): the contacts' yaw rate
+    /// ω̂ = r/(2 n L)·(ω_R (1 − ŝ_R) − ω_L (1 − ŝ_L)) of the sides' mean speeds and the
+    /// slip model's slips (0 without one, or where the correction does not apply) as its
+    /// odometry (what fills the gyro's delay and coasts a missing sample); `still` while both references are
     /// 0 (v* = 0 and ψ̇* = 0); `firm` while no correction acts and odometry can be trusted:
-    /// the torque-difference law inactive (|ΔT| ≤ δ), both estimated slips at most
-    /// [`FIRM_SLIP`], and no encoder fault on any axle.
+    /// every wheel's terrain estimate firm (its last verdict), the torque-difference law
+    /// inactive (|ΔT| ≤ δ), both estimated slips at most [`FIRM_SLIP`], and no encoder fault
+    /// on any axle (the law alone flickers inactive on a sand it crosses; the terrain
+    /// verdict, with its dwell, does not).
     #[inline(always)]
     fn gyro_heading(
         &self,
@@ -1076,9 +1081,13 @@ impl<T: Real, const N: usize> DriveController<T, N> {
         let [s_l, s_r] = corrected.slips;
         let input = GyroInput {
             rate: period.yaw_rate,
-            odometry_rate: self.yaw_per_speed * (ws_r - ws_l),
+            odometry_rate: self.yaw_per_speed * ((ws_r - ws_r * s_r) - (ws_l - ws_l * s_l)),
             still: period.speed_reference == T::zero() && period.yaw_rate_reference == T::zero(),
-            firm: !corrected.torque.active
+            firm: self
+                .terrain
+                .iter()
+                .all(|a| a.iter().all(|t| t.surface() == Surface::Firm))
+                && !corrected.torque.active
                 && s_l.abs() <= slip
                 && s_r.abs() <= slip
                 && !any_fallback(faults),
@@ -2200,12 +2209,22 @@ mod tests {
                 .step(&gyro_input(0.0, [0.0; 2], [0.0; 2], Some(0.01)))
                 .unwrap();
         }
-        for _ in 0..periods {
+        for k in 0..periods {
             out = d
-                .step(&gyro_input(0.2, [0.03, 0.01], [40.0; 2], Some(0.06)))
+                .step(&gyro_input(
+                    0.2,
+                    [0.03, 0.01],
+                    [40.0; 2],
+                    Some(noisy(0.06, k)),
+                ))
                 .unwrap();
         }
         out
+    }
+
+    /// `x` ± 10 µrad/s by turns (a gyro whose reading repeats exactly is stuck).
+    fn noisy(x: f64, k: usize) -> f64 {
+        if k % 2 == 0 { x + 1e-5 } else { x - 1e-5 }
     }
 
     fn a_slip_the_encoders_cannot_see_reaches_the_heading_loop_through_the_gyro_body<T: Real>() {
@@ -2213,11 +2232,10 @@ mod tests {
         let out = slip_run(&mut d, 1000);
         let (g, h) = (out.gyro.unwrap(), out.heading.unwrap());
         assert_eq!(g.status, crate::gyro::GyroStatus::Ok);
-        // (the observers' first 0.1 s on the sand show no torque difference yet: firm, the
-        // tracker takes a little of the turn for bias)
-        approx::assert_relative_eq!(g.bias, c(0.01), max_relative = c(1e-2));
-        // 1 s at 0.05 rad/s, the first moving period's sample still the standstill's
-        approx::assert_relative_eq!(g.heading, c(0.05 * 0.999), max_relative = c(1e-3));
+        // (no terrain verdict of firm ground yet: the bias is the standstill's)
+        approx::assert_relative_eq!(g.bias, c(0.01), max_relative = c(1e-4));
+        // 1 s at 0.05 rad/s (the last period from the slip model's yaw rate, not the gyro's)
+        approx::assert_relative_eq!(g.heading, c(0.05), max_relative = c(1e-2));
         assert_eq!(h.heading, g.heading);
         assert!(out.torque.active && h.slips[0] > T::zero());
         // the encoders' heading (minus the slip model's) is another one, and the loop steers
@@ -2246,12 +2264,17 @@ mod tests {
     fn a_bias_jump_falls_back_to_the_sensorless_heading_without_a_bump_body<T: Real>() {
         let mut d = gyro_drive::<T>();
         let mut last = slip_run(&mut d, 1000).heading.unwrap();
-        // off the sand (equal torques, odometry firm) the gyro still reads 0.05 rad/s more
+        // off the sand (equal torques of 2 mN·m, firm ground, odometry firm) the gyro still reads 0.05 rad/s more
         // than the encoders: its bias jumped
         let mut fault_at = None;
-        for k in 0..2000 {
+        for k in 0..4000 {
             let out = d
-                .step(&gyro_input(0.2, [0.01, 0.01], [40.0; 2], Some(0.06)))
+                .step(&gyro_input(
+                    0.2,
+                    [0.002, 0.002],
+                    [40.0; 2],
+                    Some(noisy(0.06, k)),
+                ))
                 .unwrap();
             let h = out.heading.unwrap();
             // never more than a period's turn at the loop's limit of 1 rad/s
@@ -2265,10 +2288,10 @@ mod tests {
             }
             last = h;
         }
-        // the observers' torque difference decays over about 0.2 s, then odometry is firm and
-        // e_f = 0.05 (1 − e^(−t/0.5 s)) passes 8.7 mrad/s after about 0.1 s more
+        // the observers' torque difference decays and the terrain estimate turns firm, then
+        // e_f = 0.05 (1 − e^(−t/5 s)) passes 8.7 mrad/s after about 1 s more
         let k = fault_at.expect("no fault");
-        assert!((150..500).contains(&k), "latched after {k} ms");
+        assert!((900..2500).contains(&k), "latched after {k} ms");
     }
 
     #[test]
@@ -2279,23 +2302,35 @@ mod tests {
 
     fn a_missing_gyro_sample_coasts_on_odometry_body<T: Real>() {
         let mut d = gyro_drive::<T>();
-        let before = slip_run(&mut d, 100);
-        // the right wheel 1 rad/s faster: ω̂ = r/(2nL) · 1 = 0.025 rad/s
-        let mut out = d
-            .step(&gyro_input(0.2, [0.03, 0.01], [40.0, 41.0], None))
-            .unwrap();
-        let g = out.gyro.unwrap();
-        assert_eq!(g.status, crate::gyro::GyroStatus::Missing);
-        // the late gyro's period comes from odometry a period back (the robot did not turn
-        // on the encoders then), and this period's too
-        assert_eq!(g.rate, T::zero());
-        let turned = g.heading - before.gyro.unwrap().heading;
-        approx::assert_relative_eq!(turned, c(1e-3 * 0.025), max_relative = c(1e-3));
-        out = d
-            .step(&gyro_input(0.2, [0.03, 0.01], [40.0, 41.0], None))
-            .unwrap();
-        approx::assert_relative_eq!(out.gyro.unwrap().rate, c(0.025), max_relative = c(1e-3));
-        assert_eq!(out.heading.unwrap().heading, out.gyro.unwrap().heading);
+        slip_run(&mut d, 0);
+        for k in 0..1000 {
+            let firm = gyro_input(0.2, [0.002; 2], [40.0; 2], Some(noisy(0.01, k)));
+            d.step(&firm).unwrap();
+        }
+        // on firm ground (no torque difference, no slip) the right wheel 1 rad/s faster:
+        // the encoders' yaw rate r/(2nL) · 1 = 0.025 rad/s, and the gyro (its 0.01 rad/s
+        // offset) agrees
+        let turn = gyro_input(0.2, [0.002; 2], [40.0, 41.0], Some(0.035));
+        let mut prev = d.step(&turn).unwrap();
+        for _ in 0..2 {
+            let out = d
+                .step(&DriveInput {
+                    yaw_rate: None,
+                    ..turn
+                })
+                .unwrap();
+            let g = out.gyro.unwrap();
+            assert_eq!(g.status, crate::gyro::GyroStatus::Missing);
+            // the late gyro's period comes from the contacts' yaw rate a period back: the
+            // encoders' r/(2nL)·(ω_R (1 − ŝ_R) − ω_L (1 − ŝ_L)), the slips the slip model
+            // booked (the step to 41 rad/s shows the right wheel lighter)
+            let [sl, sr] = prev.heading.unwrap().slips;
+            let contacts =
+                c::<T>(0.025) * (c::<T>(41.0) * (T::one() - sr) - c::<T>(40.0) * (T::one() - sl));
+            approx::assert_relative_eq!(g.rate, contacts, max_relative = c(1e-3));
+            assert_eq!(out.heading.unwrap().heading, g.heading);
+            prev = out;
+        }
     }
 
     #[test]

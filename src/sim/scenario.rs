@@ -1,6 +1,7 @@
 //! The scenario runner: the drive controller at its control period, the plant in sub-steps,
 //! sensors in between, a trace of every signal and the run's metrics.
 
+use super::gyro::{GyroFault, GyroModel, SimGyro};
 use super::log::LogRow;
 use super::map::TerrainMap;
 use super::replay::surface_name;
@@ -46,6 +47,17 @@ pub struct Scenario {
     /// the drive's output and its command carried out. `None`: none. The drive log holds the
     /// dithered references but not the slopes set, so such a run does not replay bit for bit.
     pub slope_probe: Option<ProbeParams<f64>>,
+    /// A yaw-rate gyro on the robot and the fault injected into it ([`SimGyro`]): the plant's
+    /// yaw rate at the start of each period goes through [`SimGyro::read`] into the drive's
+    /// `yaw_rate`. With a gyro and a controller with one ([`DriveParams::gyro`]), the run
+    /// begins with the robot at rest for the controller's `still_time` (the drive's
+    /// standstill calibration). Time is counted from the end of that standstill: the trace's
+    /// and the log's `t_s` are negative during it, and the speed ramp, the calibration
+    /// window, the supply's sag, the gyro's fault times (from its first reading, i.e. from
+    /// the standstill's start), `max_time` and every metric but `energy_j` start at t = 0.
+    /// `None`: no gyro, no standstill. The drive log does not hold the gyro's samples: such a
+    /// run does not replay.
+    pub gyro: Option<(GyroModel, GyroFault)>,
 }
 
 /// The motor drivers (H-bridges) of both wheels, (left, right):
@@ -171,6 +183,7 @@ impl Scenario {
             calibration: None,
             driver: Driver::IDEAL,
             slope_probe: None,
+            gyro: None,
         }
     }
 
@@ -198,6 +211,9 @@ impl Scenario {
         self.driver.validate()?;
         if let Some(p) = self.slope_probe {
             SlopeProbe::new(p, &self.controller)?;
+        }
+        if let Some((model, fault)) = self.gyro {
+            SimGyro::new(model, fault)?;
         }
         if self.sub_steps == 0 {
             return Err(Error::NonPositive { name: "sub_steps" });
@@ -236,6 +252,15 @@ impl Scenario {
             None => None,
         };
         let mut sensors = Sensors::new(self.sensors)?;
+        let mut gyro = match self.gyro {
+            Some((model, fault)) => Some(SimGyro::new(model, fault)?),
+            None => None,
+        };
+        // with a gyro, the drive's standstill calibration before the run (t < 0)
+        let still = match (self.gyro, self.controller.gyro) {
+            (Some(_), Some(g)) => (g.still_time / ts).round() as u64,
+            _ => 0,
+        };
         let (mut rows, mut log) = (Vec::new(), Vec::new());
         if trace {
             let n = (self.max_time / ts).min(1e6) as usize;
@@ -247,19 +272,26 @@ impl Scenario {
         let (mut err2, mut err_n) = ([0.0; 2], 0usize);
         let steps = (self.max_time / ts).ceil() as u64;
         let mut k = 0u64;
-        while k < steps && robot.state().x < self.distance {
-            let t = k as f64 * ts;
+        while k < steps + still && robot.state().x < self.distance {
+            let t = if k >= still {
+                (k - still) as f64 * ts
+            } else {
+                -((still - k) as f64 * ts)
+            };
             if let Some((from, to)) = self.calibration {
-                if k == (from / ts).round() as u64 {
+                if k == still + (from / ts).round() as u64 {
                     drive.start_calibration();
                     calibrating = true;
                 }
-                if k == (to / ts).round() as u64 {
+                if k == still + (to / ts).round() as u64 {
                     m.difference_offset_nm = drive.finish_calibration()?;
                     calibrating = false;
                 }
             }
             let mut input = self.drive_input(&sensors.read(robot.state(), ts), t);
+            if let Some(g) = &mut gyro {
+                input.yaw_rate = g.read(robot.state().yaw_rate, ts);
+            }
             if let Some(p) = &probe {
                 p.apply(&mut input);
             }
@@ -288,8 +320,10 @@ impl Scenario {
                 contacts = sub_step(&mut robot)?;
             }
             let s = *robot.state();
-            m.path_m += ((s.x - before.x).powi(2) + (s.y - before.y).powi(2)).sqrt();
-            m.max_lateral_m = m.max_lateral_m.max(s.y.abs());
+            if k >= still {
+                m.path_m += ((s.x - before.x).powi(2) + (s.y - before.y).powi(2)).sqrt();
+                m.max_lateral_m = m.max_lateral_m.max(s.y.abs());
+            }
             if t > 1.0 {
                 for (w, (est, c)) in [
                     (out.left.observer.torque, contacts[0]),
@@ -302,10 +336,10 @@ impl Scenario {
                 }
                 err_n += 1;
             }
-            if out.torque.active {
+            if out.torque.active && k >= still {
                 m.active_fraction += 1.0;
             }
-            if out.faults.fallback {
+            if out.faults.fallback && k >= still {
                 m.fallback_fraction += 1.0;
             }
             if trace {
@@ -313,7 +347,7 @@ impl Scenario {
             }
             k += 1;
         }
-        self.finish(&mut m, robot.state(), k, (err2, err_n));
+        self.finish(&mut m, robot.state(), k - still.min(k), (err2, err_n));
         Ok(RunResult {
             metrics: m,
             trace: rows,
@@ -322,9 +356,13 @@ impl Scenario {
     }
 
     /// The drive's input at time `t` (s) from the sensors' reading: the ramped speed
-    /// reference, straight, and the supply voltage if it is measured.
+    /// reference (0 before t = 0), straight, and the supply voltage if it is measured.
     fn drive_input(&self, meas: &Measurement, t: f64) -> TwoWheelInput<f64> {
-        let v_ref = self.speed * (t / self.ramp_time).min(1.0);
+        let v_ref = if t < 0.0 {
+            0.0
+        } else {
+            self.speed * (t / self.ramp_time).min(1.0)
+        };
         TwoWheelInput {
             speed_reference: v_ref,
             yaw_rate_reference: 0.0,

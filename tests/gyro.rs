@@ -1,0 +1,92 @@
+//! The drive with a yaw-rate gyro in the simulator: the gyro holds the line the encoders
+//! cannot see, and each injected gyro fault ends near the sensorless robust mode (fixed
+//! seeds).
+#![cfg(feature = "sim")]
+
+use terrain_observer::DriveParams;
+use terrain_observer::gyro::{GyroParams, GyroStatus};
+use terrain_observer::sim::gyro::{GyroFault, GyroModel};
+use terrain_observer::sim::{Ground, Metrics, Patch, Scenario};
+
+/// A consumer gyro: 0.3 °/s of turn-on bias, 0.01 °/s/√Hz, 1 % scale error, its own seed.
+fn mems() -> GyroModel {
+    let deg = 1.0_f64.to_radians();
+    GyroModel {
+        bias: 0.3 * deg,
+        bias_walk: 0.002 * deg,
+        noise_density: 0.01 * deg,
+        scale_error: 0.01,
+        seed: 7,
+        ..GyroModel::ideal()
+    }
+}
+
+/// The left sand strip from 1 m to 2.5 m, a sand that slips more than the slip model's
+/// (its traction curve's c2 3.5 instead of the preset's).
+fn strip() -> Patch {
+    let sand = Ground {
+        c2: 3.5,
+        ..Ground::SAND
+    };
+    Patch::left_strip(Ground::CEMENT, sand, 1.0, 2.5)
+}
+
+/// The robust mode on `strip()`, with the gyro and `fault` if `gyro`.
+fn robust(gyro: Option<GyroFault>, trace: bool) -> (Metrics, Vec<f64>) {
+    let p = Scenario::platform().controller.robust();
+    let sc = Scenario {
+        controller: DriveParams {
+            gyro: gyro.map(|_| GyroParams::mems_default()),
+            ..p
+        },
+        gyro: gyro.map(|f| (mems(), f)),
+        ..Scenario::platform()
+    };
+    let r = sc.run(&strip(), trace).unwrap();
+    (r.metrics, r.trace.iter().map(|t| t.t_s).collect())
+}
+
+#[test]
+fn the_gyro_holds_the_line_the_slip_model_misses_and_the_run_starts_after_the_standstill() {
+    let (without, _) = robust(None, false);
+    let (with, t) = robust(Some(GyroFault::None), true);
+    assert!(with.reached && without.reached);
+    assert!(
+        with.max_lateral_m < 0.5 * without.max_lateral_m,
+        "with the gyro {:.4} m, without {:.4} m",
+        with.max_lateral_m,
+        without.max_lateral_m
+    );
+    // the trace begins 1 s before the run (the standstill calibration)
+    assert_eq!(t[0], -1.0);
+    assert!((with.time_s - (t.len() as f64 * 1e-3 - 1.0)).abs() < 1e-9);
+}
+
+#[test]
+fn each_gyro_fault_ends_no_more_than_5_cm_worse_than_the_sensorless_mode() {
+    let (without, _) = robust(None, false);
+    // (gyro times count from the standstill's start: 2.5 s is 1.5 s into the run, on the
+    // cement before the strip, where a bias jump can be told from odometry)
+    for fault in [
+        GyroFault::Stuck { from: 2.5 },
+        GyroFault::BiasJump {
+            at: 2.5,
+            size: 3.0_f64.to_radians(),
+        },
+        GyroFault::Missing { from: 4.0, to: 6.0 },
+    ] {
+        let (m, _) = robust(Some(fault), false);
+        eprintln!(
+            "{fault:?}: max|y| {:.4} m (sensorless {:.4} m)",
+            m.max_lateral_m, without.max_lateral_m
+        );
+        assert!(m.reached, "{fault:?}");
+        assert!(
+            m.max_lateral_m <= without.max_lateral_m + 0.05,
+            "{fault:?}: {:.4} m against {:.4} m",
+            m.max_lateral_m,
+            without.max_lateral_m
+        );
+    }
+    assert!(GyroStatus::BiasJump.is_fault());
+}
