@@ -78,10 +78,12 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use terrain_observer::drive::slope::ProbeParams;
+use terrain_observer::gyro::GyroParams;
 use terrain_observer::ident::{IdentParams, Manoeuvre, identify};
+use terrain_observer::sim::gyro::{GyroFault, GyroModel};
 use terrain_observer::sim::rig::{perturbed, record};
 use terrain_observer::sim::{Driver, Ground, Patch, Scenario, SensorParams, Uniform};
-use terrain_observer::{DriveParams, Error, MotorParams, SlipParams};
+use terrain_observer::{DriveParams, Error, MotorParams, SlipParams, TorqueDiffParams};
 
 /// The robustness study: the sand scenario under what a real robot gets wrong, every case
 /// run in every mode (the example's documentation lists the draws and the modes).
@@ -140,6 +142,15 @@ pub enum Mode {
     RobustCautious,
     /// [`Mode::RobustCautious`] with the slope probe.
     RobustCautiousProbe,
+    /// [`Mode::Robust`] with the case's gyro (`DriveParams::gyro` at
+    /// `GyroParams::mems_default`).
+    RobustGyro,
+    /// The usual IMU stack, a peer: the heading loop on the integrated gyro (its bias from
+    /// the standstill alone, no fault checks), no baseline, no slip model, the
+    /// torque-difference law's gains 0.
+    GyroAlone,
+    /// [`Mode::RobustGyro`] with an ideal gyro (`GyroModel::ideal`: one sample late, 16 bits).
+    RobustIdealGyro,
 }
 
 /// Every mode with its label.
@@ -154,6 +165,13 @@ pub const MODES: [(Mode, &str); 10] = [
     (Mode::RobustIdentifiedProbe, "identified + slope probe"),
     (Mode::RobustCautious, "robust, cautious curve"),
     (Mode::RobustCautiousProbe, "cautious + slope probe"),
+];
+
+/// The modes with a gyro, run after [`MODES`] on the same cases.
+pub const GYRO_MODES: [(Mode, &str); 3] = [
+    (Mode::RobustGyro, "robust + gyro"),
+    (Mode::GyroAlone, "gyro heading loop alone"),
+    (Mode::RobustIdealGyro, "robust + ideal gyro"),
 ];
 
 /// The plant's motors of `sc` identified by commissioning: the platform manoeuvre with the
@@ -245,11 +263,16 @@ pub fn case_with(k: u64, ideal: Ideal) -> (Scenario, Patch, Uniform, Ground) {
     } else {
         Patch::right_strip(cement, sand, from, from + len)
     };
+    // the gyro last, so every draw before it stays what it was; the modes without a gyro
+    // run without it (`with_mode`)
+    sc.gyro = Some((GyroModel::draw(&mut rng), GyroFault::None));
     (sc, map, Uniform(cement), sand)
 }
 
-/// The scenario `sc` run in `mode`.
+/// The scenario `sc` run in `mode` (its gyro only in the gyro modes).
 pub fn with_mode(sc: Scenario, mode: Mode) -> Scenario {
+    let with_gyro = sc;
+    let sc = Scenario { gyro: None, ..sc };
     match mode {
         Mode::None => Scenario {
             correction: false,
@@ -298,6 +321,38 @@ pub fn with_mode(sc: Scenario, mode: Mode) -> Scenario {
             slope_probe: Some(ProbeParams::platform_default()),
             ..with_mode(sc, Mode::RobustCautious)
         },
+        Mode::RobustGyro => Scenario {
+            controller: DriveParams {
+                gyro: Some(GyroParams::mems_default()),
+                ..sc.controller.robust()
+            },
+            ..with_gyro
+        },
+        Mode::GyroAlone => {
+            let p = sc.controller;
+            Scenario {
+                controller: DriveParams {
+                    heading: Some(p.heading_default()),
+                    gyro: Some(GyroParams {
+                        bias_time_constant: 1e9,
+                        jump_threshold: 1e9,
+                        stuck_samples: u32::MAX,
+                        ..GyroParams::mems_default()
+                    }),
+                    torque: TorqueDiffParams {
+                        kp: 0.0,
+                        kd: 0.0,
+                        ..p.torque
+                    },
+                    ..p
+                },
+                ..with_gyro
+            }
+        }
+        Mode::RobustIdealGyro => Scenario {
+            gyro: Some((GyroModel::ideal(), GyroFault::None)),
+            ..with_mode(with_gyro, Mode::RobustGyro)
+        },
     }
 }
 
@@ -345,6 +400,7 @@ fn run_case(k: u64, ideal: Ideal) -> Outcome {
     let slip_ratio = sand.slip_for(f).unwrap_or(1.0) / model;
     let runs = MODES
         .iter()
+        .chain(&GYRO_MODES)
         .map(|&(mode, _)| {
             let s = with_mode(sc, mode);
             let on_strip = s.run(&strip, false).expect("valid scenario").metrics;
@@ -410,7 +466,7 @@ fn trace_case(k: u64, ideal: Ideal, out: &Path) -> std::io::Result<()> {
         "{:<26} {:<7} {:>9} {:>9} {:>8} {:>8}  file",
         "mode", "ground", "max|y|_m", "y_final", "reached", "time_s"
     );
-    for &(mode, label) in &MODES {
+    for &(mode, label) in MODES.iter().chain(&GYRO_MODES) {
         let s = with_mode(sc, mode);
         // "robust + slope probe" → robust_slope_probe
         let name = label
@@ -458,7 +514,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if let Some(k) = trace {
         return Ok(trace_case(k, ideal, &args.out)?);
     }
-    let runs = cases * 2 * MODES.len() as u64;
+    let runs = cases * 2 * (MODES.len() + GYRO_MODES.len()) as u64;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let t = Instant::now();
     let bar = cli::progress(cases, "cases");
@@ -492,7 +548,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut summary = String::from(
         "mode,reduction_p10,reduction_median,reduction_p90,better_pct,at_least_5x_pct,at_least_10x_pct,lost,cement_max_y_median_m,cement_max_y_p90_m,cement_ok_pct\n",
     );
-    for (m, &(_, label)) in MODES.iter().enumerate().skip(1) {
+    for (m, &(_, label)) in MODES.iter().chain(&GYRO_MODES).enumerate().skip(1) {
+        if m == MODES.len() {
+            println!("with a gyro (each case's own, drawn from the MEMS datasheet ranges):");
+        }
         // a run that never arrives counts as 0x (the plain run's max|y| is its baseline
         // whether it arrives or not)
         let mut r: Vec<f64> = out.iter().map(|c| c.reduction(m)).collect();
@@ -552,6 +611,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let arrives: Vec<&Outcome> = out.iter().filter(|c| c[0].1).collect();
     let parts: Vec<String> = MODES
         .iter()
+        .chain(&GYRO_MODES)
         .enumerate()
         .skip(1)
         .map(|(m, &(_, label))| {
