@@ -344,6 +344,9 @@ pub fn with_mode(sc: Scenario, mode: Mode) -> Scenario {
                         kd: 0.0,
                         ..p.torque
                     },
+                    // the speed residual's allowance for datasheet-level motor errors, as
+                    // in the robust mode (else a drawn motor holds the loop back as faulty)
+                    fault: p.robust().fault,
                     ..p
                 },
                 ..with_gyro
