@@ -24,7 +24,13 @@
 //! headroom, and each 1 s window's measured traction slope replaces the slip model's assumed
 //! c2 for that wheel until the side is no longer the heavier; last the robust mode with the
 //! cautious loose curve (`SlipParams::cautious`: the curve for a sand known only by its
-//! range), without and with the probe. Per mode it prints the reduction of the largest
+//! range), without and with the probe; then three modes with a yaw-rate gyro, each case's own
+//! (`GyroModel::draw`, drawn after every other draw so the modes above keep their figures;
+//! such a run begins with the gyro's 1 s standstill): the robust mode with the gyro
+//! (`DriveParams::gyro` at `GyroParams::mems_default`), the gyro heading loop alone (the
+//! usual IMU stack as a peer: the heading loop on the integrated gyro, its bias from the
+//! standstill alone, no fault checks, no baselines, no slip model, the torque-difference
+//! law's gains 0), and the robust mode with an ideal gyro (`GyroModel::ideal`). Per mode it prints the reduction of the largest
 //! lateral deviation (max|y| without the algorithm / max|y| with it; a run that never
 //! arrives counts as 0x) at
 //! 10 % / 50 % / 90 %, the share of cases better than no algorithm, at least 5x and 10x, the
