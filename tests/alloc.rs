@@ -60,6 +60,11 @@ fn no_step_of_the_crate_allocates() {
     let mut drive = DriveController::new(dp).unwrap();
     // the robust mode and its parts on their own
     let mut robust = DriveController::new(dp.robust()).unwrap();
+    let mut gyro = DriveController::new(DriveParams {
+        gyro: Some(terrain_observer::gyro::GyroParams::mems_default()),
+        ..dp.robust()
+    })
+    .unwrap();
     let bp = dp.baseline_default();
     let mut baseline = BaselineLearner::new(
         bp,
@@ -130,6 +135,13 @@ fn no_step_of_the_crate_allocates() {
             };
             let _ = drive.step(&input.into());
             let _ = robust.step(&input.into());
+            let _ = gyro.step(
+                &TwoWheelInput {
+                    yaw_rate: Some(a * 1e-2),
+                    ..input
+                }
+                .into(),
+            );
             let _ = baseline.step([a * 1e-3, b * 1e-3], [c, a]);
             let _ = heading.step(a * 1e-3, [b, c], [a * 1e-3, c * 1e-3], b * 1e-2, a > 0.0);
             let _ = rls.step(&[a, b * 1e-2, c * 1e-2], c * 1e-3);

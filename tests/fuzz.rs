@@ -373,6 +373,12 @@ fn robust_steps<T: Real>(samples: &[[T; 7]]) -> Result<(), TestCaseError> {
             ..dp.robust()
         })
         .unwrap(),
+        // with a gyro (its sample the speed reference's value, below)
+        DriveController::new(DriveParams {
+            gyro: Some(terrain_observer::gyro::GyroParams::mems_default()),
+            ..dp.robust()
+        })
+        .unwrap(),
     ];
     let learner = |b| {
         BaselineLearner::new(
@@ -407,6 +413,7 @@ fn robust_steps<T: Real>(samples: &[[T; 7]]) -> Result<(), TestCaseError> {
         "speed_reference",
         "yaw_rate_reference",
         "supply_voltage",
+        "yaw_rate",
         "state",
     ];
     for &v in samples {
@@ -420,8 +427,16 @@ fn robust_steps<T: Real>(samples: &[[T; 7]]) -> Result<(), TestCaseError> {
             supply_voltage: v[6],
             yaw_rate: None,
         };
-        for drive in &mut drives {
+        for (k, drive) in drives.iter_mut().enumerate() {
             let (before, state) = (*drive, drive.state());
+            let input = if k == 3 {
+                TwoWheelInput {
+                    yaw_rate: Some(v[0]),
+                    ..input
+                }
+            } else {
+                input
+            };
             match drive.step(&input.into()) {
                 Ok(o) => {
                     let [[vl, vr]] = o.voltages();

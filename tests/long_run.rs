@@ -162,6 +162,71 @@ fn drive(n: u64, robust: bool) {
     assert!(all_finite(&d32.state()), "{:?}", d32.state());
 }
 
+/// The robust drive with a gyro in f64 and f32 over `n` random periods, the first second at
+/// rest (the gyro's sample a random walk too, missing one period in 97): the gyro's heading, bias and residual, and the
+/// heading loop's command, stay finite and bounded.
+fn gyro_drive(n: u64) {
+    use terrain_observer::gyro::GyroParams;
+    let p64 = DriveParams::<f64> {
+        gyro: Some(GyroParams::mems_default()),
+        ..DriveParams::platform_default().robust()
+    };
+    let p32 = DriveParams::<f32> {
+        gyro: Some(GyroParams::mems_default()),
+        ..DriveParams::platform_default().robust()
+    };
+    let mut d64 = DriveController::new(p64).unwrap();
+    let mut d32 = DriveController::new(p32).unwrap();
+    let mut rng = Rng(0x9e0);
+    let (mut wl, mut wr, mut g) = (0.0_f64, 0.0_f64, 0.0_f64);
+    let mut worst_bias: f64 = 0.0;
+    for k in 0..n {
+        wl = (wl + rng.next()).clamp(-80.0, 80.0);
+        wr = (wr + rng.next()).clamp(-80.0, 80.0);
+        g = (g + 0.01 * rng.next()).clamp(-5.0, 5.0);
+        let sample = (k % 97 != 0).then_some(g);
+        // the first second at rest: the standstill calibration
+        let v = if k < 1000 { 0.0 } else { 0.3 };
+        let input = TwoWheelInput {
+            speed_reference: v,
+            yaw_rate_reference: 0.0,
+            left_current: rng.next(),
+            right_current: rng.next(),
+            left_speed: wl,
+            right_speed: wr,
+            supply_voltage: 12.0,
+            yaw_rate: sample,
+        };
+        let input32 = TwoWheelInput {
+            speed_reference: v as f32,
+            yaw_rate_reference: 0.0,
+            left_current: input.left_current as f32,
+            right_current: input.right_current as f32,
+            left_speed: wl as f32,
+            right_speed: wr as f32,
+            supply_voltage: 12.0,
+            yaw_rate: sample.map(|x| x as f32),
+        };
+        let a = d64.step(&input.into()).map(TwoWheelOutput::from).unwrap();
+        let b = d32.step(&input32.into()).map(TwoWheelOutput::from).unwrap();
+        let (ga, gb) = (a.gyro.unwrap(), b.gyro.unwrap());
+        assert!(ga.heading.is_finite() && gb.heading.is_finite());
+        assert!(ga.filtered_residual.is_finite() && gb.filtered_residual.is_finite());
+        worst_bias = worst_bias.max(ga.bias.abs()).max(f64::from(gb.bias.abs()));
+        let (ha, hb) = (a.heading.unwrap(), b.heading.unwrap());
+        assert!(ha.yaw_rate.abs() <= 1.0 && hb.yaw_rate.abs() <= 1.0);
+    }
+    println!("robust drive with a gyro, {n} steps: largest |b̂| {worst_bias:.3} rad/s");
+    assert!(worst_bias <= 5.0);
+    assert!(all_finite(&d64.state()), "{:?}", d64.state());
+    assert!(all_finite(&d32.state()), "{:?}", d32.state());
+}
+
+#[test]
+fn the_robust_drive_with_a_gyro_stays_bounded_over_a_million_steps() {
+    gyro_drive(steps(1_000_000));
+}
+
 #[test]
 fn observers_stay_bounded_over_a_million_steps() {
     observers(steps(1_000_000));
