@@ -90,3 +90,35 @@ fn each_gyro_fault_ends_no_more_than_5_cm_worse_than_the_sensorless_mode() {
     }
     assert!(GyroStatus::BiasJump.is_fault());
 }
+
+#[test]
+fn a_four_wheel_skid_steer_robot_with_a_gyro_keeps_nearer_its_line_on_a_side_of_sand() {
+    use terrain_observer::sim::SkidScenario;
+    let map = Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.5, 2.5);
+    let sc = SkidScenario::<2>::platform();
+    let robust = sc.controller.robust_skid_steer();
+    let without = SkidScenario {
+        controller: robust,
+        ..sc
+    }
+    .run(&map, false)
+    .unwrap()
+    .metrics;
+    let with = SkidScenario {
+        controller: DriveParams {
+            gyro: Some(GyroParams::mems_default()),
+            ..robust
+        },
+        gyro: Some((mems(), GyroFault::None)),
+        ..sc
+    }
+    .run(&map, false)
+    .unwrap()
+    .metrics;
+    eprintln!(
+        "skid-steer, robust: max|y| {:.4} m with the gyro, {:.4} m without",
+        with.max_lateral_m, without.max_lateral_m
+    );
+    assert!(with.reached);
+    assert!(with.max_lateral_m < without.max_lateral_m);
+}

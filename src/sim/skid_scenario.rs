@@ -27,6 +27,7 @@
 //! # Ok::<(), terrain_observer::Error>(())
 //! ```
 
+use super::gyro::{GyroFault, GyroModel, SimGyro};
 use super::map::TerrainMap;
 use super::robot::GRAVITY;
 use super::scenario::{Driver, Metrics};
@@ -68,6 +69,12 @@ pub struct SkidScenario<const N: usize> {
     /// Each axle's motor drivers (left, right): what reaches a motor is
     /// clamp(g·V − d·sgn V, ±V_supply) (see [`Driver`]); the controller does not know them.
     pub drivers: [Driver; N],
+    /// A yaw-rate gyro on the body and its injected fault, as in
+    /// [`Scenario::gyro`](super::Scenario::gyro): the body's yaw rate at the start of each
+    /// period through [`SimGyro::read`] into the drive's `yaw_rate`; with a controller gyro
+    /// the run begins with the controller's `still_time` at rest (t < 0 in the trace, every
+    /// metric but `energy_j` from t = 0). `None`: no gyro, no standstill.
+    pub gyro: Option<(GyroModel, GyroFault)>,
 }
 
 /// One control period of a traced skid-steer run, `[axle][side]` where per wheel.
@@ -129,6 +136,7 @@ impl<const N: usize> SkidScenario<N> {
             sub_steps: 1,
             supply_voltage: 12.0,
             drivers: [Driver::IDEAL; N],
+            gyro: None,
         }
     }
 
@@ -152,6 +160,9 @@ impl<const N: usize> SkidScenario<N> {
         positive(self.supply_voltage, "supply_voltage")?;
         for d in &self.drivers {
             d.validate()?;
+        }
+        if let Some((model, fault)) = self.gyro {
+            SimGyro::new(model, fault)?;
         }
         Ok(())
     }
@@ -183,22 +194,39 @@ impl<const N: usize> SkidScenario<N> {
         let mut robot = SkidSteer::new(self.robot, h)?;
         let mut drive = self.drive()?;
         let mut sensors = SkidSensors::new(self.sensors)?;
+        let mut gyro = match self.gyro {
+            Some((model, fault)) => Some(SimGyro::new(model, fault)?),
+            None => None,
+        };
+        let still = match (self.gyro, self.controller.gyro) {
+            (Some(_), Some(g)) => (g.still_time / ts).round() as u64,
+            _ => 0,
+        };
         let mut rows = Vec::new();
         let mut m = Metrics::default();
         let (mut err2, mut err_n) = ([0.0; 2], 0usize);
         let steps = (self.max_time / ts).ceil() as u64;
         let vs = self.supply_voltage;
         let mut k = 0u64;
-        while k < steps && robot.state().x < self.distance {
-            let t = k as f64 * ts;
+        while k < steps + still && robot.state().x < self.distance {
+            let t = if k >= still {
+                (k - still) as f64 * ts
+            } else {
+                -((still - k) as f64 * ts)
+            };
             let meas = sensors.read(robot.state(), ts);
+            let yaw_rate = robot.state().yaw_rate;
             let input = DriveInput {
-                speed_reference: self.speed * (t / self.ramp_time).min(1.0),
+                speed_reference: if t < 0.0 {
+                    0.0
+                } else {
+                    self.speed * (t / self.ramp_time).min(1.0)
+                },
                 yaw_rate_reference: 0.0,
                 current: meas.current,
                 speed: meas.speed,
                 supply_voltage: vs,
-                yaw_rate: None,
+                yaw_rate: gyro.as_mut().and_then(|g| g.read(yaw_rate, ts)),
             };
             let out = drive.step(&input)?;
             let commanded = out.voltages();
@@ -218,8 +246,10 @@ impl<const N: usize> SkidScenario<N> {
                 contacts = sub_step(&mut robot)?;
             }
             let s = *robot.state();
-            m.path_m += ((s.x - before.x).powi(2) + (s.y - before.y).powi(2)).sqrt();
-            m.max_lateral_m = m.max_lateral_m.max(s.y.abs());
+            if k >= still {
+                m.path_m += ((s.x - before.x).powi(2) + (s.y - before.y).powi(2)).sqrt();
+                m.max_lateral_m = m.max_lateral_m.max(s.y.abs());
+            }
             if t > 1.0 {
                 for side in 0..2 {
                     let e2: f64 = (0..N)
@@ -232,10 +262,10 @@ impl<const N: usize> SkidScenario<N> {
                 }
                 err_n += 1;
             }
-            if out.torque.active {
+            if out.torque.active && k >= still {
                 m.active_fraction += 1.0;
             }
-            if out.faults.iter().any(|f| f.fallback) {
+            if out.faults.iter().any(|f| f.fallback) && k >= still {
                 m.fallback_fraction += 1.0;
             }
             if trace {
@@ -256,6 +286,7 @@ impl<const N: usize> SkidScenario<N> {
             k += 1;
         }
         let s = robot.state();
+        let k = k - still.min(k);
         m.time_s = k as f64 * ts;
         m.final_lateral_m = s.y;
         m.final_heading_rad = s.heading;
