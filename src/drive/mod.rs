@@ -666,12 +666,16 @@ impl<T: Real, const N: usize> DriveController<T, N> {
         })
     }
 
-    /// One control period of every wheel.
+    /// One control period of every wheel. With a gyro ([`DriveParams::gyro`]) the heading
+    /// loop's memory is the gyro's heading ([`gyro`](crate::gyro)), fed the period's
+    /// `yaw_rate` (`None` coasts it on the contacts' yaw rate), `still` while v* = ψ̇* = 0 and
+    /// `firm` as [`FIRM_SLIP`] says; once the gyro latches a fault the loop holds the
+    /// encoders' heading plus the offset between the two at the switch.
     ///
     /// # Errors
     /// [`Error::NonFinite`] naming the input (`"left_current"` for a two-wheel drive,
-    /// `"left_current_1"` for axle 1 of a longer one, `"speed_reference"`, …) or the
-    /// overflowing quantity; no state changes.
+    /// `"left_current_1"` for axle 1 of a longer one, `"speed_reference"`, `"yaw_rate"`, …)
+    /// or the overflowing quantity; no state changes.
     #[inline(always)]
     pub fn step(&mut self, input: &DriveInput<T, N>) -> Result<DriveOutput<T, N>, Error> {
         // the paper's path has none of the robust mode's parts, compiled without them
