@@ -87,12 +87,14 @@ impl<T: Real> GyroParams<T> {
     /// Settings for a consumer MEMS gyro (±250 °/s, one sample late) at a 1 kHz control
     /// period: 1 s of standstill, a 20 s bias tracker, stuck after 50 repeats while the
     /// reference rate moves by more than 0.05 rad/s, a bias jump above 0.5 °/s (8.7 mrad/s)
-    /// over 0.5 s.
+    /// over 5 s (a wheel that meets sand turns the robot before the torque difference
+    /// shows it: about 0.1 s of a residual of up to 0.25 rad/s, which a 5 s low-pass keeps
+    /// below the threshold).
     ///
     /// ```text
     /// the encoders' yaw rate at 4096 counts/rev, 1 ms, platform geometry:
     ///   one count in one period: 2π/4096/1e-3 · r/(2 n L) = 1.534 · 0.025 = 0.038 rad/s,
-    ///   after the 0.5 s low-pass (√(Ts/2τ_j) of white noise): about 1.2 mrad/s ≪ 8.7
+    ///   after the 5 s low-pass (√(Ts/2τ_j) of white noise): about 0.4 mrad/s ≪ 8.7
     /// ```
     ///
     /// ```
@@ -110,7 +112,7 @@ impl<T: Real> GyroParams<T> {
             stuck_samples: 50,
             stuck_rate: c(0.05),
             jump_threshold: c(0.5_f64.to_radians()),
-            jump_time: c(0.5),
+            jump_time: c(5.0),
         }
     }
 
@@ -290,6 +292,15 @@ impl<T: Real> GyroHeading<T> {
             finite(g, "yaw_rate")?;
         }
         finite(input.odometry_rate, "odometry_rate")?;
+        let (out, state) = self.compute(input);
+        self.state = state;
+        Ok(out)
+    }
+
+    /// The period's arithmetic without the input check: the output and the state to commit
+    /// with [`commit`](Self::commit).
+    #[inline]
+    pub(crate) fn compute(&self, input: &GyroInput<T>) -> (GyroOutput<T>, GyroState<T>) {
         let p = &self.params;
         let ts = self.sample_time;
         let mut s = self.state;
@@ -314,8 +325,7 @@ impl<T: Real> GyroHeading<T> {
                     s.bias = s.still_sum / c(f64::from(s.still_count));
                     s.calibrated = true;
                 }
-                self.state = s;
-                return Ok(GyroOutput {
+                let out = GyroOutput {
                     heading: T::zero(),
                     bias: s.bias,
                     status: if done {
@@ -324,7 +334,8 @@ impl<T: Real> GyroHeading<T> {
                         GyroStatus::Calibrating
                     },
                     ..GyroOutput::default()
-                });
+                };
+                return (out, s);
             }
             if s.still_count > 0 {
                 s.bias = s.still_sum / c(f64::from(s.still_count));
@@ -388,8 +399,13 @@ impl<T: Real> GyroHeading<T> {
             filtered_residual: s.filtered_residual,
             status,
         };
-        self.state = s;
-        Ok(out)
+        (out, s)
+    }
+
+    /// Takes in a period's state from [`compute`](Self::compute).
+    #[inline]
+    pub(crate) fn commit(&mut self, state: GyroState<T>) {
+        self.state = state;
     }
 }
 

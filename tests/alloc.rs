@@ -60,6 +60,11 @@ fn no_step_of_the_crate_allocates() {
     let mut drive = DriveController::new(dp).unwrap();
     // the robust mode and its parts on their own
     let mut robust = DriveController::new(dp.robust()).unwrap();
+    let mut gyro = DriveController::new(DriveParams {
+        gyro: Some(terrain_observer::gyro::GyroParams::mems_default()),
+        ..dp.robust()
+    })
+    .unwrap();
     let bp = dp.baseline_default();
     let mut baseline = BaselineLearner::new(
         bp,
@@ -130,9 +135,17 @@ fn no_step_of_the_crate_allocates() {
                 left_speed: c,
                 right_speed: a,
                 supply_voltage: b,
+                yaw_rate: None,
             };
             let _ = drive.step(&input.into());
             let _ = robust.step(&input.into());
+            let _ = gyro.step(
+                &TwoWheelInput {
+                    yaw_rate: Some(a * 1e-2),
+                    ..input
+                }
+                .into(),
+            );
             let _ = baseline.step([a * 1e-3, b * 1e-3], [c, a]);
             let _ = heading.step(a * 1e-3, [b, c], [a * 1e-3, c * 1e-3], b * 1e-2, a > 0.0);
             let _ = rls.step(&[a, b * 1e-2, c * 1e-2], c * 1e-3);
@@ -175,6 +188,7 @@ fn the_slope_probe_and_its_estimator_do_not_allocate_per_period() {
                 left_speed: 60.0 + if a.is_finite() { a * 0.01 } else { 0.0 },
                 right_speed: 60.0,
                 supply_voltage: b,
+                yaw_rate: None,
             };
             probe.apply(&mut input);
             if let Ok(out) = drive.step(&input.into()) {
@@ -251,6 +265,7 @@ fn the_six_wheel_drive_does_not_allocate_per_step() {
                 ],
                 speed: [[c, a], [b, c], [a, b]],
                 supply_voltage: b,
+                yaw_rate: None,
             };
             let _ = drive.step(&input);
             let _ = robust.step(&input);
@@ -288,6 +303,7 @@ fn a_closed_loop_period_of_the_six_wheel_robot_does_not_allocate() {
                     current: m.current,
                     speed: m.speed,
                     supply_voltage: 12.0,
+                    yaw_rate: None,
                 };
                 let out = drive.step(&input).unwrap();
                 robot.step(&out.voltages(), &map).unwrap();

@@ -373,6 +373,12 @@ fn robust_steps<T: Real>(samples: &[[T; 7]]) -> Result<(), TestCaseError> {
             ..dp.robust()
         })
         .unwrap(),
+        // with a gyro (its sample the speed reference's value, below)
+        DriveController::new(DriveParams {
+            gyro: Some(terrain_observer::gyro::GyroParams::mems_default()),
+            ..dp.robust()
+        })
+        .unwrap(),
     ];
     let learner = |b| {
         BaselineLearner::new(
@@ -408,6 +414,7 @@ fn robust_steps<T: Real>(samples: &[[T; 7]]) -> Result<(), TestCaseError> {
         "speed_reference",
         "yaw_rate_reference",
         "supply_voltage",
+        "yaw_rate",
         "state",
     ];
     for &v in samples {
@@ -419,9 +426,18 @@ fn robust_steps<T: Real>(samples: &[[T; 7]]) -> Result<(), TestCaseError> {
             left_speed: v[4],
             right_speed: v[5],
             supply_voltage: v[6],
+            yaw_rate: None,
         };
-        for drive in &mut drives {
+        for (k, drive) in drives.iter_mut().enumerate() {
             let (before, state) = (*drive, drive.state());
+            let input = if k == 3 {
+                TwoWheelInput {
+                    yaw_rate: Some(v[0]),
+                    ..input
+                }
+            } else {
+                input
+            };
             match drive.step(&input.into()) {
                 Ok(o) => {
                     let [[vl, vr]] = o.voltages();
@@ -538,6 +554,7 @@ fn the_robust_drive_keeps_a_finite_heading_reference_under_a_huge_yaw_rate_refer
         left_speed: 40.0,
         right_speed: 40.0,
         supply_voltage: 12.0,
+        yaw_rate: None,
     };
     // ψ* grows by Ts·ψ̇* = 5e303 rad a period: past f64::MAX after 36 000 periods
     for _ in 0..40_000 {
@@ -634,6 +651,7 @@ fn wheel_input<T: Real, const N: usize>(v: &[T; WHEEL_VALUES]) -> DriveInput<T, 
         supply_voltage: v[2],
         current: core::array::from_fn(|k| core::array::from_fn(|s| v[3 + 2 * k + s])),
         speed: core::array::from_fn(|k| core::array::from_fn(|s| v[3 + 2 * N + 2 * k + s])),
+        yaw_rate: None,
     }
 }
 
@@ -868,6 +886,7 @@ fn probe_output<T: Real>(v: &[T; 7]) -> TwoWheelOutput<T> {
         faults: Default::default(),
         baseline: None,
         heading: None,
+        gyro: None,
     }
 }
 
@@ -919,6 +938,7 @@ fn probe_steps<T: Real>(samples: &[[T; 7]]) -> Result<(), TestCaseError> {
             left_speed: v[4],
             right_speed: v[5],
             supply_voltage: v[6],
+            yaw_rate: None,
         };
         let before = alone;
         match alone.update(&probe_output(v), &input) {

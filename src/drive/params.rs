@@ -21,6 +21,7 @@ use crate::error::{Error, non_negative, positive};
 use crate::friction::Friction;
 use crate::geometry::Geometry;
 use crate::geometry::Side;
+use crate::gyro::GyroParams;
 use crate::motor::MotorParams;
 use crate::observer::torque::ObserverParams;
 use crate::real::{Real, c};
@@ -160,6 +161,11 @@ pub struct DriveParams<T> {
     /// two-wheel drive refuses it when built). A file without it loads as `None`.
     #[cfg_attr(feature = "serde", serde(default))]
     pub side: Option<SideParams<T>>,
+    /// A yaw-rate gyro's heading for the heading loop's memory in place of the encoders'
+    /// ([`gyro`](crate::gyro); needs `heading`; `None`: no gyro, the sensorless heading). A
+    /// file without it loads as `None`.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub gyro: Option<GyroParams<T>>,
 }
 
 impl<T: Real> DriveParams<T> {
@@ -245,6 +251,7 @@ impl<T: Real> DriveParams<T> {
             heading: None,
             slip: None,
             side: None,
+            gyro: None,
         }
     }
 
@@ -380,8 +387,8 @@ impl<T: Real> DriveParams<T> {
     ///
     /// # Errors
     /// The first refusal, naming the field: `"sample_time"`, a geometry or motor field, an
-    /// observer, speed, terrain, torque, fault, baseline, heading, side-memory or slip-model
-    /// field, or `"correction_reference_speed"`.
+    /// observer, speed, terrain, torque, fault, baseline, heading, side-memory, gyro or
+    /// slip-model field, `"gyro"` for a gyro without a heading loop, or `"correction_reference_speed"`.
     pub fn validate(&self) -> Result<(), Error> {
         positive(self.sample_time, "sample_time")?;
         self.geometry.validate()?;
@@ -414,6 +421,15 @@ impl<T: Real> DriveParams<T> {
                 return Err(Error::OutOfRange {
                     name: "side",
                     expected: "None without a baseline (the side memory reads the baselines' residuals)",
+                });
+            }
+        }
+        if let Some(g) = &self.gyro {
+            g.validate()?;
+            if self.heading.is_none() {
+                return Err(Error::OutOfRange {
+                    name: "gyro",
+                    expected: "used only with a heading loop (`heading`)",
                 });
             }
         }

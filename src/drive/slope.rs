@@ -1588,6 +1588,7 @@ mod tests {
             faults: Default::default(),
             baseline: None,
             heading: None,
+            gyro: None,
         }
     }
 
