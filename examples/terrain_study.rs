@@ -52,7 +52,7 @@ use terrain_observer::ident::{IdentParams, Manoeuvre, identify};
 use terrain_observer::sim::rig::{perturbed, record};
 use terrain_observer::sim::{Driver, Ground, Patches, Region, RunResult, Scenario};
 use terrain_observer::terrain::{
-    MonitorInput, MonitorParams, Reference, SensorNoise, TerrainClasses, TerrainMonitor,
+    Hold, MonitorInput, MonitorParams, Reference, SensorNoise, TerrainClasses, TerrainMonitor,
 };
 use terrain_observer::{DriveParams, Error, MotorParams, Surface};
 
@@ -64,6 +64,8 @@ const ESTIMATORS: [&str; 3] = [
 ];
 /// The grounds, in class order.
 const GROUNDS: [&str; 3] = ["cement", "grass", "sand"];
+/// The classes' names, in class order.
+const CLASSES: [&str; 3] = ["firm", "medium", "loose"];
 /// Control period, s.
 const TS: f64 = 1e-3;
 /// Samples this close to a change of ground (s) are not counted.
@@ -163,6 +165,9 @@ struct Reading {
     sigma: f64,
     /// reported ambiguous (the monitors)
     ambiguous: bool,
+    /// this sample's f̂ (before smoothing) and why the verdict was held (the monitors)
+    raw: f64,
+    hold: &'static str,
 }
 
 /// One wheel's truth and readings over a run.
@@ -223,10 +228,22 @@ fn monitor_traces(
                 f: w.coefficient,
                 sigma: w.standard_error,
                 ambiguous: w.ambiguous,
+                raw: w.raw,
+                hold: hold_name(w.hold),
             });
         }
     }
     Ok(out)
+}
+
+fn hold_name(h: Hold) -> &'static str {
+    match h {
+        Hold::None => "none",
+        Hold::Slow => "slow",
+        Hold::Learning => "learning",
+        Hold::Accelerating => "accelerating",
+        Hold::Settling => "settling",
+    }
 }
 
 /// The paper's estimator inside the drive of run `r`, per wheel.
@@ -269,6 +286,8 @@ fn paper_traces(r: &RunResult, drive: &DriveParams<f64>) -> [WheelTrace; 2] {
                 f: tq * to_f,
                 sigma: f64::NAN,
                 ambiguous: false,
+                raw: tq * to_f,
+                hold: "",
             });
         }
         tr
@@ -292,6 +311,8 @@ struct Score {
     missed_sand: usize,
     /// of those, stretches that begin at the start (a start on sand)
     missed_sand_at_start: usize,
+    /// of the missed, stretches with a counted sample not reported ambiguous
+    missed_sand_unflagged: usize,
     /// latencies from entering a ground to its class, s; entries never classed
     latencies: Vec<f64>,
     never: usize,
@@ -358,6 +379,12 @@ fn score(traces: &[WheelTrace; 2], case: &Case, paper: bool) -> Score {
                 if !tr.readings[a..b].iter().any(|r| r.class == Some(2)) {
                     s.missed_sand += 1;
                     s.missed_sand_at_start += usize::from(a == 0);
+                    let unflagged = (a..b).any(|k| {
+                        tr.t[k] >= FROM
+                            && tr.speed[k].abs() >= MIN_SPEED
+                            && !tr.readings[k].ambiguous
+                    });
+                    s.missed_sand_unflagged += usize::from(unflagged);
                 }
             }
             // latency after a change (not the start), where this estimator has the class
@@ -408,7 +435,14 @@ struct Outcome {
     scores: [Score; 3],
 }
 
+/// Case `k`'s per-sample readings of every estimator, for `--trace`.
+type CaseTraces = [[WheelTrace; 2]; 3];
+
 fn run_case(k: u64) -> Result<Outcome, Error> {
+    run_case_traces(k).map(|(o, _)| o)
+}
+
+fn run_case_traces(k: u64) -> Result<(Outcome, CaseTraces), Error> {
     let case = draw(k);
     let sc = case.scenario;
     let datasheet = sc.run(&case.map, true)?;
@@ -423,23 +457,18 @@ fn run_case(k: u64) -> Result<Outcome, Error> {
         ..sc
     }
     .run(&case.map, true)?;
-    let paper = score(&paper_traces(&datasheet, &sc.controller), &case, true);
-    let ds = score(
-        &monitor_traces(&datasheet, &sc.controller, &case, Reference::Relative)?,
-        &case,
-        false,
-    );
+    let paper_tr = paper_traces(&datasheet, &sc.controller);
+    let ds_tr = monitor_traces(&datasheet, &sc.controller, &case, Reference::Relative)?;
+    let paper = score(&paper_tr, &case, true);
+    let ds = score(&ds_tr, &case, false);
     let reference = if refused {
         Reference::Relative
     } else {
         Reference::Identified
     };
-    let id = score(
-        &monitor_traces(&id_run, &id_drive, &case, reference)?,
-        &case,
-        false,
-    );
-    Ok(Outcome {
+    let id_tr = monitor_traces(&id_run, &id_drive, &case, reference)?;
+    let id = score(&id_tr, &case, false);
+    let outcome = Outcome {
         seed: k,
         cpr: sc.sensors.counts_per_rev,
         noise: sc.sensors.current_noise,
@@ -449,7 +478,41 @@ fn run_case(k: u64) -> Result<Outcome, Error> {
         medium_strip: case.medium_strip,
         refused,
         scores: [paper, ds, id],
-    })
+    };
+    Ok((outcome, [paper_tr, ds_tr, id_tr]))
+}
+
+/// Writes case `k`'s per-sample readings to `path`: one row per estimator, sample and wheel
+/// (the paper's estimator and the datasheet monitor read one run, the identified monitor
+/// another).
+fn write_trace(path: &Path, k: u64) -> Result<(), Box<dyn std::error::Error>> {
+    let (_, traces) = run_case_traces(k)?;
+    let mut f = fs::File::create(path)?;
+    writeln!(
+        f,
+        "estimator,t_s,side,ground,speed_rad_s,class,f,raw,sigma,ambiguous,hold"
+    )?;
+    for (e, wheels) in traces.iter().enumerate() {
+        for (side, tr) in wheels.iter().enumerate() {
+            for (k, r) in tr.readings.iter().enumerate() {
+                let class = r.class.map_or("none", |c| CLASSES[c]);
+                writeln!(
+                    f,
+                    "{},{:.3},{side},{},{:.3},{class},{:.5},{:.5},{:.5},{},{}",
+                    ["paper", "datasheet", "identified"][e],
+                    tr.t[k],
+                    GROUNDS[tr.ground[k]],
+                    tr.speed[k],
+                    r.f,
+                    r.raw,
+                    r.sigma,
+                    r.ambiguous,
+                    r.hold
+                )?;
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The terrain study: every wheel's class and f̂ over 400 robots drawn as the robustness
@@ -469,6 +532,11 @@ struct Args {
     /// Where table.csv, splits.csv, cases.csv, confusion.png and f_vs_truth.png go
     #[arg(long, value_name = "DIR", default_value = "target/terrain_study")]
     out: PathBuf,
+    /// Write case K's per-sample readings (every estimator, both wheels) to
+    /// `trace_K.csv` in the output folder, and stop
+    #[arg(long, value_name = "K",
+          value_parser = clap::value_parser!(u64).range(..=u64::from(u32::MAX)))]
+    trace: Option<u64>,
 }
 
 fn median(v: &mut [f64]) -> f64 {
@@ -538,10 +606,11 @@ fn row(cases: &[&Outcome], e: usize) -> Vec<(String, String)> {
         (
             "missed_sand_stretches".into(),
             format!(
-                "{} of {} ({} from the start)",
+                "{} of {} ({} from the start; {} not reported ambiguous)",
                 sum(&|s| s.missed_sand),
                 sum(&|s| s.sand_stretches),
-                sum(&|s| s.missed_sand_at_start)
+                sum(&|s| s.missed_sand_at_start),
+                sum(&|s| s.missed_sand_unflagged)
             ),
         ),
         ("latency_median_s".into(), format!("{l50:.3}")),
@@ -572,7 +641,7 @@ fn write_table(path: &Path, rows: &[Vec<(String, String)>]) -> std::io::Result<(
             f,
             "{}",
             r.iter()
-                .map(|(k, _)| k.as_str())
+                .map(|(k, _)| cli::csv_field(k))
                 .collect::<Vec<_>>()
                 .join(",")
         )?;
@@ -582,7 +651,7 @@ fn write_table(path: &Path, rows: &[Vec<(String, String)>]) -> std::io::Result<(
             f,
             "{}",
             r.iter()
-                .map(|(_, v)| v.as_str())
+                .map(|(_, v)| cli::csv_field(v))
                 .collect::<Vec<_>>()
                 .join(",")
         )?;
@@ -784,6 +853,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Args = cli::parse();
     register_font()?;
     fs::create_dir_all(&args.out)?;
+    if let Some(k) = args.trace {
+        let path = args.out.join(format!("trace_{k}.csv"));
+        write_trace(&path, k)?;
+        println!("wrote {}", path.display());
+        return Ok(());
+    }
     print_design();
     let t0 = std::time::Instant::now();
     let bar = cli::progress(args.cases, "cases");

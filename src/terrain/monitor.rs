@@ -21,6 +21,10 @@
 //!                                                       ground, f₀ its f from the user; a: the
 //!                                                       anchor, see 5.) Until the baseline is
 //!                                                       ready: f̂ = s·T_c, Datasheet, withheld.
+//!    The baseline's prior (baseline_prior = k_p): θ = 0 with P0 = k_p·(tol·s·C_n/σ_raw)²,
+//!    the datasheet's Coulomb tolerance weighed against one sample's noise σ_raw (see
+//!    `noise`): a short learning at one speed fixes the offset at that speed, and the
+//!    split between offset and slope that the data cannot tell stays near the datasheet's.
 //! 3. the estimate f̄ = S f̂, S = G_f/(s + G_f) (ZOH), and its standard error
 //!        σ̂² = σ_f̄² + σ_m²     (σ_f̄ from the noise model, see `noise`; σ_m = model_uncertainty;
 //!                              on the datasheet σ_m² + (tol·s·(B_n|ω| + C_n))²/3)
@@ -30,11 +34,16 @@
 //!    confidence = P(f ∈ class range | f ~ N(f̄, σ̂²)), at most confidence_cap while the
 //!    start is ambiguous.
 //! 5. a start the datasheet cannot resolve (Relative): when the baseline becomes ready, the
-//!    datasheet's f̄ ± tol·s·(B_n|ω| + C_n) is compared with the classes; if it reaches any
-//!    class but the start's, the start is ambiguous. It is resolved by the first change of
-//!    ground: up out of the start class (the start was the start ground), or f̄ + 3σ̂ below
-//!    `floor` (no ground reads that: the start was higher, and the wheel is now on the
-//!    start ground: a ← a + f₀ − f̄).
+//!    datasheet's f̄ ± δ_ds, δ_ds = tol·s·(B_n|ω| + C_n) + tol_K·(|f̄| + s·(B_n|ω| + C_n))
+//!    (the friction's and Kt's tolerances), is compared with the classes; if it reaches any
+//!    class but the start's, the start is ambiguous. If it does not reach the start's class,
+//!    the datasheet rules the start ground out: the wheel stands on the datasheet's f̄
+//!    (a = f̄ − f₀), ambiguous. A start is resolved by the first change of ground: up out of
+//!    the start class into the top one (the start was the start ground), or f̄ + 3σ̂ below
+//!    `floor` (no ground reads that: the start was higher), or, on a wheel that stood on the
+//!    datasheet, any class below its start class or f̄ 2Δ_min below the level it stood on;
+//!    held for 3/G + 3/G_f, the wheel is then
+//!    taken to be on the start ground: a ← a + f₀ − f̄.
 //! ```
 //!
 //! The relative baseline is [`BaselineLearner`] (one per axle, its two wheels), learning for
@@ -89,6 +98,23 @@ pub enum Hold {
     Settling,
 }
 
+impl Hold {
+    /// The hold of a wheel that is `moving` (above `min_speed`), whose baseline is
+    /// `learning`, and whose inertia error is over its share (`accelerating`), in that
+    /// order.
+    fn of(moving: bool, learning: bool, accelerating: bool) -> Self {
+        if !moving {
+            Hold::Slow
+        } else if learning {
+            Hold::Learning
+        } else if accelerating {
+            Hold::Accelerating
+        } else {
+            Hold::None
+        }
+    }
+}
+
 /// Settings of a [`TerrainMonitor`] (see the [module docs](self)).
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -131,6 +157,12 @@ pub struct MonitorParams<T> {
     pub model_uncertainty: T,
     /// The datasheet's relative tolerance of B_n and C_n (the ambiguity interval).
     pub datasheet_tolerance: T,
+    /// The datasheet's relative tolerance of Kt_n (the ambiguity interval).
+    pub torque_constant_tolerance: T,
+    /// k_p of the relative baseline's prior: its initial (and largest) covariance is
+    /// P0 = k_p·(tol·s·C_n/σ_raw)², the datasheet's Coulomb tolerance weighed against one
+    /// sample's noise (the smaller of the two sides). `None`: `baseline.rls` as given.
+    pub baseline_prior: Option<T>,
     /// How long a wheel drives unwithheld before its first verdict, s.
     pub settle_time: T,
     /// The lowest f any ground reads (Relative: an f̄ + 3σ̂ below it re-anchors).
@@ -152,7 +184,8 @@ impl<T: Real> MonitorParams<T> {
     /// | CUSUM | Δ_min = 0.04, ARL₀ = 36000 s (10 h) |
     /// | verdicts | above 5 rad/s, after 0.1 s, withheld while s·δJ·\|ω̇\| > 0.5·Δ_min, δJ = 3 % (identified; relative, whose baseline has an inertia term) or 10 % (datasheet) |
     /// | σ_m | 0.006 identified, 0.01 relative, 0.01 datasheet |
-    /// | datasheet tolerance | 30 % of B_n, C_n |
+    /// | datasheet tolerance | 30 % of B_n, C_n; 5 % of Kt_n |
+    /// | baseline prior k_p | 0.05 |
     /// | floor | 0, confidence cap 0.5 |
     ///
     /// ```
@@ -201,6 +234,8 @@ impl<T: Real> MonitorParams<T> {
             acceleration_share: c(0.5),
             model_uncertainty: c(if identified { 0.006 } else { 0.01 }),
             datasheet_tolerance: c(0.3),
+            torque_constant_tolerance: c(0.05),
+            baseline_prior: Some(c(0.05)),
             settle_time: c(0.1),
             floor: T::zero(),
             confidence_cap: c(0.5),
@@ -231,6 +266,10 @@ impl<T: Real> MonitorParams<T> {
         non_negative(self.acceleration_share, "acceleration_share")?;
         non_negative(self.model_uncertainty, "model_uncertainty")?;
         non_negative(self.datasheet_tolerance, "datasheet_tolerance")?;
+        non_negative(self.torque_constant_tolerance, "torque_constant_tolerance")?;
+        if let Some(k) = self.baseline_prior {
+            positive(k, "baseline_prior")?;
+        }
         non_negative(self.settle_time, "settle_time")?;
         finite(self.floor, "floor")?;
         if !(self.confidence_cap >= T::zero() && self.confidence_cap <= T::one()) {
@@ -317,6 +356,10 @@ struct WheelRun<T> {
     below: u32,
     ambiguous: bool,
     was_ready: bool,
+    /// the datasheet ruled the start ground out (the wheel stands on its datasheet f̄)
+    off_start: bool,
+    /// the class the relative reference started in
+    start_class: u8,
 }
 
 /// The terrain monitor of N axles × 2 sides (see the [module docs](self)).
@@ -345,12 +388,13 @@ pub struct TerrainMonitor<T, const N: usize> {
     body_inertia: T,
     /// s·δJ per side
     inertia_error: [T; 2],
-    /// s·tol·B_n, s·tol·C_n per side
-    datasheet_bias: [[T; 2]; 2],
+    /// s·B_n, s·C_n per side
+    friction_f: [[T; 2]; 2],
     noise: [EstimateNoise<T>; 2],
     settle_samples: u32,
     /// 3/G + 3/G_f in samples: how long f̄ stays below the floor before it re-anchors
     anchor_samples: u32,
+    baseline_params: BaselineParams<T>,
     baselines: [BaselineLearner<T>; N],
     wheels: [[WheelRun<T>; 2]; N],
 }
@@ -395,7 +439,7 @@ impl<T: Real, const N: usize> TerrainMonitor<T, N> {
         let mut noise = [EstimateNoise::default(); 2];
         let mut runs = [None, None];
         let mut inertia_error = [T::zero(); 2];
-        let mut datasheet_bias = [[T::zero(); 2]; 2];
+        let mut friction_f = [[T::zero(); 2]; 2];
         for side in 0..2 {
             let obs = params.observer(side);
             let m = &params.motors[side];
@@ -431,34 +475,42 @@ impl<T: Real, const N: usize> TerrainMonitor<T, N> {
                 below: 0,
                 ambiguous: params.reference == Reference::Datasheet,
                 was_ready: false,
+                off_start: false,
+                start_class: 0,
             });
             inertia_error[side] = scale * params.inertia_uncertainty * (m.inertia + body_inertia);
-            datasheet_bias[side] = [
-                scale * params.datasheet_tolerance * m.viscous_friction,
-                scale * params.datasheet_tolerance * m.coulomb_friction,
-            ];
+            friction_f[side] = [scale * m.viscous_friction, scale * m.coulomb_friction];
         }
         let (Some(left), Some(right)) = (runs[0], runs[1]) else {
             return Err(Error::NonFinite { name: "noise" });
         };
-        let baseline = BaselineLearner::new(
-            params.baseline,
-            &params.observer(0),
-            params.friction_epsilon,
-            ts,
-        )?;
+        let mut baseline = params.baseline;
+        if let Some(k) = params.baseline_prior {
+            let weight = |side: usize| {
+                let m = &params.motors[side];
+                let r = params.datasheet_tolerance * scale * m.coulomb_friction / noise[side].raw;
+                k * r * r
+            };
+            let p0 = positive(weight(0).min(weight(1)), "baseline_prior")?;
+            baseline.rls.initial_covariance = p0;
+            baseline.rls.max_covariance = p0;
+        }
+        let baseline_settings = baseline;
+        let baseline =
+            BaselineLearner::new(baseline, &params.observer(0), params.friction_epsilon, ts)?;
         Ok(Self {
             params,
             scale,
             body_inertia,
             inertia_error,
-            datasheet_bias,
+            friction_f,
             noise,
             settle_samples: samples(params.settle_time, ts),
             anchor_samples: samples(
                 c::<T>(3.0) / params.observer_cutoff + c::<T>(3.0) / params.smoothing_cutoff,
                 ts,
             ),
+            baseline_params: baseline_settings,
             baselines: [baseline; N],
             wheels: [[left, right]; N],
         })
@@ -478,6 +530,12 @@ impl<T: Real, const N: usize> TerrainMonitor<T, N> {
     /// delays).
     pub fn detector(&self, axle: usize, side: usize) -> &CusumDetector<T> {
         &self.wheels[axle.min(N - 1)][side.min(1)].detector
+    }
+
+    /// The relative baseline's settings as built: `params().baseline` with the prior's
+    /// covariance when [`MonitorParams::baseline_prior`] is set.
+    pub fn baseline_params(&self) -> BaselineParams<T> {
+        self.baseline_params
     }
 
     /// J_b = (N/g)(r/n)², kg·m² at the motor shaft.
@@ -513,182 +571,28 @@ impl<T: Real, const N: usize> TerrainMonitor<T, N> {
     }
 
     fn advance(&mut self, input: &MonitorInput<T, N>) -> Result<MonitorOutput<T, N>, Error> {
-        let p = self.params;
         let mut out = MonitorOutput {
             wheels: [[WheelTerrain::default(); 2]; N],
         };
         let mut check = T::zero();
         for axle in 0..N {
-            // 1. the body's acceleration
-            let mut compensated = [T::zero(); 2];
-            for side in 0..2 {
-                let run = &mut self.wheels[axle][side];
-                let w = input.speed[axle][side];
-                let s = run.acceleration.peek(w);
-                run.acceleration.commit(&s);
-                let acc = match &input.acceleration {
-                    Some(a) => {
-                        let u = a[axle][side];
-                        let y = run.reference_filter.peek(u);
-                        run.reference_filter.commit(u, y);
-                        y
-                    }
-                    None => s.derivative,
-                };
-                let o = &mut out.wheels[axle][side];
-                o.acceleration = acc;
-                o.body_torque = self.body_inertia * acc;
-                compensated[side] = input.torque[axle][side] - o.body_torque;
-            }
-            // 2. the reference
-            let relative = p.reference == Reference::Relative;
-            let (ready, residual) = if relative {
-                let b = self.baselines[axle].step(compensated, input.speed[axle])?;
+            let compensated = self.take_out_body(axle, input, &mut out.wheels[axle]);
+            let speed = input.speed[axle];
+            let (ready, residual) = if self.params.reference == Reference::Relative {
+                let b = self.baselines[axle].step(compensated, speed)?;
                 (b.phase == BaselinePhase::Ready, b.residual)
             } else {
                 (true, compensated)
             };
             for side in 0..2 {
-                let run = &mut self.wheels[axle][side];
+                let sample = WheelSample {
+                    compensated: compensated[side],
+                    residual: residual[side],
+                    speed: speed[side],
+                    ready,
+                };
                 let o = &mut out.wheels[axle][side];
-                let w = input.speed[axle][side];
-                let [bias_b, bias_c] = self.datasheet_bias[side];
-                let datasheet_spread = bias_b * w.abs() + bias_c;
-                let datasheet_f = self.scale * compensated[side];
-                let just_ready = relative && ready && !run.was_ready;
-                if just_ready {
-                    // the datasheet's f̄ against the classes: is the start resolved?
-                    let f_ds = run.smoothing.output();
-                    let start = p.classes.nearest(p.start_coefficient);
-                    let (lo, hi) = (f_ds - datasheet_spread, f_ds + datasheet_spread);
-                    run.ambiguous = p
-                        .classes
-                        .ranges()
-                        .iter()
-                        .enumerate()
-                        .any(|(k, r)| k != start && r.low < hi && r.high > lo)
-                        || !(p.classes.range(start).low < hi && p.classes.range(start).high > lo);
-                    run.was_ready = true;
-                }
-                let (raw, reference) = match p.reference {
-                    Reference::Relative if ready => (
-                        p.start_coefficient + self.scale * residual[side] + run.anchor,
-                        Reference::Relative,
-                    ),
-                    Reference::Identified => (datasheet_f, Reference::Identified),
-                    _ => (datasheet_f, Reference::Datasheet),
-                };
-                o.raw = raw;
-                o.reference = reference;
-                o.baseline = if reference == Reference::Relative {
-                    compensated[side] - residual[side]
-                } else {
-                    T::zero()
-                };
-                if just_ready {
-                    // the start ground reads f₀ by construction: the verdict goes on from it
-                    run.smoothing.set_output(raw)?;
-                    run.detector
-                        .start(p.classes.nearest(p.start_coefficient) as u8);
-                }
-                // 3. the estimate and its standard error
-                let f_bar = run.smoothing.peek(raw);
-                run.smoothing.commit(raw, f_bar);
-                let sm = self.noise[side].smoothed;
-                let model = p.model_uncertainty;
-                let mut var = sm * sm + model * model;
-                if reference == Reference::Datasheet {
-                    var += datasheet_spread * datasheet_spread / c(3.0);
-                }
-                let sigma = var.sqrt();
-                // 4. the class
-                let moving = w.abs() >= p.min_speed;
-                let accelerating = self.inertia_error[side] * o.acceleration.abs()
-                    > p.acceleration_share * p.min_shift;
-                let mut hold = if !moving {
-                    Hold::Slow
-                } else if relative && !ready {
-                    Hold::Learning
-                } else if accelerating {
-                    Hold::Accelerating
-                } else {
-                    Hold::None
-                };
-                let before = run.detector.state().class.or(if hold == Hold::Learning {
-                    Some(p.classes.nearest(p.start_coefficient) as u8)
-                } else {
-                    None
-                });
-                if hold == Hold::None {
-                    run.settled = run.settled.saturating_add(1);
-                    if before.is_none() {
-                        if run.settled >= self.settle_samples {
-                            run.detector.start(p.classes.nearest(f_bar) as u8);
-                        } else {
-                            hold = Hold::Settling;
-                        }
-                    } else {
-                        let up = run.detector.update(raw);
-                        let after = run.detector.state().class;
-                        let top = Some((p.classes.len() - 1) as u8);
-                        if up && relative && after == top && before != top {
-                            // up into the top class: the start was not that high
-                            run.ambiguous = false;
-                        }
-                    }
-                } else if hold != Hold::Slow {
-                    run.settled = 0;
-                }
-                // 5. below every ground: the start was higher, the wheel is now on it (counted
-                //    while driving with the baseline ready, accelerating or not, once the
-                //    filters have settled on the new ground: 3/G + 3/G_f)
-                if relative && ready && moving {
-                    if f_bar + c::<T>(3.0) * sigma < p.floor {
-                        run.below = run.below.saturating_add(1);
-                    } else {
-                        run.below = 0;
-                    }
-                    if run.below >= self.anchor_samples {
-                        run.below = 0;
-                        let shift = p.start_coefficient - f_bar;
-                        run.anchor += shift;
-                        run.smoothing.set_output(p.start_coefficient)?;
-                        run.detector
-                            .start(p.classes.nearest(p.start_coefficient) as u8);
-                        run.ambiguous = false;
-                        o.raw = raw + shift;
-                    }
-                }
-                let f_now = run.smoothing.output();
-                // while the baseline learns, the class is the start ground's, as assumed
-                let learning = hold == Hold::Learning;
-                let start = p.classes.nearest(p.start_coefficient) as u8;
-                let class =
-                    run.detector
-                        .state()
-                        .class
-                        .or(if learning { Some(start) } else { None });
-                run.ambiguous |= learning;
-                o.coefficient = f_now;
-                o.standard_error = sigma;
-                o.class = class;
-                o.hold = hold;
-                o.ambiguous = run.ambiguous;
-                o.evidence = run.detector.evidence();
-                o.changed = class != before;
-                o.confidence = match class {
-                    Some(k) => {
-                        let r = p.classes.range(usize::from(k));
-                        let pk = normal_cdf((r.high - f_now) / sigma)
-                            - normal_cdf((r.low - f_now) / sigma);
-                        if run.ambiguous {
-                            pk.min(p.confidence_cap)
-                        } else {
-                            pk
-                        }
-                    }
-                    None => T::zero(),
-                };
+                self.wheel(axle, side, &sample, o)?;
                 check += (o.raw + o.coefficient + o.evidence + o.body_torque + o.baseline)
                     + (o.standard_error + o.confidence);
             }
@@ -697,6 +601,264 @@ impl<T: Real, const N: usize> TerrainMonitor<T, N> {
             return Err(Error::NonFinite { name: "sample" });
         }
         Ok(out)
+    }
+
+    /// Step 1: the body's acceleration taken out of axle `axle`'s torques: T_c = T̂ − J_b·Q ω̇.
+    fn take_out_body(
+        &mut self,
+        axle: usize,
+        input: &MonitorInput<T, N>,
+        out: &mut [WheelTerrain<T>; 2],
+    ) -> [T; 2] {
+        let mut compensated = [T::zero(); 2];
+        for side in 0..2 {
+            let run = &mut self.wheels[axle][side];
+            let s = run.acceleration.peek(input.speed[axle][side]);
+            run.acceleration.commit(&s);
+            let acc = match &input.acceleration {
+                Some(a) => {
+                    let u = a[axle][side];
+                    let y = run.reference_filter.peek(u);
+                    run.reference_filter.commit(u, y);
+                    y
+                }
+                None => s.derivative,
+            };
+            let o = &mut out[side];
+            o.acceleration = acc;
+            o.body_torque = self.body_inertia * acc;
+            compensated[side] = input.torque[axle][side] - o.body_torque;
+        }
+        compensated
+    }
+
+    /// The datasheet's worst-case error of f̂ at speed `w` with f̂ = `f_ds`:
+    /// tol·s·(B_n|ω| + C_n) + tol_K·(|f̂| + s·(B_n|ω| + C_n)).
+    fn datasheet_spread(&self, side: usize, w: T, f_ds: T) -> T {
+        let [fb, fc] = self.friction_f[side];
+        let friction = fb * w.abs() + fc;
+        self.params.datasheet_tolerance * friction
+            + self.params.torque_constant_tolerance * (f_ds.abs() + friction)
+    }
+
+    /// One wheel's steps 2–5 (see the [module docs](self)).
+    fn wheel(
+        &mut self,
+        axle: usize,
+        side: usize,
+        x: &WheelSample<T>,
+        o: &mut WheelTerrain<T>,
+    ) -> Result<(), Error> {
+        let p = self.params;
+        let relative = p.reference == Reference::Relative;
+        let datasheet_f = self.scale * x.compensated;
+        let spread = self.datasheet_spread(side, x.speed, datasheet_f);
+        let start = p.classes.nearest(p.start_coefficient) as u8;
+        let just_ready = relative && x.ready && !self.wheels[axle][side].was_ready;
+        if just_ready {
+            let f_ds = self.wheels[axle][side].smoothing.output();
+            let spread_ds = self.datasheet_spread(side, x.speed, f_ds);
+            self.wheels[axle][side].resolve_start(&p, f_ds, spread_ds);
+        }
+        let run = &mut self.wheels[axle][side];
+        // 2. the reference
+        let (raw, reference) = match p.reference {
+            Reference::Relative if x.ready => (
+                p.start_coefficient + self.scale * x.residual + run.anchor,
+                Reference::Relative,
+            ),
+            Reference::Identified => (datasheet_f, Reference::Identified),
+            _ => (datasheet_f, Reference::Datasheet),
+        };
+        o.raw = raw;
+        o.reference = reference;
+        o.baseline = if reference == Reference::Relative {
+            x.compensated - x.residual
+        } else {
+            T::zero()
+        };
+        if just_ready {
+            // the start ground reads f₀ (+ a) by construction: the verdict goes on from it
+            run.smoothing.set_output(raw)?;
+            run.detector.start(run.start_class);
+        }
+        // 3. the estimate and its standard error
+        let f_bar = run.smoothing.peek(raw);
+        run.smoothing.commit(raw, f_bar);
+        let sm = self.noise[side].smoothed;
+        let model = p.model_uncertainty;
+        let mut var = sm * sm + model * model;
+        if reference == Reference::Datasheet {
+            var += spread * spread / c(3.0);
+        }
+        let sigma = var.sqrt();
+        // 4. the class
+        let moving = x.speed.abs() >= p.min_speed;
+        let accelerating =
+            self.inertia_error[side] * o.acceleration.abs() > p.acceleration_share * p.min_shift;
+        let hold = Hold::of(moving, relative && !x.ready, accelerating);
+        let learning = hold == Hold::Learning;
+        let before = run
+            .detector
+            .state()
+            .class
+            .or(if learning { Some(start) } else { None });
+        let hold = run.classify(&p, hold, raw, f_bar, self.settle_samples);
+        // 5. a start resolved by a change of ground
+        if relative && x.ready && moving {
+            if let Some(shift) = run.reanchor(&p, f_bar, sigma, self.anchor_samples)? {
+                o.raw = raw + shift;
+            }
+        }
+        let f_now = run.smoothing.output();
+        // while the baseline learns, the class is the start ground's, as assumed
+        let class = run
+            .detector
+            .state()
+            .class
+            .or(if learning { Some(start) } else { None });
+        run.ambiguous |= learning;
+        o.coefficient = f_now;
+        o.standard_error = sigma;
+        o.class = class;
+        o.hold = hold;
+        o.ambiguous = run.ambiguous;
+        o.evidence = run.detector.evidence();
+        o.changed = class != before;
+        o.confidence = confidence(
+            &p.classes,
+            class,
+            f_now,
+            sigma,
+            run.ambiguous,
+            p.confidence_cap,
+        );
+        Ok(())
+    }
+}
+
+/// P(f in class `class`'s range | f ~ N(f̄, σ̂²)), at most `cap` while ambiguous; 0 without
+/// a class.
+fn confidence<T: Real>(
+    classes: &TerrainClasses<T>,
+    class: Option<u8>,
+    f_bar: T,
+    sigma: T,
+    ambiguous: bool,
+    cap: T,
+) -> T {
+    let Some(k) = class else {
+        return T::zero();
+    };
+    let r = classes.range(usize::from(k));
+    let pk = normal_cdf((r.high - f_bar) / sigma) - normal_cdf((r.low - f_bar) / sigma);
+    if ambiguous { pk.min(cap) } else { pk }
+}
+
+/// One wheel's inputs to steps 2–5.
+struct WheelSample<T> {
+    /// T_c, N·m
+    compensated: T,
+    /// T_c − φᵀθ (Relative, ready), else T_c, N·m
+    residual: T,
+    /// ω, rad/s
+    speed: T,
+    /// whether the reference stands (the baseline is ready, or no baseline)
+    ready: bool,
+}
+
+impl<T: Real> WheelRun<T> {
+    /// Step 5 (when the baseline becomes ready): the datasheet's f̄ ± spread against the classes:
+    /// ambiguous if it reaches any class but the start's; if it does not reach the start's
+    /// class, the datasheet rules the start ground out, and the wheel stands on the
+    /// datasheet's f̄ (a = f̄ − f₀) until its ground changes.
+    fn resolve_start(&mut self, p: &MonitorParams<T>, f_ds: T, spread: T) {
+        let start = p.classes.nearest(p.start_coefficient);
+        let (lo, hi) = (f_ds - spread, f_ds + spread);
+        let reaches = |k: usize| {
+            let r = p.classes.range(k);
+            r.low < hi && r.high > lo
+        };
+        self.ambiguous = (0..p.classes.len()).any(|k| k != start && reaches(k));
+        self.start_class = start as u8;
+        if !reaches(start) {
+            self.anchor = f_ds - p.start_coefficient;
+            self.ambiguous = true;
+            self.off_start = true;
+            self.start_class = p.classes.nearest(f_ds) as u8;
+        }
+        self.was_ready = true;
+    }
+
+    /// Step 4: the first verdict after `settle` samples, then the detector; returns the hold.
+    fn classify(
+        &mut self,
+        p: &MonitorParams<T>,
+        hold: Hold,
+        raw: T,
+        f_bar: T,
+        settle: u32,
+    ) -> Hold {
+        if hold == Hold::None {
+            self.settled = self.settled.saturating_add(1);
+            let Some(before) = self.detector.state().class else {
+                if self.settled >= settle {
+                    self.detector.start(p.classes.nearest(f_bar) as u8);
+                    return Hold::None;
+                }
+                return Hold::Settling;
+            };
+            let up = self.detector.update(raw);
+            let top = (p.classes.len() - 1) as u8;
+            if up
+                && p.reference == Reference::Relative
+                && self.detector.state().class == Some(top)
+                && before != top
+            {
+                // up into the top class: the start was not that high
+                self.ambiguous = false;
+            }
+        } else if hold != Hold::Slow {
+            self.settled = 0;
+        }
+        hold
+    }
+
+    /// Step 5: below every ground (f̄ + 3σ̂ < floor), or a wheel that started off the start
+    /// ground now classed below its start or 2Δ_min below the level it stood on
+    /// (f₀ + a): once that has held for `settle` samples, the
+    /// wheel is on the start ground, a ← a + f₀ − f̄. Returns the shift when it re-anchors.
+    fn reanchor(
+        &mut self,
+        p: &MonitorParams<T>,
+        f_bar: T,
+        sigma: T,
+        settle: u32,
+    ) -> Result<Option<T>, Error> {
+        let dropped = self.off_start
+            && (self
+                .detector
+                .state()
+                .class
+                .is_some_and(|k| k < self.start_class)
+                || f_bar < p.start_coefficient + self.anchor - c::<T>(2.0) * p.min_shift);
+        if f_bar + c::<T>(3.0) * sigma < p.floor || dropped {
+            self.below = self.below.saturating_add(1);
+        } else {
+            self.below = 0;
+        }
+        if self.below < settle {
+            return Ok(None);
+        }
+        self.below = 0;
+        let shift = p.start_coefficient - f_bar;
+        self.anchor += shift;
+        self.smoothing.set_output(p.start_coefficient)?;
+        self.detector
+            .start(p.classes.nearest(p.start_coefficient) as u8);
+        self.ambiguous = false;
+        self.off_start = false;
+        Ok(Some(shift))
     }
 }
 
@@ -891,7 +1053,9 @@ mod tests {
 
     #[test]
     fn a_start_on_sand_is_ambiguous_until_the_wheel_leaves_it() {
-        // the left wheel starts on sand, reads as the start ground, then meets cement
+        // the left wheel starts on a sand the datasheet cannot tell from firm ground
+        // (f 0.15: the datasheet's interval reaches firm), reads as the start ground, then
+        // meets cement
         let mut m = TerrainMonitor::<f64, 1>::new(params(Reference::Relative)).unwrap();
         let mut seen_ambiguous = false;
         let mut body = Body::new();
@@ -899,7 +1063,7 @@ mod tests {
         for k in 0..6000 {
             let t = k as f64 * 1e-3;
             let w = 120.0 * t.min(0.5);
-            let fl = if t < 3.0 { 0.25 } else { 0.015 };
+            let fl = if t < 3.0 { 0.15 } else { 0.015 };
             let q = body.coulomb(w);
             let mut i = input(fl * q, 0.015 * q, w);
             let b = body.torque(w);
@@ -918,6 +1082,74 @@ mod tests {
         assert_eq!(l.class, Some(0));
         assert!(!l.ambiguous);
         assert!((l.coefficient - 0.015).abs() < 0.01, "{}", l.coefficient);
+    }
+
+    #[test]
+    fn a_start_the_datasheet_rules_out_stands_on_the_datasheet_until_the_wheel_leaves_it() {
+        // the left wheel starts on a sand of f 0.3: the datasheet's interval (about ±0.23
+        // at 60 rad/s) does not reach firm, so the wheel reads loose, ambiguous, on the
+        // datasheet's f̄; when it drops onto cement it re-anchors on the start ground
+        let mut m = TerrainMonitor::<f64, 1>::new(params(Reference::Relative)).unwrap();
+        let mut body = Body::new();
+        let mut out = m.step(&input(0.0, 0.0, 0.0)).unwrap();
+        let mut checked = 0;
+        for k in 0..6000 {
+            let t = k as f64 * 1e-3;
+            let w = 120.0 * t.min(0.5);
+            let fl = if t < 3.0 { 0.3 } else { 0.015 };
+            let q = body.coulomb(w);
+            let mut i = input(fl * q, 0.015 * q, w);
+            let b = body.torque(w);
+            i.torque[0][0] += b;
+            i.torque[0][1] += b;
+            out = m.step(&i).unwrap();
+            let [l, r] = out.wheels[0];
+            if t > 1.5 && t < 3.0 {
+                assert_eq!(l.class, Some(1), "{l:?}");
+                assert!(l.ambiguous && l.confidence <= 0.5, "{l:?}");
+                assert!((l.coefficient - 0.3).abs() < 0.02, "{l:?}");
+                assert_eq!(r.class, Some(0), "{r:?}");
+                checked += 1;
+            }
+        }
+        assert_eq!(checked, 1499);
+        let l = out.wheels[0][0];
+        assert_eq!(l.class, Some(0));
+        assert!(!l.ambiguous);
+        assert!((l.coefficient - 0.015).abs() < 0.01, "{}", l.coefficient);
+    }
+
+    #[test]
+    fn the_baseline_prior_weighs_the_datasheet_tolerance_against_one_samples_noise() {
+        let p = params::<f64>(Reference::Relative);
+        let m = TerrainMonitor::<f64, 1>::new(p).unwrap();
+        let s = m.scale;
+        let expect = (0..2)
+            .map(|i| {
+                let r = 0.3 * s * p.motors[i].coulomb_friction / m.noise(i).raw;
+                0.05 * r * r
+            })
+            .fold(f64::INFINITY, f64::min);
+        let b = m.baseline_params();
+        assert_relative_eq!(b.rls.initial_covariance, expect, max_relative = 1e-12);
+        assert_relative_eq!(b.rls.max_covariance, expect, max_relative = 1e-12);
+        // None keeps the given covariance; a prior of 0 is refused by name
+        let given = MonitorParams {
+            baseline_prior: None,
+            ..p
+        };
+        let m = TerrainMonitor::<f64, 1>::new(given).unwrap();
+        assert_eq!(m.baseline_params().rls.initial_covariance, 100.0);
+        let zero = MonitorParams {
+            baseline_prior: Some(0.0),
+            ..p
+        };
+        assert_eq!(
+            TerrainMonitor::<f64, 1>::new(zero).unwrap_err(),
+            Error::NonPositive {
+                name: "baseline_prior"
+            }
+        );
     }
 
     #[test]
