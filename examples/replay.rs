@@ -5,6 +5,7 @@
 //! ```sh
 //! cargo run --release --example replay                         # a simulated log, replayed
 //! cargo run --release --example replay -- LOG.csv [--params FILE] [--out DIR] [--cpr N]
+//!     [--current-noise A] [--reference identified|relative|datasheet]
 //! ```
 //!
 //! A log without speed columns is read with its encoder counts: `--cpr N` counts per motor
@@ -25,7 +26,12 @@
 //!   `left_ref_rad_s`, `right_ref_rad_s` those after the reduction (motor rad/s);
 //!   `left_voltage_v`, `right_voltage_v` the voltages the controller commands;
 //! - `replay.png`: the estimated torques, the terrain classes, the references and the
-//!   commanded voltages (with the logged ones) against time.
+//!   commanded voltages (with the logged ones) against time;
+//! - `terrain.csv`, `terrain.png`: the terrain monitor (`terrain::TerrainMonitor`, three
+//!   classes, on `--reference`, its noise model from `--cpr` and `--current-noise`) over the
+//!   replayed torque estimates and the log's speeds: per wheel the class, f̂, its standard
+//!   error σ̂, the confidence, whether the estimate is ambiguous and what it stands on; the
+//!   figure draws f̂ with its ±2σ̂ band and the class boundaries, and the classes.
 
 mod shared;
 use shared::{load_params, range, register_font};
@@ -36,6 +42,10 @@ use std::path::{Path, PathBuf};
 use plotters::prelude::*;
 use terrain_observer::sim::{
     self, Ground, LogReader, LogRow, Patch, Replay, ReplayRow, RunResult, Scenario,
+};
+use terrain_observer::terrain::{
+    MonitorInput, MonitorOutput, MonitorParams, Reference, SensorNoise, TerrainClasses,
+    TerrainMonitor, WheelTerrain,
 };
 use terrain_observer::{DriveController, DriveParams, Surface};
 
@@ -61,6 +71,22 @@ struct Args {
     #[arg(long = "cpr", value_name = "N", default_value_t = 16384,
           value_parser = clap::value_parser!(u32).range(1..))]
     counts_per_rev: u32,
+    /// The current sensor's noise σ_i, A (the terrain monitor's noise model; the encoder's
+    /// is --cpr)
+    #[arg(long, value_name = "A", default_value_t = 5e-3, value_parser = cli::non_negative)]
+    current_noise: f64,
+    /// What the terrain monitor's f̂ stands on: the identified motors of the settings
+    /// (absolute), the ground the robot starts on, or the datasheet
+    #[arg(long, value_enum, default_value_t = RefArg::Relative)]
+    reference: RefArg,
+}
+
+/// `--reference`.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum RefArg {
+    Identified,
+    Relative,
+    Datasheet,
 }
 
 fn main() {
@@ -111,13 +137,209 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         BufWriter::new(fs::File::create(args.out.join("replay.csv"))?),
         &rows,
     )?;
+    let terrain = monitor(&params, &args, &rows, &logged)?;
+    write_terrain(&args.out.join("terrain.csv"), &rows, &terrain)?;
     register_font()?;
     plot(&args.out.join("replay.png"), &log_path, &rows, &logged)?;
+    plot_terrain(&args.out.join("terrain.png"), &rows, &terrain)?;
     summary(&log_path, &args, &rows, &logged, live.as_ref());
+    terrain_summary(&rows, &terrain);
     println!(
-        "replay.csv and replay.png written to {}",
+        "replay.csv, replay.png, terrain.csv and terrain.png written to {}",
         args.out.display()
     );
+    Ok(())
+}
+
+/// The terrain monitor (three classes) over the replay's torque estimates and the log's
+/// speeds, one output per row.
+fn monitor(
+    params: &DriveParams<f64>,
+    args: &Args,
+    rows: &[ReplayRow],
+    logged: &[LogRow],
+) -> Result<Vec<MonitorOutput<f64, 1>>, Box<dyn std::error::Error>> {
+    let sensors = SensorNoise {
+        counts_per_rev: args.counts_per_rev,
+        encoder_ratio: 1.0,
+        current_noise: args.current_noise,
+    };
+    let reference = match args.reference {
+        RefArg::Identified => Reference::Identified,
+        RefArg::Relative => Reference::Relative,
+        RefArg::Datasheet => Reference::Datasheet,
+    };
+    let p = MonitorParams {
+        classes: TerrainClasses::with_medium(),
+        ..MonitorParams::from_drive(params, sensors, reference)
+    };
+    let mut m = TerrainMonitor::<f64, 1>::new(p)?;
+    let mut out = Vec::with_capacity(rows.len());
+    for (r, l) in rows.iter().zip(logged) {
+        out.push(m.step(&MonitorInput {
+            torque: [[r.left_torque_est_nm, r.right_torque_est_nm]],
+            speed: [[l.left_speed_rad_s, l.right_speed_rad_s]],
+            acceleration: None,
+        })?);
+    }
+    Ok(out)
+}
+
+/// The class names of `TerrainClasses::with_medium`, "none" without a verdict.
+fn class_name(c: Option<u8>) -> &'static str {
+    match c {
+        None => "none",
+        Some(0) => "firm",
+        Some(1) => "medium",
+        Some(_) => "loose",
+    }
+}
+
+fn write_terrain(
+    path: &Path,
+    rows: &[ReplayRow],
+    terrain: &[MonitorOutput<f64, 1>],
+) -> std::io::Result<()> {
+    use std::io::Write;
+    let mut f = BufWriter::new(fs::File::create(path)?);
+    write!(f, "t_s")?;
+    for side in ["left", "right"] {
+        write!(
+            f,
+            ",{side}_class,{side}_f,{side}_sigma,{side}_confidence,{side}_ambiguous,{side}_reference"
+        )?;
+    }
+    writeln!(f)?;
+    for (r, o) in rows.iter().zip(terrain) {
+        write!(f, "{}", r.t_s)?;
+        for w in &o.wheels[0] {
+            write!(
+                f,
+                ",{},{},{},{},{},{:?}",
+                class_name(w.class),
+                w.coefficient,
+                w.standard_error,
+                w.confidence,
+                w.ambiguous,
+                w.reference
+            )?;
+        }
+        writeln!(f)?;
+    }
+    Ok(())
+}
+
+fn terrain_summary(rows: &[ReplayRow], terrain: &[MonitorOutput<f64, 1>]) {
+    let n = terrain.len() as f64;
+    for (side, name) in ["left", "right"].iter().enumerate() {
+        let share = |f: &dyn Fn(&WheelTerrain<f64>) -> bool| {
+            100.0 * terrain.iter().filter(|o| f(&o.wheels[0][side])).count() as f64 / n
+        };
+        let first_loose = terrain
+            .iter()
+            .zip(rows)
+            .find(|(o, _)| o.wheels[0][side].class == Some(2))
+            .map_or("never".to_owned(), |(_, r)| format!("{:.3} s", r.t_s));
+        println!(
+            "  terrain monitor, {name} wheel: firm {:.1} %, medium {:.1} %, loose {:.1} %, no verdict {:.1} %, ambiguous {:.1} % of the rows; first loose: {first_loose}",
+            share(&|w| w.class == Some(0)),
+            share(&|w| w.class == Some(1)),
+            share(&|w| w.class == Some(2)),
+            share(&|w| w.class.is_none()),
+            share(&|w| w.ambiguous),
+        );
+    }
+}
+
+/// Each wheel's f̂ with its ±2σ̂ band and the class boundaries (top), and the classes
+/// (bottom).
+fn plot_terrain(path: &Path, rows: &[ReplayRow], terrain: &[MonitorOutput<f64, 1>]) -> Plot {
+    let root = BitMapBackend::new(path, (1100, 800)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let panels = root.split_evenly((2, 1));
+    let (t0, t1) = (
+        rows[0].t_s,
+        rows[rows.len() - 1].t_s.max(rows[0].t_s + 1e-9),
+    );
+    let wheel = |side: usize| {
+        terrain
+            .iter()
+            .zip(rows)
+            .map(move |(o, r)| (r.t_s, o.wheels[0][side]))
+    };
+    let (lo, hi) = range((0..2).flat_map(|s| wheel(s).map(|(_, w)| w.coefficient)));
+    let mut c = ChartBuilder::on(&panels[0])
+        .caption("terrain monitor: f̂ ± 2σ̂ per wheel", ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(64)
+        .build_cartesian_2d(t0..t1, lo.min(-0.05)..hi.max(0.2))?;
+    c.configure_mesh().x_desc("t [s]").y_desc("f̂").draw()?;
+    for (side, label, color, pale) in [(0, "left", RED, PINK), (1, "right", BLUE, PALE)] {
+        let band: Vec<(f64, f64)> = wheel(side)
+            .map(|(t, w)| (t, w.coefficient + 2.0 * w.standard_error))
+            .chain(
+                wheel(side)
+                    .collect::<Vec<_>>()
+                    .into_iter()
+                    .rev()
+                    .map(|(t, w)| (t, w.coefficient - 2.0 * w.standard_error)),
+            )
+            .collect();
+        c.draw_series(std::iter::once(Polygon::new(band, pale.mix(0.35).filled())))?;
+        c.draw_series(LineSeries::new(
+            wheel(side).map(|(t, w)| (t, w.coefficient)),
+            color.stroke_width(2),
+        ))?
+        .label(label)
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+    }
+    let classes = TerrainClasses::<f64>::with_medium();
+    for k in 0..classes.len() - 1 {
+        let b = classes.boundary(k);
+        c.draw_series(DashedLineSeries::new(
+            [(t0, b), (t1, b)],
+            6,
+            4,
+            BLACK.mix(0.6).stroke_width(1),
+        ))?;
+    }
+    c.configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperLeft)
+        .draw()?;
+    let mut c = ChartBuilder::on(&panels[1])
+        .caption(
+            "terrain monitor: classes (pale: ambiguous)",
+            ("sans-serif", 22),
+        )
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(64)
+        .build_cartesian_2d(t0..t1, -0.3..3.3)?;
+    c.configure_mesh()
+        .x_desc("t [s]")
+        .y_labels(4)
+        .y_label_formatter(&|v: &f64| {
+            match v.round() as i64 {
+                0 => "none",
+                1 => "firm",
+                2 => "medium",
+                3 => "loose",
+                _ => "",
+            }
+            .to_owned()
+        })
+        .draw()?;
+    for (side, offset, color, pale) in [(0, 0.06, RED, PINK), (1, -0.06, BLUE, PALE)] {
+        let level = |w: &WheelTerrain<f64>| w.class.map_or(0.0, |k| f64::from(k) + 1.0) + offset;
+        c.draw_series(wheel(side).map(|(t, w)| {
+            let col = if w.ambiguous { pale } else { color };
+            Circle::new((t, level(&w)), 1, col.filled())
+        }))?;
+    }
+    root.present()?;
     Ok(())
 }
 
