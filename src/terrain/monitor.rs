@@ -534,6 +534,22 @@ impl<T: Real, const N: usize> TerrainMonitor<T, N> {
 
     /// The relative baseline's settings as built: `params().baseline` with the prior's
     /// covariance when [`MonitorParams::baseline_prior`] is set.
+    ///
+    /// ```text
+    /// P0 = k_p·(tol·s·C_n/σ_raw)²        (the smaller of the two sides)
+    /// ```
+    ///
+    /// ```
+    /// use terrain_observer::DriveParams;
+    /// use terrain_observer::terrain::{MonitorParams, Reference, SensorNoise, TerrainMonitor};
+    /// let sensors = SensorNoise { counts_per_rev: 4096, encoder_ratio: 1.0, current_noise: 5e-3 };
+    /// let p = MonitorParams::from_drive(&DriveParams::<f64>::platform_default(), sensors, Reference::Relative);
+    /// let m = TerrainMonitor::<f64, 1>::new(p)?;
+    /// // 4096 counts: one sample's σ_raw is 0.059 in f, the platform's C_n·s about 0.24
+    /// let p0 = m.baseline_params().rls.initial_covariance;
+    /// assert!((p0 - 0.076).abs() < 0.002, "{p0}");
+    /// # Ok::<(), terrain_observer::Error>(())
+    /// ```
     pub fn baseline_params(&self) -> BaselineParams<T> {
         self.baseline_params
     }
