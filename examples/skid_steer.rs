@@ -35,9 +35,12 @@
 //! mode). It prints one table (max|y|, final y,
 //! whether the robot reached x = 3 m within the scenario's 30 s, the time, the reduction
 //! max|y| without / max|y| with, taken as 0 for a run that does not arrive, and the share of
-//! periods the torque controller was active) and the targets: the two-left-wheels case
-//! reduced at least 10x, the single-wheel case at least 5x, and on cement max|y| no larger
-//! than without the algorithm. It writes into the output folder:
+//! periods the torque controller was active, and the terrain monitor's share of counted
+//! samples right over all wheels, `terr_rel` relative to the start ground and `terr_own` on
+//! the plant's own motors; counted: from 1 s, above 5 rad/s, more than 0.5 s from a change
+//! of ground under the wheel), each wheel's share in the robust mode, and the targets: the
+//! two-left-wheels case reduced at least 10x, the single-wheel case at least 5x, and on
+//! cement max|y| no larger than without the algorithm. It writes into the output folder:
 //!
 //! - `paths.png`: one panel per case, the path y(x) of the robot's centre in each mode, the
 //!   sand shaded (the map at the plotted point; the left wheels run at y + L, the right ones
@@ -57,11 +60,15 @@ use std::fs;
 use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
-use terrain_observer::DriveParams;
 use terrain_observer::sim::{
     Ground, Metrics, Patch, Patches, Region, SkidRunResult, SkidScenario, SkidTraceRow, SoilParams,
     TerrainMap,
 };
+use terrain_observer::terrain::{
+    MonitorInput, MonitorOutput, MonitorParams, Reference, SensorNoise, TerrainClasses,
+    TerrainMonitor,
+};
+use terrain_observer::{DriveParams, Error};
 
 /// The two-left-wheels case's target reduction of max|y|.
 const TARGET_SIDE: f64 = 10.0;
@@ -101,6 +108,94 @@ struct Run {
     mode: &'static str,
     metrics: Metrics,
     path: Vec<(f64, f64)>,
+    /// the terrain monitor's share of counted samples right, per wheel ([axle][side]) and
+    /// over all wheels: relative to the start ground, and on the plant's own motors
+    terrain: [(Vec<f64>, f64); 2],
+}
+
+/// Samples this close to a change of ground under a wheel (s), before this time (s), or
+/// slower than this (rad/s) are not counted in the terrain monitor's share.
+const TERRAIN_MARGIN: f64 = 0.5;
+const TERRAIN_FROM: f64 = 1.0;
+const TERRAIN_MIN_SPEED: f64 = 5.0;
+
+/// The terrain monitor (on `reference`, three classes, the scenario's sensors) over run
+/// `r`'s observer torques and measured speeds: the share of counted samples whose class is
+/// the true ground's (cement firm, sand loose), per wheel and over all wheels.
+fn terrain_share<const N: usize>(
+    scenario: &SkidScenario<N>,
+    r: &SkidRunResult<N>,
+    reference: Reference,
+) -> Result<(Vec<f64>, f64), Error> {
+    let sensors = SensorNoise {
+        counts_per_rev: scenario.sensors.counts_per_rev,
+        encoder_ratio: 1.0,
+        current_noise: scenario.sensors.current_noise,
+    };
+    let p = MonitorParams {
+        classes: TerrainClasses::with_medium(),
+        ..MonitorParams::from_drive(&scenario.controller, sensors, reference)
+    };
+    let mut m = TerrainMonitor::<f64, N>::new(p)?;
+    let truth = |g: &str| {
+        if g.contains("sand") {
+            Some(2u8)
+        } else if g == "cement" {
+            Some(0)
+        } else {
+            None
+        }
+    };
+    let outs: Vec<MonitorOutput<f64, N>> = r
+        .trace
+        .iter()
+        .map(|row| {
+            m.step(&MonitorInput {
+                torque: row.torque_est_nm,
+                speed: row.speed_rad_s,
+                acceleration: None,
+            })
+        })
+        .collect::<Result<_, _>>()?;
+    let mut shares = Vec::new();
+    let (mut all_n, mut all_ok) = (0usize, 0usize);
+    for axle in 0..N {
+        for side in 0..2 {
+            let ground: Vec<&str> = r.trace.iter().map(|row| row.ground[axle][side]).collect();
+            let changes: Vec<f64> = (1..ground.len())
+                .filter(|&k| ground[k] != ground[k - 1])
+                .map(|k| r.trace[k].t_s)
+                .collect();
+            let (mut n, mut ok) = (0usize, 0usize);
+            for (k, row) in r.trace.iter().enumerate() {
+                let near = changes
+                    .iter()
+                    .any(|c| (row.t_s - c).abs() <= TERRAIN_MARGIN);
+                let Some(g) = truth(ground[k]) else { continue };
+                if row.t_s < TERRAIN_FROM
+                    || row.speed_rad_s[axle][side].abs() < TERRAIN_MIN_SPEED
+                    || near
+                {
+                    continue;
+                }
+                n += 1;
+                ok += usize::from(outs[k].wheels[axle][side].class == Some(g));
+            }
+            shares.push(if n == 0 {
+                f64::NAN
+            } else {
+                100.0 * ok as f64 / n as f64
+            });
+            all_n += n;
+            all_ok += ok;
+        }
+    }
+    let all = if all_n == 0 {
+        f64::NAN
+    } else {
+        100.0 * all_ok as f64 / all_n as f64
+    };
+    Ok((shares, all))
 }
 
 /// A case: its table label, the panel's title, and one list of runs per robot.
@@ -124,9 +219,14 @@ fn run_modes<const N: usize>(
         };
         let r = scenario.run(map, true)?;
         keep(mode, &r);
+        let terrain = [
+            terrain_share(&scenario, &r, Reference::Relative)?,
+            terrain_share(&scenario, &r, Reference::Identified)?,
+        ];
         runs.push(Run {
             mode,
             metrics: r.metrics,
+            terrain,
             // every 10th period (10 ms) and the last: a smooth line at the figure's resolution
             path: r
                 .trace
@@ -247,8 +347,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "terrain-observer: skid-steer robots, 0.3 m/s for 3 m (at most 30 s), four wheels 0.2 m and six wheels 0.15 m between axles"
     );
     println!(
-        "{:<26} {:<13} {:>9} {:>9} {:>7} {:>7} {:>9} {:>7}",
-        "case", "mode", "max|y|_m", "y_final", "reached", "time_s", "reduction", "active"
+        "{:<26} {:<13} {:>9} {:>9} {:>7} {:>7} {:>9} {:>7} {:>8} {:>8}",
+        "case",
+        "mode",
+        "max|y|_m",
+        "y_final",
+        "reached",
+        "time_s",
+        "reduction",
+        "active",
+        "terr_rel",
+        "terr_own"
     );
     for case in &cases {
         for (robot, runs) in &case.robots {
@@ -261,7 +370,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             for run in runs {
                 let m = &run.metrics;
                 println!(
-                    "{:<26} {:<13} {:>9.4} {:>+9.4} {:>7} {:>7.2} {:>8.1}x {:>6.1}%",
+                    "{:<26} {:<13} {:>9.4} {:>+9.4} {:>7} {:>7.2} {:>8.1}x {:>6.1}% {:>7.1}% {:>7.1}%",
                     label,
                     run.mode,
                     m.max_lateral_m,
@@ -269,12 +378,40 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     if m.reached { "yes" } else { "no" },
                     m.time_s,
                     reduction(without, m),
-                    100.0 * m.active_fraction
+                    100.0 * m.active_fraction,
+                    run.terrain[0].1,
+                    run.terrain[1].1
                 );
             }
         }
     }
 
+    println!();
+    println!(
+        "terrain monitor, robust mode: share of each wheel's counted samples right, front to rear, left | right (relative to the start ground / on the plant's own motors):"
+    );
+    for case in &cases {
+        for (robot, runs) in &case.robots {
+            let wheels = |shares: &[f64]| {
+                shares
+                    .chunks(2)
+                    .map(|w| format!("{:.1} | {:.1}", w[0], w[1]))
+                    .collect::<Vec<_>>()
+                    .join(" ; ")
+            };
+            let label = format!(
+                "{robot} {}",
+                case.label
+                    .trim_start_matches("4w ")
+                    .trim_start_matches("6w ")
+            );
+            println!(
+                "  {label:<26} {}  /  {}",
+                wheels(&runs[2].terrain[0].0),
+                wheels(&runs[2].terrain[1].0)
+            );
+        }
+    }
     println!();
     println!(
         "targets: left wheels on sand reduced >= {TARGET_SIDE}x, front-left on sand >= {TARGET_WHEEL}x, cement max|y| <= without"

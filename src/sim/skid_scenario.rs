@@ -90,6 +90,8 @@ pub struct SkidTraceRow<const N: usize> {
     pub heading_rad: f64,
     /// The rolling torque observers' estimates, N·m at the motor shaft.
     pub torque_est_nm: [[f64; 2]; N],
+    /// The measured motor speeds the drive read, rad/s.
+    pub speed_rad_s: [[f64; 2]; N],
     /// The plant's load torques r·F/n, N·m at the motor shaft.
     pub torque_true_nm: [[f64; 2]; N],
     /// Each wheel's reaction torque minus its side's mean, N·m.
@@ -275,6 +277,7 @@ impl<const N: usize> SkidScenario<N> {
                     y_m: s.y,
                     heading_rad: s.heading,
                     torque_est_nm: out.wheels.map(|a| a.map(|w| w.observer.torque)),
+                    speed_rad_s: meas.speed,
                     torque_true_nm: contacts.map(|a| a.map(|c| c.load_torque)),
                     standout_nm: out.standout,
                     slip: contacts.map(|a| a.map(|c| c.slip)),
