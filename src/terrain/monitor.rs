@@ -159,7 +159,8 @@ pub struct MonitorParams<T> {
     pub datasheet_tolerance: T,
     /// The datasheet's relative tolerance of Kt_n (the ambiguity interval).
     pub torque_constant_tolerance: T,
-    /// k_p of the relative baseline's prior: its initial (and largest) covariance is
+    /// k_p of the relative baseline's prior (used by `Reference::Relative` only, the one
+    /// reference with a baseline): its initial (and largest) covariance is
     /// P0 = k_p·(tol·s·C_n/σ_raw)², the datasheet's Coulomb tolerance weighed against one
     /// sample's noise (the smaller of the two sides). `None`: `baseline.rls` as given.
     pub baseline_prior: Option<T>,
