@@ -8,8 +8,9 @@
 extern crate std;
 
 // The floors, from the ground up (a module uses only the ones before it in this list):
-// real, error, friction, rls · discretise, geometry · motor · observer · ident, torque_diff,
-// speed, torque_pd, terrain::paper, gyro · drive · terrain::monitor (on drive::baseline) · sim
+// real, error, friction, rls · discretise, geometry · motor · observer · ident (with the
+// drive's baseline), torque_diff, speed, torque_pd, gyro · terrain · drive (with the terrain
+// monitor's settings from a drive's, `MonitorParams::from_drive`) · sim
 mod real;
 
 mod error;
@@ -38,9 +39,6 @@ pub mod drive;
 pub mod sim;
 
 pub use discretise::{ContinuousStateSpace, DiscreteStateSpace, Discretisation};
-pub use drive::baseline::{
-    BaselineLearner, BaselineOutput, BaselineParams, BaselinePhase, BaselineState,
-};
 pub use drive::calibration::{CalibrationState, OffsetCalibration};
 pub use drive::fault::{FaultDetector, FaultParams, FaultSample, FaultState, FaultStatus};
 pub use drive::heading::{HeadingHold, HeadingLag, HeadingOutput, HeadingParams, HeadingState};
@@ -54,6 +52,9 @@ pub use drive::{
 pub use error::Error;
 pub use friction::{Friction, FrictionCurve, SmoothSign, smooth_sign};
 pub use geometry::{Geometry, Side, Wheel};
+pub use ident::baseline::{
+    BaselineLearner, BaselineOutput, BaselineParams, BaselinePhase, BaselineState,
+};
 pub use motor::{Motor, MotorParams, MotorState};
 pub use observer::{
     AnyForm, DisturbanceObserver, DisturbanceObserverBank, FilterForm, FrictionModel, LowPass,

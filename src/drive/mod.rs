@@ -78,7 +78,9 @@
 //! A step is all or nothing: if any part refuses the sample (a non-finite current, speed or
 //! reference), no state changes and the error names the input.
 
-pub mod baseline;
+/// The torque baseline the robust mode learns on uniform ground (it lives in `ident`, the
+/// online identification it is, and is re-exported here where the drive uses it).
+pub use crate::ident::baseline;
 pub mod calibration;
 pub mod design;
 pub mod fault;
@@ -89,9 +91,6 @@ pub mod side;
 pub mod slip;
 pub mod slope;
 
-use crate::drive::baseline::{
-    BaselineEval, BaselineLearner, BaselineOutput, BaselinePhase, BaselineState,
-};
 use crate::drive::calibration::{CalibrationState, OffsetCalibration};
 use crate::drive::fault::{FaultDetector, FaultSample, FaultState, FaultStatus};
 use crate::drive::heading::{HeadingHold, HeadingLag, HeadingOutput, HeadingParams, HeadingState};
@@ -101,6 +100,9 @@ use crate::drive::slip::SlipModel;
 use crate::error::{Error, finite};
 use crate::geometry::Side;
 use crate::gyro::{GyroHeading, GyroInput, GyroOutput, GyroState};
+use crate::ident::baseline::{
+    BaselineEval, BaselineLearner, BaselineOutput, BaselinePhase, BaselineState,
+};
 use crate::motor::MotorParams;
 use crate::observer::lowpass::LowPassState;
 use crate::observer::rolling::RollingTorqueObserver;

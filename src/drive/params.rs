@@ -12,7 +12,6 @@
 //! ```
 
 use crate::discretise::Discretisation;
-use crate::drive::baseline::BaselineParams;
 use crate::drive::fault::FaultParams;
 use crate::drive::heading::{HeadingLag, HeadingParams};
 use crate::drive::side::SideParams;
@@ -22,12 +21,13 @@ use crate::friction::Friction;
 use crate::geometry::Geometry;
 use crate::geometry::Side;
 use crate::gyro::GyroParams;
+use crate::ident::baseline::BaselineParams;
 use crate::motor::MotorParams;
 use crate::observer::torque::ObserverParams;
 use crate::real::{Real, c};
 use crate::rls::RlsParams;
 use crate::speed::SpeedParams;
-use crate::terrain::TerrainParams;
+use crate::terrain::{MonitorParams, Reference, SensorNoise, TerrainClasses, TerrainParams};
 use crate::torque_diff::{ErrorMode, TorqueDiffParams};
 
 /// The rolling torque observers' tuning (the same on both wheels).
@@ -499,6 +499,80 @@ impl<T: Real> DriveParams<T> {
             },
             voltage_min: s.voltage_min,
             voltage_max: s.voltage_max,
+        }
+    }
+}
+
+/// The terrain monitor's settings from a drive's (in the drive's module, so that the terrain
+/// module stays below the drive).
+impl<T: Real> MonitorParams<T> {
+    /// Settings that match a drive `drive` (its geometry, nominal motors, observer filter and
+    /// period) read through `sensors`, on `reference`, with the classes
+    /// [`TerrainClasses::paper`] and these defaults:
+    ///
+    /// | knob | default |
+    /// |---|---|
+    /// | start ground f₀ | 0.015 (firm) |
+    /// | baseline | the drive's [`baseline_default`](DriveParams::baseline_default) (1 s of driving) with P0 = trace P ≤ 100 (the θ are N·m: a weak prior), frozen once ready |
+    /// | smoothing G_f | 20 rad/s |
+    /// | CUSUM | Δ_min = 0.04, ARL₀ = 36000 s (10 h) |
+    /// | verdicts | above 5 rad/s, after 0.1 s, withheld while s·δJ·\|ω̇\| > 0.5·Δ_min, δJ = 3 % (identified; relative, whose baseline has an inertia term) or 10 % (datasheet) |
+    /// | σ_m | 0.006 identified, 0.01 relative, 0.01 datasheet |
+    /// | datasheet tolerance | 30 % of B_n, C_n; 5 % of Kt_n |
+    /// | baseline prior k_p | 0.05 |
+    /// | floor | 0, confidence cap 0.5 |
+    ///
+    /// ```
+    /// use terrain_observer::DriveParams;
+    /// use terrain_observer::terrain::{MonitorParams, Reference, SensorNoise};
+    /// let sensors = SensorNoise { counts_per_rev: 16384, encoder_ratio: 1.0, current_noise: 5e-3 };
+    /// let p = MonitorParams::from_drive(&DriveParams::<f64>::platform_default(), sensors, Reference::Relative);
+    /// assert!(p.validate().is_ok());
+    /// assert_eq!(p.start_coefficient, 0.015);
+    /// ```
+    pub fn from_drive(
+        drive: &DriveParams<T>,
+        sensors: SensorNoise<T>,
+        reference: Reference,
+    ) -> Self {
+        let identified = reference == Reference::Identified;
+        Self {
+            sample_time: drive.sample_time,
+            wheel: drive.geometry.wheel,
+            motors: drive.motors,
+            observer_cutoff: drive.observer.cutoff,
+            observer_method: drive.observer.method,
+            friction_epsilon: drive.observer.friction_epsilon,
+            sensors,
+            classes: TerrainClasses::paper(),
+            reference,
+            start_coefficient: c(0.015),
+            baseline: BaselineParams {
+                rls: RlsParams {
+                    initial_covariance: c(100.0),
+                    max_covariance: c(100.0),
+                    ..drive.baseline_default().rls
+                },
+                learn_band: T::zero(),
+                ..drive.baseline_default()
+            },
+            smoothing_cutoff: c(20.0),
+            min_shift: c(0.04),
+            false_alarm_time: c(36000.0),
+            min_speed: c(5.0),
+            inertia_uncertainty: c(if reference == Reference::Datasheet {
+                0.1
+            } else {
+                0.03
+            }),
+            acceleration_share: c(0.5),
+            model_uncertainty: c(if identified { 0.006 } else { 0.01 }),
+            datasheet_tolerance: c(0.3),
+            torque_constant_tolerance: c(0.05),
+            baseline_prior: Some(c(0.05)),
+            settle_time: c(0.1),
+            floor: T::zero(),
+            confidence_cap: c(0.5),
         }
     }
 }

@@ -68,6 +68,7 @@
 //!
 //! [`friction::Stribeck`]: crate::friction::Stribeck
 
+pub mod baseline;
 mod fit;
 mod hac;
 mod lsq;
