@@ -42,6 +42,7 @@ pub use discretise::{ContinuousStateSpace, DiscreteStateSpace, Discretisation};
 pub use drive::calibration::{CalibrationState, OffsetCalibration};
 pub use drive::fault::{FaultDetector, FaultParams, FaultSample, FaultState, FaultStatus};
 pub use drive::heading::{HeadingHold, HeadingLag, HeadingOutput, HeadingParams, HeadingState};
+pub use drive::monitored::{MonitoredDrive, MonitoredOutput};
 pub use drive::params::{DriveParams, ObserverTuning, SpeedTuning};
 pub use drive::side::{SideMemory, SideParams, SideStep};
 pub use drive::slip::{SlipModel, SlipParams, TractionCurve};

@@ -1,5 +1,6 @@
-//! Zero heap allocation in the terrain monitor's step (with the counting allocator of
-//! `allocation-counter`): `cargo test --features count-allocations --test terrain_alloc`.
+//! Zero heap allocation in the terrain monitor's step and the monitored drive's (with the
+//! counting allocator of `allocation-counter`):
+//! `cargo test --features count-allocations --test terrain_alloc`.
 #![cfg(feature = "count-allocations")]
 
 use allocation_counter::measure;
@@ -49,4 +50,37 @@ fn the_monitor_step_does_not_allocate() {
             info.count_total
         );
     }
+}
+
+#[test]
+fn the_monitored_drive_step_does_not_allocate() {
+    use terrain_observer::{DriveController, DriveInput, MonitoredDrive};
+    let sensors = SensorNoise {
+        counts_per_rev: 4096,
+        encoder_ratio: 1.0,
+        current_noise: 5e-3,
+    };
+    let p = DriveParams::<f64>::platform_default().robust();
+    let monitor = MonitorParams::from_drive(&p, sensors, Reference::Relative);
+    let mut d = MonitoredDrive::new(DriveController::<f64>::new(p).unwrap(), monitor).unwrap();
+    let info = measure(|| {
+        for k in 0..3000u32 {
+            let x = f64::from(k);
+            let w = if k % 97 == 0 {
+                f64::NAN
+            } else {
+                (x * 1e-3).min(0.5) * 120.0
+            };
+            let input = DriveInput {
+                speed_reference: 0.3,
+                yaw_rate_reference: 0.0,
+                current: [[0.1 + 0.01 * (x * 0.37).sin(), 0.12]],
+                speed: [[w, w]],
+                supply_voltage: 12.0,
+                yaw_rate: None,
+            };
+            let _ = std::hint::black_box(d.step(&input));
+        }
+    });
+    assert_eq!(info.count_total, 0, "allocated {} times", info.count_total);
 }

@@ -85,6 +85,7 @@ pub mod calibration;
 pub mod design;
 pub mod fault;
 pub mod heading;
+pub mod monitored;
 pub mod params;
 pub mod presets;
 pub mod side;
