@@ -582,18 +582,7 @@ impl<T: Real, const N: usize> DriveController<T, N> {
         params: DriveParams<T>,
         motors: [[MotorParams<T>; 2]; N],
     ) -> Result<Self, Error> {
-        if N == 0 || N > MAX_AXLES {
-            return Err(Error::OutOfRange {
-                name: "axles",
-                expected: "1 to 4 axles",
-            });
-        }
-        params.validate()?;
-        for axle in &motors {
-            for m in axle {
-                m.validate()?;
-            }
-        }
+        Self::check_settings(&params, &motors)?;
         let ts = params.sample_time;
         let wheel = &params.geometry.wheel;
         let observers = each_wheel(&motors, |m| {
@@ -603,11 +592,7 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             SpeedController::new(params.speed_params_for(m), ts)
         })?;
         let terrain = TerrainEstimator::new(params.terrain, wheel, ts)?;
-        let first = FaultDetector::new(params.fault, &motors[0], ts)?;
-        let mut faults = [first; N];
-        for (slot, axle) in faults.iter_mut().zip(&motors).skip(1) {
-            *slot = FaultDetector::new(params.fault, axle, ts)?;
-        }
+        let faults = Self::fault_detectors(&params, &motors)?;
         let reference_speed = params.correction_reference_speed;
         let baseline = match params.baseline {
             Some(b) => Some(BaselineLearner::new(
@@ -624,18 +609,7 @@ impl<T: Real, const N: usize> DriveController<T, N> {
                 expected: "None on a two-wheel drive (the side memory compares the wheels of a side)",
             });
         }
-        // the heading loop's lags that follow the other settings, derived now
-        let slip_estimate_lag = params.slip_estimate_lag();
-        let heading = match params.heading {
-            Some(h) => {
-                let derived = HeadingParams {
-                    slip_lag: HeadingLag::Seconds(h.slip_lag.seconds(slip_estimate_lag)),
-                    ..h
-                };
-                Some(HeadingHold::new(derived, &params.geometry, ts)?)
-            }
-            None => None,
-        };
+        let heading = Self::heading_hold(&params)?;
         Ok(Self {
             params,
             motor_per_wheel: wheel.gear_ratio / wheel.radius,
@@ -678,6 +652,58 @@ impl<T: Real, const N: usize> DriveController<T, N> {
                 None => None,
             },
         })
+    }
+
+    /// The checks before any part is built: 1 ≤ N ≤ [`MAX_AXLES`], the settings, then every
+    /// wheel's motor (axle-major, left then right).
+    fn check_settings(
+        params: &DriveParams<T>,
+        motors: &[[MotorParams<T>; 2]; N],
+    ) -> Result<(), Error> {
+        if N == 0 || N > MAX_AXLES {
+            return Err(Error::OutOfRange {
+                name: "axles",
+                expected: "1 to 4 axles",
+            });
+        }
+        params.validate()?;
+        for axle in motors {
+            for m in axle {
+                m.validate()?;
+            }
+        }
+        Ok(())
+    }
+
+    /// One fault detector per axle, each on that axle's (left, right) motors.
+    fn fault_detectors(
+        params: &DriveParams<T>,
+        motors: &[[MotorParams<T>; 2]; N],
+    ) -> Result<[FaultDetector<T>; N], Error> {
+        let ts = params.sample_time;
+        let first = FaultDetector::new(params.fault, &motors[0], ts)?;
+        let mut faults = [first; N];
+        for (slot, axle) in faults.iter_mut().zip(motors).skip(1) {
+            *slot = FaultDetector::new(params.fault, axle, ts)?;
+        }
+        Ok(faults)
+    }
+
+    /// The heading loop, if set, with the lags that follow the other settings derived now:
+    /// its slip lag as [`HeadingLag::Seconds`] of [`DriveParams::slip_estimate_lag`].
+    fn heading_hold(params: &DriveParams<T>) -> Result<Option<HeadingHold<T>>, Error> {
+        let Some(h) = params.heading else {
+            return Ok(None);
+        };
+        let derived = HeadingParams {
+            slip_lag: HeadingLag::Seconds(h.slip_lag.seconds(params.slip_estimate_lag())),
+            ..h
+        };
+        Ok(Some(HeadingHold::new(
+            derived,
+            &params.geometry,
+            params.sample_time,
+        )?))
     }
 
     /// One control period of every wheel. With a gyro ([`DriveParams::gyro`]) the heading

@@ -252,15 +252,9 @@ impl Scenario {
             None => None,
         };
         let mut sensors = Sensors::new(self.sensors)?;
-        let mut gyro = match self.gyro {
-            Some((model, fault)) => Some(SimGyro::new(model, fault)?),
-            None => None,
-        };
+        let mut gyro = sim_gyro(self.gyro)?;
         // with a gyro, the drive's standstill calibration before the run (t < 0)
-        let still = match (self.gyro, self.controller.gyro) {
-            (Some(_), Some(g)) => (g.still_time / ts).round() as u64,
-            _ => 0,
-        };
+        let still = standstill_periods(self.gyro, &self.controller);
         let (mut rows, mut log) = (Vec::new(), Vec::new());
         if trace {
             let n = (self.max_time / ts).min(1e6) as usize;
@@ -269,25 +263,12 @@ impl Scenario {
         }
         let mut calibrating = false;
         let mut m = Metrics::default();
-        let (mut err2, mut err_n) = ([0.0; 2], 0usize);
+        let mut errors = TorqueErrors::default();
         let steps = (self.max_time / ts).ceil() as u64;
         let mut k = 0u64;
         while k < steps + still && robot.state().x < self.distance {
-            let t = if k >= still {
-                (k - still) as f64 * ts
-            } else {
-                -((still - k) as f64 * ts)
-            };
-            if let Some((from, to)) = self.calibration {
-                if k == still + (from / ts).round() as u64 {
-                    drive.start_calibration();
-                    calibrating = true;
-                }
-                if k == still + (to / ts).round() as u64 {
-                    m.difference_offset_nm = drive.finish_calibration()?;
-                    calibrating = false;
-                }
-            }
+            let t = period_time(k, still, ts);
+            self.calibrate(k, still, &mut drive, &mut calibrating, &mut m)?;
             let mut input = self.drive_input(&sensors.read(robot.state(), ts), t);
             if let Some(g) = &mut gyro {
                 input.yaw_rate = g.read(robot.state().yaw_rate, ts);
@@ -309,45 +290,35 @@ impl Scenario {
                 clamp(self.driver.apply(1, vr), -vs, vs),
             );
             let before = *robot.state();
-            let mut sub_step = |robot: &mut Robot| {
-                let s = robot.state();
-                m.energy_j += h * (vl * s.left.current + vr * s.right.current);
-                robot.step(vl, vr, map)
-            };
-            // the contacts of the last sub-step go into the trace (sub_steps ≥ 1, checked above)
-            let mut contacts = sub_step(&mut robot)?;
-            for _ in 1..self.sub_steps {
-                contacts = sub_step(&mut robot)?;
-            }
+            let contacts = self.sub_steps(&mut robot, (vl, vr), map, &mut m.energy_j)?;
             let s = *robot.state();
-            if k >= still {
-                m.path_m += ((s.x - before.x).powi(2) + (s.y - before.y).powi(2)).sqrt();
-                m.max_lateral_m = m.max_lateral_m.max(s.y.abs());
-            }
             if t > 1.0 {
-                for (w, (est, c)) in [
-                    (out.left.observer.torque, contacts[0]),
-                    (out.right.observer.torque, contacts[1]),
-                ]
-                .into_iter()
-                .enumerate()
-                {
-                    err2[w] += (est - c.load_torque).powi(2);
-                }
-                err_n += 1;
+                errors.add([
+                    (out.left.observer.torque - contacts[0].load_torque).powi(2),
+                    (out.right.observer.torque - contacts[1].load_torque).powi(2),
+                ]);
             }
-            if out.torque.active && k >= still {
-                m.active_fraction += 1.0;
-            }
-            if out.faults.fallback && k >= still {
-                m.fallback_fraction += 1.0;
+            if k >= still {
+                m.add_period(
+                    (before.x, before.y),
+                    (s.x, s.y),
+                    out.torque.active,
+                    out.faults.fallback,
+                );
             }
             if trace {
                 rows.push(trace_row(t, &s, &out, &contacts, (vl, vr)));
             }
             k += 1;
         }
-        self.finish(&mut m, robot.state(), k - still.min(k), (err2, err_n));
+        let s = robot.state();
+        m.finish(
+            k - still.min(k),
+            ts,
+            (s.x, s.y, s.heading),
+            self.distance,
+            errors,
+        );
         Ok(RunResult {
             metrics: m,
             trace: rows,
@@ -355,16 +326,59 @@ impl Scenario {
         })
     }
 
+    /// The calibration window's ends at period `k` of the run (`still` of them the
+    /// standstill): the drive's calibration started at its start, finished at its end with
+    /// the offset into `m`; `calibrating` says which.
+    fn calibrate(
+        &self,
+        k: u64,
+        still: u64,
+        drive: &mut DriveController<f64, 1>,
+        calibrating: &mut bool,
+        m: &mut Metrics,
+    ) -> Result<(), Error> {
+        let ts = self.controller.sample_time;
+        if let Some((from, to)) = self.calibration {
+            if k == still + (from / ts).round() as u64 {
+                drive.start_calibration();
+                *calibrating = true;
+            }
+            if k == still + (to / ts).round() as u64 {
+                m.difference_offset_nm = drive.finish_calibration()?;
+                *calibrating = false;
+            }
+        }
+        Ok(())
+    }
+
+    /// The plant's `sub_steps` sub-steps of one control period with the voltages (`vl`, `vr`)
+    /// held, the electrical energy Σ V·i·h added to `energy`; the last sub-step's contacts.
+    fn sub_steps<M: TerrainMap + ?Sized>(
+        &self,
+        robot: &mut Robot,
+        (vl, vr): (f64, f64),
+        map: &M,
+        energy: &mut f64,
+    ) -> Result<[Contact; 2], Error> {
+        let h = robot.sub_step();
+        let mut sub_step = |robot: &mut Robot| {
+            let s = robot.state();
+            *energy += h * (vl * s.left.current + vr * s.right.current);
+            robot.step(vl, vr, map)
+        };
+        // the contacts of the last sub-step go into the trace (sub_steps ≥ 1, checked above)
+        let mut contacts = sub_step(robot)?;
+        for _ in 1..self.sub_steps {
+            contacts = sub_step(robot)?;
+        }
+        Ok(contacts)
+    }
+
     /// The drive's input at time `t` (s) from the sensors' reading: the ramped speed
     /// reference (0 before t = 0), straight, and the supply voltage if it is measured.
     fn drive_input(&self, meas: &Measurement, t: f64) -> TwoWheelInput<f64> {
-        let v_ref = if t < 0.0 {
-            0.0
-        } else {
-            self.speed * (t / self.ramp_time).min(1.0)
-        };
         TwoWheelInput {
-            speed_reference: v_ref,
+            speed_reference: ramped_speed(self.speed, self.ramp_time, t),
             yaw_rate_reference: 0.0,
             left_current: meas.left_current,
             right_current: meas.right_current,
@@ -376,25 +390,6 @@ impl Scenario {
                 0.0
             },
             yaw_rate: None,
-        }
-    }
-
-    /// The run's last figures into `m`: after `k` periods at the final state `s`, the torque
-    /// errors' sums of squares and their count.
-    fn finish(&self, m: &mut Metrics, s: &RobotState, k: u64, (err2, err_n): ([f64; 2], usize)) {
-        let ts = self.controller.sample_time;
-        m.time_s = k as f64 * ts;
-        m.final_lateral_m = s.y;
-        m.final_heading_rad = s.heading;
-        m.x_m = s.x;
-        m.active_fraction /= k.max(1) as f64;
-        m.fallback_fraction /= k.max(1) as f64;
-        m.reached = s.x >= self.distance;
-        if err_n > 0 {
-            m.torque_rms_error_nm = [
-                (err2[0] / err_n as f64).sqrt(),
-                (err2[1] / err_n as f64).sqrt(),
-            ];
         }
     }
 }
@@ -459,6 +454,108 @@ fn trace_row(
         right_surface: out.right.terrain.surface,
         left_ground: contacts[0].ground,
         right_ground: contacts[1].ground,
+    }
+}
+
+/// The built gyro of a scenario's `gyro` setting, `None` without one.
+pub(super) fn sim_gyro(gyro: Option<(GyroModel, GyroFault)>) -> Result<Option<SimGyro>, Error> {
+    match gyro {
+        Some((model, fault)) => Ok(Some(SimGyro::new(model, fault)?)),
+        None => Ok(None),
+    }
+}
+
+/// The periods of the drive's standstill calibration before a run: the controller gyro's
+/// `still_time` over the sample time, rounded, with a gyro on the robot and in the
+/// controller; 0 otherwise.
+pub(super) fn standstill_periods(
+    gyro: Option<(GyroModel, GyroFault)>,
+    controller: &DriveParams<f64>,
+) -> u64 {
+    match (gyro, controller.gyro) {
+        (Some(_), Some(g)) => (g.still_time / controller.sample_time).round() as u64,
+        _ => 0,
+    }
+}
+
+/// The time of period `k` of a run whose first `still` periods are the standstill, s:
+/// negative during it, 0 at its end.
+pub(super) fn period_time(k: u64, still: u64, ts: f64) -> f64 {
+    if k >= still {
+        (k - still) as f64 * ts
+    } else {
+        -((still - k) as f64 * ts)
+    }
+}
+
+/// The speed reference at time `t` (s): 0 before t = 0, then `speed` (m/s) reached by a
+/// linear ramp over `ramp_time` (s).
+pub(super) fn ramped_speed(speed: f64, ramp_time: f64, t: f64) -> f64 {
+    if t < 0.0 {
+        0.0
+    } else {
+        speed * (t / ramp_time).min(1.0)
+    }
+}
+
+/// The sums of squared torque-estimate errors of each side and the number of periods
+/// summed, for [`Metrics::torque_rms_error_nm`].
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct TorqueErrors {
+    sum: [f64; 2],
+    periods: usize,
+}
+
+impl TorqueErrors {
+    /// One period's squared errors of the (left, right) side.
+    pub(super) fn add(&mut self, squared: [f64; 2]) {
+        self.sum[0] += squared[0];
+        self.sum[1] += squared[1];
+        self.periods += 1;
+    }
+}
+
+impl Metrics {
+    /// One period after the standstill: the body moved from `before` to `after` ((x, y), m),
+    /// the torque controller was `active` and a detected fault withheld the correction
+    /// (`fallback`) or not.
+    pub(super) fn add_period(
+        &mut self,
+        before: (f64, f64),
+        after: (f64, f64),
+        active: bool,
+        fallback: bool,
+    ) {
+        self.path_m += ((after.0 - before.0).powi(2) + (after.1 - before.1).powi(2)).sqrt();
+        self.max_lateral_m = self.max_lateral_m.max(after.1.abs());
+        if active {
+            self.active_fraction += 1.0;
+        }
+        if fallback {
+            self.fallback_fraction += 1.0;
+        }
+    }
+
+    /// The run's last figures: after `k` periods of `ts` (s) at the final pose (x, y, ψ),
+    /// the goal `distance` (m) and the torque errors' sums.
+    pub(super) fn finish(
+        &mut self,
+        k: u64,
+        ts: f64,
+        (x, y, heading): (f64, f64, f64),
+        distance: f64,
+        errors: TorqueErrors,
+    ) {
+        self.time_s = k as f64 * ts;
+        self.final_lateral_m = y;
+        self.final_heading_rad = heading;
+        self.x_m = x;
+        self.active_fraction /= k.max(1) as f64;
+        self.fallback_fraction /= k.max(1) as f64;
+        self.reached = x >= distance;
+        if errors.periods > 0 {
+            self.torque_rms_error_nm = errors.sum.map(|e| (e / errors.periods as f64).sqrt());
+        }
     }
 }
 

@@ -472,6 +472,26 @@ struct Wheel {
     lateral_stiffness: f64,
 }
 
+/// The body's linearised sub-step (step 2 of the integrator): each wheel's (p_i, q_i) and
+/// Coulomb friction, and the sums of A and of the right-hand side.
+struct BodySystem<const N: usize> {
+    pq: [[(f64, f64); 2]; N],
+    coulomb: [[f64; 2]; N],
+    /// (Σq, Σq·y, Σq·y²)
+    q: (f64, f64, f64),
+    /// (ΣG, ΣG·x, ΣG·x²)
+    g: (f64, f64, f64),
+    /// (Σ(p − R), ΣF_y, Σ[x F_y − y (p − R)])
+    net: (f64, f64, f64),
+}
+
+/// The body's speed change over the sub-step, (Δv_bx, Δv_by, Δψ̇).
+struct BodyChange {
+    dvx: f64,
+    dvy: f64,
+    dr: f64,
+}
+
 impl<const N: usize> SkidSteer<N> {
     /// A robot at rest at the origin, heading along x, integrated with sub-step `sub_step` (s).
     ///
@@ -603,12 +623,38 @@ impl<const N: usize> SkidSteer<N> {
             finite(pair[0], "voltage")?;
             finite(pair[1], "voltage")?;
         }
-        let p = &self.params;
-        let h = self.sub_step;
-        let rn = self.r_over_n;
-        let s = self.state;
         let wheels: [[Wheel; 2]; N] =
             core::array::from_fn(|k| core::array::from_fn(|w| self.wheel(k, w, map)));
+        let system = self.body_system(voltages, &wheels);
+        let body = self.solve(&system);
+        let p = &self.params;
+        let rn = self.r_over_n;
+        let out: [[SkidContact; 2]; N] = core::array::from_fn(|k| {
+            core::array::from_fn(|w| {
+                let mut c = wheels[k][w].contact;
+                let (pi, qi) = system.pq[k][w];
+                c.traction = pi - qi * (body.dvx - self.side_y(w) * body.dr);
+                c.lateral_force -=
+                    wheels[k][w].lateral_stiffness * (body.dvy + p.axle_x[k] * body.dr);
+                c.load_torque = rn * c.traction;
+                c
+            })
+        });
+        self.stiffness = wheels
+            .each_ref()
+            .map(|pair| pair.each_ref().map(|w| w.stiffness));
+        self.advance(voltages, &out, &system.coulomb);
+        Ok(out)
+    }
+
+    /// Step 2 of the integrator: each wheel's p_i, q_i and Coulomb friction, and the sums of
+    /// the body's 3 × 3 system (M + h A) Δb = h b, from the start-of-step `wheels` with the
+    /// `voltages` held.
+    #[inline(always)]
+    fn body_system(&self, voltages: &[[f64; 2]; N], wheels: &[[Wheel; 2]; N]) -> BodySystem<N> {
+        let p = &self.params;
+        let rn = self.r_over_n;
+        let s = &self.state;
         // per wheel: p_i, q_i of the longitudinal force's dependence on the body's speed
         // change, F_i⁺ = p_i − q_i (Δv_bx − y_i Δψ̇); the motors' Coulomb friction
         let mut pq = [[(0.0, 0.0); 2]; N];
@@ -647,6 +693,25 @@ impl<const N: usize> SkidSteer<N> {
                 net_y += c.contact.lateral_force;
             }
         }
+        BodySystem {
+            pq,
+            coulomb,
+            q: (sq, sqy, sqyy),
+            g: (sg, sgx, sgxx),
+            net: (net_x, net_y, moment),
+        }
+    }
+
+    /// Step 3 of the integrator: the body's speed change Δb from its 3 × 3 system, by
+    /// eliminating Δv_bx and Δv_by (A₁₂ = 0) and solving for Δψ̇.
+    #[inline(always)]
+    fn solve(&self, sys: &BodySystem<N>) -> BodyChange {
+        let p = &self.params;
+        let h = self.sub_step;
+        let s = &self.state;
+        let (sq, sqy, sqyy) = sys.q;
+        let (sg, sgx, sgxx) = sys.g;
+        let (net_x, net_y, moment) = sys.net;
         let (m, inertia) = (p.mass, p.yaw_inertia);
         // (M + h A) Δb = h b, A₁₂ = 0: eliminate Δv_bx and Δv_by, solve for Δψ̇
         let s11 = m + h * sq;
@@ -662,25 +727,28 @@ impl<const N: usize> SkidSteer<N> {
         let dr = (b3 - s13 * i11 * b1 - s23 * i22 * b2) / (s33 - s13 * s13 * i11 - s23 * s23 * i22);
         let dvx = (b1 - s13 * dr) * i11;
         let dvy = (b2 - s23 * dr) * i22;
-        let mut out: [[SkidContact; 2]; N] = core::array::from_fn(|k| {
-            core::array::from_fn(|w| {
-                let mut c = wheels[k][w].contact;
-                let (pi, qi) = pq[k][w];
-                c.traction = pi - qi * (dvx - self.side_y(w) * dr);
-                c.lateral_force -= wheels[k][w].lateral_stiffness * (dvy + p.axle_x[k] * dr);
-                c.load_torque = rn * c.traction;
-                c
-            })
-        });
-        self.stiffness = wheels
-            .each_ref()
-            .map(|pair| pair.each_ref().map(|w| w.stiffness));
+        BodyChange { dvx, dvy, dr }
+    }
+
+    /// Step 4 of the integrator: the motors by their ZOH model with the `voltages` and the
+    /// load of the corrected contacts `out` plus their `coulomb` friction held, the body's
+    /// speeds by Euler, the pose with the new speeds.
+    #[inline(always)]
+    fn advance(
+        &mut self,
+        voltages: &[[f64; 2]; N],
+        out: &[[SkidContact; 2]; N],
+        coulomb: &[[f64; 2]; N],
+    ) {
+        let p = &self.params;
+        let h = self.sub_step;
+        let s = self.state;
         let st = &mut self.state;
         let (mut fx, mut fy, mut mz) = (0.0, 0.0, 0.0);
         for k in 0..N {
             let xk = p.axle_x[k];
             for w in 0..2 {
-                let c = &mut out[k][w];
+                let c = &out[k][w];
                 let yw = if w == 0 { p.half_track } else { -p.half_track };
                 // the motors' inputs are finite and bounded (forces ≤ c1·N): steps never
                 // refuse
@@ -706,7 +774,6 @@ impl<const N: usize> SkidSteer<N> {
         let (sin, cos) = self.sin_cos;
         st.x += h * (st.speed * cos - st.lateral_speed * sin);
         st.y += h * (st.speed * sin + st.lateral_speed * cos);
-        Ok(out)
     }
 
     /// The state.

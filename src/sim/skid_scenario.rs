@@ -30,11 +30,13 @@
 use super::gyro::{GyroFault, GyroModel, SimGyro};
 use super::map::TerrainMap;
 use super::robot::GRAVITY;
-use super::scenario::{Driver, Metrics};
+use super::scenario::{
+    Driver, Metrics, TorqueErrors, period_time, ramped_speed, sim_gyro, standstill_periods,
+};
 use super::sensors::SensorParams;
-use super::skid::{SkidSensors, SkidSteer, SkidSteerParams};
+use super::skid::{SkidContact, SkidSensors, SkidState, SkidSteer, SkidSteerParams};
 use crate::drive::params::DriveParams;
-use crate::drive::{DriveController, DriveInput};
+use crate::drive::{DriveController, DriveInput, DriveOutput};
 use crate::error::{Error, non_negative, positive};
 use crate::motor::MotorParams;
 use crate::real::clamp;
@@ -194,34 +196,20 @@ impl<const N: usize> SkidScenario<N> {
         let mut robot = SkidSteer::new(self.robot, h)?;
         let mut drive = self.drive()?;
         let mut sensors = SkidSensors::new(self.sensors)?;
-        let mut gyro = match self.gyro {
-            Some((model, fault)) => Some(SimGyro::new(model, fault)?),
-            None => None,
-        };
-        let still = match (self.gyro, self.controller.gyro) {
-            (Some(_), Some(g)) => (g.still_time / ts).round() as u64,
-            _ => 0,
-        };
+        let mut gyro = sim_gyro(self.gyro)?;
+        let still = standstill_periods(self.gyro, &self.controller);
         let mut rows = Vec::new();
         let mut m = Metrics::default();
-        let (mut err2, mut err_n) = ([0.0; 2], 0usize);
+        let mut errors = TorqueErrors::default();
         let steps = (self.max_time / ts).ceil() as u64;
         let vs = self.supply_voltage;
         let mut k = 0u64;
         while k < steps + still && robot.state().x < self.distance {
-            let t = if k >= still {
-                (k - still) as f64 * ts
-            } else {
-                -((still - k) as f64 * ts)
-            };
+            let t = period_time(k, still, ts);
             let meas = sensors.read(robot.state(), ts);
             let yaw_rate = robot.state().yaw_rate;
             let input = DriveInput {
-                speed_reference: if t < 0.0 {
-                    0.0
-                } else {
-                    self.speed * (t / self.ramp_time).min(1.0)
-                },
+                speed_reference: ramped_speed(self.speed, self.ramp_time, t),
                 yaw_rate_reference: 0.0,
                 current: meas.current,
                 speed: meas.speed,
@@ -234,73 +222,93 @@ impl<const N: usize> SkidScenario<N> {
                 core::array::from_fn(|w| clamp(self.drivers[a].apply(w, commanded[a][w]), -vs, vs))
             });
             let before = *robot.state();
-            let mut sub_step = |robot: &mut SkidSteer<N>| {
-                for (va, ma) in voltage.iter().zip(&robot.state().motors) {
-                    m.energy_j += h * (va[0] * ma[0].current + va[1] * ma[1].current);
-                }
-                robot.step(&voltage, map)
-            };
-            // the contacts of the last sub-step are traced (sub_steps ≥ 1, checked above)
-            let mut contacts = sub_step(&mut robot)?;
-            for _ in 1..self.sub_steps {
-                contacts = sub_step(&mut robot)?;
-            }
+            let contacts = self.sub_steps(&mut robot, &voltage, map, &mut m.energy_j)?;
             let s = *robot.state();
-            if k >= still {
-                m.path_m += ((s.x - before.x).powi(2) + (s.y - before.y).powi(2)).sqrt();
-                m.max_lateral_m = m.max_lateral_m.max(s.y.abs());
-            }
             if t > 1.0 {
-                for side in 0..2 {
+                errors.add(core::array::from_fn(|side| {
                     let e2: f64 = (0..N)
                         .map(|a| {
                             (out.wheels[a][side].observer.torque - contacts[a][side].load_torque)
                                 .powi(2)
                         })
                         .sum();
-                    err2[side] += e2 / N as f64;
-                }
-                err_n += 1;
+                    e2 / N as f64
+                }));
             }
-            if out.torque.active && k >= still {
-                m.active_fraction += 1.0;
-            }
-            if out.faults.iter().any(|f| f.fallback) && k >= still {
-                m.fallback_fraction += 1.0;
+            if k >= still {
+                let fallback = out.faults.iter().any(|f| f.fallback);
+                m.add_period(
+                    (before.x, before.y),
+                    (s.x, s.y),
+                    out.torque.active,
+                    fallback,
+                );
             }
             if trace {
-                rows.push(SkidTraceRow {
-                    t_s: t,
-                    x_m: s.x,
-                    y_m: s.y,
-                    heading_rad: s.heading,
-                    torque_est_nm: out.wheels.map(|a| a.map(|w| w.observer.torque)),
-                    torque_true_nm: contacts.map(|a| a.map(|c| c.load_torque)),
-                    standout_nm: out.standout,
-                    slip: contacts.map(|a| a.map(|c| c.slip)),
-                    reference_rad_s: [out.wheels[0][0].reference, out.wheels[0][1].reference],
-                    voltage_v: voltage,
-                    ground: contacts.map(|a| a.map(|c| c.ground)),
-                });
+                rows.push(trace_row(t, &s, &out, &contacts, voltage));
             }
             k += 1;
         }
         let s = robot.state();
-        let k = k - still.min(k);
-        m.time_s = k as f64 * ts;
-        m.final_lateral_m = s.y;
-        m.final_heading_rad = s.heading;
-        m.x_m = s.x;
-        m.active_fraction /= k.max(1) as f64;
-        m.fallback_fraction /= k.max(1) as f64;
-        m.reached = s.x >= self.distance;
-        if err_n > 0 {
-            m.torque_rms_error_nm = err2.map(|e| (e / err_n as f64).sqrt());
-        }
+        m.finish(
+            k - still.min(k),
+            ts,
+            (s.x, s.y, s.heading),
+            self.distance,
+            errors,
+        );
         Ok(SkidRunResult {
             metrics: m,
             trace: rows,
         })
+    }
+
+    /// The plant's `sub_steps` sub-steps of one control period with the `voltage` held, the
+    /// electrical energy Σ V·i·h added to `energy`; the last sub-step's contacts.
+    fn sub_steps<M: TerrainMap + ?Sized>(
+        &self,
+        robot: &mut SkidSteer<N>,
+        voltage: &[[f64; 2]; N],
+        map: &M,
+        energy: &mut f64,
+    ) -> Result<[[SkidContact; 2]; N], Error> {
+        let h = robot.sub_step();
+        let mut sub_step = |robot: &mut SkidSteer<N>| {
+            for (va, ma) in voltage.iter().zip(&robot.state().motors) {
+                *energy += h * (va[0] * ma[0].current + va[1] * ma[1].current);
+            }
+            robot.step(voltage, map)
+        };
+        // the contacts of the last sub-step are traced (sub_steps ≥ 1, checked above)
+        let mut contacts = sub_step(robot)?;
+        for _ in 1..self.sub_steps {
+            contacts = sub_step(robot)?;
+        }
+        Ok(contacts)
+    }
+}
+
+/// One period's trace row: the plant's state `s` after the period, the drive's output, the
+/// last sub-step's contacts and the voltages the motors received.
+fn trace_row<const N: usize>(
+    t: f64,
+    s: &SkidState<N>,
+    out: &DriveOutput<f64, N>,
+    contacts: &[[SkidContact; 2]; N],
+    voltage: [[f64; 2]; N],
+) -> SkidTraceRow<N> {
+    SkidTraceRow {
+        t_s: t,
+        x_m: s.x,
+        y_m: s.y,
+        heading_rad: s.heading,
+        torque_est_nm: out.wheels.map(|a| a.map(|w| w.observer.torque)),
+        torque_true_nm: contacts.map(|a| a.map(|c| c.load_torque)),
+        standout_nm: out.standout,
+        slip: contacts.map(|a| a.map(|c| c.slip)),
+        reference_rad_s: [out.wheels[0][0].reference, out.wheels[0][1].reference],
+        voltage_v: voltage,
+        ground: contacts.map(|a| a.map(|c| c.ground)),
     }
 }
 
