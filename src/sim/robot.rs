@@ -126,11 +126,13 @@ impl RobotParams {
     /// # Errors
     /// The error naming the first bad field.
     pub fn validate(&self) -> Result<(), Error> {
-        positive(self.mass, "mass")?;
-        positive(self.yaw_inertia, "yaw_inertia")?;
-        positive(self.half_track, "half_track")?;
-        positive(self.wheel_radius, "wheel_radius")?;
-        positive(self.gear_ratio, "gear_ratio")?;
+        check_body([
+            (self.mass, "mass"),
+            (self.yaw_inertia, "yaw_inertia"),
+            (self.half_track, "half_track"),
+            (self.wheel_radius, "wheel_radius"),
+            (self.gear_ratio, "gear_ratio"),
+        ])?;
         positive(self.driven_weight_fraction, "driven_weight_fraction")?;
         if self.driven_weight_fraction > 1.0 {
             return Err(Error::OutOfRange {
@@ -140,9 +142,60 @@ impl RobotParams {
         }
         self.left_motor.validate()?;
         self.right_motor.validate()?;
-        positive(self.coulomb_epsilon, "coulomb_epsilon")?;
-        positive(self.slip_epsilon, "slip_epsilon")?;
-        Ok(())
+        check_epsilons(self.coulomb_epsilon, self.slip_epsilon)
+    }
+}
+
+/// The body's and the wheels' sizes (mass, yaw inertia, half track, wheel radius, gear ratio)
+/// each positive and finite, in that order, by name.
+pub(super) fn check_body(sizes: [(f64, &'static str); 5]) -> Result<(), Error> {
+    for (x, name) in sizes {
+        positive(x, name)?;
+    }
+    Ok(())
+}
+
+/// The smooth signs' widths positive and finite: the motors' Coulomb friction's (rad/s),
+/// then the slip ratio's and rolling resistance's (m/s).
+pub(super) fn check_epsilons(coulomb_epsilon: f64, slip_epsilon: f64) -> Result<(), Error> {
+    positive(coulomb_epsilon, "coulomb_epsilon")?;
+    positive(slip_epsilon, "slip_epsilon")?;
+    Ok(())
+}
+
+/// A wheel's longitudinal contact at the start of a sub-step, shared by both plants.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Longitudinal {
+    /// s = (u − v_c)/max(|u|, |v_c|, v_ε)
+    pub(super) slip: f64,
+    /// F = μ(s) N, N
+    pub(super) traction: f64,
+    /// R = f N sgn_ε(v_c), N
+    pub(super) resistance: f64,
+    /// k = max(dμ/ds, 0)·N / max(|u|, |v_c|, v_ε), N·s/m
+    pub(super) stiffness: f64,
+}
+
+/// The longitudinal contact of a wheel with rim speed `rim` and contact speed `v_contact`
+/// (m/s) on `ground` under the normal load `normal` (N): the slip ratio of
+/// [`slip_ratio`](super::slip_ratio) with its reciprocal kept for the stiffness.
+#[inline(always)]
+pub(super) fn longitudinal(
+    ground: &Ground,
+    rim: f64,
+    v_contact: f64,
+    normal: f64,
+    slip_epsilon: f64,
+    slip_sign: &SmoothSign<f64>,
+) -> Longitudinal {
+    let inv_den = 1.0 / rim.abs().max(v_contact.abs()).max(slip_epsilon);
+    let slip = (rim - v_contact) * inv_den;
+    let (force, slope) = ground.force_and_stiffness(slip, normal);
+    Longitudinal {
+        slip,
+        traction: force,
+        resistance: ground.resistance(normal, v_contact, slip_sign),
+        stiffness: slope.max(0.0) * inv_den,
     }
 }
 
@@ -190,27 +243,40 @@ pub struct Contact {
 const SMALL_TURN: f64 = 1e-2;
 const RESYNC: u32 = 1024;
 
-/// The kept (sin ψ, cos ψ) after a heading step `turn` to `heading` (rad): rotated by the
-/// turn's series (exact to rounding for |turn| < 10⁻²) while the turn is small and fewer than
-/// [`RESYNC`] steps ran since the last recomputation, recomputed from `heading` otherwise.
-#[inline(always)]
-pub(super) fn advance_heading(
-    sin_cos: &mut (f64, f64),
-    since_sync: &mut u32,
-    heading: f64,
-    turn: f64,
-) {
-    if turn.abs() < SMALL_TURN && *since_sync < RESYNC {
-        let t2 = turn * turn;
-        let sin_t =
-            turn * (1.0 - t2 * (1.0 / 6.0) * (1.0 - t2 * (1.0 / 20.0) * (1.0 - t2 * (1.0 / 42.0))));
-        let cos_t = 1.0 - 0.5 * t2 * (1.0 - t2 * (1.0 / 12.0) * (1.0 - t2 * (1.0 / 30.0)));
-        let (sn, cs) = *sin_cos;
-        *sin_cos = (sn * cos_t + cs * sin_t, cs * cos_t - sn * sin_t);
-        *since_sync += 1;
-    } else {
-        *sin_cos = heading.sin_cos();
-        *since_sync = 0;
+/// The heading's (sin ψ, cos ψ), kept with it by both plants.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct KeptHeading {
+    /// (sin ψ, cos ψ)
+    pub(super) sin_cos: (f64, f64),
+    /// sub-steps since `sin_cos` was last recomputed from the heading
+    since_sync: u32,
+}
+
+impl KeptHeading {
+    /// Heading 0.
+    pub(super) const ZERO: Self = Self {
+        sin_cos: (0.0, 1.0),
+        since_sync: 0,
+    };
+
+    /// The kept (sin ψ, cos ψ) after a heading step `turn` to `heading` (rad): rotated by
+    /// the turn's series (exact to rounding for |turn| < 10⁻²) while the turn is small and
+    /// fewer than [`RESYNC`] steps ran since the last recomputation, recomputed from
+    /// `heading` otherwise.
+    #[inline(always)]
+    pub(super) fn advance(&mut self, heading: f64, turn: f64) {
+        if turn.abs() < SMALL_TURN && self.since_sync < RESYNC {
+            let t2 = turn * turn;
+            let sin_t = turn
+                * (1.0 - t2 * (1.0 / 6.0) * (1.0 - t2 * (1.0 / 20.0) * (1.0 - t2 * (1.0 / 42.0))));
+            let cos_t = 1.0 - 0.5 * t2 * (1.0 - t2 * (1.0 / 12.0) * (1.0 - t2 * (1.0 / 30.0)));
+            let (sn, cs) = self.sin_cos;
+            self.sin_cos = (sn * cos_t + cs * sin_t, cs * cos_t - sn * sin_t);
+            self.since_sync += 1;
+        } else {
+            self.sin_cos = heading.sin_cos();
+            self.since_sync = 0;
+        }
     }
 }
 
@@ -223,9 +289,7 @@ pub struct Robot {
     sub_step: f64,
     normal: f64,
     /// sin and cos of `state.heading`, kept with it
-    sin_cos: (f64, f64),
-    /// sub-steps since `sin_cos` was last recomputed from the heading
-    since_sync: u32,
+    heading: KeptHeading,
     /// the smooth signs of the rolling resistance (v_ε) and the Coulomb friction (ε)
     slip_sign: SmoothSign<f64>,
     coulomb_sign: SmoothSign<f64>,
@@ -262,8 +326,7 @@ impl Robot {
             state: RobotState::default(),
             sub_step: h,
             normal: params.normal_load(),
-            sin_cos: (0.0, 1.0),
-            since_sync: 0,
+            heading: KeptHeading::ZERO,
             slip_sign: SmoothSign::new(params.slip_epsilon),
             coulomb_sign: SmoothSign::new(params.coulomb_epsilon),
             r_over_n: rn,
@@ -279,7 +342,7 @@ impl Robot {
     #[inline]
     fn wheels(&self) -> ([f64; 2], [(f64, f64); 2]) {
         let s = &self.state;
-        let (sin, cos) = self.sin_cos;
+        let (sin, cos) = self.heading.sin_cos;
         let l = self.params.half_track;
         (
             [s.speed - l * s.yaw_rate, s.speed + l * s.yaw_rate],
@@ -310,20 +373,23 @@ impl Robot {
         let g: &Ground = map.ground_at(pos.0, pos.1);
         let speed = [self.state.left.speed, self.state.right.speed][w];
         let rim = self.r_over_n * speed;
-        // the slip ratio of [`slip_ratio`](super::slip_ratio), with the reciprocal kept for the
-        // stiffness
-        let inv_den = 1.0 / rim.abs().max(v_contact.abs()).max(self.params.slip_epsilon);
-        let slip = (rim - v_contact) * inv_den;
-        let (force, slope) = g.force_and_stiffness(slip, self.normal);
+        let l = longitudinal(
+            g,
+            rim,
+            v_contact,
+            self.normal,
+            self.params.slip_epsilon,
+            &self.slip_sign,
+        );
         (
             Contact {
                 ground: g.name,
-                slip,
-                traction: force,
-                resistance: g.resistance(self.normal, v_contact, &self.slip_sign),
-                load_torque: self.r_over_n * force,
+                slip: l.slip,
+                traction: l.traction,
+                resistance: l.resistance,
+                load_torque: self.r_over_n * l.traction,
             },
-            slope.max(0.0) * inv_den,
+            l.stiffness,
         )
     }
 
@@ -406,8 +472,8 @@ impl Robot {
         st.yaw_rate += self.h_l_over_i * (net_r - net_l);
         let turn = h * st.yaw_rate;
         st.heading += turn;
-        advance_heading(&mut self.sin_cos, &mut self.since_sync, st.heading, turn);
-        let (sin, cos) = self.sin_cos;
+        self.heading.advance(st.heading, turn);
+        let (sin, cos) = self.heading.sin_cos;
         st.x += h * st.speed * cos;
         st.y += h * st.speed * sin;
         Ok(c)
@@ -422,8 +488,7 @@ impl Robot {
     pub fn reset(&mut self) {
         self.motors.iter_mut().for_each(Motor::reset);
         self.state = RobotState::default();
-        self.sin_cos = (0.0, 1.0);
-        self.since_sync = 0;
+        self.heading = KeptHeading::ZERO;
         self.stiffness = [0.0; 2];
     }
 
@@ -470,8 +535,8 @@ mod tests {
             robot.step(8.0, 4.0, &map).unwrap();
             let (sin, cos) = robot.state.heading.sin_cos();
             worst = worst
-                .max((robot.sin_cos.0 - sin).abs())
-                .max((robot.sin_cos.1 - cos).abs());
+                .max((robot.heading.sin_cos.0 - sin).abs())
+                .max((robot.heading.sin_cos.1 - cos).abs());
         }
         assert!(robot.state.heading.abs() > 1.0, "{}", robot.state.heading);
         assert!(worst < 1e-13, "{worst:e}");

@@ -215,13 +215,13 @@ impl Scenario {
         if let Some((model, fault)) = self.gyro {
             SimGyro::new(model, fault)?;
         }
-        if self.sub_steps == 0 {
-            return Err(Error::NonPositive { name: "sub_steps" });
-        }
-        positive(self.speed, "speed")?;
-        non_negative(self.ramp_time, "ramp_time")?;
-        positive(self.distance, "distance")?;
-        positive(self.max_time, "max_time")?;
+        check_run(
+            self.sub_steps,
+            self.speed,
+            self.ramp_time,
+            self.distance,
+            self.max_time,
+        )?;
         if let Some((from, to)) = self.calibration {
             if !(from >= 0.0 && to > from && to.is_finite()) {
                 return Err(Error::OutOfRange {
@@ -361,17 +361,11 @@ impl Scenario {
         energy: &mut f64,
     ) -> Result<[Contact; 2], Error> {
         let h = robot.sub_step();
-        let mut sub_step = |robot: &mut Robot| {
+        sub_steps(robot, self.sub_steps, |robot: &mut Robot| {
             let s = robot.state();
             *energy += h * (vl * s.left.current + vr * s.right.current);
             robot.step(vl, vr, map)
-        };
-        // the contacts of the last sub-step go into the trace (sub_steps ≥ 1, checked above)
-        let mut contacts = sub_step(robot)?;
-        for _ in 1..self.sub_steps {
-            contacts = sub_step(robot)?;
-        }
-        Ok(contacts)
+        })
     }
 
     /// The drive's input at time `t` (s) from the sensors' reading: the ramped speed
@@ -455,6 +449,39 @@ fn trace_row(
         left_ground: contacts[0].ground,
         right_ground: contacts[1].ground,
     }
+}
+
+/// A run's own fields checked, in this order: `sub_steps` ≥ 1, `speed` > 0, `ramp_time` ≥ 0,
+/// `distance` > 0 and `max_time` > 0 (finite), by name.
+pub(super) fn check_run(
+    sub_steps: u32,
+    speed: f64,
+    ramp_time: f64,
+    distance: f64,
+    max_time: f64,
+) -> Result<(), Error> {
+    if sub_steps == 0 {
+        return Err(Error::NonPositive { name: "sub_steps" });
+    }
+    positive(speed, "speed")?;
+    non_negative(ramp_time, "ramp_time")?;
+    positive(distance, "distance")?;
+    positive(max_time, "max_time")?;
+    Ok(())
+}
+
+/// `n` sub-steps of `plant` by `step` (n ≥ 1, checked by [`check_run`]); the contacts of
+/// the last, which go into the trace.
+pub(super) fn sub_steps<P, C>(
+    plant: &mut P,
+    n: u32,
+    mut step: impl FnMut(&mut P) -> Result<C, Error>,
+) -> Result<C, Error> {
+    let mut contacts = step(plant)?;
+    for _ in 1..n {
+        contacts = step(plant)?;
+    }
+    Ok(contacts)
 }
 
 /// The built gyro of a scenario's `gyro` setting, `None` without one.

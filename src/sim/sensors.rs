@@ -16,6 +16,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
 use super::robot::RobotState;
+use super::skid::SkidState;
 use crate::error::{Error, finite, non_negative, within};
 use crate::geometry::Side;
 use crate::real::clamp;
@@ -176,18 +177,12 @@ pub struct Measurement {
     pub right_speed: f64,
 }
 
-/// The sensors with their state (last counts) and random stream.
+/// The sensors of a two-wheel robot: [`SkidSensors`] on its one axle, read from a
+/// [`RobotState`] (the same draws, so the same readings, as `SkidSensors::<1>` with the same
+/// settings), with the encoder faults of [`SensorParams::encoder_fault`].
 #[derive(Debug, Clone)]
 pub struct Sensors {
-    params: SensorParams,
-    rng: ChaCha8Rng,
-    noise: Option<Normal<f64>>,
-    counts: [i64; 2],
-    /// The counts as the faulty encoder reports them.
-    reported: [f64; 2],
-    per_count: f64,
-    counts_per_rad: f64,
-    time: f64,
+    axle: SkidSensors<1>,
 }
 
 impl Sensors {
@@ -197,33 +192,20 @@ impl Sensors {
     /// See [`SensorParams::validate`].
     pub fn new(params: SensorParams) -> Result<Self, Error> {
         params.validate()?;
-        let cpr = f64::from(params.counts_per_rev);
         Ok(Self {
-            params,
-            rng: ChaCha8Rng::seed_from_u64(params.seed),
-            noise: (params.current_noise > 0.0)
-                .then(|| Normal::new(0.0, params.current_noise).ok())
-                .flatten(),
-            counts: [0; 2],
-            reported: [0.0; 2],
-            time: 0.0,
-            per_count: 2.0 * core::f64::consts::PI / cpr,
-            counts_per_rad: cpr / (2.0 * core::f64::consts::PI),
+            axle: SkidSensors::build(params),
         })
     }
 
     /// Back to the state of [`new`](Self::new): shafts at angle 0, time 0, the noise stream
     /// from its seed again.
     pub fn reset(&mut self) {
-        self.rng = ChaCha8Rng::seed_from_u64(self.params.seed);
-        self.counts = [0; 2];
-        self.reported = [0.0; 2];
-        self.time = 0.0;
+        self.axle.reset();
     }
 
     /// The settings.
     pub fn params(&self) -> &SensorParams {
-        &self.params
+        self.axle.params()
     }
 
     /// The (left, right) encoder counts as last reported (a faulty encoder's, not the true
@@ -238,72 +220,208 @@ impl Sensors {
     /// # Ok::<(), terrain_observer::Error>(())
     /// ```
     pub fn counts(&self) -> [i64; 2] {
-        // whole counts, far inside i64 (`as` saturates, it cannot panic)
-        [self.reported[0] as i64, self.reported[1] as i64]
+        self.axle.counts()[0]
     }
 
     /// Samples both motors; `period` is the time since the last sample (s).
     #[inline]
     pub fn read(&mut self, state: &RobotState, period: f64) -> Measurement {
-        // floor(angle / per_count), inline (the baseline x86-64 target has no rounding
-        // instruction, and `f64::floor` would be a libm call)
-        let count = |angle: f64| {
-            let x = angle * self.counts_per_rad;
-            let c = x as i64;
-            if (c as f64) > x { c - 1 } else { c }
-        };
-        let now = [count(state.left_angle), count(state.right_angle)];
-        let p = &self.params;
+        let m = self.axle.sample(
+            &[[state.left_angle, state.right_angle]],
+            &[[state.left.current, state.right.current]],
+            period,
+        );
+        Measurement {
+            left_current: m.current[0][0],
+            right_current: m.current[0][1],
+            left_speed: m.speed[0][0],
+            right_speed: m.speed[0][1],
+        }
+    }
+}
+
+/// One sample of every motor's sensors (axle-major, index 0 left, 1 right).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SkidMeasurement<const N: usize> {
+    /// Measured currents, A.
+    pub current: [[f64; 2]; N],
+    /// Speeds from the encoder counts, rad/s.
+    pub speed: [[f64; 2]; N],
+}
+
+/// Encoders and current sensors on all 2·N motors: the sensor model of the simulator
+/// ([`Sensors`] is its two-wheel form).
+///
+/// ```text
+/// encoder:  count = ⌊θ · CPR / 2π⌋,   ω̂[k] = (count[k] − count[k−1]) · 2π / (CPR · Ts)
+/// current:  î = clamp(gain_side · i + offset_side + n, ±limit),   n ~ N(0, σ²)
+/// noise:    one ChaCha8 stream seeded from `seed`, drawn axle by axle, left before right
+/// ```
+///
+/// The side's offset and gain (`current_offset[0]`, `current_gain[0]` left, `[1]` right)
+/// apply to every axle. For N = 1 the draws, and so the readings, are those of
+/// [`Sensors`] with the same settings. Encoder faults are injected through [`Sensors`] only
+/// (on its one axle); [`new`](Self::new) refuses them here.
+///
+/// ```
+/// use terrain_observer::sim::{SensorParams, SkidSensors, SkidState};
+/// let mut sensors = SkidSensors::<2>::new(SensorParams { current_noise: 0.0, ..SensorParams::default() })?;
+/// let mut state = SkidState::<2>::default();
+/// state.angles[1][0] = 1.0;
+/// let m = sensors.read(&state, 1e-3);
+/// // ⌊1 rad · 16384 / 2π⌋ counts in 1 ms
+/// approx::assert_relative_eq!(m.speed[1][0], 2607.0 * 2.0 * core::f64::consts::PI / 16384.0 / 1e-3);
+/// assert_eq!(m.speed[0][0], 0.0);
+/// # Ok::<(), terrain_observer::Error>(())
+/// ```
+#[derive(Debug, Clone)]
+pub struct SkidSensors<const N: usize> {
+    params: SensorParams,
+    rng: ChaCha8Rng,
+    noise: Option<Normal<f64>>,
+    counts: [[i64; 2]; N],
+    /// The counts as a faulty encoder reports them (the true counts without a fault).
+    reported: [[f64; 2]; N],
+    per_count: f64,
+    counts_per_rad: f64,
+    time: f64,
+}
+
+impl<const N: usize> SkidSensors<N> {
+    /// Sensors reading a robot whose shafts start at angle 0.
+    ///
+    /// # Errors
+    /// See [`SensorParams::validate`]; [`Error::OutOfRange`] naming `"encoder_fault"` for
+    /// any fault but [`EncoderFault::None`].
+    pub fn new(params: SensorParams) -> Result<Self, Error> {
+        params.validate()?;
+        if params.encoder_fault != EncoderFault::None {
+            return Err(Error::OutOfRange {
+                name: "encoder_fault",
+                expected: "EncoderFault::None",
+            });
+        }
+        Ok(Self::build(params))
+    }
+
+    /// The sensors of validated settings `params` (an encoder fault acts on axle 0).
+    pub(super) fn build(params: SensorParams) -> Self {
+        let cpr = f64::from(params.counts_per_rev);
+        Self {
+            params,
+            rng: ChaCha8Rng::seed_from_u64(params.seed),
+            noise: (params.current_noise > 0.0)
+                .then(|| Normal::new(0.0, params.current_noise).ok())
+                .flatten(),
+            counts: [[0; 2]; N],
+            reported: [[0.0; 2]; N],
+            per_count: 2.0 * core::f64::consts::PI / cpr,
+            counts_per_rad: cpr / (2.0 * core::f64::consts::PI),
+            time: 0.0,
+        }
+    }
+
+    /// Back to the state of [`new`](Self::new): shafts at angle 0, time 0, the noise stream
+    /// from its seed again.
+    pub fn reset(&mut self) {
+        self.rng = ChaCha8Rng::seed_from_u64(self.params.seed);
+        self.counts = [[0; 2]; N];
+        self.reported = [[0.0; 2]; N];
+        self.time = 0.0;
+    }
+
+    /// The settings.
+    pub fn params(&self) -> &SensorParams {
+        &self.params
+    }
+
+    /// The encoder counts as last reported, 0 before the first [`read`](Self::read).
+    pub fn counts(&self) -> [[i64; 2]; N] {
+        // whole counts, far inside i64 (`as` saturates, it cannot panic)
+        self.reported.map(|axle| axle.map(|c| c as i64))
+    }
+
+    /// Samples every motor; `period` is the time since the last sample (s).
+    #[inline]
+    pub fn read(&mut self, state: &SkidState<N>, period: f64) -> SkidMeasurement<N> {
+        let currents = state.motors.map(|axle| axle.map(|m| m.current));
+        self.sample(&state.angles, &currents, period)
+    }
+
+    /// Samples shafts at `angles` (rad) carrying `currents` (A), wheel by wheel (axle-major,
+    /// left then right): the count, the speed over `period` (s) from the counts reported, then
+    /// the current with its noise draw.
+    #[inline]
+    pub(super) fn sample(
+        &mut self,
+        angles: &[[f64; 2]; N],
+        currents: &[[f64; 2]; N],
+        period: f64,
+    ) -> SkidMeasurement<N> {
         let per_count_per_s = self.per_count / period;
-        let mut speed = [0.0; 2];
-        for (k, side) in [Side::Left, Side::Right].into_iter().enumerate() {
-            let delta = (now[k] - self.counts[k]) as f64;
-            let keep = match p.encoder_fault {
-                EncoderFault::Stuck { side: s, from_s } if s == side && self.time >= from_s => 0.0,
-                EncoderFault::DropCounts {
-                    side: s,
-                    from_s,
-                    keep,
-                } if s == side && self.time >= from_s => keep,
-                _ => 1.0,
-            };
-            if keep == 1.0 {
-                self.reported[k] += delta;
-                speed[k] = delta * per_count_per_s;
-            } else {
-                // whole counts only: a dropping encoder loses counts, it does not report
-                // fractions
-                let reported = (self.reported[k] + keep * delta).floor();
-                speed[k] = (reported - self.reported[k]) * per_count_per_s;
-                self.reported[k] = reported;
+        let p = &self.params;
+        let mut out = SkidMeasurement {
+            current: [[0.0; 2]; N],
+            speed: [[0.0; 2]; N],
+        };
+        for k in 0..N {
+            for (w, side) in [Side::Left, Side::Right].into_iter().enumerate() {
+                // floor(angle / per_count), inline (the baseline x86-64 target has no
+                // rounding instruction, and `f64::floor` would be a libm call)
+                let x = angles[k][w] * self.counts_per_rad;
+                let c = x as i64;
+                let now = if (c as f64) > x { c - 1 } else { c };
+                let delta = (now - self.counts[k][w]) as f64;
+                let keep = if k == 0 {
+                    kept_share(p.encoder_fault, side, self.time)
+                } else {
+                    1.0
+                };
+                if keep == 1.0 {
+                    self.reported[k][w] += delta;
+                    out.speed[k][w] = delta * per_count_per_s;
+                } else {
+                    // whole counts only: a dropping encoder loses counts, it does not report
+                    // fractions
+                    let reported = (self.reported[k][w] + keep * delta).floor();
+                    out.speed[k][w] = (reported - self.reported[k][w]) * per_count_per_s;
+                    self.reported[k][w] = reported;
+                }
+                self.counts[k][w] = now;
+                let n = self.noise.map_or(0.0, |d| d.sample(&mut self.rng));
+                let limit = p.current_limit;
+                // the limit is validated positive; `clamp` never panics (unlike `f64::clamp`)
+                out.current[k][w] = clamp(
+                    p.current_gain[w] * currents[k][w] + p.current_offset[w] + n,
+                    -limit,
+                    limit,
+                );
             }
         }
-        self.counts = now;
         self.time += period;
-        let mut current = |i: f64, k: usize| {
-            let n = self.noise.map_or(0.0, |d| d.sample(&mut self.rng));
-            let limit = p.current_limit;
-            // the limit is validated positive; `clamp` never panics (unlike `f64::clamp`)
-            clamp(
-                p.current_gain[k] * i + p.current_offset[k] + n,
-                -limit,
-                limit,
-            )
-        };
-        let il = current(state.left.current, 0);
-        let ir = current(state.right.current, 1);
-        Measurement {
-            left_current: il,
-            right_current: ir,
-            left_speed: speed[0],
-            right_speed: speed[1],
-        }
+        out
+    }
+}
+
+/// The share of a period's counts the encoder of `side` reports at time `time` (s) under
+/// `fault`: 0 stuck, `keep` dropping, 1 otherwise.
+#[inline(always)]
+fn kept_share(fault: EncoderFault, side: Side, time: f64) -> f64 {
+    match fault {
+        EncoderFault::Stuck { side: s, from_s } if s == side && time >= from_s => 0.0,
+        EncoderFault::DropCounts {
+            side: s,
+            from_s,
+            keep,
+        } if s == side && time >= from_s => keep,
+        _ => 1.0,
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::motor::MotorState;
 
     #[test]
     fn a_saturated_sensor_reads_its_limit() {
@@ -377,6 +495,65 @@ mod tests {
             Error::OutOfRange {
                 name: "keep",
                 expected: "in [0, 1]"
+            }
+        );
+    }
+
+    #[test]
+    fn one_axle_sensors_read_like_the_two_wheel_sensors() {
+        let params = SensorParams {
+            current_offset: [0.01, -0.02],
+            current_gain: [1.01, 0.98],
+            ..SensorParams::default()
+        };
+        let mut two = Sensors::new(params).unwrap();
+        let mut skid = SkidSensors::<1>::new(params).unwrap();
+        for t in 1..50 {
+            let t = f64::from(t);
+            let rs = RobotState {
+                left: MotorState {
+                    current: 0.3 * t.sin(),
+                    speed: 0.0,
+                },
+                right: MotorState {
+                    current: 0.2 * t.cos(),
+                    speed: 0.0,
+                },
+                left_angle: 0.07 * t,
+                right_angle: 0.05 * t * t,
+                ..RobotState::default()
+            };
+            let mut ss = SkidState::<1>::default();
+            ss.motors[0] = [rs.left, rs.right];
+            ss.angles[0] = [rs.left_angle, rs.right_angle];
+            let a = two.read(&rs, 1e-3);
+            let b = skid.read(&ss, 1e-3);
+            assert_eq!(
+                [a.left_current, a.right_current, a.left_speed, a.right_speed],
+                [
+                    b.current[0][0],
+                    b.current[0][1],
+                    b.speed[0][0],
+                    b.speed[0][1]
+                ]
+            );
+        }
+    }
+
+    #[test]
+    fn encoder_faults_are_refused_by_the_skid_sensors() {
+        let p = SensorParams {
+            encoder_fault: EncoderFault::Stuck {
+                side: crate::geometry::Side::Left,
+                from_s: 1.0,
+            },
+            ..SensorParams::default()
+        };
+        assert_eq!(
+            SkidSensors::<2>::new(p).unwrap_err(),
+            Error::OutOfRange {
+                name: "encoder_fault",
+                expected: "EncoderFault::None"
             }
         );
     }

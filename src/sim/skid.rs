@@ -111,20 +111,15 @@
 //! # Ok::<(), terrain_observer::Error>(())
 //! ```
 
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, Normal};
-
 use super::ground::Ground;
 use super::map::TerrainMap;
-use super::robot::{GRAVITY, RobotParams, advance_heading};
-use super::sensors::{EncoderFault, SensorParams};
+use super::robot::{GRAVITY, KeptHeading, RobotParams, check_body, check_epsilons, longitudinal};
+pub use super::sensors::{SkidMeasurement, SkidSensors};
 use super::terramechanics::{BekkerWong, RigidWheel, SoilParams};
 use crate::discretise::Discretisation;
 use crate::error::{Error, finite, non_negative, positive};
 use crate::friction::SmoothSign;
 use crate::motor::{Motor, MotorParams, MotorState};
-use crate::real::clamp;
 
 /// A skid-steer robot's physical parameters (SI units). Arrays are axle-major, front axle
 /// first; in `motors[k]` index 0 is the left wheel, 1 the right.
@@ -260,11 +255,13 @@ impl<const N: usize> SkidSteerParams<N> {
     /// );
     /// ```
     pub fn validate(&self) -> Result<(), Error> {
-        positive(self.mass, "mass")?;
-        positive(self.yaw_inertia, "yaw_inertia")?;
-        positive(self.half_track, "half_track")?;
-        positive(self.wheel_radius, "wheel_radius")?;
-        positive(self.gear_ratio, "gear_ratio")?;
+        check_body([
+            (self.mass, "mass"),
+            (self.yaw_inertia, "yaw_inertia"),
+            (self.half_track, "half_track"),
+            (self.wheel_radius, "wheel_radius"),
+            (self.gear_ratio, "gear_ratio"),
+        ])?;
         if N == 0 {
             return Err(Error::OutOfRange {
                 name: "axle_x",
@@ -299,8 +296,7 @@ impl<const N: usize> SkidSteerParams<N> {
         }
         non_negative(self.lateral_friction, "lateral_friction")?;
         positive(self.lateral_epsilon, "lateral_epsilon")?;
-        positive(self.coulomb_epsilon, "coulomb_epsilon")?;
-        positive(self.slip_epsilon, "slip_epsilon")?;
+        check_epsilons(self.coulomb_epsilon, self.slip_epsilon)?;
         Ok(())
     }
 
@@ -449,8 +445,8 @@ pub struct SkidSteer<const N: usize> {
     lateral_limit: [f64; N],
     /// ε_y², (m/s)²
     lateral_eps2: f64,
-    sin_cos: (f64, f64),
-    since_sync: u32,
+    /// sin and cos of `state.heading`, kept with it
+    heading: KeptHeading,
     slip_sign: SmoothSign<f64>,
     coulomb_sign: SmoothSign<f64>,
     /// r/n
@@ -532,8 +528,7 @@ impl<const N: usize> SkidSteer<N> {
             normal,
             lateral_limit: normal.map(|n| params.lateral_friction * n),
             lateral_eps2: params.lateral_epsilon * params.lateral_epsilon,
-            sin_cos: (0.0, 1.0),
-            since_sync: 0,
+            heading: KeptHeading::ZERO,
             slip_sign: SmoothSign::new(params.slip_epsilon),
             coulomb_sign: SmoothSign::new(params.coulomb_epsilon),
             r_over_n: rn,
@@ -558,32 +553,35 @@ impl<const N: usize> SkidSteer<N> {
     #[inline(always)]
     fn wheel<M: TerrainMap + ?Sized>(&self, k: usize, side: usize, map: &M) -> Wheel {
         let s = &self.state;
-        let (sin, cos) = self.sin_cos;
+        let (sin, cos) = self.heading.sin_cos;
         let (xk, ys) = (self.params.axle_x[k], self.side_y(side));
         let vx = s.speed - ys * s.yaw_rate;
         let vy = s.lateral_speed + xk * s.yaw_rate;
         let g: &Ground = map.ground_at(s.x + cos * xk - sin * ys, s.y + sin * xk + cos * ys);
         let normal = self.normal[k];
         let rim = self.r_over_n * s.motors[k][side].speed;
-        // the slip ratio of [`slip_ratio`](super::slip_ratio), with the reciprocal kept for
-        // the stiffness
-        let inv_den = 1.0 / rim.abs().max(vx.abs()).max(self.params.slip_epsilon);
-        let slip = (rim - vx) * inv_den;
-        let (force, slope) = g.force_and_stiffness(slip, normal);
+        let l = longitudinal(
+            g,
+            rim,
+            vx,
+            normal,
+            self.params.slip_epsilon,
+            &self.slip_sign,
+        );
         let inv_len = 1.0 / (vy * vy + self.lateral_eps2).sqrt();
         let limit = self.lateral_limit[k];
         Wheel {
             contact: SkidContact {
                 ground: g.name,
-                slip,
+                slip: l.slip,
                 lateral_speed: vy,
-                traction: force,
+                traction: l.traction,
                 lateral_force: -limit * vy * inv_len,
-                resistance: g.resistance(normal, vx, &self.slip_sign),
-                load_torque: self.r_over_n * force,
+                resistance: l.resistance,
+                load_torque: self.r_over_n * l.traction,
                 normal,
             },
-            stiffness: slope.max(0.0) * inv_den,
+            stiffness: l.stiffness,
             lateral_stiffness: limit * self.lateral_eps2 * inv_len * inv_len * inv_len,
         }
     }
@@ -770,8 +768,8 @@ impl<const N: usize> SkidSteer<N> {
         st.yaw_rate = r + h * mz * self.inv_yaw_inertia;
         let turn = h * st.yaw_rate;
         st.heading += turn;
-        advance_heading(&mut self.sin_cos, &mut self.since_sync, st.heading, turn);
-        let (sin, cos) = self.sin_cos;
+        self.heading.advance(st.heading, turn);
+        let (sin, cos) = self.heading.sin_cos;
         st.x += h * (st.speed * cos - st.lateral_speed * sin);
         st.y += h * (st.speed * sin + st.lateral_speed * cos);
     }
@@ -787,8 +785,7 @@ impl<const N: usize> SkidSteer<N> {
             pair.iter_mut().for_each(Motor::reset);
         }
         self.state = SkidState::default();
-        self.sin_cos = (0.0, 1.0);
-        self.since_sync = 0;
+        self.heading = KeptHeading::ZERO;
         self.stiffness = [[0.0; 2]; N];
     }
 
@@ -803,130 +800,10 @@ impl<const N: usize> SkidSteer<N> {
     }
 }
 
-/// One sample of every motor's sensors (axle-major, index 0 left, 1 right).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SkidMeasurement<const N: usize> {
-    /// Measured currents, A.
-    pub current: [[f64; 2]; N],
-    /// Speeds from the encoder counts, rad/s.
-    pub speed: [[f64; 2]; N],
-}
-
-/// Encoders and current sensors on all 2·N motors, with the quantisation and noise model of
-/// [`Sensors`](super::Sensors).
-///
-/// ```text
-/// encoder:  count = ⌊θ · CPR / 2π⌋,   ω̂[k] = (count[k] − count[k−1]) · 2π / (CPR · Ts)
-/// current:  î = clamp(gain_side · i + offset_side + n, ±limit),   n ~ N(0, σ²)
-/// noise:    one ChaCha8 stream seeded from `seed`, drawn axle by axle, left before right
-/// ```
-///
-/// The side's offset and gain (`current_offset[0]`, `current_gain[0]` left, `[1]` right)
-/// apply to every axle. For N = 1 the draws, and so the readings, are those of
-/// [`Sensors`](super::Sensors) with the same settings. Encoder faults are modelled by
-/// [`Sensors`](super::Sensors) only; [`new`](Self::new) refuses them here.
-///
-/// ```
-/// use terrain_observer::sim::{SensorParams, SkidSensors, SkidState};
-/// let mut sensors = SkidSensors::<2>::new(SensorParams { current_noise: 0.0, ..SensorParams::default() })?;
-/// let mut state = SkidState::<2>::default();
-/// state.angles[1][0] = 1.0;
-/// let m = sensors.read(&state, 1e-3);
-/// // ⌊1 rad · 16384 / 2π⌋ counts in 1 ms
-/// approx::assert_relative_eq!(m.speed[1][0], 2607.0 * 2.0 * core::f64::consts::PI / 16384.0 / 1e-3);
-/// assert_eq!(m.speed[0][0], 0.0);
-/// # Ok::<(), terrain_observer::Error>(())
-/// ```
-#[derive(Debug, Clone)]
-pub struct SkidSensors<const N: usize> {
-    params: SensorParams,
-    rng: ChaCha8Rng,
-    noise: Option<Normal<f64>>,
-    counts: [[i64; 2]; N],
-    per_count: f64,
-    counts_per_rad: f64,
-}
-
-impl<const N: usize> SkidSensors<N> {
-    /// Sensors reading a robot whose shafts start at angle 0.
-    ///
-    /// # Errors
-    /// See [`SensorParams::validate`]; [`Error::OutOfRange`] naming `"encoder_fault"` for
-    /// any fault but [`EncoderFault::None`].
-    pub fn new(params: SensorParams) -> Result<Self, Error> {
-        params.validate()?;
-        if params.encoder_fault != EncoderFault::None {
-            return Err(Error::OutOfRange {
-                name: "encoder_fault",
-                expected: "EncoderFault::None",
-            });
-        }
-        let cpr = f64::from(params.counts_per_rev);
-        Ok(Self {
-            params,
-            rng: ChaCha8Rng::seed_from_u64(params.seed),
-            noise: (params.current_noise > 0.0)
-                .then(|| Normal::new(0.0, params.current_noise).ok())
-                .flatten(),
-            counts: [[0; 2]; N],
-            per_count: 2.0 * core::f64::consts::PI / cpr,
-            counts_per_rad: cpr / (2.0 * core::f64::consts::PI),
-        })
-    }
-
-    /// Back to the state of [`new`](Self::new): shafts at angle 0, the noise stream from its
-    /// seed again.
-    pub fn reset(&mut self) {
-        self.rng = ChaCha8Rng::seed_from_u64(self.params.seed);
-        self.counts = [[0; 2]; N];
-    }
-
-    /// The settings.
-    pub fn params(&self) -> &SensorParams {
-        &self.params
-    }
-
-    /// The encoder counts as last read, 0 before the first [`read`](Self::read).
-    pub fn counts(&self) -> [[i64; 2]; N] {
-        self.counts
-    }
-
-    /// Samples every motor; `period` is the time since the last sample (s).
-    #[inline]
-    pub fn read(&mut self, state: &SkidState<N>, period: f64) -> SkidMeasurement<N> {
-        let per_count_per_s = self.per_count / period;
-        let p = &self.params;
-        let mut out = SkidMeasurement {
-            current: [[0.0; 2]; N],
-            speed: [[0.0; 2]; N],
-        };
-        for k in 0..N {
-            for w in 0..2 {
-                // floor(angle / per_count), inline as in `Sensors::read`
-                let x = state.angles[k][w] * self.counts_per_rad;
-                let c = x as i64;
-                let now = if (c as f64) > x { c - 1 } else { c };
-                out.speed[k][w] = (now - self.counts[k][w]) as f64 * per_count_per_s;
-                self.counts[k][w] = now;
-                let n = self.noise.map_or(0.0, |d| d.sample(&mut self.rng));
-                let limit = p.current_limit;
-                out.current[k][w] = clamp(
-                    p.current_gain[w] * state.motors[k][w].current + p.current_offset[w] + n,
-                    -limit,
-                    limit,
-                );
-            }
-        }
-        out
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::sim::map::Uniform;
-    use crate::sim::robot::RobotState;
-    use crate::sim::sensors::Sensors;
 
     #[test]
     fn equally_spaced_axles_share_the_weight_equally() {
@@ -1027,69 +904,10 @@ mod tests {
             robot.step(&[[2.0, 10.0]; 2], &map).unwrap();
             let (sin, cos) = robot.state.heading.sin_cos();
             worst = worst
-                .max((robot.sin_cos.0 - sin).abs())
-                .max((robot.sin_cos.1 - cos).abs());
+                .max((robot.heading.sin_cos.0 - sin).abs())
+                .max((robot.heading.sin_cos.1 - cos).abs());
         }
         assert!(robot.state.heading > 1.0, "{}", robot.state.heading);
         assert!(worst < 1e-13, "{worst:e}");
-    }
-
-    #[test]
-    fn one_axle_sensors_read_like_the_two_wheel_sensors() {
-        let params = SensorParams {
-            current_offset: [0.01, -0.02],
-            current_gain: [1.01, 0.98],
-            ..SensorParams::default()
-        };
-        let mut two = Sensors::new(params).unwrap();
-        let mut skid = SkidSensors::<1>::new(params).unwrap();
-        for t in 1..50 {
-            let t = f64::from(t);
-            let rs = RobotState {
-                left: MotorState {
-                    current: 0.3 * t.sin(),
-                    speed: 0.0,
-                },
-                right: MotorState {
-                    current: 0.2 * t.cos(),
-                    speed: 0.0,
-                },
-                left_angle: 0.07 * t,
-                right_angle: 0.05 * t * t,
-                ..RobotState::default()
-            };
-            let mut ss = SkidState::<1>::default();
-            ss.motors[0] = [rs.left, rs.right];
-            ss.angles[0] = [rs.left_angle, rs.right_angle];
-            let a = two.read(&rs, 1e-3);
-            let b = skid.read(&ss, 1e-3);
-            assert_eq!(
-                [a.left_current, a.right_current, a.left_speed, a.right_speed],
-                [
-                    b.current[0][0],
-                    b.current[0][1],
-                    b.speed[0][0],
-                    b.speed[0][1]
-                ]
-            );
-        }
-    }
-
-    #[test]
-    fn encoder_faults_are_refused_by_the_skid_sensors() {
-        let p = SensorParams {
-            encoder_fault: EncoderFault::Stuck {
-                side: crate::geometry::Side::Left,
-                from_s: 1.0,
-            },
-            ..SensorParams::default()
-        };
-        assert_eq!(
-            SkidSensors::<2>::new(p).unwrap_err(),
-            Error::OutOfRange {
-                name: "encoder_fault",
-                expected: "EncoderFault::None"
-            }
-        );
     }
 }

@@ -31,13 +31,14 @@ use super::gyro::{GyroFault, GyroModel, SimGyro};
 use super::map::TerrainMap;
 use super::robot::GRAVITY;
 use super::scenario::{
-    Driver, Metrics, TorqueErrors, period_time, ramped_speed, sim_gyro, standstill_periods,
+    Driver, Metrics, Scenario, TorqueErrors, check_run, period_time, ramped_speed, sim_gyro,
+    standstill_periods, sub_steps,
 };
 use super::sensors::SensorParams;
 use super::skid::{SkidContact, SkidSensors, SkidState, SkidSteer, SkidSteerParams};
 use crate::drive::params::DriveParams;
 use crate::drive::{DriveController, DriveInput, DriveOutput};
-use crate::error::{Error, non_negative, positive};
+use crate::error::{Error, positive};
 use crate::motor::MotorParams;
 use crate::real::clamp;
 
@@ -116,29 +117,35 @@ pub struct SkidRunResult<const N: usize> {
 }
 
 impl<const N: usize> SkidScenario<N> {
-    /// The sand/cement experiment's settings on the skid-steer platform
-    /// ([`SkidSteerParams::platform`] with 0.2 m between axles for four wheels and 0.15 m
-    /// for six): 0.3 m/s for 3 m after a 0.5 s ramp, 1 kHz control with
-    /// [`skid_steer_controller`] (the paper's law; `.robust_skid_steer()` of it for the
-    /// robust mode for several axles),
-    /// one plant sub-step, default sensors, a 12 V supply, correction on.
+    /// The sand/cement experiment's settings ([`Scenario::platform`]'s run: 0.3 m/s for 3 m
+    /// after a 0.5 s ramp, one plant sub-step, default sensors, its 12 V supply, correction
+    /// on) on the skid-steer platform ([`SkidSteerParams::platform`] with 0.2 m between axles
+    /// for four wheels and 0.15 m for six), 1 kHz control with [`skid_steer_controller`] (the
+    /// paper's law; `.robust_skid_steer()` of it for the robust mode for several axles).
+    ///
+    /// ```
+    /// use terrain_observer::sim::{Scenario, SkidScenario};
+    /// let (two, four) = (Scenario::platform(), SkidScenario::<2>::platform());
+    /// assert_eq!((four.speed, four.distance, four.supply_voltage), (two.speed, two.distance, 12.0));
+    /// ```
     pub fn platform() -> Self {
         let pitch = if N >= 3 { 0.15 } else { 0.2 };
         let robot = SkidSteerParams::platform(pitch);
+        let run = Scenario::platform();
         Self {
             robot,
-            sensors: SensorParams::default(),
+            sensors: run.sensors,
             controller: skid_steer_controller(&robot),
             wheel_motors: None,
-            correction: true,
-            speed: 0.3,
-            ramp_time: 0.5,
-            distance: 3.0,
-            max_time: 30.0,
-            sub_steps: 1,
-            supply_voltage: 12.0,
-            drivers: [Driver::IDEAL; N],
-            gyro: None,
+            correction: run.correction,
+            speed: run.speed,
+            ramp_time: run.ramp_time,
+            distance: run.distance,
+            max_time: run.max_time,
+            sub_steps: run.sub_steps,
+            supply_voltage: run.supply.voltage,
+            drivers: [run.driver; N],
+            gyro: run.gyro,
         }
     }
 
@@ -152,13 +159,13 @@ impl<const N: usize> SkidScenario<N> {
         self.robot.validate()?;
         self.sensors.validate()?;
         self.controller.validate()?;
-        if self.sub_steps == 0 {
-            return Err(Error::NonPositive { name: "sub_steps" });
-        }
-        positive(self.speed, "speed")?;
-        non_negative(self.ramp_time, "ramp_time")?;
-        positive(self.distance, "distance")?;
-        positive(self.max_time, "max_time")?;
+        check_run(
+            self.sub_steps,
+            self.speed,
+            self.ramp_time,
+            self.distance,
+            self.max_time,
+        )?;
         positive(self.supply_voltage, "supply_voltage")?;
         for d in &self.drivers {
             d.validate()?;
@@ -273,18 +280,12 @@ impl<const N: usize> SkidScenario<N> {
         energy: &mut f64,
     ) -> Result<[[SkidContact; 2]; N], Error> {
         let h = robot.sub_step();
-        let mut sub_step = |robot: &mut SkidSteer<N>| {
+        sub_steps(robot, self.sub_steps, |robot: &mut SkidSteer<N>| {
             for (va, ma) in voltage.iter().zip(&robot.state().motors) {
                 *energy += h * (va[0] * ma[0].current + va[1] * ma[1].current);
             }
             robot.step(voltage, map)
-        };
-        // the contacts of the last sub-step are traced (sub_steps ≥ 1, checked above)
-        let mut contacts = sub_step(robot)?;
-        for _ in 1..self.sub_steps {
-            contacts = sub_step(robot)?;
-        }
-        Ok(contacts)
+        })
     }
 }
 
