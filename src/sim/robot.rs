@@ -126,13 +126,8 @@ impl RobotParams {
     /// # Errors
     /// The error naming the first bad field.
     pub fn validate(&self) -> Result<(), Error> {
-        check_body([
-            (self.mass, "mass"),
-            (self.yaw_inertia, "yaw_inertia"),
-            (self.half_track, "half_track"),
-            (self.wheel_radius, "wheel_radius"),
-            (self.gear_ratio, "gear_ratio"),
-        ])?;
+        let sizes = [self.mass, self.yaw_inertia, self.half_track];
+        check_body(sizes, self.wheel_radius, self.gear_ratio)?;
         positive(self.driven_weight_fraction, "driven_weight_fraction")?;
         if self.driven_weight_fraction > 1.0 {
             return Err(Error::OutOfRange {
@@ -146,12 +141,18 @@ impl RobotParams {
     }
 }
 
-/// The body's and the wheels' sizes (mass, yaw inertia, half track, wheel radius, gear ratio)
+/// The body's sizes (mass, yaw inertia, half track) and the wheels' (radius, gear ratio)
 /// each positive and finite, in that order, by name.
-pub(super) fn check_body(sizes: [(f64, &'static str); 5]) -> Result<(), Error> {
-    for (x, name) in sizes {
-        positive(x, name)?;
-    }
+pub(super) fn check_body(
+    [mass, yaw_inertia, half_track]: [f64; 3],
+    wheel_radius: f64,
+    gear_ratio: f64,
+) -> Result<(), Error> {
+    positive(mass, "mass")?;
+    positive(yaw_inertia, "yaw_inertia")?;
+    positive(half_track, "half_track")?;
+    positive(wheel_radius, "wheel_radius")?;
+    positive(gear_ratio, "gear_ratio")?;
     Ok(())
 }
 
@@ -504,42 +505,77 @@ impl Robot {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
     use crate::sim::ground::Ground;
     use crate::sim::map::Patch;
 
+    /// A plant `new()` run 300 sub-steps by `turn`, then reset, steps by `straight` 50
+    /// sub-steps to the `state` of a new one stepped the same.
+    pub(in crate::sim) fn assert_reset_steps_like_new<P, S: PartialEq + core::fmt::Debug>(
+        new: impl Fn() -> P,
+        reset: impl Fn(&mut P),
+        turn: impl Fn(&mut P),
+        straight: impl Fn(&mut P),
+        state: impl Fn(&P) -> S,
+    ) {
+        let mut used = new();
+        for _ in 0..300 {
+            turn(&mut used);
+        }
+        reset(&mut used);
+        let mut fresh = new();
+        for _ in 0..50 {
+            straight(&mut used);
+            straight(&mut fresh);
+        }
+        assert_eq!(state(&used), state(&fresh));
+    }
+
+    /// Over 5000 sub-steps of `step` (several resyncs), the plant's kept (sin ψ, cos ψ)
+    /// within 10⁻¹³ of those of its heading ψ, which passes 1 rad; `step` returns (ψ, kept).
+    pub(in crate::sim) fn assert_kept_heading_follows(
+        mut step: impl FnMut() -> (f64, KeptHeading),
+    ) {
+        let mut worst: f64 = 0.0;
+        let mut heading = 0.0;
+        for _ in 0..5000 {
+            let kept;
+            (heading, kept) = step();
+            let (sin, cos) = heading.sin_cos();
+            worst = worst
+                .max((kept.sin_cos.0 - sin).abs())
+                .max((kept.sin_cos.1 - cos).abs());
+        }
+        assert!(heading.abs() > 1.0, "{heading}");
+        assert!(worst < 1e-13, "{worst:e}");
+    }
+
     #[test]
     fn a_reset_robot_steps_like_a_new_one() {
         let map = Patch::split(Ground::SAND, Ground::CEMENT);
-        let mut robot = Robot::new(RobotParams::platform(), 1e-3).unwrap();
-        for _ in 0..300 {
-            robot.step(8.0, 4.0, &map).unwrap();
-        }
-        robot.reset();
-        let mut fresh = Robot::new(RobotParams::platform(), 1e-3).unwrap();
-        for _ in 0..50 {
-            robot.step(6.0, 5.0, &map).unwrap();
-            fresh.step(6.0, 5.0, &map).unwrap();
-        }
-        assert_eq!(robot.state(), fresh.state());
+        assert_reset_steps_like_new(
+            || Robot::new(RobotParams::platform(), 1e-3).unwrap(),
+            Robot::reset,
+            |r| {
+                r.step(8.0, 4.0, &map).unwrap();
+            },
+            |r| {
+                r.step(6.0, 5.0, &map).unwrap();
+            },
+            |r| *r.state(),
+        );
     }
 
     #[test]
     fn the_rotated_sin_cos_stay_those_of_the_heading_while_the_robot_turns() {
-        // unequal voltages over a split: the robot turns for 5000 sub-steps (several resyncs)
+        // unequal voltages over a split: the robot turns
         let mut robot = Robot::new(RobotParams::platform(), 1e-3).unwrap();
         let map = Patch::split(Ground::SAND, Ground::CEMENT);
-        let mut worst: f64 = 0.0;
-        for _ in 0..5000 {
+        assert_kept_heading_follows(|| {
             robot.step(8.0, 4.0, &map).unwrap();
-            let (sin, cos) = robot.state.heading.sin_cos();
-            worst = worst
-                .max((robot.heading.sin_cos.0 - sin).abs())
-                .max((robot.heading.sin_cos.1 - cos).abs());
-        }
-        assert!(robot.state.heading.abs() > 1.0, "{}", robot.state.heading);
-        assert!(worst < 1e-13, "{worst:e}");
+            (robot.state.heading, robot.heading)
+        });
     }
 
     #[test]

@@ -255,13 +255,8 @@ impl<const N: usize> SkidSteerParams<N> {
     /// );
     /// ```
     pub fn validate(&self) -> Result<(), Error> {
-        check_body([
-            (self.mass, "mass"),
-            (self.yaw_inertia, "yaw_inertia"),
-            (self.half_track, "half_track"),
-            (self.wheel_radius, "wheel_radius"),
-            (self.gear_ratio, "gear_ratio"),
-        ])?;
+        let sizes = [self.mass, self.yaw_inertia, self.half_track];
+        check_body(sizes, self.wheel_radius, self.gear_ratio)?;
         if N == 0 {
             return Err(Error::OutOfRange {
                 name: "axle_x",
@@ -804,6 +799,7 @@ impl<const N: usize> SkidSteer<N> {
 mod tests {
     use super::*;
     use crate::sim::map::Uniform;
+    use crate::sim::robot::tests::{assert_kept_heading_follows, assert_reset_steps_like_new};
 
     #[test]
     fn equally_spaced_axles_share_the_weight_equally() {
@@ -882,32 +878,26 @@ mod tests {
     fn a_reset_robot_steps_like_a_new_one() {
         let map = Uniform(Ground::SAND);
         let p = SkidSteerParams::<3>::platform(0.15);
-        let mut robot = SkidSteer::new(p, 1e-3).unwrap();
-        for _ in 0..300 {
-            robot.step(&[[8.0, 4.0]; 3], &map).unwrap();
-        }
-        robot.reset();
-        let mut fresh = SkidSteer::new(p, 1e-3).unwrap();
-        for _ in 0..50 {
-            robot.step(&[[6.0, 5.0]; 3], &map).unwrap();
-            fresh.step(&[[6.0, 5.0]; 3], &map).unwrap();
-        }
-        assert_eq!(robot.state(), fresh.state());
+        assert_reset_steps_like_new(
+            || SkidSteer::new(p, 1e-3).unwrap(),
+            SkidSteer::reset,
+            |r| {
+                r.step(&[[8.0, 4.0]; 3], &map).unwrap();
+            },
+            |r| {
+                r.step(&[[6.0, 5.0]; 3], &map).unwrap();
+            },
+            |r| *r.state(),
+        );
     }
 
     #[test]
     fn the_rotated_sin_cos_stay_those_of_the_heading_while_the_robot_turns() {
         let mut robot = SkidSteer::new(SkidSteerParams::<2>::platform(0.2), 1e-3).unwrap();
         let map = Uniform(Ground::CEMENT);
-        let mut worst: f64 = 0.0;
-        for _ in 0..5000 {
+        assert_kept_heading_follows(|| {
             robot.step(&[[2.0, 10.0]; 2], &map).unwrap();
-            let (sin, cos) = robot.state.heading.sin_cos();
-            worst = worst
-                .max((robot.heading.sin_cos.0 - sin).abs())
-                .max((robot.heading.sin_cos.1 - cos).abs());
-        }
-        assert!(robot.state.heading > 1.0, "{}", robot.state.heading);
-        assert!(worst < 1e-13, "{worst:e}");
+            (robot.state.heading, robot.heading)
+        });
     }
 }
