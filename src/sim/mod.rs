@@ -8,10 +8,10 @@
 //!   and bands at any angle, or your own [`TerrainMap`]);
 //! - [`robot`]: the plant, two geared motors and a planar body with longitudinal slip;
 //! - [`rig`]: the robot on a test stand, wheels lifted, for the commissioning manoeuvre;
-//! - [`sensors`]: encoder quantisation and current noise from a seeded RNG;
+//! - [`sensors`]: encoder quantisation, encoder faults and current noise from a seeded RNG,
+//!   on any number of axles ([`SkidSensors`]; [`Sensors`] is its two-wheel form);
 //! - [`gyro`]: a MEMS yaw-rate gyro (bias, noise, scale, quantisation, delay, faults);
-//! - [`skid`]: a skid-steer plant on N axles (four, six wheels) with lateral scrub, and its
-//!   sensors;
+//! - [`skid`]: a skid-steer plant on N axles (four, six wheels) with lateral scrub;
 //! - [`scenario`]: the closed loop at the control period, metrics, traces and drive logs;
 //! - [`log`]: the drive log ([`LogRow`]) as CSV, and its checked reader ([`LogReader`]);
 //! - [`replay`]: the drive controller run offline over a log ([`Replay`]).
