@@ -126,11 +126,8 @@ impl RobotParams {
     /// # Errors
     /// The error naming the first bad field.
     pub fn validate(&self) -> Result<(), Error> {
-        positive(self.mass, "mass")?;
-        positive(self.yaw_inertia, "yaw_inertia")?;
-        positive(self.half_track, "half_track")?;
-        positive(self.wheel_radius, "wheel_radius")?;
-        positive(self.gear_ratio, "gear_ratio")?;
+        let sizes = [self.mass, self.yaw_inertia, self.half_track];
+        check_body(sizes, self.wheel_radius, self.gear_ratio)?;
         positive(self.driven_weight_fraction, "driven_weight_fraction")?;
         if self.driven_weight_fraction > 1.0 {
             return Err(Error::OutOfRange {
@@ -140,9 +137,66 @@ impl RobotParams {
         }
         self.left_motor.validate()?;
         self.right_motor.validate()?;
-        positive(self.coulomb_epsilon, "coulomb_epsilon")?;
-        positive(self.slip_epsilon, "slip_epsilon")?;
-        Ok(())
+        check_epsilons(self.coulomb_epsilon, self.slip_epsilon)
+    }
+}
+
+/// The body's sizes (mass, yaw inertia, half track) and the wheels' (radius, gear ratio)
+/// each positive and finite, in that order, by name.
+pub(super) fn check_body(
+    [mass, yaw_inertia, half_track]: [f64; 3],
+    wheel_radius: f64,
+    gear_ratio: f64,
+) -> Result<(), Error> {
+    positive(mass, "mass")?;
+    positive(yaw_inertia, "yaw_inertia")?;
+    positive(half_track, "half_track")?;
+    positive(wheel_radius, "wheel_radius")?;
+    positive(gear_ratio, "gear_ratio")?;
+    Ok(())
+}
+
+/// The smooth signs' widths positive and finite: the motors' Coulomb friction's (rad/s),
+/// then the slip ratio's and rolling resistance's (m/s).
+pub(super) fn check_epsilons(coulomb_epsilon: f64, slip_epsilon: f64) -> Result<(), Error> {
+    positive(coulomb_epsilon, "coulomb_epsilon")?;
+    positive(slip_epsilon, "slip_epsilon")?;
+    Ok(())
+}
+
+/// A wheel's longitudinal contact at the start of a sub-step, shared by both plants.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Longitudinal {
+    /// s = (u − v_c)/max(|u|, |v_c|, v_ε)
+    pub(super) slip: f64,
+    /// F = μ(s) N, N
+    pub(super) traction: f64,
+    /// R = f N sgn_ε(v_c), N
+    pub(super) resistance: f64,
+    /// k = max(dμ/ds, 0)·N / max(|u|, |v_c|, v_ε), N·s/m
+    pub(super) stiffness: f64,
+}
+
+/// The longitudinal contact of a wheel with rim speed `rim` and contact speed `v_contact`
+/// (m/s) on `ground` under the normal load `normal` (N): the slip ratio of
+/// [`slip_ratio`](super::slip_ratio) with its reciprocal kept for the stiffness.
+#[inline(always)]
+pub(super) fn longitudinal(
+    ground: &Ground,
+    rim: f64,
+    v_contact: f64,
+    normal: f64,
+    slip_epsilon: f64,
+    slip_sign: &SmoothSign<f64>,
+) -> Longitudinal {
+    let inv_den = 1.0 / rim.abs().max(v_contact.abs()).max(slip_epsilon);
+    let slip = (rim - v_contact) * inv_den;
+    let (force, slope) = ground.force_and_stiffness(slip, normal);
+    Longitudinal {
+        slip,
+        traction: force,
+        resistance: ground.resistance(normal, v_contact, slip_sign),
+        stiffness: slope.max(0.0) * inv_den,
     }
 }
 
@@ -190,27 +244,40 @@ pub struct Contact {
 const SMALL_TURN: f64 = 1e-2;
 const RESYNC: u32 = 1024;
 
-/// The kept (sin ψ, cos ψ) after a heading step `turn` to `heading` (rad): rotated by the
-/// turn's series (exact to rounding for |turn| < 10⁻²) while the turn is small and fewer than
-/// [`RESYNC`] steps ran since the last recomputation, recomputed from `heading` otherwise.
-#[inline(always)]
-pub(super) fn advance_heading(
-    sin_cos: &mut (f64, f64),
-    since_sync: &mut u32,
-    heading: f64,
-    turn: f64,
-) {
-    if turn.abs() < SMALL_TURN && *since_sync < RESYNC {
-        let t2 = turn * turn;
-        let sin_t =
-            turn * (1.0 - t2 * (1.0 / 6.0) * (1.0 - t2 * (1.0 / 20.0) * (1.0 - t2 * (1.0 / 42.0))));
-        let cos_t = 1.0 - 0.5 * t2 * (1.0 - t2 * (1.0 / 12.0) * (1.0 - t2 * (1.0 / 30.0)));
-        let (sn, cs) = *sin_cos;
-        *sin_cos = (sn * cos_t + cs * sin_t, cs * cos_t - sn * sin_t);
-        *since_sync += 1;
-    } else {
-        *sin_cos = heading.sin_cos();
-        *since_sync = 0;
+/// The heading's (sin ψ, cos ψ), kept with it by both plants.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct KeptHeading {
+    /// (sin ψ, cos ψ)
+    pub(super) sin_cos: (f64, f64),
+    /// sub-steps since `sin_cos` was last recomputed from the heading
+    since_sync: u32,
+}
+
+impl KeptHeading {
+    /// Heading 0.
+    pub(super) const ZERO: Self = Self {
+        sin_cos: (0.0, 1.0),
+        since_sync: 0,
+    };
+
+    /// The kept (sin ψ, cos ψ) after a heading step `turn` to `heading` (rad): rotated by
+    /// the turn's series (exact to rounding for |turn| < 10⁻²) while the turn is small and
+    /// fewer than [`RESYNC`] steps ran since the last recomputation, recomputed from
+    /// `heading` otherwise.
+    #[inline(always)]
+    pub(super) fn advance(&mut self, heading: f64, turn: f64) {
+        if turn.abs() < SMALL_TURN && self.since_sync < RESYNC {
+            let t2 = turn * turn;
+            let sin_t = turn
+                * (1.0 - t2 * (1.0 / 6.0) * (1.0 - t2 * (1.0 / 20.0) * (1.0 - t2 * (1.0 / 42.0))));
+            let cos_t = 1.0 - 0.5 * t2 * (1.0 - t2 * (1.0 / 12.0) * (1.0 - t2 * (1.0 / 30.0)));
+            let (sn, cs) = self.sin_cos;
+            self.sin_cos = (sn * cos_t + cs * sin_t, cs * cos_t - sn * sin_t);
+            self.since_sync += 1;
+        } else {
+            self.sin_cos = heading.sin_cos();
+            self.since_sync = 0;
+        }
     }
 }
 
@@ -223,9 +290,7 @@ pub struct Robot {
     sub_step: f64,
     normal: f64,
     /// sin and cos of `state.heading`, kept with it
-    sin_cos: (f64, f64),
-    /// sub-steps since `sin_cos` was last recomputed from the heading
-    since_sync: u32,
+    heading: KeptHeading,
     /// the smooth signs of the rolling resistance (v_ε) and the Coulomb friction (ε)
     slip_sign: SmoothSign<f64>,
     coulomb_sign: SmoothSign<f64>,
@@ -262,8 +327,7 @@ impl Robot {
             state: RobotState::default(),
             sub_step: h,
             normal: params.normal_load(),
-            sin_cos: (0.0, 1.0),
-            since_sync: 0,
+            heading: KeptHeading::ZERO,
             slip_sign: SmoothSign::new(params.slip_epsilon),
             coulomb_sign: SmoothSign::new(params.coulomb_epsilon),
             r_over_n: rn,
@@ -279,7 +343,7 @@ impl Robot {
     #[inline]
     fn wheels(&self) -> ([f64; 2], [(f64, f64); 2]) {
         let s = &self.state;
-        let (sin, cos) = self.sin_cos;
+        let (sin, cos) = self.heading.sin_cos;
         let l = self.params.half_track;
         (
             [s.speed - l * s.yaw_rate, s.speed + l * s.yaw_rate],
@@ -310,20 +374,23 @@ impl Robot {
         let g: &Ground = map.ground_at(pos.0, pos.1);
         let speed = [self.state.left.speed, self.state.right.speed][w];
         let rim = self.r_over_n * speed;
-        // the slip ratio of [`slip_ratio`](super::slip_ratio), with the reciprocal kept for the
-        // stiffness
-        let inv_den = 1.0 / rim.abs().max(v_contact.abs()).max(self.params.slip_epsilon);
-        let slip = (rim - v_contact) * inv_den;
-        let (force, slope) = g.force_and_stiffness(slip, self.normal);
+        let l = longitudinal(
+            g,
+            rim,
+            v_contact,
+            self.normal,
+            self.params.slip_epsilon,
+            &self.slip_sign,
+        );
         (
             Contact {
                 ground: g.name,
-                slip,
-                traction: force,
-                resistance: g.resistance(self.normal, v_contact, &self.slip_sign),
-                load_torque: self.r_over_n * force,
+                slip: l.slip,
+                traction: l.traction,
+                resistance: l.resistance,
+                load_torque: self.r_over_n * l.traction,
             },
-            slope.max(0.0) * inv_den,
+            l.stiffness,
         )
     }
 
@@ -406,8 +473,8 @@ impl Robot {
         st.yaw_rate += self.h_l_over_i * (net_r - net_l);
         let turn = h * st.yaw_rate;
         st.heading += turn;
-        advance_heading(&mut self.sin_cos, &mut self.since_sync, st.heading, turn);
-        let (sin, cos) = self.sin_cos;
+        self.heading.advance(st.heading, turn);
+        let (sin, cos) = self.heading.sin_cos;
         st.x += h * st.speed * cos;
         st.y += h * st.speed * sin;
         Ok(c)
@@ -422,8 +489,7 @@ impl Robot {
     pub fn reset(&mut self) {
         self.motors.iter_mut().for_each(Motor::reset);
         self.state = RobotState::default();
-        self.sin_cos = (0.0, 1.0);
-        self.since_sync = 0;
+        self.heading = KeptHeading::ZERO;
         self.stiffness = [0.0; 2];
     }
 
@@ -439,42 +505,77 @@ impl Robot {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
     use crate::sim::ground::Ground;
     use crate::sim::map::Patch;
 
+    /// A plant `new()` run 300 sub-steps by `turn`, then reset, steps by `straight` 50
+    /// sub-steps to the `state` of a new one stepped the same.
+    pub(in crate::sim) fn assert_reset_steps_like_new<P, S: PartialEq + core::fmt::Debug>(
+        new: impl Fn() -> P,
+        reset: impl Fn(&mut P),
+        turn: impl Fn(&mut P),
+        straight: impl Fn(&mut P),
+        state: impl Fn(&P) -> S,
+    ) {
+        let mut used = new();
+        for _ in 0..300 {
+            turn(&mut used);
+        }
+        reset(&mut used);
+        let mut fresh = new();
+        for _ in 0..50 {
+            straight(&mut used);
+            straight(&mut fresh);
+        }
+        assert_eq!(state(&used), state(&fresh));
+    }
+
+    /// Over 5000 sub-steps of `step` (several resyncs), the plant's kept (sin ψ, cos ψ)
+    /// within 10⁻¹³ of those of its heading ψ, which passes 1 rad; `step` returns (ψ, kept).
+    pub(in crate::sim) fn assert_kept_heading_follows(
+        mut step: impl FnMut() -> (f64, KeptHeading),
+    ) {
+        let mut worst: f64 = 0.0;
+        let mut heading = 0.0;
+        for _ in 0..5000 {
+            let kept;
+            (heading, kept) = step();
+            let (sin, cos) = heading.sin_cos();
+            worst = worst
+                .max((kept.sin_cos.0 - sin).abs())
+                .max((kept.sin_cos.1 - cos).abs());
+        }
+        assert!(heading.abs() > 1.0, "{heading}");
+        assert!(worst < 1e-13, "{worst:e}");
+    }
+
     #[test]
     fn a_reset_robot_steps_like_a_new_one() {
         let map = Patch::split(Ground::SAND, Ground::CEMENT);
-        let mut robot = Robot::new(RobotParams::platform(), 1e-3).unwrap();
-        for _ in 0..300 {
-            robot.step(8.0, 4.0, &map).unwrap();
-        }
-        robot.reset();
-        let mut fresh = Robot::new(RobotParams::platform(), 1e-3).unwrap();
-        for _ in 0..50 {
-            robot.step(6.0, 5.0, &map).unwrap();
-            fresh.step(6.0, 5.0, &map).unwrap();
-        }
-        assert_eq!(robot.state(), fresh.state());
+        assert_reset_steps_like_new(
+            || Robot::new(RobotParams::platform(), 1e-3).unwrap(),
+            Robot::reset,
+            |r| {
+                r.step(8.0, 4.0, &map).unwrap();
+            },
+            |r| {
+                r.step(6.0, 5.0, &map).unwrap();
+            },
+            |r| *r.state(),
+        );
     }
 
     #[test]
     fn the_rotated_sin_cos_stay_those_of_the_heading_while_the_robot_turns() {
-        // unequal voltages over a split: the robot turns for 5000 sub-steps (several resyncs)
+        // unequal voltages over a split: the robot turns
         let mut robot = Robot::new(RobotParams::platform(), 1e-3).unwrap();
         let map = Patch::split(Ground::SAND, Ground::CEMENT);
-        let mut worst: f64 = 0.0;
-        for _ in 0..5000 {
+        assert_kept_heading_follows(|| {
             robot.step(8.0, 4.0, &map).unwrap();
-            let (sin, cos) = robot.state.heading.sin_cos();
-            worst = worst
-                .max((robot.sin_cos.0 - sin).abs())
-                .max((robot.sin_cos.1 - cos).abs());
-        }
-        assert!(robot.state.heading.abs() > 1.0, "{}", robot.state.heading);
-        assert!(worst < 1e-13, "{worst:e}");
+            (robot.state.heading, robot.heading)
+        });
     }
 
     #[test]
