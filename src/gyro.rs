@@ -13,10 +13,18 @@
 //!                               estimate)
 //! reference rate:        ρ[k] = 0 while still,  ω̂[k − d] otherwise (odometry delayed like the gyro)
 //! standstill bias:       while still for the first still_time: b̂ = mean of g over it
-//! online bias (still, or firm after calibration):
-//!                        b̂[k] = b̂[k−1] + Ts/(τ_b + Ts) · (g[k] − ρ[k] − b̂[k−1])
-//! residual:              e[k] = g[k] − b̂ − ρ[k]  (while still or firm; else held)
-//!                        e_f[k] = e_f[k−1] + Ts/(τ_j + Ts) · (e[k] − e_f[k−1])
+//! residual:              e[k] = g[k] − b̂ − ρ[k]  (while still or firm; else 0, shown only)
+//! confirmed blocks:      the periods are cut into blocks of T_c = confirm_time; block j's
+//!                        mean m_j = mean over it of (g − ρ) counts only if every period of
+//!                        it was still or firm with a usable sample, and it is taken in only
+//!                        once the n_c = confirm_blocks blocks after it were too (a side that
+//!                        meets sand is still read firm until the terrain estimate has seen
+//!                        it; the wait keeps that time's odometry out)
+//! per confirmed block j: e_f ← e_f + T_c/(τ_j + T_c) · (ε_j − e_f)
+//!                        b̂  ← b̂ + T_c/(τ_b + T_c) · ε_j        (no fault latched)
+//!                        ψ_g ← ψ_g − κ · T_c · ε_j              (κ = heading_correction:
+//!                        the heading error the block's bias error left, taken back, so
+//!                        that on firm ground the heading follows odometry's increments)
 //! heading:               ψ_g[k] = ψ_g[k−1] + Ts · (g[k] − b̂)     (gyro sample valid)
 //!                        ψ_g[k] = ψ_g[k−1] + Ts · ω̂[k − d]       (missing or saturated:
 //!                                                                  odometry coasts it)
@@ -26,7 +34,7 @@
 //!   stuck:       the raw sample repeats exactly for stuck_samples periods in a row while
 //!                ρ moves over a range wider than stuck_rate (a steady turn read by a
 //!                noise-free gyro repeats its sample too, and is not a fault)
-//!   bias jump:   |e_f| > jump_threshold while still or firm
+//!   bias jump:   |e_f| > jump_threshold after a confirmed block
 //! per sample (not latched):  missing (None), saturated (|g| ≥ 0.999 · full_scale)
 //! ```
 //!
@@ -55,11 +63,14 @@
 //! # Ok::<(), terrain_observer::Error>(())
 //! ```
 
-use crate::error::{Error, finite, positive};
+use crate::error::{Error, finite, non_negative, positive, within};
 use crate::real::{Real, c, samples};
 
 /// The most samples of delay a [`GyroHeading`] compensates.
 pub const MAX_GYRO_DELAY: usize = 4;
+
+/// The most blocks a [`GyroHeading`] waits for before it takes a block in.
+pub const MAX_CONFIRM_BLOCKS: usize = 4;
 
 /// Settings of a [`GyroHeading`] (see the [module docs](self)).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -79,22 +90,32 @@ pub struct GyroParams<T> {
     pub stuck_rate: T,
     /// Filtered residual |e_f| above which the bias has jumped, rad/s (> 0).
     pub jump_threshold: T,
-    /// Time constant τ_j of the residual's low-pass, s (> 0).
+    /// Time constant τ_j of the residual's low-pass over confirmed blocks, s (> 0).
     pub jump_time: T,
+    /// Length T_c of a block of the bias's residual, s (> 0).
+    pub confirm_time: T,
+    /// Blocks n_c that must follow a block, each still or firm throughout, before it is
+    /// taken in, `1..=MAX_CONFIRM_BLOCKS`.
+    pub confirm_blocks: usize,
+    /// Share κ of a confirmed block's heading error taken back from the gyro's heading,
+    /// in [0, 1] (0: the bias alone is corrected).
+    pub heading_correction: T,
 }
 
 impl<T: Real> GyroParams<T> {
     /// Settings for a consumer MEMS gyro (±250 °/s, one sample late) at a 1 kHz control
-    /// period: 1 s of standstill, a 20 s bias tracker, stuck after 50 repeats while the
-    /// reference rate moves by more than 0.05 rad/s, a bias jump above 0.5 °/s (8.7 mrad/s)
-    /// over 5 s (a wheel that meets sand turns the robot before the torque difference
-    /// shows it: about 0.1 s of a residual of up to 0.25 rad/s, which a 5 s low-pass keeps
-    /// below the threshold).
+    /// period: 1 s of standstill, stuck after 50 repeats while the reference rate moves by
+    /// more than 0.05 rad/s, blocks of 0.25 s taken in once 2 more have followed (a wheel
+    /// that meets sand turns the robot before the terrain estimate and the torque
+    /// difference show it; the 0.5 s wait keeps that odometry out), a bias tracker of
+    /// τ_b = 3 s over them, a bias jump above 0.5 °/s (8.7 mrad/s) with τ_j = 0.5 s.
     ///
     /// ```text
-    /// the encoders' yaw rate at 4096 counts/rev, 1 ms, platform geometry:
-    ///   one count in one period: 2π/4096/1e-3 · r/(2 n L) = 1.534 · 0.025 = 0.038 rad/s,
-    ///   after the 5 s low-pass (√(Ts/2τ_j) of white noise): about 0.4 mrad/s ≪ 8.7
+    /// the encoders' heading at 4096 counts/rev, platform geometry: one count of one wheel
+    ///   is 2π/4096 · r/(2 n L) = 1.534e-3 · 0.025 = 38 µrad, over a 0.25 s block
+    ///   0.15 mrad/s of the block's mean (and it does not add up: the counts telescope);
+    ///   after τ_j's low-pass about 0.1 mrad/s ≪ 8.7
+    /// the gyro's white noise of 0.02 °/s/√Hz over a 0.25 s block: 0.04 °/s ≪ 0.5 °/s
     /// ```
     ///
     /// ```
@@ -106,13 +127,16 @@ impl<T: Real> GyroParams<T> {
     pub fn mems_default() -> Self {
         GyroParams {
             still_time: T::one(),
-            bias_time_constant: c(20.0),
+            bias_time_constant: c(3.0),
             delay: 1,
             full_scale: c(250.0_f64.to_radians()),
             stuck_samples: 50,
             stuck_rate: c(0.05),
             jump_threshold: c(0.5_f64.to_radians()),
-            jump_time: c(5.0),
+            jump_time: c(0.5),
+            confirm_time: c(0.25),
+            confirm_blocks: 2,
+            heading_correction: T::one(),
         }
     }
 
@@ -120,7 +144,8 @@ impl<T: Real> GyroParams<T> {
     ///
     /// # Errors
     /// [`Error::NonFinite`] or [`Error::NonPositive`] naming the field; [`Error::OutOfRange`]
-    /// naming `"delay"` above [`MAX_GYRO_DELAY`].
+    /// naming `"delay"` above [`MAX_GYRO_DELAY`] or `"confirm_blocks"` outside
+    /// `1..=MAX_CONFIRM_BLOCKS`.
     pub fn validate(&self) -> Result<(), Error> {
         positive(self.still_time, "still_time")?;
         positive(self.bias_time_constant, "bias_time_constant")?;
@@ -139,6 +164,15 @@ impl<T: Real> GyroParams<T> {
         positive(self.stuck_rate, "stuck_rate")?;
         positive(self.jump_threshold, "jump_threshold")?;
         positive(self.jump_time, "jump_time")?;
+        positive(self.confirm_time, "confirm_time")?;
+        if self.confirm_blocks == 0 || self.confirm_blocks > MAX_CONFIRM_BLOCKS {
+            return Err(Error::OutOfRange {
+                name: "confirm_blocks",
+                expected: "1 to MAX_CONFIRM_BLOCKS (4) blocks",
+            });
+        }
+        let k = non_negative(self.heading_correction, "heading_correction")?;
+        within(k, T::zero(), T::one(), "heading_correction", "in [0, 1]")?;
         Ok(())
     }
 }
@@ -228,6 +262,16 @@ pub struct GyroState<T> {
     pub odometry: [T; MAX_GYRO_DELAY + 1],
     /// Index of the newest odometry rate in `odometry`.
     pub newest: usize,
+    /// The present block: Σ e over it, rad/s.
+    pub block_sum: T,
+    /// The present block's periods so far.
+    pub block_periods: u32,
+    /// Every period of the present block was still or firm with a usable sample.
+    pub block_ok: bool,
+    /// The last blocks' means, newest first (`None`: that block does not count), rad/s.
+    pub blocks: [Option<T>; MAX_CONFIRM_BLOCKS + 1],
+    /// Blocks completed so far (saturating).
+    pub blocks_done: u32,
 }
 
 /// A gyro heading with standstill calibration, online bias tracking, delay compensation and
@@ -239,6 +283,10 @@ pub struct GyroHeading<T> {
     still_samples: u32,
     bias_gain: T,
     residual_gain: T,
+    block_periods: u32,
+    inv_block: T,
+    /// κ · Ts · (periods per block)
+    heading_gain: T,
     saturation: T,
     state: GyroState<T>,
 }
@@ -255,8 +303,13 @@ impl<T: Real> GyroHeading<T> {
             params,
             sample_time: ts,
             still_samples: samples(params.still_time, ts).max(1),
-            bias_gain: ts / (params.bias_time_constant + ts),
-            residual_gain: ts / (params.jump_time + ts),
+            bias_gain: params.confirm_time / (params.bias_time_constant + params.confirm_time),
+            residual_gain: params.confirm_time / (params.jump_time + params.confirm_time),
+            block_periods: samples(params.confirm_time, ts).max(1),
+            heading_gain: params.heading_correction
+                * ts
+                * c::<T>(f64::from(samples(params.confirm_time, ts).max(1))),
+            inv_block: T::one() / c::<T>(f64::from(samples(params.confirm_time, ts).max(1))),
             saturation: c::<T>(0.999) * params.full_scale,
             state: GyroState::default(),
         })
@@ -367,17 +420,44 @@ impl<T: Real> GyroHeading<T> {
             }
         }
 
-        // the residual against the reference, and the bias it tracks
+        // the residual against the reference (shown), and the block it adds to
+        let trusted = input.still || input.firm;
         let mut residual = T::zero();
-        if let Some(g) = usable {
-            if input.still || input.firm {
+        if s.block_periods == 0 {
+            s.block_ok = true;
+            s.block_sum = T::zero();
+        }
+        match usable {
+            Some(g) if trusted => {
                 residual = g - s.bias - reference;
-                s.filtered_residual += self.residual_gain * (residual - s.filtered_residual);
+                s.block_sum += residual;
+            }
+            _ => s.block_ok = false,
+        }
+        s.block_periods += 1;
+        if s.block_periods >= self.block_periods {
+            // the block is complete: it joins the waiting ones, and the oldest of them is
+            // taken in if it and every block after it counted
+            let mean = s.block_sum * self.inv_block;
+            for j in (1..=MAX_CONFIRM_BLOCKS).rev() {
+                s.blocks[j] = s.blocks[j - 1];
+            }
+            s.blocks[0] = s.block_ok.then_some(mean);
+            s.blocks_done = s.blocks_done.saturating_add(1);
+            s.block_periods = 0;
+            let n = p.confirm_blocks;
+            let waited = s.blocks_done as usize > n;
+            if let (true, Some(e)) = (
+                waited && s.blocks[..n].iter().all(Option::is_some),
+                s.blocks[n],
+            ) {
+                s.filtered_residual += self.residual_gain * (e - s.filtered_residual);
                 if s.filtered_residual.abs() > p.jump_threshold && s.fault.is_none() {
                     s.fault = Some(GyroStatus::BiasJump);
                 }
                 if s.fault.is_none() {
-                    s.bias += self.bias_gain * residual;
+                    s.bias += self.bias_gain * e;
+                    s.gyro_heading -= self.heading_gain * e;
                 }
             }
         }
@@ -496,9 +576,10 @@ mod tests {
             let g = if k % 2 == 0 { 0.103 } else { 0.101 };
             out = h.step(&input(Some(g), 0.1, false, true)).unwrap();
         }
-        // a first-order tracker: b̂ = 0.002·(1 − (1 − Ts/(τ_b + Ts))^k), 99.3 % after 5 τ_b
-        let a: f64 = 1e-3 / (20.0 + 1e-3);
-        let expected = 0.002 * (1.0 - (1.0 - a).powi(100_000));
+        // a first-order tracker over confirmed blocks: 400 blocks of 0.25 s, of which the
+        // last two still wait, b̂ = 0.002·(1 − (1 − T_c/(τ_b + T_c))^398)
+        let a: f64 = 0.25 / (3.0 + 0.25);
+        let expected = 0.002 * (1.0 - (1.0 - a).powi(398));
         assert_relative_eq!(out.bias, c(expected), epsilon = c(2e-7));
         assert_eq!(out.status, GyroStatus::Ok);
     }

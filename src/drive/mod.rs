@@ -1004,7 +1004,14 @@ impl<T: Real, const N: usize> DriveController<T, N> {
         let (speed_reference, yaw_rate_reference) =
             (period.speed_reference, period.yaw_rate_reference);
         let torque = &corrected.torque;
-        let steer = corrected.steer;
+        // with a healthy gyro the heading loop acts under an encoder fault's fall-back too:
+        // its heading is the gyro's, which the encoders do not mislead
+        let gyro_holds = parts.heading.is_some()
+            && self
+                .gyro
+                .as_ref()
+                .is_some_and(|g| g.state().fault.is_none());
+        let steer = corrected.steer || (self.correction && gyro_holds);
         let yaw_rate = match parts.heading {
             Some(h) if steer => yaw_rate_reference + h.yaw_rate(),
             _ => yaw_rate_reference,
