@@ -24,13 +24,17 @@
 //! headroom, and each 1 s window's measured traction slope replaces the slip model's assumed
 //! c2 for that wheel until the side is no longer the heavier; last the robust mode with the
 //! cautious loose curve (`SlipParams::cautious`: the curve for a sand known only by its
-//! range), without and with the probe; then three modes with a yaw-rate gyro, each case's own
+//! range), without and with the probe; then the modes with a yaw-rate gyro, each case's own
 //! (`GyroModel::draw`, drawn after every other draw so the modes above keep their figures;
-//! such a run begins with the gyro's 1 s standstill): the robust mode with the gyro
-//! (`DriveParams::gyro` at `GyroParams::mems_default`), the gyro heading loop alone (the
-//! usual IMU stack as a peer: the heading loop on the integrated gyro, its bias from the
-//! standstill alone, no fault checks, no baselines, no slip model, the torque-difference
-//! law's gains 0), and the robust mode with an ideal gyro (`GyroModel::ideal`). Per mode it prints the reduction of the largest
+//! such a run begins with the gyro's 1 s standstill): the crate's gyro mode
+//! (`DriveParams::robust_gyro`), the gyro heading loop alone (the usual IMU stack as a peer:
+//! the heading loop on the integrated gyro, its bias from the standstill alone, no fault
+//! checks, no baselines, no slip model, the torque-difference law's gains 0, its speed loops
+//! and heading loop designed as the gyro mode's are, at the best of the same grid on dev
+//! seeds), the gyro mode with an ideal gyro (`GyroModel::ideal`), and the gyro mode with
+//! one of its terrain-aware parts off: the torque-difference feed-forward, the bias and
+//! heading taken from odometry, the cross-coupled voltage limit. Per mode it prints the
+//! reduction of the largest
 //! lateral deviation (max|y| without the algorithm / max|y| with it; a run that never
 //! arrives counts as 0x) at
 //! 10 % / 50 % / 90 %, the share of cases better than no algorithm, at least 5x and 10x, the
@@ -53,8 +57,9 @@
 //! the summary table as `summary.csv` (one row per mode: the reduction at 10 % / 50 % /
 //! 90 %, the shares in %, the lost runs, cement max|y| median and 90 % in m, the cement share
 //! in %), the breakdown by true/assumed slip as `by_slip.csv` (`mode,from,to,median,cases`)
-//! and two figures: `reductions.png`, the distribution (CDF) of the reduction per mode, and
-//! `by_slip.png`, each case's reduction against its sand's true/assumed slip in the robust
+//! and three figures: `reductions.png`, the distribution (CDF) of the reduction per mode
+//! without a gyro, `gyro.png`, the same for the modes with a gyro (beside the robust mode),
+//! and `by_slip.png`, each case's reduction against its sand's true/assumed slip in the robust
 //! mode, with the slope probe and with the cautious curve, with the bands' medians.
 //!
 //! `--trace K` runs case K alone in every mode, on its strip and on uniform cement, prints
@@ -83,13 +88,16 @@ use plotters::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
+use terrain_observer::drive::design::{LoopModel, least_damped, speed_tuning};
 use terrain_observer::drive::slope::ProbeParams;
 use terrain_observer::gyro::GyroParams;
 use terrain_observer::ident::{IdentParams, Manoeuvre, identify};
 use terrain_observer::sim::gyro::{GyroFault, GyroModel};
 use terrain_observer::sim::rig::{perturbed, record};
 use terrain_observer::sim::{Driver, Ground, Patch, Scenario, SensorParams, Uniform};
-use terrain_observer::{DriveParams, Error, MotorParams, SlipParams, TorqueDiffParams};
+use terrain_observer::{
+    DriveParams, Error, FaultParams, HeadingParams, MotorParams, SlipParams, TorqueDiffParams,
+};
 
 /// The robustness study: the sand scenario under what a real robot gets wrong, every case
 /// run in every mode (the example's documentation lists the draws and the modes).
@@ -148,15 +156,25 @@ pub enum Mode {
     RobustCautious,
     /// [`Mode::RobustCautious`] with the slope probe.
     RobustCautiousProbe,
-    /// [`Mode::Robust`] with the case's gyro (`DriveParams::gyro` at
-    /// `GyroParams::mems_default`).
+    /// The crate's gyro mode with the case's gyro (`DriveParams::robust_gyro`).
     RobustGyro,
     /// The usual IMU stack, a peer: the heading loop on the integrated gyro (its bias from
     /// the standstill alone, no fault checks), no baseline, no slip model, the
-    /// torque-difference law's gains 0.
+    /// torque-difference law's gains 0; its speed loops `speed_tuning` at
+    /// [`PEER_SPEED_BANDWIDTH`], ζ_s 1.5, and its heading loop at ω_h 10 rad/s.
     GyroAlone,
     /// [`Mode::RobustGyro`] with an ideal gyro (`GyroModel::ideal`: one sample late, 16 bits).
     RobustIdealGyro,
+    /// [`Mode::RobustGyro`] without the torque-difference correction (no slip model, the
+    /// law's gains 0): what the feed-forward at a strip's entry adds.
+    GyroNoFeedForward,
+    /// [`Mode::RobustGyro`] without taking the bias and the heading from odometry
+    /// (`GyroParams::track_odometry` false, the bias jump and stuck checks off as in the
+    /// peer): what the terrain-gated odometry adds.
+    GyroNoOdometry,
+    /// [`Mode::RobustGyro`] without the cross-coupled voltage limit (`voltage_margin` 1):
+    /// what the saturation handling adds.
+    GyroNoSaturation,
 }
 
 /// Every mode with its label.
@@ -173,11 +191,19 @@ pub const MODES: [(Mode, &str); 10] = [
     (Mode::RobustCautiousProbe, "cautious + slope probe"),
 ];
 
+/// The peer's speed-loop bandwidth ω_s, rad/s (`drive::design::speed_tuning` at ζ_s 1.5;
+/// the heading loop at ω_h 10 rad/s): the best of ω_s 10, 14 and 20 on dev seeds
+/// 10000–10099 (the crate's gyro mode takes 14).
+pub const PEER_SPEED_BANDWIDTH: f64 = 20.0;
+
 /// The modes with a gyro, run after [`MODES`] on the same cases.
-pub const GYRO_MODES: [(Mode, &str); 3] = [
+pub const GYRO_MODES: [(Mode, &str); 6] = [
     (Mode::RobustGyro, "robust + gyro"),
     (Mode::GyroAlone, "gyro heading loop alone"),
     (Mode::RobustIdealGyro, "robust + ideal gyro"),
+    (Mode::GyroNoFeedForward, "gyro, no feed-forward"),
+    (Mode::GyroNoOdometry, "gyro, no odometry"),
+    (Mode::GyroNoSaturation, "gyro, no voltage margin"),
 ];
 
 /// The plant's motors of `sc` identified by commissioning: the platform manoeuvre with the
@@ -328,19 +354,23 @@ pub fn with_mode(sc: Scenario, mode: Mode) -> Scenario {
             ..with_mode(sc, Mode::RobustCautious)
         },
         Mode::RobustGyro => Scenario {
-            controller: DriveParams {
-                gyro: Some(GyroParams::mems_default()),
-                ..sc.controller.robust()
-            },
+            controller: sc.controller.robust_gyro(),
             ..with_gyro
         },
         Mode::GyroAlone => {
             let p = sc.controller;
+            let heading = p.heading_default();
             Scenario {
                 controller: DriveParams {
-                    heading: Some(p.heading_default()),
+                    // the speed loops and the heading loop designed on the linear model as
+                    // the crate's gyro mode is, at the best of the same grid on dev seeds
+                    speed: speed_tuning(&p, PEER_SPEED_BANDWIDTH, 1.5),
+                    heading: Some(HeadingParams {
+                        bandwidth: 10.0,
+                        ..heading
+                    }),
                     gyro: Some(GyroParams {
-                        bias_time_constant: 1e9,
+                        track_odometry: false,
                         jump_threshold: 1e9,
                         stuck_samples: u32::MAX,
                         ..GyroParams::mems_default()
@@ -350,12 +380,59 @@ pub fn with_mode(sc: Scenario, mode: Mode) -> Scenario {
                         kd: 0.0,
                         ..p.torque
                     },
-                    // the speed residual's allowance for datasheet-level motor errors, as
-                    // in the robust mode (else a drawn motor holds the loop back as faulty)
-                    fault: p.robust().fault,
+                    // no fault checks: the usual stack has none (with them a drawn motor
+                    // can hold the loop back as faulty)
+                    fault: FaultParams {
+                        speed_residual_limit: None,
+                        torque_limit: None,
+                        ..p.fault
+                    },
                     ..p
                 },
                 ..with_gyro
+            }
+        }
+        Mode::GyroNoFeedForward => {
+            let s = with_mode(with_gyro, Mode::RobustGyro);
+            Scenario {
+                controller: DriveParams {
+                    slip: None,
+                    torque: TorqueDiffParams {
+                        kp: 0.0,
+                        kd: 0.0,
+                        ..s.controller.torque
+                    },
+                    ..s.controller
+                },
+                ..s
+            }
+        }
+        Mode::GyroNoOdometry => {
+            let s = with_mode(with_gyro, Mode::RobustGyro);
+            Scenario {
+                controller: DriveParams {
+                    gyro: s.controller.gyro.map(|g| GyroParams {
+                        track_odometry: false,
+                        jump_threshold: 1e9,
+                        stuck_samples: u32::MAX,
+                        ..g
+                    }),
+                    ..s.controller
+                },
+                ..s
+            }
+        }
+        Mode::GyroNoSaturation => {
+            let s = with_mode(with_gyro, Mode::RobustGyro);
+            Scenario {
+                controller: DriveParams {
+                    heading: s.controller.heading.map(|h| HeadingParams {
+                        voltage_margin: 1.0,
+                        ..h
+                    }),
+                    ..s.controller
+                },
+                ..s
             }
         }
         Mode::RobustIdealGyro => Scenario {
@@ -617,6 +694,27 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     // the cases whose strip the robot crosses without any algorithm: there a mode can be
     // compared with arriving
+    // the closed loop's least damped mode per mode with a heading loop, from its settings
+    // on the controller's nominal motors (drive::design)
+    let sc0 = Scenario::platform();
+    let damping: Vec<String> = [
+        (Mode::Robust, "robust, slip model"),
+        (Mode::RobustGyro, "robust + gyro"),
+        (Mode::GyroAlone, "gyro heading loop alone"),
+    ]
+    .iter()
+    .filter_map(|&(mode, label)| {
+        let poles = LoopModel::of(&with_mode(sc0, mode).controller)
+            .heading_poles()
+            .ok()?;
+        let (z, pole) = least_damped(&poles);
+        Some(format!("{label} ζ {z:.2} at {:.1} rad/s", pole.norm()))
+    })
+    .collect();
+    println!(
+        "closed loop's least damped mode (drive::design): {}",
+        damping.join(", ")
+    );
     let arrives: Vec<&Outcome> = out.iter().filter(|c| c[0].1).collect();
     let parts: Vec<String> = MODES
         .iter()
@@ -730,10 +828,55 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         &[robust, probe, cautious],
         &bands,
     )?;
+    plot_gyro(&args.out.join("gyro.png"), &out)?;
     eprintln!(
-        "summary.csv, by_slip.csv, reductions.png and by_slip.png written to {}",
+        "summary.csv, by_slip.csv, reductions.png, by_slip.png and gyro.png written to {}",
         args.out.display()
     );
+    Ok(())
+}
+
+/// The figure of the modes with a gyro: the distribution (CDF) of their reductions, beside
+/// the sensorless robust mode's.
+fn plot_gyro(path: &Path, out: &[Outcome]) -> shared::Plot {
+    let root = BitMapBackend::new(path, (1300, 600)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let robust = MODES
+        .iter()
+        .position(|(m, _)| matches!(m, Mode::Robust))
+        .unwrap_or(MODES.len() - 1);
+    let modes: Vec<usize> = std::iter::once(robust)
+        .chain(MODES.len()..MODES.len() + GYRO_MODES.len())
+        .collect();
+    let label = |m: usize| {
+        MODES
+            .iter()
+            .chain(&GYRO_MODES)
+            .nth(m)
+            .map_or("", |&(_, l)| l)
+    };
+    let series: Vec<(&str, Vec<f64>, RGBColor)> = modes
+        .iter()
+        .enumerate()
+        .map(|(j, &m)| {
+            (
+                label(m),
+                out.iter().map(|c| c.reduction(m)).collect(),
+                shared::PALETTE[j],
+            )
+        })
+        .collect();
+    let hi = shared::decade_above(
+        out.iter()
+            .flat_map(|c| modes.iter().map(|&m| c.reduction(m))),
+    );
+    shared::cdf_panel(
+        &root,
+        &format!("Reduction of max|y| over {} cases: with a gyro", out.len()),
+        hi,
+        &series,
+    )?;
+    root.present()?;
     Ok(())
 }
 

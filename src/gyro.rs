@@ -21,7 +21,10 @@
 //!                        meets sand is still read firm until the terrain estimate has seen
 //!                        it; the wait keeps that time's odometry out)
 //! per confirmed block j: e_f ← e_f + T_c/(τ_j + T_c) · (ε_j − e_f)
-//!                        b̂  ← b̂ + T_c/(τ_b + T_c) · ε_j        (no fault latched)
+//!                        b̂  ← b̂ + T_c/(w + T_c) · ε_j,  w ← min(w + T_c, τ_b)
+//!                        (no fault latched and track_odometry; w, s, the data behind b̂, starts at the
+//!                        standstill's length: a running mean of everything seen until
+//!                        τ_b, a first-order tracker of τ_b after)
 //!                        ψ_g ← ψ_g − κ · T_c · ε_j              (κ = heading_correction:
 //!                        the heading error the block's bias error left, taken back, so
 //!                        that on firm ground the heading follows odometry's increments)
@@ -32,8 +35,9 @@
 //!                        (the d periods the gyro has not reported yet come from odometry)
 //! faults (latched until reset; the drive should fall back to its sensorless heading):
 //!   stuck:       the raw sample repeats exactly for stuck_samples periods in a row while
-//!                ρ moves over a range wider than stuck_rate (a steady turn read by a
-//!                noise-free gyro repeats its sample too, and is not a fault)
+//!                ρ, over those of them that were still or firm, moves over a range wider
+//!                than stuck_rate (a steady turn read by a noise-free gyro repeats its
+//!                sample too, and is not a fault; off firm ground ρ moves with the slip)
 //!   bias jump:   |e_f| > jump_threshold after a confirmed block
 //! per sample (not latched):  missing (None), saturated (|g| ≥ 0.999 · full_scale)
 //! ```
@@ -80,6 +84,9 @@ pub struct GyroParams<T> {
     pub still_time: T,
     /// Time constant τ_b of the online bias tracker, s (> 0).
     pub bias_time_constant: T,
+    /// Take the bias and the heading from odometry over confirmed blocks (`false`: the
+    /// standstill's bias alone; the bias jump is still judged there).
+    pub track_odometry: bool,
     /// Samples the gyro reports late d, `0..=MAX_GYRO_DELAY`.
     pub delay: usize,
     /// The gyro's full-scale range, rad/s (> 0).
@@ -105,10 +112,12 @@ pub struct GyroParams<T> {
 impl<T: Real> GyroParams<T> {
     /// Settings for a consumer MEMS gyro (±250 °/s, one sample late) at a 1 kHz control
     /// period: 1 s of standstill, stuck after 50 repeats while the reference rate moves by
-    /// more than 0.05 rad/s, blocks of 0.25 s taken in once 2 more have followed (a wheel
-    /// that meets sand turns the robot before the terrain estimate and the torque
-    /// difference show it; the 0.5 s wait keeps that odometry out), a bias tracker of
-    /// τ_b = 3 s over them, a bias jump above 0.5 °/s (8.7 mrad/s) with τ_j = 0.5 s.
+    /// more than 0.05 rad/s, blocks of 0.25 s taken in once the next one has followed (a
+    /// wheel that meets sand turns the robot before the torque difference shows it; the
+    /// wait of 0.25–0.5 s keeps that odometry out), a bias tracker of τ_b = 3 s over them,
+    /// a bias jump above 0.5 °/s (8.7 mrad/s) with τ_j = 0.5 s. Chosen on the robustness
+    /// study's dev seeds (`monte_carlo -- --first 10000`): one block of wait against two,
+    /// τ_b 3 s against 1 and 10 s.
     ///
     /// ```text
     /// the encoders' heading at 4096 counts/rev, platform geometry: one count of one wheel
@@ -128,6 +137,7 @@ impl<T: Real> GyroParams<T> {
         GyroParams {
             still_time: T::one(),
             bias_time_constant: c(3.0),
+            track_odometry: true,
             delay: 1,
             full_scale: c(250.0_f64.to_radians()),
             stuck_samples: 50,
@@ -135,7 +145,7 @@ impl<T: Real> GyroParams<T> {
             jump_threshold: c(0.5_f64.to_radians()),
             jump_time: c(0.5),
             confirm_time: c(0.25),
-            confirm_blocks: 2,
+            confirm_blocks: 1,
             heading_correction: T::one(),
         }
     }
@@ -254,8 +264,9 @@ pub struct GyroState<T> {
     pub last_raw: Option<T>,
     /// Periods `last_raw` has been read in a row.
     pub repeats: u32,
-    /// The lowest and highest reference rate ρ over those periods, rad/s.
-    pub reference_range: [T; 2],
+    /// The lowest and highest reference rate ρ over those of the periods that were still or
+    /// firm, rad/s (`None`: none was).
+    pub reference_range: Option<[T; 2]>,
     /// A latched fault ([`GyroStatus::Stuck`] or [`GyroStatus::BiasJump`]), if any.
     pub fault: Option<GyroStatus>,
     /// The last `MAX_GYRO_DELAY + 1` odometry rates, newest at `newest`, rad/s.
@@ -272,6 +283,8 @@ pub struct GyroState<T> {
     pub blocks: [Option<T>; MAX_CONFIRM_BLOCKS + 1],
     /// Blocks completed so far (saturating).
     pub blocks_done: u32,
+    /// w, the length of the data behind b̂ (at most τ_b), s.
+    pub bias_weight: T,
 }
 
 /// A gyro heading with standstill calibration, online bias tracking, delay compensation and
@@ -281,7 +294,6 @@ pub struct GyroHeading<T> {
     params: GyroParams<T>,
     sample_time: T,
     still_samples: u32,
-    bias_gain: T,
     residual_gain: T,
     block_periods: u32,
     inv_block: T,
@@ -303,7 +315,6 @@ impl<T: Real> GyroHeading<T> {
             params,
             sample_time: ts,
             still_samples: samples(params.still_time, ts).max(1),
-            bias_gain: params.confirm_time / (params.bias_time_constant + params.confirm_time),
             residual_gain: params.confirm_time / (params.jump_time + params.confirm_time),
             block_periods: samples(params.confirm_time, ts).max(1),
             heading_gain: params.heading_correction
@@ -376,6 +387,7 @@ impl<T: Real> GyroHeading<T> {
                 let done = s.still_count >= self.still_samples;
                 if done {
                     s.bias = s.still_sum / c(f64::from(s.still_count));
+                    s.bias_weight = (ts * c(f64::from(s.still_count))).min(p.bias_time_constant);
                     s.calibrated = true;
                 }
                 let out = GyroOutput {
@@ -392,6 +404,7 @@ impl<T: Real> GyroHeading<T> {
             }
             if s.still_count > 0 {
                 s.bias = s.still_sum / c(f64::from(s.still_count));
+                s.bias_weight = (ts * c(f64::from(s.still_count))).min(p.bias_time_constant);
             }
             s.calibrated = true;
         }
@@ -403,25 +416,33 @@ impl<T: Real> GyroHeading<T> {
             (Some(_), Some(_)) => GyroStatus::Ok,
         };
 
-        // stuck: the same raw value again and again while the reference rate moves
+        // stuck: the same raw value again and again while the reference rate moves where
+        // odometry is trusted (on sand ρ moves with the slip while a noise-free gyro on a
+        // robot that holds its heading reads the same value)
+        let trusted = input.still || input.firm;
         if let Some(g) = input.rate {
+            let here = trusted.then_some([reference, reference]);
             if s.last_raw == Some(g) {
                 s.repeats = s.repeats.saturating_add(1);
-                s.reference_range[0] = s.reference_range[0].min(reference);
-                s.reference_range[1] = s.reference_range[1].max(reference);
+                s.reference_range = match (s.reference_range, here) {
+                    (Some([lo, hi]), Some(_)) => Some([lo.min(reference), hi.max(reference)]),
+                    (range, None) => range,
+                    (None, h) => h,
+                };
             } else {
                 s.repeats = 1;
-                s.reference_range = [reference, reference];
+                s.reference_range = here;
             }
             s.last_raw = Some(g);
-            let moved = s.reference_range[1] - s.reference_range[0] > p.stuck_rate;
+            let moved = s
+                .reference_range
+                .is_some_and(|[lo, hi]| hi - lo > p.stuck_rate);
             if s.repeats >= p.stuck_samples && moved && s.fault.is_none() {
                 s.fault = Some(GyroStatus::Stuck);
             }
         }
 
         // the residual against the reference (shown), and the block it adds to
-        let trusted = input.still || input.firm;
         let mut residual = T::zero();
         if s.block_periods == 0 {
             s.block_ok = true;
@@ -455,8 +476,10 @@ impl<T: Real> GyroHeading<T> {
                 if s.filtered_residual.abs() > p.jump_threshold && s.fault.is_none() {
                     s.fault = Some(GyroStatus::BiasJump);
                 }
-                if s.fault.is_none() {
-                    s.bias += self.bias_gain * e;
+                if s.fault.is_none() && p.track_odometry {
+                    let tc = p.confirm_time;
+                    s.bias += tc / (s.bias_weight + tc) * e;
+                    s.bias_weight = (s.bias_weight + tc).min(p.bias_time_constant);
                     s.gyro_heading -= self.heading_gain * e;
                 }
             }
@@ -576,10 +599,15 @@ mod tests {
             let g = if k % 2 == 0 { 0.103 } else { 0.101 };
             out = h.step(&input(Some(g), 0.1, false, true)).unwrap();
         }
-        // a first-order tracker over confirmed blocks: 400 blocks of 0.25 s, of which the
-        // last two still wait, b̂ = 0.002·(1 − (1 − T_c/(τ_b + T_c))^398)
+        // over confirmed blocks, 400 blocks of 0.25 s of which the last one still waits: a
+        // running mean from the standstill's 1 s until τ_b = 3 s (8 blocks), then a
+        // first-order tracker, b̂ = 0.002·(1 − (1 − 1/5)·…·(1 − 1/12)·(1 − T_c/(τ_b + T_c))^391)
+        let mut left = 1.0_f64;
+        for n in 4..12 {
+            left *= 1.0 - 1.0 / f64::from(n + 1);
+        }
         let a: f64 = 0.25 / (3.0 + 0.25);
-        let expected = 0.002 * (1.0 - (1.0 - a).powi(398));
+        let expected = 0.002 * (1.0 - left * (1.0 - a).powi(391));
         assert_relative_eq!(out.bias, c(expected), epsilon = c(2e-7));
         assert_eq!(out.status, GyroStatus::Ok);
     }
@@ -604,30 +632,39 @@ mod tests {
         assert_eq!(*h.state(), GyroState::default());
         // a steady turn read without noise repeats its sample: no fault
         let mut h = calibrated::<T>(0.0);
-        h.step(&input(Some(0.0), 0.3, false, false)).unwrap();
+        h.step(&input(Some(0.0), 0.3, false, true)).unwrap();
         for _ in 0..500 {
-            out = h.step(&input(Some(0.3), 0.3, false, false)).unwrap();
+            out = h.step(&input(Some(0.3), 0.3, false, true)).unwrap();
         }
         assert_eq!(out.status, GyroStatus::Ok);
         // the robot turns faster, the gyro does not follow: stuck as soon as ρ (one period
         // late) has moved
-        out = h.step(&input(Some(0.3), 0.4, false, false)).unwrap();
+        out = h.step(&input(Some(0.3), 0.4, false, true)).unwrap();
         assert_eq!(out.status, GyroStatus::Ok);
-        out = h.step(&input(Some(0.3), 0.4, false, false)).unwrap();
+        out = h.step(&input(Some(0.3), 0.4, false, true)).unwrap();
         assert_eq!(out.status, GyroStatus::Stuck);
         // a sample that moves starts a new count: 49 repeats while ρ moves are no fault
         let mut h = calibrated::<T>(0.0);
-        h.step(&input(Some(0.1), 0.3, false, false)).unwrap();
+        h.step(&input(Some(0.1), 0.3, false, true)).unwrap();
         for k in 0..48 {
+            out = h
+                .step(&input(Some(0.3), 0.3 + 0.01 * f64::from(k), false, true))
+                .unwrap();
+        }
+        assert_eq!(out.status, GyroStatus::Ok);
+        out = h.step(&input(Some(0.3), 0.8, false, true)).unwrap();
+        assert_eq!(out.status, GyroStatus::Ok);
+        out = h.step(&input(Some(0.3), 0.8, false, true)).unwrap();
+        assert_eq!(out.status, GyroStatus::Stuck);
+        // the same off firm ground (ρ moves with the slip there): no fault
+        let mut h = calibrated::<T>(0.0);
+        h.step(&input(Some(0.1), 0.3, false, false)).unwrap();
+        for k in 0..100 {
             out = h
                 .step(&input(Some(0.3), 0.3 + 0.01 * f64::from(k), false, false))
                 .unwrap();
         }
         assert_eq!(out.status, GyroStatus::Ok);
-        out = h.step(&input(Some(0.3), 0.8, false, false)).unwrap();
-        assert_eq!(out.status, GyroStatus::Ok);
-        out = h.step(&input(Some(0.3), 0.8, false, false)).unwrap();
-        assert_eq!(out.status, GyroStatus::Stuck);
     }
 
     #[test]

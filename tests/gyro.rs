@@ -31,13 +31,14 @@ fn strip() -> Patch {
     Patch::left_strip(Ground::CEMENT, sand, 1.0, 2.5)
 }
 
-/// The robust mode on `strip()`, with the gyro and `fault` if `gyro`.
+/// The robust mode on `strip()`; with `gyro` the gyro mode (`DriveParams::robust_gyro`) and
+/// the gyro with `fault`.
 fn robust(gyro: Option<GyroFault>, trace: bool) -> (Metrics, Vec<f64>) {
-    let p = Scenario::platform().controller.robust();
+    let p = Scenario::platform().controller;
     let sc = Scenario {
-        controller: DriveParams {
-            gyro: gyro.map(|_| GyroParams::mems_default()),
-            ..p
+        controller: match gyro {
+            Some(_) => p.robust_gyro(),
+            None => p.robust(),
         },
         gyro: gyro.map(|f| (mems(), f)),
         ..Scenario::platform()

@@ -125,10 +125,15 @@ pub const MAX_AXLES: usize = 4;
 /// reference of the gyro's bias (its `firm` flag, see [`gyro`](crate::gyro)).
 ///
 /// ```text
-/// firm = every wheel's terrain estimate Surface::Firm (the verdict before this period)
+/// firm = no wheel's terrain estimate Surface::Loose (the verdict before this period;
+///        Unknown counts: at low speed the estimate may give no verdict for a whole run)
 ///        and |ΔT| ≤ δ (the torque-difference law inactive)  and  |ŝ_L|, |ŝ_R| ≤ FIRM_SLIP
 ///        and no encoder fault on any axle
 /// ```
+///
+/// A side that meets sand is read firm until the law or the terrain estimate sees it; the
+/// gyro heading takes a period's odometry in only once the block after it was firm too
+/// ([`GyroParams::confirm_blocks`](crate::gyro::GyroParams::confirm_blocks)).
 ///
 /// ```
 /// assert_eq!(terrain_observer::drive::FIRM_SLIP, 0.01);
@@ -1084,7 +1089,7 @@ impl<T: Real, const N: usize> DriveController<T, N> {
     /// slip model's slips (0 without one, or where the correction does not apply) as its
     /// odometry (what fills the gyro's delay and coasts a missing sample); `still` while both references are
     /// 0 (v* = 0 and ψ̇* = 0); `firm` while no correction acts and odometry can be trusted:
-    /// every wheel's terrain estimate firm (its last verdict), the torque-difference law
+    /// no wheel's terrain estimate loose (its last verdict), the torque-difference law
     /// inactive (|ΔT| ≤ δ), both estimated slips at most [`FIRM_SLIP`], and no encoder fault
     /// on any axle (the law alone flickers inactive on a sand it crosses; the terrain
     /// verdict, with its dwell, does not).
@@ -1111,7 +1116,7 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             firm: self
                 .terrain
                 .iter()
-                .all(|a| a.iter().all(|t| t.surface() == Surface::Firm))
+                .all(|a| a.iter().all(|t| t.surface() != Surface::Loose))
                 && !corrected.torque.active
                 && s_l.abs() <= slip
                 && s_r.abs() <= slip

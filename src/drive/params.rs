@@ -284,6 +284,43 @@ impl<T: Real> DriveParams<T> {
         }
     }
 
+    /// The robust mode for a robot with a yaw-rate gyro: [`robust`](Self::robust) with the
+    /// gyro's heading as the heading loop's memory ([`GyroParams::mems_default`]), and the
+    /// speed loops and the heading loop designed together on the drive's linear model
+    /// ([`drive::design`](crate::drive::design)): the gyro sees the heading on any ground, so
+    /// the heading loop can be as fast as the speed loops around it allow.
+    ///
+    /// ```text
+    /// speed loops:   speed_tuning(ω_s = 14 rad/s, ζ_s = 1.5)
+    ///                (platform: Kp = 1.58 V·s/rad, Ki = 8.08 V/rad)
+    /// heading loop:  ω_h = 10 rad/s, ζ = 1
+    /// closed loop:   least damped mode ζ = 0.65 at 28 rad/s (platform; the robust mode's
+    ///                paper gains with ω_h = 3 rad/s: ζ = 0.06)
+    /// ```
+    ///
+    /// ```
+    /// use terrain_observer::DriveParams;
+    /// use terrain_observer::drive::design::{LoopModel, least_damped};
+    /// let p = DriveParams::<f64>::platform_default().robust_gyro();
+    /// assert!(p.gyro.is_some() && p.baseline.is_some() && p.slip.is_some());
+    /// assert_eq!(p.heading.unwrap().bandwidth, 10.0);
+    /// let (z, _) = least_damped(&LoopModel::of(&p).heading_poles()?);
+    /// assert!(z > 0.6);
+    /// # Ok::<(), terrain_observer::Error>(())
+    /// ```
+    pub fn robust_gyro(self) -> Self {
+        let robust = self.robust();
+        Self {
+            speed: crate::drive::design::speed_tuning(&robust, c(14.0), c(1.5)),
+            heading: robust.heading.map(|h| HeadingParams {
+                bandwidth: c(10.0),
+                ..h
+            }),
+            gyro: Some(GyroParams::mems_default()),
+            ..robust
+        }
+    }
+
     /// The robust mode for a robot with several axles: [`robust`](Self::robust) with the
     /// heading loop's bandwidth lowered to ω_h = 2 rad/s and the slip's lead through a lag of
     /// the slip estimate's own lag (`lead_lag` = `slip_lag`). A skid-steer turns by scrubbing
