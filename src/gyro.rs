@@ -34,10 +34,10 @@
 //!                        ψ̂[k]  = ψ_g[k] + Ts · Σ_{j=0}^{d−1} ω̂[k − j]
 //!                        (the d periods the gyro has not reported yet come from odometry)
 //! faults (latched until reset; the drive should fall back to its sensorless heading):
-//!   stuck:       the raw sample repeats exactly for stuck_samples periods in a row while
-//!                ρ, over those of them that were still or firm, moves over a range wider
-//!                than stuck_rate (a steady turn read by a noise-free gyro repeats its
-//!                sample too, and is not a fault; off firm ground ρ moves with the slip)
+//!   stuck:       the raw sample g repeats exactly, and over each stuck_samples of its
+//!                repeats' still or firm periods |mean ρ − (g − b̂)| > stuck_rate
+//!                (a steady turn read by a noise-free gyro repeats its sample too, and is
+//!                not a fault; off firm ground ρ moves with the slip)
 //!   bias jump:   |e_f| > jump_threshold after a confirmed block
 //! per sample (not latched):  missing (None), saturated (|g| ≥ 0.999 · full_scale)
 //! ```
@@ -91,9 +91,10 @@ pub struct GyroParams<T> {
     pub delay: usize,
     /// The gyro's full-scale range, rad/s (> 0).
     pub full_scale: T,
-    /// Repeats of the same raw sample that make the gyro stuck, while ρ moves (> 0).
+    /// Still or firm periods of a repeated raw sample over which ρ is averaged (> 0).
     pub stuck_samples: u32,
-    /// How far the reference rate ρ must move over the repeats for a stuck gyro, rad/s (> 0).
+    /// How far that mean of ρ must be from the repeated rate g − b̂ for a stuck gyro,
+    /// rad/s (> 0).
     pub stuck_rate: T,
     /// Filtered residual |e_f| above which the bias has jumped, rad/s (> 0).
     pub jump_threshold: T,
@@ -111,8 +112,8 @@ pub struct GyroParams<T> {
 
 impl<T: Real> GyroParams<T> {
     /// Settings for a consumer MEMS gyro (±250 °/s, one sample late) at a 1 kHz control
-    /// period: 1 s of standstill, stuck after 50 repeats while the reference rate moves by
-    /// more than 0.05 rad/s, blocks of 0.25 s taken in once the next one has followed (a
+    /// period: 1 s of standstill, stuck once a repeated sample's rate is 0.05 rad/s off the
+    /// mean odometry of 50 of its firm periods, blocks of 0.25 s taken in once the next one has followed (a
     /// wheel that meets sand turns the robot before the torque difference shows it; the
     /// wait of 0.25–0.5 s keeps that odometry out), a bias tracker of τ_b = 3 s over them,
     /// a bias jump above 0.5 °/s (8.7 mrad/s) with τ_j = 0.5 s. Chosen on the robustness
@@ -264,9 +265,10 @@ pub struct GyroState<T> {
     pub last_raw: Option<T>,
     /// Periods `last_raw` has been read in a row.
     pub repeats: u32,
-    /// The lowest and highest reference rate ρ over those of the periods that were still or
-    /// firm, rad/s (`None`: none was).
-    pub reference_range: Option<[T; 2]>,
+    /// Σ ρ over the repeats' still or firm periods since the last check, rad/s.
+    pub reference_sum: T,
+    /// Those periods.
+    pub reference_count: u32,
     /// A latched fault ([`GyroStatus::Stuck`] or [`GyroStatus::BiasJump`]), if any.
     pub fault: Option<GyroStatus>,
     /// The last `MAX_GYRO_DELAY + 1` odometry rates, newest at `newest`, rad/s.
@@ -416,29 +418,31 @@ impl<T: Real> GyroHeading<T> {
             (Some(_), Some(_)) => GyroStatus::Ok,
         };
 
-        // stuck: the same raw value again and again while the reference rate moves where
-        // odometry is trusted (on sand ρ moves with the slip while a noise-free gyro on a
-        // robot that holds its heading reads the same value)
+        // stuck: the same raw value again and again while odometry, where it is trusted,
+        // says the robot turns at another rate (a noise-free gyro on a robot that holds its
+        // heading repeats its sample too, while the encoders' quantised rate jitters about
+        // it; on sand ρ moves with the slip)
         let trusted = input.still || input.firm;
         if let Some(g) = input.rate {
-            let here = trusted.then_some([reference, reference]);
             if s.last_raw == Some(g) {
                 s.repeats = s.repeats.saturating_add(1);
-                s.reference_range = match (s.reference_range, here) {
-                    (Some([lo, hi]), Some(_)) => Some([lo.min(reference), hi.max(reference)]),
-                    (range, None) => range,
-                    (None, h) => h,
-                };
             } else {
                 s.repeats = 1;
-                s.reference_range = here;
+                s.reference_sum = T::zero();
+                s.reference_count = 0;
             }
             s.last_raw = Some(g);
-            let moved = s
-                .reference_range
-                .is_some_and(|[lo, hi]| hi - lo > p.stuck_rate);
-            if s.repeats >= p.stuck_samples && moved && s.fault.is_none() {
-                s.fault = Some(GyroStatus::Stuck);
+            if trusted {
+                s.reference_sum += reference;
+                s.reference_count += 1;
+            }
+            if s.reference_count >= p.stuck_samples {
+                let mean = s.reference_sum / c::<T>(f64::from(s.reference_count));
+                if (mean - (g - s.bias)).abs() > p.stuck_rate && s.fault.is_none() {
+                    s.fault = Some(GyroStatus::Stuck);
+                }
+                s.reference_sum = T::zero();
+                s.reference_count = 0;
             }
         }
 
@@ -637,24 +641,25 @@ mod tests {
             out = h.step(&input(Some(0.3), 0.3, false, true)).unwrap();
         }
         assert_eq!(out.status, GyroStatus::Ok);
-        // the robot turns faster, the gyro does not follow: stuck as soon as ρ (one period
-        // late) has moved
-        out = h.step(&input(Some(0.3), 0.4, false, true)).unwrap();
+        // the robot turns faster, the gyro does not follow: stuck once 50 firm periods of
+        // odometry average 0.4 rad/s (the first still 0.3: ρ is one period late) against
+        // the repeated 0.3
+        for _ in 0..49 {
+            out = h.step(&input(Some(0.3), 0.4, false, true)).unwrap();
+        }
         assert_eq!(out.status, GyroStatus::Ok);
         out = h.step(&input(Some(0.3), 0.4, false, true)).unwrap();
         assert_eq!(out.status, GyroStatus::Stuck);
-        // a sample that moves starts a new count: 49 repeats while ρ moves are no fault
+        // a sample that moves starts a new count
         let mut h = calibrated::<T>(0.0);
-        h.step(&input(Some(0.1), 0.3, false, true)).unwrap();
-        for k in 0..48 {
-            out = h
-                .step(&input(Some(0.3), 0.3 + 0.01 * f64::from(k), false, true))
-                .unwrap();
+        for _ in 0..49 {
+            out = h.step(&input(Some(0.3), 0.4, false, true)).unwrap();
+        }
+        for _ in 0..49 {
+            out = h.step(&input(Some(0.31), 0.4, false, true)).unwrap();
         }
         assert_eq!(out.status, GyroStatus::Ok);
-        out = h.step(&input(Some(0.3), 0.8, false, true)).unwrap();
-        assert_eq!(out.status, GyroStatus::Ok);
-        out = h.step(&input(Some(0.3), 0.8, false, true)).unwrap();
+        out = h.step(&input(Some(0.31), 0.4, false, true)).unwrap();
         assert_eq!(out.status, GyroStatus::Stuck);
         // the same off firm ground (ρ moves with the slip there): no fault
         let mut h = calibrated::<T>(0.0);

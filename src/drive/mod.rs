@@ -128,7 +128,8 @@ pub const MAX_AXLES: usize = 4;
 /// firm = no wheel's terrain estimate Surface::Loose (the verdict before this period;
 ///        Unknown counts: at low speed the estimate may give no verdict for a whole run)
 ///        and |ΔT| ≤ δ (the torque-difference law inactive)  and  |ŝ_L|, |ŝ_R| ≤ FIRM_SLIP
-///        and no encoder fault on any axle
+///        and no encoder fault on any axle, on a two-wheel drive only (a skid-steer turns
+///        by scrubbing its wheels sideways: its encoders' yaw rate is not the body's)
 /// ```
 ///
 /// A side that meets sand is read firm until the law or the terrain estimate sees it; the
@@ -1113,10 +1114,13 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             rate: period.yaw_rate,
             odometry_rate: self.yaw_per_speed * ((ws_r - ws_r * s_r) - (ws_l - ws_l * s_l)),
             still: period.speed_reference == T::zero() && period.yaw_rate_reference == T::zero(),
-            firm: self
-                .terrain
-                .iter()
-                .all(|a| a.iter().all(|t| t.surface() != Surface::Loose))
+            // several axles: a skid-steer turns by scrubbing its wheels sideways, so the
+            // encoders' yaw rate is not the body's, and odometry is never the reference
+            firm: N == 1
+                && self
+                    .terrain
+                    .iter()
+                    .all(|a| a.iter().all(|t| t.surface() != Surface::Loose))
                 && !corrected.torque.active
                 && s_l.abs() <= slip
                 && s_r.abs() <= slip
