@@ -837,7 +837,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 }
 
 /// The figure of the modes with a gyro: the distribution (CDF) of their reductions, beside
-/// the sensorless robust mode's.
+/// the sensorless robust mode's (all but the row without the voltage margin).
 fn plot_gyro(path: &Path, out: &[Outcome]) -> shared::Plot {
     let root = BitMapBackend::new(path, (1300, 600)).into_drawing_area();
     root.fill(&WHITE)?;
@@ -845,8 +845,15 @@ fn plot_gyro(path: &Path, out: &[Outcome]) -> shared::Plot {
         .iter()
         .position(|(m, _)| matches!(m, Mode::Robust))
         .unwrap_or(MODES.len() - 1);
+    // (the row without the voltage margin is left out: it coincides with the gyro mode's)
     let modes: Vec<usize> = std::iter::once(robust)
-        .chain(MODES.len()..MODES.len() + GYRO_MODES.len())
+        .chain(
+            GYRO_MODES
+                .iter()
+                .enumerate()
+                .filter(|(_, (m, _))| !matches!(m, Mode::GyroNoSaturation))
+                .map(|(j, _)| MODES.len() + j),
+        )
         .collect();
     let label = |m: usize| {
         MODES

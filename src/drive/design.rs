@@ -28,6 +28,14 @@
 //! (1.43 Hz), the frequency at which the simulated robot's reference difference rings in
 //! the robust mode on uniform cement.
 //!
+//! With a gyro the heading loop sees the heading on any ground, the model holds on sand too,
+//! and the loop can be as fast as the speed loops around it allow: the gyro mode
+//! ([`DriveParams::robust_gyro`]) takes [`speed_tuning`] at ω_s = 14 rad/s, ζ_s = 1.5 and
+//! ω_h = 10 rad/s, whose least damped mode has ζ = 0.65 at 28 rad/s (the same heading loop
+//! around the paper's speed gains is unstable). On the platform, over ω_s of 7–28 rad/s, the
+//! model keeps ζ ≥ 0.5 while ω_h stays below about half of ω_s with ζ_s = 1, and up to
+//! about ω_s with ζ_s = 1.5 (ω_s ≤ 14 rad/s).
+//!
 //! ```
 //! use terrain_observer::DriveParams;
 //! use terrain_observer::drive::design::{LoopModel, damping, least_damped};
@@ -348,6 +356,25 @@ mod tests {
     fn designed_speed_gains_place_the_speed_loops_poles_where_asked() {
         designed_gains_place_the_poles::<f32>();
         designed_gains_place_the_poles::<f64>();
+    }
+
+    fn the_gyro_mode_is_damped<T: Real>() {
+        let p = DriveParams::<T>::platform_default().robust_gyro();
+        let (z, pole) = least_damped(&LoopModel::of(&p).heading_poles().unwrap());
+        assert!(z > c(0.6), "ζ = {z:?} at {pole:?}");
+        // the same heading loop around the paper's speed gains rings
+        let paper = DriveParams {
+            speed: DriveParams::<T>::platform_default().speed,
+            ..p
+        };
+        let (z, _) = least_damped(&LoopModel::of(&paper).heading_poles().unwrap());
+        assert!(z < T::zero(), "ζ = {z:?}");
+    }
+
+    #[test]
+    fn the_gyro_modes_loop_has_no_mode_below_a_damping_of_one_half() {
+        the_gyro_mode_is_damped::<f32>();
+        the_gyro_mode_is_damped::<f64>();
     }
 
     #[test]
