@@ -8,26 +8,27 @@
 //!                               None: no sample this period
 //!                        ω̂[k]   the encoders' yaw rate r/(2 n L)·(ω_R − ω_L), rad/s
 //!                        still  the robot is commanded at rest (the true yaw rate is 0)
-//!                        firm   odometry is trustworthy: both sides on firm ground and no
+//!                        firm   odometry is trustworthy: no side on loose ground and no
 //!                               correction acting (the caller decides, e.g. from the terrain
-//!                               estimate)
+//!                               estimate; a drive: see `drive::FIRM_SLIP`)
 //! reference rate:        ρ[k] = 0 while still,  ω̂[k − d] otherwise (odometry delayed like the gyro)
 //! standstill bias:       while still for the first still_time: b̂ = mean of g over it
 //! residual:              e[k] = g[k] − b̂ − ρ[k]  (while still or firm; else 0, shown only)
 //! confirmed blocks:      the periods are cut into blocks of T_c = confirm_time; block j's
-//!                        mean m_j = mean over it of (g − ρ) counts only if every period of
-//!                        it was still or firm with a usable sample, and it is taken in only
-//!                        once the n_c = confirm_blocks blocks after it were too (a side that
-//!                        meets sand is still read firm until the terrain estimate has seen
-//!                        it; the wait keeps that time's odometry out)
+//!                        mean ε_j of e counts only if every period of it was still or
+//!                        firm with a usable sample, and it is taken in only once the
+//!                        n_c = confirm_blocks blocks after it counted too (a side that
+//!                        meets sand is still read firm until the torque difference or the
+//!                        terrain estimate has seen it; the wait keeps that odometry out)
 //! per confirmed block j: e_f ← e_f + T_c/(τ_j + T_c) · (ε_j − e_f)
-//!                        b̂  ← b̂ + T_c/(w + T_c) · ε_j,  w ← min(w + T_c, τ_b)
-//!                        (no fault latched and track_odometry; w, s, the data behind b̂, starts at the
-//!                        standstill's length: a running mean of everything seen until
-//!                        τ_b, a first-order tracker of τ_b after)
-//!                        ψ_g ← ψ_g − κ · T_c · ε_j              (κ = heading_correction:
-//!                        the heading error the block's bias error left, taken back, so
-//!                        that on firm ground the heading follows odometry's increments)
+//! (no fault latched, and track_odometry):
+//!                        b̂  ← b̂ + T_c/(w + T_c) · ε_j,   w ← min(w + T_c, τ_b)
+//!                        (w, s: the data behind b̂, from the standstill's length on: a
+//!                        running mean of everything seen until τ_b, then a first-order
+//!                        tracker of τ_b)
+//!                        ψ_g ← ψ_g − κ · T_c · ε_j   (κ = heading_correction: the heading
+//!                        error the block's bias error left is taken back, so on firm
+//!                        ground the heading follows odometry's increments)
 //! heading:               ψ_g[k] = ψ_g[k−1] + Ts · (g[k] − b̂)     (gyro sample valid)
 //!                        ψ_g[k] = ψ_g[k−1] + Ts · ω̂[k − d]       (missing or saturated:
 //!                                                                  odometry coasts it)
@@ -44,7 +45,7 @@
 //!
 //! During the standstill calibration ψ̂ stays 0 (the robot is at rest). A robot that moves
 //! before `still_time` has passed takes the mean of the still samples it had (none: b̂ = 0)
-//! and goes on; every later standstill refines b̂ through the online tracker. The gyro's scale
+//! and goes on; every later standstill refines b̂ through the confirmed blocks. The gyro's scale
 //! error (±1–3 % on MEMS parts) is not estimated: it turns a heading change of Δψ into an
 //! error of about that share of Δψ, which a straight run keeps small.
 //!
@@ -620,6 +621,29 @@ mod tests {
     fn a_slow_drift_of_the_bias_is_tracked_on_firm_ground() {
         bias_tracks_on_firm_ground::<f32>();
         bias_tracks_on_firm_ground::<f64>();
+    }
+
+    fn unconfirmed_blocks_are_left_out<T: Real>() {
+        // a side meets sand: odometry still reads firm for a whole block (0.25 s; the slip
+        // turns the robot at 0.05 rad/s, which the encoders do not see), then the sand is
+        // seen for 1 s: that block is followed by one that does not count, and is left out
+        let mut h = calibrated::<T>(0.0);
+        let mut out = GyroOutput::default();
+        for k in 0..2000 {
+            let firm = !(250..1250).contains(&k);
+            let g = if k < 1250 { 0.05 } else { 0.0 };
+            out = h.step(&input(Some(g), 0.0, false, firm)).unwrap();
+        }
+        assert_eq!(out.bias, T::zero());
+        assert_eq!(out.status, GyroStatus::Ok);
+        // the heading keeps the turn the gyro saw (1.25 s at 0.05 rad/s)
+        assert_relative_eq!(out.heading, c(0.0625), epsilon = c(1e-4));
+    }
+
+    #[test]
+    fn a_block_of_odometry_is_taken_in_only_once_the_next_one_was_firm_too() {
+        unconfirmed_blocks_are_left_out::<f32>();
+        unconfirmed_blocks_are_left_out::<f64>();
     }
 
     fn jump_and_stuck_latch<T: Real>() {
