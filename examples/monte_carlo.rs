@@ -192,8 +192,8 @@ pub const MODES: [(Mode, &str); 10] = [
 ];
 
 /// The peer's speed-loop bandwidth ω_s, rad/s (`drive::design::speed_tuning` at ζ_s 1.5;
-/// the heading loop at ω_h 10 rad/s): the best of ω_s 10, 14 and 20 on dev seeds
-/// 10000–10099 (the crate's gyro mode takes 14).
+/// the heading loop at ω_h 10 rad/s): the best of ω_s 7, 10, 14 and 20 with a closed-loop
+/// damping of at least 0.5 on dev seeds 10000–10099 (the crate's gyro mode takes 14).
 pub const PEER_SPEED_BANDWIDTH: f64 = 20.0;
 
 /// The modes with a gyro, run after [`MODES`] on the same cases.
