@@ -8,31 +8,44 @@
 //!                               None: no sample this period
 //!                        ω̂[k]   the encoders' yaw rate r/(2 n L)·(ω_R − ω_L), rad/s
 //!                        still  the robot is commanded at rest (the true yaw rate is 0)
-//!                        firm   odometry is trustworthy: both sides on firm ground and no
+//!                        firm   odometry is trustworthy: no side on loose ground and no
 //!                               correction acting (the caller decides, e.g. from the terrain
-//!                               estimate)
+//!                               estimate; a drive: see `drive::FIRM_SLIP`)
 //! reference rate:        ρ[k] = 0 while still,  ω̂[k − d] otherwise (odometry delayed like the gyro)
 //! standstill bias:       while still for the first still_time: b̂ = mean of g over it
-//! online bias (still, or firm after calibration):
-//!                        b̂[k] = b̂[k−1] + Ts/(τ_b + Ts) · (g[k] − ρ[k] − b̂[k−1])
-//! residual:              e[k] = g[k] − b̂ − ρ[k]  (while still or firm; else held)
-//!                        e_f[k] = e_f[k−1] + Ts/(τ_j + Ts) · (e[k] − e_f[k−1])
+//! residual:              e[k] = g[k] − b̂ − ρ[k]  (while still or firm; else 0, shown only)
+//! confirmed blocks:      the periods are cut into blocks of T_c = confirm_time; block j's
+//!                        mean ε_j of e counts only if every period of it was still or
+//!                        firm with a usable sample, and it is taken in only once the
+//!                        n_c = confirm_blocks blocks after it counted too (a side that
+//!                        meets sand is still read firm until the torque difference or the
+//!                        terrain estimate has seen it; the wait keeps that odometry out)
+//! per confirmed block j: e_f ← e_f + T_c/(τ_j + T_c) · (ε_j − e_f)
+//! (no fault latched, and track_odometry):
+//!                        b̂  ← b̂ + T_c/(w + T_c) · ε_j,   w ← min(w + T_c, τ_b)
+//!                        (w, s: the data behind b̂, from the standstill's length on: a
+//!                        running mean of everything seen until τ_b, then a first-order
+//!                        tracker of τ_b)
+//!                        ψ_g ← ψ_g − κ · T_c · ε_j   (κ = heading_correction: the heading
+//!                        error the block's bias error left is taken back, so on firm
+//!                        ground the heading follows odometry's increments)
 //! heading:               ψ_g[k] = ψ_g[k−1] + Ts · (g[k] − b̂)     (gyro sample valid)
 //!                        ψ_g[k] = ψ_g[k−1] + Ts · ω̂[k − d]       (missing or saturated:
 //!                                                                  odometry coasts it)
 //!                        ψ̂[k]  = ψ_g[k] + Ts · Σ_{j=0}^{d−1} ω̂[k − j]
 //!                        (the d periods the gyro has not reported yet come from odometry)
 //! faults (latched until reset; the drive should fall back to its sensorless heading):
-//!   stuck:       the raw sample repeats exactly for stuck_samples periods in a row while
-//!                ρ moves over a range wider than stuck_rate (a steady turn read by a
-//!                noise-free gyro repeats its sample too, and is not a fault)
-//!   bias jump:   |e_f| > jump_threshold while still or firm
+//!   stuck:       the raw sample g repeats exactly, and over each stuck_samples of its
+//!                repeats' still or firm periods |mean ρ − (g − b̂)| > stuck_rate
+//!                (a steady turn read by a noise-free gyro repeats its sample too, and is
+//!                not a fault; off firm ground ρ moves with the slip)
+//!   bias jump:   |e_f| > jump_threshold after a confirmed block
 //! per sample (not latched):  missing (None), saturated (|g| ≥ 0.999 · full_scale)
 //! ```
 //!
 //! During the standstill calibration ψ̂ stays 0 (the robot is at rest). A robot that moves
 //! before `still_time` has passed takes the mean of the still samples it had (none: b̂ = 0)
-//! and goes on; every later standstill refines b̂ through the online tracker. The gyro's scale
+//! and goes on; every later standstill refines b̂ through the confirmed blocks. The gyro's scale
 //! error (±1–3 % on MEMS parts) is not estimated: it turns a heading change of Δψ into an
 //! error of about that share of Δψ, which a straight run keeps small.
 //!
@@ -55,11 +68,14 @@
 //! # Ok::<(), terrain_observer::Error>(())
 //! ```
 
-use crate::error::{Error, finite, positive};
+use crate::error::{Error, finite, non_negative, positive, within};
 use crate::real::{Real, c, samples};
 
 /// The most samples of delay a [`GyroHeading`] compensates.
 pub const MAX_GYRO_DELAY: usize = 4;
+
+/// The most blocks a [`GyroHeading`] waits for before it takes a block in.
+pub const MAX_CONFIRM_BLOCKS: usize = 4;
 
 /// Settings of a [`GyroHeading`] (see the [module docs](self)).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -69,32 +85,48 @@ pub struct GyroParams<T> {
     pub still_time: T,
     /// Time constant τ_b of the online bias tracker, s (> 0).
     pub bias_time_constant: T,
+    /// Take the bias and the heading from odometry over confirmed blocks (`false`: the
+    /// standstill's bias alone; the bias jump is still judged there).
+    pub track_odometry: bool,
     /// Samples the gyro reports late d, `0..=MAX_GYRO_DELAY`.
     pub delay: usize,
     /// The gyro's full-scale range, rad/s (> 0).
     pub full_scale: T,
-    /// Repeats of the same raw sample that make the gyro stuck, while ρ moves (> 0).
+    /// Still or firm periods of a repeated raw sample over which ρ is averaged (> 0).
     pub stuck_samples: u32,
-    /// How far the reference rate ρ must move over the repeats for a stuck gyro, rad/s (> 0).
+    /// How far that mean of ρ must be from the repeated rate g − b̂ for a stuck gyro,
+    /// rad/s (> 0).
     pub stuck_rate: T,
     /// Filtered residual |e_f| above which the bias has jumped, rad/s (> 0).
     pub jump_threshold: T,
-    /// Time constant τ_j of the residual's low-pass, s (> 0).
+    /// Time constant τ_j of the residual's low-pass over confirmed blocks, s (> 0).
     pub jump_time: T,
+    /// Length T_c of a block of the bias's residual, s (> 0).
+    pub confirm_time: T,
+    /// Blocks n_c that must follow a block, each still or firm throughout, before it is
+    /// taken in, `1..=MAX_CONFIRM_BLOCKS`.
+    pub confirm_blocks: usize,
+    /// Share κ of a confirmed block's heading error taken back from the gyro's heading,
+    /// in [0, 1] (0: the bias alone is corrected).
+    pub heading_correction: T,
 }
 
 impl<T: Real> GyroParams<T> {
     /// Settings for a consumer MEMS gyro (±250 °/s, one sample late) at a 1 kHz control
-    /// period: 1 s of standstill, a 20 s bias tracker, stuck after 50 repeats while the
-    /// reference rate moves by more than 0.05 rad/s, a bias jump above 0.5 °/s (8.7 mrad/s)
-    /// over 5 s (a wheel that meets sand turns the robot before the torque difference
-    /// shows it: about 0.1 s of a residual of up to 0.25 rad/s, which a 5 s low-pass keeps
-    /// below the threshold).
+    /// period: 1 s of standstill, stuck once a repeated sample's rate is 0.05 rad/s off the
+    /// mean odometry of 50 of its firm periods, blocks of 0.25 s taken in once the next one has followed (a
+    /// wheel that meets sand turns the robot before the torque difference shows it; the
+    /// wait of 0.25–0.5 s keeps that odometry out), a bias tracker of τ_b = 3 s over them,
+    /// a bias jump above 0.5 °/s (8.7 mrad/s) with τ_j = 0.5 s. Chosen on the robustness
+    /// study's dev seeds (`monte_carlo -- --first 10000`): one block of wait against two,
+    /// τ_b 3 s against 1 and 10 s.
     ///
     /// ```text
-    /// the encoders' yaw rate at 4096 counts/rev, 1 ms, platform geometry:
-    ///   one count in one period: 2π/4096/1e-3 · r/(2 n L) = 1.534 · 0.025 = 0.038 rad/s,
-    ///   after the 5 s low-pass (√(Ts/2τ_j) of white noise): about 0.4 mrad/s ≪ 8.7
+    /// the encoders' heading at 4096 counts/rev, platform geometry: one count of one wheel
+    ///   is 2π/4096 · r/(2 n L) = 1.534e-3 · 0.025 = 38 µrad, over a 0.25 s block
+    ///   0.15 mrad/s of the block's mean (and it does not add up: the counts telescope);
+    ///   after τ_j's low-pass about 0.1 mrad/s ≪ 8.7
+    /// the gyro's white noise of 0.02 °/s/√Hz over a 0.25 s block: 0.04 °/s ≪ 0.5 °/s
     /// ```
     ///
     /// ```
@@ -106,13 +138,17 @@ impl<T: Real> GyroParams<T> {
     pub fn mems_default() -> Self {
         GyroParams {
             still_time: T::one(),
-            bias_time_constant: c(20.0),
+            bias_time_constant: c(3.0),
+            track_odometry: true,
             delay: 1,
             full_scale: c(250.0_f64.to_radians()),
             stuck_samples: 50,
             stuck_rate: c(0.05),
             jump_threshold: c(0.5_f64.to_radians()),
-            jump_time: c(5.0),
+            jump_time: c(0.5),
+            confirm_time: c(0.25),
+            confirm_blocks: 1,
+            heading_correction: T::one(),
         }
     }
 
@@ -120,7 +156,8 @@ impl<T: Real> GyroParams<T> {
     ///
     /// # Errors
     /// [`Error::NonFinite`] or [`Error::NonPositive`] naming the field; [`Error::OutOfRange`]
-    /// naming `"delay"` above [`MAX_GYRO_DELAY`].
+    /// naming `"delay"` above [`MAX_GYRO_DELAY`] or `"confirm_blocks"` outside
+    /// `1..=MAX_CONFIRM_BLOCKS`.
     pub fn validate(&self) -> Result<(), Error> {
         positive(self.still_time, "still_time")?;
         positive(self.bias_time_constant, "bias_time_constant")?;
@@ -139,6 +176,15 @@ impl<T: Real> GyroParams<T> {
         positive(self.stuck_rate, "stuck_rate")?;
         positive(self.jump_threshold, "jump_threshold")?;
         positive(self.jump_time, "jump_time")?;
+        positive(self.confirm_time, "confirm_time")?;
+        if self.confirm_blocks == 0 || self.confirm_blocks > MAX_CONFIRM_BLOCKS {
+            return Err(Error::OutOfRange {
+                name: "confirm_blocks",
+                expected: "1 to MAX_CONFIRM_BLOCKS (4) blocks",
+            });
+        }
+        let k = non_negative(self.heading_correction, "heading_correction")?;
+        within(k, T::zero(), T::one(), "heading_correction", "in [0, 1]")?;
         Ok(())
     }
 }
@@ -220,14 +266,28 @@ pub struct GyroState<T> {
     pub last_raw: Option<T>,
     /// Periods `last_raw` has been read in a row.
     pub repeats: u32,
-    /// The lowest and highest reference rate ρ over those periods, rad/s.
-    pub reference_range: [T; 2],
+    /// Σ ρ over the repeats' still or firm periods since the last check, rad/s.
+    pub reference_sum: T,
+    /// Those periods.
+    pub reference_count: u32,
     /// A latched fault ([`GyroStatus::Stuck`] or [`GyroStatus::BiasJump`]), if any.
     pub fault: Option<GyroStatus>,
     /// The last `MAX_GYRO_DELAY + 1` odometry rates, newest at `newest`, rad/s.
     pub odometry: [T; MAX_GYRO_DELAY + 1],
     /// Index of the newest odometry rate in `odometry`.
     pub newest: usize,
+    /// The present block: Σ e over it, rad/s.
+    pub block_sum: T,
+    /// The present block's periods so far.
+    pub block_periods: u32,
+    /// Every period of the present block was still or firm with a usable sample.
+    pub block_ok: bool,
+    /// The last blocks' means, newest first (`None`: that block does not count), rad/s.
+    pub blocks: [Option<T>; MAX_CONFIRM_BLOCKS + 1],
+    /// Blocks completed so far (saturating).
+    pub blocks_done: u32,
+    /// w, the length of the data behind b̂ (at most τ_b), s.
+    pub bias_weight: T,
 }
 
 /// A gyro heading with standstill calibration, online bias tracking, delay compensation and
@@ -237,8 +297,11 @@ pub struct GyroHeading<T> {
     params: GyroParams<T>,
     sample_time: T,
     still_samples: u32,
-    bias_gain: T,
     residual_gain: T,
+    block_periods: u32,
+    inv_block: T,
+    /// κ · Ts · (periods per block)
+    heading_gain: T,
     saturation: T,
     state: GyroState<T>,
 }
@@ -255,8 +318,12 @@ impl<T: Real> GyroHeading<T> {
             params,
             sample_time: ts,
             still_samples: samples(params.still_time, ts).max(1),
-            bias_gain: ts / (params.bias_time_constant + ts),
-            residual_gain: ts / (params.jump_time + ts),
+            residual_gain: params.confirm_time / (params.jump_time + params.confirm_time),
+            block_periods: samples(params.confirm_time, ts).max(1),
+            heading_gain: params.heading_correction
+                * ts
+                * c::<T>(f64::from(samples(params.confirm_time, ts).max(1))),
+            inv_block: T::one() / c::<T>(f64::from(samples(params.confirm_time, ts).max(1))),
             saturation: c::<T>(0.999) * params.full_scale,
             state: GyroState::default(),
         })
@@ -323,6 +390,7 @@ impl<T: Real> GyroHeading<T> {
                 let done = s.still_count >= self.still_samples;
                 if done {
                     s.bias = s.still_sum / c(f64::from(s.still_count));
+                    s.bias_weight = (ts * c(f64::from(s.still_count))).min(p.bias_time_constant);
                     s.calibrated = true;
                 }
                 let out = GyroOutput {
@@ -339,6 +407,7 @@ impl<T: Real> GyroHeading<T> {
             }
             if s.still_count > 0 {
                 s.bias = s.still_sum / c(f64::from(s.still_count));
+                s.bias_weight = (ts * c(f64::from(s.still_count))).min(p.bias_time_constant);
             }
             s.calibrated = true;
         }
@@ -350,34 +419,73 @@ impl<T: Real> GyroHeading<T> {
             (Some(_), Some(_)) => GyroStatus::Ok,
         };
 
-        // stuck: the same raw value again and again while the reference rate moves
+        // stuck: the same raw value again and again while odometry, where it is trusted,
+        // says the robot turns at another rate (a noise-free gyro on a robot that holds its
+        // heading repeats its sample too, while the encoders' quantised rate jitters about
+        // it; on sand ρ moves with the slip)
+        let trusted = input.still || input.firm;
         if let Some(g) = input.rate {
             if s.last_raw == Some(g) {
                 s.repeats = s.repeats.saturating_add(1);
-                s.reference_range[0] = s.reference_range[0].min(reference);
-                s.reference_range[1] = s.reference_range[1].max(reference);
             } else {
                 s.repeats = 1;
-                s.reference_range = [reference, reference];
+                s.reference_sum = T::zero();
+                s.reference_count = 0;
             }
             s.last_raw = Some(g);
-            let moved = s.reference_range[1] - s.reference_range[0] > p.stuck_rate;
-            if s.repeats >= p.stuck_samples && moved && s.fault.is_none() {
-                s.fault = Some(GyroStatus::Stuck);
+            if trusted {
+                s.reference_sum += reference;
+                s.reference_count += 1;
+            }
+            if s.reference_count >= p.stuck_samples {
+                let mean = s.reference_sum / c::<T>(f64::from(s.reference_count));
+                if (mean - (g - s.bias)).abs() > p.stuck_rate && s.fault.is_none() {
+                    s.fault = Some(GyroStatus::Stuck);
+                }
+                s.reference_sum = T::zero();
+                s.reference_count = 0;
             }
         }
 
-        // the residual against the reference, and the bias it tracks
+        // the residual against the reference (shown), and the block it adds to
         let mut residual = T::zero();
-        if let Some(g) = usable {
-            if input.still || input.firm {
+        if s.block_periods == 0 {
+            s.block_ok = true;
+            s.block_sum = T::zero();
+        }
+        match usable {
+            Some(g) if trusted => {
                 residual = g - s.bias - reference;
-                s.filtered_residual += self.residual_gain * (residual - s.filtered_residual);
+                s.block_sum += residual;
+            }
+            _ => s.block_ok = false,
+        }
+        s.block_periods += 1;
+        if s.block_periods >= self.block_periods {
+            // the block is complete: it joins the waiting ones, and the oldest of them is
+            // taken in if it and every block after it counted
+            let mean = s.block_sum * self.inv_block;
+            for j in (1..=MAX_CONFIRM_BLOCKS).rev() {
+                s.blocks[j] = s.blocks[j - 1];
+            }
+            s.blocks[0] = s.block_ok.then_some(mean);
+            s.blocks_done = s.blocks_done.saturating_add(1);
+            s.block_periods = 0;
+            let n = p.confirm_blocks;
+            let waited = s.blocks_done as usize > n;
+            if let (true, Some(e)) = (
+                waited && s.blocks[..n].iter().all(Option::is_some),
+                s.blocks[n],
+            ) {
+                s.filtered_residual += self.residual_gain * (e - s.filtered_residual);
                 if s.filtered_residual.abs() > p.jump_threshold && s.fault.is_none() {
                     s.fault = Some(GyroStatus::BiasJump);
                 }
-                if s.fault.is_none() {
-                    s.bias += self.bias_gain * residual;
+                if s.fault.is_none() && p.track_odometry {
+                    let tc = p.confirm_time;
+                    s.bias += tc / (s.bias_weight + tc) * e;
+                    s.bias_weight = (s.bias_weight + tc).min(p.bias_time_constant);
+                    s.gyro_heading -= self.heading_gain * e;
                 }
             }
         }
@@ -496,9 +604,15 @@ mod tests {
             let g = if k % 2 == 0 { 0.103 } else { 0.101 };
             out = h.step(&input(Some(g), 0.1, false, true)).unwrap();
         }
-        // a first-order tracker: b̂ = 0.002·(1 − (1 − Ts/(τ_b + Ts))^k), 99.3 % after 5 τ_b
-        let a: f64 = 1e-3 / (20.0 + 1e-3);
-        let expected = 0.002 * (1.0 - (1.0 - a).powi(100_000));
+        // over confirmed blocks, 400 blocks of 0.25 s of which the last one still waits: a
+        // running mean from the standstill's 1 s until τ_b = 3 s (8 blocks), then a
+        // first-order tracker, b̂ = 0.002·(1 − (1 − 1/5)·…·(1 − 1/12)·(1 − T_c/(τ_b + T_c))^391)
+        let mut left = 1.0_f64;
+        for n in 4..12 {
+            left *= 1.0 - 1.0 / f64::from(n + 1);
+        }
+        let a: f64 = 0.25 / (3.0 + 0.25);
+        let expected = 0.002 * (1.0 - left * (1.0 - a).powi(391));
         assert_relative_eq!(out.bias, c(expected), epsilon = c(2e-7));
         assert_eq!(out.status, GyroStatus::Ok);
     }
@@ -507,6 +621,29 @@ mod tests {
     fn a_slow_drift_of_the_bias_is_tracked_on_firm_ground() {
         bias_tracks_on_firm_ground::<f32>();
         bias_tracks_on_firm_ground::<f64>();
+    }
+
+    fn unconfirmed_blocks_are_left_out<T: Real>() {
+        // a side meets sand: odometry still reads firm for a whole block (0.25 s; the slip
+        // turns the robot at 0.05 rad/s, which the encoders do not see), then the sand is
+        // seen for 1 s: that block is followed by one that does not count, and is left out
+        let mut h = calibrated::<T>(0.0);
+        let mut out = GyroOutput::default();
+        for k in 0..2000 {
+            let firm = !(250..1250).contains(&k);
+            let g = if k < 1250 { 0.05 } else { 0.0 };
+            out = h.step(&input(Some(g), 0.0, false, firm)).unwrap();
+        }
+        assert_eq!(out.bias, T::zero());
+        assert_eq!(out.status, GyroStatus::Ok);
+        // the heading keeps the turn the gyro saw (1.25 s at 0.05 rad/s)
+        assert_relative_eq!(out.heading, c(0.0625), epsilon = c(1e-4));
+    }
+
+    #[test]
+    fn a_block_of_odometry_is_taken_in_only_once_the_next_one_was_firm_too() {
+        unconfirmed_blocks_are_left_out::<f32>();
+        unconfirmed_blocks_are_left_out::<f64>();
     }
 
     fn jump_and_stuck_latch<T: Real>() {
@@ -523,30 +660,40 @@ mod tests {
         assert_eq!(*h.state(), GyroState::default());
         // a steady turn read without noise repeats its sample: no fault
         let mut h = calibrated::<T>(0.0);
-        h.step(&input(Some(0.0), 0.3, false, false)).unwrap();
+        h.step(&input(Some(0.0), 0.3, false, true)).unwrap();
         for _ in 0..500 {
-            out = h.step(&input(Some(0.3), 0.3, false, false)).unwrap();
+            out = h.step(&input(Some(0.3), 0.3, false, true)).unwrap();
         }
         assert_eq!(out.status, GyroStatus::Ok);
-        // the robot turns faster, the gyro does not follow: stuck as soon as ρ (one period
-        // late) has moved
-        out = h.step(&input(Some(0.3), 0.4, false, false)).unwrap();
+        // the robot turns faster, the gyro does not follow: stuck once 50 firm periods of
+        // odometry average 0.4 rad/s (the first still 0.3: ρ is one period late) against
+        // the repeated 0.3
+        for _ in 0..49 {
+            out = h.step(&input(Some(0.3), 0.4, false, true)).unwrap();
+        }
         assert_eq!(out.status, GyroStatus::Ok);
-        out = h.step(&input(Some(0.3), 0.4, false, false)).unwrap();
+        out = h.step(&input(Some(0.3), 0.4, false, true)).unwrap();
         assert_eq!(out.status, GyroStatus::Stuck);
-        // a sample that moves starts a new count: 49 repeats while ρ moves are no fault
+        // a sample that moves starts a new count
+        let mut h = calibrated::<T>(0.0);
+        for _ in 0..49 {
+            out = h.step(&input(Some(0.3), 0.4, false, true)).unwrap();
+        }
+        for _ in 0..49 {
+            out = h.step(&input(Some(0.31), 0.4, false, true)).unwrap();
+        }
+        assert_eq!(out.status, GyroStatus::Ok);
+        out = h.step(&input(Some(0.31), 0.4, false, true)).unwrap();
+        assert_eq!(out.status, GyroStatus::Stuck);
+        // the same off firm ground (ρ moves with the slip there): no fault
         let mut h = calibrated::<T>(0.0);
         h.step(&input(Some(0.1), 0.3, false, false)).unwrap();
-        for k in 0..48 {
+        for k in 0..100 {
             out = h
                 .step(&input(Some(0.3), 0.3 + 0.01 * f64::from(k), false, false))
                 .unwrap();
         }
         assert_eq!(out.status, GyroStatus::Ok);
-        out = h.step(&input(Some(0.3), 0.8, false, false)).unwrap();
-        assert_eq!(out.status, GyroStatus::Ok);
-        out = h.step(&input(Some(0.3), 0.8, false, false)).unwrap();
-        assert_eq!(out.status, GyroStatus::Stuck);
     }
 
     #[test]

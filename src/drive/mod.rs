@@ -128,10 +128,16 @@ pub const MAX_AXLES: usize = 4;
 /// reference of the gyro's bias (its `firm` flag, see [`gyro`](crate::gyro)).
 ///
 /// ```text
-/// firm = every wheel's terrain estimate Surface::Firm (the verdict before this period)
+/// firm = no wheel's terrain estimate Surface::Loose (the verdict before this period;
+///        Unknown counts: at low speed the estimate may give no verdict for a whole run)
 ///        and |ΔT| ≤ δ (the torque-difference law inactive)  and  |ŝ_L|, |ŝ_R| ≤ FIRM_SLIP
-///        and no encoder fault on any axle
+///        and no encoder fault on any axle, on a two-wheel drive only (a skid-steer turns
+///        by scrubbing its wheels sideways: its encoders' yaw rate is not the body's)
 /// ```
+///
+/// A side that meets sand is read firm until the law or the terrain estimate sees it; the
+/// gyro heading takes a period's odometry in only once the block after it was firm too
+/// ([`GyroParams::confirm_blocks`](crate::gyro::GyroParams::confirm_blocks)).
 ///
 /// ```
 /// assert_eq!(terrain_observer::drive::FIRM_SLIP, 0.01);
@@ -1033,7 +1039,14 @@ impl<T: Real, const N: usize> DriveController<T, N> {
         let (speed_reference, yaw_rate_reference) =
             (period.speed_reference, period.yaw_rate_reference);
         let torque = &corrected.torque;
-        let steer = corrected.steer;
+        // with a healthy gyro the heading loop acts under an encoder fault's fall-back too:
+        // its heading is the gyro's, which the encoders do not mislead
+        let gyro_holds = parts.heading.is_some()
+            && self
+                .gyro
+                .as_ref()
+                .is_some_and(|g| g.state().fault.is_none());
+        let steer = corrected.steer || (self.correction && gyro_holds);
         let yaw_rate = match parts.heading {
             Some(h) if steer => yaw_rate_reference + h.yaw_rate(),
             _ => yaw_rate_reference,
@@ -1106,7 +1119,7 @@ impl<T: Real, const N: usize> DriveController<T, N> {
     /// slip model's slips (0 without one, or where the correction does not apply) as its
     /// odometry (what fills the gyro's delay and coasts a missing sample); `still` while both references are
     /// 0 (v* = 0 and ψ̇* = 0); `firm` while no correction acts and odometry can be trusted:
-    /// every wheel's terrain estimate firm (its last verdict), the torque-difference law
+    /// no wheel's terrain estimate loose (its last verdict), the torque-difference law
     /// inactive (|ΔT| ≤ δ), both estimated slips at most [`FIRM_SLIP`], and no encoder fault
     /// on any axle (the law alone flickers inactive on a sand it crosses; the terrain
     /// verdict, with its dwell, does not).
@@ -1130,10 +1143,13 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             rate: period.yaw_rate,
             odometry_rate: self.yaw_per_speed * ((ws_r - ws_r * s_r) - (ws_l - ws_l * s_l)),
             still: period.speed_reference == T::zero() && period.yaw_rate_reference == T::zero(),
-            firm: self
-                .terrain
-                .iter()
-                .all(|a| a.iter().all(|t| t.surface() == Surface::Firm))
+            // several axles: a skid-steer turns by scrubbing its wheels sideways, so the
+            // encoders' yaw rate is not the body's, and odometry is never the reference
+            firm: N == 1
+                && self
+                    .terrain
+                    .iter()
+                    .all(|a| a.iter().all(|t| t.surface() != Surface::Loose))
                 && !corrected.torque.active
                 && s_l.abs() <= slip
                 && s_r.abs() <= slip
