@@ -59,6 +59,7 @@ use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
 use terrain_observer::DriveParams;
+use terrain_observer::sim::gyro::{GyroFault, GyroModel};
 use terrain_observer::sim::{
     self, Ground, Metrics, Patch, Scenario, TerrainMap, TraceRow, Uniform, rig::perturbed_platform,
 };
@@ -70,8 +71,81 @@ struct Run {
     title: &'static str,
     map: Box<dyn TerrainMap>,
     correction: bool,
-    /// the robust mode (beyond the paper) instead of the paper's law
-    robust: bool,
+    mode: Mode,
+}
+
+/// The controller of a run.
+#[derive(Clone, Copy, PartialEq)]
+enum Mode {
+    /// the paper's law
+    Paper,
+    /// the robust mode (beyond the paper)
+    Robust,
+    /// the gyro mode (`DriveParams::robust_gyro`), with the datasheet's worst gyro
+    Gyro,
+}
+
+/// A MEMS gyro at the worst corner of the datasheet ranges `sim::gyro` draws from: turn-on
+/// bias +0.5 °/s, bias random walk 0.005 °/s/√s, white noise 0.02 °/s/√Hz, scale factor
+/// +2 %, 16 bits at ±250 °/s, one sample late.
+fn worst_gyro() -> GyroModel {
+    let deg = 1.0_f64.to_radians();
+    GyroModel {
+        bias: 0.5 * deg,
+        bias_walk: 0.005 * deg,
+        noise_density: 0.02 * deg,
+        scale_error: 0.02,
+        ..GyroModel::ideal()
+    }
+}
+
+/// Ringing and chatter of a run: the RMS of the speed references' difference ω*_R − ω*_L
+/// (motor rad/s) through a 2nd-order Butterworth high-pass at 1 Hz then a 2nd-order
+/// low-pass at 20 Hz (1–20 Hz), from 1 s on and over the strip's interior (x from 0.3 m
+/// past its start to its end: the steps at its edges left out), and through a 2nd-order
+/// high-pass at 20 Hz (above 20 Hz) from 1 s on; causal biquads (bilinear transform) at the
+/// control rate.
+fn ringing(trace: &[TraceRow], sample_time: f64) -> (f64, f64, f64) {
+    let d: Vec<f64> = trace
+        .iter()
+        .map(|r| r.right_ref_rad_s - r.left_ref_rad_s)
+        .collect();
+    let fs = 1.0 / sample_time;
+    let band = biquad(&biquad(&d, fs, 1.0, true), fs, 20.0, false);
+    let high = biquad(&d, fs, 20.0, true);
+    let rms = |x: &[f64], keep: &dyn Fn(&TraceRow) -> bool| {
+        let v: Vec<f64> = x
+            .iter()
+            .zip(trace)
+            .filter(|(_, r)| keep(r))
+            .map(|(v, _)| *v)
+            .collect();
+        (v.iter().map(|v| v * v).sum::<f64>() / v.len().max(1) as f64).sqrt()
+    };
+    let run = |r: &TraceRow| r.t_s >= 1.0;
+    let strip = |r: &TraceRow| r.x_m >= STRIP.0 + 0.3 && r.x_m <= STRIP.1;
+    (rms(&band, &run), rms(&band, &strip), rms(&high, &run))
+}
+
+/// A 2nd-order Butterworth (Q = 1/√2) high-pass (`high`) or low-pass at `f0` Hz, sampled at
+/// `fs` Hz, over `x` from rest.
+fn biquad(x: &[f64], fs: f64, f0: f64, high: bool) -> Vec<f64> {
+    let w0 = 2.0 * std::f64::consts::PI * f0 / fs;
+    let (cw, alpha) = (w0.cos(), w0.sin() / std::f64::consts::SQRT_2);
+    let (b0, b1) = if high {
+        ((1.0 + cw) / 2.0, -(1.0 + cw))
+    } else {
+        ((1.0 - cw) / 2.0, 1.0 - cw)
+    };
+    let (a0, a1, a2) = (1.0 + alpha, -2.0 * cw, 1.0 - alpha);
+    let (mut x1, mut x2, mut y1, mut y2) = (0.0, 0.0, 0.0, 0.0);
+    x.iter()
+        .map(|&x0| {
+            let y0 = (b0 * x0 + b1 * x1 + b0 * x2 - a1 * y1 - a2 * y2) / a0;
+            (x2, x1, y2, y1) = (x1, x0, y1, y0);
+            y0
+        })
+        .collect()
 }
 
 mod cli;
@@ -131,56 +205,77 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             title: "Both wheels on cement",
             map: Box::new(Uniform(Ground::CEMENT)),
             correction: true,
-            robust: false,
+            mode: Mode::Paper,
         },
         Run {
             name: "sand_without",
             title: "Left wheel on sand, without algorithm",
             map: left(),
             correction: false,
-            robust: false,
+            mode: Mode::Paper,
         },
         Run {
             name: "sand_with",
             title: "Left wheel on sand, with algorithm",
             map: left(),
             correction: true,
-            robust: false,
+            mode: Mode::Paper,
         },
         Run {
             name: "sand_right_with",
             title: "Right wheel on sand, with algorithm",
             map: right(),
             correction: true,
-            robust: false,
+            mode: Mode::Paper,
         },
         Run {
             name: "sand_right_without",
             title: "Right wheel on sand, without algorithm",
             map: right(),
             correction: false,
-            robust: false,
+            mode: Mode::Paper,
         },
         Run {
             name: "cement_robust",
             title: "Both wheels on cement, robust mode",
             map: Box::new(Uniform(Ground::CEMENT)),
             correction: true,
-            robust: true,
+            mode: Mode::Robust,
         },
         Run {
             name: "sand_robust",
             title: "Left wheel on sand, robust mode",
             map: left(),
             correction: true,
-            robust: true,
+            mode: Mode::Robust,
         },
         Run {
             name: "sand_right_robust",
             title: "Right wheel on sand, robust mode",
             map: right(),
             correction: true,
-            robust: true,
+            mode: Mode::Robust,
+        },
+        Run {
+            name: "cement_gyro",
+            title: "Both wheels on cement, gyro mode",
+            map: Box::new(Uniform(Ground::CEMENT)),
+            correction: true,
+            mode: Mode::Gyro,
+        },
+        Run {
+            name: "sand_gyro",
+            title: "Left wheel on sand, gyro mode",
+            map: left(),
+            correction: true,
+            mode: Mode::Gyro,
+        },
+        Run {
+            name: "sand_right_gyro",
+            title: "Right wheel on sand, gyro mode",
+            map: right(),
+            correction: true,
+            mode: Mode::Gyro,
         },
     ];
     register_font()?;
@@ -209,6 +304,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "T_err_rms_mNm"
     );
     let mut traces = Vec::new();
+    let mut rings = Vec::new();
     for run in &runs {
         let mut platform = Scenario::platform();
         if let Some(k) = args.plant_seed {
@@ -216,21 +312,35 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         let scenario = Scenario {
             correction: run.correction,
-            controller: match controller {
-                None if run.robust => platform.controller.robust(),
-                None => platform.controller,
-                Some(p) if run.robust => robust_of(p),
-                Some(p) => DriveParams {
+            controller: match (controller, run.mode) {
+                (None, Mode::Paper) => platform.controller,
+                (None, Mode::Robust) => platform.controller.robust(),
+                (None, Mode::Gyro) => platform.controller.robust_gyro(),
+                (Some(p), Mode::Paper) => DriveParams {
                     baseline: None,
                     heading: None,
                     slip: None,
+                    gyro: None,
                     ..p
                 },
+                (Some(p), Mode::Robust) => DriveParams {
+                    gyro: None,
+                    ..robust_of(p)
+                },
+                (Some(p), Mode::Gyro) => DriveParams {
+                    gyro: p.gyro.or(p.robust_gyro().gyro),
+                    ..robust_of(p)
+                },
             },
+            gyro: (run.mode == Mode::Gyro).then(|| (worst_gyro(), GyroFault::None)),
             ..platform
         };
         let result = scenario.run(run.map.as_ref(), true)?;
         print_row(run.name, &result.metrics);
+        rings.push((
+            run.name,
+            ringing(&result.trace, scenario.controller.sample_time),
+        ));
         write_csv(&out.join(format!("{}.csv", run.name)), &result.trace)?;
         plot_run(
             &out.join(format!("{}.png", run.name)),
@@ -246,6 +356,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .map(|(_, r)| r)
             .unwrap()
     };
+    println!();
+    println!(
+        "{:<20} {:>10} {:>12} {:>12}",
+        "run", "1-20Hz", "1-20Hz_strip", "above_20Hz"
+    );
+    for (name, (band, strip, high)) in &rings {
+        println!("{name:<20} {band:>10.3} {strip:>12.3} {high:>12.3}");
+    }
     let (without, with) = (get("sand_without"), get("sand_with"));
     let (rw, rwo) = (get("sand_right_with"), get("sand_right_without"));
     println!();
@@ -272,15 +390,26 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         get("cement_robust").metrics.final_lateral_m.abs(),
         get("cement").metrics.final_lateral_m.abs()
     );
+    let (gyro, rgyro) = (get("sand_gyro"), get("sand_right_gyro"));
+    println!(
+        "gyro mode: left sand |y_final| {:.4} m ({:.0}x smaller than without), mirror {:.4} m ({:.0}x); cement {:.4} m",
+        gyro.metrics.final_lateral_m.abs(),
+        without.metrics.final_lateral_m.abs() / gyro.metrics.final_lateral_m.abs(),
+        rgyro.metrics.final_lateral_m.abs(),
+        rwo.metrics.final_lateral_m.abs() / rgyro.metrics.final_lateral_m.abs(),
+        get("cement_gyro").metrics.final_lateral_m.abs()
+    );
     plot_paths(
         &out.join("paths.png"),
         &[
             ("without algorithm", &without.trace, RED),
             ("paper's law", &with.trace, BLUE),
             ("robust mode", &robust.trace, RGBColor(20, 150, 60)),
+            ("gyro mode", &gyro.trace, RGBColor(150, 60, 190)),
             ("mirror, without", &rwo.trace, RGBColor(230, 140, 140)),
             ("mirror, paper's law", &rw.trace, RGBColor(120, 150, 230)),
             ("mirror, robust", &rrobust.trace, RGBColor(120, 200, 140)),
+            ("mirror, gyro", &rgyro.trace, RGBColor(200, 150, 230)),
         ],
     )?;
     println!("figures and CSV traces written to {}", out.display());
