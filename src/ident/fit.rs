@@ -4,6 +4,7 @@
 
 use nalgebra::{Matrix4, Vector4};
 
+use super::hac::{MAX_BLOCKS, jackknife_covariance};
 use super::{Identified, MIN_SAMPLES, MotorIdentifier};
 use crate::error::Error;
 use crate::motor::MotorParams;
@@ -58,7 +59,13 @@ struct Electrical<T> {
     /// whether ρ stands out from twice its standard error (τe from ρ, else from γ)
     resolved: bool,
     residual: T,
+    /// the fit without block b of the log, b < `blocks`: [R, Kv, γ] (see [`LeaveOneOut`])
+    without: LeaveOneOut<T>,
 }
+
+/// The delete-one-block fits of an equation: `fits[b]` without block b, for b < `blocks`
+/// (`blocks` = 0 where the jackknife cannot be formed).
+type LeaveOneOut<T> = ([Vector4<T>; MAX_BLOCKS + 1], usize);
 
 /// The mechanical fit at the electrical Kt.
 struct Mechanical<T> {
@@ -184,13 +191,14 @@ impl<T: Real> MotorIdentifier<T> {
         Ok(())
     }
 
-    /// A fit of the electrical columns combined by `w` (p regressors, then V̄) and its HAC
-    /// covariance.
+    /// A fit of the electrical columns combined by `w` (p regressors, then V̄), its
+    /// covariance (the jackknife's, or the HAC sandwich's where it cannot be formed) and its
+    /// delete-one-block fits.
     fn electrical_solve(
         &self,
         w: &[[T; 5]; 5],
         p: usize,
-    ) -> Result<(super::lsq::Solution<T>, Matrix4<T>), Error> {
+    ) -> Result<(super::lsq::Solution<T>, Matrix4<T>, LeaveOneOut<T>), Error> {
         let (one, z) = (T::one(), T::zero());
         let weights = [one, z, z, z];
         let s = self
@@ -198,15 +206,17 @@ impl<T: Real> MotorIdentifier<T> {
             .combine(w)
             .solve(p, &weights[..5 - p])
             .ok_or(not_told_apart("resistance"))?;
-        let cov = self
-            .electrical_scores
-            .jackknife(w, p)
+        let without = self.electrical_scores.leave_one_out(w, p);
+        let cov = without
+            .as_ref()
+            .map(|(t, b)| jackknife_covariance(&t[..*b]))
             .or_else(|| {
                 self.electrical_scores
                     .covariance(w, p, &s.theta, &s.inverse)
             })
             .ok_or(not_told_apart("resistance"))?;
-        Ok((s, cov))
+        let without = without.unwrap_or(([Vector4::zeros(); MAX_BLOCKS + 1], 0));
+        Ok((s, cov, without))
     }
 
     /// The electrical fit. L estimated: first all four terms, θ = [R, −Rρ, Kv, Kv γ]; where ρ
@@ -219,7 +229,7 @@ impl<T: Real> MotorIdentifier<T> {
         let ts = self.params.sample_time;
         let e = |i: usize, j: usize| if i == j { one } else { z };
         let full: [[T; 5]; 5] = core::array::from_fn(|i| core::array::from_fn(|j| e(i, j)));
-        let (s, cov) = self.electrical_solve(&full, 4)?;
+        let (s, cov, _) = self.electrical_solve(&full, 4)?;
         check_inflation(
             &s.inflation,
             &["resistance", "inductance", "back_emf_constant"][..],
@@ -242,6 +252,7 @@ impl<T: Real> MotorIdentifier<T> {
             gamma_se: z,
             resolved,
             residual: s.residual,
+            without: ([Vector4::zeros(); MAX_BLOCKS + 1], 0),
         };
         if self.params.inductance.is_none() && !slow {
             return self.fit_fast_winding(out);
@@ -253,7 +264,7 @@ impl<T: Real> MotorIdentifier<T> {
         };
         let mut last = None;
         for _ in 0..PASSES {
-            if let (Some(l), Some((s, _))) = (self.params.inductance, &last) {
+            if let (Some(l), Some((s, _, _))) = (self.params.inductance, &last) {
                 let s: &super::lsq::Solution<T> = s;
                 let a = (-(s.theta[0] * ts / l)).exp();
                 rho = a / (one - a);
@@ -276,7 +287,7 @@ impl<T: Real> MotorIdentifier<T> {
                     [z, z, one, z, z],
                 ]
             };
-            let (s, cov) = self.electrical_solve(&w, p)?;
+            let (s, cov, without) = self.electrical_solve(&w, p)?;
             check_inflation(
                 &s.inflation,
                 &["resistance", "inductance", "back_emf_constant"][..p],
@@ -284,9 +295,22 @@ impl<T: Real> MotorIdentifier<T> {
             if p == 3 {
                 rho = -s.theta[1] / s.theta[0];
             }
-            last = Some((s, cov));
+            last = Some((s, cov, without));
         }
-        let (s, cov) = last.ok_or(not_told_apart("resistance"))?;
+        let (s, cov, (fits, blocks)) = last.ok_or(not_told_apart("resistance"))?;
+        // each delete-one-block fit's [R, Kv, γ], γ from its own ρ
+        let mut without = ([Vector4::zeros(); MAX_BLOCKS + 1], blocks);
+        for (out, t) in without.0.iter_mut().zip(fits.iter()).take(blocks) {
+            let rho_b = match self.params.inductance {
+                Some(l) => {
+                    let a = (-(t[0] * ts / l)).exp();
+                    a / (one - a)
+                }
+                None => -t[1] / t[0],
+            };
+            *out = Vector4::new(t[0], t[p - 1], factors(rho_b).2, z);
+        }
+        out.without = without;
         let se = diagonal_se(&cov);
         let kv = p - 1;
         out.resistance = s.theta[0];
@@ -312,11 +336,16 @@ impl<T: Real> MotorIdentifier<T> {
             [z, z, one, z, z],
             [z, z, z, one, z],
         ];
-        let (s, cov) = self.electrical_solve(&w, 3)?;
+        let (s, cov, (fits, blocks)) = self.electrical_solve(&w, 3)?;
         check_inflation(
             &s.inflation,
             &["resistance", "back_emf_constant", "inductance"][..],
         )?;
+        let mut without = ([Vector4::zeros(); MAX_BLOCKS + 1], blocks);
+        for (out, t) in without.0.iter_mut().zip(fits.iter()).take(blocks) {
+            *out = Vector4::new(t[0], t[1], t[2] / t[1], z);
+        }
+        out.without = without;
         let se = diagonal_se(&cov);
         let (kv, kg) = (s.theta[1], s.theta[2]);
         // γ = (Kv γ)/Kv: gradient [−Kvγ/Kv², 1/Kv]
@@ -387,12 +416,17 @@ impl<T: Real> MotorIdentifier<T> {
         let kv_var = e.se[1] * e.se[1];
         let g_var = e.gamma_se * e.gamma_se;
         // J's share of the mean current's back-EMF term, and its slope in γ
-        let share = kt * e.back_emf * self.params.sample_time / e.resistance;
-        let se = Vector4::from_fn(|j, _| {
-            // dθ_j/dγ = −(θ_j of Kt·Δ) (w = ½ − γ), plus J's share
-            let slope = if j == 0 { share } else { z } - md.theta[j];
-            (cov[(j, j)].max(z) + m1.theta[j] * m1.theta[j] * kv_var + slope * slope * g_var).sqrt()
-        });
+        let ts = self.params.sample_time;
+        let share = kt * e.back_emf * ts / e.resistance;
+        let se = match self.joint_jackknife(e) {
+            Some(joint) => diagonal_se(&joint),
+            None => Vector4::from_fn(|j, _| {
+                // dθ_j/dγ = −(θ_j of Kt·Δ) (w = ½ − γ), plus J's share
+                let slope = if j == 0 { share } else { z } - md.theta[j];
+                (cov[(j, j)].max(z) + m1.theta[j] * m1.theta[j] * kv_var + slope * slope * g_var)
+                    .sqrt()
+            }),
+        };
         let mut theta = m.theta;
         theta[0] += share * gamma;
         let limit = self.params.max_relative_error;
@@ -406,6 +440,43 @@ impl<T: Real> MotorIdentifier<T> {
             se,
             residual: m.residual,
         })
+    }
+
+    /// The delete-one-block jackknife covariance of [J, B, C] through both equations: the
+    /// mechanical fit without block b at the Kt = Kv, γ and R of the electrical fit without
+    /// the same block, θ_(−b) = Kt_(−b)·(θ_i + (½ − γ_(−b))·θ_Δ)_(−b) − θ_load,(−b) with J's
+    /// share Kt Kv γ Ts/R of each. The current noise enters Kv and the mechanical fit
+    /// together, so their errors are correlated; adding Kv's share as if independent
+    /// overstates the standard errors of B and C. `None` where the two equations' blocks
+    /// differ or a fit is singular (the caller then adds the shares).
+    fn joint_jackknife(&self, e: &Electrical<T>) -> Option<Matrix4<T>> {
+        let (one, z) = (T::one(), T::zero());
+        let (fits, blocks) = &e.without;
+        let blocks = *blocks;
+        if blocks < 3 || self.mechanical_scores.count() != blocks {
+            return None;
+        }
+        // the mechanical fit of one right-hand side: column 3 (i), 4 (Δ) or 5 (T_load)
+        let rhs = |r: usize| {
+            let mut w = [[z; 4]; 6];
+            w[0][0] = one;
+            w[1][1] = one;
+            w[2][2] = one;
+            w[r][3] = one;
+            self.mechanical_scores.leave_one_out(&w, 3)
+        };
+        let (current, _) = rhs(3)?;
+        let (step, _) = rhs(4)?;
+        let (load, _) = rhs(5)?;
+        let ts = self.params.sample_time;
+        let half: T = c(0.5);
+        let mut thetas = [Vector4::zeros(); MAX_BLOCKS + 1];
+        for (b, t) in thetas.iter_mut().enumerate().take(blocks) {
+            let [r, kv, gamma] = [fits[b][0], fits[b][1], fits[b][2]];
+            *t = (current[b] + step[b] * (half - gamma)) * kv - load[b];
+            t[0] += kv * kv * ts * gamma / r;
+        }
+        Some(jackknife_covariance(&thetas[..blocks]))
     }
 
     /// L, its standard error and the refusal. Where ρ is resolved (above twice its standard

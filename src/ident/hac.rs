@@ -170,6 +170,17 @@ impl<T: Real, const N: usize> BlockScores<T, N> {
         w: &[[T; M]; N],
         p: usize,
     ) -> Option<Matrix4<T>> {
+        let (thetas, blocks) = self.leave_one_out(w, p)?;
+        Some(jackknife_covariance(&thetas[..blocks]))
+    }
+
+    /// The fits θ_(−b) of the same combination without block b, for b = 0 to B − 1 (the
+    /// entries past B are 0), and B. `None` with fewer than three blocks or a singular fit.
+    pub(crate) fn leave_one_out<const M: usize>(
+        &self,
+        w: &[[T; M]; N],
+        p: usize,
+    ) -> Option<([Vector4<T>; MAX_BLOCKS + 1], usize)> {
         let blocks = self.count();
         if blocks < 3 || p == 0 || p > 4 || p >= M {
             return None;
@@ -227,20 +238,27 @@ impl<T: Real, const N: usize> BlockScores<T, N> {
             Some(y.component_div(&d))
         };
         let mut thetas = [Vector4::zeros(); MAX_BLOCKS + 1];
-        let mut mean = Vector4::zeros();
         for b in 0..blocks {
             thetas[b] = solve(at - parts[b].0, gt - parts[b].1)?;
-            mean += thetas[b];
         }
-        let nb: T = c(blocks as f64);
-        mean /= nb;
-        let mut cov = Matrix4::zeros();
-        for t in thetas.iter().take(blocks) {
-            let e = t - mean;
-            cov += e * e.transpose();
-        }
-        Some(cov * ((nb - T::one()) / nb))
+        Some((thetas, blocks))
     }
+}
+
+/// The jackknife covariance (B − 1)/B · Σ_b (θ_b − θ̄)(θ_b − θ̄)ᵀ of the leave-one-out fits
+/// `thetas` (B of them; 0 for fewer than two).
+pub(crate) fn jackknife_covariance<T: Real>(thetas: &[Vector4<T>]) -> Matrix4<T> {
+    if thetas.len() < 2 {
+        return Matrix4::zeros();
+    }
+    let nb: T = c(thetas.len() as f64);
+    let mean = thetas.iter().fold(Vector4::zeros(), |a, t| a + t) / nb;
+    let mut cov = Matrix4::zeros();
+    for t in thetas {
+        let e = t - mean;
+        cov += e * e.transpose();
+    }
+    cov * ((nb - T::one()) / nb)
 }
 
 #[cfg(test)]

@@ -299,8 +299,8 @@ pub struct MotorIdentifier<T> {
     /// the sample before `previous`, and the voltage of the one before it
     older: Option<Sample<T>>,
     oldest_voltage: T,
-    /// Δ[k−1]
-    previous_step: T,
+    /// the three samples before `older`, newest first
+    earlier: [Option<Sample<T>>; 3],
     warm_up: u32,
     seen: u32,
     /// the mechanical rows beyond the low-speed band, after the warm-up
@@ -332,7 +332,7 @@ impl<T: Real> MotorIdentifier<T> {
             previous: None,
             older: None,
             oldest_voltage: T::zero(),
-            previous_step: T::zero(),
+            earlier: [None; 3],
             warm_up: samples(params.warm_up, params.sample_time),
             seen: 0,
             moving: 0,
@@ -358,24 +358,33 @@ impl<T: Real> MotorIdentifier<T> {
         }
     }
 
-    /// The raw (unfiltered) mechanical row between the centres of periods k−1 and k (the
-    /// samples `prev` = k−1 and `s` = k; `step` = Δ[k]).
-    fn mechanical_row(&self, prev: &Sample<T>, s: &Sample<T>, step: T) -> [T; 6] {
-        let half: T = c(0.5);
+    /// The raw (unfiltered) mechanical row between the centres of periods k−1 and k, taken
+    /// when sample k + 2 (`next`) arrives: the samples k−3 (`lag`), k−2, k−1 (`prev`), k (`s`)
+    /// and k + 2. The row is kept (m = 1) where the mean speeds of periods k−3 and k + 2 are
+    /// beyond the low-speed band on the same side, and those of k−1 and k on that side too:
+    /// the band is judged from speeds whose encoder quantisation the row's own speeds do not
+    /// share, so keeping a row does not select its errors (judged from ω̄[k−1] and ω̄[k], the
+    /// first and last rows of each motion would keep the speeds whose quantisation error
+    /// pushes them beyond the band, and J would come out too large by a share that grows with
+    /// the count size).
+    fn mechanical_row(&self, window: [&Sample<T>; 6]) -> [T; 6] {
+        let (half, z) = (c::<T>(0.5), T::zero());
+        let [_, before, prev, s, _, _] = window;
         let dw = s.speed - prev.speed;
         let band = self.params.low_speed_band;
-        let moving = s.speed.abs() >= band
-            && prev.speed.abs() >= band
-            && (s.speed > T::zero()) == (prev.speed > T::zero())
-            && s.speed != T::zero();
-        let m = if moving { T::one() } else { T::zero() };
+        let side = s.speed > z;
+        let moving = window
+            .iter()
+            .all(|x| x.speed.abs() >= band && (x.speed > z) == side && x.speed != z);
+        let m = if moving { T::one() } else { z };
         let sign = half * (self.sign.at(s.speed) + self.sign.at(prev.speed));
+        let (step, previous_step) = (prev.current - s.current, before.current - prev.current);
         [
             m * dw / self.params.sample_time,
             m * half * (s.speed + prev.speed),
             m * sign,
             m * half * (s.current + prev.current),
-            m * half * (step + self.previous_step),
+            m * half * (step + previous_step),
             m * half * (s.load + prev.load),
         ]
     }
@@ -416,13 +425,19 @@ impl<T: Real> MotorIdentifier<T> {
             self.previous = Some(sample);
             return Ok(());
         };
-        let step = prev.current - sample.current;
-        let rm = self.mechanical_row(&prev, &sample, step);
-        let fm: [T; 6] = core::array::from_fn(|j| self.mechanical_filters[j].peek(rm[j]));
+        let rm = match (self.older, self.earlier) {
+            (Some(k), [Some(k1), Some(k2), Some(k3)]) => {
+                Some(self.mechanical_row([&k3, &k2, &k1, &k, &prev, &sample]))
+            }
+            _ => None,
+        };
+        let fm: Option<[T; 6]> =
+            rm.map(|r| core::array::from_fn(|j| self.mechanical_filters[j].peek(r[j])));
         let re = self.older.map(|o| self.electrical_row(&o, &prev, &sample));
         let fe: Option<[T; 5]> =
             re.map(|r| core::array::from_fn(|j| self.electrical_filters[j].peek(r[j])));
-        let sum = (rm.iter().chain(fm.iter()))
+        let step = prev.current - sample.current;
+        let sum = (rm.iter().flatten().chain(fm.iter().flatten()))
             .chain(re.iter().flatten().chain(fe.iter().flatten()))
             .fold(T::zero(), |a, &x| a + x.abs())
             // the sample's own values enter the next rows and their moments squared
@@ -435,8 +450,10 @@ impl<T: Real> MotorIdentifier<T> {
         let (mut el, mut me) = (self.electrical, self.mechanical);
         let (mut es, mut ms) = (None, None);
         if fitted {
-            ms = self.mechanical_scores.peek(&fm);
-            let ok = me.push(&fm) && ms.is_some();
+            let ok = fm.is_none_or(|f| {
+                ms = self.mechanical_scores.peek(&f);
+                me.push(&f) && ms.is_some()
+            });
             let ok = ok
                 && fe.is_none_or(|f| {
                     es = self.electrical_scores.peek(&f);
@@ -448,17 +465,19 @@ impl<T: Real> MotorIdentifier<T> {
         }
         self.electrical = el;
         self.mechanical = me;
-        for j in 0..6 {
-            self.mechanical_filters[j].commit(rm[j], fm[j]);
+        if let (Some(r), Some(f)) = (rm, fm) {
+            for j in 0..6 {
+                self.mechanical_filters[j].commit(r[j], f[j]);
+            }
         }
         if let (Some(r), Some(f)) = (re, fe) {
             for j in 0..5 {
                 self.electrical_filters[j].commit(r[j], f[j]);
             }
         }
-        if let Some(m) = ms {
+        if let (Some(m), Some(r)) = (ms, rm) {
             self.mechanical_scores.commit(m);
-            if rm[1] != T::zero() {
+            if r[1] != T::zero() {
                 self.moving = self.moving.saturating_add(1);
             }
         }
@@ -477,9 +496,9 @@ impl<T: Real> MotorIdentifier<T> {
         if let Some(o) = self.older {
             self.oldest_voltage = o.voltage;
         }
+        self.earlier = [self.older, self.earlier[0], self.earlier[1]];
         self.older = Some(prev);
         self.previous = Some(sample);
-        self.previous_step = step;
         Ok(())
     }
 }
