@@ -241,6 +241,45 @@ fn row(label: &str, fits: &[Fitted]) -> String {
     out
 }
 
+/// The CSV rows of `fits` (robot k's two motors at positions 2k and 2k + 1, seed `first` + k):
+/// one row per motor and parameter with the truth, the estimate and its standard error (empty
+/// for a refused fit, whose error is named instead).
+fn fit_rows(
+    class: &str,
+    with_stiction: bool,
+    (cpr, noise, drivers): (u32, f64, bool),
+    first: u64,
+    fits: &[Fitted],
+) -> String {
+    let mut out = String::new();
+    for (j, (truth, fit, _)) in fits.iter().enumerate() {
+        let head = format!(
+            "{},{},{cpr},{noise},{drivers},{},{}",
+            crate::cli::csv_field(class),
+            if with_stiction { "stiction" } else { "coulomb" },
+            first + j as u64 / 2,
+            if j % 2 == 0 { "left" } else { "right" },
+        );
+        match fit {
+            Ok(f) => {
+                for (name, field, _) in FIELDS {
+                    out += &format!(
+                        "{head},{},,{name},{:e},{:e},{:e}\n",
+                        f.refused.is_some(),
+                        field(truth),
+                        field(&f.motor),
+                        field(&f.std_error)
+                    );
+                }
+            }
+            Err(e) => {
+                out += &format!("{head},,{},,,,\n", crate::cli::csv_field(&e.to_string()));
+            }
+        }
+    }
+    out
+}
+
 /// The study over `robots` robots per class (seeds `first` on), printed as a Markdown table
 /// and written as `accuracy.csv` (one row per class, friction and sensors; the same cells)
 /// into `out`.
@@ -259,6 +298,9 @@ pub fn run(first: u64, robots: u64, out: &std::path::Path) -> std::io::Result<()
     let mut table = vec![header.to_string()];
     let bar = crate::cli::progress(4 * 2 * SENSORS.len() as u64, "conditions");
     let mut refusals: Vec<(String, String, usize, usize)> = Vec::new();
+    let mut per_fit = String::from(
+        "class,friction,counts_per_rev,noise_a,drivers,seed,motor,refused_l,error,parameter,truth,estimate,std_error\n",
+    );
     for class in classes() {
         let draws: Vec<Draw> = (first..first + robots).map(|k| draw(&class, k)).collect();
         let top = draws
@@ -280,6 +322,7 @@ pub fn run(first: u64, robots: u64, out: &std::path::Path) -> std::io::Result<()
                     noise * 1e3,
                     if drivers { ", drivers off" } else { "" }
                 );
+                per_fit += &fit_rows(class.name, with_stiction, sensors, first, &fits);
                 let line = row(&label, &fits);
                 bar.suspend(|| println!("{line}"));
                 table.push(line);
@@ -328,6 +371,7 @@ pub fn run(first: u64, robots: u64, out: &std::path::Path) -> std::io::Result<()
         csv.push('\n');
     }
     std::fs::write(out.join("accuracy.csv"), csv)?;
-    eprintln!("wrote accuracy.csv to {}", out.display());
+    std::fs::write(out.join("fits.csv"), per_fit)?;
+    eprintln!("wrote accuracy.csv and fits.csv to {}", out.display());
     Ok(())
 }

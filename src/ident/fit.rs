@@ -4,7 +4,7 @@
 
 use nalgebra::{Matrix4, Vector4};
 
-use super::hac::{MAX_BLOCKS, jackknife_covariance};
+use super::hac::Resampled;
 use super::{Identified, MIN_SAMPLES, MotorIdentifier};
 use crate::error::Error;
 use crate::motor::MotorParams;
@@ -59,13 +59,9 @@ struct Electrical<T> {
     /// whether ρ stands out from twice its standard error (τe from ρ, else from γ)
     resolved: bool,
     residual: T,
-    /// the fit without block b of the log, b < `blocks`: [R, Kv, γ] (see [`LeaveOneOut`])
-    without: LeaveOneOut<T>,
+    /// the jackknife's fits of [R, Kv, γ] (no blocks where it cannot be formed)
+    without: Resampled<T>,
 }
-
-/// The delete-one-block fits of an equation: `fits[b]` without block b, for b < `blocks`
-/// (`blocks` = 0 where the jackknife cannot be formed).
-type LeaveOneOut<T> = ([Vector4<T>; MAX_BLOCKS + 1], usize);
 
 /// The mechanical fit at the electrical Kt.
 struct Mechanical<T> {
@@ -198,7 +194,7 @@ impl<T: Real> MotorIdentifier<T> {
         &self,
         w: &[[T; 5]; 5],
         p: usize,
-    ) -> Result<(super::lsq::Solution<T>, Matrix4<T>, LeaveOneOut<T>), Error> {
+    ) -> Result<(super::lsq::Solution<T>, Matrix4<T>, Resampled<T>), Error> {
         let (one, z) = (T::one(), T::zero());
         let weights = [one, z, z, z];
         let s = self
@@ -206,16 +202,16 @@ impl<T: Real> MotorIdentifier<T> {
             .combine(w)
             .solve(p, &weights[..5 - p])
             .ok_or(not_told_apart("resistance"))?;
-        let without = self.electrical_scores.leave_one_out(w, p);
+        let without = self.electrical_scores.resample(w, p);
         let cov = without
             .as_ref()
-            .map(|(t, b)| jackknife_covariance(&t[..*b]))
+            .map(Resampled::covariance)
             .or_else(|| {
                 self.electrical_scores
                     .covariance(w, p, &s.theta, &s.inverse)
             })
             .ok_or(not_told_apart("resistance"))?;
-        let without = without.unwrap_or(([Vector4::zeros(); MAX_BLOCKS + 1], 0));
+        let without = without.unwrap_or_else(Resampled::none);
         Ok((s, cov, without))
     }
 
@@ -252,7 +248,7 @@ impl<T: Real> MotorIdentifier<T> {
             gamma_se: z,
             resolved,
             residual: s.residual,
-            without: ([Vector4::zeros(); MAX_BLOCKS + 1], 0),
+            without: Resampled::none(),
         };
         if self.params.inductance.is_none() && !slow {
             return self.fit_fast_winding(out);
@@ -297,10 +293,9 @@ impl<T: Real> MotorIdentifier<T> {
             }
             last = Some((s, cov, without));
         }
-        let (s, cov, (fits, blocks)) = last.ok_or(not_told_apart("resistance"))?;
-        // each delete-one-block fit's [R, Kv, γ], γ from its own ρ
-        let mut without = ([Vector4::zeros(); MAX_BLOCKS + 1], blocks);
-        for (out, t) in without.0.iter_mut().zip(fits.iter()).take(blocks) {
+        let (s, cov, mut without) = last.ok_or(not_told_apart("resistance"))?;
+        // each jackknife fit's [R, Kv, γ], γ from its own ρ
+        let of = |t: &Vector4<T>| {
             let rho_b = match self.params.inductance {
                 Some(l) => {
                     let a = (-(t[0] * ts / l)).exp();
@@ -308,7 +303,11 @@ impl<T: Real> MotorIdentifier<T> {
                 }
                 None => -t[1] / t[0],
             };
-            *out = Vector4::new(t[0], t[p - 1], factors(rho_b).2, z);
+            Vector4::new(t[0], t[p - 1], factors(rho_b).2, z)
+        };
+        without.centre = of(&without.centre);
+        for t in without.fits.iter_mut().take(without.blocks) {
+            *t = of(t);
         }
         out.without = without;
         let se = diagonal_se(&cov);
@@ -336,14 +335,15 @@ impl<T: Real> MotorIdentifier<T> {
             [z, z, one, z, z],
             [z, z, z, one, z],
         ];
-        let (s, cov, (fits, blocks)) = self.electrical_solve(&w, 3)?;
+        let (s, cov, mut without) = self.electrical_solve(&w, 3)?;
         check_inflation(
             &s.inflation,
             &["resistance", "back_emf_constant", "inductance"][..],
         )?;
-        let mut without = ([Vector4::zeros(); MAX_BLOCKS + 1], blocks);
-        for (out, t) in without.0.iter_mut().zip(fits.iter()).take(blocks) {
-            *out = Vector4::new(t[0], t[1], t[2] / t[1], z);
+        let of = |t: &Vector4<T>| Vector4::new(t[0], t[1], t[2] / t[1], z);
+        without.centre = of(&without.centre);
+        for t in without.fits.iter_mut().take(without.blocks) {
+            *t = of(t);
         }
         out.without = without;
         let se = diagonal_se(&cov);
@@ -451,8 +451,8 @@ impl<T: Real> MotorIdentifier<T> {
     /// differ or a fit is singular (the caller then adds the shares).
     fn joint_jackknife(&self, e: &Electrical<T>) -> Option<Matrix4<T>> {
         let (one, z) = (T::one(), T::zero());
-        let (fits, blocks) = &e.without;
-        let blocks = *blocks;
+        let el = &e.without;
+        let blocks = el.blocks;
         if blocks < 3 || self.mechanical_scores.count() != blocks {
             return None;
         }
@@ -463,20 +463,24 @@ impl<T: Real> MotorIdentifier<T> {
             w[1][1] = one;
             w[2][2] = one;
             w[r][3] = one;
-            self.mechanical_scores.leave_one_out(&w, 3)
+            self.mechanical_scores.resample(&w, 3)
         };
-        let (current, _) = rhs(3)?;
-        let (step, _) = rhs(4)?;
-        let (load, _) = rhs(5)?;
+        let (current, step, load) = (rhs(3)?, rhs(4)?, rhs(5)?);
         let ts = self.params.sample_time;
         let half: T = c(0.5);
-        let mut thetas = [Vector4::zeros(); MAX_BLOCKS + 1];
-        for (b, t) in thetas.iter_mut().enumerate().take(blocks) {
-            let [r, kv, gamma] = [fits[b][0], fits[b][1], fits[b][2]];
-            *t = (current[b] + step[b] * (half - gamma)) * kv - load[b];
+        let joint = |e: &Vector4<T>, i: &Vector4<T>, d: &Vector4<T>, l: &Vector4<T>| {
+            let [r, kv, gamma] = [e[0], e[1], e[2]];
+            let mut t = (i + d * (half - gamma)) * kv - l;
             t[0] += kv * kv * ts * gamma / r;
+            t
+        };
+        let mut out = Resampled::none();
+        out.blocks = blocks;
+        out.centre = joint(&el.centre, &current.centre, &step.centre, &load.centre);
+        for (b, t) in out.fits.iter_mut().enumerate().take(blocks) {
+            *t = joint(&el.fits[b], &current.fits[b], &step.fits[b], &load.fits[b]);
         }
-        Some(jackknife_covariance(&thetas[..blocks]))
+        Some(out.covariance())
     }
 
     /// L, its standard error and the refusal. Where ρ is resolved (above twice its standard

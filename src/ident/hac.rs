@@ -160,27 +160,39 @@ impl<T: Real, const N: usize> BlockScores<T, N> {
         Some(inverse * meat * inverse)
     }
 
-    /// The delete-one-block jackknife covariance of the same fit: θ_(−b) solved from the
-    /// moments without block b, Cov θ = (B − 1)/B · Σ_b (θ_(−b) − θ̄)(θ_(−b) − θ̄)ᵀ. It weighs
-    /// a block by how much the fit leans on it, which the sandwich does not when a few
-    /// blocks (the steps of a manoeuvre) carry a parameter. `None` with fewer than three
-    /// blocks or a singular fit.
+    /// The block-leverage-corrected delete-one-block jackknife covariance of the same fit
+    /// (see [`resample`](Self::resample)). `None` with fewer than three blocks or a singular
+    /// fit.
     pub(crate) fn jackknife<const M: usize>(
         &self,
         w: &[[T; M]; N],
         p: usize,
     ) -> Option<Matrix4<T>> {
-        let (thetas, blocks) = self.leave_one_out(w, p)?;
-        Some(jackknife_covariance(&thetas[..blocks]))
+        Some(self.resample(w, p)?.covariance())
     }
 
-    /// The fits θ_(−b) of the same combination without block b, for b = 0 to B − 1 (the
-    /// entries past B are 0), and B. `None` with fewer than three blocks or a singular fit.
-    pub(crate) fn leave_one_out<const M: usize>(
+    /// The delete-one-block fits of the same combination, corrected for each block's
+    /// leverage: with A the regressors, P = (AᵀA)⁻¹, A_b and e_b block b's rows and
+    /// residuals, and AᵀA = UᵀU (Cholesky),
+    ///
+    /// ```text
+    /// θ_(−b) − θ̂ = −P (I − A_bᵀA_b P)⁻¹ A_bᵀ e_b        (the fit without block b)
+    /// S_b = U⁻ᵀ A_bᵀA_b U⁻¹                             (the block's leverage, eigenvalues in [0, 1))
+    /// d_b = U⁻¹ (I − S_b)^½ U (θ_(−b) − θ̂) = −P (I − A_bᵀA_b P)^(−½) A_bᵀ e_b
+    /// Cov θ = Σ_b d_b d_bᵀ
+    /// ```
+    ///
+    /// The plain jackknife's Σ_b (θ_(−b) − θ̂)(θ_(−b) − θ̂)ᵀ expects e_b e_bᵀ ≈ (I − H_bb)·Σ_bb
+    /// and so overstates the variance by (I − H_bb)⁻¹ where a few blocks carry a parameter
+    /// (H_bb = A_b P A_bᵀ); (I − H_bb)^(−½) on each side takes that back (the block form of
+    /// Hinkley's weighted jackknife, the HC2 sandwich of the blocks), while each block's sum
+    /// still carries the residuals' correlation within it. The fits are θ̂ + d_b. `None`
+    /// with fewer than three blocks or a singular fit.
+    pub(crate) fn resample<const M: usize>(
         &self,
         w: &[[T; M]; N],
         p: usize,
-    ) -> Option<([Vector4<T>; MAX_BLOCKS + 1], usize)> {
+    ) -> Option<Resampled<T>> {
         let blocks = self.count();
         if blocks < 3 || p == 0 || p > 4 || p >= M {
             return None;
@@ -218,47 +230,87 @@ impl<T: Real, const N: usize> BlockScores<T, N> {
             at += a;
             gt += g;
         }
-        // the fit without block b, with the columns scaled to unit diagonal
-        let solve = |a: Matrix4<T>, g: Vector4<T>| {
-            let mut d = Vector4::from_element(T::one());
-            for j in 0..p {
-                d[j] = a[(j, j)].sqrt();
-                let usable = d[j] > T::zero();
-                if !usable {
-                    return None;
-                }
+        // the columns scaled to unit diagonal (padded with the identity past p)
+        let mut d = Vector4::from_element(T::one());
+        for j in 0..p {
+            d[j] = at[(j, j)].sqrt();
+            let usable = d[j] > T::zero();
+            if !usable {
+                return None;
             }
-            let mut s = Matrix4::identity();
-            for r in 0..p {
-                for q in 0..p {
-                    s[(r, q)] = a[(r, q)] / (d[r] * d[q]);
-                }
-            }
-            let y = s.try_inverse()? * g.component_div(&d);
-            Some(y.component_div(&d))
-        };
-        let mut thetas = [Vector4::zeros(); MAX_BLOCKS + 1];
-        for b in 0..blocks {
-            thetas[b] = solve(at - parts[b].0, gt - parts[b].1)?;
         }
-        Some((thetas, blocks))
+        let scale = |a: &Matrix4<T>, pad: T| {
+            Matrix4::from_fn(|r, q| {
+                if r < p && q < p {
+                    a[(r, q)] / (d[r] * d[q])
+                } else if r == q {
+                    pad
+                } else {
+                    T::zero()
+                }
+            })
+        };
+        let total = scale(&at, T::one());
+        let centre = (total.try_inverse()? * gt.component_div(&d)).component_div(&d);
+        // AᵀA = UᵀU in the scaled columns: U = Lᵀ
+        let l = total.cholesky()?.l();
+        let l_inv = l.try_inverse()?;
+        let mut fits = [Vector4::zeros(); MAX_BLOCKS + 1];
+        for b in 0..blocks {
+            let (a, g) = (at - parts[b].0, gt - parts[b].1);
+            let without =
+                (scale(&a, T::one()).try_inverse()? * g.component_div(&d)).component_div(&d);
+            let s_b = l_inv * scale(&parts[b].0, T::zero()) * l_inv.transpose();
+            let s_b = (s_b + s_b.transpose()) * c::<T>(0.5);
+            let eig = s_b.symmetric_eigen();
+            let root =
+                Vector4::from_fn(|j, _| (T::one() - eig.eigenvalues[j]).max(T::zero()).sqrt());
+            let shrink =
+                eig.eigenvectors * Matrix4::from_diagonal(&root) * eig.eigenvectors.transpose();
+            // in the scaled coordinates: U⁻¹ (I − S_b)^½ U (θ_(−b) − θ̂)
+            let dev = (without - centre).component_mul(&d);
+            let dev = l_inv.transpose() * (shrink * (l.transpose() * dev));
+            fits[b] = centre + dev.component_div(&d);
+        }
+        Some(Resampled {
+            fits,
+            centre,
+            blocks,
+        })
     }
 }
 
-/// The jackknife covariance (B − 1)/B · Σ_b (θ_b − θ̄)(θ_b − θ̄)ᵀ of the leave-one-out fits
-/// `thetas` (B of them; 0 for fewer than two).
-pub(crate) fn jackknife_covariance<T: Real>(thetas: &[Vector4<T>]) -> Matrix4<T> {
-    if thetas.len() < 2 {
-        return Matrix4::zeros();
+/// The leverage-corrected delete-one-block fits of a fit (see [`BlockScores::resample`]):
+/// `fits[b]` for b < `blocks`, around the full fit `centre`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Resampled<T> {
+    /// θ̂ + d_b (0 past `blocks`).
+    pub(crate) fits: [Vector4<T>; MAX_BLOCKS + 1],
+    /// θ̂, the fit of all the blocks.
+    pub(crate) centre: Vector4<T>,
+    /// The blocks B.
+    pub(crate) blocks: usize,
+}
+
+impl<T: Real> Resampled<T> {
+    /// No blocks: the jackknife could not be formed.
+    pub(crate) fn none() -> Self {
+        Self {
+            fits: [Vector4::zeros(); MAX_BLOCKS + 1],
+            centre: Vector4::zeros(),
+            blocks: 0,
+        }
     }
-    let nb: T = c(thetas.len() as f64);
-    let mean = thetas.iter().fold(Vector4::zeros(), |a, t| a + t) / nb;
-    let mut cov = Matrix4::zeros();
-    for t in thetas {
-        let e = t - mean;
-        cov += e * e.transpose();
+
+    /// Σ_b d_b d_bᵀ, d_b = fits[b] − centre.
+    pub(crate) fn covariance(&self) -> Matrix4<T> {
+        let mut cov = Matrix4::zeros();
+        for t in self.fits.iter().take(self.blocks) {
+            let e = t - self.centre;
+            cov += e * e.transpose();
+        }
+        cov
     }
-    cov * ((nb - T::one()) / nb)
 }
 
 #[cfg(test)]
