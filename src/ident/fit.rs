@@ -442,13 +442,14 @@ impl<T: Real> MotorIdentifier<T> {
         })
     }
 
-    /// The delete-one-block jackknife covariance of [J, B, C] through both equations: the
-    /// mechanical fit without block b at the Kt = Kv, γ and R of the electrical fit without
-    /// the same block, θ_(−b) = Kt_(−b)·(θ_i + (½ − γ_(−b))·θ_Δ)_(−b) − θ_load,(−b) with J's
-    /// share Kt Kv γ Ts/R of each. The current noise enters Kv and the mechanical fit
-    /// together, so their errors are correlated; adding Kv's share as if independent
-    /// overstates the standard errors of B and C. `None` where the two equations' blocks
-    /// differ or a fit is singular (the caller then adds the shares).
+    /// The jackknife covariance of [J, B, C] through both equations: the mechanical fit
+    /// without block b at the Kt = Kv, γ and R of the electrical fit without the same block,
+    /// θ_(−b) = Kt_(−b)·(θ_i + (½ − γ_(−b))·θ_Δ)_(−b) − θ_load,(−b) plus J's share
+    /// Kt Kv γ Ts/R, each fit's deviation corrected for its equation's block leverage
+    /// ([`BlockScores::resample`](super::hac::BlockScores::resample)). The current noise
+    /// enters Kv and the mechanical fit together, so their errors are correlated; adding Kv's
+    /// share as if independent overstates the standard errors of B and C. `None` where the
+    /// two equations' blocks differ or a fit is singular (the caller then adds the shares).
     fn joint_jackknife(&self, e: &Electrical<T>) -> Option<Matrix4<T>> {
         let (one, z) = (T::one(), T::zero());
         let el = &e.without;

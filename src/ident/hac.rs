@@ -1,11 +1,13 @@
 //! Standard errors that hold for correlated residuals, from consecutive blocks of the log,
 //! each kept as its moment matrix so a log of any length needs a fixed memory: the
-//! delete-one-block jackknife, and a heteroscedasticity- and autocorrelation-consistent (HAC)
-//! sandwich from the blocks' scores where the jackknife cannot be formed.
+//! delete-one-block jackknife corrected for each block's leverage, and a heteroscedasticity-
+//! and autocorrelation-consistent (HAC) sandwich from the blocks' scores where the jackknife
+//! cannot be formed.
 //!
 //! ```text
-//! jackknife: θ_(−b) = the fit of the moments without block b,  θ̄ = mean of θ_(−b)
-//!            Cov θ = (B − 1)/B · Σ_b (θ_(−b) − θ̄)(θ_(−b) − θ̄)ᵀ
+//! jackknife: θ_(−b) = the fit of the moments without block b,  θ̂ = the fit of all of them
+//!            AᵀA = UᵀU,  S_b = U⁻ᵀ A_bᵀA_b U⁻¹  (block b's leverage)
+//!            d_b = U⁻¹ (I − S_b)^½ U (θ_(−b) − θ̂),   Cov θ = Σ_b d_b d_bᵀ
 //! ```
 //!
 //! ```text
@@ -302,7 +304,7 @@ impl<T: Real> Resampled<T> {
         }
     }
 
-    /// Σ_b d_b d_bᵀ, d_b = fits[b] − centre.
+    /// Σ_b d_b d_bᵀ, d_b = fits\[b\] − centre.
     pub(crate) fn covariance(&self) -> Matrix4<T> {
         let mut cov = Matrix4::zeros();
         for t in self.fits.iter().take(self.blocks) {
@@ -349,6 +351,33 @@ mod tests {
         let v = s.jackknife(&w, 1).unwrap()[(0, 0)] * n as f64;
         // 32 blocks: the estimate scatters by about ±25 % (χ² of 31 degrees of freedom)
         assert!(v > 0.5 && v < 1.7, "{v}");
+    }
+
+    #[test]
+    fn the_jackknife_is_not_inflated_by_a_block_that_carries_the_fit() {
+        // y = 2 x + e, e uniform of variance 1: x = 10 in block 0 and 1 in the 31 others,
+        // so block 0 carries 76 % of Σx² (its leverage); Var θ̂ = 1/Σx²
+        let (len, blocks, reps) = (100, 32, 200);
+        let sum_x2 = (len * (blocks - 1)) as f64 + (len * 100) as f64;
+        let mut x_state: u64 = 987654321;
+        let mut mean_var = 0.0;
+        for _ in 0..reps {
+            let mut s = BlockScores::<f64, 2>::new(len as u32);
+            for k in 0..len * blocks {
+                x_state = x_state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let e = ((x_state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0 * 3.0_f64.sqrt();
+                let x = if k < len { 10.0 } else { 1.0 };
+                let m = s.peek(&[x, 2.0 * x + e]).unwrap();
+                s.commit(m);
+            }
+            let w = [[1.0, 0.0], [0.0, 1.0]];
+            mean_var += s.jackknife(&w, 1).unwrap()[(0, 0)] / reps as f64;
+        }
+        // the plain jackknife would give about 0.24 + 0.76/(1 − 0.76) = 3.4 times the truth
+        let ratio = mean_var * sum_x2;
+        assert!(ratio > 0.8 && ratio < 1.25, "{ratio}");
     }
 
     #[test]

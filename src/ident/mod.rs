@@ -42,10 +42,18 @@
 //!
 //! **Near zero speed** the friction of a real motor is not C·sgn(ω): it sticks (up to the
 //! static friction) and follows a Stribeck curve above it ([`friction::Stribeck`]). The
-//! mechanical equation's rows whose two mean speeds are not both beyond
-//! [`IdentParams::low_speed_band`] on the same side are left out (multiplied by 0 before the
-//! filter, which keeps the filtered equation exact), so C is the kinetic level the observers
-//! use, and B the slope above the band.
+//! mechanical equation's row between the centres of periods k−1 and k is left out
+//! (multiplied by 0 before the filter, which keeps the filtered equation exact) unless the
+//! mean speeds of the six periods k−3 to k+2 are all beyond [`IdentParams::low_speed_band`]
+//! on the same side, so C is the kinetic level the observers use, and B the slope above the
+//! band. The band is judged over that window, not from the row's own two speeds alone: an
+//! encoder's quantisation error pushes a speed beyond the band as often as the band is
+//! crossed, and a row kept on the strength of its own speeds would keep that error at the
+//! start and end of every motion (J would come out too large, by a share that grows with the
+//! count size and is larger than its standard error); the window's outer speeds share
+//! no quantisation step with the row's, and a row whose own speed dithers across the band
+//! (a slow crossing) is left out with its neighbours. The window delays each mechanical row
+//! by two samples.
 //!
 //! - L is estimated ([`IdentParams::inductance`] `None`) or given (`Some(L)`: ρ then follows
 //!   from the fitted R).
@@ -53,15 +61,22 @@
 //!   the rolling torque of a known uniform ground.
 //! - The filters start from zero: the first [`IdentParams::warm_up`] seconds only feed them
 //!   (a log that starts at rest needs little; one that starts in motion about 5/G).
-//! - Standard errors come from 16 to 32 consecutive blocks of the log, at least 4/(G·Ts)
-//!   samples each: the delete-one-block jackknife of the fit (the sandwich (AᵀA)⁻¹ Ŝ (AᵀA)⁻¹
-//!   of the blocks' scores where it cannot be formed). The filtered residuals are correlated
-//!   over 1/G by the filter and over longer spans by quantisation and whatever the model
-//!   leaves out; a block carries both, and the jackknife weighs each block by how much the
-//!   fit leans on it (the few steps that carry J). Those of J, B and C add the shares of Kt's
-//!   and γ's: Var θ_j += (θ_j at Kt = 1)²·Var Kv + (∂θ_j/∂γ)²·Var γ. The refusals by
-//!   [`IdentParams::max_relative_error`] and [`IdentParams::max_inductance_error`] compare
-//!   these standard errors with the value.
+//! - Standard errors come from consecutive blocks of the log of at least 4/(G·Ts) samples
+//!   (16 to 32 of them once the log holds 16 such blocks, at least 3): the delete-one-block
+//!   jackknife, corrected for each block's leverage (the block form of
+//!   Hinkley's weighted jackknife; the HC2 sandwich of the blocks: see `hac`), or the sandwich
+//!   (AᵀA)⁻¹ Ŝ (AᵀA)⁻¹ of the blocks' scores where it cannot be formed. The filtered
+//!   residuals are correlated over 1/G by the filter and over longer spans by quantisation and
+//!   whatever the model leaves out; a block's sum carries both. The plain jackknife
+//!   overstates the variance of a parameter that a few blocks carry (J: the steps; C: the
+//!   reversals) by 1/(1 − their leverage); the correction takes that back. J, B and C come
+//!   from the same jackknife through both equations: the fit without block b takes the
+//!   mechanical equation at the Kt = Kv, γ and R of the electrical fit without the same block,
+//!   so the shares of Kv's and γ's uncertainty enter with their correlation to the
+//!   mechanical fit's (the current noise enters both). Where the two equations' blocks differ,
+//!   the shares are added as if independent: Var θ_j += (θ_j at Kt = 1)²·Var Kv +
+//!   (∂θ_j/∂γ)²·Var γ. The refusals by [`IdentParams::max_relative_error`] and
+//!   [`IdentParams::max_inductance_error`] compare these standard errors with the value.
 //!
 //! [`Manoeuvre`] is a voltage sequence that excites every parameter, for any motor
 //! ([`Manoeuvre::for_motor`]).
@@ -128,8 +143,9 @@ pub struct IdentParams<T> {
     /// L alone is refused if its standard error is above this share of its value (or ρ does
     /// not stand out from twice its standard error).
     pub max_inductance_error: T,
-    /// The mechanical equation leaves out the periods whose mean speeds are within ± this,
-    /// rad/s (stiction and the Stribeck curve live there); a few Stribeck speeds.
+    /// The mechanical equation leaves out each row with a mean speed within ± this among
+    /// the periods k−3 to k+2 around it (or a reversal there), rad/s (stiction and the
+    /// Stribeck curve live there); a few Stribeck speeds.
     pub low_speed_band: T,
 }
 
@@ -759,6 +775,31 @@ mod tests {
         let se = fit.std_error.inductance / truth.inductance;
         assert!(e < 0.2 && e < 3.0 * se, "{e} {se}");
         assert!(relative(fit.motor.resistance, truth.resistance) < 1e-3);
+    }
+
+    #[test]
+    fn a_mechanical_row_is_kept_only_where_its_neighbours_are_beyond_the_band() {
+        let id = MotorIdentifier::new(IdentParams::<f64>::new(1e-3)).unwrap();
+        let at = |speed: f64| Sample {
+            voltage: 1.0,
+            current: 0.1,
+            speed,
+            load: 0.0,
+        };
+        let kept = |speeds: [f64; 6]| {
+            let w = speeds.map(at);
+            let row = id.mechanical_row([&w[0], &w[1], &w[2], &w[3], &w[4], &w[5]]);
+            row[1] != 0.0
+        };
+        assert!(kept([6.0, 7.0, 8.0, 9.0, 10.0, 11.0]));
+        assert!(kept([-6.0, -7.0, -8.0, -9.0, -10.0, -11.0]));
+        // the row's own speeds (k − 1 and k) beyond the band, but period k − 3 inside it:
+        // the first row of a motion is not kept on the strength of its own quantisation
+        assert!(!kept([4.9, 5.5, 6.0, 6.5, 7.0, 7.5]));
+        // nor the last one before the band (period k + 2 inside it)
+        assert!(!kept([9.0, 8.0, 7.0, 6.0, 5.5, 4.9]));
+        // nor one with a reversal in its window
+        assert!(!kept([-6.0, 7.0, 8.0, 9.0, 10.0, 11.0]));
     }
 
     #[test]
