@@ -71,6 +71,9 @@ struct Mechanical<T> {
     residual: T,
 }
 
+/// A solved electrical fit, its covariance and its jackknife's fits.
+type Solved<T> = (super::lsq::Solution<T>, Matrix4<T>, Resampled<T>);
+
 fn not_told_apart(parameter: &'static str) -> Error {
     Error::NotExcited {
         parameter,
@@ -190,11 +193,7 @@ impl<T: Real> MotorIdentifier<T> {
     /// A fit of the electrical columns combined by `w` (p regressors, then V̄), its
     /// covariance (the jackknife's, or the HAC sandwich's where it cannot be formed) and its
     /// delete-one-block fits.
-    fn electrical_solve(
-        &self,
-        w: &[[T; 5]; 5],
-        p: usize,
-    ) -> Result<(super::lsq::Solution<T>, Matrix4<T>, Resampled<T>), Error> {
+    fn electrical_solve(&self, w: &[[T; 5]; 5], p: usize) -> Result<Solved<T>, Error> {
         let (one, z) = (T::one(), T::zero());
         let weights = [one, z, z, z];
         let s = self
