@@ -16,7 +16,9 @@
 //! ```
 //!
 //! With `--study`, `--out DIR` is the folder (default `target/commission`) that receives
-//! `accuracy.csv`: the printed table's cells, one row per motor class, friction and sensors.
+//! `accuracy.csv`, the printed table's cells (one row per motor class, friction and sensors),
+//! and `fits.csv`, one row per fit and parameter (the truth, the estimate and its standard
+//! error; for a refused fit the error it names).
 
 use std::path::PathBuf;
 
