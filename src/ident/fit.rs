@@ -4,6 +4,7 @@
 
 use nalgebra::{Matrix4, Vector4};
 
+use super::hac::Resampled;
 use super::{Identified, MIN_SAMPLES, MotorIdentifier};
 use crate::error::Error;
 use crate::motor::MotorParams;
@@ -58,6 +59,8 @@ struct Electrical<T> {
     /// whether ρ stands out from twice its standard error (τe from ρ, else from γ)
     resolved: bool,
     residual: T,
+    /// the jackknife's fits of [R, Kv, γ] (no blocks where it cannot be formed)
+    without: Resampled<T>,
 }
 
 /// The mechanical fit at the electrical Kt.
@@ -67,6 +70,9 @@ struct Mechanical<T> {
     se: Vector4<T>,
     residual: T,
 }
+
+/// A solved electrical fit, its covariance and its jackknife's fits.
+type Solved<T> = (super::lsq::Solution<T>, Matrix4<T>, Resampled<T>);
 
 fn not_told_apart(parameter: &'static str) -> Error {
     Error::NotExcited {
@@ -184,13 +190,10 @@ impl<T: Real> MotorIdentifier<T> {
         Ok(())
     }
 
-    /// A fit of the electrical columns combined by `w` (p regressors, then V̄) and its HAC
-    /// covariance.
-    fn electrical_solve(
-        &self,
-        w: &[[T; 5]; 5],
-        p: usize,
-    ) -> Result<(super::lsq::Solution<T>, Matrix4<T>), Error> {
+    /// A fit of the electrical columns combined by `w` (p regressors, then V̄), its
+    /// covariance (the jackknife's, or the HAC sandwich's where it cannot be formed) and its
+    /// delete-one-block fits.
+    fn electrical_solve(&self, w: &[[T; 5]; 5], p: usize) -> Result<Solved<T>, Error> {
         let (one, z) = (T::one(), T::zero());
         let weights = [one, z, z, z];
         let s = self
@@ -198,15 +201,17 @@ impl<T: Real> MotorIdentifier<T> {
             .combine(w)
             .solve(p, &weights[..5 - p])
             .ok_or(not_told_apart("resistance"))?;
-        let cov = self
-            .electrical_scores
-            .jackknife(w, p)
+        let without = self.electrical_scores.resample(w, p);
+        let cov = without
+            .as_ref()
+            .map(Resampled::covariance)
             .or_else(|| {
                 self.electrical_scores
                     .covariance(w, p, &s.theta, &s.inverse)
             })
             .ok_or(not_told_apart("resistance"))?;
-        Ok((s, cov))
+        let without = without.unwrap_or_else(Resampled::none);
+        Ok((s, cov, without))
     }
 
     /// The electrical fit. L estimated: first all four terms, θ = [R, −Rρ, Kv, Kv γ]; where ρ
@@ -219,7 +224,7 @@ impl<T: Real> MotorIdentifier<T> {
         let ts = self.params.sample_time;
         let e = |i: usize, j: usize| if i == j { one } else { z };
         let full: [[T; 5]; 5] = core::array::from_fn(|i| core::array::from_fn(|j| e(i, j)));
-        let (s, cov) = self.electrical_solve(&full, 4)?;
+        let (s, cov, _) = self.electrical_solve(&full, 4)?;
         check_inflation(
             &s.inflation,
             &["resistance", "inductance", "back_emf_constant"][..],
@@ -242,6 +247,7 @@ impl<T: Real> MotorIdentifier<T> {
             gamma_se: z,
             resolved,
             residual: s.residual,
+            without: Resampled::none(),
         };
         if self.params.inductance.is_none() && !slow {
             return self.fit_fast_winding(out);
@@ -253,7 +259,7 @@ impl<T: Real> MotorIdentifier<T> {
         };
         let mut last = None;
         for _ in 0..PASSES {
-            if let (Some(l), Some((s, _))) = (self.params.inductance, &last) {
+            if let (Some(l), Some((s, _, _))) = (self.params.inductance, &last) {
                 let s: &super::lsq::Solution<T> = s;
                 let a = (-(s.theta[0] * ts / l)).exp();
                 rho = a / (one - a);
@@ -276,7 +282,7 @@ impl<T: Real> MotorIdentifier<T> {
                     [z, z, one, z, z],
                 ]
             };
-            let (s, cov) = self.electrical_solve(&w, p)?;
+            let (s, cov, without) = self.electrical_solve(&w, p)?;
             check_inflation(
                 &s.inflation,
                 &["resistance", "inductance", "back_emf_constant"][..p],
@@ -284,9 +290,25 @@ impl<T: Real> MotorIdentifier<T> {
             if p == 3 {
                 rho = -s.theta[1] / s.theta[0];
             }
-            last = Some((s, cov));
+            last = Some((s, cov, without));
         }
-        let (s, cov) = last.ok_or(not_told_apart("resistance"))?;
+        let (s, cov, mut without) = last.ok_or(not_told_apart("resistance"))?;
+        // each jackknife fit's [R, Kv, γ], γ from its own ρ
+        let of = |t: &Vector4<T>| {
+            let rho_b = match self.params.inductance {
+                Some(l) => {
+                    let a = (-(t[0] * ts / l)).exp();
+                    a / (one - a)
+                }
+                None => -t[1] / t[0],
+            };
+            Vector4::new(t[0], t[p - 1], factors(rho_b).2, z)
+        };
+        without.centre = of(&without.centre);
+        for t in without.fits.iter_mut().take(without.blocks) {
+            *t = of(t);
+        }
+        out.without = without;
         let se = diagonal_se(&cov);
         let kv = p - 1;
         out.resistance = s.theta[0];
@@ -312,11 +334,17 @@ impl<T: Real> MotorIdentifier<T> {
             [z, z, one, z, z],
             [z, z, z, one, z],
         ];
-        let (s, cov) = self.electrical_solve(&w, 3)?;
+        let (s, cov, mut without) = self.electrical_solve(&w, 3)?;
         check_inflation(
             &s.inflation,
             &["resistance", "back_emf_constant", "inductance"][..],
         )?;
+        let of = |t: &Vector4<T>| Vector4::new(t[0], t[1], t[2] / t[1], z);
+        without.centre = of(&without.centre);
+        for t in without.fits.iter_mut().take(without.blocks) {
+            *t = of(t);
+        }
+        out.without = without;
         let se = diagonal_se(&cov);
         let (kv, kg) = (s.theta[1], s.theta[2]);
         // γ = (Kv γ)/Kv: gradient [−Kvγ/Kv², 1/Kv]
@@ -387,12 +415,17 @@ impl<T: Real> MotorIdentifier<T> {
         let kv_var = e.se[1] * e.se[1];
         let g_var = e.gamma_se * e.gamma_se;
         // J's share of the mean current's back-EMF term, and its slope in γ
-        let share = kt * e.back_emf * self.params.sample_time / e.resistance;
-        let se = Vector4::from_fn(|j, _| {
-            // dθ_j/dγ = −(θ_j of Kt·Δ) (w = ½ − γ), plus J's share
-            let slope = if j == 0 { share } else { z } - md.theta[j];
-            (cov[(j, j)].max(z) + m1.theta[j] * m1.theta[j] * kv_var + slope * slope * g_var).sqrt()
-        });
+        let ts = self.params.sample_time;
+        let share = kt * e.back_emf * ts / e.resistance;
+        let se = match self.joint_jackknife(e) {
+            Some(joint) => diagonal_se(&joint),
+            None => Vector4::from_fn(|j, _| {
+                // dθ_j/dγ = −(θ_j of Kt·Δ) (w = ½ − γ), plus J's share
+                let slope = if j == 0 { share } else { z } - md.theta[j];
+                (cov[(j, j)].max(z) + m1.theta[j] * m1.theta[j] * kv_var + slope * slope * g_var)
+                    .sqrt()
+            }),
+        };
         let mut theta = m.theta;
         theta[0] += share * gamma;
         let limit = self.params.max_relative_error;
@@ -406,6 +439,48 @@ impl<T: Real> MotorIdentifier<T> {
             se,
             residual: m.residual,
         })
+    }
+
+    /// The jackknife covariance of [J, B, C] through both equations: the mechanical fit
+    /// without block b at the Kt = Kv, γ and R of the electrical fit without the same block,
+    /// θ_(−b) = Kt_(−b)·(θ_i + (½ − γ_(−b))·θ_Δ)_(−b) − θ_load,(−b) plus J's share
+    /// Kt Kv γ Ts/R, each fit's deviation corrected for its equation's block leverage
+    /// ([`BlockScores::resample`](super::hac::BlockScores::resample)). The current noise
+    /// enters Kv and the mechanical fit together, so their errors are correlated; adding Kv's
+    /// share as if independent overstates the standard errors of B and C. `None` where the
+    /// two equations' blocks differ or a fit is singular (the caller then adds the shares).
+    fn joint_jackknife(&self, e: &Electrical<T>) -> Option<Matrix4<T>> {
+        let (one, z) = (T::one(), T::zero());
+        let el = &e.without;
+        let blocks = el.blocks;
+        if blocks < 3 || self.mechanical_scores.count() != blocks {
+            return None;
+        }
+        // the mechanical fit of one right-hand side: column 3 (i), 4 (Δ) or 5 (T_load)
+        let rhs = |r: usize| {
+            let mut w = [[z; 4]; 6];
+            w[0][0] = one;
+            w[1][1] = one;
+            w[2][2] = one;
+            w[r][3] = one;
+            self.mechanical_scores.resample(&w, 3)
+        };
+        let (current, step, load) = (rhs(3)?, rhs(4)?, rhs(5)?);
+        let ts = self.params.sample_time;
+        let half: T = c(0.5);
+        let joint = |e: &Vector4<T>, i: &Vector4<T>, d: &Vector4<T>, l: &Vector4<T>| {
+            let [r, kv, gamma] = [e[0], e[1], e[2]];
+            let mut t = (i + d * (half - gamma)) * kv - l;
+            t[0] += kv * kv * ts * gamma / r;
+            t
+        };
+        let mut out = Resampled::none();
+        out.blocks = blocks;
+        out.centre = joint(&el.centre, &current.centre, &step.centre, &load.centre);
+        for (b, t) in out.fits.iter_mut().enumerate().take(blocks) {
+            *t = joint(&el.fits[b], &current.fits[b], &step.fits[b], &load.fits[b]);
+        }
+        Some(out.covariance())
     }
 
     /// L, its standard error and the refusal. Where ρ is resolved (above twice its standard

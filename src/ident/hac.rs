@@ -1,11 +1,13 @@
 //! Standard errors that hold for correlated residuals, from consecutive blocks of the log,
 //! each kept as its moment matrix so a log of any length needs a fixed memory: the
-//! delete-one-block jackknife, and a heteroscedasticity- and autocorrelation-consistent (HAC)
-//! sandwich from the blocks' scores where the jackknife cannot be formed.
+//! delete-one-block jackknife corrected for each block's leverage, and a heteroscedasticity-
+//! and autocorrelation-consistent (HAC) sandwich from the blocks' scores where the jackknife
+//! cannot be formed.
 //!
 //! ```text
-//! jackknife: θ_(−b) = the fit of the moments without block b,  θ̄ = mean of θ_(−b)
-//!            Cov θ = (B − 1)/B · Σ_b (θ_(−b) − θ̄)(θ_(−b) − θ̄)ᵀ
+//! jackknife: θ_(−b) = the fit of the moments without block b,  θ̂ = the fit of all of them
+//!            AᵀA = UᵀU,  S_b = U⁻ᵀ A_bᵀA_b U⁻¹  (block b's leverage)
+//!            d_b = U⁻¹ (I − S_b)^½ U (θ_(−b) − θ̂),   Cov θ = Σ_b d_b d_bᵀ
 //! ```
 //!
 //! ```text
@@ -160,16 +162,39 @@ impl<T: Real, const N: usize> BlockScores<T, N> {
         Some(inverse * meat * inverse)
     }
 
-    /// The delete-one-block jackknife covariance of the same fit: θ_(−b) solved from the
-    /// moments without block b, Cov θ = (B − 1)/B · Σ_b (θ_(−b) − θ̄)(θ_(−b) − θ̄)ᵀ. It weighs
-    /// a block by how much the fit leans on it, which the sandwich does not when a few
-    /// blocks (the steps of a manoeuvre) carry a parameter. `None` with fewer than three
-    /// blocks or a singular fit.
+    /// The block-leverage-corrected delete-one-block jackknife covariance of the same fit
+    /// (see [`resample`](Self::resample)). `None` with fewer than three blocks or a singular
+    /// fit.
     pub(crate) fn jackknife<const M: usize>(
         &self,
         w: &[[T; M]; N],
         p: usize,
     ) -> Option<Matrix4<T>> {
+        Some(self.resample(w, p)?.covariance())
+    }
+
+    /// The delete-one-block fits of the same combination, corrected for each block's
+    /// leverage: with A the regressors, P = (AᵀA)⁻¹, A_b and e_b block b's rows and
+    /// residuals, and AᵀA = UᵀU (Cholesky),
+    ///
+    /// ```text
+    /// θ_(−b) − θ̂ = −P (I − A_bᵀA_b P)⁻¹ A_bᵀ e_b        (the fit without block b)
+    /// S_b = U⁻ᵀ A_bᵀA_b U⁻¹                             (the block's leverage, eigenvalues in [0, 1))
+    /// d_b = U⁻¹ (I − S_b)^½ U (θ_(−b) − θ̂) = −P (I − A_bᵀA_b P)^(−½) A_bᵀ e_b
+    /// Cov θ = Σ_b d_b d_bᵀ
+    /// ```
+    ///
+    /// The plain jackknife's Σ_b (θ_(−b) − θ̂)(θ_(−b) − θ̂)ᵀ expects e_b e_bᵀ ≈ (I − H_bb)·Σ_bb
+    /// and so overstates the variance by (I − H_bb)⁻¹ where a few blocks carry a parameter
+    /// (H_bb = A_b P A_bᵀ); (I − H_bb)^(−½) on each side takes that back (the block form of
+    /// Hinkley's weighted jackknife, the HC2 sandwich of the blocks), while each block's sum
+    /// still carries the residuals' correlation within it. The fits are θ̂ + d_b. `None`
+    /// with fewer than three blocks or a singular fit.
+    pub(crate) fn resample<const M: usize>(
+        &self,
+        w: &[[T; M]; N],
+        p: usize,
+    ) -> Option<Resampled<T>> {
         let blocks = self.count();
         if blocks < 3 || p == 0 || p > 4 || p >= M {
             return None;
@@ -207,39 +232,86 @@ impl<T: Real, const N: usize> BlockScores<T, N> {
             at += a;
             gt += g;
         }
-        // the fit without block b, with the columns scaled to unit diagonal
-        let solve = |a: Matrix4<T>, g: Vector4<T>| {
-            let mut d = Vector4::from_element(T::one());
-            for j in 0..p {
-                d[j] = a[(j, j)].sqrt();
-                let usable = d[j] > T::zero();
-                if !usable {
-                    return None;
-                }
+        // the columns scaled to unit diagonal (padded with the identity past p)
+        let mut d = Vector4::from_element(T::one());
+        for j in 0..p {
+            d[j] = at[(j, j)].sqrt();
+            let usable = d[j] > T::zero();
+            if !usable {
+                return None;
             }
-            let mut s = Matrix4::identity();
-            for r in 0..p {
-                for q in 0..p {
-                    s[(r, q)] = a[(r, q)] / (d[r] * d[q]);
-                }
-            }
-            let y = s.try_inverse()? * g.component_div(&d);
-            Some(y.component_div(&d))
-        };
-        let mut thetas = [Vector4::zeros(); MAX_BLOCKS + 1];
-        let mut mean = Vector4::zeros();
-        for b in 0..blocks {
-            thetas[b] = solve(at - parts[b].0, gt - parts[b].1)?;
-            mean += thetas[b];
         }
-        let nb: T = c(blocks as f64);
-        mean /= nb;
+        let scale = |a: &Matrix4<T>, pad: T| {
+            Matrix4::from_fn(|r, q| {
+                if r < p && q < p {
+                    a[(r, q)] / (d[r] * d[q])
+                } else if r == q {
+                    pad
+                } else {
+                    T::zero()
+                }
+            })
+        };
+        let total = scale(&at, T::one());
+        let centre = (total.try_inverse()? * gt.component_div(&d)).component_div(&d);
+        // AᵀA = UᵀU in the scaled columns: U = Lᵀ
+        let l = total.cholesky()?.l();
+        let l_inv = l.try_inverse()?;
+        let mut fits = [Vector4::zeros(); MAX_BLOCKS + 1];
+        for b in 0..blocks {
+            let (a, g) = (at - parts[b].0, gt - parts[b].1);
+            let without =
+                (scale(&a, T::one()).try_inverse()? * g.component_div(&d)).component_div(&d);
+            let s_b = l_inv * scale(&parts[b].0, T::zero()) * l_inv.transpose();
+            let s_b = (s_b + s_b.transpose()) * c::<T>(0.5);
+            let eig = s_b.symmetric_eigen();
+            let root =
+                Vector4::from_fn(|j, _| (T::one() - eig.eigenvalues[j]).max(T::zero()).sqrt());
+            let shrink =
+                eig.eigenvectors * Matrix4::from_diagonal(&root) * eig.eigenvectors.transpose();
+            // in the scaled coordinates: U⁻¹ (I − S_b)^½ U (θ_(−b) − θ̂)
+            let dev = (without - centre).component_mul(&d);
+            let dev = l_inv.transpose() * (shrink * (l.transpose() * dev));
+            fits[b] = centre + dev.component_div(&d);
+        }
+        Some(Resampled {
+            fits,
+            centre,
+            blocks,
+        })
+    }
+}
+
+/// The leverage-corrected delete-one-block fits of a fit (see [`BlockScores::resample`]):
+/// `fits[b]` for b < `blocks`, around the full fit `centre`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Resampled<T> {
+    /// θ̂ + d_b (0 past `blocks`).
+    pub(crate) fits: [Vector4<T>; MAX_BLOCKS + 1],
+    /// θ̂, the fit of all the blocks.
+    pub(crate) centre: Vector4<T>,
+    /// The blocks B.
+    pub(crate) blocks: usize,
+}
+
+impl<T: Real> Resampled<T> {
+    /// No blocks: the jackknife could not be formed.
+    pub(crate) fn none() -> Self {
+        Self {
+            fits: [Vector4::zeros(); MAX_BLOCKS + 1],
+            centre: Vector4::zeros(),
+            blocks: 0,
+        }
+    }
+
+    /// Σ_b d_b d_bᵀ, d_b = fits\[b\] − centre.
+    pub(crate) fn covariance(&self) -> Matrix4<T> {
         let mut cov = Matrix4::zeros();
-        for t in thetas.iter().take(blocks) {
-            let e = t - mean;
+        for t in self.fits.iter().take(self.blocks) {
+            let e = t - self.centre;
             cov += e * e.transpose();
         }
-        Some(cov * ((nb - T::one()) / nb))
+        cov
     }
 }
 
@@ -279,6 +351,33 @@ mod tests {
         let v = s.jackknife(&w, 1).unwrap()[(0, 0)] * n as f64;
         // 32 blocks: the estimate scatters by about ±25 % (χ² of 31 degrees of freedom)
         assert!(v > 0.5 && v < 1.7, "{v}");
+    }
+
+    #[test]
+    fn the_jackknife_is_not_inflated_by_a_block_that_carries_the_fit() {
+        // y = 2 x + e, e uniform of variance 1: x = 10 in block 0 and 1 in the 31 others,
+        // so block 0 carries 76 % of Σx² (its leverage); Var θ̂ = 1/Σx²
+        let (len, blocks, reps) = (100, 32, 200);
+        let sum_x2 = (len * (blocks - 1)) as f64 + (len * 100) as f64;
+        let mut x_state: u64 = 987654321;
+        let mut mean_var = 0.0;
+        for _ in 0..reps {
+            let mut s = BlockScores::<f64, 2>::new(len as u32);
+            for k in 0..len * blocks {
+                x_state = x_state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let e = ((x_state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0 * 3.0_f64.sqrt();
+                let x = if k < len { 10.0 } else { 1.0 };
+                let m = s.peek(&[x, 2.0 * x + e]).unwrap();
+                s.commit(m);
+            }
+            let w = [[1.0, 0.0], [0.0, 1.0]];
+            mean_var += s.jackknife(&w, 1).unwrap()[(0, 0)] / reps as f64;
+        }
+        // the plain jackknife would give about 0.24 + 0.76/(1 − 0.76) = 3.4 times the truth
+        let ratio = mean_var * sum_x2;
+        assert!(ratio > 0.8 && ratio < 1.25, "{ratio}");
     }
 
     #[test]

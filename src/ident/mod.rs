@@ -42,10 +42,18 @@
 //!
 //! **Near zero speed** the friction of a real motor is not C·sgn(ω): it sticks (up to the
 //! static friction) and follows a Stribeck curve above it ([`friction::Stribeck`]). The
-//! mechanical equation's rows whose two mean speeds are not both beyond
-//! [`IdentParams::low_speed_band`] on the same side are left out (multiplied by 0 before the
-//! filter, which keeps the filtered equation exact), so C is the kinetic level the observers
-//! use, and B the slope above the band.
+//! mechanical equation's row between the centres of periods k−1 and k is left out
+//! (multiplied by 0 before the filter, which keeps the filtered equation exact) unless the
+//! mean speeds of the six periods k−3 to k+2 are all beyond [`IdentParams::low_speed_band`]
+//! on the same side, so C is the kinetic level the observers use, and B the slope above the
+//! band. The band is judged over that window, not from the row's own two speeds alone: an
+//! encoder's quantisation error pushes a speed beyond the band as often as the band is
+//! crossed, and a row kept on the strength of its own speeds would keep that error at the
+//! start and end of every motion (J would come out too large, by a share that grows with the
+//! count size and is larger than its standard error); the window's outer speeds share
+//! no quantisation step with the row's, and a row whose own speed dithers across the band
+//! (a slow crossing) is left out with its neighbours. The window delays each mechanical row
+//! by two samples.
 //!
 //! - L is estimated ([`IdentParams::inductance`] `None`) or given (`Some(L)`: ρ then follows
 //!   from the fitted R).
@@ -53,15 +61,22 @@
 //!   the rolling torque of a known uniform ground.
 //! - The filters start from zero: the first [`IdentParams::warm_up`] seconds only feed them
 //!   (a log that starts at rest needs little; one that starts in motion about 5/G).
-//! - Standard errors come from 16 to 32 consecutive blocks of the log, at least 4/(G·Ts)
-//!   samples each: the delete-one-block jackknife of the fit (the sandwich (AᵀA)⁻¹ Ŝ (AᵀA)⁻¹
-//!   of the blocks' scores where it cannot be formed). The filtered residuals are correlated
-//!   over 1/G by the filter and over longer spans by quantisation and whatever the model
-//!   leaves out; a block carries both, and the jackknife weighs each block by how much the
-//!   fit leans on it (the few steps that carry J). Those of J, B and C add the shares of Kt's
-//!   and γ's: Var θ_j += (θ_j at Kt = 1)²·Var Kv + (∂θ_j/∂γ)²·Var γ. The refusals by
-//!   [`IdentParams::max_relative_error`] and [`IdentParams::max_inductance_error`] compare
-//!   these standard errors with the value.
+//! - Standard errors come from consecutive blocks of the log of at least 4/(G·Ts) samples
+//!   (16 to 32 of them once the log holds 16 such blocks, at least 3): the delete-one-block
+//!   jackknife, corrected for each block's leverage (the block form of
+//!   Hinkley's weighted jackknife; the HC2 sandwich of the blocks: see `hac`), or the sandwich
+//!   (AᵀA)⁻¹ Ŝ (AᵀA)⁻¹ of the blocks' scores where it cannot be formed. The filtered
+//!   residuals are correlated over 1/G by the filter and over longer spans by quantisation and
+//!   whatever the model leaves out; a block's sum carries both. The plain jackknife
+//!   overstates the variance of a parameter that a few blocks carry (J: the steps; C: the
+//!   reversals) by 1/(1 − their leverage); the correction takes that back. J, B and C come
+//!   from the same jackknife through both equations: the fit without block b takes the
+//!   mechanical equation at the Kt = Kv, γ and R of the electrical fit without the same block,
+//!   so the shares of Kv's and γ's uncertainty enter with their correlation to the
+//!   mechanical fit's (the current noise enters both). Where the two equations' blocks differ,
+//!   the shares are added as if independent: Var θ_j += (θ_j at Kt = 1)²·Var Kv +
+//!   (∂θ_j/∂γ)²·Var γ. The refusals by [`IdentParams::max_relative_error`] and
+//!   [`IdentParams::max_inductance_error`] compare these standard errors with the value.
 //!
 //! [`Manoeuvre`] is a voltage sequence that excites every parameter, for any motor
 //! ([`Manoeuvre::for_motor`]).
@@ -129,8 +144,9 @@ pub struct IdentParams<T> {
     /// L alone is refused if its standard error is above this share of its value (or ρ does
     /// not stand out from twice its standard error).
     pub max_inductance_error: T,
-    /// The mechanical equation leaves out the periods whose mean speeds are within ± this,
-    /// rad/s (stiction and the Stribeck curve live there); a few Stribeck speeds.
+    /// The mechanical equation leaves out each row with a mean speed within ± this among
+    /// the periods k−3 to k+2 around it (or a reversal there), rad/s (stiction and the
+    /// Stribeck curve live there); a few Stribeck speeds.
     pub low_speed_band: T,
 }
 
@@ -300,8 +316,8 @@ pub struct MotorIdentifier<T> {
     /// the sample before `previous`, and the voltage of the one before it
     older: Option<Sample<T>>,
     oldest_voltage: T,
-    /// Δ[k−1]
-    previous_step: T,
+    /// the three samples before `older`, newest first
+    earlier: [Option<Sample<T>>; 3],
     warm_up: u32,
     seen: u32,
     /// the mechanical rows beyond the low-speed band, after the warm-up
@@ -333,7 +349,7 @@ impl<T: Real> MotorIdentifier<T> {
             previous: None,
             older: None,
             oldest_voltage: T::zero(),
-            previous_step: T::zero(),
+            earlier: [None; 3],
             warm_up: samples(params.warm_up, params.sample_time),
             seen: 0,
             moving: 0,
@@ -359,24 +375,33 @@ impl<T: Real> MotorIdentifier<T> {
         }
     }
 
-    /// The raw (unfiltered) mechanical row between the centres of periods k−1 and k (the
-    /// samples `prev` = k−1 and `s` = k; `step` = Δ[k]).
-    fn mechanical_row(&self, prev: &Sample<T>, s: &Sample<T>, step: T) -> [T; 6] {
-        let half: T = c(0.5);
+    /// The raw (unfiltered) mechanical row between the centres of periods k−1 and k, taken
+    /// when sample k + 2 (`next`) arrives: the samples k−3 (`lag`), k−2, k−1 (`prev`), k (`s`)
+    /// and k + 2. The row is kept (m = 1) where the mean speeds of periods k−3 and k + 2 are
+    /// beyond the low-speed band on the same side, and those of k−1 and k on that side too:
+    /// the band is judged from speeds whose encoder quantisation the row's own speeds do not
+    /// share, so keeping a row does not select its errors (judged from ω̄[k−1] and ω̄[k], the
+    /// first and last rows of each motion would keep the speeds whose quantisation error
+    /// pushes them beyond the band, and J would come out too large by a share that grows with
+    /// the count size).
+    fn mechanical_row(&self, window: [&Sample<T>; 6]) -> [T; 6] {
+        let (half, z) = (c::<T>(0.5), T::zero());
+        let [_, before, prev, s, _, _] = window;
         let dw = s.speed - prev.speed;
         let band = self.params.low_speed_band;
-        let moving = s.speed.abs() >= band
-            && prev.speed.abs() >= band
-            && (s.speed > T::zero()) == (prev.speed > T::zero())
-            && s.speed != T::zero();
-        let m = if moving { T::one() } else { T::zero() };
+        let side = s.speed > z;
+        let moving = window
+            .iter()
+            .all(|x| x.speed.abs() >= band && (x.speed > z) == side && x.speed != z);
+        let m = if moving { T::one() } else { z };
         let sign = half * (self.sign.at(s.speed) + self.sign.at(prev.speed));
+        let (step, previous_step) = (prev.current - s.current, before.current - prev.current);
         [
             m * dw / self.params.sample_time,
             m * half * (s.speed + prev.speed),
             m * sign,
             m * half * (s.current + prev.current),
-            m * half * (step + self.previous_step),
+            m * half * (step + previous_step),
             m * half * (s.load + prev.load),
         ]
     }
@@ -417,13 +442,19 @@ impl<T: Real> MotorIdentifier<T> {
             self.previous = Some(sample);
             return Ok(());
         };
-        let step = prev.current - sample.current;
-        let rm = self.mechanical_row(&prev, &sample, step);
-        let fm: [T; 6] = core::array::from_fn(|j| self.mechanical_filters[j].peek(rm[j]));
+        let rm = match (self.older, self.earlier) {
+            (Some(k), [Some(k1), Some(k2), Some(k3)]) => {
+                Some(self.mechanical_row([&k3, &k2, &k1, &k, &prev, &sample]))
+            }
+            _ => None,
+        };
+        let fm: Option<[T; 6]> =
+            rm.map(|r| core::array::from_fn(|j| self.mechanical_filters[j].peek(r[j])));
         let re = self.older.map(|o| self.electrical_row(&o, &prev, &sample));
         let fe: Option<[T; 5]> =
             re.map(|r| core::array::from_fn(|j| self.electrical_filters[j].peek(r[j])));
-        let sum = (rm.iter().chain(fm.iter()))
+        let step = prev.current - sample.current;
+        let sum = (rm.iter().flatten().chain(fm.iter().flatten()))
             .chain(re.iter().flatten().chain(fe.iter().flatten()))
             .fold(T::zero(), |a, &x| a + x.abs())
             // the sample's own values enter the next rows and their moments squared
@@ -436,8 +467,10 @@ impl<T: Real> MotorIdentifier<T> {
         let (mut el, mut me) = (self.electrical, self.mechanical);
         let (mut es, mut ms) = (None, None);
         if fitted {
-            ms = self.mechanical_scores.peek(&fm);
-            let ok = me.push(&fm) && ms.is_some();
+            let ok = fm.is_none_or(|f| {
+                ms = self.mechanical_scores.peek(&f);
+                me.push(&f) && ms.is_some()
+            });
             let ok = ok
                 && fe.is_none_or(|f| {
                     es = self.electrical_scores.peek(&f);
@@ -449,17 +482,19 @@ impl<T: Real> MotorIdentifier<T> {
         }
         self.electrical = el;
         self.mechanical = me;
-        for j in 0..6 {
-            self.mechanical_filters[j].commit(rm[j], fm[j]);
+        if let (Some(r), Some(f)) = (rm, fm) {
+            for j in 0..6 {
+                self.mechanical_filters[j].commit(r[j], f[j]);
+            }
         }
         if let (Some(r), Some(f)) = (re, fe) {
             for j in 0..5 {
                 self.electrical_filters[j].commit(r[j], f[j]);
             }
         }
-        if let Some(m) = ms {
+        if let (Some(m), Some(r)) = (ms, rm) {
             self.mechanical_scores.commit(m);
-            if rm[1] != T::zero() {
+            if r[1] != T::zero() {
                 self.moving = self.moving.saturating_add(1);
             }
         }
@@ -478,9 +513,9 @@ impl<T: Real> MotorIdentifier<T> {
         if let Some(o) = self.older {
             self.oldest_voltage = o.voltage;
         }
+        self.earlier = [self.older, self.earlier[0], self.earlier[1]];
         self.older = Some(prev);
         self.previous = Some(sample);
-        self.previous_step = step;
         Ok(())
     }
 }
@@ -741,6 +776,31 @@ mod tests {
         let se = fit.std_error.inductance / truth.inductance;
         assert!(e < 0.2 && e < 3.0 * se, "{e} {se}");
         assert!(relative(fit.motor.resistance, truth.resistance) < 1e-3);
+    }
+
+    #[test]
+    fn a_mechanical_row_is_kept_only_where_its_neighbours_are_beyond_the_band() {
+        let id = MotorIdentifier::new(IdentParams::<f64>::new(1e-3)).unwrap();
+        let at = |speed: f64| Sample {
+            voltage: 1.0,
+            current: 0.1,
+            speed,
+            load: 0.0,
+        };
+        let kept = |speeds: [f64; 6]| {
+            let w = speeds.map(at);
+            let row = id.mechanical_row([&w[0], &w[1], &w[2], &w[3], &w[4], &w[5]]);
+            row[1] != 0.0
+        };
+        assert!(kept([6.0, 7.0, 8.0, 9.0, 10.0, 11.0]));
+        assert!(kept([-6.0, -7.0, -8.0, -9.0, -10.0, -11.0]));
+        // the row's own speeds (k − 1 and k) beyond the band, but period k − 3 inside it:
+        // the first row of a motion is not kept on the strength of its own quantisation
+        assert!(!kept([4.9, 5.5, 6.0, 6.5, 7.0, 7.5]));
+        // nor the last one before the band (period k + 2 inside it)
+        assert!(!kept([9.0, 8.0, 7.0, 6.0, 5.5, 4.9]));
+        // nor one with a reversal in its window
+        assert!(!kept([-6.0, 7.0, 8.0, 9.0, 10.0, 11.0]));
     }
 
     #[test]
