@@ -25,12 +25,16 @@
 //! Runs: (1) both wheels on cement, (2) left wheel on sand without the algorithm, (3) with it
 //! (the paper's law), (4) the mirror case, right wheel on sand, with it, and (5) the mirror
 //! without it, for comparison; then (6–8) cement, left sand and right sand with the robust
-//! mode (`DriveParams::robust`, beyond the paper). It prints a table of the metrics and writes
-//! into the output folder:
+//! mode (`DriveParams::robust`, beyond the paper), and (9–11) the same in the gyro mode
+//! (`DriveParams::robust_gyro`, the robot carrying a MEMS gyro at the worst corner of the
+//! datasheet ranges, `worst_gyro`). It prints a table of the metrics, a table of each run's
+//! ringing and chatter (the speed references' difference through 1–20 Hz and above 20 Hz,
+//! see `ringing`) and writes into the output folder:
 //!
 //! - `cement.csv`, `sand_without.csv`, `sand_with.csv`, `sand_right_with.csv`,
 //!   `sand_right_without.csv`, `cement_robust.csv`, `sand_robust.csv`,
-//!   `sand_right_robust.csv`: one row per control period (1 ms). Columns: `t_s` time;
+//!   `sand_right_robust.csv`, `cement_gyro.csv`, `sand_gyro.csv`, `sand_right_gyro.csv`:
+//!   one row per control period (1 ms). Columns: `t_s` time;
 //!   `x_m`, `y_m` position (the line is the x axis, left is +y); `heading_rad`;
 //!   `left_speed_rad_s`, `right_speed_rad_s` motor speeds; `left_ref_rad_s`,
 //!   `right_ref_rad_s` the speed loops' references after the torque-difference reduction;
@@ -44,7 +48,8 @@
 //!   `right_ground` the true surfaces.
 //! - `<run>.png`: reaction torques (estimated and true) and reference and actual speed of
 //!   each wheel against time, like the paper's Figs. 9 to 11;
-//! - `paths.png`: the XY paths of runs 2, 3 and 7 (and the mirror runs), like Figs. 12 and 13.
+//! - `paths.png`: the XY paths of runs 2, 3, 7 and 10 (and the mirror runs), like Figs. 12
+//!   and 13.
 //!
 //! The figures' text is set in DejaVu Sans, embedded in the binary by the `dejavu` crate, so
 //! they are written with their text on any machine, with or without system fonts.
