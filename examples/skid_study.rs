@@ -18,9 +18,14 @@
 //!   - **diagonal**: a six-wheel robot crossing a sand band 0.4–0.8 m wide at 30–60° to its
 //!     path, centred at x = 1.2–1.8 m, tilted either way.
 //!
-//! The modes: no algorithm, the paper's law, and the robust mode for several axles
+//! The modes: no algorithm, the paper's law, the robust mode for several axles
 //! (`DriveParams::robust_skid_steer`: the side memory, ω_h = 2 rad/s and the slip's lead
-//! through a lag of the slip estimate's own lag), all with
+//! through a lag of the slip estimate's own lag), that mode with a yaw-rate gyro
+//! (`DriveParams::gyro` at `GyroParams::mems_default`; each case's gyro drawn with
+//! `sim::gyro::GyroModel::draw` after every other draw, the same on the three layouts), and
+//! the usual IMU stack as a peer ("gyro heading loop alone": the same speed and heading loops
+//! on the integrated gyro, its bias from the standstill alone, no torque-difference law, no
+//! baselines, side memory, slip model or fault checks), all with
 //! [`skid_steer_controller`] (the platform's tuning with the wheel load from the robot's
 //! mass). Per layout and mode it prints the reduction of the largest lateral deviation
 //! (max|y| without the algorithm / max|y| with it; a run that never arrives counts as 0x) at
@@ -62,7 +67,10 @@ use plotters::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
+use terrain_observer::gyro::GyroParams;
+use terrain_observer::sim::gyro::{GyroFault, GyroModel};
 use terrain_observer::sim::rig::perturbed;
+use terrain_observer::{DriveParams, FaultParams, TorqueDiffParams};
 use terrain_observer::sim::{
     Driver, Ground, Patch, Patches, Region, SensorParams, SkidScenario, TerrainMap, Uniform,
     skid_steer_controller,
@@ -99,7 +107,13 @@ struct Args {
 }
 
 /// The modes, in the order of every row.
-const MODES: [&str; 3] = ["no algorithm", "paper's law", "robust"];
+const MODES: [&str; 5] = [
+    "no algorithm",
+    "paper's law",
+    "robust",
+    "robust + gyro",
+    "gyro heading loop alone",
+];
 
 /// The layouts, in the order of every row.
 const LAYOUTS: [&str; 3] = [
@@ -184,7 +198,7 @@ struct Ideal {
 }
 
 /// One layout's outcome in every mode: (max|y| on the layout, arrived, max|y| on cement).
-type Runs = [(f64, bool, f64); 3];
+type Runs = [(f64, bool, f64); 5];
 
 /// `sc` over `map` and over uniform cement in every mode.
 fn in_every_mode<const N: usize, M: TerrainMap>(
@@ -192,11 +206,17 @@ fn in_every_mode<const N: usize, M: TerrainMap>(
     map: &M,
     cement: Ground,
     unlagged: bool,
+    gyro: GyroModel,
 ) -> Runs {
     let mut robust = sc.controller.robust_skid_steer();
     if let (true, Some(h)) = (unlagged, robust.heading.as_mut()) {
         h.lead_lag = None;
     }
+    let with_gyro = SkidScenario {
+        gyro: Some((gyro, GyroFault::None)),
+        ..sc
+    };
+    let p = sc.controller;
     let modes = [
         SkidScenario {
             correction: false,
@@ -206,6 +226,40 @@ fn in_every_mode<const N: usize, M: TerrainMap>(
         SkidScenario {
             controller: robust,
             ..sc
+        },
+        // the robust mode for several axles with the gyro's heading
+        SkidScenario {
+            controller: DriveParams {
+                gyro: Some(GyroParams::mems_default()),
+                ..robust
+            },
+            ..with_gyro
+        },
+        // the usual IMU stack: the same speed and heading loops on the integrated gyro (its
+        // bias from the standstill alone), no torque-difference law, no baselines, side
+        // memory, slip model or fault checks
+        SkidScenario {
+            controller: DriveParams {
+                heading: robust.heading,
+                gyro: Some(GyroParams {
+                    track_odometry: false,
+                    jump_threshold: 1e9,
+                    stuck_samples: u32::MAX,
+                    ..GyroParams::mems_default()
+                }),
+                torque: TorqueDiffParams {
+                    kp: 0.0,
+                    kd: 0.0,
+                    ..p.torque
+                },
+                fault: FaultParams {
+                    speed_residual_limit: None,
+                    torque_limit: None,
+                    ..p.fault
+                },
+                ..p
+            },
+            ..with_gyro
         },
     ];
     modes.map(|s| {
@@ -236,7 +290,7 @@ fn run_case(k: u64, ideal: Ideal, unlagged: bool) -> ([Runs; 3], f64, f64) {
     } else {
         Patch::right_strip(cement, sand, from, from + len)
     };
-    let side = in_every_mode(four, &strip, cement, unlagged);
+    let side_four = four;
     // one wheel: patches as long as the wheelbase, a wheelbase apart
     let four = d.scenario::<2>(ideal);
     let wheelbase = four.robot.axle_x[0] - four.robot.axle_x[1];
@@ -253,15 +307,11 @@ fn run_case(k: u64, ideal: Ideal, unlagged: bool) -> ([Runs; 3], f64, f64) {
             Region::rect(sand, x, x + wheelbase, y_from, y_to)
         })
         .collect();
-    let one = in_every_mode(
-        four,
-        &Patches {
-            base: cement,
-            patches,
-        },
-        cement,
-        unlagged,
-    );
+    let one_four = four;
+    let one_map = Patches {
+        base: cement,
+        patches,
+    };
     // diagonal: a six-wheel robot across a band
     let six = d.scenario::<3>(ideal);
     let width = d.rng.random_range(0.4..0.8);
@@ -269,6 +319,10 @@ fn run_case(k: u64, ideal: Ideal, unlagged: bool) -> ([Runs; 3], f64, f64) {
         d.rng.random_range(PI / 6.0..PI / 3.0) * if d.rng.random_bool(0.5) { 1.0 } else { -1.0 };
     let centre = d.rng.random_range(1.2..1.8);
     let band = Region::band(sand, (centre, 0.0), width, angle).expect("a valid band");
+    // the gyro last, so every draw before it stays what it was
+    let gyro = GyroModel::draw(&mut d.rng);
+    let side = in_every_mode(side_four, &strip, cement, unlagged, gyro);
+    let one = in_every_mode(one_four, &one_map, cement, unlagged, gyro);
     let diagonal = in_every_mode(
         six,
         &Patches {
@@ -277,6 +331,7 @@ fn run_case(k: u64, ideal: Ideal, unlagged: bool) -> ([Runs; 3], f64, f64) {
         },
         cement,
         unlagged,
+        gyro,
     );
     ([side, one, diagonal], slip_ratio, speed)
 }
@@ -318,7 +373,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         t.elapsed().as_secs_f64()
     );
     println!(
-        "{:<22} {:<14} {:>6} {:>7} {:>6} {:>8} {:>6} {:>6} {:>5}   {:>13} {:>9}",
+        "{:<22} {:<23} {:>6} {:>7} {:>6} {:>8} {:>6} {:>6} {:>5}   {:>13} {:>9}",
         "layout",
         "mode",
         "10 %",
@@ -357,7 +412,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let ok =
                 100.0 * out.iter().filter(|c| c[l][m].2 <= c[l][0].2 + 1e-3).count() as f64 / n;
             println!(
-                "{layout:<22} {mode:<14} {:>5.1}x {:>6.1}x {:>5.1}x {:>7.1}% {:>5.1}% {:>5.1}% {:>5}   {:>6.3}/{:<6.3} {:>8.1}%",
+                "{layout:<22} {mode:<23} {:>5.1}x {:>6.1}x {:>5.1}x {:>7.1}% {:>5.1}% {:>5.1}% {:>5}   {:>6.3}/{:<6.3} {:>8.1}%",
                 quantile(&r, 0.1),
                 quantile(&r, 0.5),
                 quantile(&r, 0.9),
@@ -393,7 +448,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let mut flat: Vec<f64> = out.iter().map(|c| c[l][0].2).collect();
         flat.sort_by(f64::total_cmp);
         println!(
-            "{layout:<22} {:<14} max|y| median {:.3} m, 90 % {:.3} m; on cement median {:.3} m, 90 % {:.3} m",
+            "{layout:<22} {:<23} max|y| median {:.3} m, 90 % {:.3} m; on cement median {:.3} m, 90 % {:.3} m",
             MODES[0],
             quantile(&none, 0.5),
             quantile(&none, 0.9),
