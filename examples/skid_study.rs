@@ -70,11 +70,11 @@ use rayon::prelude::*;
 use terrain_observer::gyro::GyroParams;
 use terrain_observer::sim::gyro::{GyroFault, GyroModel};
 use terrain_observer::sim::rig::perturbed;
-use terrain_observer::{DriveParams, FaultParams, TorqueDiffParams};
 use terrain_observer::sim::{
     Driver, Ground, Patch, Patches, Region, SensorParams, SkidScenario, TerrainMap, Uniform,
     skid_steer_controller,
 };
+use terrain_observer::{DriveParams, FaultParams, TorqueDiffParams};
 
 /// The skid-steer robustness study: four- and six-wheel robots under what a real robot gets
 /// wrong, three layouts, every case run in every mode.
