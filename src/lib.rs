@@ -8,12 +8,14 @@
 extern crate std;
 
 // The floors, from the ground up (a module uses only the ones before it in this list):
-// real, error, friction, rls · discretise, geometry · motor · observer · ident (with the
+// real, error, step, friction, rls · discretise, geometry · motor · observer · ident (with the
 // drive's baseline), torque_diff, speed, torque_pd, gyro · terrain · drive (with the terrain
 // monitor's settings from a drive's, `MonitorParams::from_drive`) · sim
 mod real;
 
 mod error;
+
+pub mod step;
 
 pub mod friction;
 pub mod rls;
@@ -64,6 +66,7 @@ pub use observer::{
 };
 pub use real::Real;
 pub use rls::{Rls, RlsOutput, RlsParams, RlsState};
+pub use step::TwoPhase;
 pub use speed::{SpeedController, SpeedOutput, SpeedParams, SpeedState};
 pub use terrain::{Surface, TerrainEstimator, TerrainOutput, TerrainParams, TerrainState};
 pub use torque_diff::{

@@ -22,6 +22,7 @@ use crate::friction::Friction;
 #[cfg(feature = "fma")]
 use crate::real::mul_add;
 use crate::real::{Real, c, finite_fast};
+use crate::step::TwoPhase;
 
 /// Physical parameters of a permanent-magnet DC motor, SI units.
 ///
@@ -369,17 +370,7 @@ impl<T: Real> Motor<T> {
     /// is then unchanged.
     #[inline]
     pub fn step(&mut self, voltage: T, load_torque: T) -> Result<MotorState<T>, Error> {
-        let next = self.evaluate(voltage, load_torque);
-        // i + ω is finite exactly when both are (short of an overflow of the sum itself,
-        // which is refused too): one test on the hot path
-        if finite_fast(next.check_value()) {
-            self.commit(&next);
-            Ok(next)
-        } else {
-            finite(voltage, "voltage")?;
-            finite(load_torque, "load_torque")?;
-            Err(Error::NonFinite { name: "state" })
-        }
+        TwoPhase::step(self, &(voltage, load_torque))
     }
 
     /// The arithmetic of [`step`](Self::step) without its check and without changing the
@@ -507,6 +498,60 @@ impl<T: Real> Motor<T> {
                 }
             }
         }
+    }
+}
+
+/// The motor's step in [`TwoPhase`] form: input `(V, T_load)` (V, N·m), evaluation, output
+/// and state all the next [`MotorState`].
+///
+/// ```text
+/// [i, ω][k+1] = Ad [i, ω][k] + Bd [V, T_load][k];   check: i + ω finite
+/// ```
+///
+/// ```
+/// use terrain_observer::{Discretisation, Error, Motor, MotorParams, TwoPhase};
+/// let m = Motor::new(MotorParams::<f64>::paper_motor_1(), 1e-3, Discretisation::ZeroOrderHold)?;
+/// let next = m.compute(&(12.0, 0.0));
+/// approx::assert_relative_eq!(next.current, 0.018092824240482516 * 12.0, max_relative = 1e-12);
+/// assert_eq!(m.check(&(0.0, f64::NAN), &m.compute(&(0.0, f64::NAN))), Err(Error::NonFinite { name: "load_torque" }));
+/// # Ok::<(), Error>(())
+/// ```
+impl<T: Real> TwoPhase for Motor<T> {
+    type Input = (T, T);
+    type Eval = MotorState<T>;
+    type Output = MotorState<T>;
+    type State = MotorState<T>;
+
+    #[inline(always)]
+    fn compute(&self, &(voltage, load_torque): &(T, T)) -> MotorState<T> {
+        self.evaluate(voltage, load_torque)
+    }
+
+    #[inline(always)]
+    fn check(&self, &(voltage, load_torque): &(T, T), next: &MotorState<T>) -> Result<(), Error> {
+        // i + ω is finite exactly when both are (short of an overflow of the sum itself,
+        // which is refused too): one test on the hot path
+        if finite_fast(next.check_value()) {
+            Ok(())
+        } else {
+            finite(voltage, "voltage")?;
+            finite(load_torque, "load_torque")?;
+            Err(Error::NonFinite { name: "state" })
+        }
+    }
+
+    #[inline(always)]
+    fn commit(&mut self, next: &MotorState<T>) {
+        Motor::commit(self, next);
+    }
+
+    #[inline(always)]
+    fn output(next: &MotorState<T>) -> MotorState<T> {
+        *next
+    }
+
+    fn state(&self) -> MotorState<T> {
+        self.state
     }
 }
 

@@ -16,6 +16,7 @@
 
 use crate::error::{Error, finite, positive, within};
 use crate::real::{Real, finite_fast};
+use crate::step::TwoPhase;
 
 /// Settings of an [`Rls`] estimator.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -121,12 +122,7 @@ impl<T: Real, const N: usize> Rls<T, N> {
     /// update overflows); the state is then unchanged.
     #[inline]
     pub fn step(&mut self, phi: &[T; N], y: T) -> Result<RlsOutput<T>, Error> {
-        let (next, out) = self.compute(phi, y);
-        if !finite_fast(out.covariance_trace + out.error + sum(&next.theta)) {
-            return Err(Error::NonFinite { name: "sample" });
-        }
-        self.commit(&next);
-        Ok(out)
+        TwoPhase::step(self, &(*phi, y))
     }
 
     /// The update's arithmetic without the check: the new state and the output.
@@ -231,6 +227,64 @@ impl<T: Real, const N: usize> Rls<T, N> {
 #[inline(always)]
 pub(crate) fn sum<T: Real, const N: usize>(x: &[T; N]) -> T {
     x.iter().fold(T::zero(), |a, &b| a + b)
+}
+
+/// The estimator's [`step`](Rls::step) in [`TwoPhase`] form: input `(φ, y)`, evaluation the
+/// next [`RlsState`] with the [`RlsOutput`], output the latter.
+///
+/// ```text
+/// e = y − φᵀθ,   K = Pφ/(λ + φᵀPφ),   θ ← θ + K e,   P ← (P − K φᵀP)/λ;   check: tr P + e + Σθ finite
+/// ```
+///
+/// ```
+/// use terrain_observer::{Error, Rls, RlsParams, TwoPhase};
+/// let p = RlsParams { forgetting: 1.0_f64, initial_covariance: 1e6, max_covariance: 1e9 };
+/// let est = Rls::<f64, 1>::new(p)?;
+/// // one sample y = 2·φ at φ = 1 from P = 1e6: θ = 2·1e6/(1 + 1e6)
+/// let (next, out) = est.compute(&([1.0], 2.0));
+/// approx::assert_relative_eq!(next.theta[0], 2e6 / (1.0 + 1e6), max_relative = 1e-12);
+/// assert_eq!(out.error, 2.0);
+/// let bad = ([f64::NAN], 2.0);
+/// assert_eq!(est.check(&bad, &est.compute(&bad)), Err(Error::NonFinite { name: "sample" }));
+/// # Ok::<(), Error>(())
+/// ```
+impl<T: Real, const N: usize> TwoPhase for Rls<T, N> {
+    type Input = ([T; N], T);
+    type Eval = (RlsState<T, N>, RlsOutput<T>);
+    type Output = RlsOutput<T>;
+    type State = RlsState<T, N>;
+
+    #[inline(always)]
+    fn compute(&self, (phi, y): &([T; N], T)) -> (RlsState<T, N>, RlsOutput<T>) {
+        Rls::compute(self, phi, *y)
+    }
+
+    #[inline(always)]
+    fn check(
+        &self,
+        _: &([T; N], T),
+        (next, out): &(RlsState<T, N>, RlsOutput<T>),
+    ) -> Result<(), Error> {
+        if finite_fast(out.covariance_trace + out.error + sum(&next.theta)) {
+            Ok(())
+        } else {
+            Err(Error::NonFinite { name: "sample" })
+        }
+    }
+
+    #[inline(always)]
+    fn commit(&mut self, (next, _): &(RlsState<T, N>, RlsOutput<T>)) {
+        Rls::commit(self, next);
+    }
+
+    #[inline(always)]
+    fn output((_, out): &(RlsState<T, N>, RlsOutput<T>)) -> RlsOutput<T> {
+        *out
+    }
+
+    fn state(&self) -> RlsState<T, N> {
+        Rls::state(self)
+    }
 }
 
 #[cfg(test)]

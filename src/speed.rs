@@ -24,6 +24,7 @@
 
 use crate::error::{Error, finite, non_negative, positive};
 use crate::real::{Real, clamp, finite_fast};
+use crate::step::TwoPhase;
 
 /// Settings of a [`SpeedController`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -176,9 +177,7 @@ impl<T: Real> SpeedController<T> {
         speed: T,
         load_torque: T,
     ) -> Result<SpeedOutput<T>, Error> {
-        let out = self.checked(reference, speed, load_torque)?;
-        self.commit(&out);
-        Ok(out)
+        TwoPhase::step(self, &(reference, speed, load_torque))
     }
 
     /// [`step`](Self::step) with an extra voltage term `extra` (V) added inside the clamp
@@ -220,19 +219,6 @@ impl<T: Real> SpeedController<T> {
         } else {
             Err(refusal(reference, speed, load_torque, extra))
         }
-    }
-
-    /// [`evaluate`](Self::evaluate) and the check of `e + F`.
-    #[inline]
-    fn checked(&self, reference: T, speed: T, load_torque: T) -> Result<SpeedOutput<T>, Error> {
-        let out = self.evaluate(reference, speed, load_torque);
-        if !finite_fast(out.error + out.feedforward) {
-            finite(reference, "reference")?;
-            finite(speed, "speed")?;
-            finite(load_torque, "load_torque")?;
-            return Err(Error::NonFinite { name: "error" });
-        }
-        Ok(out)
     }
 
     /// The arithmetic of [`step`](Self::step) without its check and without changing the
@@ -446,6 +432,64 @@ fn refusal<T: Real>(reference: T, speed: T, load_torque: T, extra: T) -> Error {
     .map_or(Error::NonFinite { name: "error" }, |(_, name)| {
         Error::NonFinite { name }
     })
+}
+
+/// The speed loop's [`step`](SpeedController::step) in [`TwoPhase`] form: input
+/// `(ω_ref, ω, T̂)` (rad/s, rad/s, N·m), evaluation and output the [`SpeedOutput`].
+///
+/// ```text
+/// e = ω_ref − ω,   V = clamp(Kp·e + I + K_ff·T̂, V_min, V_max);   check: e + K_ff·T̂ finite
+/// ```
+///
+/// ```
+/// use terrain_observer::{Error, SpeedController, SpeedParams, TwoPhase};
+/// let p = SpeedParams { kp: 0.5_f64, ki: 20.0, feedforward: 0.0, voltage_min: -12.0, voltage_max: 12.0 };
+/// let pi = SpeedController::new(p, 1e-3)?;
+/// let out = pi.compute(&(10.0, 4.0, 0.0));
+/// approx::assert_relative_eq!(out.voltage, 0.5 * 6.0 + 20.0 * 1e-3 * 6.0);
+/// let bad = (10.0, f64::NAN, 0.0);
+/// assert_eq!(pi.check(&bad, &pi.compute(&bad)), Err(Error::NonFinite { name: "speed" }));
+/// # Ok::<(), Error>(())
+/// ```
+impl<T: Real> TwoPhase for SpeedController<T> {
+    type Input = (T, T, T);
+    type Eval = SpeedOutput<T>;
+    type Output = SpeedOutput<T>;
+    type State = SpeedState<T>;
+
+    #[inline(always)]
+    fn compute(&self, &(reference, speed, load_torque): &(T, T, T)) -> SpeedOutput<T> {
+        self.evaluate(reference, speed, load_torque)
+    }
+
+    #[inline(always)]
+    fn check(
+        &self,
+        &(reference, speed, load_torque): &(T, T, T),
+        out: &SpeedOutput<T>,
+    ) -> Result<(), Error> {
+        if !finite_fast(out.error + out.feedforward) {
+            finite(reference, "reference")?;
+            finite(speed, "speed")?;
+            finite(load_torque, "load_torque")?;
+            return Err(Error::NonFinite { name: "error" });
+        }
+        Ok(())
+    }
+
+    #[inline(always)]
+    fn commit(&mut self, out: &SpeedOutput<T>) {
+        SpeedController::commit(self, out);
+    }
+
+    #[inline(always)]
+    fn output(out: &SpeedOutput<T>) -> SpeedOutput<T> {
+        *out
+    }
+
+    fn state(&self) -> SpeedState<T> {
+        SpeedController::state(self)
+    }
 }
 
 #[cfg(test)]

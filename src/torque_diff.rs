@@ -27,6 +27,7 @@
 use crate::error::{Error, finite, non_negative, positive, within};
 use crate::geometry::Side;
 use crate::real::{Real, clamp, finite_fast};
+use crate::step::TwoPhase;
 
 /// The two wheels' rolling torques compared (what the torque-difference controller consumes).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -240,24 +241,7 @@ impl<T: Real> TorqueDiffController<T> {
     /// ΔT or Kp·e overflows); the state is then unchanged.
     #[inline]
     pub fn step(&mut self, left_torque: T, right_torque: T) -> Result<TorqueDiffOutput<T>, Error> {
-        let out = self.evaluate(left_torque, right_torque)?;
-        self.commit(&out);
-        Ok(out)
-    }
-
-    #[inline]
-    pub(crate) fn evaluate(
-        &self,
-        left_torque: T,
-        right_torque: T,
-    ) -> Result<TorqueDiffOutput<T>, Error> {
-        let out = self.compute(left_torque, right_torque);
-        if !finite_fast(out.derivative + out.proportional) {
-            finite(left_torque, "left_torque")?;
-            finite(right_torque, "right_torque")?;
-            return Err(Error::NonFinite { name: "difference" });
-        }
-        Ok(out)
+        TwoPhase::step(self, &(left_torque, right_torque))
     }
 
     /// The step's arithmetic without the check; valid to commit only if `derivative` and
@@ -331,6 +315,66 @@ impl<T: Real> TorqueDiffController<T> {
     /// The settings.
     pub fn params(&self) -> &TorqueDiffParams<T> {
         &self.params
+    }
+}
+
+/// The torque-difference law's [`step`](TorqueDiffController::step) in [`TwoPhase`] form:
+/// input `(T̂_L, T̂_R)` (N·m), evaluation and output the [`TorqueDiffOutput`].
+///
+/// ```text
+/// u = clamp(Kp·e + D, 0, U_max) when |ΔT| > δ;   check: D + Kp·e finite
+/// ```
+///
+/// ```
+/// use terrain_observer::{Error, TorqueDiffController, TorqueDiffParams, TwoPhase};
+/// use terrain_observer::ErrorMode;
+/// let p = TorqueDiffParams { dead_band: 0.002, kp: 1000.0, kd: 0.0, derivative_time_constant: 0.01, output_limit: 40.0, k_high: 0.7, k_low: 0.3, mode: ErrorMode::Paper };
+/// let pd = TorqueDiffController::new(p, 1e-3)?;
+/// // below the dead band: no correction
+/// assert_eq!(pd.compute(&(0.010, 0.011)).output, 0.0);
+/// // 3 mN·m apart: Kp·e = 1000·0.003 = 3 (paper mode: e = |ΔT|)
+/// approx::assert_relative_eq!(pd.compute(&(0.013, 0.010)).output, 3.0, max_relative = 1e-9);
+/// let bad = (f64::NAN, 0.0);
+/// assert_eq!(pd.check(&bad, &pd.compute(&bad)), Err(Error::NonFinite { name: "left_torque" }));
+/// # Ok::<(), Error>(())
+/// ```
+impl<T: Real> TwoPhase for TorqueDiffController<T> {
+    type Input = (T, T);
+    type Eval = TorqueDiffOutput<T>;
+    type Output = TorqueDiffOutput<T>;
+    type State = TorqueDiffState<T>;
+
+    #[inline(always)]
+    fn compute(&self, &(left_torque, right_torque): &(T, T)) -> TorqueDiffOutput<T> {
+        TorqueDiffController::compute(self, left_torque, right_torque)
+    }
+
+    #[inline(always)]
+    fn check(
+        &self,
+        &(left_torque, right_torque): &(T, T),
+        out: &TorqueDiffOutput<T>,
+    ) -> Result<(), Error> {
+        if !finite_fast(out.derivative + out.proportional) {
+            finite(left_torque, "left_torque")?;
+            finite(right_torque, "right_torque")?;
+            return Err(Error::NonFinite { name: "difference" });
+        }
+        Ok(())
+    }
+
+    #[inline(always)]
+    fn commit(&mut self, out: &TorqueDiffOutput<T>) {
+        TorqueDiffController::commit(self, out);
+    }
+
+    #[inline(always)]
+    fn output(out: &TorqueDiffOutput<T>) -> TorqueDiffOutput<T> {
+        *out
+    }
+
+    fn state(&self) -> TorqueDiffState<T> {
+        TorqueDiffController::state(self)
     }
 }
 

@@ -23,6 +23,7 @@
 
 use crate::error::{Error, finite, non_negative};
 use crate::real::{Real, clamp, finite_fast};
+use crate::step::TwoPhase;
 
 /// Settings of a [`TorquePdController`].
 ///
@@ -206,15 +207,7 @@ impl<T: Real> TorquePdController<T> {
     /// is then unchanged.
     #[inline]
     pub fn step(&mut self, left_torque: T, right_torque: T) -> Result<TorquePdOutput<T>, Error> {
-        let out = self.evaluate(left_torque, right_torque);
-        if finite_fast(out.check_value()) {
-            self.commit(&out);
-            Ok(out)
-        } else {
-            finite(left_torque, "left_torque")?;
-            finite(right_torque, "right_torque")?;
-            Err(Error::NonFinite { name: "difference" })
-        }
+        TwoPhase::step(self, &(left_torque, right_torque))
     }
 
     /// The arithmetic of [`step`](Self::step) without its check and without changing the
@@ -308,6 +301,64 @@ impl<T: Real> TorquePdController<T> {
     /// The settings.
     pub fn params(&self) -> &TorquePdParams<T> {
         &self.params
+    }
+}
+
+/// The PD law's [`step`](TorquePdController::step) in [`TwoPhase`] form: input
+/// `(T̂_L, T̂_R)` (N·m), evaluation and output the [`TorquePdOutput`].
+///
+/// ```text
+/// d = T̂_L − T̂_R,   u = clamp(Kp·e + D, ±U_max);   check: D finite
+/// ```
+///
+/// ```
+/// use terrain_observer::{Error, TorquePdController, TorquePdParams, TwoPhase};
+/// let p = TorquePdParams { dead_band: 0.0, kp: 20.0, kd: 0.01, derivative_time_constant: 0.0, output_limit: 24.0 };
+/// let pd = TorquePdController::new(p, 1e-3)?;
+/// // d = 0.01 N·m from rest: P = 0.2 V, D = 0.01·0.01/1e-3 = 0.1 V
+/// approx::assert_relative_eq!(pd.compute(&(0.03, 0.02)).output, 0.3, max_relative = 1e-12);
+/// let bad = (0.03, f64::INFINITY);
+/// assert_eq!(pd.check(&bad, &pd.compute(&bad)), Err(Error::NonFinite { name: "right_torque" }));
+/// # Ok::<(), Error>(())
+/// ```
+impl<T: Real> TwoPhase for TorquePdController<T> {
+    type Input = (T, T);
+    type Eval = TorquePdOutput<T>;
+    type Output = TorquePdOutput<T>;
+    type State = TorquePdState<T>;
+
+    #[inline(always)]
+    fn compute(&self, &(left_torque, right_torque): &(T, T)) -> TorquePdOutput<T> {
+        self.evaluate(left_torque, right_torque)
+    }
+
+    #[inline(always)]
+    fn check(
+        &self,
+        &(left_torque, right_torque): &(T, T),
+        out: &TorquePdOutput<T>,
+    ) -> Result<(), Error> {
+        if finite_fast(out.check_value()) {
+            Ok(())
+        } else {
+            finite(left_torque, "left_torque")?;
+            finite(right_torque, "right_torque")?;
+            Err(Error::NonFinite { name: "difference" })
+        }
+    }
+
+    #[inline(always)]
+    fn commit(&mut self, out: &TorquePdOutput<T>) {
+        TorquePdController::commit(self, out);
+    }
+
+    #[inline(always)]
+    fn output(out: &TorquePdOutput<T>) -> TorquePdOutput<T> {
+        *out
+    }
+
+    fn state(&self) -> TorquePdState<T> {
+        TorquePdController::state(self)
     }
 }
 

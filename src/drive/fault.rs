@@ -25,6 +25,7 @@ use crate::error::{Error, finite, non_negative, positive};
 use crate::motor::MotorParams;
 use crate::observer::lowpass::{LowPass, LowPassState};
 use crate::real::{Real, finite_fast, samples};
+use crate::step::TwoPhase;
 
 /// The limits of the fault checks (see the [module docs](self)).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -167,13 +168,7 @@ impl<T: Real> FaultDetector<T> {
     /// [`Error::NonFinite`] naming `"sample"` if a signal is not finite (or a residual
     /// overflows); the state is then unchanged.
     pub fn step(&mut self, sample: &FaultSample<T>) -> Result<FaultStatus<T>, Error> {
-        let out = self.compute(sample);
-        let check = (out.residual[0] + out.residual[1]) + (sample.torque[0] + sample.torque[1]);
-        if !finite_fast(check) {
-            return Err(Error::NonFinite { name: "sample" });
-        }
-        self.commit(&out);
-        Ok(out)
+        TwoPhase::step(self, sample)
     }
 
     /// The step's arithmetic without the check; valid to commit only if the residuals are
@@ -241,6 +236,59 @@ impl<T: Real> FaultDetector<T> {
     /// The limits.
     pub fn params(&self) -> &FaultParams<T> {
         &self.params
+    }
+}
+
+/// The detector's [`step`](FaultDetector::step) in [`TwoPhase`] form: input the
+/// [`FaultSample`], evaluation and output the [`FaultStatus`].
+///
+/// ```text
+/// r_k = LPF((V_k − R i_k)/Kv − ω_k);   check: (r_L + r_R) + (T̂_L + T̂_R) finite
+/// ```
+///
+/// ```
+/// use terrain_observer::{Error, FaultDetector, FaultParams, FaultSample, MotorParams, TwoPhase};
+/// let m = MotorParams::<f64>::platform_motor_1();
+/// let det = FaultDetector::new(FaultParams::platform(), &[m, m], 1e-3)?;
+/// let bad = FaultSample { speed: [f64::NAN, 0.0], ..Default::default() };
+/// assert_eq!(det.check(&bad, &det.compute(&bad)), Err(Error::NonFinite { name: "sample" }));
+/// // at rest with no voltage: no residual, nothing detected
+/// assert!(!det.compute(&FaultSample::default()).detected);
+/// # Ok::<(), Error>(())
+/// ```
+impl<T: Real> TwoPhase for FaultDetector<T> {
+    type Input = FaultSample<T>;
+    type Eval = FaultStatus<T>;
+    type Output = FaultStatus<T>;
+    type State = FaultState<T>;
+
+    #[inline(always)]
+    fn compute(&self, sample: &FaultSample<T>) -> FaultStatus<T> {
+        FaultDetector::compute(self, sample)
+    }
+
+    #[inline(always)]
+    fn check(&self, sample: &FaultSample<T>, out: &FaultStatus<T>) -> Result<(), Error> {
+        let check = (out.residual[0] + out.residual[1]) + (sample.torque[0] + sample.torque[1]);
+        if finite_fast(check) {
+            Ok(())
+        } else {
+            Err(Error::NonFinite { name: "sample" })
+        }
+    }
+
+    #[inline(always)]
+    fn commit(&mut self, out: &FaultStatus<T>) {
+        FaultDetector::commit(self, out);
+    }
+
+    #[inline(always)]
+    fn output(out: &FaultStatus<T>) -> FaultStatus<T> {
+        *out
+    }
+
+    fn state(&self) -> FaultState<T> {
+        FaultDetector::state(self)
     }
 }
 

@@ -22,6 +22,7 @@
 use crate::discretise::Discretisation;
 use crate::error::{Error, finite, positive};
 use crate::real::{Real, both_finite, c, sub_mul};
+use crate::step::TwoPhase;
 
 /// The form of the filter's recurrence, fixed by type so that a step has no runtime branch.
 ///
@@ -238,13 +239,7 @@ impl<T: Real> LowPass<T> {
     /// [`Error::NonFinite`] naming `"input"`; the state is then unchanged.
     #[inline]
     pub fn step(&mut self, u: T) -> Result<T, Error> {
-        let y = self.peek(u);
-        if both_finite(u, y) {
-            self.commit(u, y);
-            Ok(y)
-        } else {
-            Err(Error::NonFinite { name: "input" })
-        }
+        TwoPhase::step(self, &u)
     }
 
     /// The last output.
@@ -276,6 +271,60 @@ impl<T: Real> LowPass<T> {
     pub fn reset(&mut self) {
         self.y = T::zero();
         self.u_prev = T::zero();
+    }
+}
+
+/// The filter's [`step`](LowPass::step) in [`TwoPhase`] form: input u, evaluation the next
+/// [`LowPassState`] (y[k], u[k]), output y[k].
+///
+/// ```text
+/// y[k] = a·y[k−1] + b0·u[k] + b1·u[k−1];   check: u and y finite
+/// ```
+///
+/// ```
+/// use terrain_observer::{Discretisation, Error, LowPass, TwoPhase};
+/// // forward Euler at G·Ts = 0.5: y[k] = 0.5·y[k−1] + 0.5·u[k]
+/// let f = LowPass::new(500.0_f64, 1e-3, Discretisation::ForwardEuler)?;
+/// let next = f.compute(&2.0);
+/// assert_eq!((next.output, next.previous_input), (1.0, 2.0));
+/// assert_eq!(f.check(&f64::NAN, &f.compute(&f64::NAN)), Err(Error::NonFinite { name: "input" }));
+/// # Ok::<(), Error>(())
+/// ```
+impl<T: Real> TwoPhase for LowPass<T> {
+    type Input = T;
+    type Eval = LowPassState<T>;
+    type Output = T;
+    type State = LowPassState<T>;
+
+    #[inline(always)]
+    fn compute(&self, &u: &T) -> LowPassState<T> {
+        LowPassState {
+            output: self.peek(u),
+            previous_input: u,
+        }
+    }
+
+    #[inline(always)]
+    fn check(&self, &u: &T, next: &LowPassState<T>) -> Result<(), Error> {
+        if both_finite(u, next.output) {
+            Ok(())
+        } else {
+            Err(Error::NonFinite { name: "input" })
+        }
+    }
+
+    #[inline(always)]
+    fn commit(&mut self, next: &LowPassState<T>) {
+        LowPass::commit(self, next.previous_input, next.output);
+    }
+
+    #[inline(always)]
+    fn output(next: &LowPassState<T>) -> T {
+        next.output
+    }
+
+    fn state(&self) -> LowPassState<T> {
+        LowPass::state(self)
     }
 }
 

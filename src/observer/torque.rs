@@ -17,6 +17,7 @@ use crate::friction::FrictionCurve;
 use crate::motor::MotorParams;
 use crate::observer::lowpass::{AnyForm, FilterForm, LowPass, LowPassState};
 use crate::real::{Real, finite_fast};
+use crate::step::TwoPhase;
 
 /// Settings of a disturbance or rolling-torque observer: the nominal motor constants it
 /// believes and its filter.
@@ -258,15 +259,7 @@ impl<T: Real, F: FrictionModel<T>, M: FilterForm> TorqueObserver<T, F, M> {
     /// last good value and the next good sample continues from there.
     #[inline]
     pub fn step(&mut self, current: T, speed: T) -> Result<ObserverOutput<T>, Error> {
-        let out = self.evaluate(current, speed);
-        // one test covers all: a non-finite current or speed, or an overflow in u or y,
-        // makes the torque non-finite (b0 > 0 is guaranteed by the filter's validation)
-        if finite_fast(out.check_value()) {
-            self.commit(&out);
-            Ok(out)
-        } else {
-            Err(refusal(current, speed))
-        }
+        TwoPhase::step(self, &(current, speed))
     }
 
     /// The arithmetic of [`step`](Self::step) without its check and without changing the
@@ -406,3 +399,61 @@ pub(crate) fn refusal<T: Real>(current: T, speed: T) -> Error {
         Error::NonFinite { name: "estimate" }
     }
 }
+
+/// The observer's [`step`](TorqueObserver::step) in [`TwoPhase`] form: input `(i, ω)` (A,
+/// rad/s), evaluation and output the [`ObserverOutput`], state the Q-filter's.
+///
+/// ```text
+/// u = Kt_n i + (J_n G ω − T_f(ω)),   y = a y[k−1] + b0 u + b1 u[k−1],   T̂ = y − J_n G ω;   check: T̂ finite
+/// ```
+///
+/// ```
+/// use terrain_observer::{Discretisation, DisturbanceObserver, Error, ObserverParams, TwoPhase};
+/// let p = ObserverParams { torque_constant: 0.1_f64, inertia: 1e-3, cutoff: 100.0, method: Discretisation::Tustin };
+/// let mut dob = DisturbanceObserver::new(p, 1e-3)?;
+/// for _ in 0..400 {
+///     TwoPhase::step(&mut dob, &(0.2, 0.0))?;
+/// }
+/// // standing still with 0.2 A: the whole motor torque Kt i = 0.02 N·m is disturbance
+/// approx::assert_relative_eq!(dob.compute(&(0.2, 0.0)).torque, 0.02, max_relative = 1e-12);
+/// let bad = (f64::NAN, 0.0);
+/// assert_eq!(dob.check(&bad, &dob.compute(&bad)), Err(Error::NonFinite { name: "current" }));
+/// # Ok::<(), Error>(())
+/// ```
+impl<T: Real, F: FrictionModel<T>, M: FilterForm> TwoPhase for TorqueObserver<T, F, M> {
+    type Input = (T, T);
+    type Eval = ObserverOutput<T>;
+    type Output = ObserverOutput<T>;
+    type State = LowPassState<T>;
+
+    #[inline(always)]
+    fn compute(&self, &(current, speed): &(T, T)) -> ObserverOutput<T> {
+        self.evaluate(current, speed)
+    }
+
+    #[inline(always)]
+    fn check(&self, &(current, speed): &(T, T), out: &ObserverOutput<T>) -> Result<(), Error> {
+        // one test covers all: a non-finite current or speed, or an overflow in u or y,
+        // makes the torque non-finite (b0 > 0 is guaranteed by the filter's validation)
+        if finite_fast(out.check_value()) {
+            Ok(())
+        } else {
+            Err(refusal(current, speed))
+        }
+    }
+
+    #[inline(always)]
+    fn commit(&mut self, out: &ObserverOutput<T>) {
+        TorqueObserver::commit(self, out);
+    }
+
+    #[inline(always)]
+    fn output(out: &ObserverOutput<T>) -> ObserverOutput<T> {
+        *out
+    }
+
+    fn state(&self) -> LowPassState<T> {
+        TorqueObserver::state(self)
+    }
+}
+
