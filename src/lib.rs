@@ -66,8 +66,8 @@ pub use observer::{
 };
 pub use real::Real;
 pub use rls::{Rls, RlsOutput, RlsParams, RlsState};
-pub use step::TwoPhase;
 pub use speed::{SpeedController, SpeedOutput, SpeedParams, SpeedState};
+pub use step::TwoPhase;
 pub use terrain::{Surface, TerrainEstimator, TerrainOutput, TerrainParams, TerrainState};
 pub use torque_diff::{
     ErrorMode, PairOutput, TorqueDiffController, TorqueDiffOutput, TorqueDiffParams,

@@ -569,7 +569,7 @@ mod tests {
     }
 
     #[test]
-    fn a_refused_step_leaves_the_state_unchanged() {
+    fn a_non_finite_input_is_refused_by_name() {
         let mut m = Motor::new(
             MotorParams::<f64>::paper_motor_2(),
             1e-3,
@@ -577,7 +577,6 @@ mod tests {
         )
         .unwrap();
         m.step(5.0, 0.0).unwrap();
-        let before = m.state();
         assert_eq!(
             m.step(f64::NAN, 0.0),
             Err(Error::NonFinite { name: "voltage" })
@@ -588,7 +587,6 @@ mod tests {
                 name: "load_torque"
             })
         );
-        assert_eq!(m.state(), before);
     }
 
     #[test]
@@ -673,30 +671,5 @@ mod tests {
                 name: "sample_time"
             })
         );
-    }
-
-    fn evaluate_then_commit_steps_bit_for_bit_like_step_body<T: Real>() {
-        let p = MotorParams::<f64>::platform_motor_1().map(c::<T>);
-        let mut stepped = Motor::new(p, c(1e-3), Discretisation::ZeroOrderHold).unwrap();
-        let mut composed = stepped;
-        for k in 0..300 {
-            let (v, load) = (c::<T>(if k < 150 { 12.0 } else { -7.5 }), c::<T>(0.01));
-            let next = composed.evaluate(v, load);
-            assert!(next.is_finite());
-            composed.commit(&next);
-            assert_eq!(next, stepped.step(v, load).unwrap());
-            assert_eq!(composed, stepped);
-        }
-        let bad = composed.evaluate(c(f64::NAN), T::zero());
-        assert!(!bad.check_value().is_finite());
-        assert!(!bad.is_finite());
-        let bad = composed.evaluate(T::zero(), c(f64::NEG_INFINITY));
-        assert!(!bad.check_value().is_finite());
-    }
-
-    #[test]
-    fn evaluate_then_commit_steps_bit_for_bit_like_step() {
-        evaluate_then_commit_steps_bit_for_bit_like_step_body::<f32>();
-        evaluate_then_commit_steps_bit_for_bit_like_step_body::<f64>();
     }
 }

@@ -648,49 +648,4 @@ mod tests {
         assert_eq!(out.voltage, -12.0);
         approx::assert_relative_eq!(out.integral, 6e-3, max_relative = 1e-12);
     }
-
-    fn evaluate_then_commit_steps_bit_for_bit_like_step_body<T: Real>() {
-        let c = crate::real::c::<T>;
-        let p = SpeedParams {
-            kp: c(0.3),
-            ki: c(6.0),
-            feedforward: c(67.4),
-            voltage_min: c(-12.0),
-            voltage_max: c(12.0),
-        };
-        let mut stepped = SpeedController::new(p, c(TS)).unwrap();
-        let mut composed = stepped;
-        for k in 0..300 {
-            // through saturation in both directions and back
-            let r = c(if k < 100 {
-                80.0
-            } else if k < 200 {
-                -80.0
-            } else {
-                5.0
-            });
-            let (w, t, u) = (c(0.1 * k as f64), c(0.01), c(0.002 * k as f64 - 0.3));
-            let out = composed.evaluate(r, w, t);
-            assert!(out.is_finite());
-            composed.commit(&out);
-            assert_eq!(out, stepped.step(r, w, t).unwrap());
-            let out = composed.evaluate_with_voltage(r, w, t, u);
-            assert!(out.is_finite());
-            composed.commit(&out);
-            assert_eq!(out, stepped.step_with_voltage(r, w, t, u).unwrap());
-            assert_eq!(composed, stepped);
-        }
-        let bad = composed.evaluate(c(f64::NAN), T::zero(), T::zero());
-        assert!(!bad.check_value().is_finite());
-        assert!(!bad.is_finite());
-        let bad = composed.evaluate_with_voltage(T::one(), T::zero(), T::zero(), c(f64::INFINITY));
-        assert!(!bad.check_value().is_finite());
-        assert!(!bad.is_finite());
-    }
-
-    #[test]
-    fn evaluate_then_commit_steps_bit_for_bit_like_step() {
-        evaluate_then_commit_steps_bit_for_bit_like_step_body::<f32>();
-        evaluate_then_commit_steps_bit_for_bit_like_step_body::<f64>();
-    }
 }

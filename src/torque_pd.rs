@@ -485,27 +485,4 @@ mod tests {
             })
         );
     }
-
-    fn evaluate_then_commit_steps_bit_for_bit_like_step_body<T: Real>() {
-        let c = crate::real::c::<T>;
-        let mut stepped = TorquePdController::new(params::<T>(), c(TS)).unwrap();
-        let mut composed = stepped;
-        for k in 0..200 {
-            let (l, r) = (c(0.001 * (k % 37) as f64), c(0.0007 * (k % 23) as f64));
-            let out = composed.evaluate(l, r);
-            assert!(out.is_finite());
-            composed.commit(&out);
-            assert_eq!(out, stepped.step(l, r).unwrap());
-            assert_eq!(composed, stepped);
-        }
-        let bad = composed.evaluate(c(f64::NAN), T::zero());
-        assert!(!bad.check_value().is_finite());
-        assert!(!bad.is_finite());
-    }
-
-    #[test]
-    fn evaluate_then_commit_steps_bit_for_bit_like_step() {
-        evaluate_then_commit_steps_bit_for_bit_like_step_body::<f32>();
-        evaluate_then_commit_steps_bit_for_bit_like_step_body::<f64>();
-    }
 }

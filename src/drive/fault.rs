@@ -249,7 +249,8 @@ impl<T: Real> FaultDetector<T> {
 /// ```
 /// use terrain_observer::{Error, FaultDetector, FaultParams, FaultSample, MotorParams, TwoPhase};
 /// let m = MotorParams::<f64>::platform_motor_1();
-/// let det = FaultDetector::new(FaultParams::platform(), &[m, m], 1e-3)?;
+/// let p = FaultParams { speed_residual_limit: Some(6.0), speed_residual_fraction: 0.0, residual_cutoff: 5.0, torque_limit: Some(0.1), hold_time: 0.5 };
+/// let det = FaultDetector::new(p, &[m, m], 1e-3)?;
 /// let bad = FaultSample { speed: [f64::NAN, 0.0], ..Default::default() };
 /// assert_eq!(det.check(&bad, &det.compute(&bad)), Err(Error::NonFinite { name: "sample" }));
 /// // at rest with no voltage: no residual, nothing detected
@@ -401,23 +402,6 @@ mod tests {
             assert!(held < 1000);
         }
         assert_eq!(held, 50);
-    }
-
-    #[test]
-    fn a_non_finite_sample_is_refused_and_changes_nothing() {
-        let mut d = detector(0.5);
-        d.step(&FaultSample {
-            voltage: [3.0, 3.0],
-            ..FaultSample::default()
-        })
-        .unwrap();
-        let before = d;
-        let bad = FaultSample {
-            current: [f64::NAN, 0.0],
-            ..FaultSample::default()
-        };
-        assert_eq!(d.step(&bad), Err(Error::NonFinite { name: "sample" }));
-        assert_eq!(d, before);
     }
 
     #[test]

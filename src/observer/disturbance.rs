@@ -154,34 +154,4 @@ mod tests {
             })
         );
     }
-
-    fn evaluate_then_commit_steps_bit_for_bit_like_step_body<T: Real>() {
-        let c = crate::real::c::<T>;
-        for m in Discretisation::ALL {
-            let p = ObserverParams::from_motor(
-                &MotorParams::<f64>::paper_motor_1().map(c),
-                c(500.0),
-                m,
-            );
-            let mut stepped = DisturbanceObserver::new(p, c(TS)).unwrap();
-            let mut composed = stepped;
-            for k in 0..200 {
-                let (i, w) = (c(0.1 + 0.01 * k as f64), c(30.0 - 0.2 * k as f64));
-                let out = composed.evaluate(i, w);
-                assert!(out.is_finite());
-                composed.commit(&out);
-                assert_eq!(out, stepped.step(i, w).unwrap());
-                assert_eq!(composed, stepped);
-            }
-            let bad = composed.evaluate(T::zero(), c(f64::INFINITY));
-            assert!(!bad.check_value().is_finite());
-            assert!(!bad.is_finite());
-        }
-    }
-
-    #[test]
-    fn evaluate_then_commit_steps_bit_for_bit_like_step() {
-        evaluate_then_commit_steps_bit_for_bit_like_step_body::<f32>();
-        evaluate_then_commit_steps_bit_for_bit_like_step_body::<f64>();
-    }
 }

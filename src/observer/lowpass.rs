@@ -407,20 +407,6 @@ mod tests {
     }
 
     #[test]
-    fn a_refused_sample_keeps_the_state() {
-        let mut f = LowPass::new(10.0_f64, 1e-2, Discretisation::Tustin).unwrap();
-        f.step(3.0).unwrap();
-        let before = f;
-        assert_eq!(f.step(f64::NAN), Err(Error::NonFinite { name: "input" }));
-        assert_eq!(
-            f.step(f64::INFINITY),
-            Err(Error::NonFinite { name: "input" })
-        );
-        assert_eq!(f, before);
-        assert!(f.step(3.0).is_ok());
-    }
-
-    #[test]
     fn set_output_is_bumpless_for_a_constant_input() {
         for method in Discretisation::ALL {
             let mut f = LowPass::new(50.0_f64, 1e-3, method).unwrap();

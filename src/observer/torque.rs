@@ -456,4 +456,3 @@ impl<T: Real, F: FrictionModel<T>, M: FilterForm> TwoPhase for TorqueObserver<T,
         TorqueObserver::state(self)
     }
 }
-
