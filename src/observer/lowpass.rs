@@ -275,7 +275,7 @@ impl<T: Real> LowPass<T> {
 }
 
 /// The filter's [`step`](LowPass::step) in [`TwoPhase`] form: input u, evaluation the next
-/// [`LowPassState`] (y[k], u[k]), output y[k].
+/// [`LowPassState`] (`y[k]`, `u[k]`), output `y[k]`.
 ///
 /// ```text
 /// y[k] = a·y[k−1] + b0·u[k] + b1·u[k−1];   check: u and y finite
