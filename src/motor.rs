@@ -22,6 +22,7 @@ use crate::friction::Friction;
 #[cfg(feature = "fma")]
 use crate::real::mul_add;
 use crate::real::{Real, c, finite_fast};
+use crate::step::TwoPhase;
 
 /// Physical parameters of a permanent-magnet DC motor, SI units.
 ///
@@ -369,17 +370,7 @@ impl<T: Real> Motor<T> {
     /// is then unchanged.
     #[inline]
     pub fn step(&mut self, voltage: T, load_torque: T) -> Result<MotorState<T>, Error> {
-        let next = self.evaluate(voltage, load_torque);
-        // i + ω is finite exactly when both are (short of an overflow of the sum itself,
-        // which is refused too): one test on the hot path
-        if finite_fast(next.check_value()) {
-            self.commit(&next);
-            Ok(next)
-        } else {
-            finite(voltage, "voltage")?;
-            finite(load_torque, "load_torque")?;
-            Err(Error::NonFinite { name: "state" })
-        }
+        TwoPhase::step(self, &(voltage, load_torque))
     }
 
     /// The arithmetic of [`step`](Self::step) without its check and without changing the
@@ -510,6 +501,60 @@ impl<T: Real> Motor<T> {
     }
 }
 
+/// The motor's step in [`TwoPhase`] form: input `(V, T_load)` (V, N·m), evaluation, output
+/// and state all the next [`MotorState`].
+///
+/// ```text
+/// [i, ω][k+1] = Ad [i, ω][k] + Bd [V, T_load][k];   check: i + ω finite
+/// ```
+///
+/// ```
+/// use terrain_observer::{Discretisation, Error, Motor, MotorParams, TwoPhase};
+/// let m = Motor::new(MotorParams::<f64>::paper_motor_1(), 1e-3, Discretisation::ZeroOrderHold)?;
+/// let next = m.compute(&(12.0, 0.0));
+/// approx::assert_relative_eq!(next.current, 0.018092824240482516 * 12.0, max_relative = 1e-12);
+/// assert_eq!(m.check(&(0.0, f64::NAN), &m.compute(&(0.0, f64::NAN))), Err(Error::NonFinite { name: "load_torque" }));
+/// # Ok::<(), Error>(())
+/// ```
+impl<T: Real> TwoPhase for Motor<T> {
+    type Input = (T, T);
+    type Eval = MotorState<T>;
+    type Output = MotorState<T>;
+    type State = MotorState<T>;
+
+    #[inline(always)]
+    fn compute(&self, &(voltage, load_torque): &(T, T)) -> MotorState<T> {
+        self.evaluate(voltage, load_torque)
+    }
+
+    #[inline(always)]
+    fn check(&self, &(voltage, load_torque): &(T, T), next: &MotorState<T>) -> Result<(), Error> {
+        // i + ω is finite exactly when both are (short of an overflow of the sum itself,
+        // which is refused too): one test on the hot path
+        if finite_fast(next.check_value()) {
+            Ok(())
+        } else {
+            finite(voltage, "voltage")?;
+            finite(load_torque, "load_torque")?;
+            Err(Error::NonFinite { name: "state" })
+        }
+    }
+
+    #[inline(always)]
+    fn commit(&mut self, next: &MotorState<T>) {
+        Motor::commit(self, next);
+    }
+
+    #[inline(always)]
+    fn output(next: &MotorState<T>) -> MotorState<T> {
+        *next
+    }
+
+    fn state(&self) -> MotorState<T> {
+        self.state
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -524,7 +569,7 @@ mod tests {
     }
 
     #[test]
-    fn a_refused_step_leaves_the_state_unchanged() {
+    fn a_non_finite_input_is_refused_by_name() {
         let mut m = Motor::new(
             MotorParams::<f64>::paper_motor_2(),
             1e-3,
@@ -532,7 +577,6 @@ mod tests {
         )
         .unwrap();
         m.step(5.0, 0.0).unwrap();
-        let before = m.state();
         assert_eq!(
             m.step(f64::NAN, 0.0),
             Err(Error::NonFinite { name: "voltage" })
@@ -543,7 +587,6 @@ mod tests {
                 name: "load_torque"
             })
         );
-        assert_eq!(m.state(), before);
     }
 
     #[test]
@@ -628,30 +671,5 @@ mod tests {
                 name: "sample_time"
             })
         );
-    }
-
-    fn evaluate_then_commit_steps_bit_for_bit_like_step_body<T: Real>() {
-        let p = MotorParams::<f64>::platform_motor_1().map(c::<T>);
-        let mut stepped = Motor::new(p, c(1e-3), Discretisation::ZeroOrderHold).unwrap();
-        let mut composed = stepped;
-        for k in 0..300 {
-            let (v, load) = (c::<T>(if k < 150 { 12.0 } else { -7.5 }), c::<T>(0.01));
-            let next = composed.evaluate(v, load);
-            assert!(next.is_finite());
-            composed.commit(&next);
-            assert_eq!(next, stepped.step(v, load).unwrap());
-            assert_eq!(composed, stepped);
-        }
-        let bad = composed.evaluate(c(f64::NAN), T::zero());
-        assert!(!bad.check_value().is_finite());
-        assert!(!bad.is_finite());
-        let bad = composed.evaluate(T::zero(), c(f64::NEG_INFINITY));
-        assert!(!bad.check_value().is_finite());
-    }
-
-    #[test]
-    fn evaluate_then_commit_steps_bit_for_bit_like_step() {
-        evaluate_then_commit_steps_bit_for_bit_like_step_body::<f32>();
-        evaluate_then_commit_steps_bit_for_bit_like_step_body::<f64>();
     }
 }

@@ -24,6 +24,7 @@
 
 use crate::error::{Error, finite, non_negative, positive};
 use crate::real::{Real, clamp, finite_fast};
+use crate::step::TwoPhase;
 
 /// Settings of a [`SpeedController`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -176,9 +177,7 @@ impl<T: Real> SpeedController<T> {
         speed: T,
         load_torque: T,
     ) -> Result<SpeedOutput<T>, Error> {
-        let out = self.checked(reference, speed, load_torque)?;
-        self.commit(&out);
-        Ok(out)
+        TwoPhase::step(self, &(reference, speed, load_torque))
     }
 
     /// [`step`](Self::step) with an extra voltage term `extra` (V) added inside the clamp
@@ -220,19 +219,6 @@ impl<T: Real> SpeedController<T> {
         } else {
             Err(refusal(reference, speed, load_torque, extra))
         }
-    }
-
-    /// [`evaluate`](Self::evaluate) and the check of `e + F`.
-    #[inline]
-    fn checked(&self, reference: T, speed: T, load_torque: T) -> Result<SpeedOutput<T>, Error> {
-        let out = self.evaluate(reference, speed, load_torque);
-        if !finite_fast(out.error + out.feedforward) {
-            finite(reference, "reference")?;
-            finite(speed, "speed")?;
-            finite(load_torque, "load_torque")?;
-            return Err(Error::NonFinite { name: "error" });
-        }
-        Ok(out)
     }
 
     /// The arithmetic of [`step`](Self::step) without its check and without changing the
@@ -448,6 +434,64 @@ fn refusal<T: Real>(reference: T, speed: T, load_torque: T, extra: T) -> Error {
     })
 }
 
+/// The speed loop's [`step`](SpeedController::step) in [`TwoPhase`] form: input
+/// `(ω_ref, ω, T̂)` (rad/s, rad/s, N·m), evaluation and output the [`SpeedOutput`].
+///
+/// ```text
+/// e = ω_ref − ω,   V = clamp(Kp·e + I + K_ff·T̂, V_min, V_max);   check: e + K_ff·T̂ finite
+/// ```
+///
+/// ```
+/// use terrain_observer::{Error, SpeedController, SpeedParams, TwoPhase};
+/// let p = SpeedParams { kp: 0.5_f64, ki: 20.0, feedforward: 0.0, voltage_min: -12.0, voltage_max: 12.0 };
+/// let pi = SpeedController::new(p, 1e-3)?;
+/// let out = pi.compute(&(10.0, 4.0, 0.0));
+/// approx::assert_relative_eq!(out.voltage, 0.5 * 6.0 + 20.0 * 1e-3 * 6.0);
+/// let bad = (10.0, f64::NAN, 0.0);
+/// assert_eq!(pi.check(&bad, &pi.compute(&bad)), Err(Error::NonFinite { name: "speed" }));
+/// # Ok::<(), Error>(())
+/// ```
+impl<T: Real> TwoPhase for SpeedController<T> {
+    type Input = (T, T, T);
+    type Eval = SpeedOutput<T>;
+    type Output = SpeedOutput<T>;
+    type State = SpeedState<T>;
+
+    #[inline(always)]
+    fn compute(&self, &(reference, speed, load_torque): &(T, T, T)) -> SpeedOutput<T> {
+        self.evaluate(reference, speed, load_torque)
+    }
+
+    #[inline(always)]
+    fn check(
+        &self,
+        &(reference, speed, load_torque): &(T, T, T),
+        out: &SpeedOutput<T>,
+    ) -> Result<(), Error> {
+        if !finite_fast(out.error + out.feedforward) {
+            finite(reference, "reference")?;
+            finite(speed, "speed")?;
+            finite(load_torque, "load_torque")?;
+            return Err(Error::NonFinite { name: "error" });
+        }
+        Ok(())
+    }
+
+    #[inline(always)]
+    fn commit(&mut self, out: &SpeedOutput<T>) {
+        SpeedController::commit(self, out);
+    }
+
+    #[inline(always)]
+    fn output(out: &SpeedOutput<T>) -> SpeedOutput<T> {
+        *out
+    }
+
+    fn state(&self) -> SpeedState<T> {
+        SpeedController::state(self)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -603,50 +647,5 @@ mod tests {
         let out = pi.step_with_voltage(1.0, 0.0, 0.0, -20.0).unwrap();
         assert_eq!(out.voltage, -12.0);
         approx::assert_relative_eq!(out.integral, 6e-3, max_relative = 1e-12);
-    }
-
-    fn evaluate_then_commit_steps_bit_for_bit_like_step_body<T: Real>() {
-        let c = crate::real::c::<T>;
-        let p = SpeedParams {
-            kp: c(0.3),
-            ki: c(6.0),
-            feedforward: c(67.4),
-            voltage_min: c(-12.0),
-            voltage_max: c(12.0),
-        };
-        let mut stepped = SpeedController::new(p, c(TS)).unwrap();
-        let mut composed = stepped;
-        for k in 0..300 {
-            // through saturation in both directions and back
-            let r = c(if k < 100 {
-                80.0
-            } else if k < 200 {
-                -80.0
-            } else {
-                5.0
-            });
-            let (w, t, u) = (c(0.1 * k as f64), c(0.01), c(0.002 * k as f64 - 0.3));
-            let out = composed.evaluate(r, w, t);
-            assert!(out.is_finite());
-            composed.commit(&out);
-            assert_eq!(out, stepped.step(r, w, t).unwrap());
-            let out = composed.evaluate_with_voltage(r, w, t, u);
-            assert!(out.is_finite());
-            composed.commit(&out);
-            assert_eq!(out, stepped.step_with_voltage(r, w, t, u).unwrap());
-            assert_eq!(composed, stepped);
-        }
-        let bad = composed.evaluate(c(f64::NAN), T::zero(), T::zero());
-        assert!(!bad.check_value().is_finite());
-        assert!(!bad.is_finite());
-        let bad = composed.evaluate_with_voltage(T::one(), T::zero(), T::zero(), c(f64::INFINITY));
-        assert!(!bad.check_value().is_finite());
-        assert!(!bad.is_finite());
-    }
-
-    #[test]
-    fn evaluate_then_commit_steps_bit_for_bit_like_step() {
-        evaluate_then_commit_steps_bit_for_bit_like_step_body::<f32>();
-        evaluate_then_commit_steps_bit_for_bit_like_step_body::<f64>();
     }
 }
