@@ -20,12 +20,13 @@
 //!
 //! The modes: no algorithm, the paper's law, the robust mode for several axles
 //! (`DriveParams::robust_skid_steer`: the side memory, ω_h = 2 rad/s and the slip's lead
-//! through a lag of the slip estimate's own lag), that mode with a yaw-rate gyro
-//! (`DriveParams::gyro` at `GyroParams::mems_default`; each case's gyro drawn with
-//! `sim::gyro::GyroModel::draw` after every other draw, the same on the three layouts), and
-//! the usual IMU stack as a peer ("gyro heading loop alone": the same speed and heading loops
-//! on the integrated gyro, its bias from the standstill alone, no torque-difference law, no
-//! baselines, side memory, slip model or fault checks), all with
+//! through a lag of the slip estimate's own lag), that mode with a yaw-rate gyro and the
+//! two-wheel gyro mode's loops ("robust + gyro": `DriveParams::robust_gyro`'s speed loops,
+//! designed at 14 rad/s and ζ 1.5, its heading loop at 10 rad/s and its gyro settings; each
+//! case's gyro drawn with `sim::gyro::GyroModel::draw` after every other draw, the same on
+//! the three layouts), and the usual IMU stack as a peer ("gyro heading loop alone": the same
+//! speed and heading loops on the integrated gyro, its bias from the standstill alone, no
+//! torque-difference law, no baselines, side memory, slip model or fault checks), all with
 //! [`skid_steer_controller`] (the platform's tuning with the wheel load from the robot's
 //! mass). Per layout and mode it prints the reduction of the largest lateral deviation
 //! (max|y| without the algorithm / max|y| with it; a run that never arrives counts as 0x) at
@@ -74,7 +75,7 @@ use terrain_observer::sim::{
     Driver, Ground, Patch, Patches, Region, SensorParams, SkidScenario, TerrainMap, Uniform,
     skid_steer_controller,
 };
-use terrain_observer::{DriveParams, FaultParams, TorqueDiffParams};
+use terrain_observer::{DriveParams, FaultParams, HeadingParams, TorqueDiffParams};
 
 /// The skid-steer robustness study: four- and six-wheel robots under what a real robot gets
 /// wrong, three layouts, every case run in every mode.
@@ -217,6 +218,21 @@ fn in_every_mode<const N: usize, M: TerrainMap>(
         ..sc
     };
     let p = sc.controller;
+    // the two-wheel gyro mode's loops (`robust_gyro`: speed loops designed at 14 rad/s,
+    // ζ 1.5, the heading loop at 10 rad/s) on the robust mode for several axles
+    let designed = p.robust_gyro();
+    let gyro_mode = DriveParams {
+        speed: designed.speed,
+        heading: robust
+            .heading
+            .zip(designed.heading)
+            .map(|(h, d)| HeadingParams {
+                bandwidth: d.bandwidth,
+                ..h
+            }),
+        gyro: designed.gyro,
+        ..robust
+    };
     let modes = [
         SkidScenario {
             correction: false,
@@ -227,12 +243,9 @@ fn in_every_mode<const N: usize, M: TerrainMap>(
             controller: robust,
             ..sc
         },
-        // the robust mode for several axles with the gyro's heading
+        // the robust mode for several axles with the gyro mode's loops and the gyro's heading
         SkidScenario {
-            controller: DriveParams {
-                gyro: Some(GyroParams::mems_default()),
-                ..robust
-            },
+            controller: gyro_mode,
             ..with_gyro
         },
         // the usual IMU stack: the same speed and heading loops on the integrated gyro (its
@@ -240,7 +253,8 @@ fn in_every_mode<const N: usize, M: TerrainMap>(
         // memory, slip model or fault checks
         SkidScenario {
             controller: DriveParams {
-                heading: robust.heading,
+                speed: gyro_mode.speed,
+                heading: gyro_mode.heading,
                 gyro: Some(GyroParams {
                     track_odometry: false,
                     jump_threshold: 1e9,
