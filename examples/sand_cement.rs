@@ -13,8 +13,9 @@
 //! A parameters file is `DriveParams<f64>` as JSON (serde), e.g. what the commissioning
 //! example writes. With `--params` the controller of every run takes it (validated first;
 //! the plant stays the simulated robot): the paper's-law runs without its robust-mode parts
-//! (`baseline`, `heading`, `slip`), the robust runs with them, or with their defaults
-//! (`DriveParams::robust`) where the file has none (`null`). `--save-params` writes the
+//! (`baseline`, `heading`, `slip`, `gyro`), the robust runs with them, or with their defaults
+//! (`DriveParams::robust`) where the file has none (`null`), and the gyro runs as the robust
+//! ones with the gyro mode's loops designed on the file's motors (`gyro_of`). `--save-params` writes the
 //! default settings (`DriveParams::platform_default`, the paper's law), a template that
 //! `--params` turns back into exactly the default experiment. `--plant-seed K` replaces the
 //! plant's motors by those of the commissioning example's robot of seed K
@@ -63,11 +64,11 @@ use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
-use terrain_observer::DriveParams;
 use terrain_observer::sim::gyro::{GyroFault, GyroModel};
 use terrain_observer::sim::{
     self, Ground, Metrics, Patch, Scenario, TerrainMap, TraceRow, Uniform, rig::perturbed_platform,
 };
+use terrain_observer::{DriveParams, HeadingParams};
 
 const STRIP: (f64, f64) = (0.5, 2.5);
 
@@ -332,10 +333,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     gyro: None,
                     ..robust_of(p)
                 },
-                (Some(p), Mode::Gyro) => DriveParams {
-                    gyro: p.gyro.or(p.robust_gyro().gyro),
-                    ..robust_of(p)
-                },
+                (Some(p), Mode::Gyro) => gyro_of(p),
             },
             gyro: (run.mode == Mode::Gyro).then(|| (worst_gyro(), GyroFault::None)),
             ..platform
@@ -419,6 +417,26 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     )?;
     println!("figures and CSV traces written to {}", out.display());
     Ok(())
+}
+
+/// The gyro mode of loaded settings: [`robust_of`] them, with the gyro mode's loops designed
+/// on the file's motors (`DriveParams::robust_gyro`'s speed loops and heading bandwidth) and
+/// the file's gyro settings, the default where it has none.
+fn gyro_of(p: DriveParams<f64>) -> DriveParams<f64> {
+    let robust = robust_of(p);
+    let designed = robust.robust_gyro();
+    DriveParams {
+        speed: designed.speed,
+        heading: robust
+            .heading
+            .zip(designed.heading)
+            .map(|(h, d)| HeadingParams {
+                bandwidth: d.bandwidth,
+                ..h
+            }),
+        gyro: p.gyro.or(designed.gyro),
+        ..robust
+    }
 }
 
 /// The robust mode of loaded settings: the file's robust-mode parts, their defaults where it
