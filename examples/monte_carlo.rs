@@ -96,7 +96,7 @@ use terrain_observer::sim::gyro::{GyroFault, GyroModel};
 use terrain_observer::sim::rig::{perturbed, record};
 use terrain_observer::sim::{Driver, Ground, Patch, Scenario, SensorParams, Uniform};
 use terrain_observer::{
-    DriveParams, Error, FaultParams, HeadingParams, MotorParams, SlipParams, TorqueDiffParams,
+    DriveParams, Error, HeadingParams, MotorParams, SlipParams, TorqueDiffParams,
 };
 
 /// The robustness study: the sand scenario under what a real robot gets wrong, every case
@@ -361,34 +361,16 @@ pub fn with_mode(sc: Scenario, mode: Mode) -> Scenario {
             let p = sc.controller;
             let heading = p.heading_default();
             Scenario {
-                controller: DriveParams {
-                    // the speed loops and the heading loop designed on the linear model as
-                    // the crate's gyro mode is, at the best of the same grid on dev seeds
-                    speed: speed_tuning(&p, PEER_SPEED_BANDWIDTH, 1.5),
-                    heading: Some(HeadingParams {
+                // the speed loops and the heading loop designed on the linear model as the
+                // crate's gyro mode is, at the best of the same grid on dev seeds
+                controller: shared::gyro_loop_alone(
+                    p,
+                    speed_tuning(&p, PEER_SPEED_BANDWIDTH, 1.5),
+                    Some(HeadingParams {
                         bandwidth: 10.0,
                         ..heading
                     }),
-                    gyro: Some(GyroParams {
-                        track_odometry: false,
-                        jump_threshold: 1e9,
-                        stuck_samples: u32::MAX,
-                        ..GyroParams::mems_default()
-                    }),
-                    torque: TorqueDiffParams {
-                        kp: 0.0,
-                        kd: 0.0,
-                        ..p.torque
-                    },
-                    // no fault checks: the usual stack has none (with them a drawn motor
-                    // can hold the loop back as faulty)
-                    fault: FaultParams {
-                        speed_residual_limit: None,
-                        torque_limit: None,
-                        ..p.fault
-                    },
-                    ..p
-                },
+                ),
                 ..with_gyro
             }
         }

@@ -64,11 +64,11 @@ use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
+use terrain_observer::DriveParams;
 use terrain_observer::sim::gyro::{GyroFault, GyroModel};
 use terrain_observer::sim::{
     self, Ground, Metrics, Patch, Scenario, TerrainMap, TraceRow, Uniform, rig::perturbed_platform,
 };
-use terrain_observer::{DriveParams, HeadingParams};
 
 const STRIP: (f64, f64) = (0.5, 2.5);
 
@@ -423,20 +423,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 /// on the file's motors (`DriveParams::robust_gyro`'s speed loops and heading bandwidth) and
 /// the file's gyro settings, the default where it has none.
 fn gyro_of(p: DriveParams<f64>) -> DriveParams<f64> {
-    let robust = robust_of(p);
-    let designed = robust.robust_gyro();
-    DriveParams {
-        speed: designed.speed,
-        heading: robust
-            .heading
-            .zip(designed.heading)
-            .map(|(h, d)| HeadingParams {
-                bandwidth: d.bandwidth,
-                ..h
-            }),
-        gyro: p.gyro.or(designed.gyro),
-        ..robust
-    }
+    shared::with_gyro_loops(robust_of(p), p.gyro)
 }
 
 /// The robust mode of loaded settings: the file's robust-mode parts, their defaults where it

@@ -68,14 +68,12 @@ use plotters::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
-use terrain_observer::gyro::GyroParams;
 use terrain_observer::sim::gyro::{GyroFault, GyroModel};
 use terrain_observer::sim::rig::perturbed;
 use terrain_observer::sim::{
     Driver, Ground, Patch, Patches, Region, SensorParams, SkidScenario, TerrainMap, Uniform,
     skid_steer_controller,
 };
-use terrain_observer::{DriveParams, FaultParams, HeadingParams, TorqueDiffParams};
 
 /// The skid-steer robustness study: four- and six-wheel robots under what a real robot gets
 /// wrong, three layouts, every case run in every mode.
@@ -220,19 +218,7 @@ fn in_every_mode<const N: usize, M: TerrainMap>(
     let p = sc.controller;
     // the two-wheel gyro mode's loops (`robust_gyro`: speed loops designed at 14 rad/s,
     // ζ 1.5, the heading loop at 10 rad/s) on the robust mode for several axles
-    let designed = p.robust_gyro();
-    let gyro_mode = DriveParams {
-        speed: designed.speed,
-        heading: robust
-            .heading
-            .zip(designed.heading)
-            .map(|(h, d)| HeadingParams {
-                bandwidth: d.bandwidth,
-                ..h
-            }),
-        gyro: designed.gyro,
-        ..robust
-    };
+    let gyro_mode = shared::with_gyro_loops(robust, None);
     let modes = [
         SkidScenario {
             correction: false,
@@ -252,27 +238,7 @@ fn in_every_mode<const N: usize, M: TerrainMap>(
         // bias from the standstill alone), no torque-difference law, no baselines, side
         // memory, slip model or fault checks
         SkidScenario {
-            controller: DriveParams {
-                speed: gyro_mode.speed,
-                heading: gyro_mode.heading,
-                gyro: Some(GyroParams {
-                    track_odometry: false,
-                    jump_threshold: 1e9,
-                    stuck_samples: u32::MAX,
-                    ..GyroParams::mems_default()
-                }),
-                torque: TorqueDiffParams {
-                    kp: 0.0,
-                    kd: 0.0,
-                    ..p.torque
-                },
-                fault: FaultParams {
-                    speed_residual_limit: None,
-                    torque_limit: None,
-                    ..p.fault
-                },
-                ..p
-            },
+            controller: shared::gyro_loop_alone(p, gyro_mode.speed, gyro_mode.heading),
             ..with_gyro
         },
     ];

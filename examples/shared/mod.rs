@@ -306,3 +306,59 @@ pub fn slip_panel(
     }))?;
     Ok(())
 }
+
+/// The usual IMU stack as a peer of the crate's gyro modes: the drive `p` (the paper's law)
+/// with the speed loops `speed` and the heading loop `heading` on the integrated gyro (its
+/// bias from the standstill alone, no odometry, no fault checks of the gyro), no
+/// torque-difference law (its gains 0), and no fault checks of the motors (with them a drawn
+/// motor can hold the loop back as faulty); the baselines, side memory and slip model are
+/// `p`'s (none for the paper's law).
+pub fn gyro_loop_alone(
+    p: DriveParams<f64>,
+    speed: terrain_observer::SpeedTuning<f64>,
+    heading: Option<terrain_observer::HeadingParams<f64>>,
+) -> DriveParams<f64> {
+    use terrain_observer::gyro::GyroParams;
+    DriveParams {
+        speed,
+        heading,
+        gyro: Some(GyroParams {
+            track_odometry: false,
+            jump_threshold: 1e9,
+            stuck_samples: u32::MAX,
+            ..GyroParams::mems_default()
+        }),
+        torque: terrain_observer::TorqueDiffParams {
+            kp: 0.0,
+            kd: 0.0,
+            ..p.torque
+        },
+        fault: terrain_observer::FaultParams {
+            speed_residual_limit: None,
+            torque_limit: None,
+            ..p.fault
+        },
+        ..p
+    }
+}
+
+/// The gyro mode's loops on robust settings `robust`: `DriveParams::robust_gyro`'s speed
+/// loops (designed on `robust`'s motors at 14 rad/s, ζ 1.5) and heading bandwidth (10 rad/s),
+/// `robust`'s other heading settings, and `gyro` (the gyro mode's default where `None`).
+pub fn with_gyro_loops(
+    robust: DriveParams<f64>,
+    gyro: Option<terrain_observer::gyro::GyroParams<f64>>,
+) -> DriveParams<f64> {
+    let designed = robust.robust_gyro();
+    DriveParams {
+        speed: designed.speed,
+        heading: robust.heading.zip(designed.heading).map(|(h, d)| {
+            terrain_observer::HeadingParams {
+                bandwidth: d.bandwidth,
+                ..h
+            }
+        }),
+        gyro: gyro.or(designed.gyro),
+        ..robust
+    }
+}
