@@ -728,10 +728,24 @@ impl<T: Real, const N: usize> DriveController<T, N> {
     #[inline(always)]
     pub fn step(&mut self, input: &DriveInput<T, N>) -> Result<DriveOutput<T, N>, Error> {
         // the paper's path has none of the robust mode's parts, compiled without them
+        self.step_then(input, |_, _| Ok(())).map(|(out, ())| out)
+    }
+
+    /// One period with a second part `then` that reads the observers' terms and the
+    /// period's speeds (rad/s), run after the drive's check and before its commit: when
+    /// `then` refuses, the drive commits nothing (so a drive and a part it feeds step all or
+    /// nothing, without a copy of either).
+    #[inline(always)]
+    pub(crate) fn step_then<R>(
+        &mut self,
+        input: &DriveInput<T, N>,
+        then: impl FnOnce(&[[ObserverOutput<T>; 2]; N], &[[T; 2]; N]) -> Result<R, Error>,
+    ) -> Result<(DriveOutput<T, N>, R), Error> {
+        // the paper's path has none of the robust mode's parts, compiled without them
         if self.robust {
-            self.step_with::<true, _>(input)
+            self.step_with::<true, _, R>(input, then)
         } else {
-            self.step_with::<false, _>(input)
+            self.step_with::<false, _, R>(input, then)
         }
     }
 
@@ -786,10 +800,11 @@ impl<T: Real, const N: usize> DriveController<T, N> {
     /// [`step`](Self::step) with (`ROBUST`) or without the robust mode's parts:
     /// the period's stages in order, then the one check and the commit.
     #[inline(always)]
-    fn step_with<const ROBUST: bool, I: PeriodInput<T, N>>(
+    fn step_with<const ROBUST: bool, I: PeriodInput<T, N>, R>(
         &mut self,
         input: &I,
-    ) -> Result<DriveOutput<T, N>, Error> {
+        then: impl FnOnce(&[[ObserverOutput<T>; 2]; N], &[[T; 2]; N]) -> Result<R, Error>,
+    ) -> Result<(DriveOutput<T, N>, R), Error> {
         let period = Period {
             current: input.currents(),
             speed: input.speeds(),
@@ -809,7 +824,9 @@ impl<T: Real, const N: usize> DriveController<T, N> {
         )) {
             return Err(self.refusal(input));
         }
-        Ok(self.commit::<ROBUST>(&period, observed, compared, corrected, steered, &sp))
+        let r = then(&observed.obs, &period.speed)?;
+        let out = self.commit::<ROBUST>(&period, observed, compared, corrected, steered, &sp);
+        Ok((out, r))
     }
 
     /// Observe: every wheel's rolling torque observer, and the sides' mean torques and speeds.

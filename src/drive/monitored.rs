@@ -5,7 +5,8 @@
 //! each period:  out     = drive.step(input)                        (DriveController)
 //!               terrain = monitor.step(T̂ = out.wheels[a][s].observer.torque,
 //!                                      ω = input.speed[a][s], ω̇ measured)  (TerrainMonitor)
-//! all or nothing: a period either of them refuses changes neither
+//! all or nothing: a period either of them refuses changes neither (the monitor steps
+//! between the drive's check and its commit)
 //! ```
 //!
 //! The monitor reads the drive's own rolling-torque observers (N·m at the motor shaft) and
@@ -82,20 +83,15 @@ impl<T: Real, const N: usize> MonitoredDrive<T, N> {
     /// # Errors
     /// [`DriveController::step`]'s or [`TerrainMonitor::step`]'s; neither then changes.
     pub fn step(&mut self, input: &DriveInput<T, N>) -> Result<MonitoredOutput<T, N>, Error> {
-        let before = self.drive;
-        let drive = self.drive.step(input)?;
-        let terrain = self.monitor.step(&MonitorInput {
-            torque: drive.wheels.map(|a| a.map(|w| w.observer.torque)),
-            speed: input.speed,
-            acceleration: None,
-        });
-        match terrain {
-            Ok(terrain) => Ok(MonitoredOutput { drive, terrain }),
-            Err(e) => {
-                self.drive = before;
-                Err(e)
-            }
-        }
+        let monitor = &mut self.monitor;
+        let (drive, terrain) = self.drive.step_then(input, |observers, speed| {
+            monitor.step(&MonitorInput {
+                torque: observers.map(|a| a.map(|o| o.torque)),
+                speed: *speed,
+                acceleration: None,
+            })
+        })?;
+        Ok(MonitoredOutput { drive, terrain })
     }
 
     /// The drive.
