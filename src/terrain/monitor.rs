@@ -597,7 +597,13 @@ impl<T: Real, const N: usize> TerrainMonitor<T, N> {
         let p = self.params;
         let relative = p.reference == Reference::Relative;
         let datasheet_f = self.scale * x.compensated;
-        let spread = self.datasheet_spread(side, x.speed, datasheet_f);
+        // the datasheet's error, where f̂ stands on the datasheet this period
+        let on_datasheet = p.reference == Reference::Datasheet || (relative && !x.ready);
+        let spread = if on_datasheet {
+            self.datasheet_spread(side, x.speed, datasheet_f)
+        } else {
+            T::zero()
+        };
         let start = p.classes.nearest(p.start_coefficient) as u8;
         let just_ready = relative && x.ready && !self.wheels[axle][side].was_ready;
         if just_ready {
@@ -997,34 +1003,47 @@ mod tests {
         assert!(!r.ambiguous);
     }
 
-    #[test]
-    fn a_start_on_sand_is_ambiguous_until_the_wheel_leaves_it() {
-        // the left wheel starts on a sand the datasheet cannot tell from firm ground
-        // (f 0.15: the datasheet's interval reaches firm), reads as the start ground, then
-        // meets cement
+    /// The left wheel on sand of `f_sand` from the start to 3 s, then on cement; the right on
+    /// cement throughout (f 0.015); `during` sees both wheels from 1.5 s to 3 s. Returns the
+    /// left wheel at 6 s.
+    fn start_on_sand(
+        f_sand: f64,
+        mut during: impl FnMut(&WheelTerrain<f64>, &WheelTerrain<f64>),
+    ) -> WheelTerrain<f64> {
         let mut m = TerrainMonitor::<f64, 1>::new(params(Reference::Relative)).unwrap();
-        let mut seen_ambiguous = false;
         let mut body = Body::new();
         let mut out = m.step(&input(0.0, 0.0, 0.0)).unwrap();
+        let mut seen = 0;
         for k in 0..6000 {
             let t = k as f64 * 1e-3;
             let w = 120.0 * t.min(0.5);
-            let fl = if t < 3.0 { 0.15 } else { 0.015 };
+            let fl = if t < 3.0 { f_sand } else { 0.015 };
             let q = body.coulomb(w);
             let mut i = input(fl * q, 0.015 * q, w);
             let b = body.torque(w);
             i.torque[0][0] += b;
             i.torque[0][1] += b;
             out = m.step(&i).unwrap();
-            let l = out.wheels[0][0];
-            if t > 1.0 && t < 3.0 {
-                seen_ambiguous |= l.ambiguous;
-                // never confidently wrong
-                assert!(l.class != Some(0) || l.confidence <= 0.5, "{l:?}");
+            if t > 1.5 && t < 3.0 {
+                let [l, r] = out.wheels[0];
+                during(&l, &r);
+                seen += 1;
             }
         }
-        assert!(seen_ambiguous);
-        let l = out.wheels[0][0];
+        assert_eq!(seen, 1499);
+        out.wheels[0][0]
+    }
+
+    #[test]
+    fn a_start_on_sand_is_ambiguous_until_the_wheel_leaves_it() {
+        // f 0.15: the datasheet's interval (about ±0.23 at 60 rad/s) reaches firm, so the
+        // wheel reads as the start ground, flagged ambiguous, never confidently
+        let l = start_on_sand(0.15, |l, r| {
+            assert_eq!(l.class, Some(0), "{l:?}");
+            assert!(l.ambiguous && l.confidence <= 0.5, "{l:?}");
+            assert_eq!(r.class, Some(0), "{r:?}");
+        });
+        // it re-anchored on the start ground when it met cement
         assert_eq!(l.class, Some(0));
         assert!(!l.ambiguous);
         assert!((l.coefficient - 0.015).abs() < 0.01, "{}", l.coefficient);
@@ -1032,34 +1051,14 @@ mod tests {
 
     #[test]
     fn a_start_the_datasheet_rules_out_stands_on_the_datasheet_until_the_wheel_leaves_it() {
-        // the left wheel starts on a sand of f 0.3: the datasheet's interval (about ±0.23
-        // at 60 rad/s) does not reach firm, so the wheel reads loose, ambiguous, on the
-        // datasheet's f̄; when it drops onto cement it re-anchors on the start ground
-        let mut m = TerrainMonitor::<f64, 1>::new(params(Reference::Relative)).unwrap();
-        let mut body = Body::new();
-        let mut out = m.step(&input(0.0, 0.0, 0.0)).unwrap();
-        let mut checked = 0;
-        for k in 0..6000 {
-            let t = k as f64 * 1e-3;
-            let w = 120.0 * t.min(0.5);
-            let fl = if t < 3.0 { 0.3 } else { 0.015 };
-            let q = body.coulomb(w);
-            let mut i = input(fl * q, 0.015 * q, w);
-            let b = body.torque(w);
-            i.torque[0][0] += b;
-            i.torque[0][1] += b;
-            out = m.step(&i).unwrap();
-            let [l, r] = out.wheels[0];
-            if t > 1.5 && t < 3.0 {
-                assert_eq!(l.class, Some(1), "{l:?}");
-                assert!(l.ambiguous && l.confidence <= 0.5, "{l:?}");
-                assert!((l.coefficient - 0.3).abs() < 0.02, "{l:?}");
-                assert_eq!(r.class, Some(0), "{r:?}");
-                checked += 1;
-            }
-        }
-        assert_eq!(checked, 1499);
-        let l = out.wheels[0][0];
+        // f 0.3: the interval does not reach firm, so the wheel reads loose, ambiguous, on
+        // the datasheet's f̄; when it drops onto cement it re-anchors on the start ground
+        let l = start_on_sand(0.3, |l, r| {
+            assert_eq!(l.class, Some(1), "{l:?}");
+            assert!(l.ambiguous && l.confidence <= 0.5, "{l:?}");
+            assert!((l.coefficient - 0.3).abs() < 0.02, "{l:?}");
+            assert_eq!(r.class, Some(0), "{r:?}");
+        });
         assert_eq!(l.class, Some(0));
         assert!(!l.ambiguous);
         assert!((l.coefficient - 0.015).abs() < 0.01, "{}", l.coefficient);
