@@ -65,6 +65,7 @@ fn bench_precision<T: Real>(c: &mut Criterion, name: &str) {
                 torque: [t],
                 speed: [s],
                 acceleration: None,
+                yaw_rate: None,
             })
             .expect("finite");
         }
@@ -77,6 +78,7 @@ fn bench_precision<T: Real>(c: &mut Criterion, name: &str) {
                     torque: [t],
                     speed: [s],
                     acceleration: None,
+                    yaw_rate: None,
                 };
                 black_box(m.step(black_box(&input)).expect("finite"))
             })

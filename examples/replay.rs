@@ -180,6 +180,7 @@ fn monitor(
             torque: [[r.left_torque_est_nm, r.right_torque_est_nm]],
             speed: [[l.left_speed_rad_s, l.right_speed_rad_s]],
             acceleration: None,
+            yaw_rate: None,
         })?);
     }
     Ok(out)

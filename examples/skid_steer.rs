@@ -37,8 +37,11 @@
 //! max|y| without / max|y| with, taken as 0 for a run that does not arrive, and the share of
 //! periods the torque controller was active, and the terrain monitor's share of counted
 //! samples right over all wheels, `terr_rel` relative to the start ground and `terr_own` on
-//! the plant's own motors; counted: from 1 s, above 5 rad/s, more than 0.5 s from a change
-//! of ground under the wheel), each wheel's share in the robust mode, and the targets: the
+//! the plant's own motors, both with the yaw's scrub taken out (`MonitorParams::scrub` from
+//! the robot's own μ_y and ε_y, and the body's yaw rate as a gyro measures it), and
+//! `own_noyaw` on the plant's own motors without it; counted: from 1 s, above 5 rad/s, more
+//! than 0.5 s from a change of ground under the wheel), each wheel's share in the robust
+//! mode, and the targets: the
 //! two-left-wheels case reduced at least 10x, the single-wheel case at least 5x, and on
 //! cement max|y| no larger than without the algorithm. It writes into the output folder:
 //!
@@ -65,8 +68,8 @@ use terrain_observer::sim::{
     TerrainMap,
 };
 use terrain_observer::terrain::{
-    MonitorInput, MonitorOutput, MonitorParams, Reference, SensorNoise, TerrainClasses,
-    TerrainMonitor,
+    MonitorInput, MonitorOutput, MonitorParams, Reference, ScrubParams, SensorNoise,
+    TerrainClasses, TerrainMonitor,
 };
 use terrain_observer::{DriveParams, Error};
 
@@ -109,8 +112,9 @@ struct Run {
     metrics: Metrics,
     path: Vec<(f64, f64)>,
     /// the terrain monitor's share of counted samples right, per wheel ([axle][side]) and
-    /// over all wheels: relative to the start ground, and on the plant's own motors
-    terrain: [(Vec<f64>, f64); 2],
+    /// over all wheels: relative to the start ground, and on the plant's own motors, both
+    /// with the scrub taken out; on the plant's own motors without it
+    terrain: [(Vec<f64>, f64); 3],
 }
 
 /// Samples this close to a change of ground under a wheel (s), before this time (s), or
@@ -121,11 +125,15 @@ const TERRAIN_MIN_SPEED: f64 = 5.0;
 
 /// The terrain monitor (on `reference`, three classes, the scenario's sensors) over run
 /// `r`'s observer torques and measured speeds: the share of counted samples whose class is
-/// the true ground's (cement firm, sand loose), per wheel and over all wheels.
+/// the true ground's (cement firm, sand loose), per wheel and over all wheels. With
+/// `scrub`, the monitor takes the yaw's scrub out (`MonitorParams::scrub` from the robot's
+/// own contact, μ_y and ε_y, and the body's yaw rate as a gyro measures it, here the
+/// simulated heading's difference per period).
 fn terrain_share<const N: usize>(
     scenario: &SkidScenario<N>,
     r: &SkidRunResult<N>,
     reference: Reference,
+    scrub: bool,
 ) -> Result<(Vec<f64>, f64), Error> {
     let sensors = SensorNoise {
         counts_per_rev: scenario.sensors.counts_per_rev,
@@ -136,7 +144,25 @@ fn terrain_share<const N: usize>(
         classes: TerrainClasses::with_medium(),
         ..MonitorParams::from_drive(&scenario.controller, sensors, reference)
     };
+    let robot = &scenario.robot;
+    let p = MonitorParams {
+        scrub: scrub
+            .then(|| {
+                ScrubParams::from_contact(
+                    robot.lateral_friction,
+                    robot.lateral_epsilon,
+                    &robot.axle_x,
+                    p.wheel,
+                    robot.half_track,
+                    robot.yaw_inertia,
+                )
+            })
+            .transpose()?,
+        ..p
+    };
     let mut m = TerrainMonitor::<f64, N>::new(p)?;
+    let ts = scenario.controller.sample_time;
+    let mut heading = r.trace.first().map_or(0.0, |row| row.heading_rad);
     let truth = |g: &str| {
         if g.contains("sand") {
             Some(2u8)
@@ -150,10 +176,13 @@ fn terrain_share<const N: usize>(
         .trace
         .iter()
         .map(|row| {
+            let yaw_rate = (row.heading_rad - heading) / ts;
+            heading = row.heading_rad;
             m.step(&MonitorInput {
                 torque: row.torque_est_nm,
                 speed: row.speed_rad_s,
                 acceleration: None,
+                yaw_rate: Some(yaw_rate),
             })
         })
         .collect::<Result<_, _>>()?;
@@ -220,8 +249,9 @@ fn run_modes<const N: usize>(
         let r = scenario.run(map, true)?;
         keep(mode, &r);
         let terrain = [
-            terrain_share(&scenario, &r, Reference::Relative)?,
-            terrain_share(&scenario, &r, Reference::Identified)?,
+            terrain_share(&scenario, &r, Reference::Relative, true)?,
+            terrain_share(&scenario, &r, Reference::Identified, true)?,
+            terrain_share(&scenario, &r, Reference::Identified, false)?,
         ];
         runs.push(Run {
             mode,
@@ -347,7 +377,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "terrain-observer: skid-steer robots, 0.3 m/s for 3 m (at most 30 s), four wheels 0.2 m and six wheels 0.15 m between axles"
     );
     println!(
-        "{:<26} {:<13} {:>9} {:>9} {:>7} {:>7} {:>9} {:>7} {:>8} {:>8}",
+        "{:<26} {:<13} {:>9} {:>9} {:>7} {:>7} {:>9} {:>7} {:>8} {:>8} {:>9}",
         "case",
         "mode",
         "max|y|_m",
@@ -357,7 +387,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "reduction",
         "active",
         "terr_rel",
-        "terr_own"
+        "terr_own",
+        "own_noyaw"
     );
     for case in &cases {
         for (robot, runs) in &case.robots {
@@ -370,7 +401,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             for run in runs {
                 let m = &run.metrics;
                 println!(
-                    "{:<26} {:<13} {:>9.4} {:>+9.4} {:>7} {:>7.2} {:>8.1}x {:>6.1}% {:>7.1}% {:>7.1}%",
+                    "{:<26} {:<13} {:>9.4} {:>+9.4} {:>7} {:>7.2} {:>8.1}x {:>6.1}% {:>7.1}% {:>7.1}% {:>8.1}%",
                     label,
                     run.mode,
                     m.max_lateral_m,
@@ -380,7 +411,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     reduction(without, m),
                     100.0 * m.active_fraction,
                     run.terrain[0].1,
-                    run.terrain[1].1
+                    run.terrain[1].1,
+                    run.terrain[2].1
                 );
             }
         }
@@ -388,7 +420,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     println!();
     println!(
-        "terrain monitor, robust mode: share of each wheel's counted samples right, front to rear, left | right (relative to the start ground / on the plant's own motors):"
+        "terrain monitor, robust mode, the scrub taken out: share of each wheel's counted samples right, front to rear, left | right (relative to the start ground / on the plant's own motors):"
     );
     for case in &cases {
         for (robot, runs) in &case.robots {

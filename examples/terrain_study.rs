@@ -212,6 +212,7 @@ fn monitor_traces(
             torque: [[row.left_torque_est_nm, row.right_torque_est_nm]],
             speed: [speed],
             acceleration: None,
+            yaw_rate: None,
         })?;
         for side in 0..2 {
             let w = o.wheels[0][side];

@@ -6,7 +6,7 @@
 use allocation_counter::measure;
 use terrain_observer::DriveParams;
 use terrain_observer::terrain::{
-    MonitorInput, MonitorParams, Reference, SensorNoise, TerrainMonitor,
+    MonitorInput, MonitorParams, Reference, ScrubParams, SensorNoise, TerrainMonitor,
 };
 
 #[test]
@@ -21,8 +21,14 @@ fn the_monitor_step_does_not_allocate() {
         Reference::Relative,
         Reference::Datasheet,
     ] {
-        let p =
-            MonitorParams::from_drive(&DriveParams::<f64>::platform_default(), sensors, reference);
+        let p = MonitorParams {
+            scrub: Some(ScrubParams {
+                rate: 0.16,
+                limit: 0.016,
+                inertia: 1e-4,
+            }),
+            ..MonitorParams::from_drive(&DriveParams::<f64>::platform_default(), sensors, reference)
+        };
         let mut m = TerrainMonitor::<f64, 2>::new(p).unwrap();
         let info = measure(|| {
             for k in 0..3000u32 {
@@ -40,6 +46,7 @@ fn the_monitor_step_does_not_allocate() {
                     } else {
                         Some([[1.0, -1.0]; 2])
                     },
+                    yaw_rate: (k % 3 != 0).then(|| 0.05 * (x * 0.01).sin()),
                 };
                 let _ = std::hint::black_box(m.step(&input));
             }

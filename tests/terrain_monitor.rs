@@ -8,7 +8,8 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use terrain_observer::terrain::{
-    Hold, MonitorInput, MonitorParams, Reference, SensorNoise, TerrainClasses, TerrainMonitor,
+    Hold, MonitorInput, MonitorParams, Reference, ScrubParams, SensorNoise, TerrainClasses,
+    TerrainMonitor,
 };
 use terrain_observer::{DriveParams, Real};
 
@@ -28,6 +29,12 @@ fn monitor<T: Real, const N: usize>(reference: Reference) -> TerrainMonitor<T, N
     };
     let p = MonitorParams {
         classes: TerrainClasses::with_medium(),
+        // a skid-steer's scrub (four wheels of the platform, 0.2 m between axles)
+        scrub: Some(ScrubParams {
+            rate: nalgebra::convert(0.18),
+            limit: nalgebra::convert(0.018),
+            inertia: nalgebra::convert(5e-4),
+        }),
         ..MonitorParams::from_drive(&DriveParams::platform_default(), sensors, reference)
     };
     TerrainMonitor::new(p).expect("valid settings")
@@ -42,16 +49,18 @@ fn sample() -> impl Strategy<Value = f64> {
     ]
 }
 
-/// One period of a two-axle robot: torques (scaled to N·m), speeds, maybe accelerations.
-type Period = ([f64; 4], [f64; 4], Option<[f64; 4]>);
+/// One period of a two-axle robot: torques (scaled to N·m), speeds, maybe accelerations,
+/// maybe a yaw rate (scaled to rad/s).
+type Period = ([f64; 4], [f64; 4], Option<[f64; 4]>, Option<f64>);
 
 fn period() -> impl Strategy<Value = Period> {
     (
         prop::array::uniform4(sample()),
         prop::array::uniform4(sample()),
         prop::option::of(prop::array::uniform4(sample())),
+        prop::option::of(sample()),
     )
-        .prop_map(|(t, w, a)| (t.map(|x| 1e-3 * x), w, a))
+        .prop_map(|(t, w, a, y)| (t.map(|x| 1e-3 * x), w, a, y.map(|x| 1e-2 * x)))
 }
 
 fn to_input<T: Real>(p: &Period) -> MonitorInput<T, 2> {
@@ -61,6 +70,7 @@ fn to_input<T: Real>(p: &Period) -> MonitorInput<T, 2> {
         torque: grid(p.0),
         speed: grid(p.1),
         acceleration: p.2.map(grid),
+        yaw_rate: p.3.map(c),
     }
 }
 
@@ -116,6 +126,7 @@ fn a_long_run_on_one_ground_keeps_its_verdict<T: Real>(reference: Reference) {
                 torque: [[c(tq), c(tq)]],
                 speed: [[c(w), c(w)]],
                 acceleration: None,
+                yaw_rate: None,
             })
             .expect("finite");
         let l = out.wheels[0][0];

@@ -4,14 +4,16 @@
 //! ```text
 //! each period:  out     = drive.step(input)                        (DriveController)
 //!               terrain = monitor.step(T̂ = out.wheels[a][s].observer.torque,
-//!                                      ω = input.speed[a][s], ω̇ measured)  (TerrainMonitor)
+//!                                      ω = input.speed[a][s], ω̇ measured,
+//!                                      ψ̇ = input.yaw_rate)                 (TerrainMonitor)
 //! all or nothing: a period either of them refuses changes neither (the monitor steps
 //! between the drive's check and its commit)
 //! ```
 //!
 //! The monitor reads the drive's own rolling-torque observers (N·m at the motor shaft) and
-//! the measured speeds (rad/s) the drive was given; its settings are the user's (usually
-//! [`MonitorParams::from_drive`]), at the drive's sample time.
+//! the measured speeds (rad/s) the drive was given, and the gyro's yaw rate when the input
+//! has one (a skid-steer's scrub, [`MonitorParams::scrub`]); its settings are the user's
+//! (usually [`MonitorParams::from_drive`]), at the drive's sample time.
 
 use crate::drive::{DriveController, DriveInput, DriveOutput};
 use crate::error::Error;
@@ -89,6 +91,7 @@ impl<T: Real, const N: usize> MonitoredDrive<T, N> {
                 torque: observers.map(|a| a.map(|o| o.torque)),
                 speed: *speed,
                 acceleration: None,
+                yaw_rate: input.yaw_rate,
             })
         })?;
         Ok(MonitoredOutput { drive, terrain })
@@ -148,6 +151,7 @@ mod tests {
                     torque: o.wheels.map(|a| a.map(|w| w.observer.torque)),
                     speed: i.speed,
                     acceleration: None,
+                    yaw_rate: i.yaw_rate,
                 })
                 .unwrap();
             assert_eq!(out.drive, o);

@@ -610,6 +610,7 @@ impl<T: Real> MonitorParams<T> {
             settle_time: c(0.1),
             floor: T::zero(),
             confidence_cap: c(0.5),
+            scrub: None,
         }
     }
 }

@@ -8,7 +8,7 @@
 //!   ([`noise`]), the body's own acceleration taken out, the reference it stands on
 //!   (identified motors, the learned baseline on the start ground, or the datasheet), a
 //!   sequential CUSUM test ([`detector`]) between a user-set list of classes ([`classes`]),
-//!   and a confidence.
+//!   and a confidence; on a skid-steer, the scrub of its yaw taken out ([`scrub`]).
 //!
 //! ```text
 //! f̂ = n·T/(r·N)      T: the rolling torque at the motor shaft (N·m), n: gear ratio,
@@ -20,6 +20,7 @@ pub mod detector;
 pub mod monitor;
 pub mod noise;
 pub mod paper;
+pub mod scrub;
 
 pub use classes::{ClassRange, MAX_CLASSES, TerrainClasses};
 pub use detector::{BoundaryTest, CusumDetector, CusumState};
@@ -28,3 +29,4 @@ pub use monitor::{
 };
 pub use noise::{EstimateNoise, SensorNoise};
 pub use paper::{Surface, TerrainEstimator, TerrainOutput, TerrainParams, TerrainState};
+pub use scrub::ScrubParams;

@@ -13,6 +13,11 @@
 //!    What stays unknown is the error of J_n (and of J_b): δJ·|ω̇| with δJ =
 //!    inertia_uncertainty·(J_n + J_b). Verdicts are withheld while s·δJ·|ω̇| exceeds
 //!    acceleration_share·min_shift (Hold::Accelerating).
+//!    On a skid-steer (`scrub` set, N axles), the yaw's scrub and yaw inertia, which the
+//!    right wheels carry more and the left ones less while the body turns left, from the
+//!    body's yaw rate ψ̇ (`MonitorInput::yaw_rate`: a gyro's) through the same Q (see
+//!    `scrub`):   T_c = T̂ − J_b·Q ω̇ ± Q T_ψ   (+ left, − right),
+//!    T_ψ = k_ψ ψ̇/√(1 + (k_ψ ψ̇/T_ψ,max)²) + J_ψ ψ̈
 //! 2. the reference:
 //!    Identified  f̂ = s·T_c                            (an observer built on identified motors)
 //!    Datasheet   f̂ = s·T_c                            (the datasheet's friction: biased by
@@ -62,6 +67,7 @@ use crate::real::{Real, c, samples};
 use crate::terrain::classes::TerrainClasses;
 use crate::terrain::detector::CusumDetector;
 use crate::terrain::noise::{EstimateNoise, SensorNoise};
+use crate::terrain::scrub::ScrubParams;
 
 /// Standard gravity, m/s².
 const GRAVITY: f64 = 9.81;
@@ -168,6 +174,10 @@ pub struct MonitorParams<T> {
     pub floor: T,
     /// The highest confidence an ambiguous estimate reports.
     pub confidence_cap: T,
+    /// The scrub of a yawing skid-steer taken out of each wheel's torque, from
+    /// [`MonitorInput::yaw_rate`] ([`scrub`](super::scrub); `None`: no scrub term, as on a
+    /// two-wheel robot, which does not scrub).
+    pub scrub: Option<ScrubParams<T>>,
 }
 
 impl<T: Real> MonitorParams<T> {
@@ -207,6 +217,9 @@ impl<T: Real> MonitorParams<T> {
                 expected: "in [0, 1]",
             });
         }
+        if let Some(s) = &self.scrub {
+            s.validate()?;
+        }
         Ok(())
     }
 
@@ -231,6 +244,10 @@ pub struct MonitorInput<T, const N: usize> {
     /// The reference's motor acceleration ω̇*, rad/s² (`None`: the measured speed's filtered
     /// derivative).
     pub acceleration: Option<[[T; 2]; N]>,
+    /// The body's yaw rate ψ̇, rad/s, positive turning left: a gyro's, or the drive's
+    /// heading estimate's (used with [`MonitorParams::scrub`] only; `None`: no scrub term
+    /// this period).
+    pub yaw_rate: Option<T>,
 }
 
 /// One wheel's terrain estimate and its terms.
@@ -240,6 +257,9 @@ pub struct WheelTerrain<T> {
     pub acceleration: T,
     /// The body's inertia torque J_b·ω̇, N·m.
     pub body_torque: T,
+    /// The scrub torque taken out, Q T_ψ for the left wheels and −Q T_ψ for the right, N·m
+    /// (added to T̂; 0 without [`MonitorParams::scrub`]).
+    pub scrub_torque: T,
     /// The baseline subtracted (Relative, ready), N·m; 0 otherwise.
     pub baseline: T,
     /// This sample's f̂.
@@ -301,7 +321,7 @@ struct WheelRun<T> {
 /// let mut m = TerrainMonitor::<f64, 1>::new(p)?;
 /// // left on cement (f 0.015), right on sand (0.25): T = f·N·r/n at 60 rad/s
 /// let t = |f: f64| f * 13.0 * 0.05 / 10.0;
-/// let input = MonitorInput { torque: [[t(0.015), t(0.25)]], speed: [[60.0, 60.0]], acceleration: None };
+/// let input = MonitorInput { torque: [[t(0.015), t(0.25)]], speed: [[60.0, 60.0]], acceleration: None , yaw_rate: None };
 /// let mut out = m.step(&input)?;
 /// for _ in 0..1000 { out = m.step(&input)?; }
 /// let [[l, r]] = out.wheels;
@@ -326,6 +346,8 @@ pub struct TerrainMonitor<T, const N: usize> {
     baseline_params: BaselineParams<T>,
     baselines: [BaselineLearner<T>; N],
     wheels: [[WheelRun<T>; 2]; N],
+    /// Q ψ̇ and Q ψ̈ of the body's yaw rate (the scrub term)
+    yaw: FilteredDerivative<T>,
 }
 
 /// Φ(x), the standard normal distribution (Abramowitz and Stegun 7.1.26, |error| < 1.5e-7).
@@ -442,6 +464,7 @@ impl<T: Real, const N: usize> TerrainMonitor<T, N> {
             baseline_params: baseline_settings,
             baselines: [baseline; N],
             wheels: [[left, right]; N],
+            yaw: FilteredDerivative::new(params.observer(0).filter(ts)?, params.observer_cutoff),
         })
     }
 
@@ -509,6 +532,9 @@ impl<T: Real, const N: usize> TerrainMonitor<T, N> {
                 });
             }
         }
+        if input.yaw_rate.is_some_and(|r| !r.is_finite()) {
+            return Err(Error::NonFinite { name: "yaw_rate" });
+        }
         let mut next = *self;
         let out = next.advance(input)?;
         *self = next;
@@ -520,8 +546,9 @@ impl<T: Real, const N: usize> TerrainMonitor<T, N> {
             wheels: [[WheelTerrain::default(); 2]; N],
         };
         let mut check = T::zero();
+        let scrub = self.scrub(input.yaw_rate);
         for axle in 0..N {
-            let compensated = self.take_out_body(axle, input, &mut out.wheels[axle]);
+            let compensated = self.take_out_body(axle, input, scrub, &mut out.wheels[axle]);
             let speed = input.speed[axle];
             let (ready, residual) = if self.params.reference == Reference::Relative {
                 let b = self.baselines[axle].step(compensated, speed)?;
@@ -539,6 +566,7 @@ impl<T: Real, const N: usize> TerrainMonitor<T, N> {
                 let o = &mut out.wheels[axle][side];
                 self.wheel(axle, side, &sample, o)?;
                 check += (o.raw + o.coefficient + o.evidence + o.body_torque + o.baseline)
+                    + o.scrub_torque
                     + (o.standard_error + o.confidence);
             }
         }
@@ -548,11 +576,26 @@ impl<T: Real, const N: usize> TerrainMonitor<T, N> {
         Ok(out)
     }
 
-    /// Step 1: the body's acceleration taken out of axle `axle`'s torques: T_c = T̂ − J_b·Q ω̇.
+    /// Q T_ψ, the scrub the right wheels carry more and the left less, from the yaw rate
+    /// (0 without scrub settings or a yaw rate; the yaw filter then does not advance).
+    fn scrub(&mut self, yaw_rate: Option<T>) -> T {
+        match (&self.params.scrub, yaw_rate) {
+            (Some(p), Some(r)) => {
+                let s = self.yaw.peek(r);
+                self.yaw.commit(&s);
+                p.torque(s.value, s.derivative)
+            }
+            _ => T::zero(),
+        }
+    }
+
+    /// Step 1: the body's motion taken out of axle `axle`'s torques:
+    /// T_c = T̂ − J_b·Q ω̇ ± Q T_ψ (+ left, − right).
     fn take_out_body(
         &mut self,
         axle: usize,
         input: &MonitorInput<T, N>,
+        scrub: T,
         out: &mut [WheelTerrain<T>; 2],
     ) -> [T; 2] {
         let mut compensated = [T::zero(); 2];
@@ -572,7 +615,8 @@ impl<T: Real, const N: usize> TerrainMonitor<T, N> {
             let o = &mut out[side];
             o.acceleration = acc;
             o.body_torque = self.body_inertia * acc;
-            compensated[side] = input.torque[axle][side] - o.body_torque;
+            o.scrub_torque = if side == 0 { scrub } else { -scrub };
+            compensated[side] = input.torque[axle][side] - o.body_torque + o.scrub_torque;
         }
         compensated
     }
@@ -866,6 +910,7 @@ mod tests {
             torque: [[torque(fl), torque(fr)]],
             speed: [[c(w), c(w)]],
             acceleration: None,
+            yaw_rate: None,
         }
     }
 
@@ -927,6 +972,7 @@ mod tests {
                     torque: [[tau, tau]],
                     speed: [[w, w]],
                     acceleration: Some([[a, a]]),
+                    yaw_rate: None,
                 })
                 .unwrap();
             if t > 0.2 {
@@ -938,12 +984,73 @@ mod tests {
     }
 
     #[test]
+    fn the_scrub_of_a_yawing_body_is_taken_out_of_both_sides() {
+        // a skid-steer on cement (f 0.015) swinging its heading at 0.5 Hz, ±0.02 rad/s: the
+        // right wheels carry k_ψ ψ̇ more, the left ones as much less (through the observer's Q)
+        let scrub = ScrubParams {
+            rate: 0.16,
+            limit: 0.016,
+            inertia: 0.0,
+        };
+        let run = |with: bool| {
+            let p = MonitorParams {
+                scrub: with.then_some(scrub),
+                ..params(Reference::Identified)
+            };
+            let mut m = TerrainMonitor::<f64, 2>::new(p).unwrap();
+            let mut q = LowPass::new(10.0, 1e-3, Discretisation::Tustin).unwrap();
+            let mut worst: f64 = 0.0;
+            let mut right = 0usize;
+            for k in 0..4000 {
+                let yaw = 0.02 * (core::f64::consts::PI * k as f64 * 1e-3).sin();
+                let t = q.step(scrub.torque(yaw, 0.0)).unwrap();
+                let base = torque::<f64>(0.015);
+                let out = m
+                    .step(&MonitorInput {
+                        torque: [[base - t, base + t]; 2],
+                        speed: [[60.0; 2]; 2],
+                        acceleration: None,
+                        yaw_rate: Some(yaw),
+                    })
+                    .unwrap();
+                if k > 1000 {
+                    for w in out.wheels.iter().flatten() {
+                        worst = worst.max((w.coefficient - 0.015).abs());
+                        right += usize::from(w.class == Some(0));
+                    }
+                }
+            }
+            (worst, right)
+        };
+        let (with, right) = run(true);
+        assert!(with < 2e-3, "{with}");
+        assert_eq!(right, 4 * 2999);
+        // without it the swing is s·k_ψ·0.02 ≈ 0.05 in f (3.2 mN·m on a wheel of 13 N)
+        let (without, _) = run(false);
+        assert!(without > 0.04, "{without}");
+    }
+
+    #[test]
+    fn a_yaw_rate_without_scrub_settings_changes_nothing() {
+        let mut plain = TerrainMonitor::<f64, 1>::new(params(Reference::Relative)).unwrap();
+        let mut given = plain;
+        for k in 0..3000 {
+            let w = (k as f64 * 0.05).min(60.0);
+            let mut i = input::<f64>(0.015, 0.2, w);
+            let a = plain.step(&i).unwrap();
+            i.yaw_rate = Some(0.3);
+            assert_eq!(given.step(&i).unwrap(), a);
+        }
+    }
+
+    #[test]
     fn a_refused_sample_changes_nothing() {
         let mut m = TerrainMonitor::<f64, 2>::new(params(Reference::Relative)).unwrap();
         let good = MonitorInput {
             torque: [[0.01; 2]; 2],
             speed: [[50.0; 2]; 2],
             acceleration: None,
+            yaw_rate: None,
         };
         for _ in 0..10 {
             m.step(&good).unwrap();
@@ -963,6 +1070,9 @@ mod tests {
                 name: "acceleration"
             })
         );
+        bad = good;
+        bad.yaw_rate = Some(f64::NAN);
+        assert_eq!(m.step(&bad), Err(Error::NonFinite { name: "yaw_rate" }));
         bad = good;
         bad.torque[0][0] = 1e308;
         assert_eq!(m.step(&bad), Err(Error::NonFinite { name: "sample" }));
