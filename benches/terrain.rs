@@ -9,7 +9,8 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use terrain_observer::terrain::{
-    MonitorInput, MonitorParams, Reference, SensorNoise, TerrainClasses, TerrainMonitor,
+    MonitorInput, MonitorParams, Reference, ScrubParams, SensorNoise, TerrainClasses,
+    TerrainMonitor,
 };
 use terrain_observer::{DriveParams, Real, TerrainEstimator};
 
@@ -50,14 +51,23 @@ fn bench_precision<T: Real>(c: &mut Criterion, name: &str) {
         encoder_ratio: T::one(),
         current_noise: nalgebra::convert(5e-3),
     };
-    for (label, reference) in [
-        ("identified", Reference::Identified),
-        ("relative", Reference::Relative),
+    // a skid-steer's scrub term (four wheels of the platform), with a yaw rate each period
+    let scrub = ScrubParams {
+        rate: nalgebra::convert(0.18),
+        limit: nalgebra::convert(0.018),
+        inertia: nalgebra::convert(5e-4),
+    };
+    for (label, reference, scrub) in [
+        ("identified", Reference::Identified, None),
+        ("relative", Reference::Relative, None),
+        ("identified_scrub", Reference::Identified, Some(scrub)),
     ] {
         let p = MonitorParams {
             classes: TerrainClasses::with_medium(),
+            scrub,
             ..MonitorParams::from_drive(&drive, sensors, reference)
         };
+        let yaw_rate = scrub.map(|_| nalgebra::convert(0.01));
         let mut m = TerrainMonitor::<T, 1>::new(p).expect("valid");
         // past the baseline's learning
         for &(t, s) in samples.iter().cycle().take(3000) {
@@ -65,7 +75,7 @@ fn bench_precision<T: Real>(c: &mut Criterion, name: &str) {
                 torque: [t],
                 speed: [s],
                 acceleration: None,
-                yaw_rate: None,
+                yaw_rate,
             })
             .expect("finite");
         }
@@ -78,7 +88,7 @@ fn bench_precision<T: Real>(c: &mut Criterion, name: &str) {
                     torque: [t],
                     speed: [s],
                     acceleration: None,
-                    yaw_rate: None,
+                    yaw_rate,
                 };
                 black_box(m.step(black_box(&input)).expect("finite"))
             })
