@@ -26,7 +26,9 @@
 //! case's gyro drawn with `sim::gyro::GyroModel::draw` after every other draw, the same on
 //! the three layouts), and the usual IMU stack as a peer ("gyro heading loop alone": the same
 //! speed and heading loops on the integrated gyro, its bias from the standstill alone, no
-//! torque-difference law, no baselines, side memory, slip model or fault checks), all with
+//! torque-difference law, no baselines, side memory, slip model or fault checks), and
+//! "robust + gyro" with an ideal gyro (`GyroModel::ideal`: one sample late, 16 bits; what
+//! the MEMS gyro's own bias, noise and scale error leave out), all with
 //! [`skid_steer_controller`] (the platform's tuning with the wheel load from the robot's
 //! mass). Per layout and mode it prints the reduction of the largest lateral deviation
 //! (max|y| without the algorithm / max|y| with it; a run that never arrives counts as 0x) at
@@ -106,12 +108,13 @@ struct Args {
 }
 
 /// The modes, in the order of every row.
-const MODES: [&str; 5] = [
+const MODES: [&str; 6] = [
     "no algorithm",
     "paper's law",
     "robust",
     "robust + gyro",
     "gyro heading loop alone",
+    "robust + ideal gyro",
 ];
 
 /// The layouts, in the order of every row.
@@ -197,7 +200,7 @@ struct Ideal {
 }
 
 /// One layout's outcome in every mode: (max|y| on the layout, arrived, max|y| on cement).
-type Runs = [(f64, bool, f64); 5];
+type Runs = [(f64, bool, f64); 6];
 
 /// `sc` over `map` and over uniform cement in every mode.
 fn in_every_mode<const N: usize, M: TerrainMap>(
@@ -240,6 +243,13 @@ fn in_every_mode<const N: usize, M: TerrainMap>(
         SkidScenario {
             controller: shared::gyro_loop_alone(p, gyro_mode.speed, gyro_mode.heading),
             ..with_gyro
+        },
+        // "robust + gyro" with an ideal gyro (one sample late, 16 bits): what the gyro's own
+        // errors leave to the heading loop
+        SkidScenario {
+            controller: gyro_mode,
+            gyro: Some((GyroModel::ideal(), GyroFault::None)),
+            ..sc
         },
     ];
     modes.map(|s| {
@@ -346,7 +356,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .collect();
     bar.finish_and_clear();
     let out: Vec<[Runs; 3]> = all.iter().map(|c| c.0).collect();
-    let runs = cases * 3 * 3 * 2;
+    // every layout in every mode, on its map and on uniform cement
+    let runs = cases as usize * LAYOUTS.len() * MODES.len() * 2;
     println!(
         "{cases} cases (seeds {first}..{}), {runs} runs in {:.2} s",
         first + cases,
