@@ -219,9 +219,40 @@ impl<T: Real> MotorIdentifier<T> {
     /// from the last); else ρ = 0 and γ free. L given: θ = [R, Kv] with ρ and γ from L and the R of
     /// the last pass.
     fn fit_electrical(&self) -> Result<Electrical<T>, Error> {
+        let (mut out, slow) = self.electrical_start()?;
+        if self.params.inductance.is_none() && !slow {
+            return self.fit_fast_winding(out);
+        }
+        let p = if self.params.inductance.is_none() {
+            3
+        } else {
+            2
+        };
+        let ((s, cov, mut without), rho) = self.electrical_passes(p, out.rho)?;
+        self.jackknife_terms(&mut without, p);
+        out.without = without;
+        let two: T = c(2.0);
+        let se = diagonal_se(&cov);
+        let kv = p - 1;
+        out.resistance = s.theta[0];
+        out.back_emf = s.theta[kv];
+        out.se = [se[0], se[kv]];
+        out.rho = rho;
+        out.gamma = factors(rho).2;
+        // γ's standard error through ρ's (the secant over ±σ_ρ)
+        let rho_se = out.rho_se;
+        let (lo, hi) = (factors(rho - rho_se).2, factors(rho + rho_se).2);
+        out.gamma_se = (hi - lo).abs() / two;
+        out.residual = s.residual;
+        self.confident_electrical(out)
+    }
+
+    /// The electrical fit's first step: all four terms free, R, ρ = −θ₁/R and ρ's standard
+    /// error through the covariance of (R, θ₁); whether the winding is slow (ρ above
+    /// [`MIN_RHO`], L unknown) and whether ρ is resolved (above twice its standard error).
+    fn electrical_start(&self) -> Result<(Electrical<T>, bool), Error> {
         let (one, z) = (T::one(), T::zero());
         let two: T = c(2.0);
-        let ts = self.params.sample_time;
         let e = |i: usize, j: usize| if i == j { one } else { z };
         let full: [[T; 5]; 5] = core::array::from_fn(|i| core::array::from_fn(|j| e(i, j)));
         let (s, cov, _) = self.electrical_solve(&full, 4)?;
@@ -232,12 +263,12 @@ impl<T: Real> MotorIdentifier<T> {
         let r = s.theta[0];
         let (g0, g1) = (s.theta[1] / (r * r), -one / r);
         let rho_var = g0 * g0 * cov[(0, 0)] + two * g0 * g1 * cov[(0, 1)] + g1 * g1 * cov[(1, 1)];
-        let (mut rho, rho_se) = (-s.theta[1] / r, rho_var.max(z).sqrt());
+        let (rho, rho_se) = (-s.theta[1] / r, rho_var.max(z).sqrt());
         // a winding slower than Ts/2 keeps ρ in the fit even where ρ is uncertain (forcing
         // ρ = 0 there would be a model error); L is taken only where ρ is resolved
         let slow = self.params.inductance.is_none() && rho > c(MIN_RHO);
         let resolved = slow && rho > two * rho_se;
-        let mut out = Electrical {
+        let out = Electrical {
             resistance: r,
             back_emf: s.theta[2],
             se: [z, z],
@@ -249,14 +280,15 @@ impl<T: Real> MotorIdentifier<T> {
             residual: s.residual,
             without: Resampled::none(),
         };
-        if self.params.inductance.is_none() && !slow {
-            return self.fit_fast_winding(out);
-        }
-        let p = if self.params.inductance.is_none() {
-            3
-        } else {
-            2
-        };
+        Ok((out, slow))
+    }
+
+    /// The electrical fit's [`PASSES`] passes over the sampled-model factors from `rho`: with
+    /// `p` = 3 terms θ = [R, −Rρ, Kv] (L unknown, ρ refitted each pass), with `p` = 2
+    /// θ = [R, Kv] (L given, ρ from R each pass); the last pass's solution and ρ.
+    fn electrical_passes(&self, p: usize, mut rho: T) -> Result<(Solved<T>, T), Error> {
+        let (one, z) = (T::one(), T::zero());
+        let ts = self.params.sample_time;
         let mut last = None;
         for _ in 0..PASSES {
             if let (Some(l), Some((s, _, _))) = (self.params.inductance, &last) {
@@ -292,8 +324,15 @@ impl<T: Real> MotorIdentifier<T> {
             }
             last = Some((s, cov, without));
         }
-        let (s, cov, mut without) = last.ok_or(not_told_apart("resistance"))?;
-        // each jackknife fit's [R, Kv, γ], γ from its own ρ
+        let solved = last.ok_or(not_told_apart("resistance"))?;
+        Ok((solved, rho))
+    }
+
+    /// Each jackknife fit of the `p`-term passes (and their centre) as [R, Kv, γ, 0], γ from
+    /// the fit's own ρ (from its R with L given, else −θ₁/θ₀).
+    fn jackknife_terms(&self, without: &mut Resampled<T>, p: usize) {
+        let (one, z) = (T::one(), T::zero());
+        let ts = self.params.sample_time;
         let of = |t: &Vector4<T>| {
             let rho_b = match self.params.inductance {
                 Some(l) => {
@@ -308,19 +347,6 @@ impl<T: Real> MotorIdentifier<T> {
         for t in without.fits.iter_mut().take(without.blocks) {
             *t = of(t);
         }
-        out.without = without;
-        let se = diagonal_se(&cov);
-        let kv = p - 1;
-        out.resistance = s.theta[0];
-        out.back_emf = s.theta[kv];
-        out.se = [se[0], se[kv]];
-        out.rho = rho;
-        out.gamma = factors(rho).2;
-        // γ's standard error through ρ's (the secant over ±σ_ρ)
-        let (lo, hi) = (factors(rho - rho_se).2, factors(rho + rho_se).2);
-        out.gamma_se = (hi - lo).abs() / two;
-        out.residual = s.residual;
-        self.confident_electrical(out)
     }
 
     /// The electrical fit of a winding faster than the sample time: ρ = 0, θ = [R, Kv, Kv γ].

@@ -12,7 +12,9 @@
 //!   on any number of axles ([`SkidSensors`]; [`Sensors`] is its two-wheel form);
 //! - [`gyro`]: a MEMS yaw-rate gyro (bias, noise, scale, quantisation, delay, faults);
 //! - [`skid`]: a skid-steer plant on N axles (four, six wheels) with lateral scrub;
-//! - [`scenario`]: the closed loop at the control period, metrics, traces and drive logs;
+//! - [`scenario`]: the closed loop at the control period over any of them ([`Run`]: the
+//!   two-wheel [`Scenario`], the skid-steer [`SkidScenario`]), metrics, traces and drive logs;
+//! - [`plant`]: what a run needs of its robot ([`Plant`]) and each plant's traced period;
 //! - [`log`]: the drive log ([`LogRow`]) as CSV, and its checked reader ([`LogReader`]);
 //! - [`replay`]: the drive controller run offline over a log ([`Replay`]).
 //!
@@ -31,13 +33,13 @@ pub mod ground;
 pub mod gyro;
 pub mod log;
 pub mod map;
+pub mod plant;
 pub mod replay;
 pub mod rig;
 pub mod robot;
 pub mod scenario;
 pub mod sensors;
 pub mod skid;
-pub mod skid_scenario;
 pub mod terramechanics;
 
 pub use ground::{Ground, slip_ratio};
@@ -45,8 +47,8 @@ pub use log::{LogError, LogErrorKind, LogReader, LogRow, write_csv, write_log};
 pub use map::{Patch, Patches, Region, TerrainMap, Uniform};
 pub use replay::{Replay, ReplayRow, replay_log};
 pub use robot::{Contact, Robot, RobotParams, RobotState};
-pub use scenario::{Driver, Metrics, RunResult, Scenario, Supply, TraceRow};
+pub use plant::{Plant, SkidTraceRow, TraceRow, skid_steer_controller};
+pub use scenario::{Driver, Metrics, Run, RunResult, Scenario, SkidRunResult, SkidScenario, Supply};
 pub use sensors::{EncoderFault, Measurement, SensorParams, Sensors};
 pub use skid::{SkidContact, SkidMeasurement, SkidSensors, SkidState, SkidSteer, SkidSteerParams};
-pub use skid_scenario::{SkidRunResult, SkidScenario, SkidTraceRow, skid_steer_controller};
 pub use terramechanics::{BekkerWong, RigidWheel, SoilParams, WheelForces};

@@ -1,28 +1,86 @@
-//! The scenario runner: the drive controller at its control period, the plant in sub-steps,
-//! sensors in between, a trace of every signal and the run's metrics.
+//! The closed loop of one run, whichever the robot: the drive controller with `N` axles at
+//! its control period, the plant ([`Plant`]: the two-wheel [`RobotParams`] or the
+//! skid-steer [`SkidSteerParams<N>`]) in sub-steps, the sensors ([`SkidSensors`]) in
+//! between, a trace of every period and the run's metrics. [`Scenario`] is the two-wheel
+//! run, [`SkidScenario`] the skid-steer one: one [`Run`] type, one loop.
+//!
+//! ```text
+//! every period Ts:  (î, ω̂)[k][s] = sensors(plant)          (k: axle, s: side)
+//!                   v* = v·min(t / t_ramp, 1),  ψ̇* = 0
+//!                   V[k][s] = clamp(driver_k,s(drive.step(v*, ψ̇*, î, ω̂, V_supply)), ±V_supply)
+//!                   plant: `sub_steps` sub-steps with V held
+//! metrics:          max|y|, final y and heading, path, energy Σ V·i·h, the share of
+//!                   periods the torque controller is outside its dead band, and the RMS
+//!                   error of each side's torque estimates after 1 s (mean over its wheels)
+//! ```
+//!
+//! ```
+//! use terrain_observer::sim::{Ground, Patch, SkidScenario};
+//! let map = Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.5, 2.5);
+//! let sc = SkidScenario::<2>::platform();
+//! let without = SkidScenario { correction: false, ..sc }.run(&map, false)?;
+//! let robust = SkidScenario { controller: sc.controller.robust_skid_steer(), ..sc }.run(&map, false)?;
+//! // both left wheels on sand: without the algorithm the robot turns toward it (+y)
+//! assert!(without.metrics.final_lateral_m > 0.05);
+//! assert!(robust.metrics.max_lateral_m < without.metrics.max_lateral_m / 2.0);
+//! // the paper's law on a skid-steer robot: its own turns scrub the wheels sideways, and the
+//! // torque difference that takes reads as terrain; it never arrives
+//! let paper = sc.run(&map, false)?;
+//! assert!(!paper.metrics.reached);
+//! # Ok::<(), terrain_observer::Error>(())
+//! ```
 
 use super::gyro::{GyroFault, GyroModel, SimGyro};
 use super::log::LogRow;
 use super::map::TerrainMap;
-use super::replay::surface_name;
-use super::robot::{Contact, Robot, RobotParams, RobotState};
-use super::sensors::{Measurement, SensorParams, Sensors};
+use super::plant::{Plant, SkidTraceRow, TraceRow, skid_steer_controller};
+use super::robot::RobotParams;
+use super::sensors::{SensorParams, SkidSensors};
+use super::skid::SkidSteerParams;
 use crate::drive::params::DriveParams;
-use crate::drive::slope::{ProbeParams, SlopeProbe};
-use crate::drive::{DriveController, TwoWheelInput, TwoWheelOutput};
+use crate::drive::slope::{ProbeParams, SlopeCommand, SlopeProbe};
+use crate::drive::{DriveController, DriveInput, DriveOutput, TwoWheelInput, TwoWheelOutput};
 use crate::error::{Error, finite, non_negative, positive};
+use crate::motor::MotorParams;
 use crate::real::clamp;
-use crate::terrain::Surface;
 
-/// A run's settings.
+/// A closed-loop run's settings: the robot `R` on `N` axles and everything the run does
+/// with it (see the [module docs](self) for the loop).
+///
+/// ```text
+/// V[k][s] = clamp(drivers[k].apply(s, V_cmd[k][s]), ±supply.at(t))      (V)
+/// v*(t)   = speed · min(t / ramp_time, 1)  (0 before t = 0)              (m/s)
+/// ends when x ≥ distance or t ≥ max_time
+/// ```
+///
+/// [`Scenario`] (`Run<RobotParams, 1>`) and [`SkidScenario<N>`]
+/// (`Run<SkidSteerParams<N>, N>`) name the two plants' runs; their `platform()` is the
+/// sand/cement experiment's run on that robot ([`Run::new`]).
+///
+/// ```
+/// use terrain_observer::sim::{Ground, Run, Scenario, SkidScenario, SkidSteerParams, Uniform};
+/// let two = Scenario::platform();
+/// let four = SkidScenario::<2>::platform();
+/// assert_eq!((two.speed, four.speed, four.supply.voltage), (0.3, 0.3, 12.0));
+/// assert_eq!(four.drivers.len(), 2);
+/// // any robot under any controller: the platform's run
+/// let six = Run::new(SkidSteerParams::<3>::platform(0.15), four.controller);
+/// let short = Run { max_time: 0.1, ..six }.run(&Uniform(Ground::CEMENT), false)?;
+/// approx::assert_relative_eq!(short.metrics.time_s, 0.1, max_relative = 1e-12);
+/// # Ok::<(), terrain_observer::Error>(())
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Scenario {
+pub struct Run<R, const N: usize> {
     /// The plant.
-    pub robot: RobotParams,
-    /// The sensors.
+    pub robot: R,
+    /// The sensors (every motor's encoder and current sensor; an encoder fault acts on
+    /// axle 0).
     pub sensors: SensorParams,
-    /// The controller (its sample time is the control period).
+    /// The controller (its sample time is the control period; `motors` are each side's
+    /// nominal motor unless `wheel_motors` is given).
     pub controller: DriveParams<f64>,
+    /// Each wheel's nominal motor, `[axle][side]`, or `None` for its side's.
+    pub wheel_motors: Option<[[MotorParams<f64>; 2]; N]>,
     /// Whether the torque-difference correction is on ("with algorithm").
     pub correction: bool,
     /// Forward speed reference, m/s (reached by a linear ramp).
@@ -37,15 +95,17 @@ pub struct Scenario {
     pub sub_steps: u32,
     /// The supply: the motors get the commanded voltage clamped to ±its voltage.
     pub supply: Supply,
+    /// Each axle's motor drivers (left, right): what reaches a motor is not exactly what
+    /// was commanded; the controller does not know them.
+    pub drivers: [Driver; N],
     /// A calibration window (start, end) in s, on uniform ground: the controller measures its
     /// torque-difference offset there ([`DriveController::start_calibration`]). `None`: none.
     pub calibration: Option<(f64, f64)>,
-    /// The motor drivers' errors: what reaches each motor is not exactly what was commanded.
-    pub driver: Driver,
-    /// A [`SlopeProbe`] on the controller (built from `controller`), run each period as a
-    /// user runs it: its dither added to the input, the drive stepped, the probe updated with
-    /// the drive's output and its command carried out. `None`: none. The drive log holds the
-    /// dithered references but not the slopes set, so such a run does not replay bit for bit.
+    /// A [`SlopeProbe`] on the controller (built from `controller`; one axle only), run
+    /// each period as a user runs it: its dither added to the input, the drive stepped, the
+    /// probe updated with the drive's output and its command carried out. `None`: none. The
+    /// drive log holds the dithered references but not the slopes set, so such a run does
+    /// not replay bit for bit.
     pub slope_probe: Option<ProbeParams<f64>>,
     /// A yaw-rate gyro on the robot and the fault injected into it ([`SimGyro`]): the plant's
     /// yaw rate at the start of each period goes through [`SimGyro::read`] into the drive's
@@ -60,7 +120,34 @@ pub struct Scenario {
     pub gyro: Option<(GyroModel, GyroFault)>,
 }
 
-/// The motor drivers (H-bridges) of both wheels, (left, right):
+/// The two-wheel run: [`Run`] on the [`RobotParams`] plant, one axle.
+///
+/// ```text
+/// drivers = [Driver(left, right)],  wheel_motors = Some([[left, right]]) or None
+/// ```
+///
+/// ```
+/// use terrain_observer::sim::{Driver, Scenario};
+/// let sc = Scenario { drivers: [Driver { gain: [1.02, 1.0], drop: [0.3, 0.0] }], ..Scenario::platform() };
+/// assert!(sc.validate().is_ok());
+/// assert_eq!(sc.drivers[0].apply(0, 6.0), 1.02 * 6.0 - 0.3);
+/// ```
+pub type Scenario = Run<RobotParams, 1>;
+
+/// The skid-steer run on `N` axles: [`Run`] on the [`SkidSteerParams<N>`] plant.
+///
+/// ```text
+/// drivers[k] = Driver(left, right) of axle k (0 = front)
+/// ```
+///
+/// ```
+/// use terrain_observer::sim::SkidScenario;
+/// let sc = SkidScenario::<3>::platform();
+/// assert_eq!(sc.robot.axle_x, [0.15, 0.0, -0.15]);
+/// ```
+pub type SkidScenario<const N: usize> = Run<SkidSteerParams<N>, N>;
+
+/// The motor drivers (H-bridges) of one axle's two wheels, (left, right):
 ///
 /// ```text
 /// V_motor = clamp(g·V_cmd − d·sgn(V_cmd), ±V_supply)      g: gain (1 = exact), d: drop (V, ≥ 0)
@@ -163,16 +250,26 @@ impl Supply {
     }
 }
 
-impl Scenario {
-    /// The paper's experiment on the simulated platform: 0.3 m/s along the x axis for 3 m,
-    /// 1 kHz control with [`DriveParams::platform_default`], 1 plant sub-step (the implicit
-    /// contact step of [`Robot`] needs no more; see its module docs), default
-    /// sensors, correction on.
-    pub fn platform() -> Self {
+impl<R, const N: usize> Run<R, N> {
+    /// The sand/cement experiment's run on `robot` under `controller`: 0.3 m/s along the x
+    /// axis for 3 m after a 0.5 s ramp (at most 30 s), 1 plant sub-step (the implicit contact
+    /// steps of both plants need no more; see their module docs), default sensors, a steady
+    /// measured 12 V supply, exact drivers, each side's nominal motor, correction on, no
+    /// calibration, slope probe or gyro.
+    ///
+    /// ```
+    /// use terrain_observer::DriveParams;
+    /// use terrain_observer::sim::{RobotParams, Run, Scenario};
+    /// let sc = Run::new(RobotParams::platform(), DriveParams::platform_default());
+    /// assert_eq!(sc, Scenario::platform());
+    /// assert_eq!((sc.distance, sc.max_time, sc.ramp_time), (3.0, 30.0, 0.5));
+    /// ```
+    pub fn new(robot: R, controller: DriveParams<f64>) -> Self {
         Self {
-            robot: RobotParams::platform(),
+            robot,
             sensors: SensorParams::default(),
-            controller: DriveParams::platform_default(),
+            controller,
+            wheel_motors: None,
             correction: true,
             speed: 0.3,
             ramp_time: 0.5,
@@ -180,21 +277,55 @@ impl Scenario {
             max_time: 30.0,
             sub_steps: 1,
             supply: Supply::steady(12.0),
+            drivers: [Driver::IDEAL; N],
             calibration: None,
-            driver: Driver::IDEAL,
             slope_probe: None,
             gyro: None,
         }
     }
+}
 
-    /// Checks every setting: the robot, the sensors, the controller, the supply, the slope
-    /// probe, and the run's own fields.
+impl Run<RobotParams, 1> {
+    /// The paper's experiment on the simulated platform: [`Run::new`] on
+    /// [`RobotParams::platform`] with 1 kHz control by [`DriveParams::platform_default`].
+    ///
+    /// ```
+    /// use terrain_observer::sim::Scenario;
+    /// let sc = Scenario::platform();
+    /// assert_eq!((sc.speed, sc.controller.sample_time), (0.3, 1e-3));
+    /// ```
+    pub fn platform() -> Self {
+        Self::new(RobotParams::platform(), DriveParams::platform_default())
+    }
+}
+
+impl<const N: usize> Run<SkidSteerParams<N>, N> {
+    /// The sand/cement experiment's run ([`Run::new`]) on the skid-steer platform
+    /// ([`SkidSteerParams::platform`] with 0.2 m between axles for four wheels and 0.15 m for
+    /// six), 1 kHz control with [`skid_steer_controller`] (the paper's law;
+    /// `.robust_skid_steer()` of it for the robust mode for several axles).
+    ///
+    /// ```
+    /// use terrain_observer::sim::{Scenario, SkidScenario};
+    /// let (two, four) = (Scenario::platform(), SkidScenario::<2>::platform());
+    /// assert_eq!((four.speed, four.distance, four.supply), (two.speed, two.distance, two.supply));
+    /// ```
+    pub fn platform() -> Self {
+        let pitch = if N >= 3 { 0.15 } else { 0.2 };
+        let robot = SkidSteerParams::platform(pitch);
+        Self::new(robot, skid_steer_controller(&robot))
+    }
+}
+
+impl<R: Plant<N>, const N: usize> Run<R, N> {
+    /// Checks every setting: the robot, the sensors, the controller, the wheels' motors, the
+    /// supply, the drivers, the slope probe, the gyro and the run's own fields.
     ///
     /// # Errors
-    /// The part's error (the slope probe's: [`SlopeProbe::new`]), or [`Error::NonPositive`] naming `"sub_steps"`, `"speed"`,
-    /// `"distance"` or `"max_time"`; [`Error::Negative`] naming `"ramp_time"`;
-    /// [`Error::OutOfRange`] naming `"calibration"` for a window that does not run forward
-    /// from t ≥ 0.
+    /// The part's error (the slope probe's: [`SlopeProbe::new`]), or [`Error::NonPositive`]
+    /// naming `"sub_steps"`, `"speed"`, `"distance"` or `"max_time"`; [`Error::Negative`]
+    /// naming `"ramp_time"`; [`Error::OutOfRange`] naming `"calibration"` for a window that
+    /// does not run forward from t ≥ 0, or `"slope_probe"` for a probe on several axles.
     ///
     /// ```
     /// use terrain_observer::Error;
@@ -207,21 +338,39 @@ impl Scenario {
         self.robot.validate()?;
         self.sensors.validate()?;
         self.controller.validate()?;
+        for m in self.wheel_motors.iter().flatten().flatten() {
+            m.validate()?;
+        }
         self.supply.validate()?;
-        self.driver.validate()?;
+        for d in &self.drivers {
+            d.validate()?;
+        }
         if let Some(p) = self.slope_probe {
+            if N != 1 {
+                return Err(Error::OutOfRange {
+                    name: "slope_probe",
+                    expected: "None on several axles (the probe dithers one wheel of two)",
+                });
+            }
             SlopeProbe::new(p, &self.controller)?;
         }
         if let Some((model, fault)) = self.gyro {
             SimGyro::new(model, fault)?;
         }
-        check_run(
-            self.sub_steps,
-            self.speed,
-            self.ramp_time,
-            self.distance,
-            self.max_time,
-        )?;
+        self.check_run()
+    }
+
+    /// The run's own fields checked, in this order: `sub_steps` ≥ 1, `speed` > 0,
+    /// `ramp_time` ≥ 0, `distance` > 0, `max_time` > 0 (finite), by name; the calibration
+    /// window.
+    fn check_run(&self) -> Result<(), Error> {
+        if self.sub_steps == 0 {
+            return Err(Error::NonPositive { name: "sub_steps" });
+        }
+        positive(self.speed, "speed")?;
+        non_negative(self.ramp_time, "ramp_time")?;
+        positive(self.distance, "distance")?;
+        positive(self.max_time, "max_time")?;
         if let Some((from, to)) = self.calibration {
             if !(from >= 0.0 && to > from && to.is_finite()) {
                 return Err(Error::OutOfRange {
@@ -233,97 +382,49 @@ impl Scenario {
         Ok(())
     }
 
-    /// Runs the scenario over `map`; with `trace`, one [`TraceRow`] and one [`LogRow`] (what
-    /// the controller consumed and commanded, for [`replay`](super::replay)) per control
-    /// period.
+    /// The drive controller this run steps: `controller` with `wheel_motors` (each side's
+    /// nominal motor without), the correction as `correction` says.
+    ///
+    /// ```
+    /// use terrain_observer::sim::SkidScenario;
+    /// let drive = SkidScenario::<2> { correction: false, ..SkidScenario::platform() }.drive()?;
+    /// assert!(!drive.correction());
+    /// # Ok::<(), terrain_observer::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    /// See [`DriveController::with_wheel_motors`].
+    pub fn drive(&self) -> Result<DriveController<f64, N>, Error> {
+        let motors = self.wheel_motors.unwrap_or([self.controller.motors; N]);
+        let mut drive = DriveController::with_wheel_motors(self.controller, motors)?;
+        drive.set_correction(self.correction);
+        Ok(drive)
+    }
+
+    /// Runs the scenario over `map`; with `trace`, one [`Plant::Row`] per control period
+    /// and, on one axle, one [`LogRow`] (what the controller consumed and commanded, for
+    /// [`replay`](super::replay)).
     ///
     /// # Errors
     /// A refused setting (see [`validate`](Self::validate)), or a refusal of the controller
     /// or the plant during the run (which a finite plant does not cause).
-    pub fn run<M: TerrainMap + ?Sized>(&self, map: &M, trace: bool) -> Result<RunResult, Error> {
+    pub fn run<M: TerrainMap + ?Sized>(
+        &self,
+        map: &M,
+        trace: bool,
+    ) -> Result<RunResult<R::Row>, Error> {
         self.validate()?;
         let ts = self.controller.sample_time;
-        let h = ts / f64::from(self.sub_steps);
-        let mut robot = Robot::new(self.robot, h)?;
-        let mut drive = DriveController::new(self.controller)?;
-        drive.set_correction(self.correction);
-        let mut probe = match self.slope_probe {
-            Some(p) => Some(SlopeProbe::new(p, &self.controller)?),
-            None => None,
-        };
-        let mut sensors = Sensors::new(self.sensors)?;
-        let mut gyro = sim_gyro(self.gyro)?;
         // with a gyro, the drive's standstill calibration before the run (t < 0)
         let still = standstill_periods(self.gyro, &self.controller);
-        let (mut rows, mut log) = (Vec::new(), Vec::new());
-        if trace {
-            let n = (self.max_time / ts).min(1e6) as usize;
-            rows.reserve(n);
-            log.reserve(n);
-        }
-        let mut calibrating = false;
-        let mut m = Metrics::default();
-        let mut errors = TorqueErrors::default();
+        let mut run = Running::start(self, trace)?;
         let steps = (self.max_time / ts).ceil() as u64;
         let mut k = 0u64;
-        while k < steps + still && robot.state().x < self.distance {
-            let t = period_time(k, still, ts);
-            self.calibrate(k, still, &mut drive, &mut calibrating, &mut m)?;
-            let mut input = self.drive_input(&sensors.read(robot.state(), ts), t);
-            if let Some(g) = &mut gyro {
-                input.yaw_rate = g.read(robot.state().yaw_rate, ts);
-            }
-            if let Some(p) = &probe {
-                p.apply(&mut input);
-            }
-            let out = TwoWheelOutput::from(drive.step(&input.into())?);
-            if let Some(p) = &mut probe {
-                p.update(&out, &input)?.command.apply_to(&mut drive)?;
-            }
-            let (vl, vr) = out.voltages();
-            if trace {
-                log.push(log_row(t, &input, (vl, vr), sensors.counts(), calibrating));
-            }
-            let vs = self.supply.at(t);
-            let (vl, vr) = (
-                clamp(self.driver.apply(0, vl), -vs, vs),
-                clamp(self.driver.apply(1, vr), -vs, vs),
-            );
-            let before = *robot.state();
-            let contacts = self.sub_steps(&mut robot, (vl, vr), map, &mut m.energy_j)?;
-            let s = *robot.state();
-            if t > 1.0 {
-                errors.add([
-                    (out.left.observer.torque - contacts[0].load_torque).powi(2),
-                    (out.right.observer.torque - contacts[1].load_torque).powi(2),
-                ]);
-            }
-            if k >= still {
-                m.add_period(
-                    (before.x, before.y),
-                    (s.x, s.y),
-                    out.torque.active,
-                    out.faults.fallback,
-                );
-            }
-            if trace {
-                rows.push(trace_row(t, &s, &out, &contacts, (vl, vr)));
-            }
+        while k < steps + still && R::pose(&run.body).0 < self.distance {
+            run.period(self, k, still, map)?;
             k += 1;
         }
-        let s = robot.state();
-        m.finish(
-            k - still.min(k),
-            ts,
-            (s.x, s.y, s.heading),
-            self.distance,
-            errors,
-        );
-        Ok(RunResult {
-            metrics: m,
-            trace: rows,
-            log,
-        })
+        Ok(run.finish(self, k - still.min(k)))
     }
 
     /// The calibration window's ends at period `k` of the run (`still` of them the
@@ -333,7 +434,7 @@ impl Scenario {
         &self,
         k: u64,
         still: u64,
-        drive: &mut DriveController<f64, 1>,
+        drive: &mut DriveController<f64, N>,
         calibrating: &mut bool,
         m: &mut Metrics,
     ) -> Result<(), Error> {
@@ -350,152 +451,289 @@ impl Scenario {
         }
         Ok(())
     }
+}
 
-    /// The plant's `sub_steps` sub-steps of one control period with the voltages (`vl`, `vr`)
-    /// held, the electrical energy Σ V·i·h added to `energy`; the last sub-step's contacts.
-    fn sub_steps<M: TerrainMap + ?Sized>(
-        &self,
-        robot: &mut Robot,
-        (vl, vr): (f64, f64),
-        map: &M,
-        energy: &mut f64,
-    ) -> Result<[Contact; 2], Error> {
-        let h = robot.sub_step();
-        sub_steps(robot, self.sub_steps, |robot: &mut Robot| {
-            let s = robot.state();
-            *energy += h * (vl * s.left.current + vr * s.right.current);
-            robot.step(vl, vr, map)
+/// A run under way: the plant's body, the drive, the sensors, the gyro and slope probe,
+/// the metrics so far and the rows traced.
+struct Running<R: Plant<N>, const N: usize> {
+    body: R::Body,
+    drive: DriveController<f64, N>,
+    probe: Option<SlopeProbe<f64>>,
+    sensors: SkidSensors<N>,
+    gyro: Option<SimGyro>,
+    /// the sub-step h, s
+    h: f64,
+    trace: bool,
+    calibrating: bool,
+    metrics: Metrics,
+    errors: TorqueErrors,
+    rows: Vec<R::Row>,
+    log: Vec<LogRow>,
+}
+
+impl<R: Plant<N>, const N: usize> Running<R, N> {
+    /// Every part of the validated settings `sc` built, at rest.
+    fn start(sc: &Run<R, N>, trace: bool) -> Result<Self, Error> {
+        let ts = sc.controller.sample_time;
+        let h = ts / f64::from(sc.sub_steps);
+        let probe = match sc.slope_probe {
+            Some(p) => Some(SlopeProbe::new(p, &sc.controller)?),
+            None => None,
+        };
+        let gyro = match sc.gyro {
+            Some((model, fault)) => Some(SimGyro::new(model, fault)?),
+            None => None,
+        };
+        let (mut rows, mut log) = (Vec::new(), Vec::new());
+        if trace {
+            let n = (sc.max_time / ts).min(1e6) as usize;
+            rows.reserve(n);
+            if N == 1 {
+                log.reserve(n);
+            }
+        }
+        Ok(Self {
+            body: sc.robot.body(h)?,
+            drive: sc.drive()?,
+            probe,
+            sensors: SkidSensors::build(sc.sensors),
+            gyro,
+            h,
+            trace,
+            calibrating: false,
+            metrics: Metrics::default(),
+            errors: TorqueErrors::default(),
+            rows,
+            log,
         })
     }
 
-    /// The drive's input at time `t` (s) from the sensors' reading: the ramped speed
-    /// reference (0 before t = 0), straight, and the supply voltage if it is measured.
-    fn drive_input(&self, meas: &Measurement, t: f64) -> TwoWheelInput<f64> {
-        TwoWheelInput {
-            speed_reference: ramped_speed(self.speed, self.ramp_time, t),
+    /// Control period `k` (`still` of them the standstill): the sensors and the gyro read,
+    /// the drive (and the slope probe) stepped, the voltages through the drivers and the
+    /// supply, the plant's sub-steps, the metrics and the trace.
+    fn period<M: TerrainMap + ?Sized>(
+        &mut self,
+        sc: &Run<R, N>,
+        k: u64,
+        still: u64,
+        map: &M,
+    ) -> Result<(), Error> {
+        let ts = sc.controller.sample_time;
+        let t = period_time(k, still, ts);
+        sc.calibrate(
+            k,
+            still,
+            &mut self.drive,
+            &mut self.calibrating,
+            &mut self.metrics,
+        )?;
+        let mut input = self.input(sc, t);
+        if let Some(p) = &self.probe {
+            dither(p, &mut input);
+        }
+        let out = self.drive.step(&input)?;
+        if let Some(p) = &mut self.probe {
+            probe_update(p, &mut self.drive, &out, &input)?;
+        }
+        let commanded = out.voltages();
+        if self.trace {
+            let row = log_row(t, &input, &commanded, &self.sensors, self.calibrating);
+            self.log.extend(row);
+        }
+        let vs = sc.supply.at(t);
+        let voltage: [[f64; 2]; N] = core::array::from_fn(|a| {
+            core::array::from_fn(|w| clamp(sc.drivers[a].apply(w, commanded[a][w]), -vs, vs))
+        });
+        let before = R::pose(&self.body);
+        let contacts = self.sub_steps(sc.sub_steps, &voltage, map)?;
+        let after = R::pose(&self.body);
+        if t > 1.0 {
+            self.errors
+                .add(squared_errors(&out, &R::load_torques(&contacts)));
+        }
+        if k >= still {
+            let fallback = out.faults.iter().any(|f| f.fallback);
+            self.metrics.add_period(
+                (before.0, before.1),
+                (after.0, after.1),
+                out.torque.active,
+                fallback,
+            );
+        }
+        if self.trace {
+            let row = R::trace_row(t, &self.body, &out, &input, &contacts, &voltage);
+            self.rows.push(row);
+        }
+        Ok(())
+    }
+
+    /// The drive's input at time `t` (s): the sensors' reading of the body, the ramped
+    /// speed reference (0 before t = 0), straight, the supply voltage if it is measured, and
+    /// the gyro's reading of the body's yaw rate.
+    fn input(&mut self, sc: &Run<R, N>, t: f64) -> DriveInput<f64, N> {
+        let ts = sc.controller.sample_time;
+        let (angles, currents) = R::shafts(&self.body);
+        let meas = self.sensors.sample(&angles, &currents, ts);
+        let yaw_rate = R::yaw_rate(&self.body);
+        DriveInput {
+            speed_reference: ramped_speed(sc.speed, sc.ramp_time, t),
             yaw_rate_reference: 0.0,
-            left_current: meas.left_current,
-            right_current: meas.right_current,
-            left_speed: meas.left_speed,
-            right_speed: meas.right_speed,
-            supply_voltage: if self.supply.measured {
-                self.supply.at(t)
+            current: meas.current,
+            speed: meas.speed,
+            supply_voltage: if sc.supply.measured {
+                sc.supply.at(t)
             } else {
                 0.0
             },
-            yaw_rate: None,
+            yaw_rate: self.gyro.as_mut().and_then(|g| g.read(yaw_rate, ts)),
+        }
+    }
+
+    /// The plant's `n` sub-steps of one control period with the `voltage` held, the
+    /// electrical energy Σ V·i·h added to the metrics; the last sub-step's contacts.
+    fn sub_steps<M: TerrainMap + ?Sized>(
+        &mut self,
+        n: u32,
+        voltage: &[[f64; 2]; N],
+        map: &M,
+    ) -> Result<R::Contacts, Error> {
+        let h = self.h;
+        let energy = &mut self.metrics.energy_j;
+        let mut step = |body: &mut R::Body| {
+            let (_, current) = R::shafts(body);
+            for (va, ia) in voltage.iter().zip(&current) {
+                *energy += h * (va[0] * ia[0] + va[1] * ia[1]);
+            }
+            R::step(body, voltage, map)
+        };
+        let mut contacts = step(&mut self.body)?;
+        for _ in 1..n {
+            contacts = step(&mut self.body)?;
+        }
+        Ok(contacts)
+    }
+
+    /// The run's result after `periods` periods past the standstill.
+    fn finish(mut self, sc: &Run<R, N>, periods: u64) -> RunResult<R::Row> {
+        let pose = R::pose(&self.body);
+        self.metrics.finish(
+            periods,
+            sc.controller.sample_time,
+            pose,
+            sc.distance,
+            self.errors,
+        );
+        RunResult {
+            metrics: self.metrics,
+            trace: self.rows,
+            log: self.log,
         }
     }
 }
 
-/// One period's log row: what the controller consumed (`input`) and commanded (`vl`, `vr`),
-/// the encoders' counts and whether a calibration runs.
-fn log_row(
+/// Each side's squared torque-estimate error, the mean over its wheels:
+/// (1/N) Σ_k (T̂[k][s] − T_load[k][s])².
+fn squared_errors<const N: usize>(out: &DriveOutput<f64, N>, load: &[[f64; 2]; N]) -> [f64; 2] {
+    core::array::from_fn(|side| {
+        let e2: f64 = (0..N)
+            .map(|a| (out.wheels[a][side].observer.torque - load[a][side]).powi(2))
+            .sum();
+        e2 / N as f64
+    })
+}
+
+/// Axle 0 of `input` as the two-wheel input the slope probe reads (a run has a probe on
+/// one axle only).
+fn two_wheel_input<const N: usize>(input: &DriveInput<f64, N>) -> TwoWheelInput<f64> {
+    let [left_current, right_current] = input.current.first().copied().unwrap_or_default();
+    let [left_speed, right_speed] = input.speed.first().copied().unwrap_or_default();
+    TwoWheelInput {
+        speed_reference: input.speed_reference,
+        yaw_rate_reference: input.yaw_rate_reference,
+        left_current,
+        right_current,
+        left_speed,
+        right_speed,
+        supply_voltage: input.supply_voltage,
+        yaw_rate: input.yaw_rate,
+    }
+}
+
+/// The slope probe's dither added to the path's references of `input`.
+fn dither<const N: usize>(probe: &SlopeProbe<f64>, input: &mut DriveInput<f64, N>) {
+    let mut two = two_wheel_input(input);
+    probe.apply(&mut two);
+    input.speed_reference = two.speed_reference;
+    input.yaw_rate_reference = two.yaw_rate_reference;
+}
+
+/// The slope probe's update after the drive's step (axle 0 of its output `out` and of the
+/// `input` it stepped with), its command carried out on `drive`.
+fn probe_update<const N: usize>(
+    probe: &mut SlopeProbe<f64>,
+    drive: &mut DriveController<f64, N>,
+    out: &DriveOutput<f64, N>,
+    input: &DriveInput<f64, N>,
+) -> Result<(), Error> {
+    let (Some(&[left, right]), Some(&faults)) = (out.wheels.first(), out.faults.first()) else {
+        return Ok(());
+    };
+    let two = TwoWheelOutput {
+        left,
+        right,
+        torque: out.torque,
+        correction_enabled: out.correction_enabled,
+        faults,
+        baseline: out.baseline,
+        heading: out.heading,
+        gyro: out.gyro,
+    };
+    match probe.update(&two, &two_wheel_input(input))?.command {
+        SlopeCommand::Keep => Ok(()),
+        SlopeCommand::Set { side, slope } => drive.set_traction_slope(side, Some(slope)),
+        SlopeCommand::Clear { side } => drive.set_traction_slope(side, None),
+    }
+}
+
+/// One period's log row on one axle (`None` on several: the drive log holds two wheels):
+/// what the controller consumed (`input`) and commanded (`commanded`), the encoders' counts
+/// and whether a calibration runs.
+fn log_row<const N: usize>(
     t: f64,
-    input: &TwoWheelInput<f64>,
-    (vl, vr): (f64, f64),
-    counts: [i64; 2],
+    input: &DriveInput<f64, N>,
+    commanded: &[[f64; 2]; N],
+    sensors: &SkidSensors<N>,
     calibrating: bool,
-) -> LogRow {
-    LogRow {
+) -> Option<LogRow> {
+    let ([i], [w], [v], [c]) = (
+        &input.current[..],
+        &input.speed[..],
+        &commanded[..],
+        &sensors.counts()[..],
+    ) else {
+        return None;
+    };
+    Some(LogRow {
         t_s: t,
         speed_reference_m_s: input.speed_reference,
         yaw_rate_reference_rad_s: input.yaw_rate_reference,
         supply_voltage_v: input.supply_voltage,
-        left_voltage_v: vl,
-        right_voltage_v: vr,
-        left_current_a: input.left_current,
-        right_current_a: input.right_current,
-        left_speed_rad_s: input.left_speed,
-        right_speed_rad_s: input.right_speed,
-        left_encoder_count: Some(counts[0]),
-        right_encoder_count: Some(counts[1]),
+        left_voltage_v: v[0],
+        right_voltage_v: v[1],
+        left_current_a: i[0],
+        right_current_a: i[1],
+        left_speed_rad_s: w[0],
+        right_speed_rad_s: w[1],
+        left_encoder_count: Some(c[0]),
+        right_encoder_count: Some(c[1]),
         calibrating,
-    }
-}
-
-/// One period's trace row: the plant's state `s` after the period, the drive's output, the
-/// last sub-step's contacts and the voltages the motors received.
-fn trace_row(
-    t: f64,
-    s: &RobotState,
-    out: &TwoWheelOutput<f64>,
-    contacts: &[Contact; 2],
-    (vl, vr): (f64, f64),
-) -> TraceRow {
-    TraceRow {
-        t_s: t,
-        x_m: s.x,
-        y_m: s.y,
-        heading_rad: s.heading,
-        left_speed_rad_s: s.left.speed,
-        right_speed_rad_s: s.right.speed,
-        left_ref_rad_s: out.left.reference,
-        right_ref_rad_s: out.right.reference,
-        left_torque_est_nm: out.left.observer.torque,
-        right_torque_est_nm: out.right.observer.torque,
-        left_torque_true_nm: contacts[0].load_torque,
-        right_torque_true_nm: contacts[1].load_torque,
-        left_slip: contacts[0].slip,
-        right_slip: contacts[1].slip,
-        left_slip_est: out.heading.map_or(0.0, |h| h.slips[0]),
-        right_slip_est: out.heading.map_or(0.0, |h| h.slips[1]),
-        heading_est_rad: out.heading.map_or(0.0, |h| h.heading),
-        left_voltage_v: vl,
-        right_voltage_v: vr,
-        torque_output_rad_s: out.torque.output,
-        left_surface: out.left.terrain.surface,
-        right_surface: out.right.terrain.surface,
-        left_ground: contacts[0].ground,
-        right_ground: contacts[1].ground,
-    }
-}
-
-/// A run's own fields checked, in this order: `sub_steps` ≥ 1, `speed` > 0, `ramp_time` ≥ 0,
-/// `distance` > 0 and `max_time` > 0 (finite), by name.
-pub(super) fn check_run(
-    sub_steps: u32,
-    speed: f64,
-    ramp_time: f64,
-    distance: f64,
-    max_time: f64,
-) -> Result<(), Error> {
-    if sub_steps == 0 {
-        return Err(Error::NonPositive { name: "sub_steps" });
-    }
-    positive(speed, "speed")?;
-    non_negative(ramp_time, "ramp_time")?;
-    positive(distance, "distance")?;
-    positive(max_time, "max_time")?;
-    Ok(())
-}
-
-/// `n` sub-steps of `plant` by `step` (n ≥ 1, checked by [`check_run`]); the contacts of
-/// the last, which go into the trace.
-pub(super) fn sub_steps<P, C>(
-    plant: &mut P,
-    n: u32,
-    mut step: impl FnMut(&mut P) -> Result<C, Error>,
-) -> Result<C, Error> {
-    let mut contacts = step(plant)?;
-    for _ in 1..n {
-        contacts = step(plant)?;
-    }
-    Ok(contacts)
-}
-
-/// The built gyro of a scenario's `gyro` setting, `None` without one.
-pub(super) fn sim_gyro(gyro: Option<(GyroModel, GyroFault)>) -> Result<Option<SimGyro>, Error> {
-    match gyro {
-        Some((model, fault)) => Ok(Some(SimGyro::new(model, fault)?)),
-        None => Ok(None),
-    }
+    })
 }
 
 /// The periods of the drive's standstill calibration before a run: the controller gyro's
 /// `still_time` over the sample time, rounded, with a gyro on the robot and in the
 /// controller; 0 otherwise.
-pub(super) fn standstill_periods(
+fn standstill_periods(
     gyro: Option<(GyroModel, GyroFault)>,
     controller: &DriveParams<f64>,
 ) -> u64 {
@@ -507,7 +745,7 @@ pub(super) fn standstill_periods(
 
 /// The time of period `k` of a run whose first `still` periods are the standstill, s:
 /// negative during it, 0 at its end.
-pub(super) fn period_time(k: u64, still: u64, ts: f64) -> f64 {
+fn period_time(k: u64, still: u64, ts: f64) -> f64 {
     if k >= still {
         (k - still) as f64 * ts
     } else {
@@ -517,7 +755,7 @@ pub(super) fn period_time(k: u64, still: u64, ts: f64) -> f64 {
 
 /// The speed reference at time `t` (s): 0 before t = 0, then `speed` (m/s) reached by a
 /// linear ramp over `ramp_time` (s).
-pub(super) fn ramped_speed(speed: f64, ramp_time: f64, t: f64) -> f64 {
+fn ramped_speed(speed: f64, ramp_time: f64, t: f64) -> f64 {
     if t < 0.0 {
         0.0
     } else {
@@ -528,14 +766,14 @@ pub(super) fn ramped_speed(speed: f64, ramp_time: f64, t: f64) -> f64 {
 /// The sums of squared torque-estimate errors of each side and the number of periods
 /// summed, for [`Metrics::torque_rms_error_nm`].
 #[derive(Debug, Clone, Copy, Default)]
-pub(super) struct TorqueErrors {
+struct TorqueErrors {
     sum: [f64; 2],
     periods: usize,
 }
 
 impl TorqueErrors {
     /// One period's squared errors of the (left, right) side.
-    pub(super) fn add(&mut self, squared: [f64; 2]) {
+    fn add(&mut self, squared: [f64; 2]) {
         self.sum[0] += squared[0];
         self.sum[1] += squared[1];
         self.periods += 1;
@@ -546,7 +784,7 @@ impl Metrics {
     /// One period after the standstill: the body moved from `before` to `after` ((x, y), m),
     /// the torque controller was `active` and a detected fault withheld the correction
     /// (`fallback`) or not.
-    pub(super) fn add_period(
+    fn add_period(
         &mut self,
         before: (f64, f64),
         after: (f64, f64),
@@ -565,7 +803,7 @@ impl Metrics {
 
     /// The run's last figures: after `k` periods of `ts` (s) at the final pose (x, y, ψ),
     /// the goal `distance` (m) and the torque errors' sums.
-    pub(super) fn finish(
+    fn finish(
         &mut self,
         k: u64,
         ts: f64,
@@ -615,87 +853,54 @@ pub struct Metrics {
     pub difference_offset_nm: f64,
 }
 
-/// A run's result.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct RunResult {
+/// A run's result: its metrics, and when traced one `Row` per control period (the plant's
+/// [`Plant::Row`]) with the drive log.
+///
+/// ```text
+/// trace.len() = log.len() = periods run        (traced, one axle; the log is empty on several)
+/// ```
+///
+/// ```
+/// use terrain_observer::sim::{Ground, Scenario, SkidScenario, Uniform};
+/// let map = Uniform(Ground::CEMENT);
+/// let two = Scenario { max_time: 0.005, ..Scenario::platform() }.run(&map, true)?;
+/// let four = SkidScenario::<2> { max_time: 0.005, ..SkidScenario::platform() }.run(&map, true)?;
+/// assert_eq!((two.trace.len(), two.log.len()), (5, 5));
+/// assert_eq!((four.trace.len(), four.log.len()), (5, 0));
+/// # Ok::<(), terrain_observer::Error>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunResult<Row = TraceRow> {
     /// The summary.
     pub metrics: Metrics,
     /// One row per control period (empty unless traced).
-    pub trace: Vec<TraceRow>,
+    pub trace: Vec<Row>,
     /// The drive log: one row per control period of what the controller consumed and
-    /// commanded (empty unless traced). Written with [`write_log`](super::write_log), it
-    /// replays to the same estimates bit for bit.
+    /// commanded (empty unless traced, and on several axles). Written with
+    /// [`write_log`](super::write_log), it replays to the same estimates bit for bit.
     pub log: Vec<LogRow>,
 }
 
-/// One control period of a traced run. Speeds are motor-shaft speeds; torques are at the
-/// motor shaft; slips are ratios. It serialises (csv and serde, [`write_csv`](super::write_csv))
-/// with the field names as the header, floats at full precision and the surfaces as
-/// `unknown`, `firm` or `loose`.
+impl<Row> Default for RunResult<Row> {
+    fn default() -> Self {
+        Self {
+            metrics: Metrics::default(),
+            trace: Vec::new(),
+            log: Vec::new(),
+        }
+    }
+}
+
+/// A skid-steer run's result: [`RunResult`] with a [`SkidTraceRow`] per period.
+///
+/// ```text
+/// trace[j].voltage_v[k][s]: period j, axle k, side s (V)
+/// ```
 ///
 /// ```
-/// use terrain_observer::sim::{Ground, Patch, Scenario, write_csv};
-/// let map = Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.5, 2.5);
-/// let run = Scenario { max_time: 0.01, ..Scenario::platform() }.run(&map, true)?;
-/// assert_eq!((run.trace.len(), run.log.len()), (10, 10));
-/// let mut csv = Vec::new();
-/// write_csv(&mut csv, &run.trace)?;
-/// let text = String::from_utf8(csv)?;
-/// assert!(text.starts_with("t_s,x_m,y_m,heading_rad,"));
-/// assert!(text.lines().nth(1).unwrap().ends_with(",unknown,unknown,cement,cement"));
-/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// use terrain_observer::sim::SkidRunResult;
+/// let r = SkidRunResult::<2>::default();
+/// assert_eq!((r.trace.len(), r.metrics.time_s), (0, 0.0));
 /// ```
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-pub struct TraceRow {
-    /// Time, s.
-    pub t_s: f64,
-    /// Position along the desired line, m.
-    pub x_m: f64,
-    /// Lateral position (left positive), m.
-    pub y_m: f64,
-    /// Heading, rad.
-    pub heading_rad: f64,
-    /// Left motor speed (true), rad/s.
-    pub left_speed_rad_s: f64,
-    /// Right motor speed (true), rad/s.
-    pub right_speed_rad_s: f64,
-    /// Left speed loop's reference after the reduction, rad/s.
-    pub left_ref_rad_s: f64,
-    /// Right speed loop's reference after the reduction, rad/s.
-    pub right_ref_rad_s: f64,
-    /// Left rolling torque observer's estimate, N·m at the motor shaft.
-    pub left_torque_est_nm: f64,
-    /// Right rolling torque observer's estimate, N·m at the motor shaft.
-    pub right_torque_est_nm: f64,
-    /// Left load torque r·F/n of the simulator, N·m at the motor shaft.
-    pub left_torque_true_nm: f64,
-    /// Right load torque r·F/n of the simulator, N·m at the motor shaft.
-    pub right_torque_true_nm: f64,
-    /// Left slip ratio.
-    pub left_slip: f64,
-    /// Right slip ratio.
-    pub right_slip: f64,
-    /// The left slip the robust mode's heading memory counted (its traction model's estimate;
-    /// 0 without a heading memory or where the correction does not apply).
-    pub left_slip_est: f64,
-    /// The right slip the heading memory counted.
-    pub right_slip_est: f64,
-    /// The heading memory's ψ̂ (with its lag correction), rad; 0 without one.
-    pub heading_est_rad: f64,
-    /// Left motor voltage applied, V.
-    pub left_voltage_v: f64,
-    /// Right motor voltage applied, V.
-    pub right_voltage_v: f64,
-    /// The torque-difference controller's output u, rad/s.
-    pub torque_output_rad_s: f64,
-    /// The left terrain estimator's verdict.
-    #[serde(serialize_with = "surface_name")]
-    pub left_surface: Surface,
-    /// The right terrain estimator's verdict.
-    #[serde(serialize_with = "surface_name")]
-    pub right_surface: Surface,
-    /// The true surface under the left wheel.
-    pub left_ground: &'static str,
-    /// The true surface under the right wheel.
-    pub right_ground: &'static str,
-}
+pub type SkidRunResult<const N: usize> = RunResult<SkidTraceRow<N>>;
+
