@@ -113,7 +113,7 @@ fn six_wheels(c: &mut Criterion, map: &Patch) {
     let sc = SkidScenario::<3>::platform();
     let ts = sc.controller.sample_time;
     let h = ts / f64::from(sc.sub_steps);
-    let vs = sc.supply_voltage;
+    let vs = sc.supply.voltage;
     let mut robot = SkidSteer::new(sc.robot, h).unwrap();
     let mut drive = sc.drive().unwrap();
     let mut sensors = SkidSensors::new(sc.sensors).unwrap();

@@ -210,7 +210,7 @@ pub const GYRO_MODES: [(Mode, &str); 6] = [
 /// wheels lifted, logged through the scenario's sensors and drivers.
 pub fn identified(sc: &Scenario) -> Result<[MotorParams<f64>; 2], Error> {
     let man = Manoeuvre::platform();
-    let [l, r] = record(&sc.robot, &man, sc.sensors, &sc.driver, 1)?;
+    let [l, r] = record(&sc.robot, &man, sc.sensors, &sc.drivers[0], 1)?;
     let p = IdentParams::new(man.sample_time);
     Ok([identify(p, l)?.motor, identify(p, r)?.motor])
 }
@@ -251,7 +251,7 @@ pub fn case_with(k: u64, ideal: Ideal) -> (Scenario, Patch, Uniform, Ground) {
         drop: [rng.random_range(0.0..0.3), rng.random_range(0.0..0.3)],
     };
     if !ideal.drivers {
-        sc.driver = driver;
+        sc.drivers = [driver];
     }
     let Conditions {
         speed,

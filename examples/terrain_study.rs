@@ -100,7 +100,7 @@ fn draw(k: u64) -> Case {
     let mut sc = Scenario::platform();
     sc.robot.left_motor = perturbed(sc.robot.left_motor, &mut rng);
     sc.robot.right_motor = perturbed(sc.robot.right_motor, &mut rng);
-    sc.driver = Driver {
+    sc.drivers[0] = Driver {
         gain: [rng.random_range(0.97..1.03), rng.random_range(0.97..1.03)],
         drop: [rng.random_range(0.0..0.3), rng.random_range(0.0..0.3)],
     };
@@ -151,7 +151,7 @@ fn draw(k: u64) -> Case {
 /// The plant's motors of `sc` identified by commissioning.
 fn identified(sc: &Scenario) -> Result<[MotorParams<f64>; 2], Error> {
     let man = Manoeuvre::platform();
-    let [l, r] = record(&sc.robot, &man, sc.sensors, &sc.driver, 1)?;
+    let [l, r] = record(&sc.robot, &man, sc.sensors, &sc.drivers[0], 1)?;
     let p = IdentParams::new(man.sample_time);
     Ok([identify(p, l)?.motor, identify(p, r)?.motor])
 }

@@ -60,10 +60,10 @@ fn modes() -> [(&'static str, Scenario); 5] {
                     sag_voltage: 7.0,
                     ..Supply::steady(12.0)
                 },
-                driver: Driver {
+                drivers: [Driver {
                     gain: [1.03, 0.98],
                     drop: [0.3, 0.2],
-                },
+                }],
                 sensors: SensorParams {
                     encoder_fault: EncoderFault::DropCounts {
                         side: Side::Right,

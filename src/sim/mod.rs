@@ -45,10 +45,12 @@ pub mod terramechanics;
 pub use ground::{Ground, slip_ratio};
 pub use log::{LogError, LogErrorKind, LogReader, LogRow, write_csv, write_log};
 pub use map::{Patch, Patches, Region, TerrainMap, Uniform};
+pub use plant::{Plant, SkidTraceRow, TraceRow, skid_steer_controller};
 pub use replay::{Replay, ReplayRow, replay_log};
 pub use robot::{Contact, Robot, RobotParams, RobotState};
-pub use plant::{Plant, SkidTraceRow, TraceRow, skid_steer_controller};
-pub use scenario::{Driver, Metrics, Run, RunResult, Scenario, SkidRunResult, SkidScenario, Supply};
+pub use scenario::{
+    Driver, Metrics, Run, RunResult, Scenario, SkidRunResult, SkidScenario, Supply,
+};
 pub use sensors::{EncoderFault, Measurement, SensorParams, Sensors};
 pub use skid::{SkidContact, SkidMeasurement, SkidSensors, SkidState, SkidSteer, SkidSteerParams};
 pub use terramechanics::{BekkerWong, RigidWheel, SoilParams, WheelForces};

@@ -30,6 +30,8 @@
 //! # Ok::<(), terrain_observer::Error>(())
 //! ```
 
+use core::any::Any;
+
 use super::gyro::{GyroFault, GyroModel, SimGyro};
 use super::log::LogRow;
 use super::map::TerrainMap;
@@ -38,7 +40,7 @@ use super::robot::RobotParams;
 use super::sensors::{SensorParams, SkidSensors};
 use super::skid::SkidSteerParams;
 use crate::drive::params::DriveParams;
-use crate::drive::slope::{ProbeParams, SlopeCommand, SlopeProbe};
+use crate::drive::slope::{ProbeParams, SlopeProbe};
 use crate::drive::{DriveController, DriveInput, DriveOutput, TwoWheelInput, TwoWheelOutput};
 use crate::error::{Error, finite, non_negative, positive};
 use crate::motor::MotorParams;
@@ -667,32 +669,22 @@ fn dither<const N: usize>(probe: &SlopeProbe<f64>, input: &mut DriveInput<f64, N
     input.yaw_rate_reference = two.yaw_rate_reference;
 }
 
-/// The slope probe's update after the drive's step (axle 0 of its output `out` and of the
-/// `input` it stepped with), its command carried out on `drive`.
+/// The slope probe's update after the drive's step (its output `out` and the `input` it
+/// stepped with), its command carried out on `drive`: on one axle, where the drive is the
+/// two-wheel drive the probe is made for (on several, [`Run::validate`] refuses a probe).
 fn probe_update<const N: usize>(
     probe: &mut SlopeProbe<f64>,
     drive: &mut DriveController<f64, N>,
     out: &DriveOutput<f64, N>,
     input: &DriveInput<f64, N>,
 ) -> Result<(), Error> {
-    let (Some(&[left, right]), Some(&faults)) = (out.wheels.first(), out.faults.first()) else {
+    let out = (out as &dyn Any).downcast_ref::<DriveOutput<f64, 1>>();
+    let drive = (drive as &mut dyn Any).downcast_mut::<DriveController<f64, 1>>();
+    let (Some(&out), Some(drive)) = (out, drive) else {
         return Ok(());
     };
-    let two = TwoWheelOutput {
-        left,
-        right,
-        torque: out.torque,
-        correction_enabled: out.correction_enabled,
-        faults,
-        baseline: out.baseline,
-        heading: out.heading,
-        gyro: out.gyro,
-    };
-    match probe.update(&two, &two_wheel_input(input))?.command {
-        SlopeCommand::Keep => Ok(()),
-        SlopeCommand::Set { side, slope } => drive.set_traction_slope(side, Some(slope)),
-        SlopeCommand::Clear { side } => drive.set_traction_slope(side, None),
-    }
+    let step = probe.update(&TwoWheelOutput::from(out), &two_wheel_input(input))?;
+    step.command.apply_to(drive)
 }
 
 /// One period's log row on one axle (`None` on several: the drive log holds two wheels):
@@ -733,10 +725,7 @@ fn log_row<const N: usize>(
 /// The periods of the drive's standstill calibration before a run: the controller gyro's
 /// `still_time` over the sample time, rounded, with a gyro on the robot and in the
 /// controller; 0 otherwise.
-fn standstill_periods(
-    gyro: Option<(GyroModel, GyroFault)>,
-    controller: &DriveParams<f64>,
-) -> u64 {
+fn standstill_periods(gyro: Option<(GyroModel, GyroFault)>, controller: &DriveParams<f64>) -> u64 {
     match (gyro, controller.gyro) {
         (Some(_), Some(g)) => (g.still_time / controller.sample_time).round() as u64,
         _ => 0,
@@ -784,13 +773,7 @@ impl Metrics {
     /// One period after the standstill: the body moved from `before` to `after` ((x, y), m),
     /// the torque controller was `active` and a detected fault withheld the correction
     /// (`fallback`) or not.
-    fn add_period(
-        &mut self,
-        before: (f64, f64),
-        after: (f64, f64),
-        active: bool,
-        fallback: bool,
-    ) {
+    fn add_period(&mut self, before: (f64, f64), after: (f64, f64), active: bool, fallback: bool) {
         self.path_m += ((after.0 - before.0).powi(2) + (after.1 - before.1).powi(2)).sqrt();
         self.max_lateral_m = self.max_lateral_m.max(after.1.abs());
         if active {
@@ -903,4 +886,3 @@ impl<Row> Default for RunResult<Row> {
 /// assert_eq!((r.trace.len(), r.metrics.time_s), (0, 0.0));
 /// ```
 pub type SkidRunResult<const N: usize> = RunResult<SkidTraceRow<N>>;
-
