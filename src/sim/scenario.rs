@@ -886,3 +886,89 @@ impl<Row> Default for RunResult<Row> {
 /// assert_eq!((r.trace.len(), r.metrics.time_s), (0, 0.0));
 /// ```
 pub type SkidRunResult<const N: usize> = RunResult<SkidTraceRow<N>>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::{Ground, Patch, Uniform};
+
+    #[test]
+    fn a_slope_probe_on_several_axles_is_refused_by_name() {
+        let sc = SkidScenario::<2> {
+            slope_probe: Some(ProbeParams::platform_default()),
+            ..SkidScenario::platform()
+        };
+        assert!(matches!(
+            sc.validate(),
+            Err(Error::OutOfRange {
+                name: "slope_probe",
+                ..
+            })
+        ));
+        let robust = Scenario::platform().controller.robust();
+        let two = Scenario {
+            controller: robust,
+            slope_probe: Some(ProbeParams::platform_default()),
+            ..Scenario::platform()
+        };
+        assert!(two.validate().is_ok());
+    }
+
+    #[test]
+    fn a_calibration_window_measures_a_skid_steer_drives_model_bias_too() {
+        // the controller's Kt 20 % high on the left, 20 % low on the right: on uniform
+        // cement the left side's estimates read heavier (as the two-wheel test in tests/sim.rs)
+        let mut sc = SkidScenario::<2> {
+            max_time: 2.0,
+            ..SkidScenario::platform()
+        };
+        sc.controller.motors[0].torque_constant *= 1.2;
+        sc.controller.motors[1].torque_constant *= 0.8;
+        let none = sc.run(&Uniform(Ground::CEMENT), false).unwrap();
+        let calibrated = Run {
+            calibration: Some((1.0, 1.6)),
+            ..sc
+        }
+        .run(&Uniform(Ground::CEMENT), false)
+        .unwrap();
+        assert_eq!(none.metrics.difference_offset_nm, 0.0);
+        assert!(
+            calibrated.metrics.difference_offset_nm > 0.01,
+            "{}",
+            calibrated.metrics.difference_offset_nm
+        );
+    }
+
+    #[test]
+    fn a_wrong_wheel_motor_is_refused_before_the_run() {
+        let mut sc = SkidScenario::<2>::platform();
+        let mut motors = [sc.controller.motors; 2];
+        motors[1][0].resistance = -1.0;
+        sc.wheel_motors = Some(motors);
+        assert!(sc.validate().is_err());
+        assert!(sc.run(&Uniform(Ground::CEMENT), false).is_err());
+    }
+
+    #[test]
+    fn a_sagging_supply_slows_a_skid_steer_run() {
+        let map = Patch::left_strip(Ground::CEMENT, Ground::CEMENT, 0.5, 2.5);
+        let sc = SkidScenario::<2> {
+            correction: false,
+            max_time: 3.0,
+            ..SkidScenario::platform()
+        };
+        let steady = sc.run(&map, false).unwrap();
+        let sag = Run {
+            supply: Supply {
+                sag_from_s: 1.0,
+                sag_to_s: 3.0,
+                sag_voltage: 1.0,
+                ..sc.supply
+            },
+            ..sc
+        }
+        .run(&map, false)
+        .unwrap();
+        assert!(sag.metrics.x_m < steady.metrics.x_m - 0.1);
+    }
+}
