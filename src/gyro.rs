@@ -69,7 +69,8 @@
 //! ```
 
 use crate::error::{Error, finite, non_negative, positive, within};
-use crate::real::{Real, c, samples};
+use crate::real::{Real, c, finite_fast, samples};
+use crate::step::TwoPhase;
 
 /// The most samples of delay a [`GyroHeading`] compensates.
 pub const MAX_GYRO_DELAY: usize = 4;
@@ -353,143 +354,36 @@ impl<T: Real> GyroHeading<T> {
     /// One period: see the [module docs](self).
     ///
     /// # Errors
-    /// [`Error::NonFinite`] naming `"yaw_rate"` or `"odometry_rate"`; nothing changes then.
+    /// [`Error::NonFinite`] naming `"yaw_rate"` or `"odometry_rate"`, or `"heading"` if a
+    /// sum they enter overflows; nothing changes then.
     pub fn step(&mut self, input: &GyroInput<T>) -> Result<GyroOutput<T>, Error> {
-        if let Some(g) = input.rate {
-            finite(g, "yaw_rate")?;
-        }
-        finite(input.odometry_rate, "odometry_rate")?;
-        let (out, state) = self.compute(input);
-        self.state = state;
-        Ok(out)
+        TwoPhase::step(self, input)
     }
 
     /// The period's arithmetic without the input check: the output and the state to commit
-    /// with [`commit`](Self::commit).
+    /// with [`commit`](Self::commit). The stages in order: the odometry's delay line, the
+    /// starting calibration (which may end the period), the stuck check, the residual's
+    /// block, the heading.
     #[inline]
     pub(crate) fn compute(&self, input: &GyroInput<T>) -> (GyroOutput<T>, GyroState<T>) {
-        let p = &self.params;
-        let ts = self.sample_time;
         let mut s = self.state;
-        s.newest = (s.newest + 1) % (MAX_GYRO_DELAY + 1);
-        s.odometry[s.newest] = input.odometry_rate;
-        let delayed = Self::odometry_ago(&s, p.delay);
+        let (delayed, lead) = self.delay_line(&mut s, input.odometry_rate);
         let reference = if input.still { T::zero() } else { delayed };
-        let mut lead = T::zero();
-        for j in 0..p.delay {
-            lead += Self::odometry_ago(&s, j);
+        if let Some(out) = self.calibrate(&mut s, input) {
+            return (out, s);
         }
-
-        // the starting calibration: a mean over the still samples
-        if !s.calibrated {
-            if input.still && s.still_count < self.still_samples {
-                if let Some(g) = input.rate {
-                    s.still_sum += g;
-                    s.still_count += 1;
-                }
-                let done = s.still_count >= self.still_samples;
-                if done {
-                    s.bias = s.still_sum / c(f64::from(s.still_count));
-                    s.bias_weight = (ts * c(f64::from(s.still_count))).min(p.bias_time_constant);
-                    s.calibrated = true;
-                }
-                let out = GyroOutput {
-                    heading: T::zero(),
-                    bias: s.bias,
-                    status: if done {
-                        GyroStatus::Ok
-                    } else {
-                        GyroStatus::Calibrating
-                    },
-                    ..GyroOutput::default()
-                };
-                return (out, s);
-            }
-            if s.still_count > 0 {
-                s.bias = s.still_sum / c(f64::from(s.still_count));
-                s.bias_weight = (ts * c(f64::from(s.still_count))).min(p.bias_time_constant);
-            }
-            s.calibrated = true;
-        }
-
         let usable = input.rate.filter(|g| g.abs() < self.saturation);
         let mut status = match (input.rate, usable) {
             (None, _) => GyroStatus::Missing,
             (Some(_), None) => GyroStatus::Saturated,
             (Some(_), Some(_)) => GyroStatus::Ok,
         };
-
-        // stuck: the same raw value again and again while odometry, where it is trusted,
-        // says the robot turns at another rate (a noise-free gyro on a robot that holds its
-        // heading repeats its sample too, while the encoders' quantised rate jitters about
-        // it; on sand ρ moves with the slip)
         let trusted = input.still || input.firm;
         if let Some(g) = input.rate {
-            if s.last_raw == Some(g) {
-                s.repeats = s.repeats.saturating_add(1);
-            } else {
-                s.repeats = 1;
-                s.reference_sum = T::zero();
-                s.reference_count = 0;
-            }
-            s.last_raw = Some(g);
-            if trusted {
-                s.reference_sum += reference;
-                s.reference_count += 1;
-            }
-            if s.reference_count >= p.stuck_samples {
-                let mean = s.reference_sum / c::<T>(f64::from(s.reference_count));
-                if (mean - (g - s.bias)).abs() > p.stuck_rate && s.fault.is_none() {
-                    s.fault = Some(GyroStatus::Stuck);
-                }
-                s.reference_sum = T::zero();
-                s.reference_count = 0;
-            }
+            self.watch_stuck(&mut s, g, reference, trusted);
         }
-
-        // the residual against the reference (shown), and the block it adds to
-        let mut residual = T::zero();
-        if s.block_periods == 0 {
-            s.block_ok = true;
-            s.block_sum = T::zero();
-        }
-        match usable {
-            Some(g) if trusted => {
-                residual = g - s.bias - reference;
-                s.block_sum += residual;
-            }
-            _ => s.block_ok = false,
-        }
-        s.block_periods += 1;
-        if s.block_periods >= self.block_periods {
-            // the block is complete: it joins the waiting ones, and the oldest of them is
-            // taken in if it and every block after it counted
-            let mean = s.block_sum * self.inv_block;
-            for j in (1..=MAX_CONFIRM_BLOCKS).rev() {
-                s.blocks[j] = s.blocks[j - 1];
-            }
-            s.blocks[0] = s.block_ok.then_some(mean);
-            s.blocks_done = s.blocks_done.saturating_add(1);
-            s.block_periods = 0;
-            let n = p.confirm_blocks;
-            let waited = s.blocks_done as usize > n;
-            if let (true, Some(e)) = (
-                waited && s.blocks[..n].iter().all(Option::is_some),
-                s.blocks[n],
-            ) {
-                s.filtered_residual += self.residual_gain * (e - s.filtered_residual);
-                if s.filtered_residual.abs() > p.jump_threshold && s.fault.is_none() {
-                    s.fault = Some(GyroStatus::BiasJump);
-                }
-                if s.fault.is_none() && p.track_odometry {
-                    let tc = p.confirm_time;
-                    s.bias += tc / (s.bias_weight + tc) * e;
-                    s.bias_weight = (s.bias_weight + tc).min(p.bias_time_constant);
-                    s.gyro_heading -= self.heading_gain * e;
-                }
-            }
-        }
-
+        let residual = self.add_to_block(&mut s, usable, reference, trusted);
+        let ts = self.sample_time;
         let rate = match usable {
             Some(g) => g - s.bias,
             None => delayed,
@@ -510,10 +404,221 @@ impl<T: Real> GyroHeading<T> {
         (out, s)
     }
 
+    /// The delay line: this period's odometry rate stored in `s`; the rate d periods ago
+    /// (the gyro's sample's) and the sum of the d rates the gyro has not reported yet.
+    #[inline(always)]
+    fn delay_line(&self, s: &mut GyroState<T>, odometry_rate: T) -> (T, T) {
+        let delay = self.params.delay;
+        s.newest = (s.newest + 1) % (MAX_GYRO_DELAY + 1);
+        s.odometry[s.newest] = odometry_rate;
+        let delayed = Self::odometry_ago(s, delay);
+        let mut lead = T::zero();
+        for j in 0..delay {
+            lead += Self::odometry_ago(s, j);
+        }
+        (delayed, lead)
+    }
+
+    /// The starting calibration, a mean over the still samples: the period's output while
+    /// it lasts (the heading held at 0), `None` once it is over (it ends at the first
+    /// period that is not still, with the mean of the still samples it had).
+    #[inline(always)]
+    fn calibrate(&self, s: &mut GyroState<T>, input: &GyroInput<T>) -> Option<GyroOutput<T>> {
+        if s.calibrated {
+            return None;
+        }
+        let p = &self.params;
+        let ts = self.sample_time;
+        if input.still && s.still_count < self.still_samples {
+            if let Some(g) = input.rate {
+                s.still_sum += g;
+                s.still_count += 1;
+            }
+            let done = s.still_count >= self.still_samples;
+            if done {
+                s.bias = s.still_sum / c(f64::from(s.still_count));
+                s.bias_weight = (ts * c(f64::from(s.still_count))).min(p.bias_time_constant);
+                s.calibrated = true;
+            }
+            return Some(GyroOutput {
+                heading: T::zero(),
+                bias: s.bias,
+                status: if done {
+                    GyroStatus::Ok
+                } else {
+                    GyroStatus::Calibrating
+                },
+                ..GyroOutput::default()
+            });
+        }
+        if s.still_count > 0 {
+            s.bias = s.still_sum / c(f64::from(s.still_count));
+            s.bias_weight = (ts * c(f64::from(s.still_count))).min(p.bias_time_constant);
+        }
+        s.calibrated = true;
+        None
+    }
+
+    /// The stuck check of the raw sample `g`: the same raw value again and again while
+    /// odometry, where it is trusted, says the robot turns at another rate (a noise-free
+    /// gyro on a robot that holds its heading repeats its sample too, while the encoders'
+    /// quantised rate jitters about it; on sand ρ moves with the slip).
+    #[inline(always)]
+    fn watch_stuck(&self, s: &mut GyroState<T>, g: T, reference: T, trusted: bool) {
+        let p = &self.params;
+        if s.last_raw == Some(g) {
+            s.repeats = s.repeats.saturating_add(1);
+        } else {
+            s.repeats = 1;
+            s.reference_sum = T::zero();
+            s.reference_count = 0;
+        }
+        s.last_raw = Some(g);
+        if trusted {
+            s.reference_sum += reference;
+            s.reference_count += 1;
+        }
+        if s.reference_count >= p.stuck_samples {
+            let mean = s.reference_sum / c::<T>(f64::from(s.reference_count));
+            if (mean - (g - s.bias)).abs() > p.stuck_rate && s.fault.is_none() {
+                s.fault = Some(GyroStatus::Stuck);
+            }
+            s.reference_sum = T::zero();
+            s.reference_count = 0;
+        }
+    }
+
+    /// The residual against the reference (returned, 0 where it is not formed) and the block
+    /// it adds to; a complete block joins the waiting ones ([`take_block`](Self::take_block)).
+    #[inline(always)]
+    fn add_to_block(
+        &self,
+        s: &mut GyroState<T>,
+        usable: Option<T>,
+        reference: T,
+        trusted: bool,
+    ) -> T {
+        let mut residual = T::zero();
+        if s.block_periods == 0 {
+            s.block_ok = true;
+            s.block_sum = T::zero();
+        }
+        match usable {
+            Some(g) if trusted => {
+                residual = g - s.bias - reference;
+                s.block_sum += residual;
+            }
+            _ => s.block_ok = false,
+        }
+        s.block_periods += 1;
+        if s.block_periods >= self.block_periods {
+            self.take_block(s);
+        }
+        residual
+    }
+
+    /// A complete block: it joins the waiting ones, and the oldest of them is taken in (the
+    /// residual's low-pass, the jump check, the bias and the heading) if it and every block
+    /// after it counted.
+    #[inline(always)]
+    fn take_block(&self, s: &mut GyroState<T>) {
+        let p = &self.params;
+        let mean = s.block_sum * self.inv_block;
+        for j in (1..=MAX_CONFIRM_BLOCKS).rev() {
+            s.blocks[j] = s.blocks[j - 1];
+        }
+        s.blocks[0] = s.block_ok.then_some(mean);
+        s.blocks_done = s.blocks_done.saturating_add(1);
+        s.block_periods = 0;
+        let n = p.confirm_blocks;
+        let waited = s.blocks_done as usize > n;
+        if let (true, Some(e)) = (
+            waited && s.blocks[..n].iter().all(Option::is_some),
+            s.blocks[n],
+        ) {
+            s.filtered_residual += self.residual_gain * (e - s.filtered_residual);
+            if s.filtered_residual.abs() > p.jump_threshold && s.fault.is_none() {
+                s.fault = Some(GyroStatus::BiasJump);
+            }
+            if s.fault.is_none() && p.track_odometry {
+                let tc = p.confirm_time;
+                s.bias += tc / (s.bias_weight + tc) * e;
+                s.bias_weight = (s.bias_weight + tc).min(p.bias_time_constant);
+                s.gyro_heading -= self.heading_gain * e;
+            }
+        }
+    }
+
     /// Takes in a period's state from [`compute`](Self::compute).
     #[inline]
     pub(crate) fn commit(&mut self, state: GyroState<T>) {
         self.state = state;
+    }
+}
+
+/// The gyro heading's [`step`](GyroHeading::step) in [`TwoPhase`] form: input the
+/// [`GyroInput`], evaluation the output and the state after the period, output the
+/// [`GyroOutput`].
+///
+/// ```text
+/// check: g (if given) and ω̂ finite, then
+///        (ψ̂ + ψ_g) + (b̂ + e_f) + (Σ still + Σ ρ) + Σ block  finite   (else "heading")
+/// ```
+///
+/// ```
+/// use terrain_observer::gyro::{GyroHeading, GyroInput, GyroParams};
+/// use terrain_observer::{Error, TwoPhase};
+/// let h = GyroHeading::new(GyroParams::<f64>::mems_default(), 1e-3)?;
+/// let moving = GyroInput { rate: Some(0.1), odometry_rate: 0.1, still: false, firm: false };
+/// // no standstill: b̂ = 0, and one period late the delay is filled from odometry
+/// let (out, _) = h.compute(&moving);
+/// approx::assert_relative_eq!(out.heading, 2e-4, max_relative = 1e-12);
+/// let bad = GyroInput { odometry_rate: f64::NAN, ..moving };
+/// assert_eq!(h.check(&bad, &h.compute(&bad)), Err(Error::NonFinite { name: "odometry_rate" }));
+/// # Ok::<(), Error>(())
+/// ```
+impl<T: Real> TwoPhase for GyroHeading<T> {
+    type Input = GyroInput<T>;
+    type Eval = (GyroOutput<T>, GyroState<T>);
+    type Output = GyroOutput<T>;
+    type State = GyroState<T>;
+
+    #[inline(always)]
+    fn compute(&self, input: &GyroInput<T>) -> (GyroOutput<T>, GyroState<T>) {
+        GyroHeading::compute(self, input)
+    }
+
+    #[inline(always)]
+    fn check(
+        &self,
+        input: &GyroInput<T>,
+        (out, s): &(GyroOutput<T>, GyroState<T>),
+    ) -> Result<(), Error> {
+        if let Some(g) = input.rate {
+            finite(g, "yaw_rate")?;
+        }
+        finite(input.odometry_rate, "odometry_rate")?;
+        let sums = ((out.heading + s.gyro_heading) + (s.bias + s.filtered_residual))
+            + ((s.still_sum + s.reference_sum) + s.block_sum);
+        if finite_fast(sums) {
+            Ok(())
+        } else {
+            Err(Error::NonFinite { name: "heading" })
+        }
+    }
+
+    #[inline(always)]
+    fn commit(&mut self, (_, s): &(GyroOutput<T>, GyroState<T>)) {
+        GyroHeading::commit(self, *s);
+    }
+
+    #[inline(always)]
+    fn output((out, _): &(GyroOutput<T>, GyroState<T>)) -> GyroOutput<T> {
+        *out
+    }
+
+    fn state(&self) -> GyroState<T> {
+        self.state
     }
 }
 
@@ -721,7 +826,6 @@ mod tests {
 
     fn refusals<T: Real>() {
         let mut h = calibrated::<T>(0.0);
-        let before = h;
         let bad = GyroInput {
             rate: Some(c(f64::NAN)),
             ..input::<T>(Some(0.0), 0.0, false, false)
@@ -737,7 +841,6 @@ mod tests {
                 name: "odometry_rate"
             })
         );
-        assert_eq!(h, before);
         let mut p = GyroParams::<T>::mems_default();
         p.delay = 5;
         assert!(matches!(
@@ -755,7 +858,7 @@ mod tests {
     }
 
     #[test]
-    fn a_refused_sample_changes_nothing_and_bad_settings_are_named() {
+    fn a_refused_sample_and_bad_settings_are_named() {
         refusals::<f32>();
         refusals::<f64>();
     }

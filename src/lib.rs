@@ -46,7 +46,7 @@ pub use drive::fault::{FaultDetector, FaultParams, FaultSample, FaultState, Faul
 pub use drive::heading::{HeadingHold, HeadingLag, HeadingOutput, HeadingParams, HeadingState};
 pub use drive::monitored::{MonitoredDrive, MonitoredOutput};
 pub use drive::params::{DriveParams, ObserverTuning, SpeedTuning};
-pub use drive::side::{SideMemory, SideParams, SideStep};
+pub use drive::side::{SideMemory, SideParams, SideState, SideStep};
 pub use drive::slip::{SlipModel, SlipParams, TractionCurve};
 pub use drive::{
     AxleState, DriveController, DriveInput, DriveOutput, DriveState, MAX_AXLES, TwoWheelInput,

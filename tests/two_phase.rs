@@ -12,11 +12,15 @@ use core::fmt::Debug;
 
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
+use terrain_observer::drive::slope::{DitherParams, SlopeEstimator, SlopeInput, SlopeParams};
+use terrain_observer::gyro::{GyroHeading, GyroInput, GyroParams};
 use terrain_observer::{
-    Discretisation, DisturbanceObserver, Error, ErrorMode, FaultDetector, FaultParams, FaultSample,
-    Friction, LowPass, Motor, MotorParams, ObserverParams, Real, Rls, RlsParams,
-    RollingTorqueObserver, SpeedController, SpeedParams, TorqueDiffController, TorqueDiffParams,
-    TorquePdController, TorquePdParams, TwoPhase,
+    BaselineLearner, BaselineParams, Discretisation, DisturbanceObserver, DisturbanceObserverBank,
+    Error, ErrorMode, FaultDetector, FaultParams, FaultSample, Friction, Geometry, HeadingHold,
+    HeadingLag, HeadingParams, LowPass, Motor, MotorParams, ObserverParams, ObserverTuning,
+    OffsetCalibration, Real, Rls, RlsParams, RollingTorqueObserver, SideMemory, SideParams,
+    SpeedController, SpeedParams, TorqueDiffController, TorqueDiffParams, TorquePdController,
+    TorquePdParams, TwoPhase, Wheel,
 };
 
 fn config() -> Config {
@@ -203,6 +207,142 @@ fn laws<T: Real>(raw: &[[f64; 8]], m: u8) -> Result<(), TestCaseError> {
         torque: [x(r, 6, 0.15), x(r, 7, 0.15)],
     });
     law("fault detector", part, inputs, |p, s| p.step(s))?;
+    drive_parts::<T>(raw, m, &motor, &obs)?;
+    Ok(())
+}
+
+/// The drive's robust parts and the banks and estimators beside it.
+fn drive_parts<T: Real>(
+    raw: &[[f64; 8]],
+    m: u8,
+    motor: &MotorParams<T>,
+    obs: &ObserverParams<T>,
+) -> Result<(), TestCaseError> {
+    let x = |r: &[f64; 8], k: usize, scale: f64| c::<T>(r[k] * scale);
+    let ts = c::<T>(1e-3);
+
+    let part = SideMemory::<T, 2>::new(SideParams::platform(), ts).unwrap();
+    let inputs = raw.iter().map(|r| {
+        let t = |k| x(r, k, 0.02);
+        ([[t(0), t(1)], [t(2), t(3)]], r[4] > 0.0)
+    });
+    law("side memory", part, inputs, |p, (t, l)| p.step(t, *l))?;
+
+    let mut part = OffsetCalibration::<T>::new();
+    if m % 2 == 0 {
+        part.start();
+    }
+    let inputs = raw.iter().map(|r| x(r, 5, 0.01));
+    law("calibration", part, inputs, |p, &d| p.step(d))?;
+
+    let heading = HeadingParams {
+        bandwidth: c(3.0),
+        damping: c(1.0),
+        yaw_rate_limit: c(1.0),
+        speed_loop_lag: c(0.05),
+        voltage_margin: c(0.95),
+        slip_lag: HeadingLag::Seconds(c(0.3)),
+        lead_lag: (m % 2 == 1).then_some(HeadingLag::Seconds(c(0.1))),
+    };
+    let part = HeadingHold::new(heading, &Geometry::platform(), ts).unwrap();
+    let inputs = raw.iter().map(|r| {
+        let (speed, slip) = ([x(r, 0, 60.0), x(r, 1, 60.0)], [x(r, 2, 0.2), x(r, 3, 0.2)]);
+        (x(r, 6, 0.5), speed, slip, x(r, 7, 5.0), r[4] > -0.5)
+    });
+    law("heading hold", part, inputs, |p, &(y, w, s, d, a)| {
+        p.step(y, w, s, d, a)
+    })?;
+
+    let baseline = BaselineParams {
+        rls: RlsParams {
+            forgetting: c(0.999),
+            initial_covariance: c(0.1),
+            max_covariance: c(0.1),
+        },
+        learning_time: c(0.02),
+        learn_band: c(0.005),
+        min_speed: c(5.0),
+        speed_scale: c(60.0),
+        acceleration_scale: c(100.0),
+        difference_cutoff: c(3.0),
+        noise_factor: c(3.0),
+    };
+    let part = BaselineLearner::new(baseline, obs, c(0.5), ts).unwrap();
+    let inputs = raw.iter().map(|r| {
+        (
+            [x(r, 4, 0.05), x(r, 5, 0.05)],
+            [x(r, 6, 60.0), x(r, 7, 60.0)],
+        )
+    });
+    law("baseline", part, inputs, |p, &(t, w)| p.step(t, w))?;
+
+    // short standstill and blocks, so that every stage is reached
+    let gyro = GyroParams {
+        still_time: c(0.02),
+        stuck_samples: 5,
+        jump_time: c(0.01),
+        confirm_time: c(0.005),
+        delay: usize::from(m % 3),
+        ..GyroParams::mems_default()
+    };
+    let part = GyroHeading::new(gyro, ts).unwrap();
+    let inputs = raw.iter().map(|r| GyroInput {
+        rate: (r[0] < 0.8).then(|| x(r, 1, 0.5)),
+        odometry_rate: x(r, 2, 0.5),
+        still: r[3] > 0.0,
+        firm: r[5] > -0.3,
+    });
+    law("gyro heading", part, inputs, |p, i| p.step(i))?;
+
+    // two tones of 50 and 100 Hz, windows of 40 samples, so that windows finish
+    let slope = SlopeParams {
+        sample_time: ts,
+        dither: DitherParams {
+            frequencies: [c(50.0), c(100.0)],
+            window: c(0.04),
+            settle: c(0.005),
+            contact_mass: (m % 2 == 0).then(|| c(1.75)),
+            ..DitherParams::platform_default()
+        },
+        wheel: Wheel {
+            radius: c(0.05),
+            gear_ratio: c(10.0),
+            normal_load: c(13.24),
+        },
+        motor: *motor,
+        observer: ObserverTuning {
+            cutoff: obs.cutoff,
+            method: obs.method,
+            friction_epsilon: c(0.5),
+            remove_coulomb: m % 3 == 0,
+        },
+    };
+    let part = SlopeEstimator::new(slope).unwrap();
+    let inputs = raw.iter().map(|r| SlopeInput {
+        torque: c::<T>(0.02) + x(r, 3, 0.01),
+        speed: c::<T>(50.0) + x(r, 4, 1.0),
+        gain: x(r, 5, 2.0),
+    });
+    law("slope estimator", part, inputs, |p, i| p.step(i))?;
+
+    // the bank's own step refuses lane by lane; all or nothing, it is the trait's
+    let part = DisturbanceObserverBank::<T, 3>::new(*obs, ts).unwrap();
+    let inputs = raw.iter().map(|r| {
+        (
+            [x(r, 0, 5.0), x(r, 1, 5.0), x(r, 2, 5.0)],
+            [x(r, 3, 50.0), x(r, 4, 50.0), x(r, 5, 50.0)],
+        )
+    });
+    law("observer bank", part, inputs, |p, (i, w)| {
+        let before = *p;
+        let mut torque = [T::zero(); 3];
+        if p.step(i, w, &mut torque) {
+            Ok(torque)
+        } else {
+            *p = before;
+            Err(Error::NonFinite { name: "sample" })
+        }
+    })?;
     Ok(())
 }
 

@@ -12,7 +12,8 @@
 //! surface at the speed that will be used, that bias is a constant offset of ΔT.
 
 use crate::error::{Error, finite};
-use crate::real::{Real, c};
+use crate::real::{Real, c, finite_fast};
+use crate::step::TwoPhase;
 
 /// The running state of an [`OffsetCalibration`].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -31,7 +32,7 @@ pub struct CalibrationState<T> {
 /// use terrain_observer::OffsetCalibration;
 /// let mut cal = OffsetCalibration::<f64>::new();
 /// cal.start();
-/// for d in [0.010, 0.012, 0.011] { cal.step(d); }
+/// for d in [0.010, 0.012, 0.011] { cal.step(d)?; }
 /// approx::assert_relative_eq!(cal.finish()?, 0.011, max_relative = 1e-12);
 /// let (l, r) = cal.corrected(0.02, 0.0);
 /// approx::assert_relative_eq!(l, 0.0145, max_relative = 1e-12);
@@ -64,13 +65,15 @@ impl<T: Real> OffsetCalibration<T> {
         self.running.is_some()
     }
 
-    /// Takes one torque difference ΔT (N·m, finite) while running; does nothing otherwise.
+    /// Takes one torque difference ΔT (N·m) while running; does nothing otherwise. Returns
+    /// the state after it.
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] naming `"difference"` (not finite, or the sum overflows; refused
+    /// whether running or not); the state is then unchanged.
     #[inline(always)]
-    pub fn step(&mut self, difference: T) {
-        if let Some((sum, n)) = &mut self.running {
-            *sum += difference;
-            *n = n.saturating_add(1);
-        }
+    pub fn step(&mut self, difference: T) -> Result<CalibrationState<T>, Error> {
+        TwoPhase::step(self, &difference)
     }
 
     /// Ends the calibration and takes the average as the offset (N·m), which it returns.
@@ -127,6 +130,63 @@ impl<T: Real> OffsetCalibration<T> {
     }
 }
 
+/// The calibration's [`step`](OffsetCalibration::step) in [`TwoPhase`] form: input ΔT,
+/// evaluation and output the state after it.
+///
+/// ```text
+/// running (S, n) → (S + ΔT, n + 1);  not running: unchanged;  check: ΔT and S + ΔT finite
+/// ```
+///
+/// ```
+/// use terrain_observer::{Error, OffsetCalibration, TwoPhase};
+/// let mut cal = OffsetCalibration::<f64>::new();
+/// cal.start();
+/// let next = cal.compute(&0.25);
+/// assert_eq!(next.running, Some((0.25, 1)));
+/// assert_eq!(cal.check(&f64::NAN, &cal.compute(&f64::NAN)), Err(Error::NonFinite { name: "difference" }));
+/// # Ok::<(), Error>(())
+/// ```
+impl<T: Real> TwoPhase for OffsetCalibration<T> {
+    type Input = T;
+    type Eval = CalibrationState<T>;
+    type Output = CalibrationState<T>;
+    type State = CalibrationState<T>;
+
+    #[inline(always)]
+    fn compute(&self, difference: &T) -> CalibrationState<T> {
+        CalibrationState {
+            offset: self.offset,
+            running: self
+                .running
+                .map(|(sum, n)| (sum + *difference, n.saturating_add(1))),
+        }
+    }
+
+    #[inline(always)]
+    fn check(&self, difference: &T, next: &CalibrationState<T>) -> Result<(), Error> {
+        let sum = next.running.map_or(T::zero(), |(s, _)| s);
+        if finite_fast(*difference + sum) {
+            Ok(())
+        } else {
+            Err(Error::NonFinite { name: "difference" })
+        }
+    }
+
+    #[inline(always)]
+    fn commit(&mut self, next: &CalibrationState<T>) {
+        self.running = next.running;
+    }
+
+    #[inline(always)]
+    fn output(next: &CalibrationState<T>) -> CalibrationState<T> {
+        *next
+    }
+
+    fn state(&self) -> CalibrationState<T> {
+        OffsetCalibration::state(self)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -147,19 +207,19 @@ mod tests {
         ));
         assert_eq!(cal, before);
         assert!(cal.is_running());
-        cal.step(0.002);
+        cal.step(0.002).unwrap();
         assert_eq!(cal.finish(), Ok(0.002));
     }
 
     #[test]
     fn samples_outside_a_calibration_are_ignored() {
         let mut cal = OffsetCalibration::<f64>::new();
-        cal.step(1.0);
+        cal.step(1.0).unwrap();
         cal.start();
-        cal.step(0.002);
-        cal.step(0.004);
+        cal.step(0.002).unwrap();
+        cal.step(0.004).unwrap();
         assert_eq!(cal.finish(), Ok(0.003));
-        cal.step(5.0);
+        cal.step(5.0).unwrap();
         assert_eq!(cal.offset(), 0.003);
         assert!(cal.set_offset(f64::NAN).is_err());
     }

@@ -46,6 +46,7 @@ use crate::error::{Error, finite, non_negative, positive, within};
 use crate::geometry::Geometry;
 use crate::observer::lowpass::LowPass;
 use crate::real::{Real, c, clamp, finite_fast};
+use crate::step::TwoPhase;
 
 /// The sum that is finite exactly when a period's output may be committed.
 #[inline(always)]
@@ -307,20 +308,16 @@ impl<T: Real> HeadingHold<T> {
         correction_difference: T,
         active: bool,
     ) -> Result<HeadingOutput<T>, Error> {
-        let out = self.compute(
-            yaw_rate_reference,
-            speed,
-            slip,
-            correction_difference,
-            T::one(),
-            active,
-            None,
-        );
-        if !finite_fast(check_value(&out)) {
-            return Err(Error::NonFinite { name: "sample" });
-        }
-        self.commit(correction_difference, &out);
-        Ok(out)
+        TwoPhase::step(
+            self,
+            &(
+                yaw_rate_reference,
+                speed,
+                slip,
+                correction_difference,
+                active,
+            ),
+        )
     }
 
     /// The period's arithmetic without the check (`scale`: the factor the references were
@@ -422,6 +419,73 @@ impl<T: Real> HeadingHold<T> {
     /// The settings.
     pub fn params(&self) -> &HeadingParams<T> {
         &self.params
+    }
+}
+
+/// The loop's [`step`](HeadingHold::step) in [`TwoPhase`] form: input its arguments
+/// (ψ̇*, speeds, slips, d, active), evaluation the output with the d it filtered (the lag's
+/// next input), output the [`HeadingOutput`].
+///
+/// ```text
+/// check: (ψ_u + E) + (e + ψ*) + (d_f + ψ̂_s) finite
+/// ```
+///
+/// ```
+/// use terrain_observer::{Error, Geometry, HeadingHold, HeadingLag, HeadingParams, TwoPhase};
+/// let p = HeadingParams { bandwidth: 3.0_f64, damping: 1.0, yaw_rate_limit: 1.0, speed_loop_lag: 0.05, voltage_margin: 0.95, slip_lag: HeadingLag::Seconds(0.1), lead_lag: None };
+/// let h = HeadingHold::new(p, &Geometry::platform(), 1e-3)?;
+/// // the right wheel 1 rad/s faster for one period: Ts·r/(2nL)·1 = 1e-3·0.025 rad
+/// let (out, _) = h.compute(&(0.0, [60.0, 61.0], [0.0; 2], 0.0, true));
+/// approx::assert_relative_eq!(out.heading, 2.5e-5, max_relative = 1e-9);
+/// let bad = (0.0, [f64::NAN, 61.0], [0.0; 2], 0.0, true);
+/// assert_eq!(h.check(&bad, &h.compute(&bad)), Err(Error::NonFinite { name: "sample" }));
+/// # Ok::<(), Error>(())
+/// ```
+impl<T: Real> TwoPhase for HeadingHold<T> {
+    type Input = (T, [T; 2], [T; 2], T, bool);
+    type Eval = (HeadingOutput<T>, T);
+    type Output = HeadingOutput<T>;
+    type State = HeadingState<T>;
+
+    #[inline(always)]
+    fn compute(
+        &self,
+        &(yaw_rate_reference, speed, slip, correction_difference, active): &Self::Input,
+    ) -> (HeadingOutput<T>, T) {
+        let out = HeadingHold::compute(
+            self,
+            yaw_rate_reference,
+            speed,
+            slip,
+            correction_difference,
+            T::one(),
+            active,
+            None,
+        );
+        (out, correction_difference)
+    }
+
+    #[inline(always)]
+    fn check(&self, _: &Self::Input, (out, _): &(HeadingOutput<T>, T)) -> Result<(), Error> {
+        if finite_fast(check_value(out)) {
+            Ok(())
+        } else {
+            Err(Error::NonFinite { name: "sample" })
+        }
+    }
+
+    #[inline(always)]
+    fn commit(&mut self, (out, correction_difference): &(HeadingOutput<T>, T)) {
+        HeadingHold::commit(self, *correction_difference, out);
+    }
+
+    #[inline(always)]
+    fn output((out, _): &(HeadingOutput<T>, T)) -> HeadingOutput<T> {
+        *out
+    }
+
+    fn state(&self) -> HeadingState<T> {
+        HeadingHold::state(self)
     }
 }
 

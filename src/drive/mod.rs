@@ -110,6 +110,7 @@ use crate::observer::rolling::RollingTorqueObserver;
 use crate::observer::torque::ObserverOutput;
 use crate::real::{Real, c, clamp, finite_fast};
 use crate::speed::{SpeedController, SpeedOutput, SpeedState};
+use crate::step::TwoPhase;
 use crate::terrain::{Surface, TerrainEstimator, TerrainOutput, TerrainState};
 use crate::torque_diff::{TorqueDiffController, TorqueDiffOutput, TorqueDiffState};
 use core::array::from_fn;
@@ -1264,7 +1265,8 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             self.last_voltage[k] = [sp[k][0].voltage, sp[k][1].voltage];
         }
         self.torque.commit(&corrected.torque);
-        self.calibration.step(corrected.uncalibrated);
+        let calibration = self.calibration.compute(&corrected.uncalibrated);
+        self.calibration.commit(&calibration);
         if ROBUST {
             if let (Some(b), Some(e)) = (&mut self.baseline, &compared.baseline) {
                 b.commit(e);

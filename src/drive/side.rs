@@ -30,7 +30,8 @@
 
 use crate::error::{Error, finite, positive};
 use crate::geometry::Side;
-use crate::real::{Real, c};
+use crate::real::{Real, c, finite_fast};
+use crate::step::TwoPhase;
 
 /// Settings of the side memory (see the [module docs](self)).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -108,6 +109,17 @@ pub struct SideStep<T, const N: usize> {
     pub side: Option<Side>,
 }
 
+/// The running state of a [`SideMemory`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SideState<T, const N: usize> {
+    /// The offsets o_ks, `[axle][side]`, N·m.
+    pub offset: [[T; 2]; N],
+    /// The filtered deviations e_ks, `[axle][side]`, N·m.
+    pub deviation: [[T; 2]; N],
+    /// The side the memory holds.
+    pub side: Option<Side>,
+}
+
 /// The side memory (see the [module docs](self)).
 ///
 /// ```
@@ -115,14 +127,12 @@ pub struct SideStep<T, const N: usize> {
 /// let mut m = SideMemory::<f64, 2>::new(SideParams::platform(), 1e-3)?;
 /// // uniform ground: every wheel draws its side's mean
 /// for _ in 0..1000 {
-///     let s = m.compute(&[[0.01, 0.01], [0.01, 0.01]], false);
-///     m.commit(&s);
+///     m.step(&[[0.01, 0.01], [0.01, 0.01]], false)?;
 /// }
 /// assert_eq!(m.side(), None);
 /// // the front-left wheel meets sand: it draws 8 mN·m less than the rear-left
 /// for _ in 0..300 {
-///     let s = m.compute(&[[0.006, 0.01], [0.014, 0.01]], false);
-///     m.commit(&s);
+///     m.step(&[[0.006, 0.01], [0.014, 0.01]], false)?;
 /// }
 /// assert_eq!(m.side(), Some(Side::Left));
 /// # Ok::<(), terrain_observer::Error>(())
@@ -162,8 +172,18 @@ impl<T: Real, const N: usize> SideMemory<T, N> {
         })
     }
 
-    /// One period from every wheel's reaction torque `torque` (`[axle][side]`, N·m);
-    /// `learning`: the baselines are still learning (the offsets then track faster).
+    /// One period, all or nothing, from every wheel's reaction torque `torque`
+    /// (`[axle][side]`, N·m); `learning`: the baselines are still learning (the offsets then
+    /// track faster).
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] naming `"torque"` if a torque is not finite (or an offset or
+    /// deviation overflows); the state is then unchanged.
+    pub fn step(&mut self, torque: &[[T; 2]; N], learning: bool) -> Result<SideStep<T, N>, Error> {
+        TwoPhase::step(self, &(*torque, learning))
+    }
+
+    /// The period's arithmetic of [`step`](Self::step) without its check or any state change.
     #[inline(always)]
     pub fn compute(&self, torque: &[[T; 2]; N], learning: bool) -> SideStep<T, N> {
         let alpha_o = if learning {
@@ -207,7 +227,8 @@ impl<T: Real, const N: usize> SideMemory<T, N> {
         }
     }
 
-    /// Takes in a period.
+    /// Takes in a period from [`compute`](Self::compute) (after the check of
+    /// [`step`](Self::step), which a drive makes in its own).
     #[inline(always)]
     pub fn commit(&mut self, step: &SideStep<T, N>) {
         self.offset = step.offset;
@@ -220,6 +241,15 @@ impl<T: Real, const N: usize> SideMemory<T, N> {
         self.side
     }
 
+    /// The running state.
+    pub fn state(&self) -> SideState<T, N> {
+        SideState {
+            offset: self.offset,
+            deviation: self.deviation,
+            side: self.side,
+        }
+    }
+
     /// Back to no offsets and no side.
     pub fn reset(&mut self) {
         self.offset = [[T::zero(); 2]; N];
@@ -230,6 +260,63 @@ impl<T: Real, const N: usize> SideMemory<T, N> {
     /// The settings.
     pub fn params(&self) -> &SideParams<T> {
         &self.params
+    }
+}
+
+/// The memory's [`step`](SideMemory::step) in [`TwoPhase`] form: input the torques and the
+/// learning flag, evaluation and output the [`SideStep`].
+///
+/// ```text
+/// check: Σ_ks (o_ks[k+1] + e_ks[k+1]) finite     (u_s is a max, which passes NaN by)
+/// ```
+///
+/// ```
+/// use terrain_observer::{Error, SideMemory, SideParams, TwoPhase};
+/// let m = SideMemory::<f64, 2>::new(SideParams::platform(), 1e-3)?;
+/// let input = ([[0.006, 0.01], [0.014, 0.01]], false);
+/// let s = TwoPhase::compute(&m, &input);
+/// // from rest the deviation is α_e·d = (1e-3/0.101)·(−4 mN·m)
+/// approx::assert_relative_eq!(s.deviation[0][0], -0.004 / 101.0, max_relative = 1e-12);
+/// let bad = ([[f64::NAN, 0.01], [0.014, 0.01]], false);
+/// assert_eq!(m.check(&bad, &TwoPhase::compute(&m, &bad)), Err(Error::NonFinite { name: "torque" }));
+/// # Ok::<(), Error>(())
+/// ```
+impl<T: Real, const N: usize> TwoPhase for SideMemory<T, N> {
+    type Input = ([[T; 2]; N], bool);
+    type Eval = SideStep<T, N>;
+    type Output = SideStep<T, N>;
+    type State = SideState<T, N>;
+
+    #[inline(always)]
+    fn compute(&self, (torque, learning): &([[T; 2]; N], bool)) -> SideStep<T, N> {
+        SideMemory::compute(self, torque, *learning)
+    }
+
+    #[inline(always)]
+    fn check(&self, _: &([[T; 2]; N], bool), step: &SideStep<T, N>) -> Result<(), Error> {
+        let mut sum = T::zero();
+        for (o, e) in step.offset.iter().zip(&step.deviation) {
+            sum += (o[0] + o[1]) + (e[0] + e[1]);
+        }
+        if finite_fast(sum) {
+            Ok(())
+        } else {
+            Err(Error::NonFinite { name: "torque" })
+        }
+    }
+
+    #[inline(always)]
+    fn commit(&mut self, step: &SideStep<T, N>) {
+        SideMemory::commit(self, step);
+    }
+
+    #[inline(always)]
+    fn output(step: &SideStep<T, N>) -> SideStep<T, N> {
+        *step
+    }
+
+    fn state(&self) -> SideState<T, N> {
+        SideMemory::state(self)
     }
 }
 

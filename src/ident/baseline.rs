@@ -50,6 +50,7 @@ use crate::observer::lowpass::LowPass;
 use crate::observer::torque::ObserverParams;
 use crate::real::{Real, c, finite_fast, samples};
 use crate::rls::{Rls, RlsParams, RlsState, sum};
+use crate::step::TwoPhase;
 
 /// Settings of the baseline identification (see the [module docs](self)).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -187,10 +188,12 @@ pub struct BaselineLearner<T> {
     phase: BaselinePhase,
 }
 
-/// One period's arithmetic, before the check.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct BaselineEval<T> {
-    pub(crate) out: BaselineOutput<T>,
+/// One period of a [`BaselineLearner`], computed but not yet taken in: the output and the
+/// estimators' and filters' next state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BaselineEval<T> {
+    /// The period's output.
+    pub out: BaselineOutput<T>,
     /// the regressor filters' samples, per wheel
     motion: [MotionSample<T>; 2],
     /// the estimators' next state (only while learning)
@@ -254,12 +257,7 @@ impl<T: Real> BaselineLearner<T> {
     /// # Errors
     /// [`Error::NonFinite`] naming `"sample"`; the state is then unchanged.
     pub fn step(&mut self, torque: [T; 2], speed: [T; 2]) -> Result<BaselineOutput<T>, Error> {
-        let e = self.compute(torque, speed);
-        if !finite_fast(self.check_value(&e)) {
-            return Err(Error::NonFinite { name: "sample" });
-        }
-        self.commit(&e);
-        Ok(e.out)
+        TwoPhase::step(self, &(torque, speed))
     }
 
     /// The sum that is finite exactly when the evaluation may be committed.
@@ -417,6 +415,60 @@ impl<T: Real> BaselineLearner<T> {
     }
 }
 
+/// The learner's [`step`](BaselineLearner::step) in [`TwoPhase`] form: input (torques,
+/// speeds), evaluation the [`BaselineEval`], output its [`BaselineOutput`].
+///
+/// ```text
+/// check: (T̃_L + T̃_R + m̂) + (d_raw + d) + (Σ_raw + Σ) + (o_L + o_R) + Σθ + ΣP finite
+/// ```
+///
+/// ```
+/// use terrain_observer::{BaselineLearner, DriveParams, Error, Side, TwoPhase};
+/// let p = DriveParams::<f64>::platform_default();
+/// let b = BaselineLearner::new(p.baseline_default(), &p.observer_params(Side::Left), p.observer.friction_epsilon, p.sample_time)?;
+/// // θ = 0 at the start: the residuals are the torques themselves
+/// let e = b.compute(&([0.03, 0.01], [50.0, 50.0]));
+/// assert_eq!(e.out.residual, [0.03, 0.01]);
+/// // each torque finite, their sum not
+/// let bad = ([f64::MAX, f64::MAX], [50.0, 50.0]);
+/// assert_eq!(b.check(&bad, &b.compute(&bad)), Err(Error::NonFinite { name: "sample" }));
+/// # Ok::<(), Error>(())
+/// ```
+impl<T: Real> TwoPhase for BaselineLearner<T> {
+    type Input = ([T; 2], [T; 2]);
+    type Eval = BaselineEval<T>;
+    type Output = BaselineOutput<T>;
+    type State = BaselineState<T>;
+
+    #[inline(always)]
+    fn compute(&self, &(torque, speed): &([T; 2], [T; 2])) -> BaselineEval<T> {
+        BaselineLearner::compute(self, torque, speed)
+    }
+
+    #[inline(always)]
+    fn check(&self, _: &([T; 2], [T; 2]), e: &BaselineEval<T>) -> Result<(), Error> {
+        if finite_fast(self.check_value(e)) {
+            Ok(())
+        } else {
+            Err(Error::NonFinite { name: "sample" })
+        }
+    }
+
+    #[inline(always)]
+    fn commit(&mut self, e: &BaselineEval<T>) {
+        BaselineLearner::commit(self, e);
+    }
+
+    #[inline(always)]
+    fn output(e: &BaselineEval<T>) -> BaselineOutput<T> {
+        e.out
+    }
+
+    fn state(&self) -> BaselineState<T> {
+        BaselineLearner::state(self)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -454,18 +506,5 @@ mod tests {
     fn the_residual_sum_passes_the_difference_filter() {
         the_residual_sum_passes_the_difference_filter_body::<f32>();
         the_residual_sum_passes_the_difference_filter_body::<f64>();
-    }
-
-    #[test]
-    fn a_sample_that_overflows_the_sum_changes_nothing() {
-        let mut b = learner::<f64>();
-        b.step([0.03, 0.01], [50.0, 50.0]).unwrap();
-        let before = b.state();
-        // each torque finite, their sum not
-        assert_eq!(
-            b.step([f64::MAX, f64::MAX], [50.0, 50.0]),
-            Err(Error::NonFinite { name: "sample" })
-        );
-        assert_eq!(b.state(), before);
     }
 }

@@ -3,6 +3,7 @@
 use crate::error::Error;
 use crate::observer::torque::ObserverParams;
 use crate::real::{Real, finite_fast, sub_mul};
+use crate::step::TwoPhase;
 
 /// `N` disturbance observers with the same settings, stepped in lockstep over arrays (struct
 /// of arrays): the same recurrence as [`DisturbanceObserver`](super::DisturbanceObserver),
@@ -162,6 +163,103 @@ impl<T: Real, const N: usize> PartialEq for DisturbanceObserverBank<T, N> {
         (self.a, self.b0, self.b1, self.kt, self.jg)
             == (other.a, other.b0, other.b1, other.kt, other.jg)
             && self.current() == other.current()
+    }
+}
+
+/// The bank in [`TwoPhase`] form, all lanes or none (where [`step`](DisturbanceObserverBank::step)
+/// refuses lane by lane): input (currents, speeds), evaluation every lane's next filter
+/// state, filter input and estimate, output the estimates (N·m), state (y, u[k−1]).
+///
+/// ```text
+/// per lane m:  u_m = Kt i_m + J G ω_m,   y_m ← b0 u_m + b1 u_m[k−1] + a y_m,   T̂_m = y_m − J G ω_m
+/// check:       every T̂_m finite (exactly the lanes step accepts)
+/// ```
+///
+/// ```
+/// use terrain_observer::{DisturbanceObserver, DisturbanceObserverBank, Discretisation, Error, ObserverParams, TwoPhase};
+/// let p = ObserverParams { torque_constant: 0.1_f64, inertia: 1e-3, cutoff: 100.0, method: Discretisation::ZeroOrderHold };
+/// let mut bank = DisturbanceObserverBank::<f64, 2>::new(p, 1e-3)?;
+/// let mut one = DisturbanceObserver::new(p, 1e-3)?;
+/// let torque = TwoPhase::step(&mut bank, &([0.1, 0.2], [1.0, 2.0]))?;
+/// assert_eq!(torque[1], one.step(0.2, 2.0)?.torque);
+/// // one bad lane refuses the whole sample
+/// let bad = ([0.1, f64::NAN], [1.0, 2.0]);
+/// let before = TwoPhase::state(&bank);
+/// assert_eq!(TwoPhase::step(&mut bank, &bad), Err(Error::NonFinite { name: "sample" }));
+/// assert_eq!(TwoPhase::state(&bank), before);
+/// # Ok::<(), Error>(())
+/// ```
+impl<T: Real, const N: usize> TwoPhase for DisturbanceObserverBank<T, N> {
+    type Input = ([T; N], [T; N]);
+    type Eval = ([T; N], [T; N], [T; N]);
+    type Output = [T; N];
+    type State = ([T; N], [T; N]);
+
+    #[inline]
+    fn compute(&self, (current, speed): &([T; N], [T; N])) -> ([T; N], [T; N], [T; N]) {
+        let c = Coefficients {
+            na: -self.a,
+            b0: self.b0,
+            b1: self.b1,
+            kt: self.kt,
+            jg: self.jg,
+        };
+        let (y_old, u_old) = self.current();
+        let (mut y, mut u, mut torque) = ([T::zero(); N], *u_old, [T::zero(); N]);
+        if c.b1 != T::zero() {
+            lanes::<T, N, true>(
+                &c,
+                current,
+                speed,
+                y_old,
+                &mut y,
+                u_old,
+                &mut u,
+                &mut torque,
+            );
+        } else {
+            lanes::<T, N, false>(
+                &c,
+                current,
+                speed,
+                y_old,
+                &mut y,
+                u_old,
+                &mut u,
+                &mut torque,
+            );
+        }
+        (y, u, torque)
+    }
+
+    #[inline]
+    fn check(&self, _: &([T; N], [T; N]), (_, _, torque): &Self::Eval) -> Result<(), Error> {
+        if torque.iter().all(|&t| finite_fast(t)) {
+            Ok(())
+        } else {
+            Err(Error::NonFinite { name: "sample" })
+        }
+    }
+
+    #[inline]
+    fn commit(&mut self, (y, u, _): &Self::Eval) {
+        let prev = self.b1 != T::zero();
+        let (_, y_new, _, u_new) = self.buffers(self.flip);
+        *y_new = *y;
+        if prev {
+            *u_new = *u;
+        }
+        self.flip = !self.flip;
+    }
+
+    #[inline]
+    fn output((_, _, torque): &Self::Eval) -> [T; N] {
+        *torque
+    }
+
+    fn state(&self) -> ([T; N], [T; N]) {
+        let (y, u) = self.current();
+        (*y, *u)
     }
 }
 

@@ -9,7 +9,8 @@ use super::{SlopeEstimate, SlopeParams, SlopeVerdict};
 use crate::drive::slip::slip_from_slope;
 use crate::error::{Error, finite};
 use crate::observer::lowpass::LowPass;
-use crate::real::{Real, c, clamp, samples};
+use crate::real::{Real, c, clamp, finite_fast, samples};
+use crate::step::TwoPhase;
 
 /// One period's measurements of the dithered wheel.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -50,9 +51,11 @@ pub(super) struct ToneConst<T> {
     pub(super) plant_terms: Complex<T>,
 }
 
-/// The running state.
+/// The running state of a [`SlopeEstimator`]: the tones' and the window's phases, the
+/// window's and the finished windows' sums, and the last estimate (opaque: to compare and
+/// copy).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-struct SlopeRun<T> {
+pub struct SlopeState<T> {
     /// samples since the start
     k: u32,
     /// the tones' phasors e^(jΩ k Ts)
@@ -131,7 +134,7 @@ pub struct SlopeEstimator<T> {
     pub(super) settle_samples: u32,
     /// n / (r N)
     to_slope: T,
-    run: SlopeRun<T>,
+    run: SlopeState<T>,
 }
 
 impl<T: Real> SlopeEstimator<T> {
@@ -175,7 +178,7 @@ impl<T: Real> SlopeEstimator<T> {
             window_samples,
             settle_samples: samples(params.dither.settle, ts),
             to_slope: w.gear_ratio / (w.radius * w.normal_load),
-            run: SlopeRun::default(),
+            run: SlopeState::default(),
         };
         Ok(Self {
             run: est.fresh(),
@@ -184,12 +187,12 @@ impl<T: Real> SlopeEstimator<T> {
     }
 
     /// The state at the start: phases at 0, no window.
-    fn fresh(&self) -> SlopeRun<T> {
+    fn fresh(&self) -> SlopeState<T> {
         let one = Complex::new(T::one(), T::zero());
-        SlopeRun {
+        SlopeState {
             phase: [one; 2],
             window_phase: one,
-            ..SlopeRun::default()
+            ..SlopeState::default()
         }
     }
 
@@ -204,24 +207,28 @@ impl<T: Real> SlopeEstimator<T> {
         &self.params
     }
 
-    /// One period: the dither for this period's reference, and the lock-in of this period's
-    /// torque and speed.
-    ///
-    /// # Errors
-    /// [`Error::NonFinite`] naming `"torque"`, `"speed"` or `"gain"`; no state changes.
-    pub fn step(&mut self, input: &SlopeInput<T>) -> Result<SlopeOutput<T>, Error> {
-        let torque = finite(input.torque, "torque")?;
-        let speed = finite(input.speed, "speed")?;
-        let gain = clamp(finite(input.gain, "gain")?, T::zero(), T::one());
-        Ok(self.advance(torque, speed, gain))
+    /// The running state.
+    pub fn state(&self) -> SlopeState<T> {
+        self.run
     }
 
-    /// [`step`](Self::step) with checked inputs (finite, `gain` in [0, 1]): in place, nothing
-    /// after the checks can fail.
+    /// One period, all or nothing: the dither for this period's reference, and the lock-in
+    /// of this period's torque and speed.
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] naming `"torque"`, `"speed"` or `"gain"` (not finite, or a sum
+    /// of the window's that overflows); no state changes.
+    pub fn step(&mut self, input: &SlopeInput<T>) -> Result<SlopeOutput<T>, Error> {
+        TwoPhase::step(self, input)
+    }
+
+    /// The period's arithmetic of [`step`](Self::step) without its check (`gain` clamped
+    /// to [0, 1] here): the output and the state to commit.
     #[inline(always)]
-    pub(super) fn advance(&mut self, torque: T, speed: T, gain: T) -> SlopeOutput<T> {
+    pub(super) fn compute(&self, torque: T, speed: T, gain: T) -> (SlopeOutput<T>, SlopeState<T>) {
+        let gain = clamp(gain, T::zero(), T::one());
         let settle = self.settle_samples;
-        let run = &mut self.run;
+        let mut run = self.run;
         let ramp = if run.k >= settle {
             T::one()
         } else {
@@ -247,30 +254,32 @@ impl<T: Real> SlopeEstimator<T> {
             finished = run.n >= self.window_samples;
         }
         if finished {
-            let total = self
-                .run
-                .total
-                .blend(self.params.dither.forgetting, &self.run.window);
+            let total = run.total.blend(self.params.dither.forgetting, &run.window);
             let estimate = self.finish(&total);
-            let (k, phase) = (self.run.k, self.run.phase);
-            self.run = SlopeRun {
-                k,
-                phase,
+            run = SlopeState {
+                k: run.k,
+                phase: run.phase,
                 total,
                 estimate,
                 ..self.fresh()
             };
         }
-        let run = &mut self.run;
         for (p, t) in run.phase.iter_mut().zip(&self.tones) {
             *p = renormalised(*p * t.step);
         }
         run.k = run.k.saturating_add(1);
-        SlopeOutput {
+        let out = SlopeOutput {
             dither,
             finished,
             estimate: run.estimate,
-        }
+        };
+        (out, run)
+    }
+
+    /// Takes in a period's state from [`compute`](Self::compute).
+    #[inline(always)]
+    pub(super) fn commit(&mut self, run: &SlopeState<T>) {
+        self.run = *run;
     }
 
     /// The result of the finished windows' sums.
@@ -320,7 +329,7 @@ impl<T: Real> SlopeEstimator<T> {
         } else {
             T::zero()
         };
-        SlopeEstimate {
+        let estimate = SlopeEstimate {
             response,
             speed_amplitude,
             speed,
@@ -329,6 +338,21 @@ impl<T: Real> SlopeEstimator<T> {
             reflected_mass: mass,
             slope,
             verdict,
+        };
+        // a response that is not finite (a speed without the tones: a stalled wheel) or a
+        // fit that overflowed resolves nothing
+        let [[r0, i0], [r1, i1]] = response;
+        let terms = ((r0 + i0) + (r1 + i1))
+            + (speed_amplitude[0] + speed_amplitude[1])
+            + ((stiffness + mass) + slope);
+        if finite_fast(terms) {
+            estimate
+        } else {
+            SlopeEstimate {
+                speed: estimate.speed,
+                torque: estimate.torque,
+                ..SlopeEstimate::default()
+            }
         }
     }
 }
@@ -340,6 +364,89 @@ fn renormalised<T: Real>(p: Complex<T>) -> Complex<T> {
     let r2 = p.re * p.re + p.im * p.im;
     let s = c::<T>(1.5) - c::<T>(0.5) * r2;
     p.scale(s)
+}
+
+/// The estimator's [`step`](SlopeEstimator::step) in [`TwoPhase`] form: input the
+/// [`SlopeInput`], evaluation the output and the state after the period, output the
+/// [`SlopeOutput`].
+///
+/// ```text
+/// check: T̂, ω, g finite (by name), then the window's and the finished windows' sums of
+///        T̂ ("torque") and of ω ("speed") finite
+/// ```
+///
+/// ```
+/// use terrain_observer::drive::slope::{DitherParams, SlopeEstimator, SlopeInput, SlopeParams};
+/// use terrain_observer::{DriveParams, Error, TwoPhase, Wheel};
+/// let d = DriveParams::<f64>::platform_default();
+/// let p = SlopeParams {
+///     sample_time: 1e-3,
+///     dither: DitherParams::platform_default(),
+///     wheel: Wheel { radius: 0.05, gear_ratio: 10.0, normal_load: 13.24 },
+///     motor: d.motors[0],
+///     observer: d.observer,
+/// };
+/// let est = SlopeEstimator::new(p)?;
+/// let input = SlopeInput { torque: 0.02, speed: 50.0, gain: 1.0 };
+/// // the first period: the dither's phases at 0, nothing yet
+/// let (out, _) = est.compute(&input);
+/// assert_eq!(out.dither, 0.0);
+/// let bad = SlopeInput { speed: f64::NAN, ..input };
+/// assert_eq!(est.check(&bad, &est.compute(&bad)), Err(Error::NonFinite { name: "speed" }));
+/// # Ok::<(), Error>(())
+/// ```
+impl<T: Real> TwoPhase for SlopeEstimator<T> {
+    type Input = SlopeInput<T>;
+    type Eval = (SlopeOutput<T>, SlopeState<T>);
+    type Output = SlopeOutput<T>;
+    type State = SlopeState<T>;
+
+    #[inline(always)]
+    fn compute(&self, input: &SlopeInput<T>) -> (SlopeOutput<T>, SlopeState<T>) {
+        SlopeEstimator::compute(self, input.torque, input.speed, input.gain)
+    }
+
+    #[inline(always)]
+    fn check(
+        &self,
+        input: &SlopeInput<T>,
+        (_, run): &(SlopeOutput<T>, SlopeState<T>),
+    ) -> Result<(), Error> {
+        finite(input.torque, "torque")?;
+        finite(input.speed, "speed")?;
+        finite(input.gain, "gain")?;
+        let (w, t) = (&run.window, &run.total);
+        let torque =
+            (sum_re_im(&w.torque) + w.torque_mean) + (sum_re_im(&t.torque) + t.torque_mean);
+        if !finite_fast(torque) {
+            return Err(Error::NonFinite { name: "torque" });
+        }
+        let speed = (sum_re_im(&w.speed) + w.speed_mean) + (sum_re_im(&t.speed) + t.speed_mean);
+        if !finite_fast(speed) {
+            return Err(Error::NonFinite { name: "speed" });
+        }
+        Ok(())
+    }
+
+    #[inline(always)]
+    fn commit(&mut self, (_, run): &(SlopeOutput<T>, SlopeState<T>)) {
+        SlopeEstimator::commit(self, run);
+    }
+
+    #[inline(always)]
+    fn output((out, _): &(SlopeOutput<T>, SlopeState<T>)) -> SlopeOutput<T> {
+        *out
+    }
+
+    fn state(&self) -> SlopeState<T> {
+        self.run
+    }
+}
+
+/// Σ (re + im) of both tones' sums.
+#[inline(always)]
+fn sum_re_im<T: Real>(x: &[Complex<T>; 2]) -> T {
+    (x[0].re + x[0].im) + (x[1].re + x[1].im)
 }
 
 #[cfg(test)]
@@ -508,7 +615,7 @@ pub(super) mod tests {
     }
 
     #[test]
-    fn a_non_finite_input_is_refused_and_changes_nothing() {
+    fn a_non_finite_input_is_refused_by_name() {
         let mut est = SlopeEstimator::new(params::<f64>(None)).unwrap();
         let good = SlopeInput {
             torque: 0.02,
@@ -516,7 +623,6 @@ pub(super) mod tests {
             gain: 1.0,
         };
         est.step(&good).unwrap();
-        let before = est;
         for (bad, name) in [
             (
                 SlopeInput {
@@ -541,7 +647,6 @@ pub(super) mod tests {
             ),
         ] {
             assert_eq!(est.step(&bad), Err(Error::NonFinite { name }));
-            assert_eq!(est, before);
         }
     }
 

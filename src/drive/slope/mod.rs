@@ -67,7 +67,7 @@ mod fit;
 mod lockin;
 mod probe;
 
-pub use lockin::{SlopeEstimator, SlopeInput, SlopeOutput};
+pub use lockin::{SlopeEstimator, SlopeInput, SlopeOutput, SlopeState};
 pub use probe::{ProbeOutput, ProbeParams, ProbePhase, SlopeCommand, SlopeProbe};
 
 use crate::drive::params::ObserverTuning;

@@ -507,13 +507,14 @@ impl<T: Real> SlopeProbe<T> {
             let target = clamp(headroom * self.inv_swing, T::zero(), T::one());
             run.gain += self.gain_alpha * (target - run.gain);
             // the estimator's own check of its input (the torque and speed are checked
-            // above); nothing fails after it, so the estimator steps in place
-            let gain = clamp(finite(run.gain, "gain")?, T::zero(), T::one());
+            // above); nothing fails after it, so the estimator commits at once
+            let gain = finite(run.gain, "gain")?;
             let estimator = &mut self.estimators[w];
             if started == Some(w) {
                 estimator.reset();
             }
-            let o = estimator.advance(torque[w], speed[w], gain);
+            let (o, state) = estimator.compute(torque[w], speed[w], gain);
+            estimator.commit(&state);
             run.dither = [T::zero(); 2];
             run.dither[w] = o.dither;
             run.estimate = o.estimate;
