@@ -45,6 +45,7 @@ pub use drive::calibration::{CalibrationState, OffsetCalibration};
 pub use drive::fault::{FaultDetector, FaultParams, FaultSample, FaultState, FaultStatus};
 pub use drive::heading::{HeadingHold, HeadingLag, HeadingOutput, HeadingParams, HeadingState};
 pub use drive::monitored::{MonitoredDrive, MonitoredOutput};
+pub use drive::probed::{ProbedDrive, ProbedOutput};
 pub use drive::params::{DriveParams, ObserverTuning, SpeedTuning};
 pub use drive::side::{SideMemory, SideParams, SideState, SideStep};
 pub use drive::slip::{SlipModel, SlipParams, TractionCurve};

@@ -88,6 +88,7 @@ pub mod heading;
 pub mod monitored;
 pub mod params;
 pub mod presets;
+pub mod probed;
 pub mod side;
 pub mod slip;
 pub mod slope;
@@ -235,6 +236,24 @@ impl<T: Copy> From<&TwoWheelInput<T>> for DriveInput<T, 1> {
             yaw_rate: input.yaw_rate,
         }
     }
+}
+
+/// What a part stepped with the drive ([`DriveController::step_then_terms`]) reads of a
+/// period after the drive's check and before its commit: the same terms the period's
+/// [`DriveOutput`] then reports.
+pub(crate) struct PeriodTerms<'a, T, const N: usize> {
+    /// Every wheel's observer, `[axle][side]` (`DriveOutput::wheels[k][s].observer`).
+    pub(crate) observers: &'a [[ObserverOutput<T>; 2]; N],
+    /// The encoder speeds the drive was given, rad/s, `[axle][side]`.
+    pub(crate) speed: &'a [[T; 2]; N],
+    /// Each side's mean T̂, N·m (`DriveOutput::side_torque`).
+    pub(crate) side_torque: [T; 2],
+    /// Each side's mean encoder speed, rad/s.
+    pub(crate) side_speed: [T; 2],
+    /// The torque-difference law (`DriveOutput::torque`).
+    pub(crate) torque: &'a TorqueDiffOutput<T>,
+    /// Every wheel's speed loop, `[axle][side]` (`DriveOutput::wheels[k][s].speed`).
+    pub(crate) speed_loops: &'a [[SpeedOutput<T>; 2]; N],
 }
 
 /// A period's inputs as a step reads them.
@@ -742,6 +761,17 @@ impl<T: Real, const N: usize> DriveController<T, N> {
         input: &DriveInput<T, N>,
         then: impl FnOnce(&[[ObserverOutput<T>; 2]; N], &[[T; 2]; N]) -> Result<R, Error>,
     ) -> Result<(DriveOutput<T, N>, R), Error> {
+        self.step_then_terms(input, |t| then(t.observers, t.speed))
+    }
+
+    /// [`step_then`](Self::step_then) with `then` reading more of the period's terms (see
+    /// [`PeriodTerms`]).
+    #[inline(always)]
+    pub(crate) fn step_then_terms<R>(
+        &mut self,
+        input: &DriveInput<T, N>,
+        then: impl FnOnce(&PeriodTerms<'_, T, N>) -> Result<R, Error>,
+    ) -> Result<(DriveOutput<T, N>, R), Error> {
         // the paper's path has none of the robust mode's parts, compiled without them
         if self.robust {
             self.step_with::<true, _, R>(input, then)
@@ -804,7 +834,7 @@ impl<T: Real, const N: usize> DriveController<T, N> {
     fn step_with<const ROBUST: bool, I: PeriodInput<T, N>, R>(
         &mut self,
         input: &I,
-        then: impl FnOnce(&[[ObserverOutput<T>; 2]; N], &[[T; 2]; N]) -> Result<R, Error>,
+        then: impl FnOnce(&PeriodTerms<'_, T, N>) -> Result<R, Error>,
     ) -> Result<(DriveOutput<T, N>, R), Error> {
         let period = Period {
             current: input.currents(),
@@ -825,7 +855,14 @@ impl<T: Real, const N: usize> DriveController<T, N> {
         )) {
             return Err(self.refusal(input));
         }
-        let r = then(&observed.obs, &period.speed)?;
+        let r = then(&PeriodTerms {
+            observers: &observed.obs,
+            speed: &period.speed,
+            side_torque: observed.side_torque,
+            side_speed: observed.speeds,
+            torque: &corrected.torque,
+            speed_loops: &sp,
+        })?;
         let out = self.commit::<ROBUST>(&period, observed, compared, corrected, steered, &sp);
         Ok((out, r))
     }

@@ -187,7 +187,7 @@ impl<T: Real> SlopeEstimator<T> {
     }
 
     /// The state at the start: phases at 0, no window.
-    fn fresh(&self) -> SlopeState<T> {
+    pub(super) fn fresh(&self) -> SlopeState<T> {
         let one = Complex::new(T::one(), T::zero());
         SlopeState {
             phase: [one; 2],
@@ -226,9 +226,21 @@ impl<T: Real> SlopeEstimator<T> {
     /// to [0, 1] here): the output and the state to commit.
     #[inline(always)]
     pub(super) fn compute(&self, torque: T, speed: T, gain: T) -> (SlopeOutput<T>, SlopeState<T>) {
+        self.compute_on(self.run, torque, speed, gain)
+    }
+
+    /// [`compute`](Self::compute) from the state `run` in place of the present one (the
+    /// start's, [`fresh`](Self::fresh), for an estimator a probe starts on).
+    #[inline(always)]
+    pub(super) fn compute_on(
+        &self,
+        mut run: SlopeState<T>,
+        torque: T,
+        speed: T,
+        gain: T,
+    ) -> (SlopeOutput<T>, SlopeState<T>) {
         let gain = clamp(gain, T::zero(), T::one());
         let settle = self.settle_samples;
-        let mut run = self.run;
         let ramp = if run.k >= settle {
             T::one()
         } else {

@@ -68,6 +68,7 @@ mod lockin;
 mod probe;
 
 pub use lockin::{SlopeEstimator, SlopeInput, SlopeOutput, SlopeState};
+pub(crate) use probe::ProbeSample;
 pub use probe::{ProbeOutput, ProbeParams, ProbePhase, SlopeCommand, SlopeProbe};
 
 use crate::drive::params::ObserverTuning;

@@ -1,7 +1,7 @@
 //! The probe: the slope estimator run on a two-wheel robust drive, gated on the torque
 //! controller's heavier side (see the [module docs](crate::drive::slope)).
 
-use super::{DitherParams, SlopeEstimate, SlopeEstimator, SlopeParams, SlopeVerdict};
+use super::{DitherParams, SlopeEstimate, SlopeEstimator, SlopeParams, SlopeState, SlopeVerdict};
 use crate::drive::params::DriveParams;
 use crate::drive::{DriveController, TwoWheelInput, TwoWheelOutput};
 use crate::error::{Error, finite, non_negative, positive, within};
@@ -352,14 +352,21 @@ impl<T: Real> SlopeProbe<T> {
     /// # Ok::<(), terrain_observer::Error>(())
     /// ```
     pub fn apply(&self, input: &mut TwoWheelInput<T>) {
+        self.dither_references(&mut input.speed_reference, &mut input.yaw_rate_reference);
+    }
+
+    /// The injection on the path's references v* (m/s) and ψ̇* (rad/s); no change while
+    /// not probing.
+    #[inline(always)]
+    pub(crate) fn dither_references(&self, speed_reference: &mut T, yaw_rate_reference: &mut T) {
         let [dl, dr] = self.run.dither;
         if dl == T::zero() && dr == T::zero() {
             return;
         }
         let half: T = c(0.5);
         let k = self.wheel_per_motor;
-        input.speed_reference += k * half * (dl + dr);
-        input.yaw_rate_reference += k * half * (dr - dl) / self.half_track;
+        *speed_reference += k * half * (dl + dr);
+        *yaw_rate_reference += k * half * (dr - dl) / self.half_track;
     }
 
     /// One period, after the drive's step: the gating on the drive's torque controller, the
@@ -377,44 +384,67 @@ impl<T: Real> SlopeProbe<T> {
         out: &TwoWheelOutput<T>,
         input: &TwoWheelInput<T>,
     ) -> Result<ProbeOutput<T>, Error> {
-        let speed = [
-            finite(input.left_speed, "left_speed")?,
-            finite(input.right_speed, "right_speed")?,
-        ];
-        let supply = finite(input.supply_voltage, "supply_voltage")?;
-        let volts = [
-            finite(out.left.speed.voltage, "left_voltage")?,
-            finite(out.right.speed.voltage, "right_voltage")?,
-        ];
-        let torque = [
-            finite(out.left.observer.torque, "left_torque")?,
-            finite(out.right.observer.torque, "right_torque")?,
-        ];
+        let sample = ProbeSample {
+            speed: [
+                finite(input.left_speed, "left_speed")?,
+                finite(input.right_speed, "right_speed")?,
+            ],
+            supply: finite(input.supply_voltage, "supply_voltage")?,
+            voltage: [
+                finite(out.left.speed.voltage, "left_voltage")?,
+                finite(out.right.speed.voltage, "right_voltage")?,
+            ],
+            torque: [
+                finite(out.left.observer.torque, "left_torque")?,
+                finite(out.right.observer.torque, "right_torque")?,
+            ],
+            heavier: if out.torque.active {
+                out.torque.heavier
+            } else {
+                None
+            },
+        };
+        let eval = self.compute(&sample);
+        self.check(&eval)?;
+        self.commit(&eval);
+        Ok(eval.out)
+    }
+
+    /// The sample's own check, by the side-level names: `"torque"`, `"speed"`, `"voltage"`
+    /// and `"supply_voltage"`.
+    #[inline(always)]
+    pub(crate) fn check_sample(sample: &ProbeSample<T>) -> Result<(), Error> {
+        let [t, w, v] = [sample.torque, sample.speed, sample.voltage];
+        for (x, name) in [(t, "torque"), (w, "speed"), (v, "voltage")] {
+            finite(x[0], name)?;
+            finite(x[1], name)?;
+        }
+        finite(sample.supply, "supply_voltage")?;
+        Ok(())
+    }
+
+    /// One period's arithmetic on a checked sample, without a state change.
+    #[inline(always)]
+    pub(crate) fn compute(&self, sample: &ProbeSample<T>) -> ProbeEval<T> {
         let mut run = self.run;
-        for (v, x) in run.voltage.iter_mut().zip(volts) {
+        for (v, x) in run.voltage.iter_mut().zip(sample.voltage) {
             *v += self.voltage_alpha * (x.abs() - *v);
         }
-        let heavier = if out.torque.active {
-            out.torque.heavier
-        } else {
-            None
-        };
-        let gate = self.gate(&mut run, heavier);
-        let (command, headroom, finished) = self.probe(
+        let gate = self.gate(&mut run, sample.heavier);
+        let (command, headroom, finished, estimator) = self.probe(
             &mut run,
             gate.started,
             gate.command,
-            (torque, speed),
-            supply,
-        )?;
+            (sample.torque, sample.speed),
+            sample.supply,
+        );
         let (held, holding) = (gate.held, gate.holding);
-        self.run = run;
         let (phase, wheel) = match (run.active, holding) {
             (Some(s), _) => (ProbePhase::Probing, Some(s)),
             (None, Some(s)) => (ProbePhase::Holding, Some(s)),
             (None, None) => (ProbePhase::Idle, None),
         };
-        Ok(ProbeOutput {
+        let out = ProbeOutput {
             phase,
             wheel,
             held,
@@ -425,7 +455,35 @@ impl<T: Real> SlopeProbe<T> {
             finished,
             estimate: run.estimate,
             command,
-        })
+        };
+        ProbeEval {
+            out,
+            run,
+            estimator,
+        }
+    }
+
+    /// Whether `eval` may be committed: the gain the probed wheel's estimator was fed is
+    /// finite (the estimator's own check of its input; the torque and speed are the
+    /// sample's).
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] naming `"gain"`.
+    #[inline(always)]
+    pub(crate) fn check(&self, eval: &ProbeEval<T>) -> Result<(), Error> {
+        if eval.estimator.is_some() {
+            finite(eval.run.gain, "gain")?;
+        }
+        Ok(())
+    }
+
+    /// Takes in a checked period.
+    #[inline(always)]
+    pub(crate) fn commit(&mut self, eval: &ProbeEval<T>) {
+        self.run = eval.run;
+        if let Some((w, state)) = &eval.estimator {
+            self.estimators[*w].commit(state);
+        }
     }
 
     /// The gating of one period on the drive's heavier side `heavier`: a probe starts after
@@ -484,19 +542,22 @@ impl<T: Real> SlopeProbe<T> {
     }
 
     /// The probed wheel's period (in `run`): the headroom gain, the estimator fed this
-    /// period's T̂ and ω (`started`: the estimator a probe starts on, reset first), and the
-    /// command its finished window gives (`command` otherwise); (command, headroom, finished).
+    /// period's T̂ and ω (`started`: the estimator a probe starts on, from its start), and
+    /// the command its finished window gives (`command` otherwise); (command, headroom,
+    /// finished, the probed estimator and its next state).
     #[inline(always)]
+    #[allow(clippy::type_complexity)]
     fn probe(
-        &mut self,
+        &self,
         run: &mut ProbeRun<T>,
         started: Option<usize>,
         mut command: SlopeCommand<T>,
         (torque, speed): ([T; 2], [T; 2]),
         supply: T,
-    ) -> Result<(SlopeCommand<T>, T, bool), Error> {
+    ) -> (SlopeCommand<T>, T, bool, Option<(usize, SlopeState<T>)>) {
         let mut headroom = T::zero();
         let mut finished = false;
+        let mut next = None;
         if let Some(side) = run.active {
             let w = side.index();
             let mut limit = self.loop_limit;
@@ -506,15 +567,14 @@ impl<T: Real> SlopeProbe<T> {
             headroom = self.params.voltage_margin * limit - run.voltage[w];
             let target = clamp(headroom * self.inv_swing, T::zero(), T::one());
             run.gain += self.gain_alpha * (target - run.gain);
-            // the estimator's own check of its input (the torque and speed are checked
-            // above); nothing fails after it, so the estimator commits at once
-            let gain = finite(run.gain, "gain")?;
-            let estimator = &mut self.estimators[w];
-            if started == Some(w) {
-                estimator.reset();
-            }
-            let (o, state) = estimator.compute(torque[w], speed[w], gain);
-            estimator.commit(&state);
+            let estimator = &self.estimators[w];
+            let from = if started == Some(w) {
+                estimator.fresh()
+            } else {
+                estimator.state()
+            };
+            let (o, state) = estimator.compute_on(from, torque[w], speed[w], run.gain);
+            next = Some((w, state));
             run.dither = [T::zero(); 2];
             run.dither[w] = o.dither;
             run.estimate = o.estimate;
@@ -534,8 +594,33 @@ impl<T: Real> SlopeProbe<T> {
                 };
             }
         }
-        Ok((command, headroom, finished))
+        (command, headroom, finished, next)
     }
+}
+
+/// One period's side-level signals a [`SlopeProbe`] reads, (left, right).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct ProbeSample<T> {
+    /// The side's reaction torque T̂, N·m at the motor.
+    pub(crate) torque: [T; 2],
+    /// The side's encoder speed, motor rad/s.
+    pub(crate) speed: [T; 2],
+    /// The side's voltage (of its wheel at the largest |V|), V.
+    pub(crate) voltage: [T; 2],
+    /// The measured supply, V (0 if unknown).
+    pub(crate) supply: T,
+    /// The side the torque controller reads heavier while active.
+    pub(crate) heavier: Option<Side>,
+}
+
+/// One period of a [`SlopeProbe`], computed but not yet taken in.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct ProbeEval<T> {
+    /// The period's output.
+    pub(crate) out: ProbeOutput<T>,
+    run: ProbeRun<T>,
+    /// the probed wheel's estimator and its next state
+    estimator: Option<(usize, SlopeState<T>)>,
 }
 
 /// The gating's result for one period.
