@@ -61,7 +61,7 @@ fn benches(c: &mut Criterion) {
             right_current: m.right_current,
             left_speed: m.left_speed,
             right_speed: m.right_speed,
-            supply_voltage: 12.0,
+            supply_voltage: Some(12.0),
             yaw_rate: None,
         };
         if let Ok(out) = drive.step(&input.into()) {
@@ -126,7 +126,7 @@ fn six_wheels(c: &mut Criterion, map: &Patch) {
             yaw_rate_reference: 0.0,
             current: m.current,
             speed: m.speed,
-            supply_voltage: vs,
+            supply_voltage: Some(vs),
             yaw_rate: None,
         };
         if let Ok(out) = drive.step(&input) {
@@ -215,7 +215,7 @@ fn record<T: Real>(
             right_current: t(m.right_current),
             left_speed: t(m.left_speed),
             right_speed: t(m.right_speed),
-            supply_voltage: t(12.0),
+            supply_voltage: Some(t(12.0)),
             yaw_rate: None,
         };
         let (vl, vr) = drive_period(&mut drive, &input).unwrap().0.voltages();

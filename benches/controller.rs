@@ -33,7 +33,7 @@ fn inputs<T: Real>() -> Vec<TwoWheelInput<T>> {
                 right_current: c(0.3 + 0.005 * nr[k]),
                 left_speed: c(40.0 - 3.0 * phase.sin().max(0.0) + 0.5 * sl[k]),
                 right_speed: c(40.0 + 0.5 * sr[k]),
-                supply_voltage: T::zero(),
+                supply_voltage: None,
                 yaw_rate: None,
             }
         })

@@ -134,7 +134,7 @@ fn no_step_of_the_crate_allocates() {
                 right_current: b * 0.01,
                 left_speed: c,
                 right_speed: a,
-                supply_voltage: b,
+                supply_voltage: Some(b),
                 yaw_rate: None,
             };
             let _ = drive.step(&input.into());
@@ -187,7 +187,7 @@ fn the_slope_probe_and_its_estimator_do_not_allocate_per_period() {
                 right_current: 0.3,
                 left_speed: 60.0 + if a.is_finite() { a * 0.01 } else { 0.0 },
                 right_speed: 60.0,
-                supply_voltage: b,
+                supply_voltage: Some(b),
                 yaw_rate: None,
             };
             probe.apply(&mut input);
@@ -264,7 +264,7 @@ fn the_six_wheel_drive_does_not_allocate_per_step() {
                     [b * 0.01, c * 0.01],
                 ],
                 speed: [[c, a], [b, c], [a, b]],
-                supply_voltage: b,
+                supply_voltage: Some(b),
                 yaw_rate: None,
             };
             let _ = drive.step(&input);
@@ -302,7 +302,7 @@ fn a_closed_loop_period_of_the_six_wheel_robot_does_not_allocate() {
                     yaw_rate_reference: 0.0,
                     current: m.current,
                     speed: m.speed,
-                    supply_voltage: 12.0,
+                    supply_voltage: Some(12.0),
                     yaw_rate: None,
                 };
                 let out = drive.step(&input).unwrap();

@@ -34,7 +34,7 @@ fn drive_input() -> impl Strategy<Value = TwoWheelInput<f64>> {
             right_current: ir,
             left_speed: sl,
             right_speed: sr,
-            supply_voltage: 0.0,
+            supply_voltage: None,
             yaw_rate: None,
         },
     )

@@ -425,7 +425,7 @@ fn robust_steps<T: Real>(samples: &[[T; 7]]) -> Result<(), TestCaseError> {
             right_current: v[3],
             left_speed: v[4],
             right_speed: v[5],
-            supply_voltage: v[6],
+            supply_voltage: Some(v[6]),
             yaw_rate: None,
         };
         for (k, drive) in drives.iter_mut().enumerate() {
@@ -553,7 +553,7 @@ fn the_robust_drive_keeps_a_finite_heading_reference_under_a_huge_yaw_rate_refer
         right_current: 0.2,
         left_speed: 40.0,
         right_speed: 40.0,
-        supply_voltage: 12.0,
+        supply_voltage: Some(12.0),
         yaw_rate: None,
     };
     // ψ* grows by Ts·ψ̇* = 5e303 rad a period: past f64::MAX after 36 000 periods
@@ -648,7 +648,7 @@ fn wheel_input<T: Real, const N: usize>(v: &[T; WHEEL_VALUES]) -> DriveInput<T, 
     DriveInput {
         speed_reference: v[0],
         yaw_rate_reference: v[1],
-        supply_voltage: v[2],
+        supply_voltage: Some(v[2]),
         current: core::array::from_fn(|k| core::array::from_fn(|s| v[3 + 2 * k + s])),
         speed: core::array::from_fn(|k| core::array::from_fn(|s| v[3 + 2 * N + 2 * k + s])),
         yaw_rate: None,
@@ -672,7 +672,7 @@ fn first_non_finite<T: Real, const N: usize>(input: &DriveInput<T, N>) -> Option
     [
         (input.speed_reference, "speed_reference"),
         (input.yaw_rate_reference, "yaw_rate_reference"),
-        (input.supply_voltage, "supply_voltage"),
+        (input.supply_voltage.unwrap_or(T::zero()), "supply_voltage"),
     ]
     .iter()
     .find(|(x, _)| !x.is_finite())
@@ -937,7 +937,7 @@ fn probe_steps<T: Real>(samples: &[[T; 7]]) -> Result<(), TestCaseError> {
             right_current: v[1],
             left_speed: v[4],
             right_speed: v[5],
-            supply_voltage: v[6],
+            supply_voltage: Some(v[6]),
             yaw_rate: None,
         };
         let before = alone;

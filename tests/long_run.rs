@@ -109,7 +109,7 @@ fn drive(n: u64, robust: bool) {
             right_current: rng.next(),
             left_speed: wl,
             right_speed: wr,
-            supply_voltage: 12.0,
+            supply_voltage: Some(12.0),
             yaw_rate: None,
         };
         let input32 = TwoWheelInput {
@@ -119,7 +119,7 @@ fn drive(n: u64, robust: bool) {
             right_current: input.right_current as f32,
             left_speed: wl as f32,
             right_speed: wr as f32,
-            supply_voltage: 12.0,
+            supply_voltage: Some(12.0),
             yaw_rate: None,
         };
         let a = d64.step(&input.into()).map(TwoWheelOutput::from).unwrap();
@@ -194,7 +194,7 @@ fn gyro_drive(n: u64) {
             right_current: rng.next(),
             left_speed: wl,
             right_speed: wr,
-            supply_voltage: 12.0,
+            supply_voltage: Some(12.0),
             yaw_rate: sample,
         };
         let input32 = TwoWheelInput {
@@ -204,7 +204,7 @@ fn gyro_drive(n: u64) {
             right_current: input.right_current as f32,
             left_speed: wl as f32,
             right_speed: wr as f32,
-            supply_voltage: 12.0,
+            supply_voltage: Some(12.0),
             yaw_rate: sample.map(|x| x as f32),
         };
         let a = d64.step(&input.into()).map(TwoWheelOutput::from).unwrap();
@@ -306,7 +306,7 @@ fn four_wheels_on_cement(n: u64) {
             yaw_rate_reference: 0.0,
             current: m.current,
             speed: m.speed,
-            supply_voltage: 12.0,
+            supply_voltage: Some(12.0),
             yaw_rate: None,
         };
         let out = drive.step(&input).unwrap();

@@ -205,7 +205,7 @@ fn sample(w: f64) -> TwoWheelInput<f64> {
         right_current: 0.2,
         left_speed: w,
         right_speed: w,
-        supply_voltage: 12.0,
+        supply_voltage: Some(12.0),
         yaw_rate: None,
     }
 }
@@ -220,7 +220,7 @@ fn assert_bad_samples_change_nothing(drive: &mut DriveController<f64>, good: Two
         ("right_speed", |i| &mut i.right_speed),
         ("speed_reference", |i| &mut i.speed_reference),
         ("yaw_rate_reference", |i| &mut i.yaw_rate_reference),
-        ("supply_voltage", |i| &mut i.supply_voltage),
+        ("supply_voltage", |i| i.supply_voltage.get_or_insert(0.0)),
     ];
     for (name, field) in fields {
         for x in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {

@@ -119,7 +119,7 @@ fn ramp_input(t: f64) -> TwoWheelInput<f64> {
         right_current: 0.2,
         left_speed: 60.0 * (t / 0.5).min(1.0),
         right_speed: 60.0 * (t / 0.5).min(1.0) + 0.5 * (t * 7.0).cos(),
-        supply_voltage: 12.0,
+        supply_voltage: Some(12.0),
         yaw_rate: None,
     }
 }

@@ -76,7 +76,7 @@ fn the_monitored_drive_step_does_not_allocate() {
                 yaw_rate_reference: 0.0,
                 current: [[0.1 + 0.01 * (x * 0.37).sin(), 0.12]],
                 speed: [[w, w]],
-                supply_voltage: 12.0,
+                supply_voltage: Some(12.0),
                 yaw_rate: None,
             };
             let _ = std::hint::black_box(d.step(&input));

@@ -172,10 +172,11 @@ pub struct TwoWheelInput<T> {
     pub left_speed: T,
     /// Right motor speed (encoder), rad/s.
     pub right_speed: T,
-    /// The measured supply (battery) voltage, V, or 0 if unknown. When given, the voltages
-    /// are limited to ±it as well as to the speed loops' limits, so a sagging supply is
-    /// neither wound up by the integrators nor taken for a sensor fault.
-    pub supply_voltage: T,
+    /// The measured supply (battery) voltage, V, or `None` if it is not measured. When given,
+    /// the voltages are limited to ±it as well as to the speed loops' limits, so a sagging
+    /// supply is neither wound up by the integrators nor taken for a sensor fault (a measured
+    /// supply at or below 0 V leaves no voltage to apply).
+    pub supply_voltage: Option<T>,
     /// The gyro's measured yaw rate, rad/s (counter-clockwise positive), as it reports it;
     /// `None`: no sample this period, or no gyro (see [`DriveParams::gyro`]).
     pub yaw_rate: Option<T>,
@@ -196,8 +197,9 @@ pub struct DriveInput<T, const N: usize = 1> {
     pub current: [[T; 2]; N],
     /// The motor speeds (encoders), rad/s, `[axle][side]`.
     pub speed: [[T; 2]; N],
-    /// The measured supply voltage, V, or 0 if unknown (see the field of [`TwoWheelInput`]).
-    pub supply_voltage: T,
+    /// The measured supply voltage, V, or `None` if it is not measured (see the field of
+    /// [`TwoWheelInput`]).
+    pub supply_voltage: Option<T>,
     /// The gyro's measured yaw rate, rad/s, or `None` (see the field of [`TwoWheelInput`]).
     pub yaw_rate: Option<T>,
 }
@@ -209,7 +211,7 @@ impl<T: Real, const N: usize> Default for DriveInput<T, N> {
             yaw_rate_reference: T::zero(),
             current: [[T::zero(); 2]; N],
             speed: [[T::zero(); 2]; N],
-            supply_voltage: T::zero(),
+            supply_voltage: None,
             yaw_rate: None,
         }
     }
@@ -244,8 +246,8 @@ trait PeriodInput<T, const N: usize> {
     fn speeds(&self) -> [[T; 2]; N];
     /// (v*, ψ̇*), m/s and rad/s.
     fn references(&self) -> (T, T);
-    /// The measured supply, V (0 if unknown).
-    fn supply_voltage(&self) -> T;
+    /// The measured supply, V, if it is measured.
+    fn supply_voltage(&self) -> Option<T>;
     /// The gyro's yaw rate, rad/s, if it sent one.
     fn yaw_rate(&self) -> Option<T>;
 }
@@ -264,7 +266,7 @@ impl<T: Copy, const N: usize> PeriodInput<T, N> for DriveInput<T, N> {
         (self.speed_reference, self.yaw_rate_reference)
     }
     #[inline(always)]
-    fn supply_voltage(&self) -> T {
+    fn supply_voltage(&self) -> Option<T> {
         self.supply_voltage
     }
     #[inline(always)]
@@ -1191,11 +1193,12 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             for (s, out) in axle.iter_mut().enumerate() {
                 let pi = &self.speed[k][s];
                 let (r, w, t) = (references[s], period.speed[k][s], observed.obs[k][s].torque);
-                *out = if vs > T::zero() {
-                    let (lo, hi) = supply_limits(pi, vs);
-                    pi.compute_within(r, w, t, lo, hi)
-                } else {
-                    pi.compute(r, w, t)
+                *out = match vs {
+                    Some(vs) => {
+                        let (lo, hi) = supply_limits(pi, vs);
+                        pi.compute_within(r, w, t, lo, hi)
+                    }
+                    None => pi.compute(r, w, t),
                 };
             }
         }
@@ -1228,7 +1231,7 @@ impl<T: Real, const N: usize> DriveController<T, N> {
         }
         wheel_terms
             + ((torque.derivative + torque.proportional) + (base_l + base_r))
-            + period.supply_voltage
+            + period.supply_voltage.unwrap_or(T::zero())
             + match (&compared.baseline, parts.baseline) {
                 (Some(e), Some(b)) => b.check_value(e),
                 _ => T::zero(),
@@ -1316,17 +1319,16 @@ impl<T: Real, const N: usize> DriveController<T, N> {
         &self,
         reference: [T; 2],
         obs: &[[ObserverOutput<T>; 2]; N],
-        supply_voltage: T,
+        supply_voltage: Option<T>,
     ) -> T {
         let margin = self.params.heading.map_or(T::one(), |h| h.voltage_margin);
         let mut scale = T::one();
         for ((pis, emfs), obs) in self.speed.iter().zip(&self.back_emf).zip(obs) {
             for s in 0..2 {
                 let sp = pis[s].params();
-                let limit = if supply_voltage > T::zero() {
-                    clamp(supply_voltage, T::zero(), sp.voltage_max)
-                } else {
-                    sp.voltage_max
+                let limit = match supply_voltage {
+                    Some(vs) => clamp(vs, T::zero(), sp.voltage_max),
+                    None => sp.voltage_max,
                 } * margin;
                 let need = (emfs[s] * reference[s] + sp.feedforward * obs[s].torque).abs();
                 if need > limit && need * scale > limit {
@@ -1357,7 +1359,10 @@ impl<T: Real, const N: usize> DriveController<T, N> {
         let named = [
             (speed_reference, "speed_reference"),
             (yaw_rate_reference, "yaw_rate_reference"),
-            (input.supply_voltage(), "supply_voltage"),
+            (
+                input.supply_voltage().unwrap_or(T::zero()),
+                "supply_voltage",
+            ),
             (input.yaw_rate().unwrap_or(T::zero()), "yaw_rate"),
         ];
         named
@@ -1584,7 +1589,7 @@ struct Period<T, const N: usize> {
     speed: [[T; 2]; N],
     speed_reference: T,
     yaw_rate_reference: T,
-    supply_voltage: T,
+    supply_voltage: Option<T>,
     yaw_rate: Option<T>,
 }
 
@@ -1703,7 +1708,7 @@ mod tests {
             right_current: ir,
             left_speed: 40.0,
             right_speed: 40.0,
-            supply_voltage: 0.0,
+            supply_voltage: None,
             yaw_rate: None,
         }
     }
@@ -1853,7 +1858,7 @@ mod tests {
                 right_current: r.current,
                 left_speed: if stuck { 0.0 } else { l.speed },
                 right_speed: r.speed,
-                supply_voltage: 12.0,
+                supply_voltage: Some(12.0),
                 yaw_rate: None,
             };
             let out = d.step2(&input).unwrap();
@@ -2033,7 +2038,7 @@ mod tests {
             let il = if k > 1000 { 0.6 } else { 0.25 };
             let input = TwoWheelInput {
                 speed_reference: 0.2,
-                supply_voltage: 12.0,
+                supply_voltage: Some(12.0),
                 ..input(il, 0.2)
             };
             let a = two.step2(&input).unwrap();
@@ -2208,7 +2213,7 @@ mod tests {
                     yaw_rate_reference: 0.0,
                     current,
                     speed: [[w; 2]; 2],
-                    supply_voltage: 0.0,
+                    supply_voltage: None,
                     yaw_rate: None,
                 })
                 .unwrap();

@@ -42,7 +42,7 @@ pub struct MonitoredOutput<T, const N: usize = 1> {
 ///     yaw_rate_reference: 0.0,
 ///     current: [[0.1, 0.1]],
 ///     speed: [[60.0, 60.0]],
-///     supply_voltage: 12.0,
+///     supply_voltage: Some(12.0),
 ///     yaw_rate: None,
 /// };
 /// let out = d.step(&input)?;
@@ -130,7 +130,7 @@ mod tests {
             yaw_rate_reference: T::zero(),
             current: [[c(0.12), c(0.15)]],
             speed: [[w, w]],
-            supply_voltage: c(12.0),
+            supply_voltage: Some(c(12.0)),
             yaw_rate: None,
         }
     }

@@ -7,7 +7,7 @@
 //! t_s                       s      yes       time of the sample, strictly increasing
 //! speed_reference_m_s       m/s    yes       forward speed reference v* (+ forward)
 //! yaw_rate_reference_rad_s  rad/s  no (0)    yaw-rate reference ψ̇* (+ counter-clockwise, left)
-//! supply_voltage_v          V      no (0)    measured supply voltage, 0 = not measured
+//! supply_voltage_v          V      no (0)    measured supply voltage, 0 = not measured (`None`)
 //! left_voltage_v            V      yes       voltage the controller commanded (+ drives forward)
 //! right_voltage_v           V      yes
 //! left_current_a            A      yes       measured armature current (+ drives forward)
@@ -85,6 +85,18 @@ pub struct LogRow {
 }
 
 impl LogRow {
+    /// The supply voltage as a drive reads it: `None` where the log has 0 (not measured).
+    ///
+    /// ```
+    /// use terrain_observer::sim::log::LogRow;
+    /// let row = LogRow { supply_voltage_v: 11.5, ..Default::default() };
+    /// assert_eq!(row.supply_voltage(), Some(11.5));
+    /// assert_eq!(LogRow::default().supply_voltage(), None);
+    /// ```
+    pub fn supply_voltage(&self) -> Option<f64> {
+        (self.supply_voltage_v != 0.0).then_some(self.supply_voltage_v)
+    }
+
     /// The speed columns, which [`LogReader::with_encoder`] can do without.
     pub const SPEEDS: [&'static str; 2] = ["left_speed_rad_s", "right_speed_rad_s"];
 

@@ -76,7 +76,7 @@ impl Replay {
             right_current: row.right_current_a,
             left_speed: row.left_speed_rad_s,
             right_speed: row.right_speed_rad_s,
-            supply_voltage: row.supply_voltage_v,
+            supply_voltage: row.supply_voltage(),
             yaw_rate: None,
         };
         // the step refuses what the calibration would take: try it on a copy first

@@ -378,11 +378,7 @@ impl Scenario {
             right_current: meas.right_current,
             left_speed: meas.left_speed,
             right_speed: meas.right_speed,
-            supply_voltage: if self.supply.measured {
-                self.supply.at(t)
-            } else {
-                0.0
-            },
+            supply_voltage: self.supply.measured.then(|| self.supply.at(t)),
             yaw_rate: None,
         }
     }
@@ -401,7 +397,7 @@ fn log_row(
         t_s: t,
         speed_reference_m_s: input.speed_reference,
         yaw_rate_reference_rad_s: input.yaw_rate_reference,
-        supply_voltage_v: input.supply_voltage,
+        supply_voltage_v: input.supply_voltage.unwrap_or(0.0),
         left_voltage_v: vl,
         right_voltage_v: vr,
         left_current_a: input.left_current,

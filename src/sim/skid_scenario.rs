@@ -222,7 +222,7 @@ impl<const N: usize> SkidScenario<N> {
                 yaw_rate_reference: 0.0,
                 current: meas.current,
                 speed: meas.speed,
-                supply_voltage: vs,
+                supply_voltage: Some(vs),
                 yaw_rate: gyro.as_mut().and_then(|g| g.read(yaw_rate, ts)),
             };
             let out = drive.step(&input)?;

@@ -190,7 +190,7 @@ struct ProbeRun<T> {
 ///             probing(s) → idle once h ≠ s for `hold` s in a row: the slope is cleared
 /// headroom:   V̄_w ← V̄_w + (Ts/τ_v)(|V_w| − V̄_w)                       (both wheels, every period)
 ///             room = m_v·V_lim − V̄_s,   V_lim = min(V_supply, V_max, −V_min)  (the loop's limits
-///             alone when the supply is not measured, V_supply ≤ 0)
+///             alone when the supply is not measured, `supply_voltage` `None`)
 ///             g* = clamp(room / (Kp·2A), 0, 1),   g ← g + ρ Ts (g* − g)    (g = 1 at each start)
 /// estimate:   SlopeEstimator of wheel s (the drive's wheel, motor s, observer) fed T̂_s[k], ω_s[k]
 ///             with gain g: its dither d_s for period k + 1, the other wheel's 0
@@ -221,7 +221,7 @@ struct ProbeRun<T> {
 ///         right_current: 0.3,
 ///         left_speed: 60.0,
 ///         right_speed: 60.0,
-///         supply_voltage: 12.0,
+///         supply_voltage: Some(12.0),
 ///         ..TwoWheelInput::default()
 ///     };
 ///     probe.apply(&mut input);
@@ -381,7 +381,10 @@ impl<T: Real> SlopeProbe<T> {
             finite(input.left_speed, "left_speed")?,
             finite(input.right_speed, "right_speed")?,
         ];
-        let supply = finite(input.supply_voltage, "supply_voltage")?;
+        let supply = input
+            .supply_voltage
+            .map(|v| finite(v, "supply_voltage"))
+            .transpose()?;
         let volts = [
             finite(out.left.speed.voltage, "left_voltage")?,
             finite(out.right.speed.voltage, "right_voltage")?,
@@ -493,14 +496,14 @@ impl<T: Real> SlopeProbe<T> {
         started: Option<usize>,
         mut command: SlopeCommand<T>,
         (torque, speed): ([T; 2], [T; 2]),
-        supply: T,
+        supply: Option<T>,
     ) -> Result<(SlopeCommand<T>, T, bool), Error> {
         let mut headroom = T::zero();
         let mut finished = false;
         if let Some(side) = run.active {
             let w = side.index();
             let mut limit = self.loop_limit;
-            if supply > T::zero() {
+            if let Some(supply) = supply {
                 limit = limit.min(supply);
             }
             headroom = self.params.voltage_margin * limit - run.voltage[w];
@@ -594,7 +597,7 @@ mod tests {
             speed_reference: c(0.3),
             left_speed: speed[0],
             right_speed: speed[1],
-            supply_voltage: c(12.0),
+            supply_voltage: Some(c(12.0)),
             ..TwoWheelInput::default()
         }
     }
@@ -715,7 +718,7 @@ mod tests {
         assert_relative_eq!(o.gain, g, max_relative = c::<T>(1e-4));
         // a supply sagging below the loop's limit narrows the room: none left at 10 V
         let sag = TwoWheelInput {
-            supply_voltage: c(10.0),
+            supply_voltage: Some(c(10.0)),
             ..input
         };
         let before = o.gain;
@@ -858,7 +861,7 @@ mod tests {
             ),
             (
                 TwoWheelInput {
-                    supply_voltage: nan,
+                    supply_voltage: Some(nan),
                     ..input
                 },
                 "supply_voltage",
