@@ -32,6 +32,7 @@
 use criterion::{BatchSize, Criterion, Throughput, criterion_group};
 use std::hint::black_box;
 use terrain_observer::drive::slope::{ProbeOutput, ProbeParams, ProbePhase, SlopeProbe};
+use terrain_observer::sim::ground::slip_params;
 use terrain_observer::sim::{
     Ground, Patch, Robot, Scenario, Sensors, SkidScenario, SkidSensors, SkidSteer,
 };
@@ -199,7 +200,7 @@ fn record<T: Real>(
     let mut robot = Robot::new(sc.robot, h).unwrap();
     let mut drive: Loop<T> = (
         DriveController::new(params).unwrap(),
-        probe.then(|| SlopeProbe::new(ProbeParams::platform_default(), &params).unwrap()),
+        probe.then(|| SlopeProbe::new(ProbeParams::platform(), &params).unwrap()),
     );
     let mut sensors = Sensors::new(sc.sensors).unwrap();
     let (mut start, mut inputs, mut voltages) = (drive, Vec::new(), Vec::new());
@@ -246,11 +247,11 @@ fn replay<T: Real>(d: &mut Loop<T>, inputs: &[TwoWheelInput<T>]) -> T {
 /// The modes the drive-alone group replays: name, settings, and whether the slope probe
 /// runs around the drive.
 fn loop_modes<T: Real>() -> [(&'static str, DriveParams<T>, bool); 3] {
-    let paper = DriveParams::<T>::platform_default();
+    let paper = DriveParams::<T>::platform();
     [
         ("paper", paper, false),
-        ("robust", paper.robust(), false),
-        ("robust_probe", paper.robust(), true),
+        ("robust", paper.robust(slip_params()), false),
+        ("robust_probe", paper.robust(slip_params()), true),
     ]
 }
 

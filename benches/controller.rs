@@ -326,7 +326,7 @@ fn raw<T: Real>(r: &mut Raw<T>, inputs: &[TwoWheelInput<T>]) -> T {
 
 fn bench_type<T: Real>(c: &mut Criterion, name: &str) {
     let inputs = inputs::<T>();
-    let p = DriveParams::<T>::platform_default();
+    let p = DriveParams::<T>::platform();
     let mut d = DriveController::new(p).unwrap();
     let mut r = Raw::new(&p);
     // the two agree (same arithmetic) before timing

@@ -27,7 +27,7 @@ fn inputs<T: Real>(n: usize) -> Vec<([T; 2], [T; 2])> {
 }
 
 fn bench_precision<T: Real>(c: &mut Criterion, name: &str) {
-    let drive = DriveParams::<T>::platform_default();
+    let drive = DriveParams::<T>::platform();
     let samples = inputs::<T>(4096);
     let mut paper = [TerrainEstimator::new(drive.terrain, &drive.geometry.wheel, drive.sample_time)
         .expect("valid"); 2];

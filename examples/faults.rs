@@ -15,6 +15,7 @@
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
+use terrain_observer::sim::ground::slip_params;
 
 use terrain_observer::Side;
 use terrain_observer::sim::{EncoderFault, Ground, Metrics, Patch, Scenario, SensorParams, Supply};
@@ -138,7 +139,7 @@ mod cli;
 /// `sc` with its controller in the robust mode (`DriveParams::robust`), its motors kept.
 pub fn robust(sc: Scenario) -> Scenario {
     Scenario {
-        controller: sc.controller.robust(),
+        controller: sc.controller.robust(slip_params()),
         ..sc
     }
 }

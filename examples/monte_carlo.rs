@@ -18,7 +18,7 @@
 //! commissioning (`ident`: the manoeuvre run on the same plant with its wheels lifted, read
 //! by the case's sensors through the case's drivers, as a user would log it; the datasheet if
 //! the fit refuses the log), and both robust modes with the slope probe
-//! (`drive::slope::SlopeProbe` at `ProbeParams::platform_default`, through
+//! (`drive::slope::SlopeProbe` at `ProbeParams::platform`, through
 //! `Scenario::slope_probe`): once the torque controller has shown the same heavier side for
 //! 0.3 s, the heavier wheel's speed reference is dithered at 6 and 12 Hz within its voltage
 //! headroom, and each 1 s window's measured traction slope replaces the slip model's assumed
@@ -78,6 +78,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+use terrain_observer::sim::ground::slip_params;
 
 mod cli;
 mod shared;
@@ -95,9 +96,7 @@ use terrain_observer::ident::{IdentParams, Manoeuvre, identify};
 use terrain_observer::sim::gyro::{GyroFault, GyroModel};
 use terrain_observer::sim::rig::{perturbed, record};
 use terrain_observer::sim::{Driver, Ground, Patch, Scenario, SensorParams, Uniform};
-use terrain_observer::{
-    DriveParams, Error, HeadingParams, MotorParams, SlipParams, TorqueDiffParams,
-};
+use terrain_observer::{DriveParams, Error, HeadingParams, MotorParams, TorqueDiffParams};
 
 /// The robustness study: the sand scenario under what a real robot gets wrong, every case
 /// run in every mode (the example's documentation lists the draws and the modes).
@@ -271,7 +270,7 @@ pub fn case_with(k: u64, ideal: Ideal) -> (Scenario, Patch, Uniform, Ground) {
     if ideal.ground {
         let model = sc
             .controller
-            .robust()
+            .robust(slip_params())
             .slip
             .expect("the robust mode's slip model");
         sand = Ground {
@@ -317,13 +316,15 @@ pub fn with_mode(sc: Scenario, mode: Mode) -> Scenario {
         },
         Mode::RobustPaperGain => Scenario {
             controller: DriveParams {
+                // the paper's gain with its speed scheduling, which the slip model replaces
+                correction_reference_speed: sc.controller.correction_reference_speed,
                 slip: None,
-                ..sc.controller.robust()
+                ..sc.controller.robust(slip_params())
             },
             ..sc
         },
         Mode::Robust => Scenario {
-            controller: sc.controller.robust(),
+            controller: sc.controller.robust(slip_params()),
             ..sc
         },
         Mode::RobustIdentified => Scenario {
@@ -331,30 +332,30 @@ pub fn with_mode(sc: Scenario, mode: Mode) -> Scenario {
                 motors: identified(&sc).unwrap_or(sc.controller.motors),
                 ..sc.controller
             }
-            .robust(),
+            .robust(slip_params()),
             ..sc
         },
         Mode::RobustProbe => Scenario {
-            slope_probe: Some(ProbeParams::platform_default()),
+            slope_probe: Some(ProbeParams::platform()),
             ..with_mode(sc, Mode::Robust)
         },
         Mode::RobustIdentifiedProbe => Scenario {
-            slope_probe: Some(ProbeParams::platform_default()),
+            slope_probe: Some(ProbeParams::platform()),
             ..with_mode(sc, Mode::RobustIdentified)
         },
         Mode::RobustCautious => Scenario {
             controller: DriveParams {
-                slip: Some(SlipParams::cautious()),
-                ..sc.controller.robust()
+                slip: Some(terrain_observer::sim::ground::cautious_slip_params()),
+                ..sc.controller.robust(slip_params())
             },
             ..sc
         },
         Mode::RobustCautiousProbe => Scenario {
-            slope_probe: Some(ProbeParams::platform_default()),
+            slope_probe: Some(ProbeParams::platform()),
             ..with_mode(sc, Mode::RobustCautious)
         },
         Mode::RobustGyro => Scenario {
-            controller: sc.controller.robust_gyro(),
+            controller: sc.controller.robust_gyro(slip_params()),
             ..with_gyro
         },
         Mode::GyroAlone => {
@@ -762,10 +763,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     println!("robust mode by speed: median (cases) {parts}");
     // the sands under the robust runs that never arrive
-    let preset = SlipParams::preset().loose;
+    let preset = slip_params().loose;
     for (m, name, curve) in [
         (robust, "robust mode", preset),
-        (cautious, "cautious curve", SlipParams::cautious().loose),
+        (
+            cautious,
+            "cautious curve",
+            terrain_observer::sim::ground::cautious_slip_params().loose,
+        ),
     ] {
         let lost: Vec<&Outcome> = out.iter().filter(|c| !c[m].1).collect();
         if !lost.is_empty() {

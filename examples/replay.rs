@@ -101,7 +101,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     fs::create_dir_all(&args.out)?;
     let params = match &args.params {
         Some(path) => load_params(path)?,
-        None => DriveParams::platform_default(),
+        None => DriveParams::platform(),
     };
     let (log_path, live) = match &args.log {
         Some(path) => (path.clone(), None),

@@ -16,7 +16,7 @@
 //! (`baseline`, `heading`, `slip`, `gyro`), the robust runs with them, or with their defaults
 //! (`DriveParams::robust`) where the file has none (`null`), and the gyro runs as the robust
 //! ones with the gyro mode's loops designed on the file's motors (`gyro_of`). `--save-params` writes the
-//! default settings (`DriveParams::platform_default`, the paper's law), a template that
+//! default settings (`DriveParams::platform`, the paper's law), a template that
 //! `--params` turns back into exactly the default experiment. `--plant-seed K` replaces the
 //! plant's motors by those of the commissioning example's robot of seed K
 //! (`sim::rig::perturbed_platform`), so that `commission -- --seed K` and then `sand_cement --
@@ -62,6 +62,7 @@ use shared::{load_params, range, register_font};
 use std::fs;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
+use terrain_observer::sim::ground::slip_params;
 
 use plotters::prelude::*;
 use terrain_observer::DriveParams;
@@ -178,7 +179,7 @@ struct Args {
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Args = cli::parse();
     if let Some(path) = &args.save_params {
-        let template = DriveParams::<f64>::platform_default();
+        let template = DriveParams::<f64>::platform();
         fs::write(path, serde_json::to_string_pretty(&template)? + "\n")?;
         println!("default controller settings written to {}", path.display());
         return Ok(());
@@ -320,8 +321,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             correction: run.correction,
             controller: match (controller, run.mode) {
                 (None, Mode::Paper) => platform.controller,
-                (None, Mode::Robust) => platform.controller.robust(),
-                (None, Mode::Gyro) => platform.controller.robust_gyro(),
+                (None, Mode::Robust) => platform.controller.robust(slip_params()),
+                (None, Mode::Gyro) => platform.controller.robust_gyro(slip_params()),
                 (Some(p), Mode::Paper) => DriveParams {
                     baseline: None,
                     heading: None,
@@ -429,11 +430,13 @@ fn gyro_of(p: DriveParams<f64>) -> DriveParams<f64> {
 /// The robust mode of loaded settings: the file's robust-mode parts, their defaults where it
 /// has none.
 fn robust_of(p: DriveParams<f64>) -> DriveParams<f64> {
-    let defaults = p.robust();
+    let defaults = p.robust(slip_params());
     DriveParams {
         baseline: p.baseline.or(defaults.baseline),
         heading: p.heading.or(defaults.heading),
         slip: p.slip.or(defaults.slip),
+        // the slip model sets the correction at every speed: no scheduling beside it
+        correction_reference_speed: None,
         ..p
     }
 }

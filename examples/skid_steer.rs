@@ -29,7 +29,7 @@
 //! Modes, all with `sim::skid_steer_controller` (the platform's tuning with each wheel's
 //! load from the robot's mass, what `SkidScenario::platform` uses): without the algorithm
 //! (correction off), the paper's law, the robust mode for several axles
-//! (`.robust_skid_steer()` of it: the side memory, ω_h = 2 rad/s and the heading memory's
+//! (`.robust_skid_steer(slip_params())` of it: the side memory, ω_h = 2 rad/s and the heading memory's
 //! slip lead through a lag of the slip estimate's own lag), and that mode with the lead
 //! unlagged ("unlagged lead", `HeadingParams::lead_lag` = 0, as in the two-wheel robust
 //! mode). It prints one table (max|y|, final y,
@@ -58,6 +58,7 @@ use shared::{range, register_font};
 use std::f64::consts::FRAC_PI_4;
 use std::fs;
 use std::path::{Path, PathBuf};
+use terrain_observer::sim::ground::slip_params;
 
 use plotters::prelude::*;
 use terrain_observer::sim::{
@@ -84,14 +85,14 @@ type Mode = (&'static str, bool, DriveParams<f64>);
 
 fn modes<const N: usize>() -> [Mode; 4] {
     let p = SkidScenario::<N>::platform().controller;
-    let mut unlagged = p.robust_skid_steer();
+    let mut unlagged = p.robust_skid_steer(slip_params());
     if let Some(h) = unlagged.heading.as_mut() {
         h.lead_lag = None;
     }
     [
         ("without", false, p),
         ("paper's law", true, p),
-        ("robust", true, p.robust_skid_steer()),
+        ("robust", true, p.robust_skid_steer(slip_params())),
         ("unlagged lead", true, unlagged),
     ]
 }

@@ -58,6 +58,7 @@ use std::f64::consts::PI;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+use terrain_observer::sim::ground::slip_params;
 
 mod cli;
 mod shared;
@@ -207,7 +208,7 @@ fn in_every_mode<const N: usize, M: TerrainMap>(
     unlagged: bool,
     gyro: GyroModel,
 ) -> Runs {
-    let mut robust = sc.controller.robust_skid_steer();
+    let mut robust = sc.controller.robust_skid_steer(slip_params());
     if let (true, Some(h)) = (unlagged, robust.heading.as_mut()) {
         h.lead_lag = None;
     }

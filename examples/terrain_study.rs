@@ -39,6 +39,7 @@
 use std::fs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use terrain_observer::sim::ground::slip_params;
 
 mod cli;
 mod shared;
@@ -131,7 +132,7 @@ fn draw(k: u64) -> Case {
     if medium_strip {
         regions.push(strip(grass, m_left, m_from, m_from + m_len));
     }
-    sc.controller = sc.controller.robust();
+    sc.controller = sc.controller.robust(slip_params());
     Case {
         scenario: sc,
         map: Patches {
@@ -815,7 +816,7 @@ fn print_design() {
         "| counts/rev | σ_i mA | σ_raw | σ_f̄ | D f²·s | h | ARL₀ s | delay at b + Δ/2 s | delay to 0.075 s | delay to 0.25 s |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|");
-    let drive = DriveParams::<f64>::platform_default();
+    let drive = DriveParams::<f64>::platform();
     for cpr in [4096u32, 16384, 65536] {
         for sigma in [1e-3, 5e-3, 20e-3] {
             let sensors = SensorNoise {

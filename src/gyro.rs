@@ -50,8 +50,9 @@
 //! error of about that share of Δψ, which a straight run keeps small.
 //!
 //! ```
+//! use terrain_observer::DriveParams;
 //! use terrain_observer::gyro::{GyroHeading, GyroInput, GyroParams, GyroStatus};
-//! let mut h = GyroHeading::new(GyroParams::<f64>::mems_default(), 1e-3)?;
+//! let mut h = GyroHeading::new(DriveParams::<f64>::platform().gyro_default(), 1e-3)?;
 //! // 1 s at rest: a gyro with a 0.01 rad/s offset
 //! for _ in 0..1000 {
 //!     h.step(&GyroInput { rate: Some(0.01), odometry_rate: 0.0, still: true, firm: true })?;
@@ -112,30 +113,8 @@ pub struct GyroParams<T> {
 }
 
 impl<T: Real> GyroParams<T> {
-    /// Settings for a consumer MEMS gyro (±250 °/s, one sample late) at a 1 kHz control
-    /// period: 1 s of standstill, stuck once a repeated sample's rate is 0.05 rad/s off the
-    /// mean odometry of 50 of its firm periods, blocks of 0.25 s taken in once the next one has followed (a
-    /// wheel that meets sand turns the robot before the torque difference shows it; the
-    /// wait of 0.25–0.5 s keeps that odometry out), a bias tracker of τ_b = 3 s over them,
-    /// a bias jump above 0.5 °/s (8.7 mrad/s) with τ_j = 0.5 s. Chosen on the robustness
-    /// study's dev seeds (`monte_carlo -- --first 10000`): one block of wait against two,
-    /// τ_b 3 s against 1 and 10 s.
-    ///
-    /// ```text
-    /// the encoders' heading at 4096 counts/rev, platform geometry: one count of one wheel
-    ///   is 2π/4096 · r/(2 n L) = 1.534e-3 · 0.025 = 38 µrad, over a 0.25 s block
-    ///   0.15 mrad/s of the block's mean (and it does not add up: the counts telescope);
-    ///   after τ_j's low-pass about 0.1 mrad/s ≪ 8.7
-    /// the gyro's white noise of 0.02 °/s/√Hz over a 0.25 s block: 0.04 °/s ≪ 0.5 °/s
-    /// ```
-    ///
-    /// ```
-    /// use terrain_observer::gyro::GyroParams;
-    /// let p = GyroParams::<f64>::mems_default();
-    /// assert_eq!(p.delay, 1);
-    /// assert!((p.full_scale - 250.0_f64.to_radians()).abs() < 1e-12);
-    /// ```
-    pub fn mems_default() -> Self {
+    /// The values of [`DriveParams::gyro_default`](crate::DriveParams::gyro_default).
+    pub(crate) fn defaults() -> Self {
         GyroParams {
             still_time: T::one(),
             bias_time_constant: c(3.0),
@@ -532,7 +511,7 @@ mod tests {
     }
 
     fn calibrated<T: Real>(bias: f64) -> GyroHeading<T> {
-        let mut h = GyroHeading::new(GyroParams::<T>::mems_default(), c(1e-3)).unwrap();
+        let mut h = GyroHeading::new(GyroParams::<T>::defaults(), c(1e-3)).unwrap();
         for _ in 0..1000 {
             h.step(&input(Some(bias), 0.0, true, true)).unwrap();
         }
@@ -540,7 +519,7 @@ mod tests {
     }
 
     fn standstill_takes_the_mean_bias<T: Real>() {
-        let mut h = GyroHeading::new(GyroParams::<T>::mems_default(), c(1e-3)).unwrap();
+        let mut h = GyroHeading::new(GyroParams::<T>::defaults(), c(1e-3)).unwrap();
         let mut last = GyroOutput::default();
         for k in 0..1000 {
             let g = if k % 2 == 0 { 0.012 } else { 0.008 };
@@ -738,13 +717,13 @@ mod tests {
             })
         );
         assert_eq!(h, before);
-        let mut p = GyroParams::<T>::mems_default();
+        let mut p = GyroParams::<T>::defaults();
         p.delay = 5;
         assert!(matches!(
             GyroHeading::new(p, c(1e-3)),
             Err(Error::OutOfRange { name: "delay", .. })
         ));
-        p = GyroParams::mems_default();
+        p = GyroParams::defaults();
         p.stuck_samples = 0;
         assert_eq!(
             GyroHeading::new(p, c(1e-3)).unwrap_err(),

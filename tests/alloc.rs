@@ -8,9 +8,24 @@ use terrain_observer::{
     BaselineLearner, BaselinePhase, Discretisation, DisturbanceObserver, DisturbanceObserverBank,
     DriveController, DriveParams, FaultDetector, FaultSample, HeadingHold, HeadingLag,
     HeadingParams, LowPass, Motor, MotorParams, ObserverParams, OffsetCalibration, OnePole, Rls,
-    RollingTorqueObserver, Side, SideParams, SpeedController, TerrainEstimator,
-    TorqueDiffController, TorquePdController, TorquePdParams, TwoWheelInput, WheelPair,
+    RollingTorqueObserver, Side, SpeedController, TerrainEstimator, TorqueDiffController,
+    TorquePdController, TorquePdParams, TwoWheelInput, WheelPair,
 };
+
+/// The simulator's sand and cement curves (`sim::ground::slip_params`), written out: this
+/// test builds without the simulator.
+fn sand_and_cement<T: terrain_observer::Real>() -> terrain_observer::SlipParams<T> {
+    terrain_observer::SlipParams::<f64> {
+        loose: terrain_observer::TractionCurve { c1: 0.56, c2: 4.0 },
+        firm: terrain_observer::TractionCurve {
+            c1: 0.84,
+            c2: 25.168,
+        },
+        firm_resistance: 0.015,
+        max_slip: 0.5,
+    }
+    .map(nalgebra::convert)
+}
 
 /// Samples that visit every path: ordinary, large, zero, NaN and infinite.
 fn sample(k: u32) -> f64 {
@@ -47,7 +62,7 @@ fn no_step_of_the_crate_allocates() {
     let mut dob = DisturbanceObserver::new(op, 1e-3).unwrap();
     let mut rtob = RollingTorqueObserver::new(op, mp.friction(0.5), 1e-3).unwrap();
     let mut bank = DisturbanceObserverBank::<f64, 64>::new(op, 1e-3).unwrap();
-    let dp = DriveParams::<f64>::platform_default();
+    let dp = DriveParams::<f64>::platform();
     let ts = dp.sample_time;
     let mut terrain = TerrainEstimator::new(dp.terrain, &dp.geometry.wheel, ts).unwrap();
     let pair = WheelPair::new(0.003).unwrap();
@@ -59,10 +74,10 @@ fn no_step_of_the_crate_allocates() {
     calibration.start();
     let mut drive = DriveController::new(dp).unwrap();
     // the robust mode and its parts on their own
-    let mut robust = DriveController::new(dp.robust()).unwrap();
+    let mut robust = DriveController::new(dp.robust(sand_and_cement())).unwrap();
     let mut gyro = DriveController::new(DriveParams {
-        gyro: Some(terrain_observer::gyro::GyroParams::mems_default()),
-        ..dp.robust()
+        gyro: Some(DriveParams::platform().gyro_default()),
+        ..dp.robust(sand_and_cement())
     })
     .unwrap();
     let bp = dp.baseline_default();
@@ -162,17 +177,17 @@ fn no_step_of_the_crate_allocates() {
 #[test]
 fn the_slope_probe_and_its_estimator_do_not_allocate_per_period() {
     use terrain_observer::drive::slope::{DitherParams, ProbeParams, ProbePhase, SlopeProbe};
-    let dp = DriveParams::<f64>::platform_default().robust();
+    let dp = DriveParams::<f64>::platform().robust(sand_and_cement());
     let mut drive = DriveController::new(dp).unwrap();
     // short windows, so that several finish inside
     let p = ProbeParams {
         dither: DitherParams {
             frequencies: [100.0, 200.0],
             window: 0.02,
-            ..DitherParams::platform_default()
+            ..DitherParams::platform()
         },
         hold: 0.0,
-        ..ProbeParams::platform_default()
+        ..ProbeParams::platform()
     };
     let mut probe = SlopeProbe::new(p, &dp).unwrap();
     let mut finished = 0u32;
@@ -244,12 +259,12 @@ fn the_terramechanics_model_does_not_allocate_per_force() {
 #[test]
 fn the_six_wheel_drive_does_not_allocate_per_step() {
     use terrain_observer::DriveInput;
-    let dp = DriveParams::<f64>::platform_default();
+    let dp = DriveParams::<f64>::platform();
     let mut drive = DriveController::<f64, 3>::new(dp).unwrap();
-    let side = Some(SideParams::platform());
+    let side = Some(DriveParams::platform().side_default());
     let mut robust = DriveController::<f64, 3>::new(DriveParams {
         side,
-        ..dp.robust()
+        ..dp.robust(sand_and_cement())
     })
     .unwrap();
     assert_no_allocation("six-wheel steps", || {
@@ -290,7 +305,7 @@ fn a_closed_loop_period_of_the_six_wheel_robot_does_not_allocate() {
     let params = SkidSteerParams::<3>::platform(0.15);
     let dp = skid_steer_controller(&params);
     let ts = dp.sample_time;
-    for controller in [dp, dp.robust()] {
+    for controller in [dp, dp.robust(sand_and_cement())] {
         let mut robot = SkidSteer::new(params, ts).unwrap();
         let mut sensors = SkidSensors::<3>::new(SensorParams::default()).unwrap();
         let mut drive = DriveController::<f64, 3>::new(controller).unwrap();

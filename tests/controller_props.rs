@@ -45,7 +45,7 @@ proptest! {
 
     #[test]
     fn the_drive_controller_never_panics_and_stays_in_its_limits(inputs in prop::collection::vec(drive_input(), 1..80), correction in any::<bool>()) {
-        let p = DriveParams::<f64>::platform_default();
+        let p = DriveParams::<f64>::platform();
         let mut d = DriveController::new(p).unwrap();
         d.set_correction(correction);
         for input in inputs {
@@ -74,7 +74,7 @@ proptest! {
 
     #[test]
     fn the_torque_controller_never_panics_and_stays_in_its_limits(samples in prop::collection::vec((sample(), sample()), 1..100)) {
-        let dp = DriveParams::<f64>::platform_default();
+        let dp = DriveParams::<f64>::platform();
         let p = dp.torque;
         let mut c = TorqueDiffController::new(p, dp.sample_time).unwrap();
         for (l, r) in samples {

@@ -12,9 +12,9 @@ use terrain_observer::{
     BaselineLearner, BaselineParams, Discretisation, DisturbanceObserver, DisturbanceObserverBank,
     DriveController, DriveParams, Error, ErrorMode, FaultDetector, FaultParams, FaultSample,
     Friction, HeadingHold, HeadingLag, HeadingParams, LowPass, Motor, MotorParams, ObserverParams,
-    OnePole, Real, Rls, RlsParams, RollingTorqueObserver, Side, SideParams, SpeedController,
-    SpeedParams, TerrainEstimator, TerrainParams, TorqueDiffController, TorqueDiffParams,
-    TorquePdController, TorquePdParams, TwoWheelInput, Wheel,
+    OnePole, Real, Rls, RlsParams, RollingTorqueObserver, Side, SpeedController, SpeedParams,
+    TerrainEstimator, TerrainParams, TorqueDiffController, TorqueDiffParams, TorquePdController,
+    TorquePdParams, TwoWheelInput, Wheel,
 };
 
 fn config() -> Config {
@@ -216,7 +216,7 @@ fn steps<T: Real>(samples: &[[T; 3]], m: u8) -> Result<(), TestCaseError> {
     let mut dob = DisturbanceObserver::new(op, ts).unwrap();
     let mut rtob = RollingTorqueObserver::new(op, mp.friction(c(0.5)), ts).unwrap();
     // the platform's controller settings, in T
-    let dp = DriveParams::<T>::platform_default();
+    let dp = DriveParams::<T>::platform();
     let (u_max, sp) = (dp.torque.output_limit, dp.speed_params(Side::Left));
     let mut torque = TorqueDiffController::new(dp.torque, dp.sample_time).unwrap();
     let mut speed = SpeedController::new(sp, dp.sample_time).unwrap();
@@ -358,7 +358,7 @@ fn all_finite(x: &impl core::fmt::Debug) -> bool {
 /// accepted with bounded outputs and a finite state, or refused by name without a change.
 fn robust_steps<T: Real>(samples: &[[T; 7]]) -> Result<(), TestCaseError> {
     let c = |x: f64| -> T { nalgebra::convert(x) };
-    let dp = DriveParams::<T>::platform_default();
+    let dp = DriveParams::<T>::platform();
     let (v_min, v_max) = (dp.speed.voltage_min, dp.speed.voltage_max);
     let bp = dp.baseline_default();
     let ready = BaselineParams {
@@ -367,16 +367,16 @@ fn robust_steps<T: Real>(samples: &[[T; 7]]) -> Result<(), TestCaseError> {
     };
     let mut drives = [
         DriveController::new(dp).unwrap(),
-        DriveController::new(dp.robust()).unwrap(),
+        DriveController::new(dp.robust(sand_and_cement())).unwrap(),
         DriveController::new(DriveParams {
             baseline: Some(ready),
-            ..dp.robust()
+            ..dp.robust(sand_and_cement())
         })
         .unwrap(),
         // with a gyro (its sample the speed reference's value, below)
         DriveController::new(DriveParams {
-            gyro: Some(terrain_observer::gyro::GyroParams::mems_default()),
-            ..dp.robust()
+            gyro: Some(DriveParams::platform().gyro_default()),
+            ..dp.robust(sand_and_cement())
         })
         .unwrap(),
     ];
@@ -503,7 +503,7 @@ fn robust_steps<T: Real>(samples: &[[T; 7]]) -> Result<(), TestCaseError> {
 
 #[test]
 fn a_heading_hold_refuses_a_non_finite_yaw_rate_reference_at_its_limit() {
-    let p = DriveParams::<f64>::platform_default();
+    let p = DriveParams::<f64>::platform();
     let alone = HeadingParams {
         slip_lag: HeadingLag::Seconds(p.slip_estimate_lag()),
         ..p.heading_default()
@@ -523,7 +523,7 @@ fn a_heading_hold_refuses_a_non_finite_yaw_rate_reference_at_its_limit() {
 
 #[test]
 fn a_baseline_learner_refuses_a_residual_difference_that_overflows() {
-    let p = DriveParams::<f64>::platform_default();
+    let p = DriveParams::<f64>::platform();
     let mut b = BaselineLearner::new(
         p.baseline_default(),
         &p.observer_params(Side::Left),
@@ -545,7 +545,8 @@ fn a_baseline_learner_refuses_a_residual_difference_that_overflows() {
 
 #[test]
 fn the_robust_drive_keeps_a_finite_heading_reference_under_a_huge_yaw_rate_reference() {
-    let mut d = DriveController::new(DriveParams::<f64>::platform_default().robust()).unwrap();
+    let mut d =
+        DriveController::new(DriveParams::<f64>::platform().robust(sand_and_cement())).unwrap();
     let mut input = TwoWheelInput {
         speed_reference: 0.2,
         yaw_rate_reference: 5e306,
@@ -568,9 +569,7 @@ fn the_robust_drive_keeps_a_finite_heading_reference_under_a_huge_yaw_rate_refer
 
 #[test]
 fn an_rls_estimator_refuses_an_update_whose_covariance_overflows() {
-    let p = DriveParams::<f64>::platform_default()
-        .baseline_default()
-        .rls;
+    let p = DriveParams::<f64>::platform().baseline_default().rls;
     let mut rls = Rls::<f64, 3>::new(p).unwrap();
     // huge regressors (found by the property above) leave P with a tiny off-diagonal term
     for phi in [
@@ -688,7 +687,7 @@ fn first_non_finite<T: Real, const N: usize>(input: &DriveInput<T, N>) -> Option
 fn wheel_steps<T: Real, const N: usize>(
     samples: &[([T; WHEEL_VALUES], bool)],
 ) -> Result<(), TestCaseError> {
-    let dp = DriveParams::<T>::platform_default();
+    let dp = DriveParams::<T>::platform();
     let (v_min, v_max) = (dp.speed.voltage_min, dp.speed.voltage_max);
     let ready = BaselineParams {
         learning_time: T::zero(),
@@ -697,14 +696,14 @@ fn wheel_steps<T: Real, const N: usize>(
     let mut drives = [
         DriveController::<T, N>::new(dp).unwrap(),
         DriveController::<T, N>::new(DriveParams {
-            side: Some(SideParams::platform()),
-            ..dp.robust()
+            side: Some(DriveParams::platform().side_default()),
+            ..dp.robust(sand_and_cement())
         })
         .unwrap(),
         DriveController::<T, N>::new(DriveParams {
             baseline: Some(ready),
-            side: Some(SideParams::platform()),
-            ..dp.robust()
+            side: Some(DriveParams::platform().side_default()),
+            ..dp.robust(sand_and_cement())
         })
         .unwrap(),
     ];
@@ -858,6 +857,21 @@ proptest! {
 use terrain_observer::drive::slope::{DitherParams, ProbeParams, SlopeCommand, SlopeProbe};
 use terrain_observer::{TorqueDiffOutput, TwoWheelOutput, WheelOutput};
 
+/// The simulator's sand and cement curves (`sim::ground::slip_params`), written out: this
+/// test builds without the simulator.
+fn sand_and_cement<T: terrain_observer::Real>() -> terrain_observer::SlipParams<T> {
+    terrain_observer::SlipParams::<f64> {
+        loose: terrain_observer::TractionCurve { c1: 0.56, c2: 4.0 },
+        firm: terrain_observer::TractionCurve {
+            c1: 0.84,
+            c2: 25.168,
+        },
+        firm_resistance: 0.015,
+        max_slip: 0.5,
+    }
+    .map(nalgebra::convert)
+}
+
 /// A drive's output from `[left torque, right torque, left voltage, right voltage]`, the
 /// heavier side the larger torque's (active unless they are equal or not comparable).
 fn probe_output<T: Real>(v: &[T; 7]) -> TwoWheelOutput<T> {
@@ -905,17 +919,17 @@ fn sound<T: Real>(o: &terrain_observer::drive::slope::ProbeOutput<T>) -> bool {
 /// step, update, command): every output the drive accepts, the probe accepts, and its
 /// command the drive takes.
 fn probe_steps<T: Real>(samples: &[[T; 7]]) -> Result<(), TestCaseError> {
-    let dp = DriveParams::<T>::platform_default().robust();
+    let dp = DriveParams::<T>::platform().robust(sand_and_cement());
     // windows of 20 periods, so that sequences of a few dozen periods finish some
     let quick = ProbeParams {
         dither: DitherParams {
             frequencies: [nalgebra::convert(100.0), nalgebra::convert(200.0)],
             window: nalgebra::convert(0.02),
             settle: T::zero(),
-            ..DitherParams::platform_default()
+            ..DitherParams::platform()
         },
         hold: T::zero(),
-        ..ProbeParams::platform_default()
+        ..ProbeParams::platform()
     };
     let mut alone = SlopeProbe::new(quick, &dp).unwrap();
     let mut probe = SlopeProbe::new(quick, &dp).unwrap();

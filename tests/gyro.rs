@@ -4,7 +4,8 @@
 #![cfg(feature = "sim")]
 
 use terrain_observer::DriveParams;
-use terrain_observer::gyro::{GyroParams, GyroStatus};
+use terrain_observer::gyro::GyroStatus;
+use terrain_observer::sim::ground::slip_params;
 use terrain_observer::sim::gyro::{GyroFault, GyroModel};
 use terrain_observer::sim::{Ground, Metrics, Patch, Scenario};
 
@@ -37,8 +38,8 @@ fn robust(gyro: Option<GyroFault>, trace: bool) -> (Metrics, Vec<f64>) {
     let p = Scenario::platform().controller;
     let sc = Scenario {
         controller: match gyro {
-            Some(_) => p.robust_gyro(),
-            None => p.robust(),
+            Some(_) => p.robust_gyro(slip_params()),
+            None => p.robust(slip_params()),
         },
         gyro: gyro.map(|f| (mems(), f)),
         ..Scenario::platform()
@@ -97,7 +98,7 @@ fn a_four_wheel_skid_steer_robot_with_a_gyro_keeps_nearer_its_line_on_a_side_of_
     use terrain_observer::sim::SkidScenario;
     let map = Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.5, 2.5);
     let sc = SkidScenario::<2>::platform();
-    let robust = sc.controller.robust_skid_steer();
+    let robust = sc.controller.robust_skid_steer(slip_params());
     let without = SkidScenario {
         controller: robust,
         ..sc
@@ -107,7 +108,7 @@ fn a_four_wheel_skid_steer_robot_with_a_gyro_keeps_nearer_its_line_on_a_side_of_
     .metrics;
     let with = SkidScenario {
         controller: DriveParams {
-            gyro: Some(GyroParams::mems_default()),
+            gyro: Some(DriveParams::platform().gyro_default()),
             ..robust
         },
         gyro: Some((mems(), GyroFault::None)),

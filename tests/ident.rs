@@ -6,6 +6,7 @@
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use terrain_observer::ident::{IdentParams, Manoeuvre, identify};
+use terrain_observer::sim::ground::slip_params;
 use terrain_observer::sim::rig::{perturbed, record};
 use terrain_observer::sim::{Driver, RobotParams, SensorParams};
 use terrain_observer::{DriveParams, Geometry, MotorParams};
@@ -132,7 +133,7 @@ fn the_robust_mode_with_the_identified_motors_holds_the_line_on_cement() {
         robot: plant,
         controller: DriveParams::new(Geometry::platform(), left, right, 1e-3)
             .unwrap()
-            .robust(),
+            .robust(slip_params()),
         ..Scenario::platform()
     };
     let m = sc.run(&Uniform(Ground::CEMENT), false).unwrap().metrics;

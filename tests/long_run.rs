@@ -7,8 +7,23 @@
 
 use terrain_observer::{
     Discretisation, DisturbanceObserver, DriveController, DriveParams, MotorParams, ObserverParams,
-    RollingTorqueObserver, SideParams, TwoWheelInput, TwoWheelOutput,
+    RollingTorqueObserver, TwoWheelInput, TwoWheelOutput,
 };
+
+/// The simulator's sand and cement curves (`sim::ground::slip_params`), written out: this
+/// test builds without the simulator.
+fn sand_and_cement<T: terrain_observer::Real>() -> terrain_observer::SlipParams<T> {
+    terrain_observer::SlipParams::<f64> {
+        loose: terrain_observer::TractionCurve { c1: 0.56, c2: 4.0 },
+        firm: terrain_observer::TractionCurve {
+            c1: 0.84,
+            c2: 25.168,
+        },
+        firm_resistance: 0.015,
+        max_slip: 0.5,
+    }
+    .map(nalgebra::convert)
+}
 
 fn steps(default: u64) -> u64 {
     std::env::var("LONG_RUN_STEPS")
@@ -84,11 +99,11 @@ fn all_finite(x: &impl std::fmt::Debug) -> bool {
 /// f64 there, 2.5 rad after 10^8 steps, so it is not compared.)
 fn drive(n: u64, robust: bool) {
     let (p64, p32) = (
-        DriveParams::<f64>::platform_default(),
-        DriveParams::<f32>::platform_default(),
+        DriveParams::<f64>::platform(),
+        DriveParams::<f32>::platform(),
     );
     let (p64, p32) = if robust {
-        (p64.robust(), p32.robust())
+        (p64.robust(sand_and_cement()), p32.robust(sand_and_cement()))
     } else {
         (p64, p32)
     };
@@ -166,14 +181,13 @@ fn drive(n: u64, robust: bool) {
 /// rest (the gyro's sample a random walk too, missing one period in 97): the gyro's heading, bias and residual, and the
 /// heading loop's command, stay finite and bounded.
 fn gyro_drive(n: u64) {
-    use terrain_observer::gyro::GyroParams;
     let p64 = DriveParams::<f64> {
-        gyro: Some(GyroParams::mems_default()),
-        ..DriveParams::platform_default().robust()
+        gyro: Some(DriveParams::platform().gyro_default()),
+        ..DriveParams::platform().robust(sand_and_cement())
     };
     let p32 = DriveParams::<f32> {
-        gyro: Some(GyroParams::mems_default()),
-        ..DriveParams::platform_default().robust()
+        gyro: Some(DriveParams::platform().gyro_default()),
+        ..DriveParams::platform().robust(sand_and_cement())
     };
     let mut d64 = DriveController::new(p64).unwrap();
     let mut d32 = DriveController::new(p32).unwrap();
@@ -284,9 +298,9 @@ fn four_wheels_on_cement(n: u64) {
     };
     let map = Uniform(Ground::CEMENT);
     let params = SkidSteerParams::<2>::platform(0.2);
-    let robust = skid_steer_controller(&params).robust();
+    let robust = skid_steer_controller(&params).robust(sand_and_cement());
     let dp = DriveParams {
-        side: Some(SideParams::platform()),
+        side: Some(DriveParams::platform().side_default()),
         ..robust
     };
     let ts = dp.sample_time;

@@ -7,6 +7,21 @@ use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
 use terrain_observer::{DriveController, DriveParams, Error, Geometry, MotorParams};
 
+/// The simulator's sand and cement curves (`sim::ground::slip_params`), written out: this
+/// test builds without the simulator.
+fn sand_and_cement<T: terrain_observer::Real>() -> terrain_observer::SlipParams<T> {
+    terrain_observer::SlipParams::<f64> {
+        loose: terrain_observer::TractionCurve { c1: 0.56, c2: 4.0 },
+        firm: terrain_observer::TractionCurve {
+            c1: 0.84,
+            c2: 25.168,
+        },
+        firm_resistance: 0.015,
+        max_slip: 0.5,
+    }
+    .map(nalgebra::convert)
+}
+
 fn config() -> Config {
     Config {
         rng_seed: RngSeed::Fixed(0x9a4a),
@@ -21,10 +36,10 @@ fn round_trip(p: &DriveParams<f64>) -> DriveParams<f64> {
 
 #[test]
 fn the_platform_settings_read_back_equal_in_both_modes() {
-    let paper = DriveParams::<f64>::platform_default();
+    let paper = DriveParams::<f64>::platform();
     assert_eq!(round_trip(&paper), paper);
     assert!(paper.baseline.is_none() && paper.slip.is_none());
-    let robust = paper.robust();
+    let robust = paper.robust(sand_and_cement());
     let back = round_trip(&robust);
     assert_eq!(back, robust);
     assert!(back.baseline.is_some() && back.heading.is_some() && back.slip.is_some());
@@ -32,7 +47,7 @@ fn the_platform_settings_read_back_equal_in_both_modes() {
 
 #[test]
 fn a_file_without_the_optional_parts_is_the_paper_mode() {
-    let robust = DriveParams::<f64>::platform_default().robust();
+    let robust = DriveParams::<f64>::platform().robust(sand_and_cement());
     let mut json: serde_json::Value = serde_json::to_value(robust).unwrap();
     for key in ["baseline", "heading", "slip", "side"] {
         json[key] = serde_json::Value::Null;
@@ -41,12 +56,12 @@ fn a_file_without_the_optional_parts_is_the_paper_mode() {
     // mode sets
     json["fault"]["speed_residual_fraction"] = 0.0.into();
     let p: DriveParams<f64> = serde_json::from_value(json).unwrap();
-    assert_eq!(p, DriveParams::platform_default());
+    assert_eq!(p, DriveParams::platform());
 }
 
 #[test]
 fn a_file_with_a_bad_value_loads_but_does_not_validate() {
-    let mut json = serde_json::to_value(DriveParams::<f64>::platform_default()).unwrap();
+    let mut json = serde_json::to_value(DriveParams::<f64>::platform()).unwrap();
     json["motors"][1]["inductance"] = (-1e-3).into();
     let p: DriveParams<f64> = serde_json::from_value(json).unwrap();
     assert_eq!(p.validate(), Err(Error::NonPositive { name: "inductance" }));
@@ -55,7 +70,7 @@ fn a_file_with_a_bad_value_loads_but_does_not_validate() {
 
 #[test]
 fn a_file_missing_a_field_is_refused_by_serde_with_its_name() {
-    let mut json = serde_json::to_value(DriveParams::<f64>::platform_default()).unwrap();
+    let mut json = serde_json::to_value(DriveParams::<f64>::platform()).unwrap();
     json.as_object_mut().unwrap().remove("sample_time");
     let e = serde_json::from_value::<DriveParams<f64>>(json).unwrap_err();
     assert!(e.to_string().contains("sample_time"), "{e}");
@@ -84,7 +99,7 @@ proptest! {
         };
         let mut p = DriveParams::new(Geometry::platform(), motor(m), motor(n), ts).unwrap();
         if robust {
-            p = p.robust();
+            p = p.robust(sand_and_cement());
         }
         let back = round_trip(&p);
         prop_assert_eq!(back, p);

@@ -5,6 +5,7 @@
 
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
+use terrain_observer::sim::ground::slip_params;
 use terrain_observer::sim::{
     Driver, EncoderFault, Ground, LogErrorKind, LogReader, LogRow, Patch, Replay, ReplayRow,
     RunResult, Scenario, SensorParams, Supply, replay_log, write_log,
@@ -44,7 +45,7 @@ fn modes() -> [(&'static str, Scenario); 5] {
         (
             "robust",
             Scenario {
-                controller: p.controller.robust(),
+                controller: p.controller.robust(slip_params()),
                 ..p
             },
         ),
@@ -53,7 +54,7 @@ fn modes() -> [(&'static str, Scenario); 5] {
         (
             "faulty robust",
             Scenario {
-                controller: p.controller.robust(),
+                controller: p.controller.robust(slip_params()),
                 supply: Supply {
                     sag_from_s: 2.0,
                     sag_to_s: 4.0,
@@ -360,7 +361,7 @@ fn a_replay_names_the_line_the_controller_refuses() {
     // finite but past what the observer can take: its estimate overflows
     let lines = short_log();
     let text = with_field(&lines, 12, "left_current_a", "1e308");
-    let drive = DriveController::new(DriveParams::platform_default()).unwrap();
+    let drive = DriveController::new(DriveParams::platform()).unwrap();
     let e = replay_log(text.as_bytes(), drive).unwrap_err();
     assert_eq!(e.line, 12);
     assert!(matches!(e.kind, LogErrorKind::Refused(_)), "{e}");
@@ -419,7 +420,7 @@ proptest! {
                 }
             }
         }
-        let drive = DriveController::new(DriveParams::platform_default()).unwrap();
+        let drive = DriveController::new(DriveParams::platform()).unwrap();
         let _ = replay_log(input.as_slice(), drive);
     }
 }

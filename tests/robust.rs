@@ -13,6 +13,7 @@ mod monte_carlo;
 
 use approx::{assert_abs_diff_eq, assert_relative_eq};
 use monte_carlo::{Mode, case, with_mode};
+use terrain_observer::sim::ground::slip_params;
 use terrain_observer::sim::{Ground, Metrics, Scenario, Uniform};
 use terrain_observer::{
     BaselinePhase, DriveController, DriveParams, Error, TwoWheelInput, TwoWheelOutput,
@@ -21,7 +22,7 @@ use terrain_observer::{
 /// The platform's scenario with the robust mode on.
 fn robust(sc: Scenario) -> Scenario {
     Scenario {
-        controller: sc.controller.robust(),
+        controller: sc.controller.robust(slip_params()),
         ..sc
     }
 }
@@ -241,7 +242,7 @@ fn assert_bad_samples_change_nothing(drive: &mut DriveController<f64>, good: Two
 
 #[test]
 fn the_correction_is_withheld_while_the_baseline_learns_and_bad_samples_change_nothing() {
-    let mut p = DriveParams::<f64>::platform_default().robust();
+    let mut p = DriveParams::<f64>::platform().robust(slip_params());
     let learning_time = p.baseline.unwrap().learning_time;
     assert_eq!(learning_time, 1.0);
     // synthetic samples do not obey the motors' electrical equation: without the fault

@@ -3,9 +3,10 @@
 
 #![cfg(feature = "sim")]
 
+use terrain_observer::sim::ground::slip_params;
 use terrain_observer::sim::{Ground, Patch, Patches, Region, SkidScenario, TerrainMap, Uniform};
 use terrain_observer::{
-    DriveController, DriveInput, DriveParams, Error, SideParams, TwoWheelInput, TwoWheelOutput,
+    DriveController, DriveInput, DriveParams, Error, TwoWheelInput, TwoWheelOutput,
 };
 
 /// max|y| and arrival of the robot with `N` axles over `map`: without the algorithm, with the
@@ -19,7 +20,7 @@ fn three_modes<const N: usize, M: TerrainMap>(map: &M) -> [(f64, bool); 3] {
 /// the example runs it) and that mode with the slip's lead unlagged.
 fn four_modes<const N: usize, M: TerrainMap>(map: &M) -> [(f64, bool); 4] {
     let sc = SkidScenario::<N>::platform();
-    let mut unlagged = sc.controller.robust_skid_steer();
+    let mut unlagged = sc.controller.robust_skid_steer(slip_params());
     if let Some(h) = unlagged.heading.as_mut() {
         h.lead_lag = None;
     }
@@ -30,7 +31,7 @@ fn four_modes<const N: usize, M: TerrainMap>(map: &M) -> [(f64, bool); 4] {
         },
         sc,
         SkidScenario {
-            controller: sc.controller.robust_skid_steer(),
+            controller: sc.controller.robust_skid_steer(slip_params()),
             ..sc
         },
         SkidScenario {
@@ -126,10 +127,10 @@ fn ramp_input(t: f64) -> TwoWheelInput<f64> {
 
 #[test]
 fn a_side_memory_that_would_do_nothing_is_refused_by_name() {
-    let p = DriveParams::<f64>::platform_default().robust();
+    let p = DriveParams::<f64>::platform().robust(slip_params());
     assert!(p.side.is_none());
     let with_side = DriveParams {
-        side: Some(SideParams::platform()),
+        side: Some(DriveParams::platform().side_default()),
         ..p
     };
     // two wheels: a side has one wheel, there is nothing to compare
@@ -151,7 +152,7 @@ fn a_side_memory_that_would_do_nothing_is_refused_by_name() {
 
 #[test]
 fn the_two_wheel_forms_are_the_one_axle_input_and_output_by_side() {
-    let p = DriveParams::<f64>::platform_default().robust();
+    let p = DriveParams::<f64>::platform().robust(slip_params());
     let mut drive = DriveController::<f64>::new(p).unwrap();
     for k in 0..3000 {
         let t = f64::from(k) * 1e-3;
@@ -192,7 +193,7 @@ fn with_coarse_encoders_and_noisy_currents_the_robust_mode_still_drifts_less_on_
             ..sc
         };
         let robust = SkidScenario {
-            controller: sc.controller.robust_skid_steer(),
+            controller: sc.controller.robust_skid_steer(slip_params()),
             ..sc
         };
         let [a, b] = [none, robust].map(|s| {

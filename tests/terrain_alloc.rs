@@ -9,6 +9,21 @@ use terrain_observer::terrain::{
     MonitorInput, MonitorParams, Reference, SensorNoise, TerrainMonitor,
 };
 
+/// The simulator's sand and cement curves (`sim::ground::slip_params`), written out: this
+/// test builds without the simulator.
+fn sand_and_cement<T: terrain_observer::Real>() -> terrain_observer::SlipParams<T> {
+    terrain_observer::SlipParams::<f64> {
+        loose: terrain_observer::TractionCurve { c1: 0.56, c2: 4.0 },
+        firm: terrain_observer::TractionCurve {
+            c1: 0.84,
+            c2: 25.168,
+        },
+        firm_resistance: 0.015,
+        max_slip: 0.5,
+    }
+    .map(nalgebra::convert)
+}
+
 #[test]
 fn the_monitor_step_does_not_allocate() {
     let sensors = SensorNoise {
@@ -21,8 +36,7 @@ fn the_monitor_step_does_not_allocate() {
         Reference::Relative,
         Reference::Datasheet,
     ] {
-        let p =
-            MonitorParams::from_drive(&DriveParams::<f64>::platform_default(), sensors, reference);
+        let p = MonitorParams::from_drive(&DriveParams::<f64>::platform(), sensors, reference);
         let mut m = TerrainMonitor::<f64, 2>::new(p).unwrap();
         let info = measure(|| {
             for k in 0..3000u32 {
@@ -60,7 +74,7 @@ fn the_monitored_drive_step_does_not_allocate() {
         encoder_ratio: 1.0,
         current_noise: 5e-3,
     };
-    let p = DriveParams::<f64>::platform_default().robust();
+    let p = DriveParams::<f64>::platform().robust(sand_and_cement());
     let monitor = MonitorParams::from_drive(&p, sensors, Reference::Relative);
     let mut d = MonitoredDrive::new(DriveController::<f64>::new(p).unwrap(), monitor).unwrap();
     let info = measure(|| {

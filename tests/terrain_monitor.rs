@@ -28,7 +28,7 @@ fn monitor<T: Real, const N: usize>(reference: Reference) -> TerrainMonitor<T, N
     };
     let p = MonitorParams {
         classes: TerrainClasses::with_medium(),
-        ..MonitorParams::from_drive(&DriveParams::platform_default(), sensors, reference)
+        ..MonitorParams::from_drive(&DriveParams::platform(), sensors, reference)
     };
     TerrainMonitor::new(p).expect("valid settings")
 }

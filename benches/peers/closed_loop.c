@@ -3,13 +3,13 @@
  *   two motors   Motor::step, MotorParams::platform_motor_1 (left) and _2 (right),
  *                Ts = 1 ms, zero-order hold (Ad, Bd computed at start-up, peers.h)
  *   two DOBs     DisturbanceObserver::step, the motor's Kt and J, G = 10 rad/s, Tustin
- *                Q-filter (the observer settings of DriveParams::platform_default)
+ *                Q-filter (the observer settings of DriveParams::platform)
  *   PD on dT     TorqueDiffController::step on the two estimates (ErrorMode::Paper):
  *                dead band 3 mN m, Kp 800, Kd 5, tau_d 20 ms, limit 40 rad/s, split
- *                k_high 0.85 / k_low 0.15 (platform_default's torque settings)
+ *                k_high 0.85 / k_low 0.15 (platform's torque settings)
  *   two PIs      SpeedController::step with conditional-integration anti-windup and the
  *                feedforward R/Kt of the wheel's estimate: Kp 0.15, Ki 3, +-12 V
- *                (platform_default's speed settings)
+ *                (platform's speed settings)
  *
  * Scenario: speed reference 0 until 0.1 s, then 40 rad/s (motor side) for both wheels, each
  * lowered by its share of the torque-difference output; load torque 0.02 N m on the left

@@ -35,7 +35,7 @@
 /* Motor constants, SI units (src/motor.rs).                                                  */
 /* MotorParams::paper_motor_1/2: Table 1 of the paper as printed (B in N m s/rad).            */
 /* MotorParams::platform_motor_1/2: the same with B read as mN m s/rad (B x 1e-3), the        */
-/* motors of the simulated platform and of DriveParams::platform_default.                     */
+/* motors of the simulated platform and of DriveParams::platform.                     */
 /* ------------------------------------------------------------------------------------------ */
 typedef struct {
     double r;  /* resistance R, ohm */

@@ -6,6 +6,7 @@
 
 use std::fs;
 use std::path::Path;
+use terrain_observer::sim::ground::slip_params;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -319,6 +320,11 @@ pub fn gyro_loop_alone(
     heading: Option<terrain_observer::HeadingParams<f64>>,
 ) -> DriveParams<f64> {
     use terrain_observer::gyro::GyroParams;
+    // the slip's lead is the estimated slips' heading: no lag for it without a slip model
+    let heading = heading.map(|h| terrain_observer::HeadingParams {
+        lead_lag: if p.slip.is_some() { h.lead_lag } else { None },
+        ..h
+    });
     DriveParams {
         speed,
         heading,
@@ -326,7 +332,7 @@ pub fn gyro_loop_alone(
             track_odometry: false,
             jump_threshold: 1e9,
             stuck_samples: u32::MAX,
-            ..GyroParams::mems_default()
+            ..p.gyro_default()
         }),
         torque: terrain_observer::TorqueDiffParams {
             kp: 0.0,
@@ -349,7 +355,7 @@ pub fn with_gyro_loops(
     robust: DriveParams<f64>,
     gyro: Option<terrain_observer::gyro::GyroParams<f64>>,
 ) -> DriveParams<f64> {
-    let designed = robust.robust_gyro();
+    let designed = robust.robust_gyro(slip_params());
     DriveParams {
         speed: designed.speed,
         heading: robust.heading.zip(designed.heading).map(|(h, d)| {

@@ -37,16 +37,19 @@
 //! about ω_s with ζ_s = 1.5 (ω_s ≤ 14 rad/s).
 //!
 //! ```
+//! # #[cfg(feature = "sim")] {
+//! # use terrain_observer::sim::ground::slip_params;
 //! use terrain_observer::DriveParams;
 //! use terrain_observer::drive::design::{LoopModel, damping, least_damped};
-//! let p = DriveParams::<f64>::platform_default();
+//! let p = DriveParams::<f64>::platform();
 //! let speed = LoopModel::of(&p).speed_poles()?;
 //! let (z, pole) = least_damped(&speed);
 //! assert!((z - 0.40).abs() < 0.01 && (pole.norm() - 8.7).abs() < 0.05);
-//! let robust = LoopModel::of(&p.robust()).heading_poles()?;
+//! let robust = LoopModel::of(&p.robust(slip_params())).heading_poles()?;
 //! let (z, pole) = least_damped(&robust);
 //! assert!((z - 0.06).abs() < 0.01 && (pole.norm() - 8.96).abs() < 0.05);
 //! assert!((damping(pole) - z).abs() < 1e-12);
+//! # }
 //! # Ok::<(), terrain_observer::Error>(())
 //! ```
 
@@ -190,13 +193,16 @@ impl<T: Real> LoopModel<T> {
 /// those of the paper's gains.
 ///
 /// ```
+/// # #[cfg(feature = "sim")] {
+/// # use terrain_observer::sim::ground::slip_params;
 /// use terrain_observer::DriveParams;
 /// use terrain_observer::drive::design::{LoopModel, least_damped, speed_tuning};
-/// let mut p = DriveParams::<f64>::platform_default().robust();
+/// let mut p = DriveParams::<f64>::platform().robust(slip_params());
 /// p.speed = speed_tuning(&p, 7.0, 1.0);
 /// assert!((p.speed.kp - 0.425).abs() < 0.001 && (p.speed.ki - 2.02).abs() < 0.001);
 /// let (z, _) = least_damped(&LoopModel::of(&p).heading_poles()?);
 /// assert!(z > 0.55);
+/// # }
 /// # Ok::<(), terrain_observer::Error>(())
 /// ```
 pub fn speed_tuning<T: Real>(params: &DriveParams<T>, bandwidth: T, damping: T) -> SpeedTuning<T> {
@@ -258,7 +264,7 @@ mod tests {
         let mut m = MotorParams::<T>::platform_motor_1();
         m.inductance = c(1e-4);
         m.viscous_friction = T::zero();
-        let mut p = DriveParams::<T>::platform_default().robust();
+        let mut p = DriveParams::<T>::platform().robust(crate::drive::slip::sand_and_cement());
         p.motors = [m, m];
         let model = LoopModel::of(&p);
         let rj = m.resistance * m.inertia;
@@ -309,7 +315,7 @@ mod tests {
     }
 
     fn slower_heading_loop_is_better_damped<T: Real>() {
-        let mut p = DriveParams::<T>::platform_default().robust();
+        let mut p = DriveParams::<T>::platform().robust(crate::drive::slip::sand_and_cement());
         let fast = least_damped(&LoopModel::of(&p).heading_poles().unwrap()).0;
         p.heading.as_mut().unwrap().bandwidth = c(1.0);
         let slow = least_damped(&LoopModel::of(&p).heading_poles().unwrap()).0;
@@ -337,7 +343,7 @@ mod tests {
         // multiply to ω⁴ (a double root splits under rounding, its sum and product do not)
         let mut m = MotorParams::<T>::platform_motor_1();
         m.inductance = c(1e-4);
-        let mut p = DriveParams::<T>::platform_default();
+        let mut p = DriveParams::<T>::platform();
         p.motors = [m, m];
         p.speed = speed_tuning(&p, c(7.0), T::one());
         let slow = slow_speed_poles(&p);
@@ -347,7 +353,7 @@ mod tests {
         assert_relative_eq!(sum, c(-28.0), max_relative = c(0.02));
         assert_relative_eq!(product, c(2401.0), max_relative = c(0.02));
         // on the platform's own motors (6.3 ms windings, unequal frictions) they stay real
-        let mut p = DriveParams::<T>::platform_default();
+        let mut p = DriveParams::<T>::platform();
         p.speed = speed_tuning(&p, c(7.0), T::one());
         assert!(slow_speed_poles(&p).iter().all(|&x| damping(x) > c(0.9)));
     }
@@ -359,12 +365,12 @@ mod tests {
     }
 
     fn the_gyro_mode_is_damped<T: Real>() {
-        let p = DriveParams::<T>::platform_default().robust_gyro();
+        let p = DriveParams::<T>::platform().robust_gyro(crate::drive::slip::sand_and_cement());
         let (z, pole) = least_damped(&LoopModel::of(&p).heading_poles().unwrap());
         assert!(z > c(0.6), "ζ = {z:?} at {pole:?}");
         // the same heading loop around the paper's speed gains rings
         let paper = DriveParams {
-            speed: DriveParams::<T>::platform_default().speed,
+            speed: DriveParams::<T>::platform().speed,
             ..p
         };
         let (z, _) = least_damped(&LoopModel::of(&paper).heading_poles().unwrap());
@@ -379,7 +385,7 @@ mod tests {
 
     #[test]
     fn without_a_heading_loop_there_are_no_heading_poles() {
-        let p = DriveParams::<f64>::platform_default();
+        let p = DriveParams::<f64>::platform();
         assert!(matches!(
             LoopModel::of(&p).heading_poles(),
             Err(Error::OutOfRange {

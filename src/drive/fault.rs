@@ -378,7 +378,7 @@ mod tests {
     fn a_negative_speed_residual_fraction_is_refused_by_name() {
         let p = FaultParams {
             speed_residual_fraction: -0.01,
-            ..crate::DriveParams::<f64>::platform_default().fault
+            ..crate::DriveParams::<f64>::platform().fault
         };
         assert_eq!(
             p.validate(),

@@ -64,11 +64,14 @@ pub(crate) fn check_value<T: Real>(out: &HeadingOutput<T>) -> T {
 /// ```
 ///
 /// ```
+/// # #[cfg(feature = "sim")] {
+/// # use terrain_observer::sim::ground::slip_params;
 /// use terrain_observer::{DriveParams, HeadingLag};
-/// let p = DriveParams::<f64>::platform_default().robust();
+/// let p = DriveParams::<f64>::platform().robust(slip_params());
 /// assert_eq!(p.heading.unwrap().slip_lag, HeadingLag::SlipEstimate);
 /// // G = 10 rad/s, G_d = 3 rad/s
 /// approx::assert_relative_eq!(p.slip_estimate_lag(), 0.1 + 1.0 / 3.0);
+/// # }
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -108,7 +111,9 @@ pub struct HeadingParams<T> {
     /// default) derives it when the drive is built, which a [`HeadingHold`] built alone
     /// cannot.
     pub slip_lag: HeadingLag<T>,
-    /// The lag τ_λ the slip's lead passes through (`None`: none; `SlipEstimate`: τ_s).
+    /// The lag τ_λ the slip's lead passes through (`None`: none; `SlipEstimate`: τ_s). The
+    /// lead is the estimated slips' heading: a drive without a slip model refuses a lag
+    /// ([`DriveParams::validate`](crate::DriveParams::validate)).
     pub lead_lag: Option<HeadingLag<T>>,
 }
 
@@ -434,7 +439,7 @@ mod tests {
         HeadingParams {
             slip_lag: HeadingLag::Seconds(c(0.3)),
             lead_lag: Some(HeadingLag::Seconds(c(lead_lag))),
-            ..crate::DriveParams::<T>::platform_default().heading_default()
+            ..crate::DriveParams::<T>::platform().heading_default()
         }
     }
 

@@ -119,7 +119,7 @@ use core::array::from_fn;
 /// ```
 /// use terrain_observer::{DriveController, DriveParams, Error, MAX_AXLES};
 /// assert_eq!(MAX_AXLES, 4);
-/// let five = DriveController::<f64, 5>::new(DriveParams::platform_default());
+/// let five = DriveController::<f64, 5>::new(DriveParams::platform());
 /// assert!(matches!(five, Err(Error::OutOfRange { name: "axles", .. })));
 /// ```
 pub const MAX_AXLES: usize = 4;
@@ -296,7 +296,7 @@ pub struct WheelOutput<T> {
 ///
 /// ```
 /// use terrain_observer::{DriveController, DriveInput, DriveParams, TwoWheelOutput};
-/// let mut drive = DriveController::new(DriveParams::<f64>::platform_default())?;
+/// let mut drive = DriveController::new(DriveParams::<f64>::platform())?;
 /// let out = drive.step(&DriveInput { speed_reference: 0.2, ..Default::default() })?;
 /// let two = TwoWheelOutput::from(out);
 /// assert_eq!(two.left.reference, 40.0);
@@ -395,7 +395,7 @@ impl<T: Copy, const N: usize> DriveOutput<T, N> {
     ///
     /// ```
     /// use terrain_observer::{DriveController, DriveParams, DriveInput};
-    /// let mut drive = DriveController::<f64, 2>::new(DriveParams::platform_default())?;
+    /// let mut drive = DriveController::<f64, 2>::new(DriveParams::platform())?;
     /// let out = drive.step(&DriveInput { speed_reference: 0.2, ..Default::default() })?;
     /// // at rest, 40 rad/s short: Kp·e + Ki·Ts·e = (0.1 + 3e-3)·40 V on every wheel
     /// approx::assert_relative_eq!(out.voltages()[1][0], out.wheels[1][0].speed.voltage);
@@ -413,7 +413,7 @@ impl<T: Copy, const N: usize> DriveOutput<T, N> {
     ///
     /// ```
     /// use terrain_observer::{DriveController, DriveParams, Side, DriveInput};
-    /// let mut drive = DriveController::<f64, 2>::new(DriveParams::platform_default())?;
+    /// let mut drive = DriveController::<f64, 2>::new(DriveParams::platform())?;
     /// let mut input = DriveInput { speed_reference: 0.2, ..Default::default() };
     /// input.current = [[0.1, 0.3], [0.3, 0.3]]; // the front-left draws 0.2 A less
     /// let mut out = drive.step(&input)?;
@@ -500,7 +500,7 @@ impl<T: Real, const N: usize> Default for DriveState<T, N> {
 /// ```
 /// use terrain_observer::{DriveController, DriveInput, DriveParams};
 /// // two wheels: N = 1, the default
-/// let mut drive = DriveController::<f64>::new(DriveParams::platform_default())?;
+/// let mut drive = DriveController::<f64>::new(DriveParams::platform())?;
 /// // starting from rest: no torque difference yet
 /// let input = DriveInput { speed_reference: 0.2, ..Default::default() };
 /// let out = drive.step(&input)?;
@@ -516,7 +516,7 @@ impl<T: Real, const N: usize> Default for DriveState<T, N> {
 ///
 /// ```
 /// use terrain_observer::{DriveController, DriveParams, DriveInput};
-/// let mut drive = DriveController::<f64, 3>::new(DriveParams::platform_default())?;
+/// let mut drive = DriveController::<f64, 3>::new(DriveParams::platform())?;
 /// let input = DriveInput { speed_reference: 0.2, ..Default::default() };
 /// let out = drive.step(&input)?;
 /// assert_eq!(out.wheels[2][1].reference, 40.0);
@@ -575,7 +575,7 @@ impl<T: Real, const N: usize> DriveController<T, N> {
     ///
     /// ```
     /// use terrain_observer::{DriveController, DriveParams, MotorParams};
-    /// let p = DriveParams::<f64>::platform_default();
+    /// let p = DriveParams::<f64>::platform();
     /// // the rear-left motor identified with 10 % more resistance than its datasheet
     /// let mut rear_left = p.motors[0];
     /// rear_left.resistance *= 1.1;
@@ -1426,14 +1426,17 @@ impl<T: Real, const N: usize> DriveController<T, N> {
     /// Without a slip model it changes nothing. [`reset`](Self::reset) keeps it.
     ///
     /// ```
+    /// # #[cfg(feature = "sim")] {
+    /// # use terrain_observer::sim::ground::slip_params;
     /// use terrain_observer::{DriveController, DriveParams, Error, Side};
-    /// let mut drive = DriveController::<f64>::new(DriveParams::platform_default().robust())?;
+    /// let mut drive = DriveController::<f64>::new(DriveParams::platform().robust(slip_params()))?;
     /// drive.set_traction_slope(Side::Left, Some(1.06))?;
     /// assert_eq!(drive.traction_slope(Side::Left), Some(1.06));
     /// assert_eq!(
     ///     drive.set_traction_slope(Side::Right, Some(0.0)),
     ///     Err(Error::NonPositive { name: "traction_slope" })
     /// );
+    /// # }
     /// # Ok::<(), terrain_observer::Error>(())
     /// ```
     ///
@@ -1459,7 +1462,7 @@ impl<T: Real, const N: usize> DriveController<T, N> {
     ///
     /// ```
     /// use terrain_observer::{DriveController, DriveParams};
-    /// let mut drive = DriveController::<f64, 2>::new(DriveParams::platform_default())?;
+    /// let mut drive = DriveController::<f64, 2>::new(DriveParams::platform())?;
     /// drive.set_applied_voltages([[3.0, 2.5], [3.1, 2.4]])?;
     /// assert_eq!(drive.state().axles[1].last_voltage, [3.1, 2.4]);
     /// # Ok::<(), terrain_observer::Error>(())
@@ -1509,7 +1512,7 @@ impl<T: Real, const N: usize> DriveController<T, N> {
     ///
     /// ```
     /// use terrain_observer::{DriveController, DriveParams, DriveInput};
-    /// let mut drive = DriveController::<f64, 2>::new(DriveParams::platform_default())?;
+    /// let mut drive = DriveController::<f64, 2>::new(DriveParams::platform())?;
     /// drive.step(&DriveInput { speed_reference: 0.2, ..Default::default() })?;
     /// // every wheel 40 rad/s short: Ki·Ts·e = 3 · 1e-3 · 40 V in each integrator
     /// let s = drive.state();
@@ -1740,7 +1743,7 @@ mod tests {
     #[test]
     fn a_measured_traction_slope_sets_the_heavier_wheels_slip_and_the_lighter_ones_changes_nothing()
     {
-        let mut p = DriveParams::<f64>::platform_default().robust();
+        let mut p = DriveParams::<f64>::platform().robust(crate::drive::slip::sand_and_cement());
         // synthetic samples do not obey the motors' electrical equation
         p.fault.speed_residual_limit = None;
         p.fault.torque_limit = None;
@@ -1785,7 +1788,7 @@ mod tests {
 
     #[test]
     fn equal_torques_pass_the_reference_through() {
-        let mut d = DriveController::new(DriveParams::platform_default()).unwrap();
+        let mut d = DriveController::new(DriveParams::platform()).unwrap();
         for k in 0..4000 {
             let out = d.step2(&equal_torque_input(0.01)).unwrap();
             if k >= 2500 {
@@ -1799,7 +1802,7 @@ mod tests {
 
     #[test]
     fn with_the_correction_off_references_never_change() {
-        let mut d = DriveController::new(DriveParams::platform_default()).unwrap();
+        let mut d = DriveController::new(DriveParams::platform()).unwrap();
         d.set_correction(false);
         for k in 0..2000 {
             let il = if k > 500 { 1.0 } else { 0.2 };
@@ -1815,7 +1818,7 @@ mod tests {
     #[test]
     fn a_heavier_left_wheel_slows_the_right_wheel_more() {
         // synthetic samples do not obey the motor's electrical equation: no fault checks
-        let mut p = DriveParams::platform_default();
+        let mut p = DriveParams::platform();
         p.fault.speed_residual_limit = None;
         p.fault.torque_limit = None;
         let mut d = DriveController::new(p).unwrap();
@@ -1833,7 +1836,7 @@ mod tests {
     /// and it stays withheld for the hold time after the encoder recovers.
     #[test]
     fn a_stuck_encoder_is_detected_and_falls_back_to_speed_control() {
-        let p = DriveParams::<f64>::platform_default();
+        let p = DriveParams::<f64>::platform();
         let mut d = DriveController::new(p).unwrap();
         let mut motors = [
             Motor::new(
@@ -1896,7 +1899,7 @@ mod tests {
 
     #[test]
     fn an_implausible_torque_withholds_the_correction() {
-        let mut p = DriveParams::<f64>::platform_default();
+        let mut p = DriveParams::<f64>::platform();
         p.fault.speed_residual_limit = None;
         let mut d = DriveController::new(p).unwrap();
         let mut out = d.step2(&input(0.2, 0.2)).unwrap();
@@ -1911,7 +1914,7 @@ mod tests {
 
     #[test]
     fn calibration_removes_a_constant_torque_difference() {
-        let mut p = DriveParams::<f64>::platform_default();
+        let mut p = DriveParams::<f64>::platform();
         p.fault.speed_residual_limit = None;
         p.fault.torque_limit = None;
         let mut d = DriveController::new(p).unwrap();
@@ -1946,7 +1949,7 @@ mod tests {
 
     #[test]
     fn a_bad_sample_changes_nothing_and_names_the_input() {
-        let mut d = DriveController::new(DriveParams::platform_default()).unwrap();
+        let mut d = DriveController::new(DriveParams::platform()).unwrap();
         d.step2(&input(0.3, 0.3)).unwrap();
         let before = d;
         let mut bad = input(0.3, 0.3);
@@ -1974,7 +1977,7 @@ mod tests {
     #[test]
     fn the_one_sample_time_reaches_every_part() {
         // forward Euler is stable for G·Ts < 2: 1500 rad/s at 1 ms, not at 2 ms
-        let mut p = DriveParams::<f64>::platform_default();
+        let mut p = DriveParams::<f64>::platform();
         p.observer.method = Discretisation::ForwardEuler;
         p.observer.cutoff = 1500.0;
         assert!(DriveController::<f64>::new(p).is_ok());
@@ -1989,7 +1992,7 @@ mod tests {
 
     #[test]
     fn state_shows_every_part_and_reset_clears_it() {
-        let mut d = DriveController::new(DriveParams::platform_default()).unwrap();
+        let mut d = DriveController::new(DriveParams::platform()).unwrap();
         let fresh = d.state();
         let slow = TwoWheelInput {
             left_speed: 30.0,
@@ -2056,7 +2059,7 @@ mod tests {
 
     #[test]
     fn a_four_and_an_eight_wheel_drive_with_equal_axles_act_as_the_two_wheel_one() {
-        let mut p = DriveParams::<f64>::platform_default();
+        let mut p = DriveParams::<f64>::platform();
         p.fault.speed_residual_limit = None;
         p.fault.torque_limit = None;
         equal_axles_match_the_two_wheel_drive::<2>(p);
@@ -2065,7 +2068,7 @@ mod tests {
 
     #[test]
     fn one_heavy_wheel_stands_out_of_its_side_and_moves_the_side_by_its_share() {
-        let mut p = DriveParams::<f64>::platform_default();
+        let mut p = DriveParams::<f64>::platform();
         p.fault.speed_residual_limit = None;
         p.fault.torque_limit = None;
         let mut d = DriveController::<f64, 3>::new(p).unwrap();
@@ -2099,7 +2102,7 @@ mod tests {
 
     #[test]
     fn a_bad_wheel_sample_names_its_axle_and_changes_nothing() {
-        let mut d = DriveController::<f64, 3>::new(DriveParams::platform_default()).unwrap();
+        let mut d = DriveController::<f64, 3>::new(DriveParams::platform()).unwrap();
         let good = on_every_axle::<3>(&input(0.3, 0.3));
         d.step(&good).unwrap();
         let before = d;
@@ -2131,7 +2134,7 @@ mod tests {
 
     #[test]
     fn a_fault_on_any_axle_withholds_the_correction() {
-        let mut p = DriveParams::<f64>::platform_default();
+        let mut p = DriveParams::<f64>::platform();
         p.fault.speed_residual_limit = None;
         let mut d = DriveController::<f64, 2>::new(p).unwrap();
         let mut input = on_every_axle::<2>(&input(0.2, 0.2));
@@ -2148,7 +2151,7 @@ mod tests {
 
     #[test]
     fn the_axle_count_is_checked_and_each_wheel_gets_its_own_motor() {
-        let p = DriveParams::<f64>::platform_default();
+        let p = DriveParams::<f64>::platform();
         let too_many = Error::OutOfRange {
             name: "axles",
             expected: "1 to 4 axles",
@@ -2185,7 +2188,7 @@ mod tests {
     ) -> Option<Side> {
         let p = DriveParams {
             side,
-            ..DriveParams::<f64>::platform_default().robust()
+            ..DriveParams::<f64>::platform().robust(crate::drive::slip::sand_and_cement())
         };
         let mut d = DriveController::<f64, 2>::new(p).unwrap();
         let motors: [MotorParams<f64>; 2] = [
@@ -2235,7 +2238,7 @@ mod tests {
         assert_eq!(heavier_after_a_left_entry(None), Some(Side::Right));
         // the front-left wheel stood out from its neighbour as the excess appeared
         assert_eq!(
-            heavier_after_a_left_entry(Some(crate::drive::side::SideParams::platform())),
+            heavier_after_a_left_entry(Some(DriveParams::platform().side_default())),
             Some(Side::Left)
         );
     }
@@ -2243,11 +2246,11 @@ mod tests {
     /// The robust mode without the baselines (the torque difference is the sides' from the
     /// first period), its fault checks off (open-loop inputs), with the default MEMS gyro.
     fn gyro_drive<T: Real>() -> DriveController<T> {
-        let mut p = DriveParams::<T>::platform_default().robust();
+        let mut p = DriveParams::<T>::platform().robust(crate::drive::slip::sand_and_cement());
         p.baseline = None;
         p.fault.speed_residual_limit = None;
         p.fault.torque_limit = None;
-        p.gyro = Some(crate::gyro::GyroParams::mems_default());
+        p.gyro = Some(DriveParams::platform().gyro_default());
         DriveController::new(p).unwrap()
     }
 
@@ -2421,8 +2424,8 @@ mod tests {
     #[test]
     fn a_gyro_without_a_heading_loop_and_a_nan_yaw_rate_are_refused_by_name() {
         let p = DriveParams::<f64> {
-            gyro: Some(crate::gyro::GyroParams::mems_default()),
-            ..DriveParams::platform_default()
+            gyro: Some(DriveParams::platform().gyro_default()),
+            ..DriveParams::platform()
         };
         assert!(matches!(
             DriveController::<f64>::new(p),

@@ -33,7 +33,7 @@ pub struct MonitoredOutput<T, const N: usize = 1> {
 /// ```
 /// use terrain_observer::{DriveController, DriveInput, DriveParams, MonitoredDrive};
 /// use terrain_observer::terrain::{MonitorParams, Reference, SensorNoise};
-/// let p = DriveParams::<f64>::platform_default();
+/// let p = DriveParams::<f64>::platform();
 /// let sensors = SensorNoise { counts_per_rev: 16384, encoder_ratio: 1.0, current_noise: 5e-3 };
 /// let monitor = MonitorParams::from_drive(&p, sensors, Reference::Identified);
 /// let mut d = MonitoredDrive::new(DriveController::<f64>::new(p)?, monitor)?;
@@ -113,7 +113,7 @@ mod tests {
     use crate::terrain::{Reference, SensorNoise};
 
     fn parts<T: Real>() -> (DriveController<T>, MonitorParams<T>) {
-        let p = DriveParams::<T>::platform_default();
+        let p = DriveParams::<T>::platform();
         let sensors = SensorNoise {
             counts_per_rev: 16384,
             encoder_ratio: T::one(),

@@ -110,7 +110,7 @@ impl<T: Real> SpeedTuning<T> {
 ///
 /// Build it with [`DriveParams::new`] from the robot's geometry, its two nominal motors and
 /// the control period, then change any tuning field;
-/// [`platform_default`](DriveParams::platform_default) is the simulated platform's.
+/// [`platform`](DriveParams::platform) is the simulated platform's.
 ///
 /// ```
 /// use terrain_observer::{DriveParams, Geometry, MotorParams, Side, Wheel};
@@ -142,7 +142,9 @@ pub struct DriveParams<T> {
     /// Speed scheduling of the correction: the motor speed ω₀ (rad/s) at which the torque
     /// controller's gains were tuned, or `None` for none (the paper). The reductions are scaled
     /// by |v*|·n/r / ω₀, because the speed difference that cancels a slip s is s·ω: a fixed
-    /// gain tuned at one speed over-corrects below it and under-corrects above it.
+    /// gain tuned at one speed over-corrects below it and under-corrects above it. `None`
+    /// beside a slip model, which sets the correction at every speed
+    /// ([`validate`](Self::validate) refuses it there).
     pub correction_reference_speed: Option<T>,
     /// Sensor-fault detection and the fall-back to plain speed control.
     pub fault: FaultParams<T>,
@@ -182,7 +184,7 @@ impl<T: Real> DriveParams<T> {
     /// | faults | r_max = 6 rad/s (G_r = 5 rad/s), T_max = 0.1 N·m, hold 0.5 s |
     ///
     /// The defaults are the simulated platform's tuning (see
-    /// [`platform_default`](Self::platform_default) for how they were derived); the
+    /// [`platform`](Self::platform) for how they were derived); the
     /// torque-difference gains in particular depend on the ground and the speed, so retune
     /// them for another robot.
     ///
@@ -255,27 +257,33 @@ impl<T: Real> DriveParams<T> {
         }
     }
 
-    /// The robust mode: these settings with the baseline identification, the heading loop and
-    /// the traction-model correction on, at their defaults
-    /// ([`baseline_default`](Self::baseline_default),
-    /// [`heading_default`](Self::heading_default), the simulator's sand and cement curves for
-    /// the slip model), and the fault check's speed residual allowed to grow
+    /// The robust mode: these settings with the baseline identification and the heading loop
+    /// on at their defaults ([`baseline_default`](Self::baseline_default),
+    /// [`heading_default`](Self::heading_default)), the correction from the traction model
+    /// `slip` (the curves of the robot's loose and firm ground: the library cannot know them,
+    /// so the caller gives them, measured on its grounds; the simulator's are
+    /// `sim::ground::slip_params`) in place of the speed scheduling (which the slip model
+    /// makes redundant: `correction_reference_speed` `None`), and the fault check's speed
+    /// residual allowed to grow
     /// by 5 % of the speed (`FaultParams::speed_residual_fraction`: a datasheet-level Kv or
     /// driver error, not a sensor fault). The paper's dead band and split stay the same inside
     /// it.
     ///
     /// ```
-    /// use terrain_observer::DriveParams;
-    /// let p = DriveParams::<f64>::platform_default().robust();
+    /// # #[cfg(feature = "sim")] {
+    /// use terrain_observer::{DriveParams, sim::ground::slip_params};
+    /// let p = DriveParams::<f64>::platform().robust(slip_params());
     /// assert!(p.baseline.is_some() && p.heading.is_some());
     /// assert_eq!(p.fault.speed_residual_fraction, 0.05);
     /// assert!(p.validate().is_ok());
+    /// # }
     /// ```
-    pub fn robust(self) -> Self {
+    pub fn robust(self, slip: SlipParams<T>) -> Self {
         Self {
             baseline: Some(self.baseline_default()),
             heading: Some(self.heading_default()),
-            slip: Some(SlipParams::preset()),
+            slip: Some(slip),
+            correction_reference_speed: None,
             fault: FaultParams {
                 speed_residual_fraction: c(0.05),
                 ..self.fault
@@ -285,7 +293,7 @@ impl<T: Real> DriveParams<T> {
     }
 
     /// The robust mode for a robot with a yaw-rate gyro: [`robust`](Self::robust) with the
-    /// gyro's heading as the heading loop's memory ([`GyroParams::mems_default`]), and the
+    /// gyro's heading as the heading loop's memory ([`gyro_default`](Self::gyro_default)), and the
     /// speed loops and the heading loop designed together on the drive's linear model
     /// ([`drive::design`](crate::drive::design)): the gyro sees the heading on any ground, so
     /// the heading loop can be as fast as the speed loops around it allow.
@@ -299,24 +307,27 @@ impl<T: Real> DriveParams<T> {
     /// ```
     ///
     /// ```
+    /// # #[cfg(feature = "sim")] {
+    /// # use terrain_observer::sim::ground::slip_params;
     /// use terrain_observer::DriveParams;
     /// use terrain_observer::drive::design::{LoopModel, least_damped};
-    /// let p = DriveParams::<f64>::platform_default().robust_gyro();
+    /// let p = DriveParams::<f64>::platform().robust_gyro(slip_params());
     /// assert!(p.gyro.is_some() && p.baseline.is_some() && p.slip.is_some());
     /// assert_eq!(p.heading.unwrap().bandwidth, 10.0);
     /// let (z, _) = least_damped(&LoopModel::of(&p).heading_poles()?);
     /// assert!(z > 0.6);
+    /// # }
     /// # Ok::<(), terrain_observer::Error>(())
     /// ```
-    pub fn robust_gyro(self) -> Self {
-        let robust = self.robust();
+    pub fn robust_gyro(self, slip: SlipParams<T>) -> Self {
+        let robust = self.robust(slip);
         Self {
             speed: crate::drive::design::speed_tuning(&robust, c(14.0), c(1.5)),
             heading: robust.heading.map(|h| HeadingParams {
                 bandwidth: c(10.0),
                 ..h
             }),
-            gyro: Some(GyroParams::mems_default()),
+            gyro: Some(self.gyro_default()),
             ..robust
         }
     }
@@ -337,23 +348,26 @@ impl<T: Real> DriveParams<T> {
     /// ```
     ///
     /// ```
+    /// # #[cfg(feature = "sim")] {
+    /// # use terrain_observer::sim::ground::slip_params;
     /// use terrain_observer::{DriveParams, HeadingLag};
-    /// let p = DriveParams::<f64>::platform_default().robust_skid_steer();
+    /// let p = DriveParams::<f64>::platform().robust_skid_steer(slip_params());
     /// let h = p.heading.unwrap();
     /// assert_eq!(h.bandwidth, 2.0);
     /// assert_eq!(h.lead_lag, Some(HeadingLag::SlipEstimate));
     /// approx::assert_relative_eq!(p.slip_estimate_lag(), 0.1 + 1.0 / 3.0);
     /// assert!(p.side.is_some() && p.validate().is_ok());
+    /// # }
     /// ```
-    pub fn robust_skid_steer(self) -> Self {
-        let robust = self.robust();
+    pub fn robust_skid_steer(self, slip: SlipParams<T>) -> Self {
+        let robust = self.robust(slip);
         Self {
             heading: robust.heading.map(|h| HeadingParams {
                 bandwidth: c(2.0),
                 lead_lag: Some(HeadingLag::SlipEstimate),
                 ..h
             }),
-            side: Some(SideParams::platform()),
+            side: Some(self.side_default()),
             ..robust
         }
     }
@@ -396,6 +410,50 @@ impl<T: Real> DriveParams<T> {
         }
     }
 
+    /// The side memory's defaults: u_min = 1.6 mN·m, ρ = 2, τ_e = 0.1 s, τ_o = 2 s.
+    ///
+    /// ```text
+    /// u_min = 1.6 mN·m   (a wheel that falls 2.1 mN·m below its side's mean after a steady
+    ///                     start names its side within 0.4 s, one 1.7 mN·m below does not:
+    ///                     the unit test `a_faint_standout_past_the_threshold_names_its_side`)
+    /// ```
+    ///
+    /// ```
+    /// use terrain_observer::DriveParams;
+    /// let s = DriveParams::<f64>::platform().side_default();
+    /// assert_eq!((s.threshold, s.dominance), (1.6e-3, 2.0));
+    /// ```
+    pub fn side_default(&self) -> SideParams<T> {
+        SideParams::defaults()
+    }
+
+    /// The gyro heading's defaults, for a consumer MEMS gyro (±250 °/s, one sample late) at a 1 kHz control
+    /// period: 1 s of standstill, stuck once a repeated sample's rate is 0.05 rad/s off the
+    /// mean odometry of 50 of its firm periods, blocks of 0.25 s taken in once the next one has followed (a
+    /// wheel that meets sand turns the robot before the torque difference shows it; the
+    /// wait of 0.25–0.5 s keeps that odometry out), a bias tracker of τ_b = 3 s over them,
+    /// a bias jump above 0.5 °/s (8.7 mrad/s) with τ_j = 0.5 s. Chosen on the robustness
+    /// study's dev seeds (`monte_carlo -- --first 10000`): one block of wait against two,
+    /// τ_b 3 s against 1 and 10 s.
+    ///
+    /// ```text
+    /// the encoders' heading at 4096 counts/rev, platform geometry: one count of one wheel
+    ///   is 2π/4096 · r/(2 n L) = 1.534e-3 · 0.025 = 38 µrad, over a 0.25 s block
+    ///   0.15 mrad/s of the block's mean (and it does not add up: the counts telescope);
+    ///   after τ_j's low-pass about 0.1 mrad/s ≪ 8.7
+    /// the gyro's white noise of 0.02 °/s/√Hz over a 0.25 s block: 0.04 °/s ≪ 0.5 °/s
+    /// ```
+    ///
+    /// ```
+    /// use terrain_observer::DriveParams;
+    /// let p = DriveParams::<f64>::platform().gyro_default();
+    /// assert_eq!(p.delay, 1);
+    /// assert!((p.full_scale - 250.0_f64.to_radians()).abs() < 1e-12);
+    /// ```
+    pub fn gyro_default(&self) -> GyroParams<T> {
+        GyroParams::defaults()
+    }
+
     /// The slip estimate's lag τ_s these settings give, s: the observers' 1/G plus the
     /// baseline's difference filter's 1/G_d (the default baseline's G_d = 3 rad/s without a
     /// baseline). What [`HeadingLag::SlipEstimate`] stands for, derived when the drive is
@@ -406,10 +464,13 @@ impl<T: Real> DriveParams<T> {
     /// ```
     ///
     /// ```
+    /// # #[cfg(feature = "sim")] {
+    /// # use terrain_observer::sim::ground::slip_params;
     /// use terrain_observer::DriveParams;
-    /// let mut p = DriveParams::<f64>::platform_default().robust();
+    /// let mut p = DriveParams::<f64>::platform().robust(slip_params());
     /// p.observer.cutoff = 20.0;
     /// approx::assert_relative_eq!(p.slip_estimate_lag(), 0.05 + 1.0 / 3.0);
+    /// # }
     /// ```
     pub fn slip_estimate_lag(&self) -> T {
         let difference_cutoff = match &self.baseline {
@@ -425,7 +486,28 @@ impl<T: Real> DriveParams<T> {
     /// # Errors
     /// The first refusal, naming the field: `"sample_time"`, a geometry or motor field, an
     /// observer, speed, terrain, torque, fault, baseline, heading, side-memory, gyro or
-    /// slip-model field, `"gyro"` for a gyro without a heading loop, or `"correction_reference_speed"`.
+    /// slip-model field, or [`Error::OutOfRange`] naming a part that would do nothing:
+    /// `"correction_reference_speed"` beside a slip model (which sets the correction at every
+    /// speed), `"lead_lag"` of a heading loop without a slip model (the lead is the estimated
+    /// slips'), `"side"` without a baseline (the side memory reads the baselines' residuals;
+    /// on a two-wheel drive it is refused when the drive is built) and `"gyro"` without a
+    /// heading loop (the gyro's heading is the loop's memory).
+    ///
+    /// ```text
+    /// part                        needs                     refused as
+    /// correction_reference_speed  slip None                 "correction_reference_speed"
+    /// heading.lead_lag            slip                      "lead_lag"
+    /// side                        baseline, N > 1 (built)   "side"
+    /// gyro                        heading                   "gyro"
+    /// baseline, heading, slip     (nothing)
+    /// ```
+    ///
+    /// ```
+    /// use terrain_observer::{DriveParams, Error};
+    /// let mut p = DriveParams::<f64>::platform();
+    /// p.gyro = Some(p.gyro_default());
+    /// assert!(matches!(p.validate(), Err(Error::OutOfRange { name: "gyro", .. })));
+    /// ```
     pub fn validate(&self) -> Result<(), Error> {
         positive(self.sample_time, "sample_time")?;
         self.geometry.validate()?;
@@ -444,6 +526,12 @@ impl<T: Real> DriveParams<T> {
         self.torque.validate()?;
         if let Some(w0) = self.correction_reference_speed {
             positive(w0, "correction_reference_speed")?;
+            if self.slip.is_some() {
+                return Err(Error::OutOfRange {
+                    name: "correction_reference_speed",
+                    expected: "None with a slip model (the traction model sets the correction at every speed)",
+                });
+            }
         }
         self.fault.validate()?;
         if let Some(b) = &self.baseline {
@@ -451,6 +539,12 @@ impl<T: Real> DriveParams<T> {
         }
         if let Some(h) = &self.heading {
             h.validate()?;
+            if h.lead_lag.is_some() && self.slip.is_none() {
+                return Err(Error::OutOfRange {
+                    name: "lead_lag",
+                    expected: "None without a slip model (the lead is the estimated slips' heading)",
+                });
+            }
         }
         if let Some(s) = &self.side {
             s.validate()?;
@@ -563,7 +657,7 @@ impl<T: Real> MonitorParams<T> {
     /// use terrain_observer::DriveParams;
     /// use terrain_observer::terrain::{MonitorParams, Reference, SensorNoise};
     /// let sensors = SensorNoise { counts_per_rev: 16384, encoder_ratio: 1.0, current_noise: 5e-3 };
-    /// let p = MonitorParams::from_drive(&DriveParams::<f64>::platform_default(), sensors, Reference::Relative);
+    /// let p = MonitorParams::from_drive(&DriveParams::<f64>::platform(), sensors, Reference::Relative);
     /// assert!(p.validate().is_ok());
     /// assert_eq!(p.start_coefficient, 0.015);
     /// ```
@@ -668,7 +762,7 @@ mod tests {
                 name: "sample_time"
             })
         );
-        let mut p = DriveParams::<f64>::platform_default();
+        let mut p = DriveParams::<f64>::platform();
         p.observer.friction_epsilon = f64::NAN;
         assert_eq!(
             p.validate(),
@@ -676,7 +770,7 @@ mod tests {
                 name: "friction_epsilon"
             })
         );
-        let mut p = DriveParams::<f64>::platform_default();
+        let mut p = DriveParams::<f64>::platform();
         // 0 is not "no scheduling" (that is None): refused by name
         for bad in [-1.0, 0.0] {
             p.correction_reference_speed = Some(bad);

@@ -23,11 +23,11 @@ impl<T: Real> DriveParams<T> {
     ///
     /// ```
     /// use terrain_observer::{DriveParams, Side};
-    /// let p = DriveParams::<f64>::platform_default();
+    /// let p = DriveParams::<f64>::platform();
     /// assert_eq!(p.sample_time, 1e-3);
     /// assert_eq!(p.observer_params(Side::Left).torque_constant, 0.1196);
     /// ```
-    pub fn platform_default() -> Self {
+    pub fn platform() -> Self {
         // valid by construction (a unit test validates it in both precisions)
         Self::with_default_tuning(
             Geometry::platform(),
@@ -44,8 +44,8 @@ mod tests {
 
     #[test]
     fn the_platform_preset_is_valid_in_both_precisions() {
-        assert!(DriveParams::<f64>::platform_default().validate().is_ok());
-        assert!(DriveParams::<f32>::platform_default().validate().is_ok());
+        assert!(DriveParams::<f64>::platform().validate().is_ok());
+        assert!(DriveParams::<f32>::platform().validate().is_ok());
         assert!(Geometry::<f32>::platform().validate().is_ok());
     }
 }

@@ -53,14 +53,8 @@ pub struct SideParams<T> {
 }
 
 impl<T: Real> SideParams<T> {
-    /// The defaults: u_min = 1.6 mN·m, ρ = 2, τ_e = 0.1 s, τ_o = 2 s.
-    ///
-    /// ```text
-    /// u_min = 1.6 mN·m   (a wheel that falls 2.1 mN·m below its side's mean after a steady
-    ///                     start names its side within 0.4 s, one 1.7 mN·m below does not:
-    ///                     the unit test `a_faint_standout_past_the_threshold_names_its_side`)
-    /// ```
-    pub fn platform() -> Self {
+    /// The values of [`DriveParams::side_default`](crate::DriveParams::side_default).
+    pub(crate) fn defaults() -> Self {
         Self {
             threshold: c(1.6e-3),
             dominance: c(2.0),
@@ -77,8 +71,8 @@ impl<T: Real> SideParams<T> {
     /// `"dominance"` (below 1).
     ///
     /// ```
-    /// use terrain_observer::{Error, SideParams};
-    /// let p = SideParams { dominance: 0.5, ..SideParams::<f64>::platform() };
+    /// use terrain_observer::{DriveParams, Error, SideParams};
+    /// let p = SideParams { dominance: 0.5, ..DriveParams::<f64>::platform().side_default() };
     /// assert!(matches!(p.validate(), Err(Error::OutOfRange { name: "dominance", .. })));
     /// ```
     pub fn validate(&self) -> Result<(), Error> {
@@ -111,8 +105,8 @@ pub struct SideStep<T, const N: usize> {
 /// The side memory (see the [module docs](self)).
 ///
 /// ```
-/// use terrain_observer::{Side, SideMemory, SideParams};
-/// let mut m = SideMemory::<f64, 2>::new(SideParams::platform(), 1e-3)?;
+/// use terrain_observer::{DriveParams, Side, SideMemory, SideParams};
+/// let mut m = SideMemory::<f64, 2>::new(DriveParams::platform().side_default(), 1e-3)?;
 /// // uniform ground: every wheel draws its side's mean
 /// for _ in 0..1000 {
 ///     let s = m.compute(&[[0.01, 0.01], [0.01, 0.01]], false);
@@ -255,7 +249,7 @@ mod tests {
     }
 
     fn a_side_whose_wheels_disagree_is_named_and_kept_body<T: Real>() {
-        let mut m = SideMemory::<T, 2>::new(SideParams::platform(), c(1e-3)).unwrap();
+        let mut m = SideMemory::<T, 2>::new(SideParams::defaults(), c(1e-3)).unwrap();
         // unequal motors: the rear-right wheel always draws 5 mN·m more than the front-right,
         // which the offsets take in while the baselines learn
         learn(&mut m, [[0.01, 0.0075], [0.01, 0.0125]], 1000, true);
@@ -275,7 +269,7 @@ mod tests {
     }
 
     fn a_faint_standout_past_the_threshold_names_its_side_body<T: Real>() {
-        let mut m = SideMemory::<T, 2>::new(SideParams::platform(), c(1e-3)).unwrap();
+        let mut m = SideMemory::<T, 2>::new(SideParams::defaults(), c(1e-3)).unwrap();
         run(&mut m, [[0.01, 0.01], [0.01, 0.01]], 5000);
         assert_eq!(m.side(), None);
         // the front-left wheel meets weak sand: it draws 4.2 mN·m less than the rear-left,
@@ -285,7 +279,7 @@ mod tests {
         run(&mut m, [[0.0079, 0.01], [0.0121, 0.01]], 400);
         assert_eq!(m.side(), Some(Side::Left));
         // 1.7 mN·m from the mean (a peak of about 1.45 mN·m) is not enough
-        let mut m = SideMemory::<T, 2>::new(SideParams::platform(), c(1e-3)).unwrap();
+        let mut m = SideMemory::<T, 2>::new(SideParams::defaults(), c(1e-3)).unwrap();
         run(&mut m, [[0.01, 0.01], [0.01, 0.01]], 5000);
         run(&mut m, [[0.0083, 0.01], [0.0117, 0.01]], 400);
         assert_eq!(m.side(), None);
@@ -305,7 +299,7 @@ mod tests {
 
     #[test]
     fn bad_settings_are_refused_by_name() {
-        let p = SideParams::<f64>::platform();
+        let p = SideParams::<f64>::defaults();
         for (bad, name) in [
             (
                 SideParams {

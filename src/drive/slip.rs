@@ -16,14 +16,15 @@
 //!
 //! The wheel that feels more resistance is taken to be on loose ground (its curve `loose`),
 //! the other on firm ground (`firm`). What it assumes: the curves (the user sets them per
-//! terrain class; the defaults are the simulator's sand and cement presets), that the firm
+//! terrain class, from the robot's own grounds; the library has none of its own, the
+//! simulator's sand and cement are `sim::ground::slip_params`), that the firm
 //! ground's resistance is `firm_resistance`, and that the whole torque difference is rolling
 //! resistance. Where the real sand is stiffer than `loose` says (larger c2), the model asks
 //! for more slip than there is and over-corrects; where it is softer, it under-corrects.
 
 use crate::error::{Error, positive, within};
 use crate::geometry::Wheel;
-use crate::real::{Real, c, clamp};
+use crate::real::{Real, clamp};
 
 /// A traction curve μ(s) = c1 (1 − e^(−c2 s)) for slips up to its peak.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -112,6 +113,28 @@ pub struct SlipParams<T> {
 }
 
 impl<T: Real> SlipParams<T> {
+    /// Applies `f` to every number, e.g. to convert `f64` curves to `f32`.
+    ///
+    /// ```
+    /// use terrain_observer::{SlipParams, TractionCurve};
+    /// let p = SlipParams { loose: TractionCurve { c1: 0.56, c2: 4.0 }, firm: TractionCurve { c1: 0.84, c2: 25.168 }, firm_resistance: 0.015, max_slip: 0.5 };
+    /// assert_eq!(p.map(|x| x as f32).loose.c2, 4.0_f32);
+    /// ```
+    pub fn map<U>(self, mut f: impl FnMut(T) -> U) -> SlipParams<U> {
+        SlipParams {
+            loose: TractionCurve {
+                c1: f(self.loose.c1),
+                c2: f(self.loose.c2),
+            },
+            firm: TractionCurve {
+                c1: f(self.firm.c1),
+                c2: f(self.firm.c2),
+            },
+            firm_resistance: f(self.firm_resistance),
+            max_slip: f(self.max_slip),
+        }
+    }
+
     /// Checks every field.
     ///
     /// # Errors
@@ -309,65 +332,20 @@ impl<T: Real> SlipModel<T> {
     }
 }
 
-impl<T: Real> SlipParams<T> {
-    /// The settings of [`DriveParams::robust`](crate::DriveParams::robust): the loose curve is
-    /// the simulator's preset sand (c1 0.56, c2 4), the firm curve its cement (c1 0.84,
-    /// c2 25.168), f_firm = 0.015, slips up to 0.5.
-    ///
-    /// ```
-    /// use terrain_observer::SlipParams;
-    /// let p = SlipParams::<f64>::preset();
-    /// // the preset sand at its resistance f = 0.25 slips 14.8 %
-    /// approx::assert_relative_eq!(p.loose.slip_for(0.25, p.max_slip), 0.1478, max_relative = 1e-3);
-    /// ```
-    pub fn preset() -> Self {
-        Self {
-            loose: TractionCurve {
-                c1: c(0.56),
-                c2: c(4.0),
-            },
-            firm: TractionCurve {
-                c1: c(0.84),
-                c2: c(25.168),
-            },
-            firm_resistance: c(0.015),
-            max_slip: c(0.5),
-        }
+/// The simulator's sand and cement curves (`sim::ground::slip_params`), written out for the
+/// unit tests, which build without the simulator too.
+#[cfg(test)]
+pub(crate) fn sand_and_cement<T: Real>() -> SlipParams<T> {
+    SlipParams {
+        loose: TractionCurve { c1: 0.56, c2: 4.0 },
+        firm: TractionCurve {
+            c1: 0.84,
+            c2: 25.168,
+        },
+        firm_resistance: 0.015,
+        max_slip: 0.5,
     }
-
-    /// [`preset`](Self::preset) with a loose curve for a sand that is not known, only its
-    /// range: c1 0.56, c2 6, the curve whose slip at each resistance is the harmonic mean of
-    /// the slips of the stiffest and the softest sand of the range c1 0.4–0.7, c2 2–8:
-    ///
-    /// ```text
-    /// a correction that assumes the slip ŝ where the sand slips s leaves |1 − ŝ/s| of the drift
-    /// stiffest sand (s_min: c1 0.7, c2 8):  ŝ/s_min − 1    (over-corrects; > 1: worse than none)
-    /// softest sand  (s_max: c1 0.4, c2 2):  1 − ŝ/s_max    (under-corrects; never worse than none)
-    /// equal at      ŝ = 2 / (1/s_min + 1/s_max)           (the worst case of either is then the least)
-    /// f = 0.25:     s_min 0.055, s_max 0.49  ⇒  ŝ 0.099, at most 0.80 of the drift left
-    ///               (the preset sand assumes 0.148: 1.68 of the drift left on the stiffest)
-    /// ```
-    ///
-    /// c1 0.56 and c2 6 give that slip within 3 % for f from 0.15 to 0.35 (at f = 0.35 the
-    /// softest sand's slip is taken as 1). Against the preset it trades the cases whose sand
-    /// is the preset one (it under-corrects them by a third) for the stiffer sands, which the
-    /// preset over-corrects by more than the drift it cancels.
-    ///
-    /// ```
-    /// use terrain_observer::SlipParams;
-    /// let p = SlipParams::<f64>::cautious();
-    /// approx::assert_relative_eq!(p.loose.slip_for(0.25, p.max_slip), 0.0986, max_relative = 1e-3);
-    /// assert_eq!(p.firm, SlipParams::<f64>::preset().firm);
-    /// ```
-    pub fn cautious() -> Self {
-        Self {
-            loose: TractionCurve {
-                c1: c(0.56),
-                c2: c(6.0),
-            },
-            ..Self::preset()
-        }
-    }
+    .map(crate::real::c)
 }
 
 #[cfg(test)]
@@ -375,30 +353,9 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_cautious_curve_slips_the_harmonic_mean_of_the_ranges_extremes() {
-        let cautious = SlipParams::<f64>::cautious().loose;
-        let (stiffest, softest) = (
-            TractionCurve { c1: 0.7, c2: 8.0 },
-            TractionCurve { c1: 0.4, c2: 2.0 },
-        );
-        for f in [0.15, 0.2, 0.25, 0.3, 0.35] {
-            let (lo, hi) = (stiffest.slip_for(f, 1.0), softest.slip_for(f, 1.0));
-            let harmonic = 2.0 / (1.0 / lo + 1.0 / hi);
-            let s = cautious.slip_for(f, 1.0);
-            approx::assert_relative_eq!(s, harmonic, max_relative = 0.03);
-            // the worst over- and under-correction leave the same share of the drift, under 1
-            let (over, under) = (s / lo - 1.0, 1.0 - s / hi);
-            assert!(over < 1.0 && under < 1.0, "f {f}: {over} {under}");
-            // the preset over-corrects the stiffest sand by more than the drift it cancels
-            let preset = SlipParams::<f64>::preset().loose.slip_for(f, 1.0);
-            assert!(preset / lo - 1.0 > 1.0, "f {f}");
-        }
-    }
-
-    #[test]
     fn a_larger_torque_difference_asks_for_a_larger_speed_difference() {
         let m = SlipModel::new(
-            SlipParams::<f64>::preset(),
+            sand_and_cement::<f64>(),
             &Wheel {
                 radius: 0.05,
                 gear_ratio: 10.0,
@@ -408,7 +365,7 @@ mod tests {
         .unwrap();
         // at no difference the heavier wheel is still taken to be on loose ground at f_firm
         // (the drive uses the model only outside the dead band)
-        let p = SlipParams::<f64>::preset();
+        let p = sand_and_cement::<f64>();
         let zero = 60.0 * (p.loose.slip_for(0.015, 0.5) - m.firm_slip) / (1.0 - m.firm_slip);
         approx::assert_relative_eq!(m.speed_difference(0.0, 60.0), zero, max_relative = 1e-12);
         assert!(zero < 0.5, "{zero}");
@@ -433,10 +390,10 @@ mod tests {
 
     #[test]
     fn bad_curves_are_named() {
-        let mut p = SlipParams::<f64>::preset();
+        let mut p = sand_and_cement::<f64>();
         p.loose.c2 = 0.0;
         assert_eq!(p.validate(), Err(Error::NonPositive { name: "c2" }));
-        let mut p = SlipParams::<f64>::preset();
+        let mut p = sand_and_cement::<f64>();
         p.max_slip = 1.0;
         assert!(matches!(
             p.validate(),

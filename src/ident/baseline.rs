@@ -155,7 +155,7 @@ pub struct BaselineState<T> {
 ///
 /// ```
 /// use terrain_observer::{BaselineLearner, BaselinePhase, DriveParams};
-/// let p = DriveParams::<f64>::platform_default();
+/// let p = DriveParams::<f64>::platform();
 /// let mut b = BaselineLearner::new(p.baseline_default(), &p.observer_params(terrain_observer::Side::Left), p.observer.friction_epsilon, p.sample_time)?;
 /// // the wheels read 20 and 10 mN·m at a steady 50 rad/s on uniform ground: learned as baseline
 /// let mut out = b.step([0.02, 0.01], [50.0, 50.0])?;
@@ -423,7 +423,7 @@ mod tests {
     use crate::{DriveParams, Side};
 
     fn learner<T: Real>() -> BaselineLearner<T> {
-        let p = DriveParams::<T>::platform_default();
+        let p = DriveParams::<T>::platform();
         BaselineLearner::new(
             p.baseline_default(),
             &p.observer_params(Side::Left),

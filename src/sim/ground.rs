@@ -59,8 +59,10 @@
 //!   would be softer than c2 = 4 (more slip for the same pull). Both numbers move the drift,
 //!   not the method; the sweep of the `sand_cement` example varies the conditions.
 
+use crate::drive::slip::{SlipParams, TractionCurve};
 use crate::error::{Error, non_negative};
 use crate::friction::SmoothSign;
+use crate::real::{Real, c};
 
 /// One surface's contact parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -241,9 +243,92 @@ pub fn slip_ratio(rim: f64, contact: f64, v_eps: f64) -> f64 {
     (rim - contact) / rim.abs().max(contact.abs()).max(v_eps)
 }
 
+/// The robust mode's slip model for the simulated robot
+/// ([`DriveParams::robust`](crate::DriveParams::robust)'s `slip`): the loose curve is
+/// [`Ground::SAND`]'s (c1 0.56, c2 4), the firm curve [`Ground::CEMENT`]'s without its decline
+/// c3 (c1 0.84, c2 25.168), f_firm = the cement's rolling resistance 0.015, slips up to 0.5.
+///
+/// ```text
+/// loose = (c1, c2) of SAND,  firm = (c1, c2) of CEMENT,  f_firm = f of CEMENT,  s_max = 0.5
+/// ```
+///
+/// ```
+/// use terrain_observer::sim::ground::slip_params;
+/// let p = slip_params::<f64>();
+/// // the sand at its resistance f = 0.25 slips 14.8 %
+/// approx::assert_relative_eq!(p.loose.slip_for(0.25, p.max_slip), 0.1478, max_relative = 1e-3);
+/// ```
+pub fn slip_params<T: Real>() -> SlipParams<T> {
+    let curve = |g: &Ground| TractionCurve {
+        c1: c(g.c1),
+        c2: c(g.c2),
+    };
+    SlipParams {
+        loose: curve(&Ground::SAND),
+        firm: curve(&Ground::CEMENT),
+        firm_resistance: c(Ground::CEMENT.rolling_resistance),
+        max_slip: c(0.5),
+    }
+}
+
+/// [`slip_params`] with a loose curve for a sand that is not known, only its
+/// range: c1 0.56, c2 6, the curve whose slip at each resistance is the harmonic mean of
+/// the slips of the stiffest and the softest sand of the range c1 0.4–0.7, c2 2–8:
+///
+/// ```text
+/// a correction that assumes the slip ŝ where the sand slips s leaves |1 − ŝ/s| of the drift
+/// stiffest sand (s_min: c1 0.7, c2 8):  ŝ/s_min − 1    (over-corrects; > 1: worse than none)
+/// softest sand  (s_max: c1 0.4, c2 2):  1 − ŝ/s_max    (under-corrects; never worse than none)
+/// equal at      ŝ = 2 / (1/s_min + 1/s_max)           (the worst case of either is then the least)
+/// f = 0.25:     s_min 0.055, s_max 0.49  ⇒  ŝ 0.099, at most 0.80 of the drift left
+///               (the sand's curve assumes 0.148: 1.68 of the drift left on the stiffest)
+/// ```
+///
+/// c1 0.56 and c2 6 give that slip within 3 % for f from 0.15 to 0.35 (at f = 0.35 the
+/// softest sand's slip is taken as 1). Against [`slip_params`] it trades the cases whose sand
+/// is [`Ground::SAND`] (it under-corrects them by a third) for the stiffer sands, which the
+/// sand's curve over-corrects by more than the drift it cancels.
+///
+/// ```
+/// use terrain_observer::sim::ground::{cautious_slip_params, slip_params};
+/// let p = cautious_slip_params::<f64>();
+/// approx::assert_relative_eq!(p.loose.slip_for(0.25, p.max_slip), 0.0986, max_relative = 1e-3);
+/// assert_eq!(p.firm, slip_params::<f64>().firm);
+/// ```
+pub fn cautious_slip_params<T: Real>() -> SlipParams<T> {
+    SlipParams {
+        loose: TractionCurve {
+            c1: c(0.56),
+            c2: c(6.0),
+        },
+        ..slip_params()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_cautious_curve_slips_the_harmonic_mean_of_the_ranges_extremes() {
+        let cautious = cautious_slip_params::<f64>().loose;
+        let (stiffest, softest) = (
+            TractionCurve { c1: 0.7, c2: 8.0 },
+            TractionCurve { c1: 0.4, c2: 2.0 },
+        );
+        for f in [0.15, 0.2, 0.25, 0.3, 0.35] {
+            let (lo, hi) = (stiffest.slip_for(f, 1.0), softest.slip_for(f, 1.0));
+            let harmonic = 2.0 / (1.0 / lo + 1.0 / hi);
+            let s = cautious.slip_for(f, 1.0);
+            approx::assert_relative_eq!(s, harmonic, max_relative = 0.03);
+            // the worst over- and under-correction leave the same share of the drift, under 1
+            let (over, under) = (s / lo - 1.0, 1.0 - s / hi);
+            assert!(over < 1.0 && under < 1.0, "f {f}: {over} {under}");
+            // the preset over-corrects the stiffest sand by more than the drift it cancels
+            let preset = slip_params::<f64>().loose.slip_for(f, 1.0);
+            assert!(preset / lo - 1.0 > 1.0, "f {f}");
+        }
+    }
 
     #[test]
     fn traction_is_odd_and_saturates_at_c1() {

@@ -49,8 +49,8 @@ pub struct GyroModel {
     pub scale_error: f64,
     /// Full-scale range, rad/s.
     pub full_scale: f64,
-    /// Bits of the reading (0: not quantised).
-    pub bits: u32,
+    /// Bits of the reading, `1..=32` (`None`: not quantised).
+    pub bits: Option<u32>,
     /// Samples of delay d, `0..=MAX_DELAY`.
     pub delay: usize,
     /// Seed of the noise stream.
@@ -66,7 +66,7 @@ impl GyroModel {
             noise_density: 0.0,
             scale_error: 0.0,
             full_scale: 250.0_f64.to_radians(),
-            bits: 16,
+            bits: Some(16),
             delay: 1,
             seed: 0,
         }
@@ -89,7 +89,7 @@ impl GyroModel {
             noise_density: rng.random_range(0.005..=0.02) * deg,
             scale_error: rng.random_range(-0.02..=0.02),
             full_scale: 250.0 * deg,
-            bits: 16,
+            bits: Some(16),
             delay: 1,
             seed: rng.random(),
         }
@@ -99,7 +99,7 @@ impl GyroModel {
     ///
     /// # Errors
     /// [`Error::NonFinite`], [`Error::Negative`] or [`Error::NonPositive`] naming the field;
-    /// [`Error::OutOfRange`] naming `"scale_error"` (not above −1), `"bits"` (over 32) or
+    /// [`Error::OutOfRange`] naming `"scale_error"` (not above −1), `"bits"` (outside 1..=32) or
     /// `"delay"` (over [`MAX_DELAY`]).
     pub fn validate(&self) -> Result<(), Error> {
         finite(self.bias, "bias")?;
@@ -112,10 +112,10 @@ impl GyroModel {
             });
         }
         positive(self.full_scale, "full_scale")?;
-        if self.bits > 32 {
+        if self.bits.is_some_and(|b| !(1..=32).contains(&b)) {
             return Err(Error::OutOfRange {
                 name: "bits",
-                expected: "at most 32",
+                expected: "1 to 32 (None: not quantised)",
             });
         }
         if self.delay > MAX_DELAY {
@@ -221,11 +221,12 @@ impl SimGyro {
             0.0
         };
         let x = (1.0 + m.scale_error) * yaw_rate + self.bias + noise;
-        let q = if m.bits > 0 {
-            let lsb = 2.0 * m.full_scale / 2f64.powi(m.bits as i32);
-            (x / lsb).round() * lsb
-        } else {
-            x
+        let q = match m.bits {
+            Some(bits) => {
+                let lsb = 2.0 * m.full_scale / 2f64.powi(bits as i32);
+                (x / lsb).round() * lsb
+            }
+            None => x,
         };
         let mut q = q.clamp(-m.full_scale, m.full_scale);
         if let GyroFault::Stuck { from } = self.fault {
@@ -284,7 +285,7 @@ mod tests {
             let mut g = SimGyro::new(
                 GyroModel {
                     noise_density: n,
-                    bits: 0,
+                    bits: None,
                     delay: 0,
                     seed,
                     ..GyroModel::ideal()

@@ -34,7 +34,7 @@ use crate::terrain::Surface;
 /// ```
 /// use terrain_observer::sim::{LogRow, Replay};
 /// use terrain_observer::{DriveController, DriveParams};
-/// let mut replay = Replay::new(DriveController::new(DriveParams::<f64>::platform_default())?);
+/// let mut replay = Replay::new(DriveController::new(DriveParams::<f64>::platform())?);
 /// let out = replay.step(&LogRow { t_s: 0.0, speed_reference_m_s: 0.2, ..LogRow::default() })?;
 /// // n·v/r = 10 · 0.2 / 0.05 = 40 rad/s, unchanged from rest
 /// assert_eq!(out.left.reference, 40.0);
@@ -148,7 +148,7 @@ impl ReplayRow {
     /// ```
     /// use terrain_observer::sim::{LogRow, Replay, ReplayRow};
     /// use terrain_observer::{DriveController, DriveParams, Surface};
-    /// let mut replay = Replay::new(DriveController::new(DriveParams::<f64>::platform_default())?);
+    /// let mut replay = Replay::new(DriveController::new(DriveParams::<f64>::platform())?);
     /// let log = LogRow { t_s: 0.5, speed_reference_m_s: 0.1, ..LogRow::default() };
     /// let row = ReplayRow::new(log.t_s, &replay.step(&log)?);
     /// assert_eq!((row.t_s, row.left_base_ref_rad_s), (0.5, 20.0));
@@ -194,7 +194,7 @@ pub(crate) fn surface_name<S: serde::Serializer>(s: &Surface, ser: S) -> Result<
 /// use terrain_observer::{DriveController, DriveParams};
 /// let log = "t_s,speed_reference_m_s,left_voltage_v,right_voltage_v,left_current_a,right_current_a,left_speed_rad_s,right_speed_rad_s\n\
 ///            0,0.2,0,0,0,0,0,0\n";
-/// let rows = replay_log(log.as_bytes(), DriveController::new(DriveParams::<f64>::platform_default())?)?;
+/// let rows = replay_log(log.as_bytes(), DriveController::new(DriveParams::<f64>::platform())?)?;
 /// assert_eq!(rows[0].left_ref_rad_s, 40.0);
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```

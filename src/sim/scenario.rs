@@ -165,14 +165,14 @@ impl Supply {
 
 impl Scenario {
     /// The paper's experiment on the simulated platform: 0.3 m/s along the x axis for 3 m,
-    /// 1 kHz control with [`DriveParams::platform_default`], 1 plant sub-step (the implicit
+    /// 1 kHz control with [`DriveParams::platform`], 1 plant sub-step (the implicit
     /// contact step of [`Robot`] needs no more; see its module docs), default
     /// sensors, correction on.
     pub fn platform() -> Self {
         Self {
             robot: RobotParams::platform(),
             sensors: SensorParams::default(),
-            controller: DriveParams::platform_default(),
+            controller: DriveParams::platform(),
             correction: true,
             speed: 0.3,
             ramp_time: 0.5,

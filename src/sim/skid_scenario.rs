@@ -12,11 +12,11 @@
 //! ```
 //!
 //! ```
-//! use terrain_observer::sim::{Ground, Patch, SkidScenario};
+//! use terrain_observer::sim::{Ground, Patch, SkidScenario, ground::slip_params};
 //! let map = Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.5, 2.5);
 //! let sc = SkidScenario::<2>::platform();
 //! let without = SkidScenario { correction: false, ..sc }.run(&map, false)?;
-//! let robust = SkidScenario { controller: sc.controller.robust_skid_steer(), ..sc }.run(&map, false)?;
+//! let robust = SkidScenario { controller: sc.controller.robust_skid_steer(slip_params()), ..sc }.run(&map, false)?;
 //! // both left wheels on sand: without the algorithm the robot turns toward it (+y)
 //! assert!(without.metrics.final_lateral_m > 0.05);
 //! assert!(robust.metrics.max_lateral_m < without.metrics.max_lateral_m / 2.0);
@@ -123,7 +123,7 @@ impl<const N: usize> SkidScenario<N> {
     /// after a 0.5 s ramp, one plant sub-step, default sensors, its 12 V supply, correction
     /// on) on the skid-steer platform ([`SkidSteerParams::platform`] with 0.2 m between axles
     /// for four wheels and 0.15 m for six), 1 kHz control with [`skid_steer_controller`] (the
-    /// paper's law; `.robust_skid_steer()` of it for the robust mode for several axles).
+    /// paper's law; `.robust_skid_steer(slip_params())` of it for the robust mode for several axles).
     ///
     /// ```
     /// use terrain_observer::sim::{Scenario, SkidScenario};
@@ -317,7 +317,7 @@ fn trace_row<const N: usize>(
     }
 }
 
-/// [`DriveParams::platform_default`] for a skid-steer robot: the same motors, gains and
+/// [`DriveParams::platform`] for a skid-steer robot: the same motors, gains and
 /// tuning, with the normal load per wheel a user knows from the robot's mass,
 ///
 /// ```text
@@ -334,7 +334,7 @@ fn trace_row<const N: usize>(
 /// approx::assert_relative_eq!(p.geometry.wheel.normal_load, 3.0 * 9.80665 / 4.0);
 /// ```
 pub fn skid_steer_controller<const N: usize>(robot: &SkidSteerParams<N>) -> DriveParams<f64> {
-    let mut p = DriveParams::platform_default();
+    let mut p = DriveParams::platform();
     p.geometry.wheel.normal_load = robot.mass * GRAVITY / (2 * N.max(1)) as f64;
     p
 }

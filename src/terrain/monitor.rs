@@ -297,7 +297,7 @@ struct WheelRun<T> {
 /// use terrain_observer::DriveParams;
 /// use terrain_observer::terrain::{MonitorInput, MonitorParams, Reference, SensorNoise, TerrainMonitor};
 /// let sensors = SensorNoise { counts_per_rev: 65536, encoder_ratio: 1.0, current_noise: 1e-3 };
-/// let p = MonitorParams::from_drive(&DriveParams::<f64>::platform_default(), sensors, Reference::Identified);
+/// let p = MonitorParams::from_drive(&DriveParams::<f64>::platform(), sensors, Reference::Identified);
 /// let mut m = TerrainMonitor::<f64, 1>::new(p)?;
 /// // left on cement (f 0.015), right on sand (0.25): T = f·N·r/n at 60 rad/s
 /// let t = |f: f64| f * 13.0 * 0.05 / 10.0;
@@ -472,7 +472,7 @@ impl<T: Real, const N: usize> TerrainMonitor<T, N> {
     /// use terrain_observer::DriveParams;
     /// use terrain_observer::terrain::{MonitorParams, Reference, SensorNoise, TerrainMonitor};
     /// let sensors = SensorNoise { counts_per_rev: 4096, encoder_ratio: 1.0, current_noise: 5e-3 };
-    /// let p = MonitorParams::from_drive(&DriveParams::<f64>::platform_default(), sensors, Reference::Relative);
+    /// let p = MonitorParams::from_drive(&DriveParams::<f64>::platform(), sensors, Reference::Relative);
     /// let m = TerrainMonitor::<f64, 1>::new(p)?;
     /// // 4096 counts: one sample's σ_raw is 0.059 in f, the platform's C_n·s about 0.24
     /// let p0 = m.baseline_params().rls.initial_covariance;
@@ -825,7 +825,7 @@ mod tests {
             encoder_ratio: T::one(),
             current_noise: c(5e-3),
         };
-        MonitorParams::from_drive(&DriveParams::platform_default(), sensors, reference)
+        MonitorParams::from_drive(&DriveParams::platform(), sensors, reference)
     }
 
     fn torque<T: Real>(f: f64) -> T {

@@ -103,10 +103,10 @@ impl<T: Real> Sums<T> {
 /// ```
 /// use terrain_observer::drive::slope::{DitherParams, SlopeEstimator, SlopeInput, SlopeParams, SlopeVerdict};
 /// use terrain_observer::{DriveParams, Wheel};
-/// let d = DriveParams::<f64>::platform_default();
+/// let d = DriveParams::<f64>::platform();
 /// let p = SlopeParams {
 ///     sample_time: 1e-3,
-///     dither: DitherParams { window: 4.0, contact_mass: Some(1.75), ..DitherParams::platform_default() },
+///     dither: DitherParams { window: 4.0, contact_mass: Some(1.75), ..DitherParams::platform() },
 ///     wheel: Wheel { radius: 0.05, gear_ratio: 10.0, normal_load: 13.24 },
 ///     motor: d.motors[0],
 ///     observer: d.observer,
@@ -352,13 +352,13 @@ pub(super) mod tests {
     use std::vec::Vec;
 
     fn params<T: Real>(mass: Option<T>) -> SlopeParams<T> {
-        let d = DriveParams::<T>::platform_default();
+        let d = DriveParams::<T>::platform();
         SlopeParams {
             sample_time: c(1e-3),
             dither: DitherParams {
                 window: c(2.0),
                 contact_mass: mass,
-                ..DitherParams::platform_default()
+                ..DitherParams::platform()
             },
             wheel: Wheel {
                 radius: c(0.05),

@@ -111,7 +111,7 @@ impl<T: Real> DitherParams<T> {
     ///                wide, A sets it, and with it the tones' share over the current noise
     ///                in the lock-in's sums
     /// ```
-    pub fn platform_default() -> Self {
+    pub fn platform() -> Self {
         Self {
             frequencies: [c(6.0), c(12.0)],
             amplitude: c(15.0),
@@ -134,7 +134,7 @@ impl<T: Real> DitherParams<T> {
     /// ```
     /// use terrain_observer::Error;
     /// use terrain_observer::drive::slope::DitherParams;
-    /// let p = DitherParams { settle: -0.1, ..DitherParams::<f64>::platform_default() };
+    /// let p = DitherParams { settle: -0.1, ..DitherParams::<f64>::platform() };
     /// assert_eq!(p.validate(), Err(Error::Negative { name: "settle" }));
     /// ```
     pub fn validate(&self) -> Result<(), Error> {

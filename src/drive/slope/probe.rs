@@ -36,14 +36,14 @@ impl<T: Real> ProbeParams<T> {
     ///
     /// ```
     /// use terrain_observer::drive::slope::ProbeParams;
-    /// let p = ProbeParams::<f64>::platform_default();
+    /// let p = ProbeParams::<f64>::platform();
     /// assert!(p.validate().is_ok());
     /// // the dither's peak through the speed loop's Kp = 0.15 V·s/rad: 4.5 V at full gain
     /// approx::assert_relative_eq!(0.15 * 2.0 * p.dither.amplitude, 4.5, max_relative = 1e-12);
     /// ```
-    pub fn platform_default() -> Self {
+    pub fn platform() -> Self {
         Self {
-            dither: DitherParams::platform_default(),
+            dither: DitherParams::platform(),
             hold: c(0.3),
             voltage_margin: c(0.95),
             voltage_time_constant: T::one(),
@@ -62,7 +62,7 @@ impl<T: Real> ProbeParams<T> {
     /// ```
     /// use terrain_observer::Error;
     /// use terrain_observer::drive::slope::ProbeParams;
-    /// let p = ProbeParams { hold: -0.1, ..ProbeParams::<f64>::platform_default() };
+    /// let p = ProbeParams { hold: -0.1, ..ProbeParams::<f64>::platform() };
     /// assert_eq!(p.validate(), Err(Error::Negative { name: "hold" }));
     /// ```
     pub fn validate(&self) -> Result<(), Error> {
@@ -207,11 +207,13 @@ struct ProbeRun<T> {
 /// out its [`command`](ProbeOutput::command).
 ///
 /// ```
+/// # #[cfg(feature = "sim")] {
+/// # use terrain_observer::sim::ground::slip_params;
 /// use terrain_observer::drive::slope::{ProbeParams, ProbePhase, SlopeProbe};
 /// use terrain_observer::{DriveController, TwoWheelInput, DriveParams, Side};
-/// let p = DriveParams::<f64>::platform_default().robust();
+/// let p = DriveParams::<f64>::platform().robust(slip_params());
 /// let mut drive = DriveController::new(p)?;
-/// let mut probe = SlopeProbe::new(ProbeParams::platform_default(), &p)?;
+/// let mut probe = SlopeProbe::new(ProbeParams::platform(), &p)?;
 /// let (mut holding, mut probing) = (None, None);
 /// for k in 0..1000 {
 ///     // from 0.5 s the left wheel takes more current: its side reads heavier
@@ -237,6 +239,7 @@ struct ProbeRun<T> {
 /// // the probe starts on the left wheel after 0.3 s (300 periods) of it heavier
 /// assert_eq!(probing.unwrap() - holding.unwrap(), 299);
 /// assert_eq!(probe.wheel(), Some(Side::Left));
+/// # }
 /// # Ok::<(), terrain_observer::Error>(())
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -342,13 +345,16 @@ impl<T: Real> SlopeProbe<T> {
     /// change while not probing.
     ///
     /// ```
+    /// # #[cfg(feature = "sim")] {
+    /// # use terrain_observer::sim::ground::slip_params;
     /// use terrain_observer::drive::slope::{ProbeParams, SlopeProbe};
     /// use terrain_observer::{TwoWheelInput, DriveParams};
-    /// let p = DriveParams::<f64>::platform_default().robust();
-    /// let probe = SlopeProbe::new(ProbeParams::platform_default(), &p)?;
+    /// let p = DriveParams::<f64>::platform().robust(slip_params());
+    /// let probe = SlopeProbe::new(ProbeParams::platform(), &p)?;
     /// let mut input = TwoWheelInput { speed_reference: 0.3, ..TwoWheelInput::default() };
     /// probe.apply(&mut input);
     /// assert_eq!(input.speed_reference, 0.3);
+    /// # }
     /// # Ok::<(), terrain_observer::Error>(())
     /// ```
     pub fn apply(&self, input: &mut TwoWheelInput<T>) {
@@ -603,11 +609,15 @@ mod tests {
     }
 
     fn probe<T: Real>(p: ProbeParams<T>) -> SlopeProbe<T> {
-        SlopeProbe::new(p, &DriveParams::platform_default().robust()).unwrap()
+        SlopeProbe::new(
+            p,
+            &DriveParams::platform().robust(crate::drive::slip::sand_and_cement()),
+        )
+        .unwrap()
     }
 
     fn waits_the_hold_then_dithers_the_heavier_wheel_alone<T: Real>() {
-        let mut pr = probe(ProbeParams::<T>::platform_default());
+        let mut pr = probe(ProbeParams::<T>::platform());
         let (tq, v) = ([c(0.03), c(0.02)], [c(6.0), c(5.0)]);
         let input = drive_in([c(60.0), c(60.0)]);
         // 0.3 s = 300 periods of the right side heavier
@@ -656,7 +666,7 @@ mod tests {
     fn stops_and_clears_once_the_side_is_gone<T: Real>() {
         let mut pr = probe(ProbeParams {
             hold: c(0.01),
-            ..ProbeParams::<T>::platform_default()
+            ..ProbeParams::<T>::platform()
         });
         let (tq, v) = ([c(0.03), c(0.02)], [c(6.0), c(5.0)]);
         let input = drive_in([c(60.0), c(60.0)]);
@@ -701,7 +711,7 @@ mod tests {
         let mut pr = probe(ProbeParams {
             hold: T::zero(),
             voltage_time_constant: c(1e-3),
-            ..ProbeParams::<T>::platform_default()
+            ..ProbeParams::<T>::platform()
         });
         let input = drive_in([c(60.0), c(60.0)]);
         let out = drive_out(Some(Side::Left), [c(0.03), c(0.02)], [c(-10.4), c(5.0)]);
@@ -735,14 +745,14 @@ mod tests {
 
     #[test]
     fn the_dither_enters_the_references_as_each_wheels_own_speed() {
-        let p = DriveParams::<f64>::platform_default().robust();
+        let p = DriveParams::<f64>::platform().robust(crate::drive::slip::sand_and_cement());
         let mut pr = probe(ProbeParams::<f64> {
             hold: 0.0,
             dither: DitherParams {
                 settle: 0.0,
-                ..DitherParams::platform_default()
+                ..DitherParams::platform()
             },
-            ..ProbeParams::platform_default()
+            ..ProbeParams::platform()
         });
         let out = drive_out(Some(Side::Left), [0.03, 0.02], [6.0, 5.0]);
         let base = drive_in([60.0, 60.0]);
@@ -791,7 +801,7 @@ mod tests {
         let m = 1.75 * 0.05 * 0.05 * 0.9 / 100.0;
         let mut pr = probe(ProbeParams {
             hold: 0.0,
-            ..ProbeParams::platform_default()
+            ..ProbeParams::platform()
         });
         let o = probe_synthetic(&mut pr, 2e-3, m);
         assert!(o.finished);
@@ -804,7 +814,10 @@ mod tests {
             }
             c => panic!("{c:?}"),
         }
-        let mut drive = DriveController::new(DriveParams::platform_default().robust()).unwrap();
+        let mut drive = DriveController::new(
+            DriveParams::platform().robust(crate::drive::slip::sand_and_cement()),
+        )
+        .unwrap();
         o.command.apply_to(&mut drive).unwrap();
         assert_eq!(drive.traction_slope(Side::Left), Some(o.estimate.slope));
         // firm ground (the mass given, the stiffness past the tones' reach)
@@ -812,9 +825,9 @@ mod tests {
             hold: 0.0,
             dither: DitherParams {
                 contact_mass: Some(1.75),
-                ..DitherParams::platform_default()
+                ..DitherParams::platform()
             },
-            ..ProbeParams::platform_default()
+            ..ProbeParams::platform()
         });
         let o = probe_synthetic(&mut pr, 50.0, m / 0.9);
         assert_eq!(o.estimate.verdict, SlopeVerdict::Firm);
@@ -826,7 +839,7 @@ mod tests {
     fn refuses_a_non_finite_input<T: Real>() {
         let mut pr = probe(ProbeParams {
             hold: T::zero(),
-            ..ProbeParams::<T>::platform_default()
+            ..ProbeParams::<T>::platform()
         });
         let out = drive_out(Some(Side::Left), [c(0.03), c(0.02)], [c(6.0), c(5.0)]);
         let input = drive_in([c(60.0), c(60.0)]);
@@ -880,8 +893,8 @@ mod tests {
 
     #[test]
     fn bad_probe_settings_are_named() {
-        let p = ProbeParams::<f64>::platform_default();
-        let d = DriveParams::<f64>::platform_default().robust();
+        let p = ProbeParams::<f64>::platform();
+        let d = DriveParams::<f64>::platform().robust(crate::drive::slip::sand_and_cement());
         let bad = |q: ProbeParams<f64>| SlopeProbe::new(q, &d).unwrap_err();
         // the dither's own checks (DitherParams::validate), and the bound on f2 the drive's
         // sample time sets
