@@ -344,10 +344,9 @@ pub fn with_mode(sc: Scenario, mode: Mode) -> Scenario {
             ..with_mode(sc, Mode::RobustIdentified)
         },
         Mode::RobustCautious => Scenario {
-            controller: DriveParams {
-                slip: Some(terrain_observer::sim::ground::cautious_slip_params()),
-                ..sc.controller.robust(slip_params())
-            },
+            controller: sc
+                .controller
+                .robust(terrain_observer::sim::ground::cautious_slip_params()),
             ..sc
         },
         Mode::RobustCautiousProbe => Scenario {

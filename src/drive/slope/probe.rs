@@ -267,11 +267,20 @@ impl<T: Real> SlopeProbe<T> {
     /// The probe for a drive with settings `drive`: idle, no dither.
     ///
     /// # Errors
-    /// See [`ProbeParams::validate`]; [`SlopeEstimator::new`]'s errors for either wheel;
+    /// [`Error::OutOfRange`] naming `"slip"` for a drive without a slip model (the measured
+    /// slope sets the slip model's curve, [`DriveController::set_traction_slope`]: without
+    /// one it would do nothing); see [`ProbeParams::validate`]; [`SlopeEstimator::new`]'s
+    /// errors for either wheel;
     /// [`Error::OutOfRange`] naming `"voltage_time_constant"` (shorter than the sample time)
     /// or `"gain_rate"` (ρ·Ts above 1); [`Error::NonPositive`] naming `"kp"` for a speed loop
     /// without a proportional gain (the headroom gain divides by it).
     pub fn new(params: ProbeParams<T>, drive: &DriveParams<T>) -> Result<Self, Error> {
+        if drive.slip.is_none() {
+            return Err(Error::OutOfRange {
+                name: "slip",
+                expected: "a slip model in the drive (the measured slope sets its curve)",
+            });
+        }
         params.validate()?;
         let estimators = [
             SlopeEstimator::new(params.slope_params(drive, Side::Left))?,
