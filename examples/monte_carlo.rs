@@ -23,7 +23,7 @@
 //! 0.3 s, the heavier wheel's speed reference is dithered at 6 and 12 Hz within its voltage
 //! headroom, and each 1 s window's measured traction slope replaces the slip model's assumed
 //! c2 for that wheel until the side is no longer the heavier; last the robust mode with the
-//! cautious loose curve (`SlipParams::cautious`: the curve for a sand known only by its
+//! cautious loose curve (`sim::ground::cautious_slip_params`: the curve for a sand known only by its
 //! range), without and with the probe; then the modes with a yaw-rate gyro, each case's own
 //! (`GyroModel::draw`, drawn after every other draw so the modes above keep their figures;
 //! such a run begins with the gyro's 1 s standstill): the crate's gyro mode
@@ -151,7 +151,7 @@ pub enum Mode {
     RobustProbe,
     /// [`Mode::RobustIdentified`] with the slope probe.
     RobustIdentifiedProbe,
-    /// [`Mode::Robust`] with the cautious loose curve (`SlipParams::cautious`).
+    /// [`Mode::Robust`] with the cautious loose curve (`sim::ground::cautious_slip_params`).
     RobustCautious,
     /// [`Mode::RobustCautious`] with the slope probe.
     RobustCautiousProbe,

@@ -1,4 +1,30 @@
 #![doc = include_str!("../README.md")]
+//!
+//! ## Presets
+//!
+//! Every ready-made setting is named for where its numbers come from:
+//!
+//! | name | numbers of | e.g. |
+//! |---|---|---|
+//! | `platform()`, `platform_*()` | the simulated platform (the robot `sim` models and the examples drive) | `DriveParams::platform()`, `Geometry::platform()`, `MotorParams::platform_motor_1()`, `ProbeParams::platform()` |
+//! | `paper()`, `paper_*()` | the paper, as printed | `MotorParams::paper_motor_1()`, `TerrainClasses::paper()` |
+//! | `DriveParams::<part>_default(&self)` | an optional part of the drive at its default | `baseline_default`, `heading_default`, `side_default`, `gyro_default` |
+//! | the mode's name | a mode built on any settings | `robust(slip)`, `robust_gyro(slip)`, `robust_skid_steer(slip)` |
+//! | what it is | a named variant of a type | `Friction::none()`, `TerrainClasses::with_medium()` |
+//! | under `sim` | the simulator's own constants | `sim::Ground::SAND`, `sim::ground::slip_params()` |
+//!
+//! The slip model has no library default: its curves are those of the robot's own loose and
+//! firm ground, so the robust modes take it as their argument (the simulator's sand and
+//! cement are `sim::ground::slip_params`).
+//!
+//! ```
+//! # #[cfg(feature = "sim")] {
+//! use terrain_observer::{DriveParams, sim::ground::slip_params};
+//! let p = DriveParams::<f64>::platform();
+//! assert_eq!(p.robust(slip_params()).slip, Some(slip_params()));
+//! assert_eq!(p.robust_skid_steer(slip_params()).side, Some(p.side_default()));
+//! # }
+//! ```
 #![cfg_attr(not(feature = "std"), no_std)]
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]

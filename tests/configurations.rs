@@ -275,20 +275,19 @@ fn every_combination_does_what_its_docs_say<const N: usize>() {
                     );
                 }
                 // every part changes what the drive commands
-                for b in 0..PARTS.len() {
+                for (b, part_name) in PARTS.iter().enumerate() {
                     let part = 1 << b;
                     if set & part == 0 {
                         continue;
                     }
                     let less = without(set, part);
                     let Some(Ok((other, _))) = find(less) else {
-                        panic!("{N} axles, {names} without {}: refused", PARTS[b]);
+                        panic!("{N} axles, {names} without {part_name}: refused");
                     };
                     assert_ne!(
                         trace,
                         other,
-                        "{N} axles, {names}: {} changes no voltage (against {})",
-                        PARTS[b],
+                        "{N} axles, {names}: {part_name} changes no voltage (against {})",
                         name_list(less)
                     );
                 }
