@@ -33,7 +33,7 @@ fn inputs<T: Real>() -> Vec<TwoWheelInput<T>> {
                 right_current: c(0.3 + 0.005 * nr[k]),
                 left_speed: c(40.0 - 3.0 * phase.sin().max(0.0) + 0.5 * sl[k]),
                 right_speed: c(40.0 + 0.5 * sr[k]),
-                supply_voltage: T::zero(),
+                supply_voltage: None,
                 yaw_rate: None,
             }
         })
@@ -326,7 +326,7 @@ fn raw<T: Real>(r: &mut Raw<T>, inputs: &[TwoWheelInput<T>]) -> T {
 
 fn bench_type<T: Real>(c: &mut Criterion, name: &str) {
     let inputs = inputs::<T>();
-    let p = DriveParams::<T>::platform_default();
+    let p = DriveParams::<T>::platform();
     let mut d = DriveController::new(p).unwrap();
     let mut r = Raw::new(&p);
     // the two agree (same arithmetic) before timing

@@ -1,10 +1,11 @@
 //! Zero heap allocation in [`ProbedDrive::step`], on two wheels and on three axles, proven
 //! with the counting global allocator of tests/alloc.rs. Run with
 //! `cargo test --features count-allocations --test probed_alloc`.
-#![cfg(feature = "count-allocations")]
+#![cfg(all(feature = "count-allocations", feature = "sim"))]
 
 use allocation_counter::measure;
 use terrain_observer::drive::slope::{DitherParams, ProbeParams, ProbePhase};
+use terrain_observer::sim::ground::slip_params;
 use terrain_observer::{DriveController, DriveInput, DriveParams, ProbedDrive};
 
 /// Samples that visit every path: ordinary, large, zero, NaN and infinite.
@@ -21,16 +22,16 @@ fn sample(k: u32) -> f64 {
 /// Runs a probed drive of `N` axles for 20 000 periods inside the counter; (allocations,
 /// windows finished, whether it probed).
 fn run<const N: usize>() -> (u64, u32, bool) {
-    let dp = DriveParams::<f64>::platform_default().robust();
+    let dp = DriveParams::<f64>::platform().robust(slip_params());
     // short windows, so that several finish inside
     let p = ProbeParams {
         dither: DitherParams {
             frequencies: [100.0, 200.0],
             window: 0.02,
-            ..DitherParams::platform_default()
+            ..DitherParams::platform()
         },
         hold: 0.0,
-        ..ProbeParams::platform_default()
+        ..ProbeParams::platform()
     };
     let mut d = ProbedDrive::new(DriveController::<f64, N>::new(dp).unwrap(), p).unwrap();
     let (mut finished, mut probing) = (0u32, false);
@@ -43,7 +44,7 @@ fn run<const N: usize>() -> (u64, u32, bool) {
                 yaw_rate_reference: 0.0,
                 current: [[left, 0.3]; N],
                 speed: [[60.0 + if a.is_finite() { a * 0.01 } else { 0.0 }, 60.0]; N],
-                supply_voltage: b,
+                supply_voltage: Some(b),
                 yaw_rate: None,
             };
             if let Ok(o) = d.step(&input) {

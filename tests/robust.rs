@@ -13,6 +13,7 @@ mod monte_carlo;
 
 use approx::{assert_abs_diff_eq, assert_relative_eq};
 use monte_carlo::{Mode, case, with_mode};
+use terrain_observer::sim::ground::slip_params;
 use terrain_observer::sim::{Ground, Metrics, Scenario, Uniform};
 use terrain_observer::{
     BaselinePhase, DriveController, DriveParams, Error, TwoWheelInput, TwoWheelOutput,
@@ -21,7 +22,7 @@ use terrain_observer::{
 /// The platform's scenario with the robust mode on.
 fn robust(sc: Scenario) -> Scenario {
     Scenario {
-        controller: sc.controller.robust(),
+        controller: sc.controller.robust(slip_params()),
         ..sc
     }
 }
@@ -205,7 +206,7 @@ fn sample(w: f64) -> TwoWheelInput<f64> {
         right_current: 0.2,
         left_speed: w,
         right_speed: w,
-        supply_voltage: 12.0,
+        supply_voltage: Some(12.0),
         yaw_rate: None,
     }
 }
@@ -220,7 +221,7 @@ fn assert_bad_samples_change_nothing(drive: &mut DriveController<f64>, good: Two
         ("right_speed", |i| &mut i.right_speed),
         ("speed_reference", |i| &mut i.speed_reference),
         ("yaw_rate_reference", |i| &mut i.yaw_rate_reference),
-        ("supply_voltage", |i| &mut i.supply_voltage),
+        ("supply_voltage", |i| i.supply_voltage.get_or_insert(0.0)),
     ];
     for (name, field) in fields {
         for x in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
@@ -241,7 +242,7 @@ fn assert_bad_samples_change_nothing(drive: &mut DriveController<f64>, good: Two
 
 #[test]
 fn the_correction_is_withheld_while_the_baseline_learns_and_bad_samples_change_nothing() {
-    let mut p = DriveParams::<f64>::platform_default().robust();
+    let mut p = DriveParams::<f64>::platform().robust(slip_params());
     let learning_time = p.baseline.unwrap().learning_time;
     assert_eq!(learning_time, 1.0);
     // synthetic samples do not obey the motors' electrical equation: without the fault

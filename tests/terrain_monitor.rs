@@ -35,7 +35,7 @@ fn monitor<T: Real, const N: usize>(reference: Reference) -> TerrainMonitor<T, N
             limit: nalgebra::convert(0.018),
             inertia: nalgebra::convert(5e-4),
         }),
-        ..MonitorParams::from_drive(&DriveParams::platform_default(), sensors, reference)
+        ..MonitorParams::from_drive(&DriveParams::platform(), sensors, reference)
     };
     TerrainMonitor::new(p).expect("valid settings")
 }

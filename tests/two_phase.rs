@@ -16,9 +16,9 @@ use terrain_observer::drive::slope::{DitherParams, SlopeEstimator, SlopeInput, S
 use terrain_observer::gyro::{GyroHeading, GyroInput, GyroParams};
 use terrain_observer::{
     BaselineLearner, BaselineParams, Discretisation, DisturbanceObserver, DisturbanceObserverBank,
-    Error, ErrorMode, FaultDetector, FaultParams, FaultSample, Friction, Geometry, HeadingHold,
-    HeadingLag, HeadingParams, LowPass, Motor, MotorParams, ObserverParams, ObserverTuning,
-    OffsetCalibration, Real, Rls, RlsParams, RollingTorqueObserver, SideMemory, SideParams,
+    DriveParams, Error, ErrorMode, FaultDetector, FaultParams, FaultSample, Friction, Geometry,
+    HeadingHold, HeadingLag, HeadingParams, LowPass, Motor, MotorParams, ObserverParams,
+    ObserverTuning, OffsetCalibration, Real, Rls, RlsParams, RollingTorqueObserver, SideMemory,
     SpeedController, SpeedParams, TorqueDiffController, TorqueDiffParams, TorquePdController,
     TorquePdParams, TwoPhase, Wheel,
 };
@@ -221,7 +221,7 @@ fn drive_parts<T: Real>(
     let x = |r: &[f64; 8], k: usize, scale: f64| c::<T>(r[k] * scale);
     let ts = c::<T>(1e-3);
 
-    let part = SideMemory::<T, 2>::new(SideParams::platform(), ts).unwrap();
+    let part = SideMemory::<T, 2>::new(DriveParams::<T>::platform().side_default(), ts).unwrap();
     let inputs = raw.iter().map(|r| {
         let t = |k| x(r, k, 0.02);
         ([[t(0), t(1)], [t(2), t(3)]], r[4] > 0.0)
@@ -283,7 +283,7 @@ fn drive_parts<T: Real>(
         jump_time: c(0.01),
         confirm_time: c(0.005),
         delay: usize::from(m % 3),
-        ..GyroParams::mems_default()
+        ..DriveParams::<T>::platform().gyro_default()
     };
     let part = GyroHeading::new(gyro, ts).unwrap();
     let inputs = raw.iter().map(|r| GyroInput {
@@ -302,7 +302,7 @@ fn drive_parts<T: Real>(
             window: c(0.04),
             settle: c(0.005),
             contact_mass: (m % 2 == 0).then(|| c(1.75)),
-            ..DitherParams::platform_default()
+            ..DitherParams::platform()
         },
         wheel: Wheel {
             radius: c(0.05),

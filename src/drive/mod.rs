@@ -121,7 +121,7 @@ use core::array::from_fn;
 /// ```
 /// use terrain_observer::{DriveController, DriveParams, Error, MAX_AXLES};
 /// assert_eq!(MAX_AXLES, 4);
-/// let five = DriveController::<f64, 5>::new(DriveParams::platform_default());
+/// let five = DriveController::<f64, 5>::new(DriveParams::platform());
 /// assert!(matches!(five, Err(Error::OutOfRange { name: "axles", .. })));
 /// ```
 pub const MAX_AXLES: usize = 4;
@@ -174,10 +174,11 @@ pub struct TwoWheelInput<T> {
     pub left_speed: T,
     /// Right motor speed (encoder), rad/s.
     pub right_speed: T,
-    /// The measured supply (battery) voltage, V, or 0 if unknown. When given, the voltages
-    /// are limited to ±it as well as to the speed loops' limits, so a sagging supply is
-    /// neither wound up by the integrators nor taken for a sensor fault.
-    pub supply_voltage: T,
+    /// The measured supply (battery) voltage, V, or `None` if it is not measured. When given,
+    /// the voltages are limited to ±it as well as to the speed loops' limits, so a sagging
+    /// supply is neither wound up by the integrators nor taken for a sensor fault (a measured
+    /// supply at or below 0 V leaves no voltage to apply).
+    pub supply_voltage: Option<T>,
     /// The gyro's measured yaw rate, rad/s (counter-clockwise positive), as it reports it;
     /// `None`: no sample this period, or no gyro (see [`DriveParams::gyro`]).
     pub yaw_rate: Option<T>,
@@ -198,8 +199,9 @@ pub struct DriveInput<T, const N: usize = 1> {
     pub current: [[T; 2]; N],
     /// The motor speeds (encoders), rad/s, `[axle][side]`.
     pub speed: [[T; 2]; N],
-    /// The measured supply voltage, V, or 0 if unknown (see the field of [`TwoWheelInput`]).
-    pub supply_voltage: T,
+    /// The measured supply voltage, V, or `None` if it is not measured (see the field of
+    /// [`TwoWheelInput`]).
+    pub supply_voltage: Option<T>,
     /// The gyro's measured yaw rate, rad/s, or `None` (see the field of [`TwoWheelInput`]).
     pub yaw_rate: Option<T>,
 }
@@ -211,7 +213,7 @@ impl<T: Real, const N: usize> Default for DriveInput<T, N> {
             yaw_rate_reference: T::zero(),
             current: [[T::zero(); 2]; N],
             speed: [[T::zero(); 2]; N],
-            supply_voltage: T::zero(),
+            supply_voltage: None,
             yaw_rate: None,
         }
     }
@@ -264,8 +266,8 @@ trait PeriodInput<T, const N: usize> {
     fn speeds(&self) -> [[T; 2]; N];
     /// (v*, ψ̇*), m/s and rad/s.
     fn references(&self) -> (T, T);
-    /// The measured supply, V (0 if unknown).
-    fn supply_voltage(&self) -> T;
+    /// The measured supply, V, if it is measured.
+    fn supply_voltage(&self) -> Option<T>;
     /// The gyro's yaw rate, rad/s, if it sent one.
     fn yaw_rate(&self) -> Option<T>;
 }
@@ -284,7 +286,7 @@ impl<T: Copy, const N: usize> PeriodInput<T, N> for DriveInput<T, N> {
         (self.speed_reference, self.yaw_rate_reference)
     }
     #[inline(always)]
-    fn supply_voltage(&self) -> T {
+    fn supply_voltage(&self) -> Option<T> {
         self.supply_voltage
     }
     #[inline(always)]
@@ -314,7 +316,7 @@ pub struct WheelOutput<T> {
 ///
 /// ```
 /// use terrain_observer::{DriveController, DriveInput, DriveParams, TwoWheelOutput};
-/// let mut drive = DriveController::new(DriveParams::<f64>::platform_default())?;
+/// let mut drive = DriveController::new(DriveParams::<f64>::platform())?;
 /// let out = drive.step(&DriveInput { speed_reference: 0.2, ..Default::default() })?;
 /// let two = TwoWheelOutput::from(out);
 /// assert_eq!(two.left.reference, 40.0);
@@ -413,7 +415,7 @@ impl<T: Copy, const N: usize> DriveOutput<T, N> {
     ///
     /// ```
     /// use terrain_observer::{DriveController, DriveParams, DriveInput};
-    /// let mut drive = DriveController::<f64, 2>::new(DriveParams::platform_default())?;
+    /// let mut drive = DriveController::<f64, 2>::new(DriveParams::platform())?;
     /// let out = drive.step(&DriveInput { speed_reference: 0.2, ..Default::default() })?;
     /// // at rest, 40 rad/s short: Kp·e + Ki·Ts·e = (0.1 + 3e-3)·40 V on every wheel
     /// approx::assert_relative_eq!(out.voltages()[1][0], out.wheels[1][0].speed.voltage);
@@ -431,7 +433,7 @@ impl<T: Copy, const N: usize> DriveOutput<T, N> {
     ///
     /// ```
     /// use terrain_observer::{DriveController, DriveParams, Side, DriveInput};
-    /// let mut drive = DriveController::<f64, 2>::new(DriveParams::platform_default())?;
+    /// let mut drive = DriveController::<f64, 2>::new(DriveParams::platform())?;
     /// let mut input = DriveInput { speed_reference: 0.2, ..Default::default() };
     /// input.current = [[0.1, 0.3], [0.3, 0.3]]; // the front-left draws 0.2 A less
     /// let mut out = drive.step(&input)?;
@@ -518,7 +520,7 @@ impl<T: Real, const N: usize> Default for DriveState<T, N> {
 /// ```
 /// use terrain_observer::{DriveController, DriveInput, DriveParams};
 /// // two wheels: N = 1, the default
-/// let mut drive = DriveController::<f64>::new(DriveParams::platform_default())?;
+/// let mut drive = DriveController::<f64>::new(DriveParams::platform())?;
 /// // starting from rest: no torque difference yet
 /// let input = DriveInput { speed_reference: 0.2, ..Default::default() };
 /// let out = drive.step(&input)?;
@@ -534,7 +536,7 @@ impl<T: Real, const N: usize> Default for DriveState<T, N> {
 ///
 /// ```
 /// use terrain_observer::{DriveController, DriveParams, DriveInput};
-/// let mut drive = DriveController::<f64, 3>::new(DriveParams::platform_default())?;
+/// let mut drive = DriveController::<f64, 3>::new(DriveParams::platform())?;
 /// let input = DriveInput { speed_reference: 0.2, ..Default::default() };
 /// let out = drive.step(&input)?;
 /// assert_eq!(out.wheels[2][1].reference, 40.0);
@@ -593,7 +595,7 @@ impl<T: Real, const N: usize> DriveController<T, N> {
     ///
     /// ```
     /// use terrain_observer::{DriveController, DriveParams, MotorParams};
-    /// let p = DriveParams::<f64>::platform_default();
+    /// let p = DriveParams::<f64>::platform();
     /// // the rear-left motor identified with 10 % more resistance than its datasheet
     /// let mut rear_left = p.motors[0];
     /// rear_left.resistance *= 1.1;
@@ -1229,11 +1231,12 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             for (s, out) in axle.iter_mut().enumerate() {
                 let pi = &self.speed[k][s];
                 let (r, w, t) = (references[s], period.speed[k][s], observed.obs[k][s].torque);
-                *out = if vs > T::zero() {
-                    let (lo, hi) = supply_limits(pi, vs);
-                    pi.compute_within(r, w, t, lo, hi)
-                } else {
-                    pi.compute(r, w, t)
+                *out = match vs {
+                    Some(vs) => {
+                        let (lo, hi) = supply_limits(pi, vs);
+                        pi.compute_within(r, w, t, lo, hi)
+                    }
+                    None => pi.compute(r, w, t),
                 };
             }
         }
@@ -1266,7 +1269,7 @@ impl<T: Real, const N: usize> DriveController<T, N> {
         }
         wheel_terms
             + ((torque.derivative + torque.proportional) + (base_l + base_r))
-            + period.supply_voltage
+            + period.supply_voltage.unwrap_or(T::zero())
             + match (&compared.baseline, parts.baseline) {
                 (Some(e), Some(b)) => b.check_value(e),
                 _ => T::zero(),
@@ -1355,17 +1358,16 @@ impl<T: Real, const N: usize> DriveController<T, N> {
         &self,
         reference: [T; 2],
         obs: &[[ObserverOutput<T>; 2]; N],
-        supply_voltage: T,
+        supply_voltage: Option<T>,
     ) -> T {
         let margin = self.params.heading.map_or(T::one(), |h| h.voltage_margin);
         let mut scale = T::one();
         for ((pis, emfs), obs) in self.speed.iter().zip(&self.back_emf).zip(obs) {
             for s in 0..2 {
                 let sp = pis[s].params();
-                let limit = if supply_voltage > T::zero() {
-                    clamp(supply_voltage, T::zero(), sp.voltage_max)
-                } else {
-                    sp.voltage_max
+                let limit = match supply_voltage {
+                    Some(vs) => clamp(vs, T::zero(), sp.voltage_max),
+                    None => sp.voltage_max,
                 } * margin;
                 let need = (emfs[s] * reference[s] + sp.feedforward * obs[s].torque).abs();
                 if need > limit && need * scale > limit {
@@ -1396,7 +1398,10 @@ impl<T: Real, const N: usize> DriveController<T, N> {
         let named = [
             (speed_reference, "speed_reference"),
             (yaw_rate_reference, "yaw_rate_reference"),
-            (input.supply_voltage(), "supply_voltage"),
+            (
+                input.supply_voltage().unwrap_or(T::zero()),
+                "supply_voltage",
+            ),
             (input.yaw_rate().unwrap_or(T::zero()), "yaw_rate"),
         ];
         named
@@ -1460,14 +1465,17 @@ impl<T: Real, const N: usize> DriveController<T, N> {
     /// Without a slip model it changes nothing. [`reset`](Self::reset) keeps it.
     ///
     /// ```
+    /// # #[cfg(feature = "sim")] {
+    /// # use terrain_observer::sim::ground::slip_params;
     /// use terrain_observer::{DriveController, DriveParams, Error, Side};
-    /// let mut drive = DriveController::<f64>::new(DriveParams::platform_default().robust())?;
+    /// let mut drive = DriveController::<f64>::new(DriveParams::platform().robust(slip_params()))?;
     /// drive.set_traction_slope(Side::Left, Some(1.06))?;
     /// assert_eq!(drive.traction_slope(Side::Left), Some(1.06));
     /// assert_eq!(
     ///     drive.set_traction_slope(Side::Right, Some(0.0)),
     ///     Err(Error::NonPositive { name: "traction_slope" })
     /// );
+    /// # }
     /// # Ok::<(), terrain_observer::Error>(())
     /// ```
     ///
@@ -1493,7 +1501,7 @@ impl<T: Real, const N: usize> DriveController<T, N> {
     ///
     /// ```
     /// use terrain_observer::{DriveController, DriveParams};
-    /// let mut drive = DriveController::<f64, 2>::new(DriveParams::platform_default())?;
+    /// let mut drive = DriveController::<f64, 2>::new(DriveParams::platform())?;
     /// drive.set_applied_voltages([[3.0, 2.5], [3.1, 2.4]])?;
     /// assert_eq!(drive.state().axles[1].last_voltage, [3.1, 2.4]);
     /// # Ok::<(), terrain_observer::Error>(())
@@ -1543,7 +1551,7 @@ impl<T: Real, const N: usize> DriveController<T, N> {
     ///
     /// ```
     /// use terrain_observer::{DriveController, DriveParams, DriveInput};
-    /// let mut drive = DriveController::<f64, 2>::new(DriveParams::platform_default())?;
+    /// let mut drive = DriveController::<f64, 2>::new(DriveParams::platform())?;
     /// drive.step(&DriveInput { speed_reference: 0.2, ..Default::default() })?;
     /// // every wheel 40 rad/s short: Ki·Ts·e = 3 · 1e-3 · 40 V in each integrator
     /// let s = drive.state();
@@ -1623,7 +1631,7 @@ struct Period<T, const N: usize> {
     speed: [[T; 2]; N],
     speed_reference: T,
     yaw_rate_reference: T,
-    supply_voltage: T,
+    supply_voltage: Option<T>,
     yaw_rate: Option<T>,
 }
 
@@ -1742,7 +1750,7 @@ mod tests {
             right_current: ir,
             left_speed: 40.0,
             right_speed: 40.0,
-            supply_voltage: 0.0,
+            supply_voltage: None,
             yaw_rate: None,
         }
     }
@@ -1774,7 +1782,7 @@ mod tests {
     #[test]
     fn a_measured_traction_slope_sets_the_heavier_wheels_slip_and_the_lighter_ones_changes_nothing()
     {
-        let mut p = DriveParams::<f64>::platform_default().robust();
+        let mut p = DriveParams::<f64>::platform().robust(crate::drive::slip::sand_and_cement());
         // synthetic samples do not obey the motors' electrical equation
         p.fault.speed_residual_limit = None;
         p.fault.torque_limit = None;
@@ -1819,7 +1827,7 @@ mod tests {
 
     #[test]
     fn equal_torques_pass_the_reference_through() {
-        let mut d = DriveController::new(DriveParams::platform_default()).unwrap();
+        let mut d = DriveController::new(DriveParams::platform()).unwrap();
         for k in 0..4000 {
             let out = d.step2(&equal_torque_input(0.01)).unwrap();
             if k >= 2500 {
@@ -1833,7 +1841,7 @@ mod tests {
 
     #[test]
     fn with_the_correction_off_references_never_change() {
-        let mut d = DriveController::new(DriveParams::platform_default()).unwrap();
+        let mut d = DriveController::new(DriveParams::platform()).unwrap();
         d.set_correction(false);
         for k in 0..2000 {
             let il = if k > 500 { 1.0 } else { 0.2 };
@@ -1849,7 +1857,7 @@ mod tests {
     #[test]
     fn a_heavier_left_wheel_slows_the_right_wheel_more() {
         // synthetic samples do not obey the motor's electrical equation: no fault checks
-        let mut p = DriveParams::platform_default();
+        let mut p = DriveParams::platform();
         p.fault.speed_residual_limit = None;
         p.fault.torque_limit = None;
         let mut d = DriveController::new(p).unwrap();
@@ -1867,7 +1875,7 @@ mod tests {
     /// and it stays withheld for the hold time after the encoder recovers.
     #[test]
     fn a_stuck_encoder_is_detected_and_falls_back_to_speed_control() {
-        let p = DriveParams::<f64>::platform_default();
+        let p = DriveParams::<f64>::platform();
         let mut d = DriveController::new(p).unwrap();
         let mut motors = [
             Motor::new(
@@ -1892,7 +1900,7 @@ mod tests {
                 right_current: r.current,
                 left_speed: if stuck { 0.0 } else { l.speed },
                 right_speed: r.speed,
-                supply_voltage: 12.0,
+                supply_voltage: Some(12.0),
                 yaw_rate: None,
             };
             let out = d.step2(&input).unwrap();
@@ -1930,7 +1938,7 @@ mod tests {
 
     #[test]
     fn an_implausible_torque_withholds_the_correction() {
-        let mut p = DriveParams::<f64>::platform_default();
+        let mut p = DriveParams::<f64>::platform();
         p.fault.speed_residual_limit = None;
         let mut d = DriveController::new(p).unwrap();
         let mut out = d.step2(&input(0.2, 0.2)).unwrap();
@@ -1945,7 +1953,7 @@ mod tests {
 
     #[test]
     fn calibration_removes_a_constant_torque_difference() {
-        let mut p = DriveParams::<f64>::platform_default();
+        let mut p = DriveParams::<f64>::platform();
         p.fault.speed_residual_limit = None;
         p.fault.torque_limit = None;
         let mut d = DriveController::new(p).unwrap();
@@ -1980,7 +1988,7 @@ mod tests {
 
     #[test]
     fn a_bad_sample_changes_nothing_and_names_the_input() {
-        let mut d = DriveController::new(DriveParams::platform_default()).unwrap();
+        let mut d = DriveController::new(DriveParams::platform()).unwrap();
         d.step2(&input(0.3, 0.3)).unwrap();
         let before = d;
         let mut bad = input(0.3, 0.3);
@@ -2008,7 +2016,7 @@ mod tests {
     #[test]
     fn the_one_sample_time_reaches_every_part() {
         // forward Euler is stable for G·Ts < 2: 1500 rad/s at 1 ms, not at 2 ms
-        let mut p = DriveParams::<f64>::platform_default();
+        let mut p = DriveParams::<f64>::platform();
         p.observer.method = Discretisation::ForwardEuler;
         p.observer.cutoff = 1500.0;
         assert!(DriveController::<f64>::new(p).is_ok());
@@ -2023,7 +2031,7 @@ mod tests {
 
     #[test]
     fn state_shows_every_part_and_reset_clears_it() {
-        let mut d = DriveController::new(DriveParams::platform_default()).unwrap();
+        let mut d = DriveController::new(DriveParams::platform()).unwrap();
         let fresh = d.state();
         let slow = TwoWheelInput {
             left_speed: 30.0,
@@ -2072,7 +2080,7 @@ mod tests {
             let il = if k > 1000 { 0.6 } else { 0.25 };
             let input = TwoWheelInput {
                 speed_reference: 0.2,
-                supply_voltage: 12.0,
+                supply_voltage: Some(12.0),
                 ..input(il, 0.2)
             };
             let a = two.step2(&input).unwrap();
@@ -2090,7 +2098,7 @@ mod tests {
 
     #[test]
     fn a_four_and_an_eight_wheel_drive_with_equal_axles_act_as_the_two_wheel_one() {
-        let mut p = DriveParams::<f64>::platform_default();
+        let mut p = DriveParams::<f64>::platform();
         p.fault.speed_residual_limit = None;
         p.fault.torque_limit = None;
         equal_axles_match_the_two_wheel_drive::<2>(p);
@@ -2099,7 +2107,7 @@ mod tests {
 
     #[test]
     fn one_heavy_wheel_stands_out_of_its_side_and_moves_the_side_by_its_share() {
-        let mut p = DriveParams::<f64>::platform_default();
+        let mut p = DriveParams::<f64>::platform();
         p.fault.speed_residual_limit = None;
         p.fault.torque_limit = None;
         let mut d = DriveController::<f64, 3>::new(p).unwrap();
@@ -2133,7 +2141,7 @@ mod tests {
 
     #[test]
     fn a_bad_wheel_sample_names_its_axle_and_changes_nothing() {
-        let mut d = DriveController::<f64, 3>::new(DriveParams::platform_default()).unwrap();
+        let mut d = DriveController::<f64, 3>::new(DriveParams::platform()).unwrap();
         let good = on_every_axle::<3>(&input(0.3, 0.3));
         d.step(&good).unwrap();
         let before = d;
@@ -2165,7 +2173,7 @@ mod tests {
 
     #[test]
     fn a_fault_on_any_axle_withholds_the_correction() {
-        let mut p = DriveParams::<f64>::platform_default();
+        let mut p = DriveParams::<f64>::platform();
         p.fault.speed_residual_limit = None;
         let mut d = DriveController::<f64, 2>::new(p).unwrap();
         let mut input = on_every_axle::<2>(&input(0.2, 0.2));
@@ -2182,7 +2190,7 @@ mod tests {
 
     #[test]
     fn the_axle_count_is_checked_and_each_wheel_gets_its_own_motor() {
-        let p = DriveParams::<f64>::platform_default();
+        let p = DriveParams::<f64>::platform();
         let too_many = Error::OutOfRange {
             name: "axles",
             expected: "1 to 4 axles",
@@ -2219,7 +2227,7 @@ mod tests {
     ) -> Option<Side> {
         let p = DriveParams {
             side,
-            ..DriveParams::<f64>::platform_default().robust()
+            ..DriveParams::<f64>::platform().robust(crate::drive::slip::sand_and_cement())
         };
         let mut d = DriveController::<f64, 2>::new(p).unwrap();
         let motors: [MotorParams<f64>; 2] = [
@@ -2247,7 +2255,7 @@ mod tests {
                     yaw_rate_reference: 0.0,
                     current,
                     speed: [[w; 2]; 2],
-                    supply_voltage: 0.0,
+                    supply_voltage: None,
                     yaw_rate: None,
                 })
                 .unwrap();
@@ -2269,7 +2277,7 @@ mod tests {
         assert_eq!(heavier_after_a_left_entry(None), Some(Side::Right));
         // the front-left wheel stood out from its neighbour as the excess appeared
         assert_eq!(
-            heavier_after_a_left_entry(Some(crate::drive::side::SideParams::platform())),
+            heavier_after_a_left_entry(Some(DriveParams::platform().side_default())),
             Some(Side::Left)
         );
     }
@@ -2277,11 +2285,11 @@ mod tests {
     /// The robust mode without the baselines (the torque difference is the sides' from the
     /// first period), its fault checks off (open-loop inputs), with the default MEMS gyro.
     fn gyro_drive<T: Real>() -> DriveController<T> {
-        let mut p = DriveParams::<T>::platform_default().robust();
+        let mut p = DriveParams::<T>::platform().robust(crate::drive::slip::sand_and_cement());
         p.baseline = None;
         p.fault.speed_residual_limit = None;
         p.fault.torque_limit = None;
-        p.gyro = Some(crate::gyro::GyroParams::mems_default());
+        p.gyro = Some(DriveParams::platform().gyro_default());
         DriveController::new(p).unwrap()
     }
 
@@ -2455,8 +2463,8 @@ mod tests {
     #[test]
     fn a_gyro_without_a_heading_loop_and_a_nan_yaw_rate_are_refused_by_name() {
         let p = DriveParams::<f64> {
-            gyro: Some(crate::gyro::GyroParams::mems_default()),
-            ..DriveParams::platform_default()
+            gyro: Some(DriveParams::platform().gyro_default()),
+            ..DriveParams::platform()
         };
         assert!(matches!(
             DriveController::<f64>::new(p),

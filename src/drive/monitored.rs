@@ -35,7 +35,7 @@ pub struct MonitoredOutput<T, const N: usize = 1> {
 /// ```
 /// use terrain_observer::{DriveController, DriveInput, DriveParams, MonitoredDrive};
 /// use terrain_observer::terrain::{MonitorParams, Reference, SensorNoise};
-/// let p = DriveParams::<f64>::platform_default();
+/// let p = DriveParams::<f64>::platform();
 /// let sensors = SensorNoise { counts_per_rev: 16384, encoder_ratio: 1.0, current_noise: 5e-3 };
 /// let monitor = MonitorParams::from_drive(&p, sensors, Reference::Identified);
 /// let mut d = MonitoredDrive::new(DriveController::<f64>::new(p)?, monitor)?;
@@ -44,7 +44,7 @@ pub struct MonitoredOutput<T, const N: usize = 1> {
 ///     yaw_rate_reference: 0.0,
 ///     current: [[0.1, 0.1]],
 ///     speed: [[60.0, 60.0]],
-///     supply_voltage: 12.0,
+///     supply_voltage: Some(12.0),
 ///     yaw_rate: None,
 /// };
 /// let out = d.step(&input)?;
@@ -116,7 +116,7 @@ mod tests {
     use crate::terrain::{Reference, SensorNoise};
 
     fn parts<T: Real>() -> (DriveController<T>, MonitorParams<T>) {
-        let p = DriveParams::<T>::platform_default();
+        let p = DriveParams::<T>::platform();
         let sensors = SensorNoise {
             counts_per_rev: 16384,
             encoder_ratio: T::one(),
@@ -133,7 +133,7 @@ mod tests {
             yaw_rate_reference: T::zero(),
             current: [[c(0.12), c(0.15)]],
             speed: [[w, w]],
-            supply_voltage: c(12.0),
+            supply_voltage: Some(c(12.0)),
             yaw_rate: None,
         }
     }

@@ -48,12 +48,14 @@ pub struct ProbedOutput<T, const N: usize = 1> {
 /// A [`DriveController`] with a [`SlopeProbe`] on its sides (see the [module docs](self)).
 ///
 /// ```
+/// # #[cfg(feature = "sim")] {
+/// # use terrain_observer::sim::ground::slip_params;
 /// use terrain_observer::drive::probed::ProbedDrive;
 /// use terrain_observer::drive::slope::{ProbeParams, ProbePhase};
 /// use terrain_observer::{DriveController, DriveInput, DriveParams, Side};
-/// let p = DriveParams::<f64>::platform_default().robust();
+/// let p = DriveParams::<f64>::platform().robust(slip_params());
 /// // a skid-steer robot of two axles
-/// let mut d = ProbedDrive::new(DriveController::<f64, 2>::new(p)?, ProbeParams::platform_default())?;
+/// let mut d = ProbedDrive::new(DriveController::<f64, 2>::new(p)?, ProbeParams::platform())?;
 /// let (mut holding, mut probing, mut dither) = (None, None, [0.0; 2]);
 /// for k in 0..1000 {
 ///     // from 0.5 s the left wheels take more current: the left side reads heavier
@@ -63,7 +65,7 @@ pub struct ProbedOutput<T, const N: usize = 1> {
 ///         yaw_rate_reference: 0.0,
 ///         current: [[left, 0.3], [left, 0.3]],
 ///         speed: [[60.0, 60.0], [60.0, 60.0]],
-///         supply_voltage: 12.0,
+///         supply_voltage: Some(12.0),
 ///         yaw_rate: None,
 ///     };
 ///     let out = d.step(&input)?;
@@ -83,6 +85,7 @@ pub struct ProbedOutput<T, const N: usize = 1> {
 /// // the probe starts on the left side after 0.3 s (300 periods) of it heavier
 /// assert_eq!(probing.unwrap() - holding.unwrap(), 299);
 /// assert_eq!(d.probe().wheel(), Some(Side::Left));
+/// # }
 /// # Ok::<(), terrain_observer::Error>(())
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -198,12 +201,15 @@ mod tests {
             dither: DitherParams {
                 frequencies: [c(20.0), c(40.0)],
                 window: c(0.1),
-                ..DitherParams::platform_default()
+                ..DitherParams::platform()
             },
             hold: c(0.05),
-            ..ProbeParams::platform_default()
+            ..ProbeParams::platform()
         };
-        (DriveParams::<T>::platform_default().robust(), p)
+        (
+            DriveParams::<T>::platform().robust(crate::drive::slip::sand_and_cement()),
+            p,
+        )
     }
 
     /// A plant for the tests: the speeds follow their references in part; the left side
@@ -252,7 +258,7 @@ mod tests {
                 right_current: current[1],
                 left_speed: speed[0],
                 right_speed: speed[1],
-                supply_voltage: c(12.0),
+                supply_voltage: Some(c(12.0)),
                 yaw_rate: None,
             };
             let out = both.step(&DriveInput::from(&input)).unwrap();
@@ -296,7 +302,7 @@ mod tests {
                 yaw_rate_reference: T::zero(),
                 current: [current; 3],
                 speed: [speed; 3],
-                supply_voltage: c(12.0),
+                supply_voltage: Some(c(12.0)),
                 yaw_rate: None,
             };
             let dither = d.probe().dither();
@@ -339,7 +345,7 @@ mod tests {
             };
             let input = DriveInput {
                 speed_reference: c(0.3),
-                supply_voltage: c(12.0),
+                supply_voltage: Some(c(12.0)),
                 ..input
             };
             let out = one.step(&input).unwrap();
@@ -379,7 +385,7 @@ mod tests {
                 yaw_rate_reference: 0.0,
                 current: [current; 2],
                 speed: [speed; 2],
-                supply_voltage: 12.0,
+                supply_voltage: Some(12.0),
                 yaw_rate: None,
             };
             let out = d.step(&input).unwrap();

@@ -156,7 +156,7 @@ pub struct BaselineState<T> {
 ///
 /// ```
 /// use terrain_observer::{BaselineLearner, BaselinePhase, DriveParams};
-/// let p = DriveParams::<f64>::platform_default();
+/// let p = DriveParams::<f64>::platform();
 /// let mut b = BaselineLearner::new(p.baseline_default(), &p.observer_params(terrain_observer::Side::Left), p.observer.friction_epsilon, p.sample_time)?;
 /// // the wheels read 20 and 10 mN·m at a steady 50 rad/s on uniform ground: learned as baseline
 /// let mut out = b.step([0.02, 0.01], [50.0, 50.0])?;
@@ -424,7 +424,7 @@ impl<T: Real> BaselineLearner<T> {
 ///
 /// ```
 /// use terrain_observer::{BaselineLearner, DriveParams, Error, Side, TwoPhase};
-/// let p = DriveParams::<f64>::platform_default();
+/// let p = DriveParams::<f64>::platform();
 /// let b = BaselineLearner::new(p.baseline_default(), &p.observer_params(Side::Left), p.observer.friction_epsilon, p.sample_time)?;
 /// // θ = 0 at the start: the residuals are the torques themselves
 /// let e = b.compute(&([0.03, 0.01], [50.0, 50.0]));
@@ -475,7 +475,7 @@ mod tests {
     use crate::{DriveParams, Side};
 
     fn learner<T: Real>() -> BaselineLearner<T> {
-        let p = DriveParams::<T>::platform_default();
+        let p = DriveParams::<T>::platform();
         BaselineLearner::new(
             p.baseline_default(),
             &p.observer_params(Side::Left),

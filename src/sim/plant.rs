@@ -249,7 +249,7 @@ impl<const N: usize> Plant<N> for SkidSteerParams<N> {
     }
 }
 
-/// [`DriveParams::platform_default`] for a skid-steer robot: the same motors, gains and
+/// [`DriveParams::platform`] for a skid-steer robot: the same motors, gains and
 /// tuning, with the normal load per wheel a user knows from the robot's mass,
 ///
 /// ```text
@@ -266,7 +266,7 @@ impl<const N: usize> Plant<N> for SkidSteerParams<N> {
 /// approx::assert_relative_eq!(p.geometry.wheel.normal_load, 3.0 * 9.80665 / 4.0);
 /// ```
 pub fn skid_steer_controller<const N: usize>(robot: &SkidSteerParams<N>) -> DriveParams<f64> {
-    let mut p = DriveParams::platform_default();
+    let mut p = DriveParams::platform();
     p.geometry.wheel.normal_load = robot.mass * GRAVITY / (2 * N.max(1)) as f64;
     p
 }

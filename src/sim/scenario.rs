@@ -15,11 +15,11 @@
 //! ```
 //!
 //! ```
-//! use terrain_observer::sim::{Ground, Patch, SkidScenario};
+//! use terrain_observer::sim::{Ground, Patch, SkidScenario, ground::slip_params};
 //! let map = Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.5, 2.5);
 //! let sc = SkidScenario::<2>::platform();
 //! let without = SkidScenario { correction: false, ..sc }.run(&map, false)?;
-//! let robust = SkidScenario { controller: sc.controller.robust_skid_steer(), ..sc }.run(&map, false)?;
+//! let robust = SkidScenario { controller: sc.controller.robust_skid_steer(slip_params()), ..sc }.run(&map, false)?;
 //! // both left wheels on sand: without the algorithm the robot turns toward it (+y)
 //! assert!(without.metrics.final_lateral_m > 0.05);
 //! assert!(robust.metrics.max_lateral_m < without.metrics.max_lateral_m / 2.0);
@@ -262,7 +262,7 @@ impl<R, const N: usize> Run<R, N> {
     /// ```
     /// use terrain_observer::DriveParams;
     /// use terrain_observer::sim::{RobotParams, Run, Scenario};
-    /// let sc = Run::new(RobotParams::platform(), DriveParams::platform_default());
+    /// let sc = Run::new(RobotParams::platform(), DriveParams::platform());
     /// assert_eq!(sc, Scenario::platform());
     /// assert_eq!((sc.distance, sc.max_time, sc.ramp_time), (3.0, 30.0, 0.5));
     /// ```
@@ -289,7 +289,7 @@ impl<R, const N: usize> Run<R, N> {
 
 impl Run<RobotParams, 1> {
     /// The paper's experiment on the simulated platform: [`Run::new`] on
-    /// [`RobotParams::platform`] with 1 kHz control by [`DriveParams::platform_default`].
+    /// [`RobotParams::platform`] with 1 kHz control by [`DriveParams::platform`].
     ///
     /// ```
     /// use terrain_observer::sim::Scenario;
@@ -297,7 +297,7 @@ impl Run<RobotParams, 1> {
     /// assert_eq!((sc.speed, sc.controller.sample_time), (0.3, 1e-3));
     /// ```
     pub fn platform() -> Self {
-        Self::new(RobotParams::platform(), DriveParams::platform_default())
+        Self::new(RobotParams::platform(), DriveParams::platform())
     }
 }
 
@@ -305,7 +305,7 @@ impl<const N: usize> Run<SkidSteerParams<N>, N> {
     /// The sand/cement experiment's run ([`Run::new`]) on the skid-steer platform
     /// ([`SkidSteerParams::platform`] with 0.2 m between axles for four wheels and 0.15 m for
     /// six), 1 kHz control with [`skid_steer_controller`] (the paper's law;
-    /// `.robust_skid_steer()` of it for the robust mode for several axles).
+    /// `.robust_skid_steer(slip_params())` of it for the robust mode for several axles).
     ///
     /// ```
     /// use terrain_observer::sim::{Scenario, SkidScenario};
@@ -582,11 +582,7 @@ impl<R: Plant<N>, const N: usize> Running<R, N> {
             yaw_rate_reference: 0.0,
             current: meas.current,
             speed: meas.speed,
-            supply_voltage: if sc.supply.measured {
-                sc.supply.at(t)
-            } else {
-                0.0
-            },
+            supply_voltage: sc.supply.measured.then(|| sc.supply.at(t)),
             yaw_rate: self.gyro.as_mut().and_then(|g| g.read(yaw_rate, ts)),
         }
     }
@@ -709,7 +705,7 @@ fn log_row<const N: usize>(
         t_s: t,
         speed_reference_m_s: input.speed_reference,
         yaw_rate_reference_rad_s: input.yaw_rate_reference,
-        supply_voltage_v: input.supply_voltage,
+        supply_voltage_v: input.supply_voltage.unwrap_or(0.0),
         left_voltage_v: v[0],
         right_voltage_v: v[1],
         left_current_a: i[0],
@@ -895,7 +891,7 @@ mod tests {
     #[test]
     fn a_slope_probe_on_several_axles_is_refused_by_name() {
         let sc = SkidScenario::<2> {
-            slope_probe: Some(ProbeParams::platform_default()),
+            slope_probe: Some(ProbeParams::platform()),
             ..SkidScenario::platform()
         };
         assert!(matches!(
@@ -905,10 +901,12 @@ mod tests {
                 ..
             })
         ));
-        let robust = Scenario::platform().controller.robust();
+        let robust = Scenario::platform()
+            .controller
+            .robust(crate::sim::ground::slip_params());
         let two = Scenario {
             controller: robust,
-            slope_probe: Some(ProbeParams::platform_default()),
+            slope_probe: Some(ProbeParams::platform()),
             ..Scenario::platform()
         };
         assert!(two.validate().is_ok());

@@ -36,14 +36,14 @@ impl<T: Real> ProbeParams<T> {
     ///
     /// ```
     /// use terrain_observer::drive::slope::ProbeParams;
-    /// let p = ProbeParams::<f64>::platform_default();
+    /// let p = ProbeParams::<f64>::platform();
     /// assert!(p.validate().is_ok());
     /// // the dither's peak through the speed loop's Kp = 0.15 V·s/rad: 4.5 V at full gain
     /// approx::assert_relative_eq!(0.15 * 2.0 * p.dither.amplitude, 4.5, max_relative = 1e-12);
     /// ```
-    pub fn platform_default() -> Self {
+    pub fn platform() -> Self {
         Self {
-            dither: DitherParams::platform_default(),
+            dither: DitherParams::platform(),
             hold: c(0.3),
             voltage_margin: c(0.95),
             voltage_time_constant: T::one(),
@@ -62,7 +62,7 @@ impl<T: Real> ProbeParams<T> {
     /// ```
     /// use terrain_observer::Error;
     /// use terrain_observer::drive::slope::ProbeParams;
-    /// let p = ProbeParams { hold: -0.1, ..ProbeParams::<f64>::platform_default() };
+    /// let p = ProbeParams { hold: -0.1, ..ProbeParams::<f64>::platform() };
     /// assert_eq!(p.validate(), Err(Error::Negative { name: "hold" }));
     /// ```
     pub fn validate(&self) -> Result<(), Error> {
@@ -190,7 +190,7 @@ struct ProbeRun<T> {
 ///             probing(s) → idle once h ≠ s for `hold` s in a row: the slope is cleared
 /// headroom:   V̄_w ← V̄_w + (Ts/τ_v)(|V_w| − V̄_w)                       (both wheels, every period)
 ///             room = m_v·V_lim − V̄_s,   V_lim = min(V_supply, V_max, −V_min)  (the loop's limits
-///             alone when the supply is not measured, V_supply ≤ 0)
+///             alone when the supply is not measured, `supply_voltage` `None`)
 ///             g* = clamp(room / (Kp·2A), 0, 1),   g ← g + ρ Ts (g* − g)    (g = 1 at each start)
 /// estimate:   SlopeEstimator of wheel s (the drive's wheel, motor s, observer) fed T̂_s[k], ω_s[k]
 ///             with gain g: its dither d_s for period k + 1, the other wheel's 0
@@ -207,11 +207,13 @@ struct ProbeRun<T> {
 /// out its [`command`](ProbeOutput::command).
 ///
 /// ```
+/// # #[cfg(feature = "sim")] {
+/// # use terrain_observer::sim::ground::slip_params;
 /// use terrain_observer::drive::slope::{ProbeParams, ProbePhase, SlopeProbe};
 /// use terrain_observer::{DriveController, TwoWheelInput, DriveParams, Side};
-/// let p = DriveParams::<f64>::platform_default().robust();
+/// let p = DriveParams::<f64>::platform().robust(slip_params());
 /// let mut drive = DriveController::new(p)?;
-/// let mut probe = SlopeProbe::new(ProbeParams::platform_default(), &p)?;
+/// let mut probe = SlopeProbe::new(ProbeParams::platform(), &p)?;
 /// let (mut holding, mut probing) = (None, None);
 /// for k in 0..1000 {
 ///     // from 0.5 s the left wheel takes more current: its side reads heavier
@@ -221,7 +223,7 @@ struct ProbeRun<T> {
 ///         right_current: 0.3,
 ///         left_speed: 60.0,
 ///         right_speed: 60.0,
-///         supply_voltage: 12.0,
+///         supply_voltage: Some(12.0),
 ///         ..TwoWheelInput::default()
 ///     };
 ///     probe.apply(&mut input);
@@ -237,6 +239,7 @@ struct ProbeRun<T> {
 /// // the probe starts on the left wheel after 0.3 s (300 periods) of it heavier
 /// assert_eq!(probing.unwrap() - holding.unwrap(), 299);
 /// assert_eq!(probe.wheel(), Some(Side::Left));
+/// # }
 /// # Ok::<(), terrain_observer::Error>(())
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -264,11 +267,20 @@ impl<T: Real> SlopeProbe<T> {
     /// The probe for a drive with settings `drive`: idle, no dither.
     ///
     /// # Errors
-    /// See [`ProbeParams::validate`]; [`SlopeEstimator::new`]'s errors for either wheel;
+    /// [`Error::OutOfRange`] naming `"slip"` for a drive without a slip model (the measured
+    /// slope sets the slip model's curve, [`DriveController::set_traction_slope`]: without
+    /// one it would do nothing); see [`ProbeParams::validate`]; [`SlopeEstimator::new`]'s
+    /// errors for either wheel;
     /// [`Error::OutOfRange`] naming `"voltage_time_constant"` (shorter than the sample time)
     /// or `"gain_rate"` (ρ·Ts above 1); [`Error::NonPositive`] naming `"kp"` for a speed loop
     /// without a proportional gain (the headroom gain divides by it).
     pub fn new(params: ProbeParams<T>, drive: &DriveParams<T>) -> Result<Self, Error> {
+        if drive.slip.is_none() {
+            return Err(Error::OutOfRange {
+                name: "slip",
+                expected: "a slip model in the drive (the measured slope sets its curve)",
+            });
+        }
         params.validate()?;
         let estimators = [
             SlopeEstimator::new(params.slope_params(drive, Side::Left))?,
@@ -342,13 +354,16 @@ impl<T: Real> SlopeProbe<T> {
     /// change while not probing.
     ///
     /// ```
+    /// # #[cfg(feature = "sim")] {
+    /// # use terrain_observer::sim::ground::slip_params;
     /// use terrain_observer::drive::slope::{ProbeParams, SlopeProbe};
     /// use terrain_observer::{TwoWheelInput, DriveParams};
-    /// let p = DriveParams::<f64>::platform_default().robust();
-    /// let probe = SlopeProbe::new(ProbeParams::platform_default(), &p)?;
+    /// let p = DriveParams::<f64>::platform().robust(slip_params());
+    /// let probe = SlopeProbe::new(ProbeParams::platform(), &p)?;
     /// let mut input = TwoWheelInput { speed_reference: 0.3, ..TwoWheelInput::default() };
     /// probe.apply(&mut input);
     /// assert_eq!(input.speed_reference, 0.3);
+    /// # }
     /// # Ok::<(), terrain_observer::Error>(())
     /// ```
     pub fn apply(&self, input: &mut TwoWheelInput<T>) {
@@ -389,7 +404,10 @@ impl<T: Real> SlopeProbe<T> {
                 finite(input.left_speed, "left_speed")?,
                 finite(input.right_speed, "right_speed")?,
             ],
-            supply: finite(input.supply_voltage, "supply_voltage")?,
+            supply: input
+                .supply_voltage
+                .map(|v| finite(v, "supply_voltage"))
+                .transpose()?,
             voltage: [
                 finite(out.left.speed.voltage, "left_voltage")?,
                 finite(out.right.speed.voltage, "right_voltage")?,
@@ -419,7 +437,9 @@ impl<T: Real> SlopeProbe<T> {
             finite(x[0], name)?;
             finite(x[1], name)?;
         }
-        finite(sample.supply, "supply_voltage")?;
+        if let Some(v) = sample.supply {
+            finite(v, "supply_voltage")?;
+        }
         Ok(())
     }
 
@@ -553,7 +573,7 @@ impl<T: Real> SlopeProbe<T> {
         started: Option<usize>,
         mut command: SlopeCommand<T>,
         (torque, speed): ([T; 2], [T; 2]),
-        supply: T,
+        supply: Option<T>,
     ) -> (SlopeCommand<T>, T, bool, Option<(usize, SlopeState<T>)>) {
         let mut headroom = T::zero();
         let mut finished = false;
@@ -561,7 +581,7 @@ impl<T: Real> SlopeProbe<T> {
         if let Some(side) = run.active {
             let w = side.index();
             let mut limit = self.loop_limit;
-            if supply > T::zero() {
+            if let Some(supply) = supply {
                 limit = limit.min(supply);
             }
             headroom = self.params.voltage_margin * limit - run.voltage[w];
@@ -607,8 +627,8 @@ pub(crate) struct ProbeSample<T> {
     pub(crate) speed: [T; 2],
     /// The side's voltage (of its wheel at the largest |V|), V.
     pub(crate) voltage: [T; 2],
-    /// The measured supply, V (0 if unknown).
-    pub(crate) supply: T,
+    /// The measured supply, V (`None` if it is not measured).
+    pub(crate) supply: Option<T>,
     /// The side the torque controller reads heavier while active.
     pub(crate) heavier: Option<Side>,
 }
@@ -680,17 +700,21 @@ mod tests {
             speed_reference: c(0.3),
             left_speed: speed[0],
             right_speed: speed[1],
-            supply_voltage: c(12.0),
+            supply_voltage: Some(c(12.0)),
             ..TwoWheelInput::default()
         }
     }
 
     fn probe<T: Real>(p: ProbeParams<T>) -> SlopeProbe<T> {
-        SlopeProbe::new(p, &DriveParams::platform_default().robust()).unwrap()
+        SlopeProbe::new(
+            p,
+            &DriveParams::platform().robust(crate::drive::slip::sand_and_cement()),
+        )
+        .unwrap()
     }
 
     fn waits_the_hold_then_dithers_the_heavier_wheel_alone<T: Real>() {
-        let mut pr = probe(ProbeParams::<T>::platform_default());
+        let mut pr = probe(ProbeParams::<T>::platform());
         let (tq, v) = ([c(0.03), c(0.02)], [c(6.0), c(5.0)]);
         let input = drive_in([c(60.0), c(60.0)]);
         // 0.3 s = 300 periods of the right side heavier
@@ -739,7 +763,7 @@ mod tests {
     fn stops_and_clears_once_the_side_is_gone<T: Real>() {
         let mut pr = probe(ProbeParams {
             hold: c(0.01),
-            ..ProbeParams::<T>::platform_default()
+            ..ProbeParams::<T>::platform()
         });
         let (tq, v) = ([c(0.03), c(0.02)], [c(6.0), c(5.0)]);
         let input = drive_in([c(60.0), c(60.0)]);
@@ -784,7 +808,7 @@ mod tests {
         let mut pr = probe(ProbeParams {
             hold: T::zero(),
             voltage_time_constant: c(1e-3),
-            ..ProbeParams::<T>::platform_default()
+            ..ProbeParams::<T>::platform()
         });
         let input = drive_in([c(60.0), c(60.0)]);
         let out = drive_out(Some(Side::Left), [c(0.03), c(0.02)], [c(-10.4), c(5.0)]);
@@ -801,7 +825,7 @@ mod tests {
         assert_relative_eq!(o.gain, g, max_relative = c::<T>(1e-4));
         // a supply sagging below the loop's limit narrows the room: none left at 10 V
         let sag = TwoWheelInput {
-            supply_voltage: c(10.0),
+            supply_voltage: Some(c(10.0)),
             ..input
         };
         let before = o.gain;
@@ -818,14 +842,14 @@ mod tests {
 
     #[test]
     fn the_dither_enters_the_references_as_each_wheels_own_speed() {
-        let p = DriveParams::<f64>::platform_default().robust();
+        let p = DriveParams::<f64>::platform().robust(crate::drive::slip::sand_and_cement());
         let mut pr = probe(ProbeParams::<f64> {
             hold: 0.0,
             dither: DitherParams {
                 settle: 0.0,
-                ..DitherParams::platform_default()
+                ..DitherParams::platform()
             },
-            ..ProbeParams::platform_default()
+            ..ProbeParams::platform()
         });
         let out = drive_out(Some(Side::Left), [0.03, 0.02], [6.0, 5.0]);
         let base = drive_in([60.0, 60.0]);
@@ -874,7 +898,7 @@ mod tests {
         let m = 1.75 * 0.05 * 0.05 * 0.9 / 100.0;
         let mut pr = probe(ProbeParams {
             hold: 0.0,
-            ..ProbeParams::platform_default()
+            ..ProbeParams::platform()
         });
         let o = probe_synthetic(&mut pr, 2e-3, m);
         assert!(o.finished);
@@ -887,7 +911,10 @@ mod tests {
             }
             c => panic!("{c:?}"),
         }
-        let mut drive = DriveController::new(DriveParams::platform_default().robust()).unwrap();
+        let mut drive = DriveController::new(
+            DriveParams::platform().robust(crate::drive::slip::sand_and_cement()),
+        )
+        .unwrap();
         o.command.apply_to(&mut drive).unwrap();
         assert_eq!(drive.traction_slope(Side::Left), Some(o.estimate.slope));
         // firm ground (the mass given, the stiffness past the tones' reach)
@@ -895,9 +922,9 @@ mod tests {
             hold: 0.0,
             dither: DitherParams {
                 contact_mass: Some(1.75),
-                ..DitherParams::platform_default()
+                ..DitherParams::platform()
             },
-            ..ProbeParams::platform_default()
+            ..ProbeParams::platform()
         });
         let o = probe_synthetic(&mut pr, 50.0, m / 0.9);
         assert_eq!(o.estimate.verdict, SlopeVerdict::Firm);
@@ -909,7 +936,7 @@ mod tests {
     fn refuses_a_non_finite_input<T: Real>() {
         let mut pr = probe(ProbeParams {
             hold: T::zero(),
-            ..ProbeParams::<T>::platform_default()
+            ..ProbeParams::<T>::platform()
         });
         let out = drive_out(Some(Side::Left), [c(0.03), c(0.02)], [c(6.0), c(5.0)]);
         let input = drive_in([c(60.0), c(60.0)]);
@@ -944,7 +971,7 @@ mod tests {
             ),
             (
                 TwoWheelInput {
-                    supply_voltage: nan,
+                    supply_voltage: Some(nan),
                     ..input
                 },
                 "supply_voltage",
@@ -963,8 +990,8 @@ mod tests {
 
     #[test]
     fn bad_probe_settings_are_named() {
-        let p = ProbeParams::<f64>::platform_default();
-        let d = DriveParams::<f64>::platform_default().robust();
+        let p = ProbeParams::<f64>::platform();
+        let d = DriveParams::<f64>::platform().robust(crate::drive::slip::sand_and_cement());
         let bad = |q: ProbeParams<f64>| SlopeProbe::new(q, &d).unwrap_err();
         // the dither's own checks (DitherParams::validate), and the bound on f2 the drive's
         // sample time sets
