@@ -14,8 +14,9 @@
 //! example writes. With `--params` the controller of every run takes it (validated first;
 //! the plant stays the simulated robot): the paper's-law runs without its robust-mode parts
 //! (`baseline`, `heading`, `slip`, `gyro`), the robust runs with them, or with their defaults
-//! (`DriveParams::robust`) where the file has none (`null`), and the gyro runs as the robust
-//! ones with the gyro mode's loops designed on the file's motors (`gyro_of`). `--save-params` writes the
+//! (`DriveParams::robust`) where the file has none (`null`) and with the robust mode's speed
+//! loops designed on the file's motors (`robust_of`), and the gyro runs as the robust ones
+//! with the gyro mode's loops designed on the file's motors (`gyro_of`). `--save-params` writes the
 //! default settings (`DriveParams::platform_default`, the paper's law), a template that
 //! `--params` turns back into exactly the default experiment. `--plant-seed K` replaces the
 //! plant's motors by those of the commissioning example's robot of seed K
@@ -427,10 +428,12 @@ fn gyro_of(p: DriveParams<f64>) -> DriveParams<f64> {
 }
 
 /// The robust mode of loaded settings: the file's robust-mode parts, their defaults where it
-/// has none.
+/// has none, and the robust mode's speed loops designed on the file's motors
+/// (`DriveParams::robust`; the file's voltage limits and feedforward switch kept).
 fn robust_of(p: DriveParams<f64>) -> DriveParams<f64> {
     let defaults = p.robust();
     DriveParams {
+        speed: defaults.speed,
         baseline: p.baseline.or(defaults.baseline),
         heading: p.heading.or(defaults.heading),
         slip: p.slip.or(defaults.slip),

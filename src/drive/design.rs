@@ -22,19 +22,29 @@
 //! (on a strip ŝ moves with the torque difference) and the 1 ms period (a phase lag of
 //! ω·Ts/2, 0.3° at 10 rad/s).
 //!
-//! On the platform the model explains the robust mode's ringing: the paper's speed PI
-//! (Kp = 0.15 V·s/rad, Ki = 3 V/rad) alone has ζ = 0.40 at 8.7 rad/s on motor 1; the
-//! heading loop at ω_h = 3 rad/s, ζ = 1 around it moves one pair to ζ = 0.06 at 9.0 rad/s
-//! (1.43 Hz), the frequency at which the simulated robot's reference difference rings in
-//! the robust mode on uniform cement.
+//! On the platform the model shows why the speed loops are designed with the heading loop
+//! around them: the paper's speed PI (Kp = 0.15 V·s/rad, Ki = 3 V/rad) alone has ζ = 0.40
+//! at 8.7 rad/s on motor 1; a heading loop at ω_h = 3 rad/s, ζ = 1 around it moves one pair
+//! to ζ = 0.06 at 9.0 rad/s (1.43 Hz), and the simulated robot's speed references swing at
+//! that frequency with those gains, on uniform cement after the start and for as long as
+//! one wheel is on sand. The robust mode ([`DriveParams::robust`]) takes [`speed_tuning`] at
+//! ω_s = 14 rad/s, ζ_s = 1.5 around the same heading loop: every pole of the model is then
+//! real, the slowest at 2.6 rad/s, and over the datasheet's corners of the plant's motors
+//! (R ±10 %, Kt = Kv ±5 %, B ±30 %, J ±10 % per wheel, the gains kept) no mode falls below
+//! ζ = 0.83.
 //!
 //! With a gyro the heading loop sees the heading on any ground, the model holds on sand too,
 //! and the loop can be as fast as the speed loops around it allow: the gyro mode
-//! ([`DriveParams::robust_gyro`]) takes [`speed_tuning`] at ω_s = 14 rad/s, ζ_s = 1.5 and
-//! ω_h = 10 rad/s, whose least damped mode has ζ = 0.65 at 28 rad/s (the same heading loop
-//! around the paper's speed gains is unstable). On the platform, over ω_s of 7–28 rad/s, the
-//! model keeps ζ ≥ 0.5 while ω_h stays below about half of ω_s with ζ_s = 1, and up to
-//! about ω_s with ζ_s = 1.5 (ω_s ≤ 14 rad/s).
+//! ([`DriveParams::robust_gyro`]) takes the same speed loops and ω_h = 10 rad/s, whose least
+//! damped mode has ζ = 0.65 at 28 rad/s (the same heading loop around the paper's speed
+//! gains is unstable). On the platform, over ω_s of 7–28 rad/s, the model keeps ζ ≥ 0.5
+//! while ω_h stays below about half of ω_s with ζ_s = 1, and up to about ω_s with
+//! ζ_s = 1.5 (ω_s ≤ 14 rad/s).
+//!
+//! The robust mode for several axles ([`DriveParams::robust_skid_steer`]) drives each of a
+//! side's wheels with the same reference and nominal motor, so its sides' differential mode
+//! is this model's; what the model leaves out there is the scrub, the sideways Coulomb
+//! friction a skid-steer turns against, and the body's yaw inertia.
 //!
 //! ```
 //! use terrain_observer::DriveParams;
@@ -43,10 +53,14 @@
 //! let speed = LoopModel::of(&p).speed_poles()?;
 //! let (z, pole) = least_damped(&speed);
 //! assert!((z - 0.40).abs() < 0.01 && (pole.norm() - 8.7).abs() < 0.05);
-//! let robust = LoopModel::of(&p.robust()).heading_poles()?;
-//! let (z, pole) = least_damped(&robust);
+//! // the paper's speed gains around the robust mode's heading loop
+//! let paper_gains = DriveParams { speed: p.speed, ..p.robust() };
+//! let (z, pole) = least_damped(&LoopModel::of(&paper_gains).heading_poles()?);
 //! assert!((z - 0.06).abs() < 0.01 && (pole.norm() - 8.96).abs() < 0.05);
 //! assert!((damping(pole) - z).abs() < 1e-12);
+//! // the robust mode's own: no mode below ζ = 0.5 (every pole real)
+//! let (z, _) = least_damped(&LoopModel::of(&p.robust()).heading_poles()?);
+//! assert!(z > 0.5);
 //! # Ok::<(), terrain_observer::Error>(())
 //! ```
 
@@ -183,11 +197,9 @@ impl<T: Real> LoopModel<T> {
 ///
 /// On the platform ω_s = 7 rad/s, ζ_s = 1 gives Kp = 0.425 V·s/rad and Ki = 2.02 V/rad, and
 /// with them the heading loop at its default ω_h = 3 rad/s, ζ = 1 has no mode below
-/// ζ = 0.55 (against 0.06 with the paper's gains). Run the sand/cement example with them
-/// (`sand_cement -- --save-params FILE`, set `speed.kp` and `speed.ki` in FILE, then
-/// `sand_cement -- --params FILE`) and the robust runs' references no longer swing, on cement
-/// after the start nor on the sand strip. They are not the default: the studies' figures are
-/// those of the paper's gains.
+/// ζ = 0.55 (against 0.06 with the paper's gains). The robust and gyro modes take
+/// ω_s = 14 rad/s, ζ_s = 1.5 (Kp = 1.58 V·s/rad, Ki = 8.08 V/rad; see
+/// [`DriveParams::robust`]).
 ///
 /// ```
 /// use terrain_observer::DriveParams;
@@ -258,7 +270,10 @@ mod tests {
         let mut m = MotorParams::<T>::platform_motor_1();
         m.inductance = c(1e-4);
         m.viscous_friction = T::zero();
+        // the paper's speed gains, whose loop has a complex pair to compare ω_n and ζ on
+        // (the robust mode's own are overdamped: two real poles)
         let mut p = DriveParams::<T>::platform_default().robust();
+        p.speed = DriveParams::<T>::platform_default().speed;
         p.motors = [m, m];
         let model = LoopModel::of(&p);
         let rj = m.resistance * m.inertia;
@@ -309,7 +324,12 @@ mod tests {
     }
 
     fn slower_heading_loop_is_better_damped<T: Real>() {
-        let mut p = DriveParams::<T>::platform_default().robust();
+        // around the paper's speed gains (around the robust mode's own every pole is real
+        // at both bandwidths: ζ = 1 either way)
+        let mut p = DriveParams {
+            speed: DriveParams::<T>::platform_default().speed,
+            ..DriveParams::<T>::platform_default().robust()
+        };
         let fast = least_damped(&LoopModel::of(&p).heading_poles().unwrap()).0;
         p.heading.as_mut().unwrap().bandwidth = c(1.0);
         let slow = least_damped(&LoopModel::of(&p).heading_poles().unwrap()).0;
@@ -375,6 +395,44 @@ mod tests {
     fn the_gyro_modes_loop_has_no_mode_below_a_damping_of_one_half() {
         the_gyro_mode_is_damped::<f32>();
         the_gyro_mode_is_damped::<f64>();
+    }
+
+    fn the_robust_mode_is_damped_over_the_datasheet<T: Real>() {
+        // the gains designed on the datasheet motors, the plant's motors at every corner of
+        // the robustness study's draws, each wheel its own
+        let p = DriveParams::<T>::platform_default().robust();
+        let nominal = LoopModel::of(&p);
+        let (z, _) = least_damped(&nominal.heading_poles().unwrap());
+        assert!(z > c(0.99), "ζ = {z:?}");
+        let mut worst = T::one();
+        for corner in 0..256u32 {
+            let mut m = nominal;
+            for (w, motor) in m.motors.iter_mut().enumerate() {
+                let sign = |bit: u32| {
+                    if corner >> (4 * w as u32 + bit) & 1 == 1 {
+                        T::one()
+                    } else {
+                        -T::one()
+                    }
+                };
+                motor.resistance *= T::one() + c::<T>(0.1) * sign(0);
+                motor.torque_constant *= T::one() + c::<T>(0.05) * sign(1);
+                motor.back_emf_constant *= T::one() + c::<T>(0.05) * sign(1);
+                motor.viscous_friction *= T::one() + c::<T>(0.3) * sign(2);
+                motor.inertia *= T::one() + c::<T>(0.1) * sign(3);
+            }
+            let (z, _) = least_damped(&m.heading_poles().unwrap());
+            if z < worst {
+                worst = z;
+            }
+        }
+        assert!(worst > c(0.8), "ζ = {worst:?}");
+    }
+
+    #[test]
+    fn the_robust_modes_loop_stays_damped_over_the_datasheets_corners() {
+        the_robust_mode_is_damped_over_the_datasheet::<f32>();
+        the_robust_mode_is_damped_over_the_datasheet::<f64>();
     }
 
     #[test]

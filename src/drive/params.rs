@@ -259,20 +259,48 @@ impl<T: Real> DriveParams<T> {
     /// the traction-model correction on, at their defaults
     /// ([`baseline_default`](Self::baseline_default),
     /// [`heading_default`](Self::heading_default), the simulator's sand and cement curves for
-    /// the slip model), and the fault check's speed residual allowed to grow
-    /// by 5 % of the speed (`FaultParams::speed_residual_fraction`: a datasheet-level Kv or
-    /// driver error, not a sensor fault). The paper's dead band and split stay the same inside
-    /// it.
+    /// the slip model), the speed loops designed with the heading loop on the drive's linear
+    /// model ([`drive::design`](crate::drive::design), from these settings' nominal motors;
+    /// set `speed` after this call for gains of your own), and the fault check's speed
+    /// residual allowed to grow by 5 % of the speed (`FaultParams::speed_residual_fraction`:
+    /// a datasheet-level Kv or driver error, not a sensor fault). The paper's dead band and
+    /// split stay the same inside it.
+    ///
+    /// ```text
+    /// speed loops:   speed_tuning(ω_s = 14 rad/s, ζ_s = 1.5), the gyro mode's
+    ///                (platform: Kp = 1.58 V·s/rad, Ki = 8.08 V/rad)
+    /// heading loop:  ω_h = 3 rad/s, ζ = 1
+    /// closed loop:   every pole real (ζ = 1), the slowest at 2.6 rad/s; ζ ≥ 0.83 over the
+    ///                datasheet's corners (R ±10 %, Kt = Kv ±5 %, B ±30 %, J ±10 % per wheel)
+    ///                (platform; the paper's speed gains Kp = 0.15, Ki = 3 around the same
+    ///                heading loop: ζ = 0.06 at 9.0 rad/s, 1.43 Hz, a swing of the references)
+    /// ```
     ///
     /// ```
     /// use terrain_observer::DriveParams;
-    /// let p = DriveParams::<f64>::platform_default().robust();
+    /// use terrain_observer::drive::design::{LoopModel, least_damped, speed_tuning};
+    /// let paper = DriveParams::<f64>::platform_default();
+    /// let p = paper.robust();
     /// assert!(p.baseline.is_some() && p.heading.is_some());
     /// assert_eq!(p.fault.speed_residual_fraction, 0.05);
     /// assert!(p.validate().is_ok());
+    /// assert_eq!(p.speed, speed_tuning(&paper, 14.0, 1.5));
+    /// assert!((p.speed.kp - 1.58).abs() < 0.005 && (p.speed.ki - 8.08).abs() < 0.005);
+    /// let poles = LoopModel::of(&p).heading_poles()?;
+    /// let (z, _) = least_damped(&poles);
+    /// assert!(z > 0.5);
+    /// assert!(poles.iter().all(|q| q.im.abs() < 1e-9 && q.re < 0.0)); // every mode real
+    /// let slowest = poles.iter().map(|q| -q.re).fold(f64::INFINITY, f64::min);
+    /// assert!((slowest - 2.56).abs() < 0.01);
+    /// // the paper's speed gains around the same heading loop ring
+    /// let ringing = DriveParams { speed: paper.speed, ..p };
+    /// let (z, pole) = least_damped(&LoopModel::of(&ringing).heading_poles()?);
+    /// assert!((z - 0.06).abs() < 0.01 && (pole.norm() - 8.96).abs() < 0.05);
+    /// # Ok::<(), terrain_observer::Error>(())
     /// ```
     pub fn robust(self) -> Self {
         Self {
+            speed: crate::drive::design::speed_tuning(&self, c(14.0), c(1.5)),
             baseline: Some(self.baseline_default()),
             heading: Some(self.heading_default()),
             slip: Some(SlipParams::preset()),
@@ -294,8 +322,8 @@ impl<T: Real> DriveParams<T> {
     /// speed loops:   speed_tuning(ω_s = 14 rad/s, ζ_s = 1.5)
     ///                (platform: Kp = 1.58 V·s/rad, Ki = 8.08 V/rad)
     /// heading loop:  ω_h = 10 rad/s, ζ = 1
-    /// closed loop:   least damped mode ζ = 0.65 at 28 rad/s (platform; the robust mode's
-    ///                paper gains with ω_h = 3 rad/s: ζ = 0.06)
+    /// closed loop:   least damped mode ζ = 0.65 at 28 rad/s (platform; the paper's speed
+    ///                gains with ω_h = 3 rad/s: ζ = 0.06)
     /// ```
     ///
     /// ```
@@ -331,19 +359,35 @@ impl<T: Real> DriveParams<T> {
     /// between the mixed and the uniform model; the lagged lead turns each switch into a ramp
     /// of ψ̂ instead of a jump.
     ///
+    /// The speed loops are the robust mode's. A side's wheels share its reference and its
+    /// nominal motor, so the sides' differential mode is the two-wheel linear model's
+    /// ([`drive::design`](crate::drive::design)), without the scrub and the body's yaw
+    /// inertia, which it leaves out.
+    ///
     /// ```text
     /// ω_h = 2 rad/s,  ζ = 1   (kp = 2ζω_h = 4 rad/s per rad,  ki = ω_h² = 4 rad/s² per rad)
     /// τ_λ = τ_s = 1/G + 1/G_d   (0.433 s with the platform's G = 10 rad/s, G_d = 3 rad/s)
+    /// speed loops:  speed_tuning(ω_s = 14 rad/s, ζ_s = 1.5), as robust()
+    /// closed loop (the model, scrub left out):  every pole real (ζ = 1), the slowest at
+    ///               1.7 rad/s (platform; the paper's speed gains with ω_h = 2 rad/s:
+    ///               ζ = 0.17 at 8.5 rad/s)
     /// ```
     ///
     /// ```
     /// use terrain_observer::{DriveParams, HeadingLag};
+    /// use terrain_observer::drive::design::{LoopModel, least_damped};
     /// let p = DriveParams::<f64>::platform_default().robust_skid_steer();
     /// let h = p.heading.unwrap();
     /// assert_eq!(h.bandwidth, 2.0);
+    /// let poles = LoopModel::of(&p).heading_poles()?;
+    /// let (z, _) = least_damped(&poles);
+    /// assert!(z > 0.5);
+    /// let slowest = poles.iter().map(|q| -q.re).fold(f64::INFINITY, f64::min);
+    /// assert!((slowest - 1.72).abs() < 0.01);
     /// assert_eq!(h.lead_lag, Some(HeadingLag::SlipEstimate));
     /// approx::assert_relative_eq!(p.slip_estimate_lag(), 0.1 + 1.0 / 3.0);
     /// assert!(p.side.is_some() && p.validate().is_ok());
+    /// # Ok::<(), terrain_observer::Error>(())
     /// ```
     pub fn robust_skid_steer(self) -> Self {
         let robust = self.robust();
