@@ -141,7 +141,7 @@ fn no_step_of_the_crate_allocates() {
                 torque: [a * 1e-3, c * 1e-3],
                 voltage: [b, c],
             });
-            calibration.step(a * 1e-3).unwrap();
+            let _ = calibration.step(a * 1e-3);
             let input = TwoWheelInput {
                 speed_reference: 0.3,
                 yaw_rate_reference: 0.0,

@@ -55,6 +55,10 @@ fn a_file_without_the_optional_parts_is_the_paper_mode() {
     // and the part of the fault check's limit that grows with the speed, which the robust
     // mode sets
     json["fault"]["speed_residual_fraction"] = 0.0.into();
+    // and the speed scheduling, which the robust mode's slip model replaces, and the speed
+    // loops, which the robust mode designs with its heading loop
+    json["correction_reference_speed"] = 60.0.into();
+    json["speed"] = serde_json::to_value(DriveParams::<f64>::platform().speed).unwrap();
     let p: DriveParams<f64> = serde_json::from_value(json).unwrap();
     assert_eq!(p, DriveParams::platform());
 }

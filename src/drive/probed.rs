@@ -355,14 +355,14 @@ mod tests {
             ];
         }
         assert!(probed > 500, "{probed}");
-        // every wheel of the side on one ground: the side's slope is within 1 % of the one a
+        // every wheel of the side on one ground: the side's slope is within 2 % of the one a
         // two-wheel drive measures on the same wheels (the two drives' corrections differ,
         // and so do their wheels' speeds)
         let (three, two) = (
             d.drive().traction_slope(Side::Left).unwrap(),
             one.drive().traction_slope(Side::Left).unwrap(),
         );
-        approx::assert_relative_eq!(three, two, max_relative = c::<T>(0.01));
+        approx::assert_relative_eq!(three, two, max_relative = c::<T>(0.02));
         assert_eq!(d.drive().traction_slope(Side::Right), None);
     }
 

@@ -804,7 +804,8 @@ mod tests {
     }
 
     fn gain_follows_the_headroom<T: Real>() {
-        // |V| unfiltered (τ_v = Ts): room = 0.95·12 − 10.4 = 1 V, target 1/(0.15·2·A)
+        // |V| unfiltered (τ_v = Ts): room = 0.95·12 − 10.4 = 1 V, target 1/(Kp·2·A) with the
+        // robust mode's Kp
         let mut pr = probe(ProbeParams {
             hold: T::zero(),
             voltage_time_constant: c(1e-3),
@@ -819,7 +820,11 @@ mod tests {
             o = pr.update(&out, &input).unwrap();
         }
         // g = g* + (1 − g*)(1 − 0.002)^500
-        let target = T::one() / (c::<T>(0.15 * 2.0) * pr.params().dither.amplitude);
+        let kp = DriveParams::<T>::platform()
+            .robust(crate::drive::slip::sand_and_cement())
+            .speed
+            .kp;
+        let target = T::one() / (kp * c(2.0) * pr.params().dither.amplitude);
         assert!(target < T::one(), "{target:?}");
         let g = target + (T::one() - target) * c::<T>(0.998_f64.powi(500));
         assert_relative_eq!(o.gain, g, max_relative = c::<T>(1e-4));
