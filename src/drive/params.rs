@@ -691,7 +691,7 @@ impl<T: Real> MonitorParams<T> {
     /// | smoothing G_f | 20 rad/s |
     /// | CUSUM | Δ_min = 0.04, ARL₀ = 36000 s (10 h) |
     /// | verdicts | above 5 rad/s, after 0.1 s, withheld while s·δJ·\|ω̇\| > 0.5·Δ_min, δJ = 3 % (identified; relative, whose baseline has an inertia term) or 10 % (datasheet) |
-    /// | σ_m | 0.006 identified, 0.01 relative, 0.01 datasheet |
+    /// | σ_m | 0.002 identified, 0.01 relative, 0.01 datasheet |
     /// | datasheet tolerance | 30 % of B_n, C_n; 5 % of Kt_n |
     /// | baseline prior k_p | 0.05 |
     /// | floor | 0, confidence cap 0.5 |
@@ -740,7 +740,7 @@ impl<T: Real> MonitorParams<T> {
                 0.03
             }),
             acceleration_share: c(0.5),
-            model_uncertainty: c(if identified { 0.006 } else { 0.01 }),
+            model_uncertainty: c(if identified { 0.002 } else { 0.01 }),
             datasheet_tolerance: c(0.3),
             torque_constant_tolerance: c(0.05),
             baseline_prior: Some(c(0.05)),
