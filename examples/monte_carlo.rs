@@ -107,23 +107,12 @@ struct Args {
     #[arg(long, value_name = "N", default_value_t = 400,
           value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
     cases: u64,
-    /// The first case (its seed); the cases are K, K+1, …
-    #[arg(long, value_name = "K", default_value_t = 0,
-          value_parser = clap::value_parser!(u64).range(..=u64::from(u32::MAX)))]
-    first: u64,
+    #[command(flatten)]
+    draws: shared::StudyDraws,
     /// Run case K alone in every mode, print each run's metrics and write the traces to
     /// DIR/case_K/
     #[arg(long, value_name = "K")]
     trace: Option<u64>,
-    /// Take the motors as their datasheet instead of drawing them
-    #[arg(long)]
-    ideal_motors: bool,
-    /// Take the drivers as exact instead of drawing them
-    #[arg(long)]
-    ideal_drivers: bool,
-    /// Take the default sensors (16384 counts/rev, 5 mA) instead of drawing them
-    #[arg(long)]
-    ideal_sensors: bool,
     /// Make the grounds those the robust mode's slip model assumes (the sand's f drawn)
     #[arg(long)]
     ideal_ground: bool,
@@ -498,17 +487,12 @@ fn run_case(k: u64, ideal: Ideal) -> Outcome {
 
 /// Median reduction of mode `m` over the cases that `keep` selects.
 fn median_of(out: &[Outcome], m: usize, keep: impl Fn(&Outcome) -> bool) -> (f64, usize) {
-    let mut r: Vec<f64> = out
-        .iter()
-        .filter(|c| keep(c))
-        .map(|c| c.reduction(m))
-        .collect();
-    r.sort_by(f64::total_cmp);
-    if r.is_empty() {
-        (f64::NAN, 0)
-    } else {
-        (quantile(&r, 0.5), r.len())
-    }
+    shared::median_count(
+        out.iter()
+            .filter(|c| keep(c))
+            .map(|c| c.reduction(m))
+            .collect(),
+    )
 }
 
 /// Runs case `k` in every mode with traces: prints each run's metrics and writes the traces
@@ -565,20 +549,19 @@ fn trace_case(k: u64, ideal: Ideal, out: &Path) -> std::io::Result<()> {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Args = cli::parse();
-    let (cases, first, trace) = (args.cases, args.first, args.trace);
-    let given = [
-        args.ideal_motors,
-        args.ideal_drivers,
-        args.ideal_sensors,
-        args.ideal_ground,
-    ];
+    let (cases, first, trace) = (args.cases, args.draws.first, args.trace);
+    let [motors, drivers, sensors] = args.draws.exact();
+    let ground = args.ideal_ground;
     let ideal = Ideal {
-        motors: given[0],
-        drivers: given[1],
-        sensors: given[2],
-        ground: given[3],
+        motors,
+        drivers,
+        sensors,
+        ground,
     };
-    print_exact(&["motors", "drivers", "sensors", "ground"], &given);
+    print_exact(
+        &["motors", "drivers", "sensors", "ground"],
+        &[motors, drivers, sensors, ground],
+    );
     if let Some(k) = trace {
         return Ok(trace_case(k, ideal, &args.out)?);
     }
@@ -600,19 +583,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "{cases} cases, {runs} runs in {secs:.2} s on {cores} threads ({:.0} runs/s)",
         runs as f64 / secs
     );
-    println!(
-        "{:<24} {:>6} {:>7} {:>6} {:>8} {:>6} {:>6} {:>7}   {:>13} {:>12}",
-        "mode",
-        "10 %",
-        "median",
-        "90 %",
-        "better",
-        ">=5x",
-        ">=10x",
-        "lost",
-        "cement med/90",
-        "cement ok"
-    );
+    println!("{:<24} {}", "mode", shared::ModeStats::header(7, 11));
     let mut summary = String::from(
         "mode,reduction_p10,reduction_median,reduction_p90,better_pct,at_least_5x_pct,at_least_10x_pct,lost,cement_max_y_median_m,cement_max_y_p90_m,cement_ok_pct\n",
     );
@@ -622,41 +593,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         // a run that never arrives counts as 0x (the plain run's max|y| is its baseline
         // whether it arrives or not)
-        let mut r: Vec<f64> = out.iter().map(|c| c.reduction(m)).collect();
-        r.sort_by(f64::total_cmp);
-        let n = r.len() as f64;
-        let share =
-            |f: &dyn Fn(f64) -> bool| 100.0 * r.iter().filter(|&&x| f(x)).count() as f64 / n;
+        let r: Vec<f64> = out.iter().map(|c| c.reduction(m)).collect();
         let lost = out.iter().filter(|c| !c[m].1).count();
-        let mut cement: Vec<f64> = out.iter().map(|c| c[m].2).collect();
-        cement.sort_by(f64::total_cmp);
+        let cement: Vec<f64> = out.iter().map(|c| c[m].2).collect();
         let ok = 100.0 * out.iter().filter(|c| c[m].2 <= c[0].2 + 1e-3).count() as f64
             / out.len() as f64;
-        println!(
-            "{label:<24} {:>5.1}x {:>6.1}x {:>5.1}x {:>7.1}% {:>5.1}% {:>5.1}% {:>7}   {:>6.3}/{:<6.3} {:>11.1}%",
-            quantile(&r, 0.1),
-            quantile(&r, 0.5),
-            quantile(&r, 0.9),
-            share(&|x| x > 1.0),
-            share(&|x| x >= 5.0),
-            share(&|x| x >= 10.0),
-            lost,
-            quantile(&cement, 0.5),
-            quantile(&cement, 0.9),
-            ok
-        );
+        let row = shared::ModeStats::of(r, lost, cement, ok);
+        println!("{label:<24} {}", row.columns(7, 11));
+        let [cm, c9] = row.cement;
         let _ = writeln!(
             summary,
-            "{},{},{},{},{},{},{},{lost},{},{},{ok}",
+            "{},{},{lost},{cm},{c9},{ok}",
             cli::csv_field(label),
-            quantile(&r, 0.1),
-            quantile(&r, 0.5),
-            quantile(&r, 0.9),
-            share(&|x| x > 1.0),
-            share(&|x| x >= 5.0),
-            share(&|x| x >= 10.0),
-            quantile(&cement, 0.5),
-            quantile(&cement, 0.9),
+            row.reduction_fields(),
         );
     }
     println!(

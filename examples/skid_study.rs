@@ -87,19 +87,8 @@ struct Args {
     #[arg(long, value_name = "N", default_value_t = 200,
           value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
     cases: u64,
-    /// The first case (its seed); the cases are K, K+1, …
-    #[arg(long, value_name = "K", default_value_t = 0,
-          value_parser = clap::value_parser!(u64).range(..=u64::from(u32::MAX)))]
-    first: u64,
-    /// Take every motor as its datasheet instead of drawing it
-    #[arg(long)]
-    ideal_motors: bool,
-    /// Take every driver as exact instead of drawing it
-    #[arg(long)]
-    ideal_drivers: bool,
-    /// Take the default sensors (16384 counts/rev, 5 mA) instead of drawing them
-    #[arg(long)]
-    ideal_sensors: bool,
+    #[command(flatten)]
+    draws: shared::StudyDraws,
     /// Run the robust mode with the heading memory's slip lead unlagged (lead_lag = 0)
     #[arg(long)]
     unlagged_lead: bool,
@@ -329,20 +318,19 @@ fn run_case(k: u64, ideal: Ideal, unlagged: bool) -> ([Runs; 3], f64, f64) {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Args = cli::parse();
-    let (cases, first) = (args.cases, args.first);
-    let given = [
-        args.ideal_motors,
-        args.ideal_drivers,
-        args.ideal_sensors,
-        args.unlagged_lead,
-    ];
+    let (cases, first) = (args.cases, args.draws.first);
+    let [motors, drivers, sensors] = args.draws.exact();
     let ideal = Ideal {
-        motors: given[0],
-        drivers: given[1],
-        sensors: given[2],
+        motors,
+        drivers,
+        sensors,
     };
-    print_exact(&["motors", "drivers", "sensors"], &given);
-    if given[3] {
+    print_exact(
+        &["motors", "drivers", "sensors"],
+        &[motors, drivers, sensors],
+    );
+    let unlagged = args.unlagged_lead;
+    if unlagged {
         println!("robust mode: the slip's lead unlagged (--unlagged-lead)");
     }
     let t = Instant::now();
@@ -350,7 +338,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let all: Vec<([Runs; 3], f64, f64)> = (first..first + cases)
         .into_par_iter()
         .map(|k| {
-            let c = run_case(k, ideal, given[3]);
+            let c = run_case(k, ideal, unlagged);
             bar.inc(1);
             c
         })
@@ -365,25 +353,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         t.elapsed().as_secs_f64()
     );
     println!(
-        "{:<22} {:<23} {:>6} {:>7} {:>6} {:>8} {:>6} {:>6} {:>5}   {:>13} {:>9}",
+        "{:<22} {:<23} {}",
         "layout",
         "mode",
-        "10 %",
-        "median",
-        "90 %",
-        "better",
-        ">=5x",
-        ">=10x",
-        "lost",
-        "cement med/90",
-        "cement ok"
+        shared::ModeStats::header(5, 8)
     );
     let mut summary = String::from(
         "layout,mode,reduction_p10,reduction_median,reduction_p90,better_pct,at_least_5x_pct,at_least_10x_pct,lost,max_y_median_m,max_y_p90_m,cement_max_y_median_m,cement_max_y_p90_m,cement_ok_pct\n",
     );
     for (l, layout) in LAYOUTS.iter().enumerate() {
         for (m, mode) in MODES.iter().enumerate().skip(1) {
-            let mut r: Vec<f64> = out
+            let r: Vec<f64> = out
                 .iter()
                 .map(|c| {
                     let (with, arrived, _) = c[l][m];
@@ -394,45 +374,24 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     }
                 })
                 .collect();
-            r.sort_by(f64::total_cmp);
             let n = r.len() as f64;
-            let share =
-                |f: &dyn Fn(f64) -> bool| 100.0 * r.iter().filter(|&&x| f(x)).count() as f64 / n;
             let lost = out.iter().filter(|c| !c[l][m].1).count();
-            let mut flat: Vec<f64> = out.iter().map(|c| c[l][m].2).collect();
-            flat.sort_by(f64::total_cmp);
+            let flat: Vec<f64> = out.iter().map(|c| c[l][m].2).collect();
             let ok =
                 100.0 * out.iter().filter(|c| c[l][m].2 <= c[l][0].2 + 1e-3).count() as f64 / n;
-            println!(
-                "{layout:<22} {mode:<23} {:>5.1}x {:>6.1}x {:>5.1}x {:>7.1}% {:>5.1}% {:>5.1}% {:>5}   {:>6.3}/{:<6.3} {:>8.1}%",
-                quantile(&r, 0.1),
-                quantile(&r, 0.5),
-                quantile(&r, 0.9),
-                share(&|x| x > 1.0),
-                share(&|x| x >= 5.0),
-                share(&|x| x >= 10.0),
-                lost,
-                quantile(&flat, 0.5),
-                quantile(&flat, 0.9),
-                ok
-            );
+            let row = shared::ModeStats::of(r, lost, flat, ok);
+            println!("{layout:<22} {mode:<23} {}", row.columns(5, 8));
             let mut with: Vec<f64> = out.iter().map(|c| c[l][m].0).collect();
             with.sort_by(f64::total_cmp);
+            let [cm, c9] = row.cement;
             let _ = writeln!(
                 summary,
-                "{},{},{},{},{},{},{},{},{lost},{},{},{},{},{ok}",
+                "{},{},{},{lost},{},{},{cm},{c9},{ok}",
                 cli::csv_field(layout),
                 cli::csv_field(mode),
-                quantile(&r, 0.1),
-                quantile(&r, 0.5),
-                quantile(&r, 0.9),
-                share(&|x| x > 1.0),
-                share(&|x| x >= 5.0),
-                share(&|x| x >= 10.0),
+                row.reduction_fields(),
                 quantile(&with, 0.5),
                 quantile(&with, 0.9),
-                quantile(&flat, 0.5),
-                quantile(&flat, 0.9),
             );
         }
         let mut none: Vec<f64> = out.iter().map(|c| c[l][0].0).collect();
@@ -462,7 +421,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // where it holds and where it does not: the robust mode on the side layout by how far
     // the true sand's slip is from the one its traction model assumes, and by speed
     let median = |keep: &dyn Fn(f64, f64) -> bool| {
-        let mut r: Vec<f64> = all
+        let r: Vec<f64> = all
             .iter()
             .filter(|c| keep(c.1, c.2))
             .map(|c| {
@@ -474,12 +433,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 }
             })
             .collect();
-        r.sort_by(f64::total_cmp);
-        if r.is_empty() {
-            (f64::NAN, 0)
-        } else {
-            (quantile(&r, 0.5), r.len())
-        }
+        shared::median_count(r)
     };
     let bands = [(0.0, 0.6), (0.6, 0.8), (0.8, 1.2), (1.2, 9.0)];
     let row = |csv: &mut String, lo: f64, hi: f64, (m, n): (f64, usize)| {

@@ -20,6 +20,116 @@ pub fn quantile(sorted: &[f64], p: f64) -> f64 {
     sorted[((sorted.len() - 1) as f64 * p).round() as usize]
 }
 
+/// A robustness study's first seed and the draws it can take exactly instead (its command
+/// line's `--first`, `--ideal-motors`, `--ideal-drivers`, `--ideal-sensors`).
+#[derive(clap::Args, Debug, Clone, Copy)]
+pub struct StudyDraws {
+    /// The first case (its seed); the cases are K, K+1, …
+    #[arg(long, value_name = "K", default_value_t = 0,
+          value_parser = clap::value_parser!(u64).range(..=u64::from(u32::MAX)))]
+    pub first: u64,
+    /// Take the motors as their datasheet instead of drawing them
+    #[arg(long)]
+    pub ideal_motors: bool,
+    /// Take the drivers as exact instead of drawing them
+    #[arg(long)]
+    pub ideal_drivers: bool,
+    /// Take the default sensors (16384 counts/rev, 5 mA) instead of drawing them
+    #[arg(long)]
+    pub ideal_sensors: bool,
+}
+
+impl StudyDraws {
+    /// Whether the motors, the drivers and the sensors are taken exactly.
+    pub fn exact(&self) -> [bool; 3] {
+        [self.ideal_motors, self.ideal_drivers, self.ideal_sensors]
+    }
+}
+
+/// One mode's row in a study's summary: the reductions' 10 %, median and 90 % quantiles;
+/// the shares (%) of runs better than without the algorithm, at least 5x and at least 10x;
+/// the runs lost; the drift on uniform cement (m), its median and 90 % quantile, and the
+/// share (%) of cases no worse there than without (`cement_ok`, the caller's count).
+pub struct ModeStats {
+    /// The reductions' 10 %, median and 90 % quantiles.
+    pub reductions: [f64; 3],
+    /// The shares (%) above 1x, at least 5x and at least 10x.
+    pub shares: [f64; 3],
+    /// The runs that never arrive.
+    pub lost: usize,
+    /// The uniform-cement drift's median and 90 % quantile, m.
+    pub cement: [f64; 2],
+    /// The share (%) of cases no worse on cement than without the algorithm.
+    pub cement_ok: f64,
+}
+
+impl ModeStats {
+    /// The row of the reductions `r` (a lost run counted as 0x), `lost` runs lost, the
+    /// uniform-cement drifts `cement` and their share no worse than without, `cement_ok`.
+    pub fn of(mut r: Vec<f64>, lost: usize, mut cement: Vec<f64>, cement_ok: f64) -> Self {
+        r.sort_by(f64::total_cmp);
+        cement.sort_by(f64::total_cmp);
+        let n = r.len() as f64;
+        let share =
+            |f: &dyn Fn(f64) -> bool| 100.0 * r.iter().filter(|&&x| f(x)).count() as f64 / n;
+        Self {
+            reductions: [quantile(&r, 0.1), quantile(&r, 0.5), quantile(&r, 0.9)],
+            shares: [
+                share(&|x| x > 1.0),
+                share(&|x| x >= 5.0),
+                share(&|x| x >= 10.0),
+            ],
+            lost,
+            cement: [quantile(&cement, 0.5), quantile(&cement, 0.9)],
+            cement_ok,
+        }
+    }
+
+    /// The header of [`columns`](Self::columns) with the same widths.
+    pub fn header(lost_width: usize, ok_width: usize) -> String {
+        format!(
+            "{:>6} {:>7} {:>6} {:>8} {:>6} {:>6} {:>lost_width$}   {:>13} {:>w$}",
+            "10 %",
+            "median",
+            "90 %",
+            "better",
+            ">=5x",
+            ">=10x",
+            "lost",
+            "cement med/90",
+            "cement ok",
+            w = ok_width + 1
+        )
+    }
+
+    /// The printed columns after the row's labels, the lost runs `lost_width` wide and the
+    /// cement share `ok_width`.
+    pub fn columns(&self, lost_width: usize, ok_width: usize) -> String {
+        let ([p10, med, p90], [b, f5, f10], [cm, c9]) = (self.reductions, self.shares, self.cement);
+        format!(
+            "{p10:>5.1}x {med:>6.1}x {p90:>5.1}x {b:>7.1}% {f5:>5.1}% {f10:>5.1}% {:>lost_width$}   {cm:>6.3}/{c9:<6.3} {:>ok_width$.1}%",
+            self.lost, self.cement_ok
+        )
+    }
+
+    /// The reductions' CSV fields: 10 %, median, 90 %, better, at least 5x, at least 10x.
+    pub fn reduction_fields(&self) -> String {
+        let [p10, med, p90] = self.reductions;
+        let [b, f5, f10] = self.shares;
+        format!("{p10},{med},{p90},{b},{f5},{f10}")
+    }
+}
+
+/// The median of `r` and how many values it is over (NaN and 0 for none).
+pub fn median_count(mut r: Vec<f64>) -> (f64, usize) {
+    r.sort_by(f64::total_cmp);
+    if r.is_empty() {
+        (f64::NAN, 0)
+    } else {
+        (quantile(&r, 0.5), r.len())
+    }
+}
+
 /// Prints which of the parts `names` a study takes exactly (`given`, in the same order), if
 /// any: `exact (not drawn): motors, sensors`.
 pub fn print_exact(names: &[&str], given: &[bool]) {
