@@ -93,6 +93,31 @@ fn each_gyro_fault_ends_no_more_than_5_cm_worse_than_the_sensorless_mode() {
     assert!(GyroStatus::BiasJump.is_fault());
 }
 
+/// The failure beside them: a bias jump on the strip, where odometry is not taken, is not
+/// detected there, and the run ends more than 5 cm worse than the sensorless mode (the
+/// limit the faults above meet). The test holds the failure as measured, so a fix shows.
+#[test]
+fn a_bias_jump_on_the_sand_goes_undetected_and_ends_worse_than_the_sensorless_mode() {
+    let (without, _) = robust(None, false);
+    // 5 s from the standstill's start is 4 s into the run, on the strip
+    let fault = GyroFault::BiasJump {
+        at: 5.0,
+        size: 3.0_f64.to_radians(),
+    };
+    let (m, _) = robust(Some(fault), false);
+    eprintln!(
+        "{fault:?}: max|y| {:.4} m (sensorless {:.4} m)",
+        m.max_lateral_m, without.max_lateral_m
+    );
+    assert!(m.reached);
+    assert!(
+        m.max_lateral_m > without.max_lateral_m + 0.05,
+        "{:.4} m against {:.4} m: the jump on the sand is handled; update docs/robustness.md",
+        m.max_lateral_m,
+        without.max_lateral_m
+    );
+}
+
 #[test]
 fn a_four_wheel_skid_steer_robot_with_a_gyro_keeps_nearer_its_line_on_a_side_of_sand() {
     use terrain_observer::sim::SkidScenario;

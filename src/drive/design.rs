@@ -253,22 +253,54 @@ pub fn damping<T: Real>(p: Complex<T>) -> T {
     if r > T::zero() { -p.re / r } else { T::zero() }
 }
 
-/// The least damped pole of a set and its damping (poles at the origin left out).
+/// The least damped pole of a set and its damping (poles at the origin left out); of
+/// equally damped poles (every real stable pole has ζ = 1) the slowest, the one that sets
+/// the settling time. An empty set, or one of poles at the origin only, gives
+/// (1, origin).
 pub fn least_damped<T: Real>(poles: &[Complex<T>]) -> (T, Complex<T>) {
-    let mut best = (T::one(), Complex::new(T::zero(), T::zero()));
+    let mut best: Option<(T, Complex<T>)> = None;
     for &p in poles {
+        let r = modulus(p);
+        if r <= T::zero() {
+            continue;
+        }
         let z = damping(p);
-        if modulus(p) > T::zero() && z < best.0 {
-            best = (z, p);
+        let take = match best {
+            None => true,
+            Some((bz, bp)) => z < bz || (z <= bz && r < modulus(bp)),
+        };
+        if take {
+            best = Some((z, p));
         }
     }
-    best
+    best.unwrap_or((T::one(), Complex::new(T::zero(), T::zero())))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use approx::assert_relative_eq;
+
+    #[test]
+    fn of_real_poles_the_least_damped_is_the_slowest() {
+        let poles = [
+            Complex::new(-30.0_f64, 0.0),
+            Complex::new(0.0, 0.0),
+            Complex::new(-4.0, 0.0),
+            Complex::new(-12.0, 0.0),
+        ];
+        let (z, p) = least_damped(&poles);
+        assert_relative_eq!(z, 1.0);
+        assert_relative_eq!(p.re, -4.0);
+        // a complex pair is less damped than any real pole, however slow
+        let (z, p) = least_damped(&[Complex::new(-1.0, 0.0), Complex::new(-3.0, 4.0)]);
+        assert_relative_eq!(z, 0.6);
+        assert_relative_eq!(p.im, 4.0);
+        // nothing but the origin: (1, origin)
+        let (z, p) = least_damped(&[Complex::new(0.0_f64, 0.0)]);
+        assert_relative_eq!(z, 1.0);
+        assert_relative_eq!(p.re, 0.0);
+    }
 
     fn matches_hand_derived<T: Real>() {
         // with L_a → 0 (here τ_e = 12 µs), equal motors and B = 0 the speed loop is
