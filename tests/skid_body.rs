@@ -16,6 +16,7 @@ fn one_axle(p: &RobotParams) -> SkidSteerParams<1> {
         half_track: p.half_track,
         wheel_radius: p.wheel_radius,
         gear_ratio: p.gear_ratio,
+        wheels: p.wheels,
         axle_x: [0.0],
         motors: [[p.left_motor, p.right_motor]],
         lateral_friction: 0.5,

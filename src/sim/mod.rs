@@ -47,7 +47,7 @@ pub use log::{LogError, LogErrorKind, LogReader, LogRow, write_csv, write_log};
 pub use map::{Patch, Patches, Region, TerrainMap, Uniform};
 pub use plant::{Plant, SkidTraceRow, TraceRow, skid_steer_controller};
 pub use replay::{Replay, ReplayRow, replay_log};
-pub use robot::{Contact, Robot, RobotParams, RobotState};
+pub use robot::{Contact, Robot, RobotParams, RobotState, WheelScales};
 pub use scenario::{
     Driver, Metrics, Run, RunResult, Scenario, SkidRunResult, SkidScenario, Supply,
 };

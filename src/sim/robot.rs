@@ -3,31 +3,35 @@
 //!
 //! ```text
 //! contact speeds     v_L = v − L ψ̇,   v_R = v + L ψ̇                 (m/s)
-//! rim speeds         u_i = r ω_i / n                                  (ω_i: motor rad/s)
-//! contact forces     F_i = μ_i(s_i) N,  R_i = f_i N sgn_ε(v_i)        (see `ground`)
+//! rim speeds         u_i = r_i ω_i / n                                (ω_i: motor rad/s)
+//! contact forces     F_i = μ_i(s_i) N_i,  R_i = f_i N_i sgn_ε(v_i)    (see `ground`)
 //! motors             L di/dt = V − R i − Kv ω
-//!                    J dω/dt = Kt i − B ω − C sgn_ε(ω) − r F / n
+//!                    J dω/dt = Kt i − B ω − C sgn_ε(ω) − r_i F_i / n
 //! body               m dv/dt  = (F_L − R_L) + (F_R − R_R)
 //!                    I dψ̇/dt  = L [(F_R − R_R) − (F_L − R_L)]
 //! pose               dx/dt = v cos ψ,  dy/dt = v sin ψ,  dψ/dt = ψ̇
 //! ```
+//!
+//! Each wheel's radius r_i and normal load N_i are the nominal `wheel_radius` and
+//! [`normal_load`](RobotParams::normal_load) times that wheel's factors in
+//! [`RobotParams::wheels`] ([`WheelScales`], exactly 1 by default).
 //!
 //! Integrator, per sub-step h (the control period split in `sub_steps`; one by default):
 //!
 //! ```text
 //! 1. start-of-step traction F = μ(s) N, resistance R, motor friction C sgn_ε(ω), and the
 //!    traction's stiffness in the relative speed z = u − v_c (m/s):
-//!        k = max(dμ/ds, 0) · N / max(|u|, |v_c|, v_ε)                     (N·s/m)
+//!        k = max(dμ/ds, 0) · N_i / max(|u|, |v_c|, v_ε)                   (N·s/m)
 //! 2. with the motors advanced by their exact ZOH model (voltage and load held) and the body
 //!    by Euler, the change of z over the sub-step is linear in the two tractions:
 //!        Δz = c0 − H F,   H = h [[a_L, b], [b, a_R]]
-//!        a_i = (r/n)² (−Bd₂₂,ᵢ / h) + 1/m + L²/I,   b = 1/m − L²/I          (1/kg)
+//!        a_i = (r_i/n)² (−Bd₂₂,ᵢ / h) + 1/m + L²/I,   b = 1/m − L²/I        (1/kg)
 //!    (c0: the change without traction; Bd₂₂ ≈ −h/J is the ZOH model's load-to-speed entry)
 //! 3. one linearly implicit (Rosenbrock–Euler) step in the tractions, F⁺ = F + K Δz(F⁺):
 //!        F⁺ = (1 + K H)⁻¹ (F + K c0),   K = diag(k_L, k_R)
 //!    with K of the previous sub-step (a lagged Jacobian, as in W-methods: it keeps the 2×2
 //!    solve's division off this sub-step's critical path; the first sub-step is explicit)
-//! 4. motors by their ZOH model with load r F⁺/n + C sgn_ε(ω) held; body by semi-implicit
+//! 4. motors by their ZOH model with load r_i F⁺/n + C sgn_ε(ω) held; body by semi-implicit
 //!    Euler with F⁺ − R (speeds first, then the pose with the new speeds); the heading's
 //!    sin/cos are rotated by the turn's series and recomputed every 1024 sub-steps.
 //! ```
@@ -64,12 +68,18 @@ pub struct RobotParams {
     pub yaw_inertia: f64,
     /// Half the distance between the wheels L, m.
     pub half_track: f64,
-    /// Wheel radius r, m.
+    /// Wheel radius r, m (the nominal one: each wheel's is r times its
+    /// [`wheels`](Self::wheels) factor).
     pub wheel_radius: f64,
     /// Gear ratio n (motor turns per wheel turn).
     pub gear_ratio: f64,
     /// Share of the weight on the two driven wheels together (the rest on a caster).
     pub driven_weight_fraction: f64,
+    /// Each driven wheel's radius and normal load as factors of the nominal ones
+    /// (`[0][0]` left, `[0][1]` right; exactly 1 by default, and read as that where a
+    /// serialised robot lacks them).
+    #[cfg_attr(feature = "serde", serde(default, with = "one_axle_scales"))]
+    pub wheels: WheelScales<1>,
     /// The left motor (plant).
     pub left_motor: MotorParams<f64>,
     /// The right motor (plant).
@@ -93,6 +103,7 @@ impl RobotParams {
             wheel_radius: g.wheel.radius,
             gear_ratio: g.wheel.gear_ratio,
             driven_weight_fraction: 0.9,
+            wheels: WheelScales::NOMINAL,
             left_motor: MotorParams::platform_motor_1(),
             right_motor: MotorParams::platform_motor_2(),
             coulomb_epsilon: 0.5,
@@ -100,8 +111,9 @@ impl RobotParams {
         }
     }
 
-    /// The normal load on each driven wheel, N: the plant's, 13.24 N for
-    /// [`platform`](Self::platform).
+    /// The nominal normal load on each driven wheel, N: the plant's, 13.24 N for
+    /// [`platform`](Self::platform) (wheel w carries it times
+    /// `wheels.normal_load_scale[0][w]`).
     ///
     /// ```text
     /// N = ½ · m · g · driven_weight_fraction
@@ -135,9 +147,105 @@ impl RobotParams {
                 expected: "in (0, 1]",
             });
         }
+        self.wheels.validate()?;
         self.left_motor.validate()?;
         self.right_motor.validate()?;
         check_epsilons(self.coulomb_epsilon, self.slip_epsilon)
+    }
+}
+
+/// Each wheel's radius and normal load as factors of the plant's nominal ones, `[axle][side]`
+/// (side 0 left, 1 right): what a real robot's wheels differ by (a worn or under-inflated
+/// tyre, a load that is not split evenly), which the controller, given the nominal values,
+/// does not know.
+///
+/// ```text
+/// r[k][s] = radius_scale[k][s] · r                         (m; the plant's wheel_radius)
+/// N[k][s] = normal_load_scale[k][s] · N_k                  (N; the plant's static load)
+/// ```
+///
+/// The plant uses wheel (k, s)'s own radius wherever its physics has one (the rim speed
+/// r ω/n, the load torque r F/n at the motor shaft and the traction's coupling to the motor)
+/// and its own load wherever it has a load (traction μ(s) N, rolling resistance f N, and on
+/// the skid-steer plant the lateral scrub μ_y N). The default, [`NOMINAL`](Self::NOMINAL), is
+/// exactly 1 everywhere, and with it the plants compute what they computed without the
+/// factors, bit for bit. The loads are not renormalised: factors that do not average 1 change
+/// the total weight on the wheels.
+///
+/// ```
+/// use terrain_observer::Error;
+/// use terrain_observer::sim::WheelScales;
+/// let mut w = WheelScales::<2>::NOMINAL;
+/// assert_eq!(w, WheelScales::default());
+/// assert!(w.validate().is_ok());
+/// w.radius_scale[1][0] = 0.0;
+/// assert_eq!(w.validate(), Err(Error::NonPositive { name: "radius_scale" }));
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WheelScales<const N: usize> {
+    /// Each wheel's radius over the plant's `wheel_radius` (1).
+    pub radius_scale: [[f64; 2]; N],
+    /// Each wheel's normal load over the plant's static load of that wheel (1).
+    pub normal_load_scale: [[f64; 2]; N],
+}
+
+impl<const N: usize> WheelScales<N> {
+    /// Every factor exactly 1: the plant's nominal wheels.
+    pub const NOMINAL: Self = Self {
+        radius_scale: [[1.0; 2]; N],
+        normal_load_scale: [[1.0; 2]; N],
+    };
+
+    /// Checks every factor: finite and positive.
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] or [`Error::NonPositive`] naming `"radius_scale"` or
+    /// `"normal_load_scale"`, the radii first.
+    pub fn validate(&self) -> Result<(), Error> {
+        for s in self.radius_scale.as_flattened() {
+            positive(*s, "radius_scale")?;
+        }
+        for s in self.normal_load_scale.as_flattened() {
+            positive(*s, "normal_load_scale")?;
+        }
+        Ok(())
+    }
+}
+
+impl<const N: usize> Default for WheelScales<N> {
+    /// [`NOMINAL`](Self::NOMINAL).
+    fn default() -> Self {
+        Self::NOMINAL
+    }
+}
+
+/// The serde form of a one-axle [`WheelScales`] (serde has no impl for arrays of a generic
+/// length): the same two fields.
+#[cfg(feature = "serde")]
+mod one_axle_scales {
+    use super::WheelScales;
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    #[derive(Serialize, Deserialize)]
+    struct Form {
+        radius_scale: [[f64; 2]; 1],
+        normal_load_scale: [[f64; 2]; 1],
+    }
+
+    pub(super) fn serialize<S: Serializer>(w: &WheelScales<1>, s: S) -> Result<S::Ok, S::Error> {
+        Form {
+            radius_scale: w.radius_scale,
+            normal_load_scale: w.normal_load_scale,
+        }
+        .serialize(s)
+    }
+
+    pub(super) fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<WheelScales<1>, D::Error> {
+        let f = Form::deserialize(d)?;
+        Ok(WheelScales {
+            radius_scale: f.radius_scale,
+            normal_load_scale: f.normal_load_scale,
+        })
     }
 }
 
@@ -234,8 +342,8 @@ pub struct Contact {
     pub traction: f64,
     /// Rolling resistance R, N.
     pub resistance: f64,
-    /// The load torque at the motor shaft, r F / n, N·m (what the rolling torque observer
-    /// estimates).
+    /// The load torque at the motor shaft, r_i F / n, N·m with the wheel's own radius r_i
+    /// (what the rolling torque observer estimates).
     pub load_torque: f64,
 }
 
@@ -288,18 +396,19 @@ pub struct Robot {
     motors: [Motor<f64>; 2],
     state: RobotState,
     sub_step: f64,
-    normal: f64,
+    /// each wheel's normal load N_i, N
+    normal: [f64; 2],
     /// sin and cos of `state.heading`, kept with it
     heading: KeptHeading,
     /// the smooth signs of the rolling resistance (v_ε) and the Coulomb friction (ε)
     slip_sign: SmoothSign<f64>,
     coulomb_sign: SmoothSign<f64>,
-    /// r/n, h/m and h·L/I (no division for them on the hot path)
-    r_over_n: f64,
+    /// each wheel's r_i/n, h/m and h·L/I (no division for them on the hot path)
+    r_over_n: [f64; 2],
     h_over_m: f64,
     h_l_over_i: f64,
     /// h·a per wheel: minus the change of that wheel's relative speed z over one sub-step per
-    /// newton of its own traction, a = (r/n)²·(−Bd₂₂/h) + 1/m + L²/I
+    /// newton of its own traction, a = (r_i/n)²·(−Bd₂₂/h) + 1/m + L²/I
     h_a: [f64; 2],
     /// h·b: the same for the other wheel's traction, b = 1/m − L²/I
     h_b: f64,
@@ -318,15 +427,20 @@ impl Robot {
             Motor::new(params.left_motor, h, Discretisation::ZeroOrderHold)?,
             Motor::new(params.right_motor, h, Discretisation::ZeroOrderHold)?,
         ];
-        let rn = params.wheel_radius / params.gear_ratio;
+        let [radius, load] = [
+            params.wheels.radius_scale[0],
+            params.wheels.normal_load_scale[0],
+        ];
+        // r·1 and N·1 are r and N exactly: nominal wheels step bit for bit as before the factors
+        let rn = radius.map(|s| params.wheel_radius * s / params.gear_ratio);
         let body = h * (1.0 / params.mass + params.half_track.powi(2) / params.yaw_inertia);
-        let h_a = motors.each_ref().map(|m| -rn * rn * m.model().b.m22 + body);
+        let h_a = [0, 1].map(|w| -rn[w] * rn[w] * motors[w].model().b.m22 + body);
         Ok(Self {
             params,
             motors,
             state: RobotState::default(),
             sub_step: h,
-            normal: params.normal_load(),
+            normal: load.map(|s| params.normal_load() * s),
             heading: KeptHeading::ZERO,
             slip_sign: SmoothSign::new(params.slip_epsilon),
             coulomb_sign: SmoothSign::new(params.coulomb_epsilon),
@@ -373,12 +487,12 @@ impl Robot {
     ) -> (Contact, f64) {
         let g: &Ground = map.ground_at(pos.0, pos.1);
         let speed = [self.state.left.speed, self.state.right.speed][w];
-        let rim = self.r_over_n * speed;
+        let rim = self.r_over_n[w] * speed;
         let l = longitudinal(
             g,
             rim,
             v_contact,
-            self.normal,
+            self.normal[w],
             self.params.slip_epsilon,
             &self.slip_sign,
         );
@@ -388,7 +502,7 @@ impl Robot {
                 slip: l.slip,
                 traction: l.traction,
                 resistance: l.resistance,
-                load_torque: self.r_over_n * l.traction,
+                load_torque: self.r_over_n[w] * l.traction,
             },
             l.stiffness,
         )
@@ -441,7 +555,7 @@ impl Robot {
             let x = motor[w].1;
             let speed =
                 (a.m21 * x.current + a.m22 * x.speed) + (b.m21 * voltage[w] + b.m22 * coulomb[w]);
-            c[w].traction + k[w] * (rn * (speed - x.speed) - dvc[w])
+            c[w].traction + k[w] * (rn[w] * (speed - x.speed) - dvc[w])
         });
         let (m11, m22) = (1.0 + k[0] * self.h_a[0], 1.0 + k[1] * self.h_a[1]);
         let (m12, m21) = (k[0] * self.h_b, k[1] * self.h_b);
@@ -451,7 +565,7 @@ impl Robot {
         let (i11, i12, i21, i22) = (m22 * inv_det, m12 * inv_det, m21 * inv_det, m11 * inv_det);
         c[0].traction = i11 * g[0] - i12 * g[1];
         c[1].traction = i22 * g[1] - i21 * g[0];
-        for contact in &mut c {
+        for (contact, rn) in c.iter_mut().zip(rn) {
             contact.load_torque = rn * contact.traction;
         }
         let st = &mut self.state;
@@ -591,6 +705,171 @@ pub(super) mod tests {
             1e-3 * (1.0 / p.mass - p.half_track.powi(2) / p.yaw_inertia),
             max_relative = 1e-12
         );
+    }
+
+    /// The platform with both motors the left one (so equal voltages drive straight) and
+    /// the wheels `wheels`.
+    fn symmetric(wheels: WheelScales<1>) -> Robot {
+        let p = RobotParams::platform();
+        let p = RobotParams {
+            right_motor: p.left_motor,
+            wheels,
+            ..p
+        };
+        Robot::new(p, 1e-3).unwrap()
+    }
+
+    #[test]
+    fn a_wheel_with_a_larger_radius_drives_the_body_faster_at_the_same_shaft_speed() {
+        let map = crate::sim::map::Uniform(Ground::CEMENT);
+        let mut nominal = symmetric(WheelScales::NOMINAL);
+        let mut larger = symmetric(WheelScales {
+            radius_scale: [[1.05; 2]],
+            ..WheelScales::NOMINAL
+        });
+        for _ in 0..3000 {
+            nominal.step(6.0, 6.0, &map).unwrap();
+            larger.step(6.0, 6.0, &map).unwrap();
+        }
+        // the body's speed per shaft speed, r (1 − s)/n: 5 % more with 5 % more radius
+        let per_shaft = |r: &Robot| r.state().speed / r.state().left.speed;
+        let ratio = per_shaft(&larger) / per_shaft(&nominal);
+        assert!((ratio - 1.05).abs() < 1e-3, "{ratio}");
+        // the same shaft speed at the start of a sub-step: the larger rim slips forward
+        let mut a = symmetric(WheelScales::NOMINAL);
+        let mut b = symmetric(WheelScales {
+            radius_scale: [[1.05, 1.0]],
+            ..WheelScales::NOMINAL
+        });
+        for r in [&mut a, &mut b] {
+            r.state.left.speed = 40.0;
+            r.state.right.speed = 40.0;
+            r.state.speed = 0.2;
+        }
+        let (ca, cb) = (a.contacts(&map), b.contacts(&map));
+        assert!(cb[0].slip > ca[0].slip && cb[0].traction > ca[0].traction);
+        assert_eq!(cb[1], ca[1]);
+        // and over equal voltages a larger left wheel turns the robot to the right
+        let mut turning = symmetric(WheelScales {
+            radius_scale: [[1.01, 1.0]],
+            ..WheelScales::NOMINAL
+        });
+        let mut straight = symmetric(WheelScales::NOMINAL);
+        for _ in 0..3000 {
+            turning.step(6.0, 6.0, &map).unwrap();
+            straight.step(6.0, 6.0, &map).unwrap();
+        }
+        assert!(
+            turning.state().heading < -1e-3,
+            "{}",
+            turning.state().heading
+        );
+        assert!(straight.state().heading.abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_wheel_with_more_normal_load_takes_more_rolling_torque() {
+        let map = crate::sim::map::Uniform(Ground::SAND);
+        let mut robot = symmetric(WheelScales {
+            normal_load_scale: [[1.1, 1.0]],
+            ..WheelScales::NOMINAL
+        });
+        let mut contacts = robot.contacts(&map);
+        for _ in 0..4000 {
+            contacts = robot.step(6.0, 6.0, &map).unwrap();
+        }
+        // at a steady speed and turn each wheel's traction carries its own resistance f N_i,
+        // so the load torques r F_i / n stand as the loads
+        let [left, right] = contacts.map(|c| c.load_torque);
+        assert!(right > 0.0);
+        assert!((left / right - 1.1).abs() < 1e-3, "{}", left / right);
+        approx::assert_relative_eq!(
+            contacts[0].resistance / contacts[1].resistance,
+            1.1,
+            max_relative = 1e-3
+        );
+    }
+
+    #[test]
+    fn a_bad_wheel_factor_is_refused_by_name() {
+        let p = RobotParams::platform();
+        for (bad, error) in [
+            (
+                f64::NAN,
+                Error::NonFinite {
+                    name: "radius_scale",
+                },
+            ),
+            (
+                0.0,
+                Error::NonPositive {
+                    name: "radius_scale",
+                },
+            ),
+            (
+                -1.0,
+                Error::NonPositive {
+                    name: "radius_scale",
+                },
+            ),
+        ] {
+            let wheels = WheelScales {
+                radius_scale: [[1.0, bad]],
+                ..WheelScales::NOMINAL
+            };
+            assert_eq!(
+                Robot::new(RobotParams { wheels, ..p }, 1e-3).unwrap_err(),
+                error
+            );
+        }
+        let wheels = WheelScales {
+            normal_load_scale: [[f64::INFINITY, 1.0]],
+            ..WheelScales::NOMINAL
+        };
+        assert_eq!(
+            RobotParams { wheels, ..p }.validate(),
+            Err(Error::NonFinite {
+                name: "normal_load_scale"
+            })
+        );
+        let wheels = WheelScales {
+            normal_load_scale: [[1.0, -0.1]],
+            ..WheelScales::NOMINAL
+        };
+        assert_eq!(
+            RobotParams { wheels, ..p }.validate(),
+            Err(Error::NonPositive {
+                name: "normal_load_scale"
+            })
+        );
+    }
+
+    #[cfg(feature = "serde")]
+    #[test]
+    fn a_serialised_robot_keeps_its_wheel_factors_and_one_without_them_reads_nominal() {
+        let p = RobotParams {
+            wheels: WheelScales {
+                radius_scale: [[1.01, 0.995]],
+                normal_load_scale: [[0.92, 1.07]],
+            },
+            ..RobotParams::platform()
+        };
+        let text = serde_json::to_string(&p).unwrap();
+        assert!(text.contains("\"radius_scale\":[[1.01,0.995]]"), "{text}");
+        assert_eq!(serde_json::from_str::<RobotParams>(&text).unwrap(), p);
+        let mut value: serde_json::Value = serde_json::from_str(&text).unwrap();
+        value.as_object_mut().unwrap().remove("wheels");
+        let old: RobotParams = serde_json::from_value(value).unwrap();
+        assert_eq!(old.wheels, WheelScales::NOMINAL);
+    }
+
+    #[test]
+    fn nominal_wheel_factors_are_exactly_one() {
+        let w = WheelScales::<3>::default();
+        assert_eq!(w, WheelScales::NOMINAL);
+        assert!(w.radius_scale.as_flattened().iter().all(|&s| s == 1.0));
+        assert!(w.normal_load_scale.as_flattened().iter().all(|&s| s == 1.0));
+        assert_eq!(RobotParams::platform().wheels, WheelScales::NOMINAL);
     }
 
     #[test]

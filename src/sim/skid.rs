@@ -9,12 +9,12 @@
 //!
 //! ```text
 //! contact velocity   v_x = v_bx − y_s ψ̇,   v_y = v_by + x_k ψ̇                   (m/s)
-//! rim speed          u = r ω / n                                               (m/s)
-//! longitudinal       s = (u − v_x)/max(|u|, |v_x|, v_ε),  F = μ(s) N_k          (Burckhardt)
-//! resistance         R = f N_k sgn_ε(v_x)                                       (N)
-//! lateral scrub      F_y = −μ_y N_k v_y / √(v_y² + ε_y²)                        (N)
+//! rim speed          u = r_ks ω / n                                            (m/s)
+//! longitudinal       s = (u − v_x)/max(|u|, |v_x|, v_ε),  F = μ(s) N_ks         (Burckhardt)
+//! resistance         R = f N_ks sgn_ε(v_x)                                      (N)
+//! lateral scrub      F_y = −μ_y N_ks v_y / √(v_y² + ε_y²)                       (N)
 //! motors             L di/dt = V − R_a i − Kv ω
-//!                    J dω/dt = Kt i − B ω − C sgn_ε(ω) − r F / n
+//!                    J dω/dt = Kt i − B ω − C sgn_ε(ω) − r_ks F / n
 //! body               m (dv_bx/dt − v_by ψ̇) = Σ (F − R)
 //!                    m (dv_by/dt + v_bx ψ̇) = Σ F_y
 //!                    I d²ψ/dt²           = Σ [x_k F_y − y_s (F − R)]
@@ -58,18 +58,23 @@
 //! With axles placed symmetrically about the centre of mass, as on the platform, every wheel
 //! carries m g / (2N).
 //!
+//! Per wheel: wheel (k, s) has the radius r_ks = r · `wheels.radius_scale[k][s]` and the
+//! normal load N_ks = N_k · `wheels.normal_load_scale[k][s]` ([`WheelScales`], exactly 1 by
+//! default: then r_ks = r and N_ks = N_k bit for bit), each used wherever the wheel's physics
+//! has a radius or a load.
+//!
 //! Integrator, per sub-step h (the linearly implicit traction step of
 //! [`Robot`](super::Robot), with the body's three speeds eliminated rather than a 2N × 2N
 //! matrix inverted):
 //!
 //! ```text
 //! 1. start-of-step F, R, F_y and the stiffnesses
-//!        K_i = max(dμ/ds, 0) N / max(|u|, |v_x|, v_ε)      (N·s/m, of z_i = u_i − v_x,i)
-//!        G_i = μ_y N ε_y² / (v_y² + ε_y²)^(3/2)              (N·s/m, = −dF_y/dv_y ≥ 0)
+//!        K_i = max(dμ/ds, 0) N_i / max(|u|, |v_x|, v_ε)    (N·s/m, of z_i = u_i − v_x,i)
+//!        G_i = μ_y N_i ε_y² / (v_y² + ε_y²)^(3/2)            (N·s/m, = −dF_y/dv_y ≥ 0)
 //!    K lagged by one sub-step as in Robot (the first sub-step is explicit in F); G of this
 //!    sub-step (it grows 130-fold from |v_y| = 5 ε_y to v_y = 0, where it is μ_y N/ε_y ≈
 //!    370 N·s/m on a platform wheel)
-//! 2. motors by their ZOH model: Δu_i = c_i − a_i F_i,  a_i = (r/n)² (−Bd₂₂,ᵢ) (≈ h (r/n)²/J)
+//! 2. motors by their ZOH model: Δu_i = c_i − a_i F_i,  a_i = (r_i/n)² (−Bd₂₂,ᵢ) (≈ h (r_i/n)²/J)
 //!    linearised forces in the body's speed change Δb = (Δv_bx, Δv_by, Δψ̇):
 //!        F_i⁺  = F_i + K_i (Δu_i − Δv_x,i)  ⇒  F_i⁺ = p_i − q_i (Δv_bx − y_i Δψ̇),
 //!                p_i = (F_i + K_i c_i)/(1 + K_i a_i),  q_i = K_i/(1 + K_i a_i)
@@ -79,7 +84,7 @@
 //!        M = diag(m, m, I),
 //!        A = [[Σq, 0, −Σqy], [0, ΣG, ΣGx], [−Σqy, ΣGx, ΣGx² + Σqy²]]
 //!    solved by eliminating Δv_bx and Δv_by (A₁₂ = 0); the F⁺, F_y⁺ follow from Δb
-//! 4. motors by their ZOH model with load r F⁺/n + C sgn_ε(ω) held; body speeds by Euler with
+//! 4. motors by their ZOH model with load r_i F⁺/n + C sgn_ε(ω) held; body speeds by Euler with
 //!    F⁺ − R, F_y⁺ and the Coriolis terms of the start of the step; pose with the new speeds,
 //!    the heading's sin/cos rotated by the turn's series (recomputed every 1024 sub-steps)
 //! ```
@@ -113,7 +118,9 @@
 
 use super::ground::Ground;
 use super::map::TerrainMap;
-use super::robot::{GRAVITY, KeptHeading, RobotParams, check_body, check_epsilons, longitudinal};
+use super::robot::{
+    GRAVITY, KeptHeading, RobotParams, WheelScales, check_body, check_epsilons, longitudinal,
+};
 pub use super::sensors::{SkidMeasurement, SkidSensors};
 use super::terramechanics::{BekkerWong, RigidWheel, SoilParams};
 use crate::discretise::Discretisation;
@@ -143,10 +150,15 @@ pub struct SkidSteerParams<const N: usize> {
     pub yaw_inertia: f64,
     /// Half the distance between the left and right wheels L, m.
     pub half_track: f64,
-    /// Wheel radius r, m.
+    /// Wheel radius r, m (the nominal one: each wheel's is r times its
+    /// [`wheels`](Self::wheels) factor).
     pub wheel_radius: f64,
     /// Gear ratio n (motor turns per wheel turn).
     pub gear_ratio: f64,
+    /// Each wheel's radius and normal load as factors of the nominal `wheel_radius` and of
+    /// its static load ([`wheel_loads`](Self::wheel_loads)), `[axle][side]`; exactly 1 by
+    /// default.
+    pub wheels: WheelScales<N>,
     /// The axles' positions along the body's x axis from the centre of mass, front first
     /// (strictly decreasing), m.
     pub axle_x: [f64; N],
@@ -197,6 +209,7 @@ impl<const N: usize> SkidSteerParams<N> {
             half_track: base.half_track,
             wheel_radius: base.wheel_radius,
             gear_ratio: base.gear_ratio,
+            wheels: WheelScales::NOMINAL,
             axle_x,
             motors: [[base.left_motor, base.right_motor]; N],
             lateral_friction: 0.5,
@@ -207,7 +220,8 @@ impl<const N: usize> SkidSteerParams<N> {
     }
 
     /// The static normal load on each wheel of each axle, N (see the
-    /// [module docs](self)): half the axle load A_k = λ + c·x_k.
+    /// [module docs](self)): half the axle load A_k = λ + c·x_k (the nominal load: wheel
+    /// (k, s) of the plant carries it times `wheels.normal_load_scale[k][s]`).
     ///
     /// ```text
     /// det = N Σx² − (Σx)²,  λ = m g Σx² / det,  c = −m g Σx / det,  N_k = (λ + c x_k)/2
@@ -240,6 +254,7 @@ impl<const N: usize> SkidSteerParams<N> {
     /// # Errors
     /// The error naming the first bad field: [`Error::NonFinite`] or [`Error::NonPositive`]
     /// for `"mass"`, `"yaw_inertia"`, `"half_track"`, `"wheel_radius"`, `"gear_ratio"`,
+    /// the wheels' factors `"radius_scale"` and `"normal_load_scale"` ([`WheelScales`]),
     /// `"lateral_epsilon"`, `"coulomb_epsilon"` and `"slip_epsilon"`, [`Error::Negative`] for
     /// `"lateral_friction"`, a motor's own error, and for `"axle_x"` [`Error::NonFinite`] or
     /// [`Error::OutOfRange`] (no axle, not strictly decreasing, a single axle off x = 0, or
@@ -257,6 +272,7 @@ impl<const N: usize> SkidSteerParams<N> {
     pub fn validate(&self) -> Result<(), Error> {
         let sizes = [self.mass, self.yaw_inertia, self.half_track];
         check_body(sizes, self.wheel_radius, self.gear_ratio)?;
+        self.wheels.validate()?;
         if N == 0 {
             return Err(Error::OutOfRange {
                 name: "axle_x",
@@ -297,7 +313,8 @@ impl<const N: usize> SkidSteerParams<N> {
 
     /// A Bekker–Wong soil as the [`Ground`] under a wheel of axle `axle`: the rigid wheel of
     /// diameter 2r and width `wheel_width` (m) carrying that axle's static wheel load
-    /// ([`wheel_loads`](Self::wheel_loads)), converted by [`BekkerWong::to_ground`].
+    /// ([`wheel_loads`](Self::wheel_loads)), converted by [`BekkerWong::to_ground`]: the
+    /// nominal wheel (the [`wheels`](Self::wheels) factors are not applied).
     ///
     /// ```text
     /// W = N_axle,  D = 2 r,  b = wheel_width  →  c1 = H_max/W,  c2 = l0/(2K),  c3 = 0,  f = R_c/W
@@ -394,7 +411,7 @@ impl<const N: usize> Default for SkidState<N> {
 ///
 /// ```text
 /// F = μ(s) N (longitudinal, forward +),  F_y = −μ_y N v_y/√(v_y² + ε_y²) (left +),
-/// R = f N sgn_ε(v_x),  load torque = r F / n
+/// R = f N sgn_ε(v_x),  load torque = r F / n       (N and r the wheel's own)
 /// ```
 ///
 /// ```
@@ -421,9 +438,10 @@ pub struct SkidContact {
     pub lateral_force: f64,
     /// Rolling resistance R, N.
     pub resistance: f64,
-    /// The load torque at the motor shaft, r F / n, N·m (what a torque observer estimates).
+    /// The load torque at the motor shaft, r F / n with the wheel's own radius r, N·m (what a
+    /// torque observer estimates).
     pub load_torque: f64,
-    /// The wheel's normal load N, N.
+    /// The wheel's normal load N (its static load times its factor), N.
     pub normal: f64,
 }
 
@@ -434,19 +452,19 @@ pub struct SkidSteer<const N: usize> {
     motors: [[Motor<f64>; 2]; N],
     state: SkidState<N>,
     sub_step: f64,
-    /// the static load on each wheel of axle k, N
-    normal: [f64; N],
-    /// μ_y N per axle, N
-    lateral_limit: [f64; N],
+    /// each wheel's normal load N_ks, N
+    normal: [[f64; 2]; N],
+    /// μ_y N_ks per wheel, N
+    lateral_limit: [[f64; 2]; N],
     /// ε_y², (m/s)²
     lateral_eps2: f64,
     /// sin and cos of `state.heading`, kept with it
     heading: KeptHeading,
     slip_sign: SmoothSign<f64>,
     coulomb_sign: SmoothSign<f64>,
-    /// r/n
-    r_over_n: f64,
-    /// a_i = (r/n)²·(−Bd₂₂,ᵢ): minus the change of wheel i's rim speed over a sub-step per
+    /// each wheel's r_ks/n
+    r_over_n: [[f64; 2]; N],
+    /// a_i = (r_i/n)²·(−Bd₂₂,ᵢ): minus the change of wheel i's rim speed over a sub-step per
     /// newton of its traction, s/kg
     motor_a: [[f64; 2]; N],
     /// 1/m and 1/I (no division for them on the hot path)
@@ -510,18 +528,24 @@ impl<const N: usize> SkidSteer<N> {
             name: "motors",
             expected: "one pair per axle",
         })?;
-        let rn = params.wheel_radius / params.gear_ratio;
-        let motor_a = motors
-            .each_ref()
-            .map(|pair| pair.each_ref().map(|m| -rn * rn * m.model().b.m22));
-        let normal = params.wheel_loads();
+        // r·1 and N·1 are r and N exactly: nominal wheels step bit for bit as before the factors
+        let rn = params
+            .wheels
+            .radius_scale
+            .map(|pair| pair.map(|s| params.wheel_radius * s / params.gear_ratio));
+        let motor_a: [[f64; 2]; N] = core::array::from_fn(|k| {
+            core::array::from_fn(|w| -rn[k][w] * rn[k][w] * motors[k][w].model().b.m22)
+        });
+        let loads = params.wheel_loads();
+        let normal: [[f64; 2]; N] =
+            core::array::from_fn(|k| params.wheels.normal_load_scale[k].map(|s| loads[k] * s));
         Ok(Self {
             params,
             motors,
             state: SkidState::default(),
             sub_step: h,
             normal,
-            lateral_limit: normal.map(|n| params.lateral_friction * n),
+            lateral_limit: normal.map(|pair| pair.map(|n| params.lateral_friction * n)),
             lateral_eps2: params.lateral_epsilon * params.lateral_epsilon,
             heading: KeptHeading::ZERO,
             slip_sign: SmoothSign::new(params.slip_epsilon),
@@ -553,8 +577,8 @@ impl<const N: usize> SkidSteer<N> {
         let vx = s.speed - ys * s.yaw_rate;
         let vy = s.lateral_speed + xk * s.yaw_rate;
         let g: &Ground = map.ground_at(s.x + cos * xk - sin * ys, s.y + sin * xk + cos * ys);
-        let normal = self.normal[k];
-        let rim = self.r_over_n * s.motors[k][side].speed;
+        let normal = self.normal[k][side];
+        let rim = self.r_over_n[k][side] * s.motors[k][side].speed;
         let l = longitudinal(
             g,
             rim,
@@ -564,7 +588,7 @@ impl<const N: usize> SkidSteer<N> {
             &self.slip_sign,
         );
         let inv_len = 1.0 / (vy * vy + self.lateral_eps2).sqrt();
-        let limit = self.lateral_limit[k];
+        let limit = self.lateral_limit[k][side];
         Wheel {
             contact: SkidContact {
                 ground: g.name,
@@ -573,7 +597,7 @@ impl<const N: usize> SkidSteer<N> {
                 traction: l.traction,
                 lateral_force: -limit * vy * inv_len,
                 resistance: l.resistance,
-                load_torque: self.r_over_n * l.traction,
+                load_torque: self.r_over_n[k][side] * l.traction,
                 normal,
             },
             stiffness: l.stiffness,
@@ -629,7 +653,7 @@ impl<const N: usize> SkidSteer<N> {
                 c.traction = pi - qi * (body.dvx - self.side_y(w) * body.dr);
                 c.lateral_force -=
                     wheels[k][w].lateral_stiffness * (body.dvy + p.axle_x[k] * body.dr);
-                c.load_torque = rn * c.traction;
+                c.load_torque = rn[k][w] * c.traction;
                 c
             })
         });
@@ -670,7 +694,7 @@ impl<const N: usize> SkidSteer<N> {
                 let free =
                     (a.m21 * x.current + a.m22 * x.speed) + (b.m21 * voltages[k][w] + b.m22 * cf);
                 let inv = 1.0 / (1.0 + kk * self.motor_a[k][w]);
-                let pi = (c.contact.traction + kk * rn * (free - x.speed)) * inv;
+                let pi = (c.contact.traction + kk * rn[k][w] * (free - x.speed)) * inv;
                 let qi = kk * inv;
                 pq[k][w] = (pi, qi);
                 sq += qi;
@@ -870,6 +894,102 @@ mod tests {
             Err(Error::OutOfRange {
                 name: "axle",
                 expected: "below the number of axles"
+            })
+        );
+    }
+
+    /// The four-wheel platform with every motor the left one (so equal voltages drive
+    /// straight) and the wheels `wheels`.
+    fn symmetric(wheels: WheelScales<2>) -> SkidSteer<2> {
+        let p = SkidSteerParams::<2>::platform(0.2);
+        let m = p.motors[0][0];
+        let p = SkidSteerParams {
+            motors: [[m; 2]; 2],
+            wheels,
+            ..p
+        };
+        SkidSteer::new(p, 1e-3).unwrap()
+    }
+
+    #[test]
+    fn wheels_with_a_larger_radius_drive_the_body_faster_at_the_same_shaft_speed() {
+        let map = Uniform(Ground::CEMENT);
+        let mut nominal = symmetric(WheelScales::NOMINAL);
+        let mut larger = symmetric(WheelScales {
+            radius_scale: [[1.05; 2]; 2],
+            ..WheelScales::NOMINAL
+        });
+        for _ in 0..3000 {
+            nominal.step(&[[6.0; 2]; 2], &map).unwrap();
+            larger.step(&[[6.0; 2]; 2], &map).unwrap();
+        }
+        let per_shaft = |r: &SkidSteer<2>| r.state().speed / r.state().motors[0][0].speed;
+        let ratio = per_shaft(&larger) / per_shaft(&nominal);
+        assert!((ratio - 1.05).abs() < 1e-3, "{ratio}");
+        // one larger wheel at the same shaft speeds: only its rim slips forward
+        let mut a = symmetric(WheelScales::NOMINAL);
+        let mut b = symmetric(WheelScales {
+            radius_scale: [[1.0, 1.0], [1.0, 1.05]],
+            ..WheelScales::NOMINAL
+        });
+        for r in [&mut a, &mut b] {
+            r.state.motors = [[MotorState {
+                current: 0.0,
+                speed: 40.0,
+            }; 2]; 2];
+            r.state.speed = 0.2;
+        }
+        let (ca, cb) = (a.contacts(&map), b.contacts(&map));
+        assert!(cb[1][1].slip > ca[1][1].slip && cb[1][1].traction > ca[1][1].traction);
+        assert_eq!((cb[0], cb[1][0]), (ca[0], ca[1][0]));
+    }
+
+    #[test]
+    fn a_wheel_with_more_normal_load_takes_more_rolling_torque() {
+        let map = Uniform(Ground::SAND);
+        let wheels = WheelScales {
+            normal_load_scale: [[1.1, 1.0], [1.0, 1.0]],
+            ..WheelScales::NOMINAL
+        };
+        let mut robot = symmetric(wheels);
+        let c = robot.contacts(&map);
+        let n = robot.params().wheel_loads();
+        assert_eq!(c[0][0].normal, n[0] * 1.1);
+        assert_eq!(c[0][1].normal, n[0]);
+        let mut contacts = c;
+        for _ in 0..4000 {
+            contacts = robot.step(&[[6.0; 2]; 2], &map).unwrap();
+        }
+        // the heavier front-left wheel rolls against more resistance and takes more torque
+        // than every other wheel
+        let torque = contacts.map(|a| a.map(|c| c.load_torque));
+        for (k, w) in [(0, 1), (1, 0), (1, 1)] {
+            assert!(torque[0][0] > 1.02 * torque[k][w], "{torque:?}");
+        }
+        approx::assert_relative_eq!(
+            contacts[0][0].resistance / contacts[0][1].resistance,
+            1.1,
+            max_relative = 1e-3
+        );
+    }
+
+    #[test]
+    fn a_bad_wheel_factor_is_refused_by_name() {
+        let p = SkidSteerParams::<3>::platform(0.15);
+        let mut wheels = WheelScales::NOMINAL;
+        wheels.radius_scale[2][0] = f64::NAN;
+        assert_eq!(
+            SkidSteer::new(SkidSteerParams { wheels, ..p }, 1e-3).unwrap_err(),
+            Error::NonFinite {
+                name: "radius_scale"
+            }
+        );
+        let mut wheels = WheelScales::NOMINAL;
+        wheels.normal_load_scale[1][1] = 0.0;
+        assert_eq!(
+            SkidSteerParams { wheels, ..p }.validate(),
+            Err(Error::NonPositive {
+                name: "normal_load_scale"
             })
         );
     }
