@@ -6,6 +6,10 @@
 //!   Coulomb C ±30 %, J ±10 % (the controller's nominal motors are always the datasheet:
 //!   `MotorParams::platform_motor_1/2`);
 //! - the motor drivers, per wheel: voltage gain ±3 %, a drop of 0–0.3 V;
+//! - the plant's wheels, per wheel: the normal load ×0.9–1.1 and the radius ×0.99–1.01
+//!   (`sim::WheelScales`; the controller keeps the nominal load and radius), drawn by
+//!   `shared::draw_wheels` from a stream of their own (the case's seed on ChaCha8 stream 1),
+//!   so the draws below are those of a run without them;
 //! - the ground: sand f 0.15–0.35, c1 0.4–0.7, c2 2–8; cement f 0.01–0.03 (the controller's
 //!   gains were tuned on the presets `Ground::SAND` and `Ground::CEMENT`);
 //! - a sand strip of 0.5–2 m starting at 0.6–1.2 m, on either side; 0.15–0.3 m/s;
@@ -48,6 +52,7 @@
 //! cargo run --release --example monte_carlo               # 400 cases
 //! cargo run --release --example monte_carlo -- --cases 2000
 //! cargo run --release --example monte_carlo -- --ideal-motors --ideal-drivers --ideal-sensors
+//! cargo run --release --example monte_carlo -- --ideal-wheels
 //! cargo run --release --example monte_carlo -- --ideal-ground
 //! cargo run --release --example monte_carlo -- --trace 140
 //! cargo run --release --example monte_carlo -- --out docs/figures/monte_carlo
@@ -67,9 +72,10 @@
 //! 1 ms period) to `target/monte_carlo/case_K/` (`-- --trace K --ideal-ground` and the
 //! other switches apply to it too).
 //!
-//! `--ideal-motors`, `--ideal-drivers` and `--ideal-sensors` take that part exactly (the
-//! datasheet, exact drivers, the default 16384 counts and 5 mA) instead of drawing it, every
-//! other draw unchanged: which error holds a mode back. `--ideal-ground` makes the grounds the
+//! `--ideal-motors`, `--ideal-drivers`, `--ideal-sensors` and `--ideal-wheels` take that part
+//! exactly (the datasheet, exact drivers, the default 16384 counts and 5 mA, every wheel's
+//! nominal radius and load) instead of drawing it, every other draw unchanged: which error
+//! holds a mode back. `--ideal-ground` makes the grounds the
 //! ones the robust mode's slip model assumes: the sand's traction curve its loose curve (c1,
 //! c2 of `Ground::SAND`; the sand's resistance f still drawn, the torque measures it), the
 //! cement's curve its firm curve (`Ground::CEMENT` without the decline c3) and the cement's f
@@ -213,6 +219,8 @@ pub struct Ideal {
     pub drivers: bool,
     /// the default sensors: 16384 counts per revolution, 5 mA
     pub sensors: bool,
+    /// both wheels' radius and normal load are the nominal ones
+    pub wheels: bool,
     /// the grounds are the slip model's: the sand's curve its loose curve (f drawn), the
     /// cement its firm curve at `firm_resistance`
     pub ground: bool,
@@ -240,6 +248,10 @@ pub fn case_with(k: u64, ideal: Ideal) -> (Scenario, Patch, Uniform, Ground) {
     };
     if !ideal.drivers {
         sc.drivers = [driver];
+    }
+    // from the wheels' own stream: every draw of `rng` stays what it is
+    if !ideal.wheels {
+        sc.robot.wheels = shared::draw_wheels(&mut shared::wheel_stream(k));
     }
     let Conditions {
         speed,
@@ -514,6 +526,14 @@ fn trace_case(k: u64, ideal: Ideal, out: &Path) -> std::io::Result<()> {
         sc.sensors.counts_per_rev,
         1e3 * sc.sensors.current_noise
     );
+    let w = sc.robot.wheels;
+    println!(
+        "wheels (left, right): radius x{:.4}, x{:.4}; normal load x{:.4}, x{:.4}",
+        w.radius_scale[0][0],
+        w.radius_scale[0][1],
+        w.normal_load_scale[0][0],
+        w.normal_load_scale[0][1]
+    );
     println!(
         "{:<26} {:<7} {:>9} {:>9} {:>8} {:>8}  file",
         "mode", "ground", "max|y|_m", "y_final", "reached", "time_s"
@@ -550,17 +570,18 @@ fn trace_case(k: u64, ideal: Ideal, out: &Path) -> std::io::Result<()> {
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Args = cli::parse();
     let (cases, first, trace) = (args.cases, args.draws.first, args.trace);
-    let [motors, drivers, sensors] = args.draws.exact();
+    let [motors, drivers, sensors, wheels] = args.draws.exact();
     let ground = args.ideal_ground;
     let ideal = Ideal {
         motors,
         drivers,
         sensors,
+        wheels,
         ground,
     };
     print_exact(
-        &["motors", "drivers", "sensors", "ground"],
-        &[motors, drivers, sensors, ground],
+        &["motors", "drivers", "sensors", "wheels", "ground"],
+        &[motors, drivers, sensors, wheels, ground],
     );
     if let Some(k) = trace {
         return Ok(trace_case(k, ideal, &args.out)?);

@@ -6,6 +6,10 @@
 //!   ±30 %, J ±10 %; the controller's nominal motors are always the datasheet,
 //!   `MotorParams::platform_motor_1` on the left and `_2` on the right), and every wheel's
 //!   driver (voltage gain ±3 %, a drop of 0–0.3 V);
+//! - every wheel's normal load ×0.9–1.1 and radius ×0.99–1.01 (`sim::WheelScales`; the
+//!   controller keeps the nominal load from the robot's mass and the nominal radius), each
+//!   layout's robot in turn, drawn by `shared::draw_wheels` from a stream of their own (the
+//!   case's seed on ChaCha8 stream 1), so the other draws are those of a run without them;
 //! - the ground: sand f 0.15–0.35, c1 0.4–0.7, c2 2–8; cement f 0.01–0.03 (the controller's
 //!   traction model assumes the presets `Ground::SAND` and `Ground::CEMENT`);
 //! - 0.15–0.3 m/s; 4096, 16384 or 65536 counts per revolution; 1–20 mA of current noise;
@@ -40,6 +44,7 @@
 //! cargo run --release --example skid_study               # 200 cases
 //! cargo run --release --example skid_study -- --cases 1000 --first 5000
 //! cargo run --release --example skid_study -- --ideal-motors --ideal-drivers --ideal-sensors
+//! cargo run --release --example skid_study -- --ideal-wheels
 //! cargo run --release --example skid_study -- --out docs/figures/skid_study
 //! ```
 //!
@@ -50,9 +55,10 @@
 //! as `by_slip.csv` and `by_speed.csv` (`from,to,median,cases`), and `reductions.png`, the
 //! distribution (CDF) of the reduction per layout and mode.
 //!
-//! `--ideal-motors`, `--ideal-drivers` and `--ideal-sensors` take that part exactly (the
-//! datasheet, exact drivers, the default 16384 counts and 5 mA) instead of drawing it, every
-//! other draw unchanged: which error holds a mode back. `--unlagged-lead` runs the robust
+//! `--ideal-motors`, `--ideal-drivers`, `--ideal-sensors` and `--ideal-wheels` take that part
+//! exactly (the datasheet, exact drivers, the default 16384 counts and 5 mA, every wheel's
+//! nominal radius and load) instead of drawing it, every other draw unchanged: which error
+//! holds a mode back. `--unlagged-lead` runs the robust
 //! mode with the heading memory's slip lead unlagged (`HeadingParams::lead_lag` = 0, as in
 //! the two-wheel robust mode).
 
@@ -117,6 +123,8 @@ const LAYOUTS: [&str; 3] = [
 /// What every case shares: its draws, applied to a robot with `N` axles.
 struct Draw {
     rng: ChaCha8Rng,
+    /// the wheels' own stream (`shared::wheel_stream`)
+    wheels: ChaCha8Rng,
     sensors: SensorParams,
     speed: f64,
     sand: Ground,
@@ -134,6 +142,7 @@ impl Draw {
         } = Conditions::draw(&mut rng, k);
         Self {
             rng,
+            wheels: shared::wheel_stream(k),
             sensors,
             speed,
             sand,
@@ -141,7 +150,7 @@ impl Draw {
         }
     }
 
-    /// A robot with `N` axles: every wheel's motor and driver drawn.
+    /// A robot with `N` axles: every wheel's motor, driver, radius and load drawn.
     fn scenario<const N: usize>(&mut self, ideal: Ideal) -> SkidScenario<N> {
         let mut sc = SkidScenario::<N>::platform();
         let rng = &mut self.rng;
@@ -163,6 +172,11 @@ impl Draw {
                 *d = drawn;
             }
         }
+        // from the wheels' own stream: every draw of `rng` stays what it is
+        if !ideal.wheels {
+            sc.robot.wheels = shared::draw_wheels(&mut self.wheels);
+        }
+        // the nominal wheel load from the robot's mass: the wheels' factors stay unknown
         sc.controller = skid_steer_controller(&sc.robot);
         sc.sensors = if ideal.sensors {
             SensorParams {
@@ -187,6 +201,8 @@ struct Ideal {
     drivers: bool,
     /// the default sensors: 16384 counts per revolution, 5 mA
     sensors: bool,
+    /// every wheel's radius and normal load are the nominal ones
+    wheels: bool,
 }
 
 /// One layout's outcome in every mode: (max|y| on the layout, arrived, max|y| on cement).
@@ -319,15 +335,16 @@ fn run_case(k: u64, ideal: Ideal, unlagged: bool) -> ([Runs; 3], f64, f64) {
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Args = cli::parse();
     let (cases, first) = (args.cases, args.draws.first);
-    let [motors, drivers, sensors] = args.draws.exact();
+    let [motors, drivers, sensors, wheels] = args.draws.exact();
     let ideal = Ideal {
         motors,
         drivers,
         sensors,
+        wheels,
     };
     print_exact(
-        &["motors", "drivers", "sensors"],
-        &[motors, drivers, sensors],
+        &["motors", "drivers", "sensors", "wheels"],
+        &[motors, drivers, sensors, wheels],
     );
     let unlagged = args.unlagged_lead;
     if unlagged {

@@ -11,9 +11,10 @@ use terrain_observer::sim::ground::slip_params;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
-use rand::Rng;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use terrain_observer::DriveParams;
-use terrain_observer::sim::{Ground, SensorParams};
+use terrain_observer::sim::{Ground, SensorParams, WheelScales};
 
 /// The `p` quantile of sorted values (the nearest rank).
 pub fn quantile(sorted: &[f64], p: f64) -> f64 {
@@ -21,7 +22,8 @@ pub fn quantile(sorted: &[f64], p: f64) -> f64 {
 }
 
 /// A robustness study's first seed and the draws it can take exactly instead (its command
-/// line's `--first`, `--ideal-motors`, `--ideal-drivers`, `--ideal-sensors`).
+/// line's `--first`, `--ideal-motors`, `--ideal-drivers`, `--ideal-sensors`,
+/// `--ideal-wheels`).
 #[derive(clap::Args, Debug, Clone, Copy)]
 pub struct StudyDraws {
     /// The first case (its seed); the cases are K, K+1, …
@@ -37,13 +39,45 @@ pub struct StudyDraws {
     /// Take the default sensors (16384 counts/rev, 5 mA) instead of drawing them
     #[arg(long)]
     pub ideal_sensors: bool,
+    /// Take every plant wheel's radius and normal load as nominal instead of drawing them
+    #[arg(long)]
+    pub ideal_wheels: bool,
 }
 
 impl StudyDraws {
-    /// Whether the motors, the drivers and the sensors are taken exactly.
-    pub fn exact(&self) -> [bool; 3] {
-        [self.ideal_motors, self.ideal_drivers, self.ideal_sensors]
+    /// Whether the motors, the drivers, the sensors and the wheels are taken exactly.
+    pub fn exact(&self) -> [bool; 4] {
+        [
+            self.ideal_motors,
+            self.ideal_drivers,
+            self.ideal_sensors,
+            self.ideal_wheels,
+        ]
     }
+}
+
+/// The stream the studies draw the plant's wheels from for the case `seed`: the case's
+/// seed on stream 1 of ChaCha8 (the case's other draws come from stream 0), so drawing the
+/// wheels, or not, leaves every other draw what it was.
+pub fn wheel_stream(seed: u64) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(1);
+    rng
+}
+
+/// A plant's wheels as a real robot's differ from the nominal ones the controller assumes,
+/// drawn from `rng` (a [`wheel_stream`]): per wheel, axle-major and left before right, its
+/// normal-load factor uniform in [0.9, 1.1] (±10 %: an uneven load split), then its radius
+/// factor uniform in [0.99, 1.01] (±1 %: tyre wear, tolerance).
+pub fn draw_wheels<const N: usize, R: Rng + ?Sized>(rng: &mut R) -> WheelScales<N> {
+    let mut w = WheelScales::NOMINAL;
+    for k in 0..N {
+        for s in 0..2 {
+            w.normal_load_scale[k][s] = rng.random_range(0.9..=1.1);
+            w.radius_scale[k][s] = rng.random_range(0.99..=1.01);
+        }
+    }
+    w
 }
 
 /// One mode's row in a study's summary: the reductions' 10 %, median and 90 % quantiles;
