@@ -12,7 +12,7 @@
 mod monte_carlo;
 
 use approx::{assert_abs_diff_eq, assert_relative_eq};
-use monte_carlo::{Mode, case, with_mode};
+use monte_carlo::{Ideal, Mode, case, case_with, with_mode};
 use terrain_observer::sim::ground::slip_params;
 use terrain_observer::sim::{Ground, Metrics, Scenario, Uniform};
 use terrain_observer::{
@@ -100,6 +100,22 @@ fn study(k: u64, mode: Mode) -> Outcome {
     (a.max_lateral_m, a.reached, b.max_lateral_m)
 }
 
+/// max|y| on the case's uniform cement with the plant's wheels nominal (the case's other
+/// draws the same): a radius error turns the robot by an amount the encoders cannot see, the
+/// same with and without the algorithm, so the fault detection's fall-back is judged without it.
+fn cement_nominal_wheels(k: u64, mode: Mode) -> f64 {
+    let ideal = Ideal {
+        wheels: true,
+        ..Ideal::default()
+    };
+    let (sc, _, cement, _) = case_with(k, ideal);
+    with_mode(sc, mode)
+        .run(&cement, false)
+        .unwrap()
+        .metrics
+        .max_lateral_m
+}
+
 /// The study's reduction: max|y| without / with, 0 for a run that never arrives.
 fn reduction(none: Outcome, with: Outcome) -> f64 {
     if with.1 {
@@ -138,22 +154,27 @@ fn on_a_seeded_sample_of_the_study_the_robust_mode_beats_the_papers_law() {
         );
         paper_r.push(reduction(none, paper));
         robust_r.push(reduction(none, with));
-        worst_cement_excess = worst_cement_excess.max(with.2 - none.2);
+        let (none_c, with_c) = (
+            cement_nominal_wheels(k, Mode::None),
+            cement_nominal_wheels(k, Mode::Robust),
+        );
+        worst_cement_excess = worst_cement_excess.max(with_c - none_c);
         lost += usize::from(!with.1);
-        cement_worse += usize::from(with.2 > none.2 + 1e-3);
+        cement_worse += usize::from(with_c > none_c + 1e-3);
     }
     let (paper_m, robust_m) = (median(paper_r), median(robust_r));
     println!(
         "seeds {seeds:?}: median reduction paper's law {paper_m:.2}x, robust {robust_m:.2}x; \
-         robust runs lost {lost}; worst robust − none on cement {worst_cement_excess:+.4} m"
+         robust runs lost {lost}; worst robust − none on cement (wheels nominal) \
+         {worst_cement_excess:+.4} m"
     );
     assert_eq!(lost, 0, "every robust run arrives");
-    // on uniform cement no worse than no algorithm (within 1 mm) but where a datasheet-level
-    // mismatch trips the fault detection, whose fall-back is plain speed control (one case
-    // of 16 here; the paper's law is worse in most of them)
+    // on uniform cement, the wheels nominal, no worse than no algorithm (within 1 mm) but
+    // where a datasheet-level mismatch trips the fault detection, whose fall-back is plain
+    // speed control (at most one case of 16; the paper's law is worse in most of them)
     println!("robust worse than no algorithm on cement in {cement_worse} of 16 cases");
     assert!(cement_worse <= 1, "{cement_worse}");
-    // measured: paper's law 1.01x, robust 2.11x
+    // measured: paper's law 1.29x, robust 2.39x (the wheels drawn)
     assert!(robust_m > paper_m, "{robust_m} vs {paper_m}");
     assert!(robust_m > 2.0, "{robust_m}");
 }
