@@ -9,7 +9,11 @@
 //! either side); then, drawn after those so they stay the same: a medium ground
 //! (`Ground::GRASS` with f 0.05–0.1) as a strip of 0.4–1 m from 0.6–2.4 m on either side in
 //! half the cases (the sand strip wins where they overlap), and in 10 % of the cases a start
-//! with one wheel on sand (from behind the start to 0.3–1 m).
+//! with one wheel on sand (from behind the start to 0.3–1 m). Each plant wheel's radius
+//! (×0.99–1.01) and normal load (×0.9–1.1) are drawn as the robustness study draws them
+//! (`shared::draw_wheels`, from a stream of their own, so every other draw is unchanged); the
+//! controller and the monitors keep the nominal ones, and the truth is the ground's f
+//! (`--ideal-wheels` takes the wheels nominal).
 //!
 //! Every case runs twice in the robust drive (`DriveParams::robust`): on the datasheet and on
 //! the motors identified by commissioning (`ident`, the manoeuvre run on the same plant with
@@ -95,10 +99,13 @@ fn strip(ground: Ground, left: bool, from: f64, to: f64) -> Region {
     }
 }
 
-/// Case `k`'s draws (see the module docs).
-fn draw(k: u64) -> Case {
+/// Case `k`'s draws (see the module docs); `ideal_wheels`: the plant's wheels nominal.
+fn draw(k: u64, ideal_wheels: bool) -> Case {
     let mut rng = ChaCha8Rng::seed_from_u64(k);
     let mut sc = Scenario::platform();
+    if !ideal_wheels {
+        sc.robot.wheels = shared::draw_wheels(&mut shared::wheel_stream(k));
+    }
     sc.robot.left_motor = perturbed(sc.robot.left_motor, &mut rng);
     sc.robot.right_motor = perturbed(sc.robot.right_motor, &mut rng);
     sc.drivers[0] = Driver {
@@ -440,12 +447,12 @@ struct Outcome {
 /// Case `k`'s per-sample readings of every estimator, for `--trace`.
 type CaseTraces = [[WheelTrace; 2]; 3];
 
-fn run_case(k: u64) -> Result<Outcome, Error> {
-    run_case_traces(k).map(|(o, _)| o)
+fn run_case(k: u64, ideal_wheels: bool) -> Result<Outcome, Error> {
+    run_case_traces(k, ideal_wheels).map(|(o, _)| o)
 }
 
-fn run_case_traces(k: u64) -> Result<(Outcome, CaseTraces), Error> {
-    let case = draw(k);
+fn run_case_traces(k: u64, ideal_wheels: bool) -> Result<(Outcome, CaseTraces), Error> {
+    let case = draw(k, ideal_wheels);
     let sc = case.scenario;
     let datasheet = sc.run(&case.map, true)?;
     let ident = identified(&sc);
@@ -487,8 +494,8 @@ fn run_case_traces(k: u64) -> Result<(Outcome, CaseTraces), Error> {
 /// Writes case `k`'s per-sample readings to `path`: one row per estimator, sample and wheel
 /// (the paper's estimator and the datasheet monitor read one run, the identified monitor
 /// another).
-fn write_trace(path: &Path, k: u64) -> Result<(), Box<dyn std::error::Error>> {
-    let (_, traces) = run_case_traces(k)?;
+fn write_trace(path: &Path, k: u64, ideal_wheels: bool) -> Result<(), Box<dyn std::error::Error>> {
+    let (_, traces) = run_case_traces(k, ideal_wheels)?;
     let mut f = fs::File::create(path)?;
     writeln!(
         f,
@@ -539,6 +546,9 @@ struct Args {
     #[arg(long, value_name = "K",
           value_parser = clap::value_parser!(u64).range(..=u64::from(u32::MAX)))]
     trace: Option<u64>,
+    /// Take every plant wheel's radius and normal load as nominal instead of drawing them
+    #[arg(long)]
+    ideal_wheels: bool,
 }
 
 fn median(v: &mut [f64]) -> f64 {
@@ -857,7 +867,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     fs::create_dir_all(&args.out)?;
     if let Some(k) = args.trace {
         let path = args.out.join(format!("trace_{k}.csv"));
-        write_trace(&path, k)?;
+        write_trace(&path, k, args.ideal_wheels)?;
         println!("wrote {}", path.display());
         return Ok(());
     }
@@ -867,7 +877,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let results: Vec<Result<Outcome, Error>> = (args.first..args.first + args.cases)
         .into_par_iter()
         .map(|k| {
-            let r = run_case(k);
+            let r = run_case(k, args.ideal_wheels);
             bar.inc(1);
             r
         })
