@@ -3,7 +3,9 @@
 //! `cargo test --features count-allocations --test alloc` (the README's test command does).
 #![cfg(feature = "count-allocations")]
 
+mod common;
 use allocation_counter::measure;
+use common::sand_and_cement;
 use terrain_observer::{
     BaselineLearner, BaselinePhase, Discretisation, DisturbanceObserver, DisturbanceObserverBank,
     DriveController, DriveParams, FaultDetector, FaultSample, HeadingHold, HeadingLag,
@@ -11,21 +13,6 @@ use terrain_observer::{
     RollingTorqueObserver, Side, SpeedController, TerrainEstimator, TorqueDiffController,
     TorquePdController, TorquePdParams, TwoWheelInput, WheelPair,
 };
-
-/// The simulator's sand and cement curves (`sim::ground::slip_params`), written out: this
-/// test builds without the simulator.
-fn sand_and_cement<T: terrain_observer::Real>() -> terrain_observer::SlipParams<T> {
-    terrain_observer::SlipParams::<f64> {
-        loose: terrain_observer::TractionCurve { c1: 0.56, c2: 4.0 },
-        firm: terrain_observer::TractionCurve {
-            c1: 0.84,
-            c2: 25.168,
-        },
-        firm_resistance: 0.015,
-        max_slip: 0.5,
-    }
-    .map(nalgebra::convert)
-}
 
 /// Samples that visit every path: ordinary, large, zero, NaN and infinite.
 fn sample(k: u32) -> f64 {

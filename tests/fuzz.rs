@@ -6,6 +6,8 @@
 //! CI runs the default 256 cases per property; for a long run:
 //! `PROPTEST_CASES=1000000 cargo test --release --test fuzz`.
 
+mod common;
+use common::sand_and_cement;
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
 use terrain_observer::{
@@ -856,21 +858,6 @@ proptest! {
 
 use terrain_observer::drive::slope::{DitherParams, ProbeParams, SlopeCommand, SlopeProbe};
 use terrain_observer::{TorqueDiffOutput, TwoWheelOutput, WheelOutput};
-
-/// The simulator's sand and cement curves (`sim::ground::slip_params`), written out: this
-/// test builds without the simulator.
-fn sand_and_cement<T: terrain_observer::Real>() -> terrain_observer::SlipParams<T> {
-    terrain_observer::SlipParams::<f64> {
-        loose: terrain_observer::TractionCurve { c1: 0.56, c2: 4.0 },
-        firm: terrain_observer::TractionCurve {
-            c1: 0.84,
-            c2: 25.168,
-        },
-        firm_resistance: 0.015,
-        max_slip: 0.5,
-    }
-    .map(nalgebra::convert)
-}
 
 /// A drive's output from `[left torque, right torque, left voltage, right voltage]`, the
 /// heavier side the larger torque's (active unless they are equal or not comparable).

@@ -5,25 +5,12 @@
 //! CI runs 10^6 steps; the full 10^9 (about a minute in release):
 //! `cargo test --release --test long_run -- --ignored`. `LONG_RUN_STEPS` overrides both.
 
+mod common;
+use common::sand_and_cement;
 use terrain_observer::{
     Discretisation, DisturbanceObserver, DriveController, DriveParams, MotorParams, ObserverParams,
     RollingTorqueObserver, TwoWheelInput, TwoWheelOutput,
 };
-
-/// The simulator's sand and cement curves (`sim::ground::slip_params`), written out: this
-/// test builds without the simulator.
-fn sand_and_cement<T: terrain_observer::Real>() -> terrain_observer::SlipParams<T> {
-    terrain_observer::SlipParams::<f64> {
-        loose: terrain_observer::TractionCurve { c1: 0.56, c2: 4.0 },
-        firm: terrain_observer::TractionCurve {
-            c1: 0.84,
-            c2: 25.168,
-        },
-        firm_resistance: 0.015,
-        max_slip: 0.5,
-    }
-    .map(nalgebra::convert)
-}
 
 fn steps(default: u64) -> u64 {
     std::env::var("LONG_RUN_STEPS")

@@ -3,24 +3,11 @@
 //! (`DriveParams::validate`) before a controller is built from it.
 #![cfg(feature = "serde")]
 
+mod common;
+use common::sand_and_cement;
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
 use terrain_observer::{DriveController, DriveParams, Error, Geometry, MotorParams};
-
-/// The simulator's sand and cement curves (`sim::ground::slip_params`), written out: this
-/// test builds without the simulator.
-fn sand_and_cement<T: terrain_observer::Real>() -> terrain_observer::SlipParams<T> {
-    terrain_observer::SlipParams::<f64> {
-        loose: terrain_observer::TractionCurve { c1: 0.56, c2: 4.0 },
-        firm: terrain_observer::TractionCurve {
-            c1: 0.84,
-            c2: 25.168,
-        },
-        firm_resistance: 0.015,
-        max_slip: 0.5,
-    }
-    .map(nalgebra::convert)
-}
 
 fn config() -> Config {
     Config {
@@ -111,4 +98,13 @@ proptest! {
             prop_assert_eq!(back.motors[k].inertia.to_bits(), p.motors[k].inertia.to_bits());
         }
     }
+}
+
+#[cfg(feature = "sim")]
+#[test]
+fn the_written_out_sand_and_cement_curves_are_the_simulators() {
+    assert_eq!(
+        sand_and_cement::<f64>(),
+        terrain_observer::sim::ground::slip_params()
+    );
 }
