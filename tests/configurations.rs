@@ -14,10 +14,11 @@
 //!            (what the gyro sees and the encoders do not)
 //! ```
 
+mod common;
+use common::sand_and_cement;
 use terrain_observer::drive::slope::{ProbeParams, SlopeCommand, SlopeProbe};
 use terrain_observer::{
-    DriveController, DriveInput, DriveParams, Error, HeadingLag, SlipParams, TractionCurve,
-    TwoWheelInput, TwoWheelOutput,
+    DriveController, DriveInput, DriveParams, Error, HeadingLag, TwoWheelInput, TwoWheelOutput,
 };
 
 /// The optional parts, in the order of the combination's bits.
@@ -42,20 +43,6 @@ const PROBE: u32 = 128;
 
 const TS: f64 = 1e-3;
 const STEPS: usize = 5000;
-
-/// The simulator's sand and cement curves (`sim::ground::slip_params`), written out: this
-/// test builds without the simulator.
-fn sand_and_cement() -> SlipParams<f64> {
-    SlipParams {
-        loose: TractionCurve { c1: 0.56, c2: 4.0 },
-        firm: TractionCurve {
-            c1: 0.84,
-            c2: 25.168,
-        },
-        firm_resistance: 0.015,
-        max_slip: 0.5,
-    }
-}
 
 /// The platform's settings with the parts of `set`, each at its default, and no fault checks
 /// (the synthetic plant does not model the motors' electrical equation).
