@@ -181,6 +181,15 @@ pub struct TorqueDiffOutput<T> {
     pub right_reduction: T,
 }
 
+impl<T> TorqueDiffOutput<T> {
+    /// The heavier wheel while the law acts (|ΔT| > δ), else `None`: the side a
+    /// correction is being taken from.
+    #[inline(always)]
+    pub(crate) fn acting_heavier(&self) -> Option<Side> {
+        if self.active { self.heavier } else { None }
+    }
+}
+
 /// The running state of a [`TorqueDiffController`].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]

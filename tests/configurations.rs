@@ -282,7 +282,8 @@ fn every_combination_does_what_its_docs_say<const N: usize>() {
         }
     }
     // the paper's law, each part alone that needs nothing, and their combinations
-    assert!(accepted >= 24, "{N} axles: {accepted} accepted");
+    println!("{N} axles: {accepted} accepted");
+    assert_eq!(accepted, if N == 1 { 32 } else { 33 }, "{N} axles");
 }
 
 #[test]

@@ -93,11 +93,12 @@ fn each_gyro_fault_ends_no_more_than_5_cm_worse_than_the_sensorless_mode() {
     assert!(GyroStatus::BiasJump.is_fault());
 }
 
-/// The failure beside them: a bias jump on the strip, where odometry is not taken, is not
-/// detected there, and the run ends more than 5 cm worse than the sensorless mode (the
-/// limit the faults above meet). The test holds the failure as measured, so a fix shows.
+/// The failure beside them: a bias jump on the strip, where odometry is not taken (so the
+/// gyro's residual, which the jump check reads, is not formed there: `gyro` module docs),
+/// and the run ends more than 5 cm worse than the sensorless mode (the limit the faults
+/// above meet). The test holds the failure as measured, so a fix shows.
 #[test]
-fn a_bias_jump_on_the_sand_goes_undetected_and_ends_worse_than_the_sensorless_mode() {
+fn a_bias_jump_on_the_sand_ends_more_than_5_cm_worse_than_the_sensorless_mode() {
     let (without, _) = robust(None, false);
     // 5 s from the standstill's start is 4 s into the run, on the strip
     let fault = GyroFault::BiasJump {

@@ -40,7 +40,7 @@ fn on_cement_the_robust_mode_ends_within_a_centimetre_of_the_line_and_the_papers
         with.final_lateral_m, with.max_lateral_m, paper.final_lateral_m, paper.max_lateral_m
     );
     assert!(with.reached && paper.reached);
-    // measured: final −0.00001 m, max 0.0017 m
+    // measured: max 0.00075 m
     assert_abs_diff_eq!(with.final_lateral_m, 0.0, epsilon = 0.01);
     assert!(with.max_lateral_m < 0.01, "{}", with.max_lateral_m);
     // measured: final −0.0575 m (the motors' unequal nominal friction, which the paper's law
@@ -68,7 +68,7 @@ fn the_trace_shows_the_slip_the_heading_memory_counts_and_on_the_preset_sand_it_
     };
     let (est, truth) = (mean(&|r| r.left_slip_est), mean(&|r| r.left_slip));
     println!("left slip on the strip: estimated {est:.4}, true {truth:.4}");
-    // measured: 0.1513 against 0.1481 (the controller's 13.0 N wheel load against the
+    // measured: 0.1498 against 0.1478 (the controller's 13.0 N wheel load against the
     // plant's 13.24 N)
     assert_relative_eq!(est, truth, max_relative = 0.05);
     assert_relative_eq!(
@@ -174,7 +174,7 @@ fn on_a_seeded_sample_of_the_study_the_robust_mode_beats_the_papers_law() {
     // speed control (at most one case of 16; the paper's law is worse in most of them)
     println!("robust worse than no algorithm on cement in {cement_worse} of 16 cases");
     assert!(cement_worse <= 1, "{cement_worse}");
-    // measured: paper's law 1.29x, robust 2.39x (the wheels drawn)
+    // measured: paper's law 1.21x, robust 2.39x (the wheels drawn)
     assert!(robust_m > paper_m, "{robust_m} vs {paper_m}");
     assert!(robust_m > 2.0, "{robust_m}");
 }
@@ -210,9 +210,8 @@ fn on_a_seeded_sample_the_cautious_curve_leaves_fewer_stiff_sands_worse_than_non
          of {stiff} sands slipping under 0.7 of the preset's slip, not better than none: \
          preset {stiff_preset_worse}, cautious {stiff_cautious_worse}"
     );
-    // measured: better than none in 37 and 37 of 40; of the 11 stiff sands the preset leaves
-    // 2 and the cautious curve none not better than none (the cautious curve's 3 are softer
-    // sands, which it under-corrects, one of them lost by every mode)
+    // measured: better than none in 35 (preset) and 37 (cautious) of 40; of the stiff sands
+    // the preset leaves 3 and the cautious curve none not better than none
     assert!(cautious_better >= preset_better);
     assert!(stiff > 0 && stiff_cautious_worse < stiff_preset_worse);
 }
@@ -346,7 +345,7 @@ fn the_robust_mode_learns_a_constant_per_wheel_bias_on_uniform_ground() {
         // measured: paper's law active 0.997 of the run, robust 0.0000
         assert!(paper.active_fraction > 0.9, "{}", paper.active_fraction);
         assert!(with.active_fraction < 0.01, "{}", with.active_fraction);
-        // measured: robust max|y| 0.0007 / 0.0039 m, the paper's law 3.8 m
+        // measured: robust max|y| 0.0001 / 0.0017 m
         assert!(with.max_lateral_m < 0.01, "{}", with.max_lateral_m);
     }
 }
@@ -375,6 +374,6 @@ fn on_a_seeded_dev_sample_the_slope_probe_beats_the_robust_mode_and_leaves_unifo
     println!(
         "seeds {seeds:?}: median reduction robust {r:.2}x, + slope probe {p:.2}x; the probe better in {better}"
     );
-    // measured: median 2.29x robust, 3.13x with the probe (better in 8 of the 20 cases)
+    // measured: median 1.85x robust, 3.39x with the probe (better in 14 of the 20 cases)
     assert!(p > r, "{p} vs {r}");
 }

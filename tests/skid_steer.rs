@@ -76,7 +76,8 @@ fn the_robust_mode_reduces_the_four_wheel_drifts_and_the_paper_law_runs_away() {
 
     // one left wheel on sand at a time: the side memory names the left side as each wheel
     // meets the sand, whichever way the torque difference points (the example's 1.6x, and
-    // 1.7x with the lead unlagged; the study's median on the one-wheel layout is 1.6x)
+    // 1.7x with the lead unlagged; the study's median on the one-wheel layout is 1.2x, 1.6x
+    // with the wheels nominal)
     let [none, _, robust, unlagged] = four_modes::<2, _>(&one_wheel_at_a_time());
     assert!(robust.1 && none.0 / robust.0 > 1.4, "{none:?} {robust:?}");
     assert!(

@@ -258,7 +258,8 @@ pub fn damping<T: Real>(p: Complex<T>) -> T {
 /// the settling time. An empty set, or one of poles at the origin only, gives
 /// (1, origin).
 pub fn least_damped<T: Real>(poles: &[Complex<T>]) -> (T, Complex<T>) {
-    let mut best: Option<(T, Complex<T>)> = None;
+    // (ζ, |p|, p) of the pole taken so far
+    let mut best: Option<(T, T, Complex<T>)> = None;
     for &p in poles {
         let r = modulus(p);
         if r <= T::zero() {
@@ -267,13 +268,16 @@ pub fn least_damped<T: Real>(poles: &[Complex<T>]) -> (T, Complex<T>) {
         let z = damping(p);
         let take = match best {
             None => true,
-            Some((bz, bp)) => z < bz || (z <= bz && r < modulus(bp)),
+            Some((bz, br, _)) => z < bz || (z <= bz && r < br),
         };
         if take {
-            best = Some((z, p));
+            best = Some((z, r, p));
         }
     }
-    best.unwrap_or((T::one(), Complex::new(T::zero(), T::zero())))
+    best.map_or(
+        (T::one(), Complex::new(T::zero(), T::zero())),
+        |(z, _, p)| (z, p),
+    )
 }
 
 #[cfg(test)]

@@ -1702,10 +1702,16 @@ fn each_wheel<T: Real, U: Copy, const N: usize>(
     Ok(out)
 }
 
-/// A speed loop's voltage limits narrowed to a measured supply ±`supply` (V).
+/// A speed loop's voltage limits narrowed to a measured supply ±`supply` (V); a supply at or
+/// below 0 V leaves no voltage (both limits 0 where the loop's own range holds 0).
 #[inline(always)]
 fn supply_limits<T: Real>(pi: &SpeedController<T>, supply: T) -> (T, T) {
     let sp = pi.params();
+    let supply = if supply > T::zero() {
+        supply
+    } else {
+        T::zero()
+    };
     (
         clamp(-supply, sp.voltage_min, sp.voltage_max),
         clamp(supply, sp.voltage_min, sp.voltage_max),
@@ -1777,6 +1783,27 @@ mod tests {
             cur(MotorParams::platform_motor_1(), tl),
             cur(MotorParams::platform_motor_2(), tr),
         )
+    }
+
+    #[test]
+    fn a_measured_supply_at_or_below_zero_volts_leaves_no_voltage() {
+        let d = DriveController::new(DriveParams::<f64>::platform()).unwrap();
+        // at rest, asked for 0.2 m/s
+        let at_rest = TwoWheelInput {
+            left_speed: 0.0,
+            right_speed: 0.0,
+            ..input(0.0, 0.0)
+        };
+        let (vl, vr) = d.clone().step2(&at_rest).unwrap().voltages();
+        assert!(vl > 1.0 && vr > 1.0, "{vl} {vr}");
+        for supply in [0.0, -3.0] {
+            let i = TwoWheelInput {
+                supply_voltage: Some(supply),
+                ..at_rest
+            };
+            let (vl, vr) = d.clone().step2(&i).unwrap().voltages();
+            assert_eq!((vl, vr), (0.0, 0.0), "supply {supply} V");
+        }
     }
 
     #[test]

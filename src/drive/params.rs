@@ -170,6 +170,11 @@ pub struct DriveParams<T> {
     pub gyro: Option<GyroParams<T>>,
 }
 
+/// The robust modes' speed-loop design (`drive::design::speed_tuning`): ω_s, rad/s.
+const ROBUST_SPEED_BANDWIDTH: f64 = 14.0;
+/// The robust modes' speed-loop design: ζ_s.
+const ROBUST_SPEED_DAMPING: f64 = 1.5;
+
 impl<T: Real> DriveParams<T> {
     /// Settings for a robot with `geometry`, nominal motors `left_motor` and `right_motor`
     /// and control period `sample_time` (s), with the default tuning below; validated.
@@ -306,7 +311,11 @@ impl<T: Real> DriveParams<T> {
     /// ```
     pub fn robust(self, slip: SlipParams<T>) -> Self {
         Self {
-            speed: crate::drive::design::speed_tuning(&self, c(14.0), c(1.5)),
+            speed: crate::drive::design::speed_tuning(
+                &self,
+                c(ROBUST_SPEED_BANDWIDTH),
+                c(ROBUST_SPEED_DAMPING),
+            ),
             baseline: Some(self.baseline_default()),
             heading: Some(self.heading_default()),
             slip: Some(slip),
@@ -349,7 +358,6 @@ impl<T: Real> DriveParams<T> {
     pub fn robust_gyro(self, slip: SlipParams<T>) -> Self {
         let robust = self.robust(slip);
         Self {
-            speed: crate::drive::design::speed_tuning(&robust, c(14.0), c(1.5)),
             heading: robust.heading.map(|h| HeadingParams {
                 bandwidth: c(10.0),
                 ..h

@@ -29,7 +29,7 @@
 //! slip model reads it (a side whose wheels differ by more than the sides do is taken as
 //! mixed ground and uses the mixed-ground slips instead).
 
-use crate::drive::slope::{ProbeOutput, ProbeParams, ProbeSample, SlopeCommand, SlopeProbe};
+use crate::drive::slope::{ProbeOutput, ProbeParams, ProbeSample, SlopeProbe};
 use crate::drive::{DriveController, DriveInput, DriveOutput};
 use crate::error::Error;
 use crate::real::Real;
@@ -133,11 +133,7 @@ impl<T: Real, const N: usize> ProbedDrive<T, N> {
                 speed: t.side_speed,
                 voltage,
                 supply,
-                heavier: if t.torque.active {
-                    t.torque.heavier
-                } else {
-                    None
-                },
+                heavier: t.torque.acting_heavier(),
             };
             SlopeProbe::check_sample(&sample)?;
             let eval = probe.compute(&sample);
@@ -146,13 +142,7 @@ impl<T: Real, const N: usize> ProbedDrive<T, N> {
         })?;
         self.probe.commit(&eval);
         // (a probe commands only finite positive slopes, which the drive takes)
-        match eval.out.command {
-            SlopeCommand::Keep => {}
-            SlopeCommand::Set { side, slope } => {
-                self.drive.set_traction_slope(side, Some(slope))?
-            }
-            SlopeCommand::Clear { side } => self.drive.set_traction_slope(side, None)?,
-        }
+        eval.out.command.apply_to(&mut self.drive)?;
         Ok(ProbedOutput {
             drive,
             probe: eval.out,
@@ -190,7 +180,7 @@ impl<T: Real, const N: usize> ProbedDrive<T, N> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::drive::slope::{DitherParams, ProbePhase};
+    use crate::drive::slope::{DitherParams, ProbePhase, SlopeCommand};
     use crate::drive::{TwoWheelInput, TwoWheelOutput};
     use crate::real::c;
     use crate::{DriveParams, Side};
@@ -373,7 +363,7 @@ mod tests {
     }
 
     #[test]
-    fn a_refused_period_changes_neither_part() {
+    fn a_period_the_drive_refuses_changes_neither_the_drive_nor_the_probe() {
         let (dp, pp) = params::<f64>();
         let mut d = ProbedDrive::new(DriveController::<f64, 2>::new(dp).unwrap(), pp).unwrap();
         let mut reference = [60.0; 2];

@@ -352,6 +352,12 @@ pub(crate) fn sand_and_cement<T: Real>() -> SlipParams<T> {
 mod tests {
     use super::*;
 
+    #[cfg(feature = "sim")]
+    #[test]
+    fn the_written_out_sand_and_cement_curves_are_the_simulators() {
+        assert_eq!(sand_and_cement::<f64>(), crate::sim::ground::slip_params());
+    }
+
     #[test]
     fn a_larger_torque_difference_asks_for_a_larger_speed_difference() {
         let m = SlipModel::new(

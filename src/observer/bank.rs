@@ -79,18 +79,24 @@ impl<T: Real, const N: usize> DisturbanceObserverBank<T, N> {
         })
     }
 
-    /// Steps every lane with its current (A) and speed (rad/s) and writes the estimates
-    /// (N·m) into `torque`. Returns `true` if every lane was accepted; a refused lane keeps
-    /// its state and its `torque` entry is the non-finite value that caused the refusal.
-    #[inline]
-    pub fn step(&mut self, current: &[T; N], speed: &[T; N], torque: &mut [T; N]) -> bool {
-        let c = Coefficients {
+    /// The coefficients every lane steps with.
+    #[inline(always)]
+    fn coefficients(&self) -> Coefficients<T> {
+        Coefficients {
             na: -self.a,
             b0: self.b0,
             b1: self.b1,
             kt: self.kt,
             jg: self.jg,
-        };
+        }
+    }
+
+    /// Steps every lane with its current (A) and speed (rad/s) and writes the estimates
+    /// (N·m) into `torque`. Returns `true` if every lane was accepted; a refused lane keeps
+    /// its state and its `torque` entry is the non-finite value that caused the refusal.
+    #[inline]
+    pub fn step(&mut self, current: &[T; N], speed: &[T; N], torque: &mut [T; N]) -> bool {
+        let c = self.coefficients();
         let prev = c.b1 != T::zero();
         let (y_old, y_new, u_old, u_new) = self.buffers(self.flip);
         let all_ok = if prev {
@@ -197,13 +203,7 @@ impl<T: Real, const N: usize> TwoPhase for DisturbanceObserverBank<T, N> {
 
     #[inline]
     fn compute(&self, (current, speed): &([T; N], [T; N])) -> ([T; N], [T; N], [T; N]) {
-        let c = Coefficients {
-            na: -self.a,
-            b0: self.b0,
-            b1: self.b1,
-            kt: self.kt,
-            jg: self.jg,
-        };
+        let c = self.coefficients();
         let (y_old, u_old) = self.current();
         let (mut y, mut u, mut torque) = ([T::zero(); N], *u_old, [T::zero(); N]);
         if c.b1 != T::zero() {

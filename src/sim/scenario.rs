@@ -30,8 +30,6 @@
 //! # Ok::<(), terrain_observer::Error>(())
 //! ```
 
-use core::any::Any;
-
 use super::gyro::{GyroFault, GyroModel, SimGyro};
 use super::log::LogRow;
 use super::map::TerrainMap;
@@ -40,8 +38,9 @@ use super::robot::RobotParams;
 use super::sensors::{SensorParams, SkidSensors};
 use super::skid::SkidSteerParams;
 use crate::drive::params::DriveParams;
+use crate::drive::probed::ProbedDrive;
 use crate::drive::slope::{ProbeParams, SlopeProbe};
-use crate::drive::{DriveController, DriveInput, DriveOutput, TwoWheelInput, TwoWheelOutput};
+use crate::drive::{DriveController, DriveInput, DriveOutput};
 use crate::error::{Error, finite, non_negative, positive};
 use crate::motor::MotorParams;
 use crate::real::clamp;
@@ -103,9 +102,9 @@ pub struct Run<R, const N: usize> {
     /// A calibration window (start, end) in s, on uniform ground: the controller measures its
     /// torque-difference offset there ([`DriveController::start_calibration`]). `None`: none.
     pub calibration: Option<(f64, f64)>,
-    /// A [`SlopeProbe`] on the controller (built from `controller`; one axle only), run
-    /// each period as a user runs it: its dither added to the input, the drive stepped, the
-    /// probe updated with the drive's output and its command carried out. `None`: none. The
+    /// A [`SlopeProbe`] on the controller (built from `controller`), run each period as a
+    /// user runs it, by a [`ProbedDrive`]: its dither added to the input, the drive stepped,
+    /// the probe updated with the drive's output and its command carried out. `None`: none. The
     /// drive log holds the dithered references but not the slopes set, so such a run does
     /// not replay bit for bit.
     pub slope_probe: Option<ProbeParams<f64>>,
@@ -327,7 +326,7 @@ impl<R: Plant<N>, const N: usize> Run<R, N> {
     /// The part's error (the slope probe's: [`SlopeProbe::new`]), or [`Error::NonPositive`]
     /// naming `"sub_steps"`, `"speed"`, `"distance"` or `"max_time"`; [`Error::Negative`]
     /// naming `"ramp_time"`; [`Error::OutOfRange`] naming `"calibration"` for a window that
-    /// does not run forward from t ≥ 0, or `"slope_probe"` for a probe on several axles.
+    /// does not run forward from t ≥ 0.
     ///
     /// ```
     /// use terrain_observer::Error;
@@ -348,12 +347,6 @@ impl<R: Plant<N>, const N: usize> Run<R, N> {
             d.validate()?;
         }
         if let Some(p) = self.slope_probe {
-            if N != 1 {
-                return Err(Error::OutOfRange {
-                    name: "slope_probe",
-                    expected: "None on several axles (the probe dithers one wheel of two)",
-                });
-            }
             SlopeProbe::new(p, &self.controller)?;
         }
         if let Some((model, fault)) = self.gyro {
@@ -459,8 +452,7 @@ impl<R: Plant<N>, const N: usize> Run<R, N> {
 /// the metrics so far and the rows traced.
 struct Running<R: Plant<N>, const N: usize> {
     body: R::Body,
-    drive: DriveController<f64, N>,
-    probe: Option<SlopeProbe<f64>>,
+    drive: Driving<N>,
     sensors: SkidSensors<N>,
     gyro: Option<SimGyro>,
     /// the sub-step h, s
@@ -478,9 +470,9 @@ impl<R: Plant<N>, const N: usize> Running<R, N> {
     fn start(sc: &Run<R, N>, trace: bool) -> Result<Self, Error> {
         let ts = sc.controller.sample_time;
         let h = ts / f64::from(sc.sub_steps);
-        let probe = match sc.slope_probe {
-            Some(p) => Some(SlopeProbe::new(p, &sc.controller)?),
-            None => None,
+        let drive = match sc.slope_probe {
+            Some(p) => Driving::Probed(ProbedDrive::new(sc.drive()?, p)?),
+            None => Driving::Plain(sc.drive()?),
         };
         let gyro = match sc.gyro {
             Some((model, fault)) => Some(SimGyro::new(model, fault)?),
@@ -496,8 +488,7 @@ impl<R: Plant<N>, const N: usize> Running<R, N> {
         }
         Ok(Self {
             body: sc.robot.body(h)?,
-            drive: sc.drive()?,
-            probe,
+            drive,
             sensors: SkidSensors::build(sc.sensors),
             gyro,
             h,
@@ -525,18 +516,12 @@ impl<R: Plant<N>, const N: usize> Running<R, N> {
         sc.calibrate(
             k,
             still,
-            &mut self.drive,
+            self.drive.drive_mut(),
             &mut self.calibrating,
             &mut self.metrics,
         )?;
-        let mut input = self.input(sc, t);
-        if let Some(p) = &self.probe {
-            dither(p, &mut input);
-        }
-        let out = self.drive.step(&input)?;
-        if let Some(p) = &mut self.probe {
-            probe_update(p, &mut self.drive, &out, &input)?;
-        }
+        let input = self.input(sc, t);
+        let (input, out) = self.drive.step(&input)?;
         let commanded = out.voltages();
         if self.trace {
             let row = log_row(t, &input, &commanded, &self.sensors, self.calibrating);
@@ -640,47 +625,37 @@ fn squared_errors<const N: usize>(out: &DriveOutput<f64, N>, load: &[[f64; 2]; N
     })
 }
 
-/// Axle 0 of `input` as the two-wheel input the slope probe reads (a run has a probe on
-/// one axle only).
-fn two_wheel_input<const N: usize>(input: &DriveInput<f64, N>) -> TwoWheelInput<f64> {
-    let [left_current, right_current] = input.current.first().copied().unwrap_or_default();
-    let [left_speed, right_speed] = input.speed.first().copied().unwrap_or_default();
-    TwoWheelInput {
-        speed_reference: input.speed_reference,
-        yaw_rate_reference: input.yaw_rate_reference,
-        left_current,
-        right_current,
-        left_speed,
-        right_speed,
-        supply_voltage: input.supply_voltage,
-        yaw_rate: input.yaw_rate,
+/// The run's drive: the controller alone, or with a slope probe around it (one per run,
+/// built once and stepped in place: the variants' sizes do not matter).
+#[allow(clippy::large_enum_variant)]
+enum Driving<const N: usize> {
+    Plain(DriveController<f64, N>),
+    Probed(ProbedDrive<f64, N>),
+}
+
+impl<const N: usize> Driving<N> {
+    /// The controller (for the calibration).
+    fn drive_mut(&mut self) -> &mut DriveController<f64, N> {
+        match self {
+            Driving::Plain(d) => d,
+            Driving::Probed(p) => p.drive_mut(),
+        }
     }
-}
 
-/// The slope probe's dither added to the path's references of `input`.
-fn dither<const N: usize>(probe: &SlopeProbe<f64>, input: &mut DriveInput<f64, N>) {
-    let mut two = two_wheel_input(input);
-    probe.apply(&mut two);
-    input.speed_reference = two.speed_reference;
-    input.yaw_rate_reference = two.yaw_rate_reference;
-}
-
-/// The slope probe's update after the drive's step (its output `out` and the `input` it
-/// stepped with), its command carried out on `drive`: on one axle, where the drive is the
-/// two-wheel drive the probe is made for (on several, [`Run::validate`] refuses a probe).
-fn probe_update<const N: usize>(
-    probe: &mut SlopeProbe<f64>,
-    drive: &mut DriveController<f64, N>,
-    out: &DriveOutput<f64, N>,
-    input: &DriveInput<f64, N>,
-) -> Result<(), Error> {
-    let out = (out as &dyn Any).downcast_ref::<DriveOutput<f64, 1>>();
-    let drive = (drive as &mut dyn Any).downcast_mut::<DriveController<f64, 1>>();
-    let (Some(&out), Some(drive)) = (out, drive) else {
-        return Ok(());
-    };
-    let step = probe.update(&TwoWheelOutput::from(out), &two_wheel_input(input))?;
-    step.command.apply_to(drive)
+    /// One period: the input the drive stepped with (the probe's dither added to the
+    /// references) and its output.
+    fn step(
+        &mut self,
+        input: &DriveInput<f64, N>,
+    ) -> Result<(DriveInput<f64, N>, DriveOutput<f64, N>), Error> {
+        match self {
+            Driving::Plain(d) => Ok((*input, d.step(input)?)),
+            Driving::Probed(p) => {
+                let out = p.step(input)?;
+                Ok((out.input, out.drive))
+            }
+        }
+    }
 }
 
 /// One period's log row on one axle (`None` on several: the drive log holds two wheels):
@@ -889,27 +864,30 @@ mod tests {
     use crate::sim::{Ground, Patch, Uniform};
 
     #[test]
-    fn a_slope_probe_on_several_axles_is_refused_by_name() {
+    fn a_slope_probe_dithers_a_skid_steer_run_too() {
+        let slip = crate::sim::ground::slip_params();
         let sc = SkidScenario::<2> {
-            slope_probe: Some(ProbeParams::platform()),
+            controller: SkidScenario::<2>::platform()
+                .controller
+                .robust_skid_steer(slip),
+            max_time: 4.0,
             ..SkidScenario::platform()
         };
-        assert!(matches!(
-            sc.validate(),
-            Err(Error::OutOfRange {
-                name: "slope_probe",
-                ..
-            })
-        ));
-        let robust = Scenario::platform()
-            .controller
-            .robust(crate::sim::ground::slip_params());
-        let two = Scenario {
-            controller: robust,
+        let probed = Run {
             slope_probe: Some(ProbeParams::platform()),
-            ..Scenario::platform()
+            ..sc
         };
-        assert!(two.validate().is_ok());
+        assert!(probed.validate().is_ok());
+        let map = Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.3, 3.0);
+        let (plain, dithered) = (sc.run(&map, true).unwrap(), probed.run(&map, true).unwrap());
+        // the probe's dither reaches the references it probes with
+        let moved = plain
+            .trace
+            .iter()
+            .zip(&dithered.trace)
+            .filter(|(a, b)| a.reference_rad_s != b.reference_rad_s)
+            .count();
+        assert!(moved > 100, "{moved}");
     }
 
     #[test]

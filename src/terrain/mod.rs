@@ -15,6 +15,10 @@
 //!                    r: wheel radius (m), N: normal load on the wheel (N)
 //! ```
 
+/// g, m/s²: the mass a wheel's normal load implies (the body's inertia at the wheel, the
+/// scrub's yaw inertia).
+const GRAVITY: f64 = 9.81;
+
 pub mod classes;
 pub mod detector;
 pub mod monitor;

@@ -55,6 +55,7 @@
 //! `baseline.learning_time` of driving and frozen once ready (`learn_band` 0 in
 //! [`MonitorParams::from_drive`]: the start ground's f is what it is measured against).
 
+use super::GRAVITY;
 use crate::discretise::Discretisation;
 use crate::error::{Error, finite, non_negative, positive};
 use crate::geometry::Wheel;
@@ -68,9 +69,6 @@ use crate::terrain::classes::TerrainClasses;
 use crate::terrain::detector::CusumDetector;
 use crate::terrain::noise::{EstimateNoise, SensorNoise};
 use crate::terrain::scrub::ScrubParams;
-
-/// Standard gravity, m/s².
-const GRAVITY: f64 = 9.81;
 
 /// What an estimate stands on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
@@ -245,8 +243,9 @@ pub struct MonitorInput<T, const N: usize> {
     /// derivative).
     pub acceleration: Option<[[T; 2]; N]>,
     /// The body's yaw rate ψ̇, rad/s, positive turning left: a gyro's, or the drive's
-    /// heading estimate's (used with [`MonitorParams::scrub`] only; `None`: no scrub term
-    /// this period).
+    /// heading estimate's (used with [`MonitorParams::scrub`] only; `None`: no sample this
+    /// period, and the scrub term holds the last filtered yaw rate, Q ψ̇, with no yaw
+    /// acceleration; 0 until the first sample).
     pub yaw_rate: Option<T>,
 }
 
@@ -464,7 +463,8 @@ impl<T: Real, const N: usize> TerrainMonitor<T, N> {
             baseline_params: baseline_settings,
             baselines: [baseline; N],
             wheels: [[left, right]; N],
-            yaw: FilteredDerivative::new(params.observer(0).filter(ts)?, params.observer_cutoff),
+            // the observers' own Q, fresh, as each wheel's speed filter
+            yaw: left.acceleration,
         })
     }
 
@@ -532,8 +532,8 @@ impl<T: Real, const N: usize> TerrainMonitor<T, N> {
                 });
             }
         }
-        if input.yaw_rate.is_some_and(|r| !r.is_finite()) {
-            return Err(Error::NonFinite { name: "yaw_rate" });
+        if let Some(r) = input.yaw_rate {
+            finite(r, "yaw_rate")?;
         }
         let mut next = *self;
         let out = next.advance(input)?;
@@ -577,7 +577,8 @@ impl<T: Real, const N: usize> TerrainMonitor<T, N> {
     }
 
     /// Q T_ψ, the scrub the right wheels carry more and the left less, from the yaw rate
-    /// (0 without scrub settings or a yaw rate; the yaw filter then does not advance).
+    /// (0 without scrub settings; a missing sample holds the last Q ψ̇, with Q ψ̈ = 0, and
+    /// the yaw filter does not advance).
     fn scrub(&mut self, yaw_rate: Option<T>) -> T {
         match (&self.params.scrub, yaw_rate) {
             (Some(p), Some(r)) => {
@@ -585,7 +586,8 @@ impl<T: Real, const N: usize> TerrainMonitor<T, N> {
                 self.yaw.commit(&s);
                 p.torque(s.value, s.derivative)
             }
-            _ => T::zero(),
+            (Some(p), None) => p.torque(self.yaw.output(), T::zero()),
+            (None, _) => T::zero(),
         }
     }
 
@@ -1028,6 +1030,43 @@ mod tests {
         // without it the swing is s·k_ψ·0.02 ≈ 0.05 in f (3.2 mN·m on a wheel of 13 N)
         let (without, _) = run(false);
         assert!(without > 0.04, "{without}");
+    }
+
+    #[test]
+    fn a_missing_yaw_sample_holds_the_last_filtered_scrub() {
+        let scrub = ScrubParams {
+            rate: 0.16,
+            limit: 0.016,
+            inertia: 0.01,
+        };
+        let p = MonitorParams {
+            scrub: Some(scrub),
+            ..params(Reference::Identified)
+        };
+        let mut m = TerrainMonitor::<f64, 2>::new(p).unwrap();
+        let mut i = MonitorInput {
+            torque: [[torque::<f64>(0.015); 2]; 2],
+            speed: [[60.0; 2]; 2],
+            acceleration: None,
+            yaw_rate: Some(0.0),
+        };
+        // nothing before the first sample
+        i.yaw_rate = None;
+        assert_eq!(m.step(&i).unwrap().wheels[0][0].scrub_torque, 0.0);
+        i.yaw_rate = Some(0.02);
+        for _ in 0..2000 {
+            m.step(&i).unwrap();
+        }
+        let held = m.step(&i).unwrap().wheels[0][0].scrub_torque;
+        approx::assert_relative_eq!(held, scrub.torque(0.02, 0.0), max_relative = 1e-6);
+        i.yaw_rate = None;
+        let first = m.step(&i).unwrap().wheels[0][0].scrub_torque;
+        approx::assert_relative_eq!(first, held, max_relative = 1e-6);
+        for _ in 0..5 {
+            let out = m.step(&i).unwrap();
+            assert_eq!(out.wheels[0][0].scrub_torque, first);
+            assert_eq!(out.wheels[0][1].scrub_torque, -first);
+        }
     }
 
     #[test]

@@ -27,12 +27,10 @@
 //! them (or measures them, turning slowly on the spot on the start ground:
 //! k_ψ = the right wheels' torque less the left's, halved, over ψ̇).
 
+use super::GRAVITY;
 use crate::error::{Error, finite, non_negative, positive};
 use crate::geometry::Wheel;
 use crate::real::{Real, c};
-
-/// g, m/s² (the monitor's, for the mass the loads imply).
-const GRAVITY: f64 = 9.81;
 
 /// The scrub's share of each wheel's torque (see the [module docs](self)).
 ///
@@ -68,9 +66,10 @@ impl<T: Real> ScrubParams<T> {
     /// body's mass is the one its loads imply, m = 2N·N_w/g, as the monitor's J_b takes it.
     ///
     /// # Errors
-    /// [`Error::Negative`] naming `"lateral_friction"`, [`Error::NonPositive`] naming
-    /// `"lateral_creep"` or `"half_track"`, [`Error::NonFinite`] naming `"axle_x"` or
-    /// `"yaw_inertia"`, and the wheel's own.
+    /// [`Error::NonPositive`] naming `"lateral_friction"`, `"lateral_creep"` or
+    /// `"half_track"`, or `"axle_x"` where every axle stands at the yaw centre (no scrub
+    /// to take out: a one-axle robot does not scrub), [`Error::NonFinite`] naming
+    /// `"axle_x"` or `"yaw_inertia"`, and the wheel's own.
     pub fn from_contact<const N: usize>(
         lateral_friction: T,
         lateral_creep: T,
@@ -79,7 +78,7 @@ impl<T: Real> ScrubParams<T> {
         half_track: T,
         yaw_inertia: T,
     ) -> Result<Self, Error> {
-        let mu = non_negative(lateral_friction, "lateral_friction")?;
+        let mu = positive(lateral_friction, "lateral_friction")?;
         let eps = positive(lateral_creep, "lateral_creep")?;
         wheel.validate()?;
         let l = positive(half_track, "half_track")?;
@@ -91,16 +90,21 @@ impl<T: Real> ScrubParams<T> {
             x2 += x * x;
             x1 += x.abs();
         }
-        let n = c::<T>(N.max(1) as f64);
+        if x1 <= T::zero() {
+            return Err(Error::NonPositive { name: "axle_x" });
+        }
+        let n = c::<T>(N as f64);
         let (x2, x1) = (x2 / n, x1 / n);
         let m = c::<T>(2.0) * n * wheel.normal_load / c(GRAVITY);
         let rn = wheel.radius / wheel.gear_ratio;
         let load = mu * wheel.normal_load * rn / l;
-        Ok(Self {
+        let scrub = Self {
             rate: load * x2 / eps,
             limit: load * x1,
             inertia: (iz - m * l * l) * rn / (c::<T>(2.0) * l * n),
-        })
+        };
+        scrub.validate()?;
+        Ok(scrub)
     }
 
     /// Checks every field.
@@ -175,11 +179,22 @@ mod tests {
             normal_load: 6.5,
         };
         let e = |r: Result<ScrubParams<f64>, Error>| r.unwrap_err();
+        for mu in [-0.1, 0.0] {
+            assert_eq!(
+                e(ScrubParams::from_contact(mu, 0.01, &[0.1], w, 0.1, 0.05)),
+                Error::NonPositive {
+                    name: "lateral_friction"
+                }
+            );
+        }
+        // one axle at the yaw centre, or none: nothing scrubs
         assert_eq!(
-            e(ScrubParams::from_contact(-0.1, 0.01, &[0.1], w, 0.1, 0.05)),
-            Error::Negative {
-                name: "lateral_friction"
-            }
+            e(ScrubParams::from_contact(0.5, 0.01, &[0.0], w, 0.1, 0.05)),
+            Error::NonPositive { name: "axle_x" }
+        );
+        assert_eq!(
+            e(ScrubParams::from_contact::<0>(0.5, 0.01, &[], w, 0.1, 0.05)),
+            Error::NonPositive { name: "axle_x" }
         );
         assert_eq!(
             e(ScrubParams::from_contact(0.5, 0.0, &[0.1], w, 0.1, 0.05)),

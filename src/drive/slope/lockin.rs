@@ -378,6 +378,25 @@ fn renormalised<T: Real>(p: Complex<T>) -> Complex<T> {
     p.scale(s)
 }
 
+/// Whether a period's lock-in sums (the window's and the whole probe's, torque and speed)
+/// stayed finite: a sum can overflow even where every sample is finite.
+///
+/// # Errors
+/// [`Error::NonFinite`] naming `"torque"` or `"speed"`.
+#[inline(always)]
+pub(crate) fn sums_finite<T: Real>(run: &SlopeState<T>) -> Result<(), Error> {
+    let (w, t) = (&run.window, &run.total);
+    let torque = (sum_re_im(&w.torque) + w.torque_mean) + (sum_re_im(&t.torque) + t.torque_mean);
+    if !finite_fast(torque) {
+        return Err(Error::NonFinite { name: "torque" });
+    }
+    let speed = (sum_re_im(&w.speed) + w.speed_mean) + (sum_re_im(&t.speed) + t.speed_mean);
+    if !finite_fast(speed) {
+        return Err(Error::NonFinite { name: "speed" });
+    }
+    Ok(())
+}
+
 /// The estimator's [`step`](SlopeEstimator::step) in [`TwoPhase`] form: input the
 /// [`SlopeInput`], evaluation the output and the state after the period, output the
 /// [`SlopeOutput`].
@@ -427,17 +446,7 @@ impl<T: Real> TwoPhase for SlopeEstimator<T> {
         finite(input.torque, "torque")?;
         finite(input.speed, "speed")?;
         finite(input.gain, "gain")?;
-        let (w, t) = (&run.window, &run.total);
-        let torque =
-            (sum_re_im(&w.torque) + w.torque_mean) + (sum_re_im(&t.torque) + t.torque_mean);
-        if !finite_fast(torque) {
-            return Err(Error::NonFinite { name: "torque" });
-        }
-        let speed = (sum_re_im(&w.speed) + w.speed_mean) + (sum_re_im(&t.speed) + t.speed_mean);
-        if !finite_fast(speed) {
-            return Err(Error::NonFinite { name: "speed" });
-        }
-        Ok(())
+        sums_finite(run)
     }
 
     #[inline(always)]

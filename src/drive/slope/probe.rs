@@ -127,7 +127,7 @@ impl<T: Real> SlopeCommand<T> {
     /// # Errors
     /// What [`DriveController::set_traction_slope`] refuses (a slope that is not finite and
     /// positive; a [`SlopeProbe`] never commands one); nothing changes then.
-    pub fn apply_to(self, drive: &mut DriveController<T>) -> Result<(), Error> {
+    pub fn apply_to<const N: usize>(self, drive: &mut DriveController<T, N>) -> Result<(), Error> {
         match self {
             SlopeCommand::Keep => Ok(()),
             SlopeCommand::Set { side, slope } => drive.set_traction_slope(side, Some(slope)),
@@ -416,11 +416,7 @@ impl<T: Real> SlopeProbe<T> {
                 finite(out.left.observer.torque, "left_torque")?,
                 finite(out.right.observer.torque, "right_torque")?,
             ],
-            heavier: if out.torque.active {
-                out.torque.heavier
-            } else {
-                None
-            },
+            heavier: out.torque.acting_heavier(),
         };
         let eval = self.compute(&sample);
         self.check(&eval)?;
@@ -484,15 +480,16 @@ impl<T: Real> SlopeProbe<T> {
     }
 
     /// Whether `eval` may be committed: the gain the probed wheel's estimator was fed is
-    /// finite (the estimator's own check of its input; the torque and speed are the
-    /// sample's).
+    /// finite and its lock-in sums stayed finite (the estimator's own check; the torque
+    /// and speed are the sample's, checked by the drive).
     ///
     /// # Errors
-    /// [`Error::NonFinite`] naming `"gain"`.
+    /// [`Error::NonFinite`] naming `"gain"`, `"torque"` or `"speed"`.
     #[inline(always)]
     pub(crate) fn check(&self, eval: &ProbeEval<T>) -> Result<(), Error> {
-        if eval.estimator.is_some() {
+        if let Some((_, state)) = &eval.estimator {
             finite(eval.run.gain, "gain")?;
+            super::lockin::sums_finite(state)?;
         }
         Ok(())
     }
@@ -916,7 +913,7 @@ mod tests {
             }
             c => panic!("{c:?}"),
         }
-        let mut drive = DriveController::new(
+        let mut drive = DriveController::<f64>::new(
             DriveParams::platform().robust(crate::drive::slip::sand_and_cement()),
         )
         .unwrap();
