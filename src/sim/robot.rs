@@ -774,8 +774,8 @@ pub(super) mod tests {
             normal_load_scale: [[1.1, 1.0]],
             ..WheelScales::NOMINAL
         });
-        let mut contacts = robot.contacts(&map);
-        for _ in 0..4000 {
+        let mut contacts = robot.step(6.0, 6.0, &map).unwrap();
+        for _ in 1..4000 {
             contacts = robot.step(6.0, 6.0, &map).unwrap();
         }
         // at a steady speed and turn each wheel's traction carries its own resistance f N_i,

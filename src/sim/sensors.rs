@@ -260,8 +260,8 @@ pub struct SkidMeasurement<const N: usize> {
 ///
 /// The side's offset and gain (`current_offset[0]`, `current_gain[0]` left, `[1]` right)
 /// apply to every axle. For N = 1 the draws, and so the readings, are those of
-/// [`Sensors`] with the same settings. Encoder faults are injected through [`Sensors`] only
-/// (on its one axle); [`new`](Self::new) refuses them here.
+/// [`Sensors`] with the same settings. [`new`](Self::new) refuses an encoder fault; a
+/// closed-loop run (`sim::Run`) builds its sensors with one, acting on axle 0.
 ///
 /// ```
 /// use terrain_observer::sim::{SensorParams, SkidSensors, SkidState};
