@@ -93,30 +93,38 @@ fn each_gyro_fault_ends_no_more_than_5_cm_worse_than_the_sensorless_mode() {
     assert!(GyroStatus::BiasJump.is_fault());
 }
 
-/// The failure beside them: a bias jump on the strip, where odometry is not taken (so the
-/// gyro's residual, which the jump check reads, is not formed there: `gyro` module docs),
-/// and the run ends more than 5 cm worse than the sensorless mode (the limit the faults
-/// above meet). The test holds the failure as measured, so a fix shows.
+/// A bias jump on the strip, where odometry is not taken, so the jump check reads it only
+/// once the robot is on firm ground again; the latch then takes back the heading the gyro
+/// integrated since its last good block (`gyro` module docs). A jump that turns the robot
+/// out of the sand ends within the 5 cm; one that turns it into the sand keeps it there
+/// (both wheels on it) until the strip ends, and the run ends more than 5 cm worse than the
+/// sensorless mode: a failure, held as measured so a fix shows.
 #[test]
-fn a_bias_jump_on_the_sand_ends_more_than_5_cm_worse_than_the_sensorless_mode() {
+fn a_bias_jump_on_the_sand_ends_within_5_cm_unless_it_turns_the_robot_into_the_sand() {
     let (without, _) = robust(None, false);
     // 5 s from the standstill's start is 4 s into the run, on the strip
-    let fault = GyroFault::BiasJump {
-        at: 5.0,
-        size: 3.0_f64.to_radians(),
-    };
-    let (m, _) = robust(Some(fault), false);
-    eprintln!(
-        "{fault:?}: max|y| {:.4} m (sensorless {:.4} m)",
-        m.max_lateral_m, without.max_lateral_m
-    );
-    assert!(m.reached);
-    assert!(
-        m.max_lateral_m > without.max_lateral_m + 0.05,
-        "{:.4} m against {:.4} m: the jump on the sand is handled; update docs/robustness.md",
-        m.max_lateral_m,
-        without.max_lateral_m
-    );
+    for size in [3.0_f64, -3.0] {
+        let fault = GyroFault::BiasJump {
+            at: 5.0,
+            size: size.to_radians(),
+        };
+        let (m, _) = robust(Some(fault), false);
+        eprintln!(
+            "{fault:?}: max|y| {:.4} m (sensorless {:.4} m)",
+            m.max_lateral_m, without.max_lateral_m
+        );
+        assert!(m.reached);
+        if size > 0.0 {
+            assert!(m.max_lateral_m <= without.max_lateral_m + 0.05);
+        } else {
+            assert!(
+                m.max_lateral_m > without.max_lateral_m + 0.05,
+                "{:.4} m against {:.4} m: the jump into the sand is handled; update docs/robustness.md",
+                m.max_lateral_m,
+                without.max_lateral_m
+            );
+        }
+    }
 }
 
 #[test]

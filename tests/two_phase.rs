@@ -289,6 +289,7 @@ fn drive_parts<T: Real>(
     let inputs = raw.iter().map(|r| GyroInput {
         rate: (r[0] < 0.8).then(|| x(r, 1, 0.5)),
         odometry_rate: x(r, 2, 0.5),
+        forward_rate: x(r, 4, 2.0),
         still: r[3] > 0.0,
         firm: r[5] > -0.3,
     });

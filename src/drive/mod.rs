@@ -1155,7 +1155,9 @@ impl<T: Real, const N: usize> DriveController<T, N> {
                     commanded,
                     s,
                     steer,
-                    gyro.and_then(|(g, _)| (!g.status.is_fault()).then_some(g.heading)),
+                    // after a fault latched, the gyro's heading while it takes back the
+                    // faulty stretch; then the sensorless heading plus the last offset
+                    gyro.and_then(|(g, _)| self.gyro_heading_used(&g)),
                 );
                 (ref_l * s, ref_r * s, Some((out, commanded)))
             }
@@ -1174,7 +1176,7 @@ impl<T: Real, const N: usize> DriveController<T, N> {
     /// The gyro heading's period (with a gyro and a heading loop): the contacts' yaw rate
     /// ω̂ = r/(2 n L)·(ω_R (1 − ŝ_R) − ω_L (1 − ŝ_L)) of the sides' mean speeds and the
     /// slip model's slips (0 without one, or where the correction does not apply) as its
-    /// odometry (what fills the gyro's delay and coasts a missing sample); `still` while both references are
+    /// odometry, r/(2 n L)·(ω_R (1 − ŝ_R) + ω_L (1 − ŝ_L)) its forward rate (what fills the gyro's delay and coasts a missing sample); `still` while both references are
     /// 0 (v* = 0 and ψ̇* = 0); `firm` while no correction acts and odometry can be trusted:
     /// no wheel's terrain estimate loose (its last verdict), the torque-difference law
     /// inactive (|ΔT| ≤ δ), both estimated slips at most [`FIRM_SLIP`], and no encoder fault
@@ -1199,6 +1201,7 @@ impl<T: Real, const N: usize> DriveController<T, N> {
         let input = GyroInput {
             rate: period.yaw_rate,
             odometry_rate: self.yaw_per_speed * ((ws_r - ws_r * s_r) - (ws_l - ws_l * s_l)),
+            forward_rate: self.yaw_per_speed * ((ws_r - ws_r * s_r) + (ws_l - ws_l * s_l)),
             still: period.speed_reference == T::zero() && period.yaw_rate_reference == T::zero(),
             // several axles: a skid-steer turns by scrubbing its wheels sideways, so the
             // encoders' yaw rate is not the body's, and odometry is never the reference
@@ -1213,6 +1216,18 @@ impl<T: Real, const N: usize> DriveController<T, N> {
                 && !any_fallback(faults),
         };
         Some(g.compute(&input))
+    }
+
+    /// The gyro's heading for the heading loop this period: while it is healthy, and after
+    /// a fault latched until the gyro heading has taken back the faulty stretch (`gyro`:
+    /// the period that takes the last of it back is the last one passed).
+    #[inline(always)]
+    fn gyro_heading_used(&self, g: &GyroOutput<T>) -> Option<T> {
+        let handing_over = self
+            .gyro
+            .as_ref()
+            .is_some_and(|h| h.state().fault.is_none() || h.state().takeback != T::zero());
+        (!g.status.is_fault() || handing_over).then_some(g.heading)
     }
 
     /// Regulate: every wheel's speed loop toward its side's reference, its limits narrowed
@@ -2414,7 +2429,7 @@ mod tests {
         let mut last = slip_run(&mut d, 1000).heading.unwrap();
         // off the sand (equal torques of 2 mN·m, firm ground, odometry firm) the gyro still reads 0.05 rad/s more
         // than the encoders: its bias jumped
-        let mut fault_at = None;
+        let (mut fault_at, mut handed_over) = (None, false);
         for k in 0..4000 {
             let out = d
                 .step(&gyro_input(
@@ -2427,15 +2442,23 @@ mod tests {
             let h = out.heading.unwrap();
             // never more than a period's turn at the loop's limit of 1 rad/s
             assert!((h.heading - last.heading).abs() < c(1.1e-3), "bump at {k}");
-            if fault_at.is_none() && out.gyro.unwrap().status.is_fault() {
+            let g = out.gyro.unwrap();
+            if fault_at.is_none() && g.status.is_fault() {
                 fault_at = Some(k);
-                assert_eq!(out.gyro.unwrap().status, crate::gyro::GyroStatus::BiasJump);
-                // the offset of the last gyro heading carried over
-                assert_eq!(h.offset, last.offset);
+                assert_eq!(g.status, crate::gyro::GyroStatus::BiasJump);
+            }
+            if let Some(f) = fault_at
+                && g.takeback == T::zero()
+                && last.offset == h.offset
+            {
+                // handed over: the sensorless heading plus the gyro's last offset
+                assert!(k > f);
                 assert_eq!(h.heading, h.sensorless_heading + h.offset.unwrap());
+                handed_over = true;
             }
             last = h;
         }
+        assert!(handed_over);
         // the observers' torque difference decays and the terrain estimate turns firm, then
         // e_f = 0.05 (1 − e^(−t/5 s)) passes 8.7 mrad/s after about 1 s more
         let k = fault_at.expect("no fault");
