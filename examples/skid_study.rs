@@ -208,6 +208,13 @@ struct Ideal {
 /// One layout's outcome in every mode: (max|y| on the layout, arrived, max|y| on cement).
 type Runs = [(f64, bool, f64); 6];
 
+/// A run that did not arrive within `max_time` where the robot without the algorithm did, run
+/// again with [`LONG_TIME`]: (arrived, time, max|y|); `None` for every other run.
+type Late = [Option<(bool, f64, f64)>; 6];
+
+/// The time limit a lost run is run again with, s (the scenario's own is 30 s).
+const LONG_TIME: f64 = 90.0;
+
 /// `sc` over `map` and over uniform cement in every mode.
 fn in_every_mode<const N: usize, M: TerrainMap>(
     sc: SkidScenario<N>,
@@ -215,7 +222,7 @@ fn in_every_mode<const N: usize, M: TerrainMap>(
     cement: Ground,
     unlagged: bool,
     gyro: GyroModel,
-) -> Runs {
+) -> (Runs, Late) {
     let mut robust = sc.controller.robust_skid_steer(slip_params());
     if let (true, Some(h)) = (unlagged, robust.heading.as_mut()) {
         h.lead_lag = None;
@@ -258,19 +265,31 @@ fn in_every_mode<const N: usize, M: TerrainMap>(
             ..sc
         },
     ];
-    modes.map(|s| {
+    let runs = modes.map(|s| {
         let on = s.run(map, false).expect("valid scenario").metrics;
         let flat = s
             .run(&Uniform(cement), false)
             .expect("valid scenario")
             .metrics;
         (on.max_lateral_m, on.reached, flat.max_lateral_m)
-    })
+    });
+    let mut late: Late = [None; 6];
+    for (m, s) in modes.iter().enumerate().skip(1) {
+        if runs[0].1 && !runs[m].1 {
+            let long = SkidScenario {
+                max_time: LONG_TIME,
+                ..*s
+            };
+            let r = long.run(map, false).expect("valid scenario").metrics;
+            late[m] = Some((r.reached, r.time_s, r.max_lateral_m));
+        }
+    }
+    (runs, late)
 }
 
 /// One case: the three layouts in every mode, with the true slip of its sand over the slip
 /// the robust mode's traction model assumes for it (at the sand's resistance), and its speed.
-fn run_case(k: u64, ideal: Ideal, unlagged: bool) -> ([Runs; 3], f64, f64) {
+fn run_case(k: u64, ideal: Ideal, unlagged: bool) -> ([Runs; 3], f64, f64, [Late; 3]) {
     let mut d = Draw::new(k);
     let f = d.sand.rolling_resistance;
     let slip_ratio = d.sand.slip_for(f).unwrap_or(1.0) / Ground::SAND.slip_for(f).unwrap_or(1.0);
@@ -329,7 +348,12 @@ fn run_case(k: u64, ideal: Ideal, unlagged: bool) -> ([Runs; 3], f64, f64) {
         unlagged,
         gyro,
     );
-    ([side, one, diagonal], slip_ratio, speed)
+    (
+        [side.0, one.0, diagonal.0],
+        slip_ratio,
+        speed,
+        [side.1, one.1, diagonal.1],
+    )
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -352,7 +376,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let t = Instant::now();
     let bar = cli::progress(cases, "cases");
-    let all: Vec<([Runs; 3], f64, f64)> = (first..first + cases)
+    let all: Vec<([Runs; 3], f64, f64, [Late; 3])> = (first..first + cases)
         .into_par_iter()
         .map(|k| {
             let c = run_case(k, ideal, unlagged);
@@ -434,6 +458,32 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             quantile(&flat, 0.5),
             quantile(&flat, 0.9),
         );
+    }
+    // the runs lost where the robot without the algorithm arrives, run again with a longer
+    // time limit: a slow crossing that holds the line, or a robot that went astray
+    for (l, layout) in LAYOUTS.iter().enumerate() {
+        for (m, mode) in MODES.iter().enumerate().skip(1) {
+            let late: Vec<String> = all
+                .iter()
+                .zip(first..)
+                .filter_map(|(c, k)| {
+                    c.3[l][m].map(|(arrived, t, y)| {
+                        if arrived {
+                            format!("case {k} arrives at {t:.1} s, max|y| {y:.3} m")
+                        } else {
+                            format!("case {k} not by {LONG_TIME:.0} s, max|y| {y:.3} m")
+                        }
+                    })
+                })
+                .collect();
+            // (the paper's law left out: it loses most of its runs, its lost column)
+            if !late.is_empty() && m != 1 {
+                println!(
+                    "{layout}, {mode}: lost where none arrives, run again for {LONG_TIME:.0} s: {}",
+                    late.join("; ")
+                );
+            }
+        }
     }
     // where it holds and where it does not: the robust mode on the side layout by how far
     // the true sand's slip is from the one its traction model assumes, and by speed
