@@ -10,10 +10,11 @@
 //!   with lateral scrub, planar body);
 //! - `scenario/sand_with_3m`: a whole two-wheel scenario run, 3 m at 0.3 m/s with sand under
 //!   the left wheel (about 11.8 s simulated), no trace;
-//! - `drive_in_loop_{f64,f32}/paper`, `/robust` and `/robust_probe`: `DriveController::step`
-//!   alone (f64 or f32), in the paper's mode, in the robust mode, and in the robust mode with
-//!   `drive::slope::SlopeProbe` around it (per period its `apply`, the step, its `update`
-//!   and its command), over the measurements of its own closed loop (the f64 plant, sand
+//! - `drive_in_loop_{f64,f32}/paper`, `/robust`, `/robust_probe` and `/robust_gyro`:
+//!   `DriveController::step` alone (f64 or f32), in the paper's mode, in the robust mode, in
+//!   the robust mode with `drive::slope::SlopeProbe` around it (per period its `apply`, the
+//!   step, its `update` and its command), and in the gyro mode (`DriveParams::robust_gyro`,
+//!   fed a simulated MEMS gyro: 0.3 °/s bias, 0.01 °/s/√Hz, 1 % scale, one sample late), over the measurements of its own closed loop (the f64 plant, sand
 //!   under the left wheel from 0.5 m): each mode's loop is run and logged first, and every
 //!   iteration replays the 4096 periods from 2 s on from the drive's snapshot at 2 s, so the
 //!   drive computes exactly what it computed in the loop (checked, voltage for voltage,
@@ -23,8 +24,8 @@
 //! Both closed-loop groups count one element per control period and run 1000 periods per
 //! iteration, from a snapshot taken after 2 s of driving.
 //!
-//! `cargo bench --bench closed_loop -- --count f64 robust` (or `f32`, and `paper` or
-//! `robust_probe`) runs one mode's replay ten times without criterion and prints its
+//! `cargo bench --bench closed_loop -- --count f64 robust` (or `f32`, and `paper`,
+//! `robust_probe` or `robust_gyro`) runs one mode's replay ten times without criterion and prints its
 //! checksum, for an instruction count: under `valgrind --tool=callgrind
 //! --toggle-collect='*replay*'` on the bench binary, the count over 10 · 4096 is the
 //! instructions per control period.
@@ -33,6 +34,7 @@ use criterion::{BatchSize, Criterion, Throughput, criterion_group};
 use std::hint::black_box;
 use terrain_observer::drive::slope::{ProbeOutput, ProbeParams, ProbePhase, SlopeProbe};
 use terrain_observer::sim::ground::slip_params;
+use terrain_observer::sim::gyro::{GyroFault, GyroModel, SimGyro};
 use terrain_observer::sim::{
     Ground, Patch, Robot, Scenario, Sensors, SkidScenario, SkidSensors, SkidSteer,
 };
@@ -184,14 +186,14 @@ fn drive_period<T: Real>(
     }
 }
 
-/// The two-wheel closed loop of `params` in `T` (with the slope probe if `probe`) on `map`
-/// (the plant in f64), logged: the drive at 2 s, and the measurements it consumed and the
+/// The two-wheel closed loop of `params` in `T` (with the slope probe if `probe`, the gyro's
+/// rate in the input if `gyro`) on `map` (the plant in f64), logged: the drive at 2 s, and the measurements it consumed and the
 /// voltages it commanded over the next [`WINDOW`] periods.
 #[allow(clippy::type_complexity, reason = "the three parts of one log")]
 fn record<T: Real>(
     sc: &Scenario,
     params: DriveParams<T>,
-    probe: bool,
+    (probe, gyro): (bool, bool),
     map: &Patch,
 ) -> (Loop<T>, Vec<TwoWheelInput<T>>, Vec<(T, T)>) {
     let ts = sc.controller.sample_time;
@@ -203,12 +205,25 @@ fn record<T: Real>(
         probe.then(|| SlopeProbe::new(ProbeParams::platform(), &params).unwrap()),
     );
     let mut sensors = Sensors::new(sc.sensors).unwrap();
+    let deg = 1.0_f64.to_radians();
+    let mems = GyroModel {
+        bias: 0.3 * deg,
+        bias_walk: 0.002 * deg,
+        noise_density: 0.01 * deg,
+        scale_error: 0.01,
+        seed: 7,
+        ..GyroModel::ideal()
+    };
+    let mut rate_gyro = gyro.then(|| SimGyro::new(mems, GyroFault::None).unwrap());
     let (mut start, mut inputs, mut voltages) = (drive, Vec::new(), Vec::new());
     for k in 0..2000 + WINDOW {
         if k == 2000 {
             start = drive;
         }
         let m = sensors.read(robot.state(), ts);
+        let yaw_rate = rate_gyro
+            .as_mut()
+            .and_then(|g| g.read(robot.state().yaw_rate, ts));
         let input = TwoWheelInput {
             speed_reference: t(0.3),
             yaw_rate_reference: T::zero(),
@@ -217,7 +232,7 @@ fn record<T: Real>(
             left_speed: t(m.left_speed),
             right_speed: t(m.right_speed),
             supply_voltage: Some(t(12.0)),
-            yaw_rate: None,
+            yaw_rate: yaw_rate.map(t),
         };
         let (vl, vr) = drive_period(&mut drive, &input).unwrap().0.voltages();
         let (vl64, vr64): (f64, f64) = (vl.to_subset().unwrap(), vr.to_subset().unwrap());
@@ -245,13 +260,19 @@ fn replay<T: Real>(d: &mut Loop<T>, inputs: &[TwoWheelInput<T>]) -> T {
 }
 
 /// The modes the drive-alone group replays: name, settings, and whether the slope probe
-/// runs around the drive.
-fn loop_modes<T: Real>() -> [(&'static str, DriveParams<T>, bool); 3] {
+/// runs around the drive and whether a gyro feeds it.
+#[allow(clippy::type_complexity, reason = "a table of four modes")]
+fn loop_modes<T: Real>() -> [(&'static str, DriveParams<T>, (bool, bool)); 4] {
     let paper = DriveParams::<T>::platform();
     [
-        ("paper", paper, false),
-        ("robust", paper.robust(slip_params()), false),
-        ("robust_probe", paper.robust(slip_params()), true),
+        ("paper", paper, (false, false)),
+        ("robust", paper.robust(slip_params()), (false, false)),
+        ("robust_probe", paper.robust(slip_params()), (true, false)),
+        (
+            "robust_gyro",
+            paper.robust_gyro(slip_params()),
+            (false, true),
+        ),
     ]
 }
 
@@ -261,16 +282,17 @@ fn loop_modes<T: Real>() -> [(&'static str, DriveParams<T>, bool); 3] {
 fn logged<T: Real>(
     mode: &str,
     params: DriveParams<T>,
-    probe: bool,
+    (probe, gyro): (bool, bool),
 ) -> (Loop<T>, Vec<TwoWheelInput<T>>) {
     let sc = Scenario::platform();
     let strip = Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.5, 2.5);
-    let (start, inputs, voltages) = record(&sc, params, probe, &strip);
+    let (start, inputs, voltages) = record(&sc, params, (probe, gyro), &strip);
     let (mut d, mut applied, mut acting) = (start, 0, 0);
     for (input, v) in inputs.iter().zip(&voltages) {
         let (out, o) = drive_period(&mut d, input).unwrap();
         assert!(out.voltages() == *v);
         assert_eq!(o.is_some(), probe);
+        assert_eq!(out.gyro.is_some(), gyro);
         applied += usize::from(out.correction_enabled);
         acting += usize::from(match o {
             None => out.torque.active,
@@ -289,8 +311,8 @@ fn logged<T: Real>(
 fn drive_in_loop<T: Real>(c: &mut Criterion, name: &str) {
     let mut g = c.benchmark_group(format!("drive_in_loop_{name}"));
     g.throughput(Throughput::Elements(WINDOW as u64));
-    for (mode, params, probe) in loop_modes::<T>() {
-        let (start, inputs) = logged(mode, params, probe);
+    for (mode, params, with) in loop_modes::<T>() {
+        let (start, inputs) = logged(mode, params, with);
         g.bench_function(mode, |b| {
             b.iter_batched_ref(
                 || start,
@@ -304,10 +326,10 @@ fn drive_in_loop<T: Real>(c: &mut Criterion, name: &str) {
 
 /// `--count T MODE`: one mode's replay ten times, its checksum printed.
 fn count<T: Real + std::fmt::Display>(mode: &str) {
-    let Some((_, params, probe)) = loop_modes::<T>().into_iter().find(|m| m.0 == mode) else {
-        panic!("--count f64|f32 paper|robust|robust_probe");
+    let Some((_, params, with)) = loop_modes::<T>().into_iter().find(|m| m.0 == mode) else {
+        panic!("--count f64|f32 paper|robust|robust_probe|robust_gyro");
     };
-    let (start, inputs) = logged(mode, params, probe);
+    let (start, inputs) = logged(mode, params, with);
     let mut checksum = T::zero();
     for _ in 0..10 {
         let mut d = start;

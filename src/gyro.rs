@@ -324,8 +324,10 @@ pub struct GyroState<T> {
     pub block_periods: u32,
     /// Every period of the present block was still or firm with a usable sample.
     pub block_ok: bool,
-    /// The last blocks, newest first (`None`: that block does not count).
-    pub blocks: [Option<GyroBlock<T>>; MAX_CONFIRM_BLOCKS + 1],
+    /// The last blocks, newest first.
+    pub blocks: [GyroBlock<T>; MAX_CONFIRM_BLOCKS + 1],
+    /// Which of them count: bit j for `blocks[j]`.
+    pub counted: u8,
     /// Blocks completed so far (saturating).
     pub blocks_done: u32,
     /// k̂, the radius term (dimensionless).
@@ -625,21 +627,23 @@ impl<T: Real> GyroHeading<T> {
         for j in (1..=MAX_CONFIRM_BLOCKS).rev() {
             s.blocks[j] = s.blocks[j - 1];
         }
-        s.blocks[0] = s.block_ok.then_some(GyroBlock {
+        s.blocks[0] = GyroBlock {
             mean: s.block_sum * self.inv_block,
             forward: s.block_forward * self.inv_block,
             bias: s.bias,
             offset: s.gyro_heading - s.odometry_heading,
-        });
+        };
+        let all: u8 = (1 << (MAX_CONFIRM_BLOCKS + 1)) - 1;
+        s.counted = ((s.counted << 1) | u8::from(s.block_ok)) & all;
         s.blocks_done = s.blocks_done.saturating_add(1);
         s.block_periods = 0;
         s.covariance[0] += self.walk;
         let n = p.confirm_blocks;
         let waited = s.blocks_done as usize > n;
-        if let (true, Some(b)) = (
-            waited && s.blocks[..n].iter().all(Option::is_some),
-            s.blocks[n],
-        ) {
+        // this block and the n after it all counted
+        let needed: u8 = (1 << (n + 1)) - 1;
+        if waited && s.counted & needed == needed {
+            let b = s.blocks[n];
             let tracking = s.fault.is_none() && p.track_odometry;
             if tracking {
                 self.update(s, &b);
