@@ -205,16 +205,8 @@ fn record<T: Real>(
         probe.then(|| SlopeProbe::new(ProbeParams::platform(), &params).unwrap()),
     );
     let mut sensors = Sensors::new(sc.sensors).unwrap();
-    let deg = 1.0_f64.to_radians();
-    let mems = GyroModel {
-        bias: 0.3 * deg,
-        bias_walk: 0.002 * deg,
-        noise_density: 0.01 * deg,
-        scale_error: 0.01,
-        seed: 7,
-        ..GyroModel::ideal()
-    };
-    let mut rate_gyro = gyro.then(|| SimGyro::new(mems, GyroFault::None).unwrap());
+    let mut rate_gyro =
+        gyro.then(|| SimGyro::new(GyroModel::consumer(7), GyroFault::None).unwrap());
     let (mut start, mut inputs, mut voltages) = (drive, Vec::new(), Vec::new());
     for k in 0..2000 + WINDOW {
         if k == 2000 {

@@ -11,15 +11,7 @@ use terrain_observer::sim::{Ground, Metrics, Patch, Scenario};
 
 /// A consumer gyro: 0.3 °/s of turn-on bias, 0.01 °/s/√Hz, 1 % scale error, its own seed.
 fn mems() -> GyroModel {
-    let deg = 1.0_f64.to_radians();
-    GyroModel {
-        bias: 0.3 * deg,
-        bias_walk: 0.002 * deg,
-        noise_density: 0.01 * deg,
-        scale_error: 0.01,
-        seed: 7,
-        ..GyroModel::ideal()
-    }
+    GyroModel::consumer(7)
 }
 
 /// The left sand strip from 1 m to 2.5 m, a sand that slips more than the slip model's

@@ -72,6 +72,29 @@ impl GyroModel {
         }
     }
 
+    /// A typical consumer MEMS gyro inside the datasheet ranges of the [module docs](self):
+    /// 0.3 °/s of turn-on bias, a bias walk of 0.002 °/s/√s, 0.01 °/s/√Hz of white noise, a
+    /// 1 % scale error, 16 bits at ±250 °/s, one sample late, its noise stream seeded with
+    /// `seed`.
+    ///
+    /// ```
+    /// use terrain_observer::sim::gyro::GyroModel;
+    /// let m = GyroModel::consumer(7);
+    /// assert!((m.bias - 0.3_f64.to_radians()).abs() < 1e-15);
+    /// assert_eq!((m.scale_error, m.delay, m.bits), (0.01, 1, Some(16)));
+    /// ```
+    pub fn consumer(seed: u64) -> Self {
+        let deg = 1.0_f64.to_radians();
+        GyroModel {
+            bias: 0.3 * deg,
+            bias_walk: 0.002 * deg,
+            noise_density: 0.01 * deg,
+            scale_error: 0.01,
+            seed,
+            ..GyroModel::ideal()
+        }
+    }
+
     /// One consumer MEMS gyro drawn from the datasheet ranges of the [module docs](self);
     /// its noise stream seeded from the same draws.
     ///
