@@ -112,8 +112,11 @@ fn worst_gyro() -> GyroModel {
 /// low-pass at 20 Hz (1–20 Hz), from 1 s on and over the strip's interior (x from 0.3 m
 /// past its start to its end: the steps at its edges left out), and through a 2nd-order
 /// high-pass at 20 Hz (above 20 Hz) from 1 s on; causal biquads (bilinear transform) at the
-/// control rate.
-fn ringing(trace: &[TraceRow], sample_time: f64) -> (f64, f64, f64) {
+/// control rate. Last, the 1–20 Hz RMS from 1 s on of the two ideal steps the strip asks
+/// for: the difference's mean over the strip's interior, taken at once where the robot's x
+/// enters the strip and dropped at once where it leaves it (what a loop that makes the
+/// difference the sand needs at the edges without any lag or overshoot shows in that band).
+fn ringing(trace: &[TraceRow], sample_time: f64) -> (f64, f64, f64, f64) {
     let d: Vec<f64> = trace
         .iter()
         .map(|r| r.right_ref_rad_s - r.left_ref_rad_s)
@@ -132,7 +135,30 @@ fn ringing(trace: &[TraceRow], sample_time: f64) -> (f64, f64, f64) {
     };
     let run = |r: &TraceRow| r.t_s >= 1.0;
     let strip = |r: &TraceRow| r.x_m >= STRIP.0 + 0.3 && r.x_m <= STRIP.1;
-    (rms(&band, &run), rms(&band, &strip), rms(&high, &run))
+    let inner: Vec<f64> = d
+        .iter()
+        .zip(trace)
+        .filter(|(_, r)| strip(r))
+        .map(|(v, _)| *v)
+        .collect();
+    let mean = inner.iter().sum::<f64>() / inner.len().max(1) as f64;
+    let steps: Vec<f64> = trace
+        .iter()
+        .map(|r| {
+            if r.x_m >= STRIP.0 && r.x_m < STRIP.1 {
+                mean
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let floor = biquad(&biquad(&steps, fs, 1.0, true), fs, 20.0, false);
+    (
+        rms(&band, &run),
+        rms(&band, &strip),
+        rms(&high, &run),
+        rms(&floor, &run),
+    )
 }
 
 /// A 2nd-order Butterworth (Q = 1/√2) high-pass (`high`) or low-pass at `f0` Hz, sampled at
@@ -363,11 +389,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     println!();
     println!(
-        "{:<20} {:>10} {:>12} {:>12}",
-        "run", "1-20Hz", "1-20Hz_strip", "above_20Hz"
+        "{:<20} {:>10} {:>12} {:>12} {:>12}",
+        "run", "1-20Hz", "1-20Hz_strip", "above_20Hz", "1-20Hz_steps"
     );
-    for (name, (band, strip, high)) in &rings {
-        println!("{name:<20} {band:>10.3} {strip:>12.3} {high:>12.3}");
+    for (name, (band, strip, high, steps)) in &rings {
+        println!("{name:<20} {band:>10.3} {strip:>12.3} {high:>12.3} {steps:>12.3}");
     }
     let (without, with) = (get("sand_without"), get("sand_with"));
     let (rw, rwo) = (get("sand_right_with"), get("sand_right_without"));
