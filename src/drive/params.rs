@@ -482,10 +482,13 @@ impl<T: Real> DriveParams<T> {
     /// period: 1 s of standstill, stuck once a repeated sample's rate is 0.05 rad/s off the
     /// mean odometry of 50 of its firm periods, blocks of 0.25 s taken in once the next one has followed (a
     /// wheel that meets sand turns the robot before the torque difference shows it; the
-    /// wait of 0.25–0.5 s keeps that odometry out), a bias tracker of τ_b = 3 s over them,
-    /// a bias jump above 0.5 °/s (8.7 mrad/s) with τ_j = 0.5 s. Chosen on the robustness
-    /// study's dev seeds (`monte_carlo -- --first 10000`): one block of wait against two,
-    /// τ_b 3 s against 1 and 10 s.
+    /// wait of 0.25–0.5 s keeps that odometry out), a Kalman filter of the bias and the
+    /// wheels' radius term over them (the bias walking with τ_b = 10 s, a gyro noise density
+    /// of 0.01 °/s/√Hz, the radius term's prior σ_k = 0.005 for wheels within about ±1 % of
+    /// each other), a bias jump above 0.5 °/s (8.7 mrad/s) with τ_j = 0.5 s or a radius term
+    /// beyond 4 σ_k, and a latched fault's faulty stretch taken back at 0.5 rad/s. Chosen on
+    /// the robustness study's dev seeds (`monte_carlo -- --first 10000`): one block of wait
+    /// against two, τ_b 10 s against 3 and 30 s.
     ///
     /// ```text
     /// the encoders' heading at 4096 counts/rev, platform geometry: one count of one wheel
@@ -500,6 +503,7 @@ impl<T: Real> DriveParams<T> {
     /// let p = DriveParams::<f64>::platform().gyro_default();
     /// assert_eq!(p.delay, 1);
     /// assert!((p.full_scale - 250.0_f64.to_radians()).abs() < 1e-12);
+    /// assert_eq!((p.bias_time_constant, p.radius_mismatch), (10.0, 0.005));
     /// ```
     pub fn gyro_default(&self) -> GyroParams<T> {
         GyroParams::defaults()
