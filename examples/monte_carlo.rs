@@ -98,11 +98,10 @@ use rayon::prelude::*;
 use terrain_observer::drive::design::{LoopModel, least_damped, speed_tuning};
 use terrain_observer::drive::slope::ProbeParams;
 use terrain_observer::gyro::GyroParams;
-use terrain_observer::ident::{IdentParams, Manoeuvre, identify};
 use terrain_observer::sim::gyro::{GyroFault, GyroModel};
-use terrain_observer::sim::rig::{perturbed, record};
+use terrain_observer::sim::rig::perturbed;
 use terrain_observer::sim::{Driver, Ground, Patch, Scenario, SensorParams, Uniform};
-use terrain_observer::{DriveParams, Error, HeadingParams, MotorParams, TorqueDiffParams};
+use terrain_observer::{DriveParams, HeadingParams, TorqueDiffParams};
 
 /// The robustness study: the sand scenario under what a real robot gets wrong, every case
 /// run in every mode (the example's documentation lists the draws and the modes).
@@ -199,15 +198,6 @@ pub const GYRO_MODES: [(Mode, &str); 6] = [
     (Mode::GyroNoOdometry, "gyro, no odometry"),
     (Mode::GyroNoSaturation, "gyro, no voltage margin"),
 ];
-
-/// The plant's motors of `sc` identified by commissioning: the platform manoeuvre with the
-/// wheels lifted, logged through the scenario's sensors and drivers.
-pub fn identified(sc: &Scenario) -> Result<[MotorParams<f64>; 2], Error> {
-    let man = Manoeuvre::platform();
-    let [l, r] = record(&sc.robot, &man, sc.sensors, &sc.drivers[0], 1)?;
-    let p = IdentParams::new(man.sample_time);
-    Ok([identify(p, l)?.motor, identify(p, r)?.motor])
-}
 
 /// What a run of the study takes exactly as the datasheet, the defaults and the slip model
 /// say instead of drawing it (to see which error holds a mode back).
@@ -330,7 +320,7 @@ pub fn with_mode(sc: Scenario, mode: Mode) -> Scenario {
         },
         Mode::RobustIdentified => Scenario {
             controller: DriveParams {
-                motors: identified(&sc).unwrap_or(sc.controller.motors),
+                motors: shared::identified(&sc).unwrap_or(sc.controller.motors),
                 ..sc.controller
             }
             .robust(slip_params()),
@@ -489,7 +479,7 @@ fn run_case(k: u64, ideal: Ideal) -> Outcome {
             strip.x_to - strip.x_from,
         ),
         sensors: (sc.sensors.counts_per_rev, sc.sensors.current_noise),
-        refused: identified(&sc).is_err(),
+        refused: shared::identified(&sc).is_err(),
         slip_ratio,
         speed: sc.speed,
         sand,

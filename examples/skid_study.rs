@@ -208,6 +208,18 @@ struct Ideal {
 /// One layout's outcome in every mode: (max|y| on the layout, arrived, max|y| on cement).
 type Runs = [(f64, bool, f64); 6];
 
+/// The reduction of layout `l` in mode `m` of a case: max|y| without the algorithm over
+/// max|y| with it, 0 for a run that never arrives (the plain run's max|y| is its baseline
+/// whether it arrives or not).
+fn reduction(c: &[Runs; 3], l: usize, m: usize) -> f64 {
+    let (with, arrived, _) = c[l][m];
+    if arrived {
+        c[l][0].0 / with.max(1e-9)
+    } else {
+        0.0
+    }
+}
+
 /// A run that did not arrive within `max_time` where the robot without the algorithm did, run
 /// again with [`LONG_TIME`]: (arrived, time, max|y|); `None` for every other run.
 type Late = [Option<(bool, f64, f64)>; 6];
@@ -273,8 +285,9 @@ fn in_every_mode<const N: usize, M: TerrainMap>(
             .metrics;
         (on.max_lateral_m, on.reached, flat.max_lateral_m)
     });
+    // (the paper's law left out: it loses most of its runs, its lost column counts them)
     let mut late: Late = [None; 6];
-    for (m, s) in modes.iter().enumerate().skip(1) {
+    for (m, s) in modes.iter().enumerate().skip(2) {
         if runs[0].1 && !runs[m].1 {
             let long = SkidScenario {
                 max_time: LONG_TIME,
@@ -404,17 +417,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     for (l, layout) in LAYOUTS.iter().enumerate() {
         for (m, mode) in MODES.iter().enumerate().skip(1) {
-            let r: Vec<f64> = out
-                .iter()
-                .map(|c| {
-                    let (with, arrived, _) = c[l][m];
-                    if arrived {
-                        c[l][0].0 / with.max(1e-9)
-                    } else {
-                        0.0
-                    }
-                })
-                .collect();
+            let r: Vec<f64> = out.iter().map(|c| reduction(c, l, m)).collect();
             let n = r.len() as f64;
             let lost = out.iter().filter(|c| !c[l][m].1).count();
             let flat: Vec<f64> = out.iter().map(|c| c[l][m].2).collect();
@@ -476,8 +479,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     })
                 })
                 .collect();
-            // (the paper's law left out: it loses most of its runs, its lost column)
-            if !late.is_empty() && m != 1 {
+            if !late.is_empty() {
                 println!(
                     "{layout}, {mode}: lost where none arrives, run again for {LONG_TIME:.0} s: {}",
                     late.join("; ")
@@ -491,14 +493,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let r: Vec<f64> = all
             .iter()
             .filter(|c| keep(c.1, c.2))
-            .map(|c| {
-                let (with, arrived, _) = c.0[0][2];
-                if arrived {
-                    c.0[0][0].0 / with.max(1e-9)
-                } else {
-                    0.0
-                }
-            })
+            .map(|c| reduction(&c.0, 0, 2))
             .collect();
         shared::median_count(r)
     };
@@ -545,14 +540,6 @@ fn plot_reductions(path: &Path, out: &[[Runs; 3]]) -> shared::Plot {
     let root = BitMapBackend::new(path, (1300, 1200)).into_drawing_area();
     root.fill(&WHITE)?;
     let panels = root.split_evenly((LAYOUTS.len(), 1));
-    let reduction = |c: &[Runs; 3], l: usize, m: usize| {
-        let (with, arrived, _) = c[l][m];
-        if arrived {
-            c[l][0].0 / with.max(1e-9)
-        } else {
-            0.0
-        }
-    };
     let hi = shared::decade_above(out.iter().flat_map(|c| {
         (0..LAYOUTS.len()).flat_map(move |l| (1..MODES.len()).map(move |m| reduction(c, l, m)))
     }));

@@ -53,13 +53,12 @@ use plotters::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
-use terrain_observer::ident::{IdentParams, Manoeuvre, identify};
-use terrain_observer::sim::rig::{perturbed, record};
+use terrain_observer::sim::rig::perturbed;
 use terrain_observer::sim::{Driver, Ground, Patches, Region, RunResult, Scenario};
 use terrain_observer::terrain::{
     Hold, MonitorInput, MonitorParams, Reference, SensorNoise, TerrainClasses, TerrainMonitor,
 };
-use terrain_observer::{DriveParams, Error, MotorParams, Surface};
+use terrain_observer::{DriveParams, Error, Surface};
 
 /// The estimators, in the table's order.
 const ESTIMATORS: [&str; 3] = [
@@ -154,14 +153,6 @@ fn draw(k: u64, ideal_wheels: bool) -> Case {
         sand_start: sand_start.then_some(if s_left { 0 } else { 1 }),
         medium_strip,
     }
-}
-
-/// The plant's motors of `sc` identified by commissioning.
-fn identified(sc: &Scenario) -> Result<[MotorParams<f64>; 2], Error> {
-    let man = Manoeuvre::platform();
-    let [l, r] = record(&sc.robot, &man, sc.sensors, &sc.drivers[0], 1)?;
-    let p = IdentParams::new(man.sample_time);
-    Ok([identify(p, l)?.motor, identify(p, r)?.motor])
 }
 
 /// One estimator's reading of one wheel at one sample.
@@ -455,7 +446,7 @@ fn run_case_traces(k: u64, ideal_wheels: bool) -> Result<(Outcome, CaseTraces), 
     let case = draw(k, ideal_wheels);
     let sc = case.scenario;
     let datasheet = sc.run(&case.map, true)?;
-    let ident = identified(&sc);
+    let ident = shared::identified(&sc);
     let refused = ident.is_err();
     let id_drive = DriveParams {
         motors: ident.unwrap_or(sc.controller.motors),

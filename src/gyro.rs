@@ -373,6 +373,8 @@ pub struct GyroHeading<T> {
     walk: T,
     /// R = 1/T_c, a block mean's variance
     block_variance: T,
+    /// takeback_rate · Ts, the most heading taken back a period
+    takeback_step: T,
     saturation: T,
     state: GyroState<T>,
 }
@@ -385,21 +387,21 @@ impl<T: Real> GyroHeading<T> {
     pub fn new(params: GyroParams<T>, sample_time: T) -> Result<Self, Error> {
         params.validate()?;
         let ts = positive(sample_time, "sample_time")?;
-        let block = ts * c::<T>(f64::from(samples(params.confirm_time, ts).max(1)));
+        let periods = samples(params.confirm_time, ts).max(1);
+        let block = ts * c::<T>(f64::from(periods));
         let (n, tau) = (params.noise_density, params.bias_time_constant);
         Ok(GyroHeading {
             params,
             sample_time: ts,
             still_samples: samples(params.still_time, ts).max(1),
             residual_gain: params.confirm_time / (params.jump_time + params.confirm_time),
-            block_periods: samples(params.confirm_time, ts).max(1),
-            heading_gain: params.heading_correction
-                * ts
-                * c::<T>(f64::from(samples(params.confirm_time, ts).max(1))),
-            inv_block: T::one() / c::<T>(f64::from(samples(params.confirm_time, ts).max(1))),
+            block_periods: periods,
+            heading_gain: params.heading_correction * block,
+            inv_block: T::one() / c::<T>(f64::from(periods)),
             radius_prior: c::<T>(2.0) * (params.radius_mismatch / n) * (params.radius_mismatch / n),
             walk: block / (tau * tau),
             block_variance: T::one() / block,
+            takeback_step: params.takeback_rate * ts,
             saturation: c::<T>(0.999) * params.full_scale,
             state: GyroState::default(),
         })
@@ -438,7 +440,7 @@ impl<T: Real> GyroHeading<T> {
     /// The period's arithmetic without the input check: the output and the state to commit
     /// with [`commit`](Self::commit). The stages in order: the odometry's delay line, the
     /// starting calibration (which may end the period), the stuck check, the residual's
-    /// block, the heading.
+    /// block, the heading, a complete block taken in, the take-back.
     #[inline]
     pub(crate) fn compute(&self, input: &GyroInput<T>) -> (GyroOutput<T>, GyroState<T>) {
         let mut s = self.state;
@@ -471,8 +473,12 @@ impl<T: Real> GyroHeading<T> {
         };
         s.gyro_heading += ts * rate;
         s.odometry_heading += ts * (reference + s.radius_term * forward);
+        // a complete block, its last period integrated with the bias it was summed with
+        if s.block_periods >= self.block_periods {
+            self.take_block(&mut s);
+        }
         if s.takeback != T::zero() {
-            let limit = self.params.takeback_rate * ts;
+            let limit = self.takeback_step;
             let step = clamp(s.takeback, -limit, limit);
             s.gyro_heading -= step;
             s.takeback -= step;
@@ -585,8 +591,8 @@ impl<T: Real> GyroHeading<T> {
     }
 
     /// The residual against the reference and the radius term (returned, 0 where it is not
-    /// formed) and the block it adds to; a complete block joins the waiting ones
-    /// ([`take_block`](Self::take_block)).
+    /// formed) and the block it adds to (complete after `block_periods`, then taken by
+    /// [`take_block`](Self::take_block)).
     #[inline(always)]
     fn add_to_block(
         &self,
@@ -612,9 +618,6 @@ impl<T: Real> GyroHeading<T> {
             _ => s.block_ok = false,
         }
         s.block_periods += 1;
-        if s.block_periods >= self.block_periods {
-            self.take_block(s);
-        }
         residual
     }
 
@@ -631,7 +634,8 @@ impl<T: Real> GyroHeading<T> {
             mean: s.block_sum * self.inv_block,
             forward: s.block_forward * self.inv_block,
             bias: s.bias,
-            offset: s.gyro_heading - s.odometry_heading,
+            // set below, once the older block's heading correction is in
+            offset: T::zero(),
         };
         let all: u8 = (1 << (MAX_CONFIRM_BLOCKS + 1)) - 1;
         s.counted = ((s.counted << 1) | u8::from(s.block_ok)) & all;
@@ -664,6 +668,7 @@ impl<T: Real> GyroHeading<T> {
                 s.good_offset = b.offset - correction;
             }
         }
+        s.blocks[0].offset = s.gyro_heading - s.odometry_heading;
     }
 
     /// A fault latched (the first one stays): the gyro's heading since the last block
@@ -929,19 +934,22 @@ mod tests {
     }
 
     fn faulty_stretch_taken_back<T: Real>() {
-        // firm straight for 2 s, then on sand for 2 s (not firm) the bias jumps by 0.05
-        // rad/s while the robot goes straight (odometry 0), then firm again: the jump is
-        // seen there, and the heading the gyro integrated since the last block confirmed
-        // good is replaced by odometry's
+        // firm straight for 2 s with a drifted bias of 2 mrad/s (below the jump threshold:
+        // every block taken in corrects the heading), then on sand for 2 s (not firm) the
+        // bias jumps by 0.05 rad/s while the robot goes straight (odometry 0), then firm
+        // again: the jump is seen there, and the heading the gyro integrated since the last
+        // block confirmed good is replaced by odometry's
         let mut h = calibrated::<T>(0.0);
         let mut out = GyroOutput::default();
         for k in 0..6000 {
             let (g, firm) = match k {
-                0..2000 => (0.0, true),
-                2000..2500 => (0.0, false),
-                2500..4000 => (0.05, false),
-                _ => (0.05, true),
+                0..2000 => (0.002, true),
+                2000..2500 => (0.002, false),
+                2500..4000 => (0.052, false),
+                _ => (0.052, true),
             };
+            // a living gyro: its noise moves the raw value every period
+            let g = g + if k % 2 == 0 { 1e-3 } else { -1e-3 };
             out = h.step(&input(Some(g), 0.0, false, firm)).unwrap();
             if out.status.is_fault() {
                 break;
@@ -958,8 +966,11 @@ mod tests {
         for _ in 0..1000 {
             out = h.step(&input(Some(0.05), 0.01, false, true)).unwrap();
         }
+        // (999 periods of 0.01 rad/s integrated, ρ being one period late, and the last one
+        // filled in from odometry; the good block's own heading error was corrected, so
+        // nothing of the firm stretch is left)
         assert_eq!(out.takeback, T::zero());
-        assert_relative_eq!(out.heading, c(0.01), epsilon = c(1e-5));
+        assert_relative_eq!(out.heading, c(0.01), epsilon = c(2e-6));
     }
 
     #[test]

@@ -4,7 +4,7 @@
 //!
 //! ```text
 //! parts:     baseline, heading, slip, side, gyro, correction_reference_speed,
-//!            heading.lead_lag (with a heading loop), the slope probe (two wheels)
+//!            heading.lead_lag (with a heading loop), the slope probe (`ProbedDrive`)
 //! accepted:  each part's own signals are in the output exactly when it is set, and taking
 //!            the part away (with what needs it) changes the voltages the drive commands
 //! refused:   Error::OutOfRange naming a part whose requirement the combination breaks
@@ -16,10 +16,8 @@
 
 mod common;
 use common::sand_and_cement;
-use terrain_observer::drive::slope::{ProbeParams, SlopeCommand, SlopeProbe};
-use terrain_observer::{
-    DriveController, DriveInput, DriveParams, Error, HeadingLag, TwoWheelInput, TwoWheelOutput,
-};
+use terrain_observer::drive::slope::ProbeParams;
+use terrain_observer::{DriveController, DriveInput, DriveParams, Error, HeadingLag, ProbedDrive};
 
 /// The optional parts, in the order of the combination's bits.
 const PARTS: [&str; 8] = [
@@ -164,34 +162,17 @@ fn run<const N: usize>(p: DriveParams<f64>) -> Result<Run<N>, Error> {
     Ok((trace, seen))
 }
 
-/// [`run`] on two wheels with the slope probe in the loop (its four calls a period).
-fn run_probed(p: DriveParams<f64>) -> Result<Run<1>, Error> {
-    let mut drive = DriveController::<f64>::new(p)?;
-    let mut probe = SlopeProbe::new(ProbeParams::platform(), &p)?;
-    let mut plant = Plant::<1> {
-        speed: [[0.0; 2]; 1],
+/// [`run`] with the slope probe on the drive's sides (`ProbedDrive`: its dither, the step,
+/// its update and its command, a period).
+fn run_probed<const N: usize>(p: DriveParams<f64>) -> Result<Run<N>, Error> {
+    let mut drive = ProbedDrive::new(DriveController::<f64, N>::new(p)?, ProbeParams::platform())?;
+    let mut plant = Plant::<N> {
+        speed: [[0.0; 2]; N],
     };
     let (mut trace, mut seen) = (Vec::with_capacity(STEPS), [true; 4]);
     for k in 0..STEPS {
-        let input = plant.input(k);
-        let mut two = TwoWheelInput {
-            speed_reference: input.speed_reference,
-            yaw_rate_reference: input.yaw_rate_reference,
-            left_current: input.current[0][0],
-            right_current: input.current[0][1],
-            left_speed: input.speed[0][0],
-            right_speed: input.speed[0][1],
-            supply_voltage: input.supply_voltage,
-            yaw_rate: input.yaw_rate,
-        };
-        probe.apply(&mut two);
-        let out = drive.step(&two.into())?;
+        let out = drive.step(&plant.input(k))?.drive;
         record(&out, &mut seen);
-        match probe.update(&TwoWheelOutput::from(out), &two)?.command {
-            SlopeCommand::Keep => {}
-            SlopeCommand::Set { side, slope } => drive.set_traction_slope(side, Some(slope))?,
-            SlopeCommand::Clear { side } => drive.set_traction_slope(side, None)?,
-        }
         trace.push(out.voltages());
         plant.advance(out.voltages());
     }
@@ -203,18 +184,10 @@ fn outcome<const N: usize>(set: u32) -> Result<Run<N>, Error> {
     let p = settings(set);
     p.validate()?;
     if set & PROBE == 0 {
-        return run::<N>(p);
+        run::<N>(p)
+    } else {
+        run_probed::<N>(p)
     }
-    if N != 1 {
-        unreachable!("the slope probe runs on two wheels");
-    }
-    // N = 1 here: the probed run's voltages as the N-axle run's
-    let (trace, seen) = run_probed(p)?;
-    let trace = trace
-        .into_iter()
-        .map(|[v]| core::array::from_fn(|_| v))
-        .collect();
-    Ok((trace, seen))
 }
 
 fn name_list(set: u32) -> String {
@@ -227,8 +200,8 @@ fn name_list(set: u32) -> String {
 
 fn every_combination_does_what_its_docs_say<const N: usize>() {
     let combinations: Vec<u32> = (0..1u32 << PARTS.len())
-        // a lead lag is a field of the heading loop; the probe runs on two wheels
-        .filter(|&s| (s & LEAD_LAG == 0 || s & HEADING != 0) && (N == 1 || s & PROBE == 0))
+        // a lead lag is a field of the heading loop
+        .filter(|&s| s & LEAD_LAG == 0 || s & HEADING != 0)
         .collect();
     let outcomes: Vec<(u32, Result<Run<N>, Error>)> =
         combinations.iter().map(|&s| (s, outcome::<N>(s))).collect();
@@ -283,7 +256,7 @@ fn every_combination_does_what_its_docs_say<const N: usize>() {
     }
     // the paper's law, each part alone that needs nothing, and their combinations
     println!("{N} axles: {accepted} accepted");
-    assert_eq!(accepted, if N == 1 { 32 } else { 33 }, "{N} axles");
+    assert_eq!(accepted, if N == 1 { 32 } else { 48 }, "{N} axles");
 }
 
 #[test]

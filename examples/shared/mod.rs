@@ -512,3 +512,16 @@ pub fn with_gyro_loops(
         ..robust
     }
 }
+
+/// The plant's motors of `sc` identified by commissioning: the platform manoeuvre with the
+/// wheels lifted, logged through the scenario's sensors and its first axle's drivers.
+pub fn identified(
+    sc: &terrain_observer::sim::Scenario,
+) -> Result<[terrain_observer::MotorParams<f64>; 2], terrain_observer::Error> {
+    use terrain_observer::ident::{IdentParams, Manoeuvre, identify};
+    let man = Manoeuvre::platform();
+    let [l, r] =
+        terrain_observer::sim::rig::record(&sc.robot, &man, sc.sensors, &sc.drivers[0], 1)?;
+    let p = IdentParams::new(man.sample_time);
+    Ok([identify(p, l)?.motor, identify(p, r)?.motor])
+}

@@ -1176,8 +1176,10 @@ impl<T: Real, const N: usize> DriveController<T, N> {
     /// The gyro heading's period (with a gyro and a heading loop): the contacts' yaw rate
     /// ω̂ = r/(2 n L)·(ω_R (1 − ŝ_R) − ω_L (1 − ŝ_L)) of the sides' mean speeds and the
     /// slip model's slips (0 without one, or where the correction does not apply) as its
-    /// odometry, r/(2 n L)·(ω_R (1 − ŝ_R) + ω_L (1 − ŝ_L)) its forward rate (what fills the gyro's delay and coasts a missing sample); `still` while both references are
-    /// 0 (v* = 0 and ψ̇* = 0); `firm` while no correction acts and odometry can be trusted:
+    /// odometry (what fills the gyro's delay and coasts a missing sample), and
+    /// r/(2 n L)·(ω_R (1 − ŝ_R) + ω_L (1 − ŝ_L)) its forward rate; `still` while both
+    /// references are 0 (v* = 0 and ψ̇* = 0); `firm` while no correction acts and odometry
+    /// can be trusted:
     /// no wheel's terrain estimate loose (its last verdict), the torque-difference law
     /// inactive (|ΔT| ≤ δ), both estimated slips at most [`FIRM_SLIP`], and no encoder fault
     /// on any axle (the law alone flickers inactive on a sand it crosses; the terrain
@@ -2446,6 +2448,9 @@ mod tests {
             if fault_at.is_none() && g.status.is_fault() {
                 fault_at = Some(k);
                 assert_eq!(g.status, crate::gyro::GyroStatus::BiasJump);
+                // at a steady speed the jump goes into the radius term, beyond what wheels
+                // can be apart: k̂ = 0.05 / u = 0.025 > 4 σ_k = 0.02 (u = 2 rad/s)
+                assert!(g.radius_term > c(0.02), "{:?}", g.radius_term);
             }
             if let Some(f) = fault_at
                 && g.takeback == T::zero()
@@ -2459,8 +2464,8 @@ mod tests {
             last = h;
         }
         assert!(handed_over);
-        // the observers' torque difference decays and the terrain estimate turns firm, then
-        // e_f = 0.05 (1 − e^(−t/5 s)) passes 8.7 mrad/s after about 1 s more
+        // the observers' torque difference decays and the terrain estimate turns firm; the
+        // first firm blocks taken in latch it (at 999 ms)
         let k = fault_at.expect("no fault");
         assert!((900..2500).contains(&k), "latched after {k} ms");
     }
