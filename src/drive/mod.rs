@@ -924,11 +924,21 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             // noise band, on the side the memory names (the filtered difference's until a
             // side has stood out): a turn's scrub moves the difference, not the excess
             Some(b) if N > 1 && side_step.is_some() => {
-                let excess = b.out.sum;
                 let left = match side_step.as_ref().and_then(|s| s.side) {
                     Some(side) => side == Side::Left,
                     None => b.out.difference > T::zero(),
                 };
+                // both sides on loose ground (the side the memory does not hold stands out
+                // too, and its residual is above the band): the excess is not one side's,
+                // and the sides are compared by their difference, as on two wheels
+                let toward = if left {
+                    b.out.difference
+                } else {
+                    -b.out.difference
+                };
+                let light = (b.out.sum - toward) * c(0.5);
+                let both = side_step.as_ref().is_some_and(|s| s.both) && light > b.out.band;
+                let excess = if both { toward } else { b.out.sum };
                 if excess <= b.out.band {
                     (T::zero(), T::zero())
                 } else if left {

@@ -461,18 +461,23 @@ impl<T: Real> DriveParams<T> {
         }
     }
 
-    /// The side memory's defaults: u_min = 1.6 mN·m, ρ = 2, τ_e = 0.1 s, τ_o = 2 s.
+    /// The side memory's defaults: u_min = 1.6 mN·m, ρ = 2, τ_e = 0.1 s, τ_o = 2 s,
+    /// u_b = 0.8 mN·m.
     ///
     /// ```text
     /// u_min = 1.6 mN·m   (a wheel that falls 2.1 mN·m below its side's mean after a steady
     ///                     start names its side within 0.4 s, one 1.7 mN·m below does not:
     ///                     the unit test `a_faint_standout_past_the_threshold_names_its_side`)
+    /// u_b = 0.8 mN·m     (chosen on the skid-steer study's development cases, seeds
+    ///                     10000–10199: across a diagonal band it halves the cases worse than
+    ///                     without the algorithm, and on a side of sand and under one wheel it
+    ///                     changes the robust mode's median by less than 0.1x)
     /// ```
     ///
     /// ```
     /// use terrain_observer::DriveParams;
     /// let s = DriveParams::<f64>::platform().side_default();
-    /// assert_eq!((s.threshold, s.dominance), (1.6e-3, 2.0));
+    /// assert_eq!((s.threshold, s.dominance, s.both_threshold), (1.6e-3, 2.0, Some(8e-4)));
     /// ```
     pub fn side_default(&self) -> SideParams<T> {
         SideParams::defaults()

@@ -22,11 +22,18 @@
 //! deviation:  e_ks[k+1] = e_ks[k] + α_e (d_ks − o_ks[k] − e_ks[k]),  α_e = Ts/(τ_e + Ts)
 //! unevenness: u_s = max_k |e_ks|
 //! memory:     side s  if u_s > u_min and u_s > ρ·u_other;  otherwise unchanged (none at first)
+//! both:       u_other > u_b   (other: the side the memory does not hold; u_b = both_threshold)
 //! ```
 //!
 //! The controller (several axles, robust mode) then applies the excess S of the sides' sum
 //! whenever S is outside the noise band, on the side the memory holds (on the side the
-//! filtered difference points to until a side has stood out).
+//! filtered difference points to until a side has stood out). While `both` holds and the
+//! other side's own residual (S − d_s)/2 is above the band too (d_s: the filtered difference
+//! taken toward the held side), both sides are on loose ground, as where a band crosses the
+//! robot's path: the excess is then not one side's, and the held side gets d_s, the sides
+//! compared as on two wheels. (Booked on one side, both sides' excess would slow the other
+//! side until the held one drags it, and the drag then keeps the torque difference, and the
+//! correction, standing.)
 
 use crate::error::{Error, finite, positive};
 use crate::geometry::Side;
@@ -51,6 +58,10 @@ pub struct SideParams<T> {
     pub filter_time: T,
     /// The offsets' time constant τ_o once the baselines have learned, s.
     pub offset_time: T,
+    /// The unevenness u_b of the side the memory does not hold above which that side is
+    /// taken to meet loose ground too, N·m at the motor (`None`: never; see the
+    /// [module docs](self)).
+    pub both_threshold: Option<T>,
 }
 
 impl<T: Real> SideParams<T> {
@@ -61,14 +72,16 @@ impl<T: Real> SideParams<T> {
             dominance: c(2.0),
             filter_time: c(0.1),
             offset_time: c(2.0),
+            both_threshold: Some(c(0.8e-3)),
         }
     }
 
     /// Checks every field.
     ///
     /// # Errors
-    /// [`Error::NonFinite`] or [`Error::NonPositive`] naming `"threshold"`, `"filter_time"`
-    /// or `"offset_time"`; [`Error::NonFinite`] or [`Error::OutOfRange`] naming
+    /// [`Error::NonFinite`] or [`Error::NonPositive`] naming `"threshold"`,
+    /// `"both_threshold"`, `"filter_time"` or `"offset_time"`; [`Error::NonFinite`] or
+    /// [`Error::OutOfRange`] naming
     /// `"dominance"` (below 1).
     ///
     /// ```
@@ -80,6 +93,9 @@ impl<T: Real> SideParams<T> {
         positive(self.threshold, "threshold")?;
         positive(self.filter_time, "filter_time")?;
         positive(self.offset_time, "offset_time")?;
+        if let Some(u) = self.both_threshold {
+            positive(u, "both_threshold")?;
+        }
         if finite(self.dominance, "dominance")? < T::one() {
             return Err(Error::OutOfRange {
                 name: "dominance",
@@ -101,6 +117,9 @@ pub struct SideStep<T, const N: usize> {
     pub unevenness: [T; 2],
     /// The side the memory holds after this period.
     pub side: Option<Side>,
+    /// The side it does not hold is uneven too: u_other > u_b (both sides may meet loose
+    /// ground).
+    pub both: bool,
 }
 
 /// The running state of a [`SideMemory`].
@@ -213,11 +232,18 @@ impl<T: Real, const N: usize> SideMemory<T, N> {
         } else {
             self.side
         };
+        let other = match side {
+            Some(Side::Left) => r,
+            Some(Side::Right) => l,
+            None => T::zero(),
+        };
+        let both = side.is_some() && p.both_threshold.is_some_and(|u| other > u);
         SideStep {
             offset,
             deviation,
             unevenness,
             side,
+            both,
         }
     }
 
@@ -372,6 +398,51 @@ mod tests {
         assert_eq!(m.side(), None);
     }
 
+    fn a_standout_on_the_other_side_too_marks_both_sides_body<T: Real>() {
+        let mut m = SideMemory::<T, 2>::new(SideParams::defaults(), c(1e-3)).unwrap();
+        run(&mut m, [[0.01, 0.01], [0.01, 0.01]], 5000);
+        // the front-right wheel meets sand: the right side is named, the left is even
+        let mut step = m.compute(&[[0.01, 0.02], [0.01, 0.01]].map(|a| a.map(c::<T>)), false);
+        for _ in 0..300 {
+            m.commit(&step);
+            step = m.compute(&[[0.01, 0.02], [0.01, 0.01]].map(|a| a.map(c::<T>)), false);
+        }
+        assert_eq!(step.side, Some(Side::Right));
+        assert!(!step.both);
+        // then the front-left wheel too, 3 mN·m over its neighbour (1.5 from the side's mean,
+        // below u_min: the memory keeps the right side; above u_b = 0.8 mN·m: both sides)
+        for _ in 0..200 {
+            m.commit(&step);
+            step = m.compute(&[[0.013, 0.02], [0.01, 0.01]].map(|a| a.map(c::<T>)), false);
+        }
+        assert_eq!(step.side, Some(Side::Right));
+        assert!(step.both, "{:?}", step.unevenness);
+        // without u_b the same run never marks both sides
+        let mut m = SideMemory::<T, 2>::new(
+            SideParams {
+                both_threshold: None,
+                ..SideParams::defaults()
+            },
+            c(1e-3),
+        )
+        .unwrap();
+        run(&mut m, [[0.01, 0.01], [0.01, 0.01]], 5000);
+        run(&mut m, [[0.01, 0.02], [0.01, 0.01]], 300);
+        let mut both = false;
+        for _ in 0..200 {
+            let s = m.compute(&[[0.013, 0.02], [0.01, 0.01]].map(|a| a.map(c::<T>)), false);
+            both |= s.both;
+            m.commit(&s);
+        }
+        assert!(!both);
+    }
+
+    #[test]
+    fn a_standout_on_the_other_side_too_marks_both_sides() {
+        a_standout_on_the_other_side_too_marks_both_sides_body::<f32>();
+        a_standout_on_the_other_side_too_marks_both_sides_body::<f64>();
+    }
+
     #[test]
     fn a_faint_standout_past_the_threshold_names_its_side() {
         a_faint_standout_past_the_threshold_names_its_side_body::<f32>();
@@ -408,6 +479,13 @@ mod tests {
                     ..p
                 },
                 "offset_time",
+            ),
+            (
+                SideParams {
+                    both_threshold: Some(0.0),
+                    ..p
+                },
+                "both_threshold",
             ),
         ] {
             assert_eq!(bad.validate(), Err(Error::NonPositive { name }));
