@@ -29,7 +29,7 @@
 //! without it, for comparison; then (6–8) cement, left sand and right sand with the robust
 //! mode (`DriveParams::robust`, beyond the paper), and (9–11) the same in the gyro mode
 //! (`DriveParams::robust_gyro`, the robot carrying a MEMS gyro at the worst corner of the
-//! datasheet ranges, `worst_gyro`). It prints a table of the metrics, a table of each run's
+//! datasheet ranges, `GyroModel::worst_corner`). It prints a table of the metrics, a table of each run's
 //! ringing and chatter (the speed references' difference through 1–20 Hz and above 20 Hz,
 //! see `ringing`) and writes into the output folder:
 //!
@@ -93,20 +93,6 @@ enum Mode {
     Gyro,
 }
 
-/// A MEMS gyro at the worst corner of the datasheet ranges `sim::gyro` draws from: turn-on
-/// bias +0.5 °/s, bias random walk 0.005 °/s/√s, white noise 0.02 °/s/√Hz, scale factor
-/// +2 %, 16 bits at ±250 °/s, one sample late.
-fn worst_gyro() -> GyroModel {
-    let deg = 1.0_f64.to_radians();
-    GyroModel {
-        bias: 0.5 * deg,
-        bias_walk: 0.005 * deg,
-        noise_density: 0.02 * deg,
-        scale_error: 0.02,
-        ..GyroModel::ideal()
-    }
-}
-
 /// Ringing and chatter of a run: the RMS of the speed references' difference ω*_R − ω*_L
 /// (motor rad/s) through a 2nd-order Butterworth high-pass at 1 Hz then a 2nd-order
 /// low-pass at 20 Hz (1–20 Hz), from 1 s on and over the strip's interior (x from 0.3 m
@@ -122,17 +108,12 @@ fn ringing(trace: &[TraceRow], sample_time: f64) -> (f64, f64, f64, f64) {
         .map(|r| r.right_ref_rad_s - r.left_ref_rad_s)
         .collect();
     let fs = 1.0 / sample_time;
-    let band = biquad(&biquad(&d, fs, 1.0, true), fs, 20.0, false);
-    let high = biquad(&d, fs, 20.0, true);
-    let rms = |x: &[f64], keep: &dyn Fn(&TraceRow) -> bool| {
-        let v: Vec<f64> = x
-            .iter()
-            .zip(trace)
-            .filter(|(_, r)| keep(r))
-            .map(|(v, _)| *v)
-            .collect();
-        (v.iter().map(|v| v * v).sum::<f64>() / v.len().max(1) as f64).sqrt()
-    };
+    let (band, high) = (
+        shared::band_1_20(&d, fs),
+        shared::biquad(&d, fs, 20.0, true),
+    );
+    let rms =
+        |x: &[f64], keep: &dyn Fn(&TraceRow) -> bool| shared::rms_where(x, |k| keep(&trace[k]));
     let run = |r: &TraceRow| r.t_s >= 1.0;
     let strip = |r: &TraceRow| r.x_m >= STRIP.0 + 0.3 && r.x_m <= STRIP.1;
     let inner: Vec<f64> = d
@@ -152,34 +133,13 @@ fn ringing(trace: &[TraceRow], sample_time: f64) -> (f64, f64, f64, f64) {
             }
         })
         .collect();
-    let floor = biquad(&biquad(&steps, fs, 1.0, true), fs, 20.0, false);
+    let floor = shared::band_1_20(&steps, fs);
     (
         rms(&band, &run),
         rms(&band, &strip),
         rms(&high, &run),
         rms(&floor, &run),
     )
-}
-
-/// A 2nd-order Butterworth (Q = 1/√2) high-pass (`high`) or low-pass at `f0` Hz, sampled at
-/// `fs` Hz, over `x` from rest.
-fn biquad(x: &[f64], fs: f64, f0: f64, high: bool) -> Vec<f64> {
-    let w0 = 2.0 * std::f64::consts::PI * f0 / fs;
-    let (cw, alpha) = (w0.cos(), w0.sin() / std::f64::consts::SQRT_2);
-    let (b0, b1) = if high {
-        ((1.0 + cw) / 2.0, -(1.0 + cw))
-    } else {
-        ((1.0 - cw) / 2.0, 1.0 - cw)
-    };
-    let (a0, a1, a2) = (1.0 + alpha, -2.0 * cw, 1.0 - alpha);
-    let (mut x1, mut x2, mut y1, mut y2) = (0.0, 0.0, 0.0, 0.0);
-    x.iter()
-        .map(|&x0| {
-            let y0 = (b0 * x0 + b1 * x1 + b0 * x2 - a1 * y1 - a2 * y2) / a0;
-            (x2, x1, y2, y1) = (x1, x0, y1, y0);
-            y0
-        })
-        .collect()
 }
 
 mod cli;
@@ -363,7 +323,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 },
                 (Some(p), Mode::Gyro) => gyro_of(p),
             },
-            gyro: (run.mode == Mode::Gyro).then(|| (worst_gyro(), GyroFault::None)),
+            gyro: (run.mode == Mode::Gyro).then(|| (GyroModel::worst_corner(), GyroFault::None)),
             ..platform
         };
         let result = scenario.run(run.map.as_ref(), true)?;

@@ -32,7 +32,14 @@
 //! (`.robust_skid_steer(slip_params())` of it: the side memory, ω_h = 2 rad/s and the heading memory's
 //! slip lead through a lag of the slip estimate's own lag), and that mode with the lead
 //! unlagged ("unlagged lead", `HeadingParams::lead_lag` = 0, as in the two-wheel robust
-//! mode). It prints one table (max|y|, final y,
+//! mode); with a yaw-rate gyro at the worst corner of the datasheet ranges
+//! (`sim::gyro::GyroModel::worst_corner`: turn-on bias 0.5 °/s, 0.02 °/s/√Hz, scale +2 %,
+//! 16 bits, one sample late, after a 1 s standstill), the robust mode with the two-wheel
+//! gyro mode's loops ("robust + gyro": `DriveParams::robust_gyro`'s speed loops and heading
+//! bandwidth and its gyro settings, as `skid_study` runs it) and the usual IMU stack on the
+//! same loops ("gyro loop alone": the heading loop on the integrated gyro, no
+//! torque-difference law, no baselines, side memory, slip model or fault checks). It prints
+//! one table (max|y|, final y,
 //! whether the robot reached x = 3 m within the scenario's 30 s, the time, the reduction
 //! max|y| without / max|y| with, taken as 0 for a run that does not arrive, and the share of
 //! periods the torque controller was active, and the terrain monitor's share of counted
@@ -41,7 +48,10 @@
 //! the robot's own μ_y and ε_y, and the body's yaw rate as a gyro measures it), and
 //! `own_noyaw` on the plant's own motors without it; counted: from 1 s, above 5 rad/s, more
 //! than 0.5 s from a change of ground under the wheel), each wheel's share in the robust
-//! mode, and the targets: the
+//! mode, the ringing and chatter of each run's speed references (the RMS of the sides'
+//! difference ω*_R − ω*_L, motor rad/s, from 1 s on through a 1–20 Hz band, 2nd-order
+//! Butterworth high-pass at 1 Hz then low-pass at 20 Hz, and through a 20 Hz high-pass), and
+//! the targets: the
 //! two-left-wheels case reduced at least 10x, the single-wheel case at least 5x, and on
 //! cement max|y| no larger than without the algorithm. It writes into the output folder:
 //!
@@ -64,6 +74,7 @@ use std::path::{Path, PathBuf};
 use terrain_observer::sim::ground::slip_params;
 
 use plotters::prelude::*;
+use terrain_observer::sim::gyro::{GyroFault, GyroModel};
 use terrain_observer::sim::{
     Ground, Metrics, Patch, Patches, Region, SkidRunResult, SkidScenario, SkidTraceRow, SoilParams,
     TerrainMap,
@@ -83,28 +94,41 @@ const TARGET_WHEEL: f64 = 5.0;
 /// The paths' y axis never spans more than ±this (m); a path beyond it leaves the panel.
 const Y_CAP: f64 = 0.4;
 
-/// A mode: its name, whether the correction is on, the controller.
-type Mode = (&'static str, bool, DriveParams<f64>);
+/// A mode: its name, whether the correction is on, the controller, and whether the robot
+/// carries the gyro.
+type Mode = (&'static str, bool, DriveParams<f64>, bool);
 
-fn modes<const N: usize>() -> [Mode; 4] {
+/// The modes, in the order of every row; the robust mode is the third.
+fn modes<const N: usize>() -> [Mode; 6] {
     let p = SkidScenario::<N>::platform().controller;
-    let mut unlagged = p.robust_skid_steer(slip_params());
+    let robust = p.robust_skid_steer(slip_params());
+    let mut unlagged = robust;
     if let Some(h) = unlagged.heading.as_mut() {
         h.lead_lag = None;
     }
+    let gyro = shared::with_gyro_loops(robust, None);
     [
-        ("without", false, p),
-        ("paper's law", true, p),
-        ("robust", true, p.robust_skid_steer(slip_params())),
-        ("unlagged lead", true, unlagged),
+        ("without", false, p, false),
+        ("paper's law", true, p, false),
+        ("robust", true, robust, false),
+        ("unlagged lead", true, unlagged, false),
+        ("robust + gyro", true, gyro, true),
+        (
+            "gyro loop alone",
+            true,
+            shared::gyro_loop_alone(p, gyro.speed, gyro.heading),
+            true,
+        ),
     ]
 }
 
-const COLOURS: [RGBColor; 4] = [
+const COLOURS: [RGBColor; 6] = [
     RGBColor(210, 40, 40),
     RGBColor(40, 70, 210),
     RGBColor(20, 150, 60),
     RGBColor(230, 150, 20),
+    RGBColor(140, 50, 170),
+    RGBColor(40, 170, 190),
 ];
 
 /// One run, reduced to what the table and the paths figure need.
@@ -116,6 +140,23 @@ struct Run {
     /// over all wheels: relative to the start ground, and on the plant's own motors, both
     /// with the scrub taken out; on the plant's own motors without it
     terrain: [(Vec<f64>, f64); 3],
+    /// the sides' reference difference's RMS from 1 s on through 1–20 Hz and above 20 Hz,
+    /// motor rad/s
+    ringing: (f64, f64),
+}
+
+/// The ringing and chatter of a run (see the [module docs](self)).
+fn ringing<const N: usize>(trace: &[SkidTraceRow<N>], sample_time: f64) -> (f64, f64) {
+    let d: Vec<f64> = trace
+        .iter()
+        .map(|r| r.reference_rad_s[1] - r.reference_rad_s[0])
+        .collect();
+    let fs = 1.0 / sample_time;
+    let from = |k: usize| trace[k].t_s >= 1.0;
+    (
+        shared::rms_where(&shared::band_1_20(&d, fs), from),
+        shared::rms_where(&shared::biquad(&d, fs, 20.0, true), from),
+    )
 }
 
 /// Samples this close to a change of ground under a wheel (s), before this time (s), or
@@ -236,15 +277,27 @@ struct Case {
     robots: Vec<(&'static str, Vec<Run>)>,
 }
 
+impl Case {
+    /// A table row's label: the case, with the robot where the case has several.
+    fn row_label(&self, robot: &str) -> String {
+        if self.robots.len() > 1 {
+            format!("{robot} {}", self.label)
+        } else {
+            self.label.to_string()
+        }
+    }
+}
+
 fn run_modes<const N: usize>(
     map: &dyn TerrainMap,
     mut keep: impl FnMut(&'static str, &SkidRunResult<N>),
 ) -> Result<Vec<Run>, Box<dyn std::error::Error>> {
     let mut runs = Vec::new();
-    for (mode, correction, controller) in modes::<N>() {
+    for (mode, correction, controller, gyro) in modes::<N>() {
         let scenario = SkidScenario::<N> {
             correction,
             controller,
+            gyro: gyro.then(|| (GyroModel::worst_corner(), GyroFault::None)),
             ..SkidScenario::platform()
         };
         let r = scenario.run(map, true)?;
@@ -258,6 +311,7 @@ fn run_modes<const N: usize>(
             mode,
             metrics: r.metrics,
             terrain,
+            ringing: ringing(&r.trace, controller.sample_time),
             // every 10th period (10 ms) and the last: a smooth line at the figure's resolution
             path: r
                 .trace
@@ -378,7 +432,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "terrain-observer: skid-steer robots, 0.3 m/s for 3 m (at most 30 s), four wheels 0.2 m and six wheels 0.15 m between axles"
     );
     println!(
-        "{:<26} {:<13} {:>9} {:>9} {:>7} {:>7} {:>9} {:>7} {:>8} {:>8} {:>9}",
+        "{:<26} {:<15} {:>9} {:>9} {:>7} {:>7} {:>9} {:>7} {:>8} {:>8} {:>9}",
         "case",
         "mode",
         "max|y|_m",
@@ -393,16 +447,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     for case in &cases {
         for (robot, runs) in &case.robots {
-            let label = if case.robots.len() > 1 {
-                format!("{robot} {}", case.label)
-            } else {
-                case.label.to_string()
-            };
+            let label = case.row_label(robot);
             let without = &runs[0].metrics;
             for run in runs {
                 let m = &run.metrics;
                 println!(
-                    "{:<26} {:<13} {:>9.4} {:>+9.4} {:>7} {:>7.2} {:>8.1}x {:>6.1}% {:>7.1}% {:>7.1}% {:>8.1}%",
+                    "{:<26} {:<15} {:>9.4} {:>+9.4} {:>7} {:>7.2} {:>8.1}x {:>6.1}% {:>7.1}% {:>7.1}% {:>8.1}%",
                     label,
                     run.mode,
                     m.max_lateral_m,
@@ -447,9 +497,28 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     println!();
     println!(
+        "ringing and chatter of the references' difference from 1 s on, motor rad/s: 1-20 Hz / above 20 Hz"
+    );
+    println!(
+        "{:<26} {}",
+        "case",
+        modes::<1>().map(|m| format!("{:>17}", m.0)).join("")
+    );
+    for case in &cases {
+        for (robot, runs) in &case.robots {
+            let label = case.row_label(robot);
+            let cells: String = runs
+                .iter()
+                .map(|r| format!("{:>17}", format!("{:.3} / {:.3}", r.ringing.0, r.ringing.1)))
+                .collect();
+            println!("{label:<26} {cells}");
+        }
+    }
+    println!();
+    println!(
         "targets: left wheels on sand reduced >= {TARGET_SIDE}x, front-left on sand >= {TARGET_WHEEL}x, cement max|y| <= without"
     );
-    for k in 1..4 {
+    for k in 1..modes::<1>().len() {
         let mode = modes::<1>()[k].0;
         let check = |case: usize, target: f64| {
             let runs = &cases[case].robots[0].1;
@@ -461,7 +530,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 && runs[k].metrics.max_lateral_m <= runs[0].metrics.max_lateral_m
         });
         println!(
-            "  {mode:<13} left wheels {}, front-left {}, cement {}",
+            "  {mode:<15} left wheels {}, front-left {}, cement {}",
             check(0, TARGET_SIDE),
             check(1, TARGET_WHEEL),
             if cement_ok {

@@ -65,23 +65,24 @@ fn the_robust_mode_reduces_the_four_wheel_drifts_and_the_paper_law_runs_away() {
         four_modes::<2, _>(&Patch::left_strip(Ground::CEMENT, Ground::SAND, 0.8, 2.3));
     // both left wheels on sand: the robot turns toward it without the algorithm
     assert!(none.0 > 0.2 && none.1, "{none:?}");
-    // (the example's 5.3x, short of its 10x target; 6.4x with the lead unlagged)
-    assert!(robust.1 && none.0 / robust.0 > 5.0, "{robust:?}");
+    // (the example's 4.8x, short of its 10x target; 5.1x with the lead unlagged)
+    assert!(robust.1 && none.0 / robust.0 > 4.5, "{robust:?}");
     assert!(
-        unlagged.1 && none.0 / unlagged.0 > 5.0,
+        unlagged.1 && none.0 / unlagged.0 > 4.5,
         "{none:?} {unlagged:?}"
     );
     // the paper's law takes its own turn's scrub for terrain and never arrives
     assert!(!paper.1 && paper.0 > 0.5, "{paper:?}");
 
     // one left wheel on sand at a time: the side memory names the left side as each wheel
-    // meets the sand, whichever way the torque difference points (the example's 1.6x, and
-    // 1.7x with the lead unlagged; the study's median on the one-wheel layout is 1.2x, 1.6x
-    // with the wheels nominal)
+    // meets the sand, whichever way the torque difference points, and the slip models of
+    // mixed and uniform ground blend as the wheels change (the example's 10.9x, and 3.2x with
+    // the lead unlagged; the study's median on the one-wheel layout is 1.2x, 1.8x with the
+    // wheels nominal)
     let [none, _, robust, unlagged] = four_modes::<2, _>(&one_wheel_at_a_time());
-    assert!(robust.1 && none.0 / robust.0 > 1.4, "{none:?} {robust:?}");
+    assert!(robust.1 && none.0 / robust.0 > 8.0, "{none:?} {robust:?}");
     assert!(
-        unlagged.1 && none.0 / unlagged.0 > 1.4,
+        unlagged.1 && none.0 / unlagged.0 > 2.5,
         "{none:?} {unlagged:?}"
     );
 }

@@ -525,3 +525,41 @@ pub fn identified(
     let p = IdentParams::new(man.sample_time);
     Ok([identify(p, l)?.motor, identify(p, r)?.motor])
 }
+
+/// The speed references' difference ω*_R − ω*_L (motor rad/s) through the ringing band: a
+/// 2nd-order Butterworth high-pass at 1 Hz, then a 2nd-order low-pass at 20 Hz, sampled at
+/// `fs` Hz, from rest.
+pub fn band_1_20(x: &[f64], fs: f64) -> Vec<f64> {
+    biquad(&biquad(x, fs, 1.0, true), fs, 20.0, false)
+}
+
+/// A 2nd-order Butterworth (Q = 1/√2) high-pass (`high`) or low-pass at `f0` Hz, sampled at
+/// `fs` Hz, over `x` from rest (a causal biquad, bilinear transform).
+pub fn biquad(x: &[f64], fs: f64, f0: f64, high: bool) -> Vec<f64> {
+    let w0 = 2.0 * std::f64::consts::PI * f0 / fs;
+    let (cw, alpha) = (w0.cos(), w0.sin() / std::f64::consts::SQRT_2);
+    let (b0, b1) = if high {
+        ((1.0 + cw) / 2.0, -(1.0 + cw))
+    } else {
+        ((1.0 - cw) / 2.0, 1.0 - cw)
+    };
+    let (a0, a1, a2) = (1.0 + alpha, -2.0 * cw, 1.0 - alpha);
+    let (mut x1, mut x2, mut y1, mut y2) = (0.0, 0.0, 0.0, 0.0);
+    x.iter()
+        .map(|&x0| {
+            let y0 = (b0 * x0 + b1 * x1 + b0 * x2 - a1 * y1 - a2 * y2) / a0;
+            (x2, x1, y2, y1) = (x1, x0, y1, y0);
+            y0
+        })
+        .collect()
+}
+
+/// The RMS of `x` over the samples `keep` takes (0 for none).
+pub fn rms_where(x: &[f64], keep: impl Fn(usize) -> bool) -> f64 {
+    let (sum, n) = x
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| keep(*k))
+        .fold((0.0, 0usize), |(s, n), (_, v)| (s + v * v, n + 1));
+    (sum / n.max(1) as f64).sqrt()
+}

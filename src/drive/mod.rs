@@ -146,6 +146,24 @@ pub const MAX_AXLES: usize = 4;
 /// ```
 pub const FIRM_SLIP: f64 = 0.01;
 
+/// The width of the blend between the uniform and the mixed slip model of a several-axle
+/// drive's heavier side, as a share of |ΔT| (with the side memory on).
+///
+/// ```text
+/// spread = max_k f_k − min_k f_k   (f_k: the side memory's filtered standout of the heavier
+///                                   side's wheel k, its deviation plus its offset, N·m)
+/// w      = clamp((spread − |ΔT|) / (MIXED_BLEND·|ΔT|) + 1/2, 0, 1)
+/// ŝ      = ŝ_uniform + w·(ŝ_mixed − ŝ_uniform)      (heavier and lighter side alike)
+/// ```
+///
+/// Without the side memory the raw observer torques' spread switches the models at
+/// spread = |ΔT|, as w would with MIXED_BLEND → 0.
+///
+/// ```
+/// assert_eq!(terrain_observer::drive::MIXED_BLEND, 0.5);
+/// ```
+pub const MIXED_BLEND: f64 = 0.5;
+
 /// A two-wheel drive's period in named fields, for a caller that reads its sensors by
 /// side; it converts into the drive's [`DriveInput<T, 1>`](DriveInput).
 ///
@@ -928,17 +946,17 @@ impl<T: Real, const N: usize> DriveController<T, N> {
                     Some(side) => side == Side::Left,
                     None => b.out.difference > T::zero(),
                 };
-                // both sides on loose ground (the side the memory does not hold stands out
-                // too, and its residual is above the band): the excess is not one side's,
-                // and the sides are compared by their difference, as on two wheels
+                // both sides on loose ground, or the other side dragged: where the side the
+                // memory does not hold stands out too (the side memory's weight w), its own
+                // residual r_o, whichever its sign, is taken off the excess twice (see `side`)
                 let toward = if left {
                     b.out.difference
                 } else {
                     -b.out.difference
                 };
-                let light = (b.out.sum - toward) * c(0.5);
-                let both = side_step.as_ref().is_some_and(|s| s.both) && light > b.out.band;
-                let excess = if both { toward } else { b.out.sum };
+                let other = (b.out.sum - toward) * c(0.5);
+                let both = side_step.as_ref().map_or(T::zero(), |s| s.both);
+                let excess = b.out.sum - c::<T>(2.0) * both * other.abs();
                 if excess <= b.out.band {
                     (T::zero(), T::zero())
                 } else if left {
@@ -1023,7 +1041,13 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             parts.slip,
             torque.active && early.as_ref().is_some_and(|f| self.applies(f, learning)),
         ) {
-            slips = self.slip_correction(m, period.speed_reference, obs, &mut torque);
+            slips = self.slip_correction(
+                m,
+                period.speed_reference,
+                obs,
+                compared.side_step.as_ref(),
+                &mut torque,
+            );
         }
         Corrected {
             uncalibrated,
@@ -1045,33 +1069,69 @@ impl<T: Real, const N: usize> DriveController<T, N> {
         m: &SlipModel<T>,
         speed_reference: T,
         obs: &[[ObserverOutput<T>; 2]; N],
+        side_step: Option<&SideStep<T, N>>,
         torque: &mut TorqueDiffOutput<T>,
     ) -> [T; 2] {
         // several axles: a heavier side whose wheels differ among themselves by more than
         // the sides differ (one wheel carries the excess, not all) is on mixed ground, and
-        // its firm wheels set its slip
-        let mixed = N > 1 && {
-            let side = match torque.heavier {
-                Some(Side::Left) => 0,
-                _ => 1,
-            };
-            let first = obs[0][side].torque;
-            let (lo, hi) = obs.iter().fold((first, first), |(lo, hi), a| {
-                let t = a[side].torque;
-                (if t < lo { t } else { lo }, if t > hi { t } else { hi })
-            });
-            hi - lo > torque.difference.abs()
+        // its firm wheels set its slip; with the side memory the wheels' spread is that of
+        // its filtered standouts (deviation plus offset), and the two models are blended
+        // over spreads within ±MIXED_BLEND/2 of |ΔT| (a switch would flicker with the
+        // torques' noise where the spread crosses |ΔT|, and each flip steps the references)
+        let side = match torque.heavier {
+            Some(Side::Left) => 0,
+            _ => 1,
+        };
+        let spread = match side_step {
+            Some(st) => {
+                let first = st.deviation[0][side] + st.offset[0][side];
+                let (lo, hi) =
+                    st.deviation
+                        .iter()
+                        .zip(&st.offset)
+                        .fold((first, first), |(lo, hi), (e, o)| {
+                            let t = e[side] + o[side];
+                            (if t < lo { t } else { lo }, if t > hi { t } else { hi })
+                        });
+                hi - lo
+            }
+            None => {
+                let first = obs[0][side].torque;
+                let (lo, hi) = obs.iter().fold((first, first), |(lo, hi), a| {
+                    let t = a[side].torque;
+                    (if t < lo { t } else { lo }, if t > hi { t } else { hi })
+                });
+                hi - lo
+            }
+        };
+        let dt = torque.difference.abs();
+        let weight = if N == 1 {
+            T::zero()
+        } else if side_step.is_none() || dt <= T::zero() {
+            if spread > dt { T::one() } else { T::zero() }
+        } else {
+            clamp(
+                (spread - dt) / (c::<T>(MIXED_BLEND) * dt) + c(0.5),
+                T::zero(),
+                T::one(),
+            )
         };
         let heavier_slope = match torque.heavier {
             Some(Side::Left) => self.traction_slope[0],
             _ => self.traction_slope[1],
         };
-        let (heavy, light) = if mixed {
+        let uniform = || match heavier_slope {
+            Some(d) => m.slips_with_slope(torque.difference, d),
+            None => m.slips(torque.difference),
+        };
+        let (heavy, light) = if weight >= T::one() {
             m.mixed_slips(torque.difference)
-        } else if let Some(d) = heavier_slope {
-            m.slips_with_slope(torque.difference, d)
+        } else if weight <= T::zero() {
+            uniform()
         } else {
-            m.slips(torque.difference)
+            let (mh, ml) = m.mixed_slips(torque.difference);
+            let (uh, ul) = uniform();
+            (uh + weight * (mh - uh), ul + weight * (ml - ul))
         };
         let slips = match torque.heavier {
             Some(Side::Left) => [heavy, light],
@@ -2271,6 +2331,31 @@ mod tests {
         assert!(out.wheels[1][0].observer.torque < out.wheels[0][0].observer.torque);
     }
 
+    /// One period at `t` s of a four-wheel drive on the platform's motors, its speeds ramped
+    /// to 40 rad/s in 0.5 s, fed `current` ([axle][side], A) with the voltages that fit the
+    /// motors' electrical equation (no fault is seen).
+    fn ramped_four_wheel_step(
+        d: &mut DriveController<f64, 2>,
+        t: f64,
+        current: [[f64; 2]; 2],
+    ) -> DriveOutput<f64, 2> {
+        let motors = [
+            MotorParams::<f64>::platform_motor_1(),
+            MotorParams::platform_motor_2(),
+        ];
+        let w = 40.0 * (t / 0.5).min(1.0);
+        let v = current
+            .map(|a| [0, 1].map(|s| motors[s].resistance * a[s] + motors[s].back_emf_constant * w));
+        d.set_applied_voltages(v).unwrap();
+        d.step(&DriveInput {
+            speed_reference: 0.2 * (t / 0.5).min(1.0),
+            current,
+            speed: [[w; 2]; 2],
+            ..Default::default()
+        })
+        .unwrap()
+    }
+
     /// A four-wheel robust drive ramped to 40 rad/s in 0.5 s, fed wheel currents: 3 s on
     /// uniform ground, then
     /// the front-left wheel alone draws 0.05 A less (it meets sand at the side's small slip)
@@ -2284,10 +2369,6 @@ mod tests {
             ..DriveParams::<f64>::platform().robust(crate::drive::slip::sand_and_cement())
         };
         let mut d = DriveController::<f64, 2>::new(p).unwrap();
-        let motors: [MotorParams<f64>; 2] = [
-            MotorParams::platform_motor_1(),
-            MotorParams::platform_motor_2(),
-        ];
         let mut heavier = None;
         for k in 0..6000 {
             let t = f64::from(k) * 1e-3;
@@ -2297,22 +2378,7 @@ mod tests {
                 _ => (0.0, 0.1),
             };
             let current = [[0.2 + front_left, 0.2 + right], [0.2, 0.2 + right]];
-            let w = 40.0 * (t / 0.5).min(1.0);
-            // the voltages that fit the motors' electrical equation: no fault is seen
-            let v = current.map(|a| {
-                [0, 1].map(|s| motors[s].resistance * a[s] + motors[s].back_emf_constant * w)
-            });
-            d.set_applied_voltages(v).unwrap();
-            let out = d
-                .step(&DriveInput {
-                    speed_reference: 0.2 * (t / 0.5).min(1.0),
-                    yaw_rate_reference: 0.0,
-                    current,
-                    speed: [[w; 2]; 2],
-                    supply_voltage: None,
-                    yaw_rate: None,
-                })
-                .unwrap();
+            let out = ramped_four_wheel_step(&mut d, t, current);
             assert!(
                 out.faults.iter().all(|f| !f.fallback),
                 "{t} {:?}",
@@ -2323,6 +2389,52 @@ mod tests {
             heavier = out.torque.heavier;
         }
         heavier
+    }
+
+    /// A four-wheel robust drive with its side memory, 3 s on uniform ground, then the left
+    /// side heavier: first the front-left wheel alone (mixed ground), then the rear-left one
+    /// catching up over 2 s (the whole side on sand), every current with a little noise. The
+    /// largest change of the correction's output u from one period to the next.
+    fn largest_correction_step_from_mixed_to_uniform() -> f64 {
+        let p =
+            DriveParams::<f64>::platform().robust_skid_steer(crate::drive::slip::sand_and_cement());
+        let mut d = DriveController::<f64, 2>::new(p).unwrap();
+        let (mut last, mut largest, mut mixed_seen): (Option<f64>, f64, bool) = (None, 0.0, false);
+        for k in 0..7000 {
+            let t = f64::from(k) * 1e-3;
+            let (front, rear) = match t {
+                t if t < 3.0 => (0.0, 0.0),
+                t if t < 4.0 => (0.12, 0.0),
+                t if t < 6.0 => (0.12, 0.12 * (t - 4.0) / 2.0),
+                _ => (0.12, 0.12),
+            };
+            // a deterministic noise of about ±2 mA on every current
+            let noise =
+                |j: u32| 0.002 * ((f64::from(k) * 1.618 + f64::from(j) * 0.7).sin() * 97.0).sin();
+            let current = [
+                [0.2 + front + noise(0), 0.2 + noise(1)],
+                [0.2 + rear + noise(2), 0.2 + noise(3)],
+            ];
+            let out = ramped_four_wheel_step(&mut d, t, current);
+            let u = out.torque.output;
+            if t > 3.5 && t < 6.5 {
+                if let Some(l) = last {
+                    largest = largest.max((u - l).abs());
+                }
+                mixed_seen |= out.side.is_some_and(|s| s.side == Some(Side::Left));
+            }
+            last = Some(u);
+        }
+        assert!(mixed_seen);
+        largest
+    }
+
+    #[test]
+    fn the_slip_models_of_mixed_and_uniform_ground_blend_without_a_step() {
+        // a switch at spread = |ΔT| steps u by the two models' difference, back and forth
+        // with the noise, as the rear wheel catches up; the blend moves u smoothly
+        let step = largest_correction_step_from_mixed_to_uniform();
+        assert!(step < 0.05, "{step} rad/s in one period");
     }
 
     #[test]

@@ -22,22 +22,32 @@
 //! deviation:  e_ks[k+1] = e_ks[k] + α_e (d_ks − o_ks[k] − e_ks[k]),  α_e = Ts/(τ_e + Ts)
 //! unevenness: u_s = max_k |e_ks|
 //! memory:     side s  if u_s > u_min and u_s > ρ·u_other;  otherwise unchanged (none at first)
-//! both:       u_other > u_b   (other: the side the memory does not hold; u_b = both_threshold)
+//! both:       w = clamp(u_other/u_b − 1/2, 0, 1)   (other: the side the memory does not
+//!             hold; u_b = both_threshold; 0 without a side held: w rises from 0 to 1 as
+//!             u_other passes from u_b/2 to 3u_b/2)
 //! ```
 //!
 //! The controller (several axles, robust mode) then applies the excess S of the sides' sum
 //! whenever S is outside the noise band, on the side the memory holds (on the side the
-//! filtered difference points to until a side has stood out). While `both` holds and the
-//! other side's own residual (S − d_s)/2 is above the band too (d_s: the filtered difference
-//! taken toward the held side), both sides are on loose ground, as where a band crosses the
-//! robot's path: the excess is then not one side's, and the held side gets d_s, the sides
-//! compared as on two wheels. (Booked on one side, both sides' excess would slow the other
-//! side until the held one drags it, and the drag then keeps the torque difference, and the
-//! correction, standing.)
+//! filtered difference points to until a side has stood out). Where the other side stands out
+//! too (w > 0), the one-side comparison is in doubt: had only the held side met loose
+//! ground, the other side's own residual r_o = (S − d_s)/2 (d_s: the filtered difference
+//! taken toward the held side) would be near zero. Positive, that side carries loose ground
+//! of its own, as where a band crosses the robot's path; negative, it is dragged by a
+//! correction larger than the ground asks for. Either way the held side gets
+//!
+//! ```text
+//! S − 2·w·|r_o|
+//! ```
+//!
+//! which is d_s, the sides compared as on two wheels, where w = 1 and r_o ≥ 0, and
+//! continuous in every input (a switch would flicker with the noise). Booked on one side,
+//! both sides' excess would slow the other side until the held one drags it, and
+//! the drag then keeps the torque difference, and the correction, standing.
 
 use crate::error::{Error, finite, positive};
 use crate::geometry::Side;
-use crate::real::{Real, c, finite_fast};
+use crate::real::{Real, c, clamp, finite_fast};
 use crate::step::TwoPhase;
 
 /// Settings of the side memory (see the [module docs](self)).
@@ -117,9 +127,9 @@ pub struct SideStep<T, const N: usize> {
     pub unevenness: [T; 2],
     /// The side the memory holds after this period.
     pub side: Option<Side>,
-    /// The side it does not hold is uneven too: u_other > u_b (both sides may meet loose
-    /// ground).
-    pub both: bool,
+    /// How far the side it does not hold is uneven too, w in [0, 1] (see the
+    /// [module docs](self); above 0, both sides may meet loose ground).
+    pub both: T,
 }
 
 /// The running state of a [`SideMemory`].
@@ -237,7 +247,10 @@ impl<T: Real, const N: usize> SideMemory<T, N> {
             Some(Side::Right) => l,
             None => T::zero(),
         };
-        let both = side.is_some() && p.both_threshold.is_some_and(|u| other > u);
+        let both = match (side, p.both_threshold) {
+            (Some(_), Some(u)) => clamp(other / u - c(0.5), T::zero(), T::one()),
+            _ => T::zero(),
+        };
         SideStep {
             offset,
             deviation,
@@ -408,15 +421,15 @@ mod tests {
             step = m.compute(&[[0.01, 0.02], [0.01, 0.01]].map(|a| a.map(c::<T>)), false);
         }
         assert_eq!(step.side, Some(Side::Right));
-        assert!(!step.both);
+        assert_eq!(step.both, T::zero());
         // then the front-left wheel too, 3 mN·m over its neighbour (1.5 from the side's mean,
-        // below u_min: the memory keeps the right side; above u_b = 0.8 mN·m: both sides)
+        // below u_min: the memory keeps the right side; past 3u_b/2 = 1.2 mN·m: w = 1)
         for _ in 0..200 {
             m.commit(&step);
             step = m.compute(&[[0.013, 0.02], [0.01, 0.01]].map(|a| a.map(c::<T>)), false);
         }
         assert_eq!(step.side, Some(Side::Right));
-        assert!(step.both, "{:?}", step.unevenness);
+        assert_eq!(step.both, T::one(), "{:?}", step.unevenness);
         // without u_b the same run never marks both sides
         let mut m = SideMemory::<T, 2>::new(
             SideParams {
@@ -428,13 +441,13 @@ mod tests {
         .unwrap();
         run(&mut m, [[0.01, 0.01], [0.01, 0.01]], 5000);
         run(&mut m, [[0.01, 0.02], [0.01, 0.01]], 300);
-        let mut both = false;
+        let mut both = T::zero();
         for _ in 0..200 {
             let s = m.compute(&[[0.013, 0.02], [0.01, 0.01]].map(|a| a.map(c::<T>)), false);
-            both |= s.both;
+            both += s.both;
             m.commit(&s);
         }
-        assert!(!both);
+        assert_eq!(both, T::zero());
     }
 
     #[test]

@@ -95,6 +95,28 @@ impl GyroModel {
         }
     }
 
+    /// The worst corner of the datasheet ranges [`draw`](Self::draw) draws from: turn-on bias
+    /// +0.5 °/s, a bias walk of 0.005 °/s/√s, 0.02 °/s/√Hz of white noise, a +2 % scale
+    /// error, 16 bits at ±250 °/s, one sample late (the examples' gyro), its noise stream
+    /// seeded with 0.
+    ///
+    /// ```
+    /// use terrain_observer::sim::gyro::GyroModel;
+    /// let m = GyroModel::worst_corner();
+    /// assert!((m.noise_density - 0.02_f64.to_radians()).abs() < 1e-15);
+    /// assert_eq!((m.scale_error, m.delay, m.bits), (0.02, 1, Some(16)));
+    /// ```
+    pub fn worst_corner() -> Self {
+        let deg = 1.0_f64.to_radians();
+        GyroModel {
+            bias: 0.5 * deg,
+            bias_walk: 0.005 * deg,
+            noise_density: 0.02 * deg,
+            scale_error: 0.02,
+            ..GyroModel::ideal()
+        }
+    }
+
     /// One consumer MEMS gyro drawn from the datasheet ranges of the [module docs](self);
     /// its noise stream seeded from the same draws.
     ///
