@@ -109,6 +109,9 @@ fn a_diagonal_band_under_both_sides_is_the_case_the_robust_mode_makes_worse() {
     });
     assert!(robust.1);
     assert!(robust.0 > none.0, "{none:?} {robust:?}");
+    // the rule for both sides on loose ground keeps it near (0.029 m against 0.024 m; the
+    // sum's excess alone ends 0.05 m off)
+    assert!(robust.0 < 0.04, "{none:?} {robust:?}");
 }
 
 /// A two-wheel sample at `t` s: a 0.5 s ramp to 0.3 m/s, the left current swaying, the

@@ -153,11 +153,13 @@ pub const FIRM_SLIP: f64 = 0.01;
 /// spread = max_k f_k − min_k f_k   (f_k: the side memory's filtered standout of the heavier
 ///                                   side's wheel k, its deviation plus its offset, N·m)
 /// w      = clamp((spread − |ΔT|) / (MIXED_BLEND·|ΔT|) + 1/2, 0, 1)
-/// ŝ      = ŝ_uniform + w·(ŝ_mixed − ŝ_uniform)      (heavier and lighter side alike)
+/// ŝ      = ŝ_uniform + w·(ŝ_mixed − ŝ_uniform)      (heavier and lighter side alike;
+///                                                    w = 0 or 1: that model alone)
 /// ```
 ///
-/// Without the side memory the raw observer torques' spread switches the models at
-/// spread = |ΔT|, as w would with MIXED_BLEND → 0.
+/// Without the side memory (or where MIXED_BLEND·|ΔT| rounds to 0) the spread switches
+/// the models at spread = |ΔT|, as w would with MIXED_BLEND → 0; without the side memory
+/// the spread is the raw observer torques'.
 ///
 /// ```
 /// assert_eq!(terrain_observer::drive::MIXED_BLEND, 0.5);
@@ -954,9 +956,11 @@ impl<T: Real, const N: usize> DriveController<T, N> {
                 } else {
                     -b.out.difference
                 };
-                let other = (b.out.sum - toward) * c(0.5);
-                let both = side_step.as_ref().map_or(T::zero(), |s| s.both);
-                let excess = b.out.sum - c::<T>(2.0) * both * other.abs();
+                // (each halved first: the difference of two finite values may overflow)
+                let half: T = c(0.5);
+                let other_residual = b.out.sum * half - toward * half;
+                let weight = side_step.as_ref().map_or(T::zero(), |s| s.both_weight);
+                let excess = b.out.sum - c::<T>(2.0) * weight * other_residual.abs();
                 if excess <= b.out.band {
                     (T::zero(), T::zero())
                 } else if left {
@@ -1105,16 +1109,14 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             }
         };
         let dt = torque.difference.abs();
+        // (the width checked before the division: a subnormal |ΔT| can round it to 0)
+        let width = c::<T>(MIXED_BLEND) * dt;
         let weight = if N == 1 {
             T::zero()
-        } else if side_step.is_none() || dt <= T::zero() {
+        } else if side_step.is_none() || width <= T::zero() {
             if spread > dt { T::one() } else { T::zero() }
         } else {
-            clamp(
-                (spread - dt) / (c::<T>(MIXED_BLEND) * dt) + c(0.5),
-                T::zero(),
-                T::one(),
-            )
+            clamp((spread - dt) / width + c(0.5), T::zero(), T::one())
         };
         let heavier_slope = match torque.heavier {
             Some(Side::Left) => self.traction_slope[0],

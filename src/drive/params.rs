@@ -373,9 +373,9 @@ impl<T: Real> DriveParams<T> {
     /// its wheels sideways, against a Coulomb friction; at ω_h = 3 rad/s the loop's integral
     /// hunts against it (a limit cycle on uniform cement), and the torque difference that
     /// hunting leaves can be as large as a sand side's excess. As a
-    /// side's wheels meet and leave the sand one after the other, its slip estimate switches
-    /// between the mixed and the uniform model; the lagged lead turns each switch into a ramp
-    /// of ψ̂ instead of a jump.
+    /// side's wheels meet and leave the sand one after the other, its slip estimate moves
+    /// between the mixed and the uniform model within a few tenths of a second; the lagged
+    /// lead turns each such move into a slower ramp of ψ̂.
     ///
     /// The speed loops are the robust mode's. A side's wheels share its reference and its
     /// nominal motor, so the sides' differential mode is the two-wheel linear model's
@@ -469,9 +469,11 @@ impl<T: Real> DriveParams<T> {
     ///                     start names its side within 0.4 s, one 1.7 mN·m below does not:
     ///                     the unit test `a_faint_standout_past_the_threshold_names_its_side`)
     /// u_b = 0.8 mN·m     (chosen on the skid-steer study's development cases, seeds
-    ///                     10000–10199: across a diagonal band it halves the cases worse than
-    ///                     without the algorithm, and on a side of sand and under one wheel it
-    ///                     changes the robust mode's median by less than 0.1x)
+    ///                     10000–10199, with the blend of the slip models: across a diagonal
+    ///                     band the robust mode's share better than without the algorithm
+    ///                     rises from 22.5 % to 46.0 %, and no run is lost that the robot
+    ///                     without the algorithm completes (2 with the sum alone); on a side
+    ///                     of sand and under one wheel its median stays at 1.3x)
     /// ```
     ///
     /// ```

@@ -27,9 +27,10 @@
 //!             u_other passes from u_b/2 to 3u_b/2)
 //! ```
 //!
-//! The controller (several axles, robust mode) then applies the excess S of the sides' sum
-//! whenever S is outside the noise band, on the side the memory holds (on the side the
-//! filtered difference points to until a side has stood out). Where the other side stands out
+//! The controller (several axles, robust mode) then applies the excess E of the sides' sum
+//! whenever it is above the noise band b, on the side the memory holds (on the side the
+//! filtered difference points to until a side has stood out), and nothing to the other side:
+//! E = S, the sum's excess, where the other side is even (w = 0). Where the other side stands out
 //! too (w > 0), the one-side comparison is in doubt: had only the held side met loose
 //! ground, the other side's own residual r_o = (S − d_s)/2 (d_s: the filtered difference
 //! taken toward the held side) would be near zero. Positive, that side carries loose ground
@@ -40,8 +41,9 @@
 //! S − 2·w·|r_o|
 //! ```
 //!
-//! which is d_s, the sides compared as on two wheels, where w = 1 and r_o ≥ 0, and
-//! continuous in every input (a switch would flicker with the noise). Booked on one side,
+//! (E; the held side gets E where E > b, else nothing), which is d_s, the sides compared as
+//! on two wheels, where w = 1 and r_o ≥ 0, and continuous in every input while the held side
+//! stays the same (a switch would flicker with the noise). Booked on one side,
 //! both sides' excess would slow the other side until the held one drags it, and
 //! the drag then keeps the torque difference, and the correction, standing.
 
@@ -68,8 +70,9 @@ pub struct SideParams<T> {
     pub filter_time: T,
     /// The offsets' time constant τ_o once the baselines have learned, s.
     pub offset_time: T,
-    /// The unevenness u_b of the side the memory does not hold above which that side is
-    /// taken to meet loose ground too, N·m at the motor (`None`: never; see the
+    /// The unevenness u_b of the side the memory does not hold at which that side's weight
+    /// w is ½, the middle of its ramp from u_b/2 (w = 0) to 3u_b/2 (w = 1), N·m at the motor
+    /// (`None`: w = 0 always, which a parameters file without the field gives; see the
     /// [module docs](self)).
     pub both_threshold: Option<T>,
 }
@@ -127,9 +130,9 @@ pub struct SideStep<T, const N: usize> {
     pub unevenness: [T; 2],
     /// The side the memory holds after this period.
     pub side: Option<Side>,
-    /// How far the side it does not hold is uneven too, w in [0, 1] (see the
+    /// How far the side it does not hold is uneven too, the weight w in [0, 1] (see the
     /// [module docs](self); above 0, both sides may meet loose ground).
-    pub both: T,
+    pub both_weight: T,
 }
 
 /// The running state of a [`SideMemory`].
@@ -247,7 +250,7 @@ impl<T: Real, const N: usize> SideMemory<T, N> {
             Some(Side::Right) => l,
             None => T::zero(),
         };
-        let both = match (side, p.both_threshold) {
+        let both_weight = match (side, p.both_threshold) {
             (Some(_), Some(u)) => clamp(other / u - c(0.5), T::zero(), T::one()),
             _ => T::zero(),
         };
@@ -256,7 +259,7 @@ impl<T: Real, const N: usize> SideMemory<T, N> {
             deviation,
             unevenness,
             side,
-            both,
+            both_weight,
         }
     }
 
@@ -421,7 +424,7 @@ mod tests {
             step = m.compute(&[[0.01, 0.02], [0.01, 0.01]].map(|a| a.map(c::<T>)), false);
         }
         assert_eq!(step.side, Some(Side::Right));
-        assert_eq!(step.both, T::zero());
+        assert_eq!(step.both_weight, T::zero());
         // then the front-left wheel too, 3 mN·m over its neighbour (1.5 from the side's mean,
         // below u_min: the memory keeps the right side; past 3u_b/2 = 1.2 mN·m: w = 1)
         for _ in 0..200 {
@@ -429,7 +432,7 @@ mod tests {
             step = m.compute(&[[0.013, 0.02], [0.01, 0.01]].map(|a| a.map(c::<T>)), false);
         }
         assert_eq!(step.side, Some(Side::Right));
-        assert_eq!(step.both, T::one(), "{:?}", step.unevenness);
+        assert_eq!(step.both_weight, T::one(), "{:?}", step.unevenness);
         // without u_b the same run never marks both sides
         let mut m = SideMemory::<T, 2>::new(
             SideParams {
@@ -444,7 +447,7 @@ mod tests {
         let mut both = T::zero();
         for _ in 0..200 {
             let s = m.compute(&[[0.013, 0.02], [0.01, 0.01]].map(|a| a.map(c::<T>)), false);
-            both += s.both;
+            both += s.both_weight;
             m.commit(&s);
         }
         assert_eq!(both, T::zero());
