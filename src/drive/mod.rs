@@ -1087,26 +1087,13 @@ impl<T: Real, const N: usize> DriveController<T, N> {
             _ => 1,
         };
         let spread = match side_step {
-            Some(st) => {
-                let first = st.deviation[0][side] + st.offset[0][side];
-                let (lo, hi) =
-                    st.deviation
-                        .iter()
-                        .zip(&st.offset)
-                        .fold((first, first), |(lo, hi), (e, o)| {
-                            let t = e[side] + o[side];
-                            (if t < lo { t } else { lo }, if t > hi { t } else { hi })
-                        });
-                hi - lo
-            }
-            None => {
-                let first = obs[0][side].torque;
-                let (lo, hi) = obs.iter().fold((first, first), |(lo, hi), a| {
-                    let t = a[side].torque;
-                    (if t < lo { t } else { lo }, if t > hi { t } else { hi })
-                });
-                hi - lo
-            }
+            Some(st) => spread(
+                st.deviation
+                    .iter()
+                    .zip(&st.offset)
+                    .map(|(e, o)| e[side] + o[side]),
+            ),
+            None => spread(obs.iter().map(|a| a[side].torque)),
         };
         let dt = torque.difference.abs();
         // (the width checked before the division: a subnormal |ΔT| can round it to 0)
@@ -1789,6 +1776,18 @@ fn each_wheel<T: Real, U: Copy, const N: usize>(
         *slot = [f(&axle[0])?, f(&axle[1])?];
     }
     Ok(out)
+}
+
+/// The largest value less the smallest (0 for none).
+#[inline(always)]
+fn spread<T: Real>(mut values: impl Iterator<Item = T>) -> T {
+    let Some(first) = values.next() else {
+        return T::zero();
+    };
+    let (lo, hi) = values.fold((first, first), |(lo, hi), t| {
+        (if t < lo { t } else { lo }, if t > hi { t } else { hi })
+    });
+    hi - lo
 }
 
 /// A speed loop's voltage limits narrowed to a measured supply ±`supply` (V); a supply at or

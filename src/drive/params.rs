@@ -374,8 +374,8 @@ impl<T: Real> DriveParams<T> {
     /// hunts against it (a limit cycle on uniform cement), and the torque difference that
     /// hunting leaves can be as large as a sand side's excess. As a
     /// side's wheels meet and leave the sand one after the other, its slip estimate moves
-    /// between the mixed and the uniform model within a few tenths of a second; the lagged
-    /// lead turns each such move into a slower ramp of ψ̂.
+    /// between the mixed and the uniform model (through their blend); the lagged lead turns
+    /// each such move into a slower ramp of ψ̂.
     ///
     /// The speed loops are the robust mode's. A side's wheels share its reference and its
     /// nominal motor, so the sides' differential mode is the two-wheel linear model's
@@ -468,12 +468,12 @@ impl<T: Real> DriveParams<T> {
     /// u_min = 1.6 mN·m   (a wheel that falls 2.1 mN·m below its side's mean after a steady
     ///                     start names its side within 0.4 s, one 1.7 mN·m below does not:
     ///                     the unit test `a_faint_standout_past_the_threshold_names_its_side`)
-    /// u_b = 0.8 mN·m     (chosen on the skid-steer study's development cases, seeds
-    ///                     10000–10199, with the blend of the slip models: across a diagonal
-    ///                     band the robust mode's share better than without the algorithm
-    ///                     rises from 22.5 % to 46.0 %, and no run is lost that the robot
-    ///                     without the algorithm completes (2 with the sum alone); on a side
-    ///                     of sand and under one wheel its median stays at 1.3x)
+    /// u_b = 0.8 mN·m     (chosen on the skid-steer study's development cases,
+    ///                     `skid_study -- --first 10000`: across a diagonal band the robust
+    ///                     mode reaches 0.4 / 1.0 / 2.1x, better than without the algorithm
+    ///                     in 46.0 % of the cases, and loses no run that the robot without
+    ///                     the algorithm completes; 1.3x at the median on a side of sand and
+    ///                     under one wheel)
     /// ```
     ///
     /// ```

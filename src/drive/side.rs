@@ -171,6 +171,8 @@ pub struct SideMemory<T, const N: usize> {
     alpha_learning: T,
     /// 1/N, for the sides' means
     inv_axles: T,
+    /// 1/u_b (`None`: no weight)
+    inv_both: Option<T>,
     offset: [[T; 2]; N],
     deviation: [[T; 2]; N],
     side: Option<Side>,
@@ -192,6 +194,10 @@ impl<T: Real, const N: usize> SideMemory<T, N> {
             alpha_offset: ts / (params.offset_time + ts),
             alpha_learning: ts / (two * params.filter_time + ts),
             inv_axles: T::one() / c::<T>(N.max(1) as f64),
+            inv_both: match params.both_threshold {
+                Some(u) => Some(finite(T::one() / u, "both_threshold")?),
+                None => None,
+            },
             offset: [[T::zero(); 2]; N],
             deviation: [[T::zero(); 2]; N],
             side: None,
@@ -250,8 +256,8 @@ impl<T: Real, const N: usize> SideMemory<T, N> {
             Some(Side::Right) => l,
             None => T::zero(),
         };
-        let both_weight = match (side, p.both_threshold) {
-            (Some(_), Some(u)) => clamp(other / u - c(0.5), T::zero(), T::one()),
+        let both_weight = match (side, self.inv_both) {
+            (Some(_), Some(inv)) => clamp(other * inv - c(0.5), T::zero(), T::one()),
             _ => T::zero(),
         };
         SideStep {
